@@ -1,0 +1,352 @@
+//! Every message and every topic of the bench.
+//!
+//! Physical quantities measured by sensors travel as `f32`; ground truth from the physics as
+//! `f64`; enumerations as `u8` codes (see [`crate::Leg`] and friends) so that a foreign or
+//! corrupted writer can never produce an invalid Rust enum in shared memory.
+
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+use crate::topic::{FieldInfo, Message, Topic, TopicInfo};
+use crate::{Header, TOPIC_SLOTS};
+
+mod codes;
+pub use codes::*;
+
+/// Defines message structs and their [`Message`] impls from one description, so the field
+/// table that feeds the schema fingerprint and the wire documentation cannot drift from the
+/// struct itself.
+macro_rules! messages {
+    ($(
+        $(#[doc = $doc:literal])*
+        struct $name:ident {
+            $( #[doc = $fdoc:literal] $field:ident : $fty:ty ),* $(,)?
+        }
+    )*) => {$(
+        $(#[doc = $doc])*
+        #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+        #[repr(C)]
+        pub struct $name {
+            $( #[doc = $fdoc] pub $field: $fty, )*
+        }
+
+        // The iceoryx2 derive macro wants a string literal for the type name; written out
+        // here so the name is derived from the struct's identifier. The field check the
+        // derive performs is kept by `__is_zero_copy_send`.
+        // SAFETY: `$name` is `#[repr(C)]`, holds only plain-old-data fields that are
+        // themselves `ZeroCopySend` (checked below) and no pointers.
+        unsafe impl ZeroCopySend for $name {
+            unsafe fn type_name() -> &'static str {
+                concat!("sailbench::", stringify!($name))
+            }
+            fn __is_zero_copy_send(&self) {
+                $( ZeroCopySend::__is_zero_copy_send(&self.$field); )*
+            }
+        }
+
+        impl Message for $name {
+            const TYPE_NAME: &'static str = concat!("sailbench::", stringify!($name));
+            const FIELDS: &'static [FieldInfo] = &[
+                $( FieldInfo { name: stringify!($field), ty: stringify!($fty), doc: $fdoc.trim_ascii() }, )*
+            ];
+            fn header(&self) -> &Header { &self.header }
+            fn header_mut(&mut self) -> &mut Header { &mut self.header }
+        }
+    )*};
+}
+
+messages! {
+    /// True wind at the boat, from the physics (truth log only: the boat has no wind sensor).
+    struct TrueWind {
+        /// Header.
+        header: Header,
+        /// Wind speed, m/s.
+        speed_m_s: f32,
+        /// Direction the wind blows FROM, degrees, pool frame (0 = +y, clockwise).
+        from_deg: f32,
+    }
+
+    /// True pose and velocity of the boat, from the physics (truth log).
+    struct TruePose {
+        /// Header.
+        header: Header,
+        /// Position x in the pool, m.
+        x_m: f64,
+        /// Position y in the pool, m.
+        y_m: f64,
+        /// Heading, degrees, 0 = +y, clockwise positive, (-180, 180].
+        heading_deg: f64,
+        /// Surge velocity (along the bow), m/s.
+        surge_m_s: f64,
+        /// Sway velocity (to starboard), m/s.
+        sway_m_s: f64,
+        /// Yaw rate, degrees/s, clockwise positive.
+        yaw_rate_deg_s: f64,
+    }
+
+    /// Position fix of the boat from the STAr ceiling cameras (stitched world coordinates).
+    struct CameraFix {
+        /// Header.
+        header: Header,
+        /// Position x in the pool, m.
+        x_m: f32,
+        /// Position y in the pool, m.
+        y_m: f32,
+        /// Fix quality, 0 (none) to 1 (blob well inside one view).
+        quality: f32,
+        /// Camera frame counter.
+        frame_id: u32,
+        /// Camera that saw the boat (0-5), or 255 for none.
+        camera: u8,
+        /// False when no camera sees the boat; x and y are then meaningless.
+        valid: bool,
+    }
+
+    /// Compass heading measured on the boat.
+    struct CompassHeading {
+        /// Header.
+        header: Header,
+        /// Heading, degrees, 0 = +y (upwind), clockwise positive, (-180, 180].
+        heading_deg: f32,
+    }
+
+    /// Rudder angle command for the two rudders.
+    struct RudderCommand {
+        /// Header.
+        header: Header,
+        /// Left rudder, degrees; positive turns the bow to port. Limit +-40.
+        left_deg: f32,
+        /// Right rudder, degrees; positive turns the bow to port. Limit +-40.
+        right_deg: f32,
+    }
+
+    /// Rudder angles the servos report.
+    struct RudderFeedback {
+        /// Header.
+        header: Header,
+        /// Left rudder, degrees.
+        left_deg: f32,
+        /// Right rudder, degrees.
+        right_deg: f32,
+    }
+
+    /// Sail angle command.
+    struct SailCommand {
+        /// Header.
+        header: Header,
+        /// Sail angle relative to the hull, degrees, positive = boom out to starboard, [-90, 90].
+        angle_deg: f32,
+    }
+
+    /// Sail servo position and the sail force sensor.
+    struct SailFeedback {
+        /// Header.
+        header: Header,
+        /// Sail angle relative to the hull, degrees.
+        angle_deg: f32,
+        /// Force along the sail frame's x axis (the paper's Fx), N.
+        force_x_n: f32,
+        /// Force along the sail frame's y axis (the paper's Fy), N.
+        force_y_n: f32,
+    }
+
+    /// Duty command for the two bow motors.
+    struct MotorCommand {
+        /// Header.
+        header: Header,
+        /// Left motor duty, 0 to 1.
+        left_duty: f32,
+        /// Right motor duty, 0 to 1.
+        right_duty: f32,
+    }
+
+    /// Motor state as the ESCs run it.
+    struct MotorFeedback {
+        /// Header.
+        header: Header,
+        /// Left motor duty applied, 0 to 1.
+        left_duty: f32,
+        /// Right motor duty applied, 0 to 1.
+        right_duty: f32,
+        /// False while the boat side holds its failsafe (motors off).
+        armed: bool,
+    }
+
+    /// One reading of the current-voltage module.
+    struct PowerSample {
+        /// Header.
+        header: Header,
+        /// Battery bus voltage, V.
+        bus_voltage_v: f32,
+        /// Current drawn, A.
+        current_a: f32,
+        /// Power, W.
+        power_w: f32,
+    }
+
+    /// Energy integrated from the power samples.
+    struct EnergyTotals {
+        /// Header.
+        header: Header,
+        /// Energy since the run started, J.
+        total_j: f64,
+        /// Energy in the current loop, J.
+        loop_j: f64,
+        /// Energy in tacks (motor assisted) since the run started, J.
+        tack_j: f64,
+        /// Current loop, from 0.
+        loop_index: u32,
+        /// Tacks completed since the run started.
+        tacks: u32,
+    }
+
+    /// State of the course controller.
+    struct NavState {
+        /// Header.
+        header: Header,
+        /// Heading setpoint, degrees.
+        heading_setpoint_deg: f32,
+        /// Heading error wrap(setpoint - heading), degrees.
+        heading_error_deg: f32,
+        /// Leg of the course, a `Leg` code.
+        leg: u8,
+        /// Rudder base in use, a `RudderBase` code.
+        rudder_base: u8,
+        /// Motor side assisting the tack: -1 left, 0 none, 1 right.
+        tack_side: i8,
+        /// True from a tack's start until the heading error drops under the motor bound.
+        tack_in_progress: bool,
+        /// Current loop, from 0.
+        loop_index: u32,
+        /// Tacks started since the run started.
+        tack_count: u32,
+    }
+
+    /// Something that happened in a run.
+    struct RunEvent {
+        /// Header.
+        header: Header,
+        /// What happened, an `EventKind` code.
+        kind: u8,
+        /// Loop index when it happened.
+        loop_index: u32,
+        /// Tack index when it happened.
+        tack_index: u32,
+        /// Extra value, meaning depends on `kind` (e.g. loop energy in J).
+        value: f32,
+    }
+
+    /// Sent by every node about once a second, and once when it starts.
+    struct Heartbeat {
+        /// Header.
+        header: Header,
+        /// Node name, UTF-8, zero padded.
+        node_name: [u8; 32],
+        /// Process id.
+        pid: u32,
+        /// Bit i set: the node publishes topic i.
+        publishes: u32,
+        /// Bit i set: the node subscribes topic i.
+        subscribes: u32,
+        /// Node state, a `NodeStateCode`.
+        state: u8,
+        /// True when the node steps under the lockstep clock.
+        lockstep: bool,
+    }
+
+    /// The clock's tick: every lockstep participant runs one step for it.
+    struct ClockTick {
+        /// Header (time_ns is the sim time of the step).
+        header: Header,
+        /// Step number, from 0.
+        step: u64,
+        /// Step length, ns.
+        dt_ns: u64,
+        /// A `ClockMode` code.
+        mode: u8,
+        /// Per topic index, messages all participants had published up to the previous step.
+        watermarks: [u64; TOPIC_SLOTS],
+    }
+
+    /// A participant's answer to a tick.
+    struct StepDone {
+        /// Header.
+        header: Header,
+        /// Step finished (`READY_STEP` while joining).
+        step: u64,
+        /// Node id of the participant.
+        node: u32,
+        /// Per topic index, messages this node has published since it started.
+        published: [u64; TOPIC_SLOTS],
+    }
+}
+
+/// `StepDone::step` of a participant that has joined and waits for the first tick.
+pub const READY_STEP: u64 = u64::MAX;
+
+/// `ClockTick::step` of the tick that ends a run: participants finish and leave.
+pub const STOP_STEP: u64 = u64::MAX - 1;
+
+/// Defines the topic constants and the [`TOPICS`] table.
+macro_rules! topics {
+    ($( $(#[doc = $doc:literal])* $konst:ident : $ty:ident = $name:literal @ $rate:literal; )*) => {
+        #[allow(non_camel_case_types, clippy::upper_case_acronyms)]
+        #[repr(usize)]
+        enum Index { $($konst),* }
+
+        $(
+            $(#[doc = $doc])*
+            pub const $konst: Topic<$ty> = Topic::new(Index::$konst as usize);
+        )*
+
+        /// Every topic of the schema, in index order.
+        pub const TOPICS: &[TopicInfo] = &[$(
+            TopicInfo {
+                index: Index::$konst as usize,
+                name: $name,
+                type_name: <$ty as Message>::TYPE_NAME,
+                rate_hz: $rate,
+                doc: concat!($($doc),*).trim_ascii(),
+                fields: <$ty as Message>::FIELDS,
+                size: core::mem::size_of::<$ty>(),
+            },
+        )*];
+    };
+}
+
+topics! {
+    /// True wind at the boat (truth log).
+    WIND: TrueWind = "env/wind" @ 50.0;
+    /// True pose of the boat (truth log).
+    POSE: TruePose = "env/pose" @ 50.0;
+    /// STAr camera position fix.
+    CAMERA_FIX: CameraFix = "star/fix" @ 30.0;
+    /// Compass heading.
+    COMPASS: CompassHeading = "sensors/compass" @ 50.0;
+    /// Rudder command.
+    RUDDER_CMD: RudderCommand = "rudder/cmd" @ 50.0;
+    /// Rudder servo feedback.
+    RUDDER_STATE: RudderFeedback = "rudder/state" @ 50.0;
+    /// Sail command.
+    SAIL_CMD: SailCommand = "sail/cmd" @ 10.0;
+    /// Sail servo feedback and sail force sensor.
+    SAIL_STATE: SailFeedback = "sail/state" @ 10.0;
+    /// Motor duty command.
+    MOTOR_CMD: MotorCommand = "motor/cmd" @ 50.0;
+    /// Motor state.
+    MOTOR_STATE: MotorFeedback = "motor/state" @ 50.0;
+    /// Current-voltage module samples.
+    POWER: PowerSample = "power/sample" @ 100.0;
+    /// Integrated energy.
+    ENERGY: EnergyTotals = "power/energy" @ 10.0;
+    /// Course controller state.
+    NAV: NavState = "nav/state" @ 50.0;
+    /// Run events (loop done, tacks, left pool, stalled).
+    EVENTS: RunEvent = "run/event" @ 0.0;
+    /// Node heartbeats.
+    HEARTBEAT: Heartbeat = "sys/heartbeat" @ 1.0;
+    /// Lockstep clock ticks.
+    TICK: ClockTick = "sys/tick" @ 0.0;
+    /// Lockstep step-done answers.
+    STEP_DONE: StepDone = "sys/step_done" @ 0.0;
+}
