@@ -1,0 +1,189 @@
+//! The bus handle: one per process (or per test), opened on the backend chosen at start-up.
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use sailbench_bus_schema::{Message, Topic, STEP_DONE, TICK};
+
+use crate::config::{BackendKind, BusConfig};
+use crate::inproc::{self, Hub};
+use crate::iox::IoxBus;
+use crate::port::{PubInner, SubInner};
+use crate::stats::BusStats;
+use crate::zenoh_backend::{AnySubPort, RawMessage, ZenohBus};
+use crate::BusError;
+
+enum Backend {
+    InProcess(Arc<Hub>),
+    Iceoryx2(Mutex<IoxBus>),
+    Zenoh(ZenohBus),
+}
+
+struct Inner {
+    config: BusConfig,
+    backend: Backend,
+    stats: Arc<BusStats>,
+}
+
+/// A handle on the bus. Cheap to clone; every clone talks over the same backend instance.
+#[derive(Clone)]
+pub struct Bus {
+    inner: Arc<Inner>,
+}
+
+impl std::fmt::Debug for Bus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bus")
+            .field("backend", &self.kind().name())
+            .field("rig", &self.inner.config.rig)
+            .finish()
+    }
+}
+
+/// Topics whose subscribers block on a wake event instead of polling (the lockstep pair).
+pub(crate) fn wakes(topic: usize) -> bool {
+    topic == TICK.index || topic == STEP_DONE.index
+}
+
+impl Bus {
+    /// Opens the backend `config` names. `process` names this process on the backend
+    /// (the iceoryx2 node name).
+    pub fn open(config: &BusConfig, process: &str) -> Result<Self, BusError> {
+        config.validate()?;
+        let backend = match config.backend {
+            BackendKind::InProcess => Backend::InProcess(Arc::new(Hub::new())),
+            BackendKind::Iceoryx2 => Backend::Iceoryx2(Mutex::new(IoxBus::open(
+                &config.iceoryx2,
+                &config.rig,
+                process,
+            )?)),
+            BackendKind::Zenoh => Backend::Zenoh(ZenohBus::open(config)?),
+        };
+        Ok(Self {
+            inner: Arc::new(Inner {
+                config: config.clone(),
+                backend,
+                stats: Arc::new(BusStats::default()),
+            }),
+        })
+    }
+
+    /// A fresh in-process bus.
+    pub fn in_process() -> Self {
+        Self {
+            inner: Arc::new(Inner {
+                config: BusConfig::default(),
+                backend: Backend::InProcess(Arc::new(Hub::new())),
+                stats: Arc::new(BusStats::default()),
+            }),
+        }
+    }
+
+    /// The backend in use.
+    pub fn kind(&self) -> BackendKind {
+        match self.inner.backend {
+            Backend::InProcess(_) => BackendKind::InProcess,
+            Backend::Iceoryx2(_) => BackendKind::Iceoryx2,
+            Backend::Zenoh(_) => BackendKind::Zenoh,
+        }
+    }
+
+    /// The configuration it was opened with.
+    pub fn config(&self) -> &BusConfig {
+        &self.inner.config
+    }
+
+    /// Counters of dropped bad input.
+    pub fn stats(&self) -> &Arc<BusStats> {
+        &self.inner.stats
+    }
+
+    /// zenoh session id, when on zenoh.
+    pub fn zenoh_id(&self) -> Option<String> {
+        match &self.inner.backend {
+            Backend::Zenoh(z) => Some(z.zid()),
+            _ => None,
+        }
+    }
+
+    pub(crate) fn pub_port<M: Message>(&self, topic: Topic<M>) -> Result<PubInner<M>, BusError> {
+        let info = topic.info();
+        Ok(match &self.inner.backend {
+            Backend::InProcess(hub) => PubInner::InProcess(inproc::PubPort::new(hub, info.index)),
+            Backend::Iceoryx2(iox) => PubInner::Iceoryx2(
+                iox.lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .publisher::<M>(info, wakes(info.index))?,
+            ),
+            Backend::Zenoh(z) => PubInner::Zenoh(z.publisher(info)?),
+        })
+    }
+
+    pub(crate) fn sub_port<M: Message>(
+        &self,
+        topic: Topic<M>,
+        remote_only: bool,
+    ) -> Result<SubInner<M>, BusError> {
+        let info = topic.info();
+        Ok(match &self.inner.backend {
+            Backend::InProcess(hub) => SubInner::InProcess(inproc::SubPort::new(hub, info.index)),
+            Backend::Iceoryx2(iox) => SubInner::Iceoryx2(
+                iox.lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .subscriber::<M>(info, wakes(info.index))?,
+            ),
+            Backend::Zenoh(z) => SubInner::Zenoh(z.subscriber(info, remote_only)?),
+        })
+    }
+
+    /// Publishers and subscribers on a topic, where the backend can tell (iceoryx2).
+    pub fn port_counts<M: Message>(&self, topic: Topic<M>) -> Option<(usize, usize)> {
+        match &self.inner.backend {
+            Backend::Iceoryx2(iox) => iox
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .port_counts::<M>(topic.info()),
+            _ => None,
+        }
+    }
+
+    /// A subscriber on every key of the rig (zenoh only): tools that look at all topics.
+    pub fn any_subscriber(&self) -> Result<AnySubscriber, BusError> {
+        match &self.inner.backend {
+            Backend::Zenoh(z) => Ok(AnySubscriber {
+                port: z.any_subscriber(Arc::clone(&self.inner.stats))?,
+            }),
+            _ => Err(BusError::Config {
+                key: "backend".into(),
+                value: self.kind().name().into(),
+                expected: "zenoh (wildcard subscriptions need key expressions)".into(),
+            }),
+        }
+    }
+
+    /// Puts raw bytes on the zenoh key of `topic_name` (which need not be a schema topic).
+    /// For tests and tools that play a foreign or broken peer.
+    pub fn put_raw(&self, topic_name: &str, bytes: Vec<u8>) -> Result<(), BusError> {
+        match &self.inner.backend {
+            Backend::Zenoh(z) => z.put_raw(&z.key(topic_name), bytes),
+            _ => Err(BusError::Config {
+                key: "backend".into(),
+                value: self.kind().name().into(),
+                expected: "zenoh (raw bytes only travel on byte transports)".into(),
+            }),
+        }
+    }
+}
+
+/// Receives every key under `sailbench/<rig>/` (zenoh).
+#[derive(Debug)]
+pub struct AnySubscriber {
+    port: AnySubPort,
+}
+
+impl AnySubscriber {
+    /// The next message on a known topic within `timeout`; unknown keys are counted and dropped.
+    pub fn recv_timeout(&self, timeout: Duration) -> Result<Option<RawMessage>, BusError> {
+        self.port.recv_timeout(timeout)
+    }
+}

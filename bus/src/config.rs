@@ -1,0 +1,242 @@
+//! Which backend a process uses and how it is set up; chosen at start-up, never compiled in.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::BusError;
+
+/// The three backends service code can run over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendKind {
+    /// One process, plain queues, deterministic, no shared memory.
+    #[default]
+    InProcess,
+    /// Separate processes on one machine, zero-copy shared memory.
+    Iceoryx2,
+    /// Across machines, postcard payloads on `sailbench/<rig>/<topic>`.
+    Zenoh,
+}
+
+impl BackendKind {
+    /// Name as written in config files and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::InProcess => "in-process",
+            Self::Iceoryx2 => "iceoryx2",
+            Self::Zenoh => "zenoh",
+        }
+    }
+}
+
+impl std::str::FromStr for BackendKind {
+    type Err = BusError;
+    fn from_str(s: &str) -> Result<Self, BusError> {
+        match s {
+            "in-process" | "inprocess" | "local" => Ok(Self::InProcess),
+            "iceoryx2" | "iox2" => Ok(Self::Iceoryx2),
+            "zenoh" => Ok(Self::Zenoh),
+            other => Err(BusError::Config {
+                key: "backend".into(),
+                value: other.into(),
+                expected: "one of in-process, iceoryx2, zenoh".into(),
+            }),
+        }
+    }
+}
+
+/// iceoryx2 settings. Tests give each run its own prefix and root path.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IceoryxSettings {
+    /// Prefix of every iceoryx2 file of this bench instance.
+    pub prefix: String,
+    /// Directory for iceoryx2's files (`None`: iceoryx2's default).
+    pub root_path: Option<PathBuf>,
+}
+
+impl Default for IceoryxSettings {
+    fn default() -> Self {
+        Self {
+            prefix: "sailbench_".into(),
+            root_path: None,
+        }
+    }
+}
+
+/// zenoh session mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ZenohMode {
+    /// Peer to peer.
+    #[default]
+    Peer,
+    /// Client of a router (`zenohd` or a sailbench process in router mode).
+    Client,
+    /// Router: other sessions connect to it.
+    Router,
+}
+
+impl ZenohMode {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Peer => "peer",
+            Self::Client => "client",
+            Self::Router => "router",
+        }
+    }
+}
+
+/// zenoh settings. By default nothing listens beyond loopback and multicast scouting is off.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ZenohSettings {
+    /// Session mode.
+    pub mode: ZenohMode,
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447`.
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
+    /// UDP multicast scouting (off by default: it would leave the loopback interface).
+    pub multicast_scouting: bool,
+    /// A zenoh JSON5 config file applied first (TLS, access control, ...); the keys above
+    /// override it.
+    pub config_file: Option<PathBuf>,
+}
+
+impl Default for ZenohSettings {
+    fn default() -> Self {
+        Self {
+            mode: ZenohMode::Peer,
+            listen: Vec::new(),
+            connect: Vec::new(),
+            multicast_scouting: false,
+            config_file: None,
+        }
+    }
+}
+
+impl ZenohSettings {
+    /// The zenoh config these settings describe.
+    pub fn to_zenoh_config(&self) -> Result<zenoh::Config, BusError> {
+        let mut cfg = match &self.config_file {
+            Some(path) => zenoh::Config::from_file(path).map_err(|e| BusError::Config {
+                key: "zenoh.config_file".into(),
+                value: path.display().to_string(),
+                expected: format!("a readable zenoh JSON5 config ({e})"),
+            })?,
+            None => zenoh::Config::default(),
+        };
+        let set = |cfg: &mut zenoh::Config, key: &str, json: String| {
+            cfg.insert_json5(key, &json).map_err(|e| BusError::Config {
+                key: format!("zenoh.{key}"),
+                value: json.clone(),
+                expected: format!("a value zenoh accepts ({e})"),
+            })
+        };
+        set(&mut cfg, "mode", format!("\"{}\"", self.mode.name()))?;
+        set(
+            &mut cfg,
+            "scouting/multicast/enabled",
+            self.multicast_scouting.to_string(),
+        )?;
+        for ep in self.listen.iter().chain(&self.connect) {
+            check_endpoint(ep)?;
+        }
+        // An empty listen list would make a peer or router listen on every interface.
+        let listen = if self.listen.is_empty() && self.mode != ZenohMode::Client {
+            vec!["tcp/127.0.0.1:0".to_string()]
+        } else {
+            self.listen.clone()
+        };
+        set(&mut cfg, "listen/endpoints", json_list(&listen))?;
+        set(&mut cfg, "connect/endpoints", json_list(&self.connect))?;
+        // Keep the timestamping and the admin space out of the hot path.
+        set(&mut cfg, "timestamping/enabled", "false".into())?;
+        Ok(cfg)
+    }
+}
+
+fn json_list(items: &[String]) -> String {
+    let quoted: Vec<String> = items.iter().map(|s| format!("\"{s}\"")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+fn check_endpoint(ep: &str) -> Result<(), BusError> {
+    let ok = ep
+        .split_once('/')
+        .is_some_and(|(proto, addr)| !proto.is_empty() && !addr.is_empty())
+        && !ep.contains('"');
+    if ok {
+        Ok(())
+    } else {
+        Err(BusError::Config {
+            key: "zenoh.listen/connect".into(),
+            value: ep.into(),
+            expected: "an endpoint like tcp/127.0.0.1:7447".into(),
+        })
+    }
+}
+
+/// Everything a process needs to join the bus.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BusConfig {
+    /// Backend.
+    pub backend: BackendKind,
+    /// Rig name: the second part of every zenoh key and iceoryx2 service name.
+    pub rig: String,
+    /// iceoryx2 settings.
+    pub iceoryx2: IceoryxSettings,
+    /// zenoh settings.
+    pub zenoh: ZenohSettings,
+}
+
+impl Default for BusConfig {
+    fn default() -> Self {
+        Self {
+            backend: BackendKind::InProcess,
+            rig: "default".into(),
+            iceoryx2: IceoryxSettings::default(),
+            zenoh: ZenohSettings::default(),
+        }
+    }
+}
+
+impl BusConfig {
+    /// Checks the values serde cannot.
+    pub fn validate(&self) -> Result<(), BusError> {
+        let rig_ok = !self.rig.is_empty()
+            && self
+                .rig
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        if !rig_ok {
+            return Err(BusError::Config {
+                key: "rig".into(),
+                value: self.rig.clone(),
+                expected: "a non-empty name of letters, digits, '-' and '_'".into(),
+            });
+        }
+        let prefix = &self.iceoryx2.prefix;
+        if prefix.is_empty()
+            || prefix.len() > 32
+            || !prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
+        {
+            return Err(BusError::Config {
+                key: "iceoryx2.prefix".into(),
+                value: prefix.clone(),
+                expected: "1-32 characters of letters, digits, '_', '-', '.'".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The zenoh key of a topic: `sailbench/<rig>/<topic>`.
+    pub fn zenoh_key(&self, topic: &str) -> String {
+        format!("sailbench/{}/{}", self.rig, topic)
+    }
+}

@@ -1,0 +1,321 @@
+//! iceoryx2 backend: one publish-subscribe service per topic, zero-copy in shared memory.
+//!
+//! Services are named `sailbench/<rig>/<topic>` and carry the schema fingerprint as the
+//! attribute `sailbench.schema`; a peer built from another schema fails to open them and gets
+//! [`BusError::SchemaMismatch`]. iceoryx2 also checks the payload type name and layout.
+//!
+//! The lockstep topics (tick, step-done) have a companion event service
+//! `sailbench/<rig>/<topic>/wake` so that waiting processes block instead of spinning.
+//!
+//! `ipc_threadsafe` is used so that ports can move between threads (the bridge, the CLI).
+
+use std::time::Duration;
+
+use iceoryx2::config::Config;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use iceoryx2::service::port_factory::PortFactory as _;
+use sailbench_bus_schema::{Message, TopicInfo, SCHEMA_FINGERPRINT};
+
+use crate::config::IceoryxSettings;
+use crate::BusError;
+
+pub(crate) type Svc = ipc_threadsafe::Service;
+
+const NAME: &str = "iceoryx2";
+/// Samples a subscriber can hold before the oldest is overwritten.
+pub(crate) const SUBSCRIBER_BUFFER: usize = 256;
+const MAX_PUBLISHERS: usize = 16;
+const MAX_SUBSCRIBERS: usize = 32;
+const MAX_NODES: usize = 64;
+const SCHEMA_KEY: &str = "sailbench.schema";
+
+/// The iceoryx2 config for these settings (own prefix and root path for isolation).
+pub fn iceoryx_config(settings: &IceoryxSettings) -> Result<Config, BusError> {
+    let mut config = Config::default();
+    config.global.prefix =
+        FileName::new(settings.prefix.as_bytes()).map_err(|e| BusError::Config {
+            key: "iceoryx2.prefix".into(),
+            value: settings.prefix.clone(),
+            expected: format!("a valid file name ({e:?})"),
+        })?;
+    if let Some(root) = &settings.root_path {
+        let mut text = root.display().to_string();
+        if !text.ends_with('/') {
+            text.push('/');
+        }
+        std::fs::create_dir_all(root).map_err(|e| BusError::Config {
+            key: "iceoryx2.root_path".into(),
+            value: text.clone(),
+            expected: format!("a directory that can be created ({e})"),
+        })?;
+        let path = Path::new(text.as_bytes()).map_err(|e| BusError::Config {
+            key: "iceoryx2.root_path".into(),
+            value: text.clone(),
+            expected: format!("a valid absolute path ({e:?})"),
+        })?;
+        config.global.set_root_path(&path);
+    }
+    Ok(config)
+}
+
+/// One iceoryx2 node per bus handle.
+#[derive(Debug)]
+pub(crate) struct IoxBus {
+    node: Node<Svc>,
+    rig: String,
+}
+
+fn schema_attribute() -> Result<(AttributeKey, AttributeValue), BusError> {
+    let key = AttributeKey::new(SCHEMA_KEY.as_bytes())
+        .map_err(|e| BusError::backend(NAME, format!("{e:?}")))?;
+    let value = AttributeValue::new(format!("{SCHEMA_FINGERPRINT:016x}").as_bytes())
+        .map_err(|e| BusError::backend(NAME, format!("{e:?}")))?;
+    Ok((key, value))
+}
+
+impl IoxBus {
+    pub(crate) fn open(
+        settings: &IceoryxSettings,
+        rig: &str,
+        name: &str,
+    ) -> Result<Self, BusError> {
+        let config = iceoryx_config(settings)?;
+        let node_name = NodeName::new(name)
+            .map_err(|e| BusError::backend(NAME, format!("node name {name:?}: {e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Svc>()
+            .map_err(|e| BusError::backend(NAME, format!("{e:?}")))?;
+        Ok(Self {
+            node,
+            rig: rig.to_string(),
+        })
+    }
+
+    fn service_name(&self, topic: &str, suffix: &str) -> Result<ServiceName, BusError> {
+        let text = format!("sailbench/{}/{}{}", self.rig, topic, suffix);
+        ServiceName::new(&text)
+            .map_err(|e| BusError::backend(NAME, format!("service name {text:?}: {e:?}")))
+    }
+
+    pub(crate) fn pubsub<M: Message>(
+        &self,
+        topic: &'static TopicInfo,
+        port: &'static str,
+    ) -> Result<PortFactory<Svc, M, ()>, BusError> {
+        let (key, value) = schema_attribute()?;
+        let verifier = AttributeVerifier::new()
+            .require(&key, &value)
+            .map_err(|e| BusError::backend(NAME, format!("{e:?}")))?;
+        self.node
+            .service_builder(&self.service_name(topic.name, "")?)
+            .publish_subscribe::<M>()
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create_with_attributes(&verifier)
+            .map_err(|e| match e {
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(open)
+                    if matches!(
+                        open,
+                        iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError::IncompatibleAttributes
+                            | iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError::IncompatibleTypes
+                    ) =>
+                {
+                    BusError::SchemaMismatch {
+                        topic: topic.name,
+                        ours: SCHEMA_FINGERPRINT,
+                        detail: format!("iceoryx2 refused to open the service: {open:?}"),
+                    }
+                }
+                other => BusError::Port {
+                    port,
+                    topic: topic.name,
+                    backend: NAME,
+                    reason: format!("{other:?}"),
+                },
+            })
+    }
+
+    fn event(
+        &self,
+        topic: &'static TopicInfo,
+        port: &'static str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, BusError> {
+        self.node
+            .service_builder(&self.service_name(topic.name, "/wake")?)
+            .event()
+            .max_nodes(MAX_NODES)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .max_notifiers(MAX_PUBLISHERS)
+            .open_or_create()
+            .map_err(|e| BusError::Port {
+                port,
+                topic: topic.name,
+                backend: NAME,
+                reason: format!("wake event: {e:?}"),
+            })
+    }
+
+    pub(crate) fn publisher<M: Message>(
+        &self,
+        topic: &'static TopicInfo,
+        wakes: bool,
+    ) -> Result<PubPort<M>, BusError> {
+        let err = |e: &dyn std::fmt::Debug| BusError::Port {
+            port: "publisher",
+            topic: topic.name,
+            backend: NAME,
+            reason: format!("{e:?}"),
+        };
+        let service = self.pubsub::<M>(topic, "publisher")?;
+        let publisher = service.publisher_builder().create().map_err(|e| err(&e))?;
+        let notifier = if wakes {
+            Some(
+                self.event(topic, "publisher")?
+                    .notifier_builder()
+                    .create()
+                    .map_err(|e| err(&e))?,
+            )
+        } else {
+            None
+        };
+        Ok(PubPort {
+            publisher,
+            notifier,
+            topic,
+        })
+    }
+
+    pub(crate) fn subscriber<M: Message>(
+        &self,
+        topic: &'static TopicInfo,
+        wakes: bool,
+    ) -> Result<SubPort<M>, BusError> {
+        let err = |e: &dyn std::fmt::Debug| BusError::Port {
+            port: "subscriber",
+            topic: topic.name,
+            backend: NAME,
+            reason: format!("{e:?}"),
+        };
+        let service = self.pubsub::<M>(topic, "subscriber")?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(SUBSCRIBER_BUFFER)
+            .create()
+            .map_err(|e| err(&e))?;
+        let listener = if wakes {
+            Some(
+                self.event(topic, "subscriber")?
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| err(&e))?,
+            )
+        } else {
+            None
+        };
+        Ok(SubPort {
+            subscriber,
+            listener,
+            ignore: Vec::new(),
+            topic,
+        })
+    }
+
+    /// Number of (publishers, subscribers) on a topic right now, if the service exists.
+    pub(crate) fn port_counts<M: Message>(
+        &self,
+        topic: &'static TopicInfo,
+    ) -> Option<(usize, usize)> {
+        let service = self.pubsub::<M>(topic, "subscriber").ok()?;
+        let dc = service.dynamic_config();
+        Some((dc.number_of_publishers(), dc.number_of_subscribers()))
+    }
+}
+
+/// Publishing end.
+#[derive(Debug)]
+pub(crate) struct PubPort<M: Message> {
+    publisher: Publisher<Svc, M, ()>,
+    notifier: Option<Notifier<Svc>>,
+    topic: &'static TopicInfo,
+}
+
+impl<M: Message> PubPort<M> {
+    pub(crate) fn send(&self, msg: &M) -> Result<(), BusError> {
+        let err = |e: &dyn std::fmt::Debug| BusError::Send {
+            topic: self.topic.name,
+            reason: format!("{e:?}"),
+        };
+        let sample = self.publisher.loan_uninit().map_err(|e| err(&e))?;
+        let sample = sample.write_payload(*msg);
+        sample.send().map_err(|e| err(&e))?;
+        if let Some(n) = &self.notifier {
+            n.notify().map_err(|e| err(&e))?;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn id(&self) -> iceoryx2::identifiers::UniquePublisherId {
+        self.publisher.id()
+    }
+}
+
+/// Receiving end.
+#[derive(Debug)]
+pub(crate) struct SubPort<M: Message> {
+    subscriber: Subscriber<Svc, M, ()>,
+    listener: Option<Listener<Svc>>,
+    ignore: Vec<iceoryx2::identifiers::UniquePublisherId>,
+    topic: &'static TopicInfo,
+}
+
+impl<M: Message> SubPort<M> {
+    pub(crate) fn try_recv(&self) -> Result<Option<M>, BusError> {
+        loop {
+            let sample = self.subscriber.receive().map_err(|e| BusError::Receive {
+                topic: self.topic.name,
+                reason: format!("{e:?}"),
+            })?;
+            match sample {
+                Some(s) if self.ignore.contains(&s.origin()) => continue,
+                Some(s) => return Ok(Some(*s.payload())),
+                None => return Ok(None),
+            }
+        }
+    }
+
+    /// Blocks on the wake event (if the topic has one) for at most `timeout`.
+    pub(crate) fn wait(&self, timeout: Duration) -> Result<(), BusError> {
+        match &self.listener {
+            Some(l) => l
+                .timed_wait(|_| {}, timeout)
+                .map(|_| ())
+                .map_err(|e| BusError::Receive {
+                    topic: self.topic.name,
+                    reason: format!("wake event: {e:?}"),
+                }),
+            None => {
+                std::thread::yield_now();
+                Ok(())
+            }
+        }
+    }
+
+    /// Drops samples sent by this publisher (the bridge's own).
+    pub(crate) fn ignore(&mut self, id: iceoryx2::identifiers::UniquePublisherId) {
+        self.ignore.push(id);
+    }
+}

@@ -1,0 +1,434 @@
+//! Time for the bench: the lockstep clock with its tick / step-done barrier, the real-time
+//! clock for rigs with real hardware, and the runners that step services.
+//!
+//! Lockstep protocol:
+//! 1. each participant joins by sending `StepDone { step: READY_STEP }` every 20 ms until it
+//!    sees the first tick;
+//! 2. once the expected number of participants has joined, the clock sends
+//!    `ClockTick { step: k, watermarks }` where `watermarks[t]` is how many messages all
+//!    participants had published on topic `t` by the end of step k-1;
+//! 3. each participant runs its step: `Subscriber::drain` waits until the watermark of its
+//!    topic is reached, then hands out the messages stamped before the step's time; the
+//!    participant publishes its outputs stamped with the step's time and answers
+//!    `StepDone { step: k, published }`;
+//! 4. the clock sends tick k+1 only when every participant has answered step k;
+//! 5. after the last step the clock sends `STOP_STEP`.
+//!
+//! A step therefore sees exactly the messages of earlier steps, whatever the transport and
+//! however the processes are scheduled: the outputs of a run are bit-identical in one
+//! process, across processes over iceoryx2 or across a zenoh link.
+
+use std::collections::{HashMap, HashSet};
+use std::time::{Duration, Instant};
+
+use sailbench_bus_schema::{
+    ClockMode, ClockTick, Header, NodeStateCode, StepDone, READY_STEP, STEP_DONE, STOP_STEP, TICK,
+    TOPIC_SLOTS,
+};
+
+use crate::port::{Publisher, Subscriber};
+use crate::service::{Service, ServiceError, StepCtx};
+use crate::{BusError, Node};
+
+/// How a run is stepped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSpec {
+    /// Step length, ns.
+    pub dt_ns: u64,
+    /// Number of steps.
+    pub steps: u64,
+    /// Longest wait for a participant before the run fails.
+    pub timeout: Duration,
+    /// Heartbeat every this many steps.
+    pub heartbeat_every: u64,
+}
+
+impl RunSpec {
+    /// `steps` steps of `dt_ns`, 10 s timeout, a heartbeat each simulated second.
+    pub fn new(dt_ns: u64, steps: u64) -> Self {
+        Self {
+            dt_ns,
+            steps,
+            timeout: Duration::from_secs(10),
+            heartbeat_every: (1_000_000_000 / dt_ns.max(1)).max(1),
+        }
+    }
+}
+
+/// A service failed; names which.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The bus failed.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// A service's step returned an error.
+    #[error("service '{service}' failed at step {step}: {source}")]
+    Service {
+        /// Node name.
+        service: String,
+        /// Step.
+        step: u64,
+        /// The service's error.
+        source: ServiceError,
+    },
+}
+
+/// Runs services in this thread, one after the other each step. No clock messages are
+/// needed: every service sees the messages of earlier steps because `drain` hands out only
+/// what was stamped before the step.
+pub fn run_in_process(
+    members: &mut [(Node, Box<dyn Service>)],
+    spec: &RunSpec,
+) -> Result<(), RunError> {
+    for (node, _) in members.iter_mut() {
+        node.heartbeat(0, NodeStateCode::Running, true)?;
+    }
+    for step in 0..spec.steps {
+        let ctx = StepCtx {
+            step,
+            now_ns: step * spec.dt_ns,
+            dt_ns: spec.dt_ns,
+        };
+        for (node, svc) in members.iter_mut() {
+            svc.step(&ctx).map_err(|source| RunError::Service {
+                service: node.name().to_string(),
+                step,
+                source,
+            })?;
+            if step % spec.heartbeat_every == 0 && step > 0 {
+                node.heartbeat(ctx.now_ns, NodeStateCode::Running, true)?;
+            }
+        }
+    }
+    for (node, svc) in members.iter_mut() {
+        svc.finish().map_err(|source| RunError::Service {
+            service: node.name().to_string(),
+            step: spec.steps,
+            source,
+        })?;
+    }
+    Ok(())
+}
+
+/// What a participant did.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ParticipantReport {
+    /// Steps run.
+    pub steps: u64,
+}
+
+/// Runs one service as a lockstep participant until the clock sends `STOP_STEP`.
+pub fn run_participant(
+    node: &mut Node,
+    svc: &mut dyn Service,
+    timeout: Duration,
+) -> Result<ParticipantReport, RunError> {
+    let mut ticks = node.subscriber(TICK)?;
+    let mut done = node.publisher(STEP_DONE)?;
+    node.heartbeat(0, NodeStateCode::Starting, true)?;
+
+    let joined = Instant::now();
+    let mut tick = loop {
+        send_done(node, &mut done, 0, READY_STEP)?;
+        if let Some(t) = ticks.recv_timeout(Duration::from_millis(20))? {
+            break t;
+        }
+        if joined.elapsed() > timeout {
+            return Err(BusError::Timeout {
+                what: format!("the clock's first tick (node '{}')", node.name()),
+                waited_ms: timeout.as_millis() as u64,
+            }
+            .into());
+        }
+    };
+    let lockstep = tick.mode == ClockMode::Lockstep.code();
+    node.set_lockstep(lockstep, timeout);
+    let heartbeat_every = (1_000_000_000 / tick.dt_ns.max(1)).max(1);
+
+    let mut report = ParticipantReport::default();
+    loop {
+        if tick.step == STOP_STEP {
+            svc.finish().map_err(|source| RunError::Service {
+                service: node.name().to_string(),
+                step: report.steps,
+                source,
+            })?;
+            node.heartbeat(tick.header.time_ns, NodeStateCode::Stopping, lockstep)?;
+            return Ok(report);
+        }
+        if tick.step != READY_STEP {
+            node.set_watermarks(&tick.watermarks);
+            let ctx = StepCtx {
+                step: tick.step,
+                now_ns: tick.header.time_ns,
+                dt_ns: tick.dt_ns,
+            };
+            svc.step(&ctx).map_err(|source| RunError::Service {
+                service: node.name().to_string(),
+                step: tick.step,
+                source,
+            })?;
+            send_done(node, &mut done, ctx.now_ns, tick.step)?;
+            if tick.step % heartbeat_every == 0 {
+                node.heartbeat(ctx.now_ns, NodeStateCode::Running, lockstep)?;
+            }
+            report.steps += 1;
+        }
+        tick = next_tick(&mut ticks, tick.step, timeout, node.name())?;
+    }
+}
+
+fn send_done(
+    node: &Node,
+    done: &mut Publisher<StepDone>,
+    time_ns: u64,
+    step: u64,
+) -> Result<(), BusError> {
+    let msg = StepDone {
+        header: Header::at(time_ns),
+        step,
+        node: node.id(),
+        published: node.published_counts(),
+    };
+    done.publish(time_ns, msg)
+}
+
+fn next_tick(
+    ticks: &mut Subscriber<ClockTick>,
+    last: u64,
+    timeout: Duration,
+    name: &str,
+) -> Result<ClockTick, BusError> {
+    let start = Instant::now();
+    loop {
+        let left = timeout.saturating_sub(start.elapsed());
+        match ticks.recv_timeout(left)? {
+            // Ticks are sent once each; an old one can only be a duplicate.
+            Some(t) if t.step == STOP_STEP || t.step > last || last == READY_STEP => return Ok(t),
+            Some(_) => continue,
+            None => {
+                return Err(BusError::Timeout {
+                    what: format!("tick after step {last} (node '{name}')"),
+                    waited_ms: timeout.as_millis() as u64,
+                })
+            }
+        }
+    }
+}
+
+/// What the clock measured.
+#[derive(Debug, Clone, Default)]
+pub struct ClockReport {
+    /// Steps run.
+    pub steps: u64,
+    /// Wall time of the stepping, s.
+    pub wall_s: f64,
+    /// Per step, tick sent to last step-done received, ns (lockstep mode).
+    pub step_ns: Vec<u64>,
+    /// Real-time mode: steps whose answers were not all in before the next tick was due,
+    /// plus ticks the clock itself sent late.
+    pub missed: u64,
+    /// Real-time mode: lateness of each tick against its schedule, ns.
+    pub tick_lateness_ns: Vec<u64>,
+}
+
+/// The clock that drives lockstep or real-time runs of separate processes.
+pub struct Clock {
+    node: Node,
+    ticks: Publisher<ClockTick>,
+    done: Subscriber<StepDone>,
+    participants: usize,
+    timeout: Duration,
+    counts: HashMap<u32, [u64; TOPIC_SLOTS]>,
+}
+
+impl std::fmt::Debug for Clock {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Clock")
+            .field("participants", &self.participants)
+            .finish()
+    }
+}
+
+impl Clock {
+    /// A clock on `bus` that waits for `participants` participants.
+    pub fn new(bus: &crate::Bus, participants: usize, timeout: Duration) -> Result<Self, BusError> {
+        let node = Node::new(bus, "clock")?;
+        let ticks = node.publisher(TICK)?;
+        let done = node.subscriber(STEP_DONE)?;
+        Ok(Self {
+            node,
+            ticks,
+            done,
+            participants,
+            timeout,
+            counts: HashMap::new(),
+        })
+    }
+
+    /// Waits until every participant has joined.
+    pub fn wait_ready(&mut self) -> Result<(), BusError> {
+        let start = Instant::now();
+        self.node.heartbeat(0, NodeStateCode::Starting, true)?;
+        while self.counts.len() < self.participants {
+            let left = self.timeout.saturating_sub(start.elapsed());
+            if left.is_zero() {
+                return Err(BusError::Timeout {
+                    what: format!(
+                        "{} participants to join ({} joined)",
+                        self.participants,
+                        self.counts.len()
+                    ),
+                    waited_ms: self.timeout.as_millis() as u64,
+                });
+            }
+            if let Some(d) = self.done.recv_timeout(left)? {
+                if d.step == READY_STEP {
+                    self.counts.insert(d.node, d.published);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn watermarks(&self) -> [u64; TOPIC_SLOTS] {
+        let mut w = [0u64; TOPIC_SLOTS];
+        for counts in self.counts.values() {
+            for (slot, c) in w.iter_mut().zip(counts) {
+                *slot += c;
+            }
+        }
+        w
+    }
+
+    fn send_tick(
+        &mut self,
+        step: u64,
+        now_ns: u64,
+        dt_ns: u64,
+        mode: ClockMode,
+    ) -> Result<(), BusError> {
+        let tick = ClockTick {
+            header: Header::at(now_ns),
+            step,
+            dt_ns,
+            mode: mode.code(),
+            watermarks: self.watermarks(),
+        };
+        self.ticks.publish(now_ns, tick)
+    }
+
+    /// Runs `spec.steps` lockstep steps, then stops the participants.
+    pub fn run_lockstep(&mut self, spec: &RunSpec) -> Result<ClockReport, BusError> {
+        self.wait_ready()?;
+        let mut report = ClockReport {
+            step_ns: Vec::with_capacity(spec.steps as usize),
+            ..ClockReport::default()
+        };
+        let run_start = Instant::now();
+        let mut answered: HashSet<u32> = HashSet::with_capacity(self.participants);
+        for step in 0..spec.steps {
+            let now_ns = step * spec.dt_ns;
+            let sent = Instant::now();
+            self.send_tick(step, now_ns, spec.dt_ns, ClockMode::Lockstep)?;
+            answered.clear();
+            while answered.len() < self.participants {
+                let left = spec.timeout.saturating_sub(sent.elapsed());
+                match self.done.recv_timeout(left)? {
+                    Some(d) if d.step == step && self.counts.contains_key(&d.node) => {
+                        answered.insert(d.node);
+                        self.counts.insert(d.node, d.published);
+                    }
+                    Some(_) => {}
+                    None => {
+                        return Err(BusError::Timeout {
+                            what: format!(
+                                "step-done of step {step} ({} of {} answered)",
+                                answered.len(),
+                                self.participants
+                            ),
+                            waited_ms: spec.timeout.as_millis() as u64,
+                        })
+                    }
+                }
+            }
+            report.step_ns.push(sent.elapsed().as_nanos() as u64);
+            if step % spec.heartbeat_every == 0 {
+                self.node.heartbeat(now_ns, NodeStateCode::Running, true)?;
+            }
+            report.steps += 1;
+        }
+        report.wall_s = run_start.elapsed().as_secs_f64();
+        let end = spec.steps * spec.dt_ns;
+        self.send_tick(STOP_STEP, end, spec.dt_ns, ClockMode::Lockstep)?;
+        Ok(report)
+    }
+
+    /// Real-time mode: ticks at a fixed wall-clock rate whatever the participants do; a step
+    /// whose answers are not all in when the next tick is due counts as missed, and so does
+    /// a tick the clock itself sends more than one period late.
+    pub fn run_realtime(&mut self, spec: &RunSpec) -> Result<ClockReport, BusError> {
+        self.wait_ready()?;
+        let period = Duration::from_nanos(spec.dt_ns);
+        let mut report = ClockReport::default();
+        let start = Instant::now();
+        let mut answered: HashSet<u32> = HashSet::new();
+        for step in 0..spec.steps {
+            let due = start + period * step as u32;
+            wait_until(due);
+            let late = Instant::now().saturating_duration_since(due);
+            report.tick_lateness_ns.push(late.as_nanos() as u64);
+            if late > period {
+                report.missed += 1;
+            }
+            if step > 0 && answered.len() < self.participants {
+                report.missed += 1;
+            }
+            answered.clear();
+            self.send_tick(step, step * spec.dt_ns, spec.dt_ns, ClockMode::RealTime)?;
+            let next_due = due + period;
+            // Collect answers until shortly before the next tick is due.
+            loop {
+                let left = next_due.saturating_duration_since(Instant::now());
+                if left < Duration::from_micros(200) || answered.len() == self.participants {
+                    break;
+                }
+                match self.done.recv_timeout(left - Duration::from_micros(150))? {
+                    Some(d) if d.step == step => {
+                        answered.insert(d.node);
+                    }
+                    Some(_) => {}
+                    None => break,
+                }
+            }
+            report.steps += 1;
+        }
+        if answered.len() < self.participants {
+            report.missed += 1;
+        }
+        report.wall_s = start.elapsed().as_secs_f64();
+        self.send_tick(
+            STOP_STEP,
+            spec.steps * spec.dt_ns,
+            spec.dt_ns,
+            ClockMode::RealTime,
+        )?;
+        Ok(report)
+    }
+}
+
+/// Sleeps coarsely, then spins the last stretch, to hit `due` within microseconds.
+pub fn wait_until(due: Instant) {
+    loop {
+        let now = Instant::now();
+        if now >= due {
+            return;
+        }
+        let left = due - now;
+        if left > Duration::from_micros(1500) {
+            std::thread::sleep(left - Duration::from_micros(1000));
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+}

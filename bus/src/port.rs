@@ -1,0 +1,304 @@
+//! Typed publishers and subscribers: what service code is written against.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use sailbench_bus_schema::{Message, Topic, HEARTBEAT, STEP_DONE, TICK};
+
+use crate::node::NodeShared;
+use crate::stats::BusStats;
+use crate::{inproc, iox, zenoh_backend, BusError};
+
+pub(crate) enum PubInner<M: Message> {
+    InProcess(inproc::PubPort),
+    Iceoryx2(iox::PubPort<M>),
+    Zenoh(zenoh_backend::PubPort),
+}
+
+pub(crate) enum SubInner<M: Message> {
+    InProcess(inproc::SubPort<M>),
+    Iceoryx2(iox::SubPort<M>),
+    Zenoh(zenoh_backend::SubPort),
+}
+
+/// Publishes messages of type `M` on one topic.
+///
+/// [`Publisher::publish`] stamps the header: the time the caller gives (the step's sim time),
+/// the next sequence number and the node id.
+pub struct Publisher<M: Message> {
+    topic: Topic<M>,
+    inner: PubInner<M>,
+    seq: u64,
+    source: u32,
+    node: Arc<NodeShared>,
+}
+
+impl<M: Message> std::fmt::Debug for Publisher<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Publisher")
+            .field("topic", &self.topic.name())
+            .field("seq", &self.seq)
+            .finish()
+    }
+}
+
+impl<M: Message> Publisher<M> {
+    pub(crate) fn new(
+        topic: Topic<M>,
+        inner: PubInner<M>,
+        source: u32,
+        node: Arc<NodeShared>,
+    ) -> Self {
+        Self {
+            topic,
+            inner,
+            seq: 0,
+            source,
+            node,
+        }
+    }
+
+    /// The topic.
+    pub fn topic(&self) -> Topic<M> {
+        self.topic
+    }
+
+    /// Messages published so far.
+    pub fn published(&self) -> u64 {
+        self.seq
+    }
+
+    /// Stamps `msg` with `time_ns`, the sequence number and the node id, and sends it.
+    pub fn publish(&mut self, time_ns: u64, mut msg: M) -> Result<(), BusError> {
+        let h = msg.header_mut();
+        h.time_ns = time_ns;
+        h.seq = self.seq;
+        h.source = self.source;
+        self.send(&msg)?;
+        self.seq += 1;
+        self.node.count_published(self.topic.index);
+        Ok(())
+    }
+
+    /// Sends `msg` with its header untouched (the bridge forwards what others stamped).
+    pub fn forward(&mut self, msg: &M) -> Result<(), BusError> {
+        self.send(msg)
+    }
+
+    fn send(&mut self, msg: &M) -> Result<(), BusError> {
+        match &mut self.inner {
+            PubInner::InProcess(p) => {
+                p.send(msg);
+                Ok(())
+            }
+            PubInner::Iceoryx2(p) => p.send(msg),
+            PubInner::Zenoh(p) => p.send(msg),
+        }
+    }
+
+    pub(crate) fn iox_id(&self) -> Option<iceoryx2::identifiers::UniquePublisherId> {
+        match &self.inner {
+            PubInner::Iceoryx2(p) => Some(p.id()),
+            _ => None,
+        }
+    }
+}
+
+/// Receives messages of type `M` from one topic.
+///
+/// Two ways to read:
+/// - [`Subscriber::try_recv`] / [`Subscriber::recv_timeout`]: the next message as it arrives;
+/// - [`Subscriber::drain`]: what a lockstep step may see, every message stamped before the
+///   step's time, in a deterministic order, after all messages of earlier steps have arrived.
+pub struct Subscriber<M: Message> {
+    topic: Topic<M>,
+    inner: SubInner<M>,
+    stats: Arc<BusStats>,
+    node: Arc<NodeShared>,
+    /// Messages taken from the backend so far.
+    received: u64,
+    /// Handed out by `drain` or `try_recv`.
+    delivered: u64,
+    /// Received, not yet handed out.
+    pending: VecDeque<M>,
+    out: Vec<M>,
+}
+
+impl<M: Message> std::fmt::Debug for Subscriber<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Subscriber")
+            .field("topic", &self.topic.name())
+            .field("received", &self.received)
+            .finish()
+    }
+}
+
+impl<M: Message> Subscriber<M> {
+    pub(crate) fn new(
+        topic: Topic<M>,
+        inner: SubInner<M>,
+        stats: Arc<BusStats>,
+        node: Arc<NodeShared>,
+    ) -> Self {
+        Self {
+            topic,
+            inner,
+            stats,
+            node,
+            received: 0,
+            delivered: 0,
+            pending: VecDeque::new(),
+            out: Vec::new(),
+        }
+    }
+
+    /// The topic.
+    pub fn topic(&self) -> Topic<M> {
+        self.topic
+    }
+
+    /// Messages received from the backend so far.
+    pub fn received(&self) -> u64 {
+        self.received
+    }
+
+    fn poll(&mut self) -> Result<Option<M>, BusError> {
+        let m = match &self.inner {
+            SubInner::InProcess(s) => s.try_recv(),
+            SubInner::Iceoryx2(s) => s.try_recv()?,
+            SubInner::Zenoh(s) => s.try_recv(&self.stats)?,
+        };
+        if m.is_some() {
+            self.received += 1;
+        }
+        Ok(m)
+    }
+
+    fn wait_backend(&mut self, timeout: Duration) -> Result<Option<M>, BusError> {
+        if let Some(m) = self.poll()? {
+            return Ok(Some(m));
+        }
+        match &self.inner {
+            SubInner::InProcess(_) => Ok(None),
+            SubInner::Iceoryx2(s) => {
+                s.wait(timeout)?;
+                self.poll()
+            }
+            SubInner::Zenoh(s) => {
+                let m = s.recv_timeout(timeout, &self.stats)?;
+                if m.is_some() {
+                    self.received += 1;
+                }
+                Ok(m)
+            }
+        }
+    }
+
+    fn early(&self, now_ns: u64) -> u64 {
+        self.pending
+            .iter()
+            .filter(|m| m.header().time_ns < now_ns)
+            .count() as u64
+    }
+
+    /// The next message, if one is there.
+    pub fn try_recv(&mut self) -> Result<Option<M>, BusError> {
+        let m = match self.pending.pop_front() {
+            Some(m) => Some(m),
+            None => self.poll()?,
+        };
+        self.delivered += u64::from(m.is_some());
+        Ok(m)
+    }
+
+    /// The next message, waiting at most `timeout`.
+    pub fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<M>, BusError> {
+        if let Some(m) = self.pending.pop_front() {
+            self.delivered += 1;
+            return Ok(Some(m));
+        }
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if let Some(m) = self.wait_backend(left.min(Duration::from_millis(50)))? {
+                self.delivered += 1;
+                return Ok(Some(m));
+            }
+            if left.is_zero() {
+                return Ok(None);
+            }
+        }
+    }
+
+    /// Every message stamped before `now_ns`, ordered by (time, source, seq).
+    ///
+    /// Under the lockstep clock this first waits until as many messages have arrived on this
+    /// topic as all participants had published up to the previous step (the tick's
+    /// watermark), so a step sees the same inputs whether its peers share the process, sit
+    /// in other processes, or on the far side of a zenoh link. Messages stamped `now_ns` or
+    /// later (published during this step by faster peers) wait for the next step.
+    pub fn drain(&mut self, now_ns: u64) -> Result<&[M], BusError> {
+        let want = match self.topic.index {
+            i if i == TICK.index || i == STEP_DONE.index || i == HEARTBEAT.index => 0,
+            i => self.node.watermark(i),
+        };
+        while let Some(m) = self.poll()? {
+            self.pending.push_back(m);
+        }
+        let mut have = self.delivered + self.early(now_ns);
+        if have < want {
+            let timeout = self.node.lockstep_timeout();
+            let start = Instant::now();
+            while have < want {
+                let left = timeout.saturating_sub(start.elapsed());
+                if left.is_zero() {
+                    return Err(BusError::Timeout {
+                        what: format!(
+                            "topic '{}': {} of {} messages of earlier steps",
+                            self.topic.name(),
+                            have,
+                            want
+                        ),
+                        waited_ms: timeout.as_millis() as u64,
+                    });
+                }
+                if let Some(m) = self.wait_backend(left.min(Duration::from_millis(5)))? {
+                    self.pending.push_back(m);
+                }
+                while let Some(m) = self.poll()? {
+                    self.pending.push_back(m);
+                }
+                have = self.delivered + self.early(now_ns);
+            }
+        }
+        self.out.clear();
+        let mut i = 0;
+        while i < self.pending.len() {
+            if self.pending[i].header().time_ns < now_ns {
+                if let Some(m) = self.pending.remove(i) {
+                    self.out.push(m);
+                }
+            } else {
+                i += 1;
+            }
+        }
+        self.delivered += self.out.len() as u64;
+        self.out
+            .sort_by_key(|m| (m.header().time_ns, m.header().source, m.header().seq));
+        Ok(&self.out)
+    }
+
+    /// The newest message of [`Subscriber::drain`], if any.
+    pub fn latest(&mut self, now_ns: u64) -> Result<Option<M>, BusError> {
+        Ok(self.drain(now_ns)?.last().copied())
+    }
+
+    /// Ignore what this publisher (of the same process) sends; the bridge uses it against
+    /// echo loops on iceoryx2.
+    pub(crate) fn ignore_publisher(&mut self, publisher: &Publisher<M>) {
+        if let (SubInner::Iceoryx2(s), Some(id)) = (&mut self.inner, publisher.iox_id()) {
+            s.ignore(id);
+        }
+    }
+}

@@ -1,0 +1,277 @@
+//! zenoh backend: each topic is the key `sailbench/<rig>/<topic>`, each payload the envelope
+//! of [`sailbench_bus_schema::wire`] (8-byte schema fingerprint, then postcard), so that any
+//! zenoh application can subscribe by key and decode what it gets.
+//!
+//! The sync API (`Wait`) is used: zenoh runs its own tokio runtime inside, service code stays
+//! plain and single-threaded.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use sailbench_bus_schema::wire::{self, DecodeError};
+use sailbench_bus_schema::{topic_by_name, Message, TopicInfo};
+use zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::{Locality, Sample};
+use zenoh::{Session, Wait};
+
+use crate::config::BusConfig;
+use crate::stats::{BusStats, DropReason};
+use crate::BusError;
+
+const NAME: &str = "zenoh";
+const CHANNEL: usize = 4096;
+
+/// One zenoh session per bus handle.
+#[derive(Debug, Clone)]
+pub(crate) struct ZenohBus {
+    session: Session,
+    rig: String,
+}
+
+impl ZenohBus {
+    pub(crate) fn open(config: &BusConfig) -> Result<Self, BusError> {
+        let zc = config.zenoh.to_zenoh_config()?;
+        let session = zenoh::open(zc)
+            .wait()
+            .map_err(|e| BusError::backend(NAME, e))?;
+        Ok(Self {
+            session,
+            rig: config.rig.clone(),
+        })
+    }
+
+    pub(crate) fn key(&self, topic: &str) -> String {
+        format!("sailbench/{}/{}", self.rig, topic)
+    }
+
+    /// Session id, for reports.
+    pub(crate) fn zid(&self) -> String {
+        self.session.zid().to_string()
+    }
+
+    pub(crate) fn publisher(&self, topic: &'static TopicInfo) -> Result<PubPort, BusError> {
+        let publisher = self
+            .session
+            .declare_publisher(self.key(topic.name))
+            .congestion_control(CongestionControl::Block)
+            .express(true)
+            .wait()
+            .map_err(|e| BusError::Port {
+                port: "publisher",
+                topic: topic.name,
+                backend: NAME,
+                reason: e.to_string(),
+            })?;
+        Ok(PubPort {
+            publisher,
+            buf: Vec::with_capacity(64),
+            topic,
+        })
+    }
+
+    pub(crate) fn subscriber(
+        &self,
+        topic: &'static TopicInfo,
+        remote_only: bool,
+    ) -> Result<SubPort, BusError> {
+        let subscriber = self
+            .session
+            .declare_subscriber(self.key(topic.name))
+            .with(FifoChannel::new(CHANNEL))
+            .allowed_origin(if remote_only {
+                Locality::Remote
+            } else {
+                Locality::Any
+            })
+            .wait()
+            .map_err(|e| BusError::Port {
+                port: "subscriber",
+                topic: topic.name,
+                backend: NAME,
+                reason: e.to_string(),
+            })?;
+        Ok(SubPort { subscriber, topic })
+    }
+
+    /// A subscriber on every key of this rig, for tools that look at all topics.
+    pub(crate) fn any_subscriber(&self, stats: Arc<BusStats>) -> Result<AnySubPort, BusError> {
+        let prefix = format!("sailbench/{}/", self.rig);
+        let subscriber = self
+            .session
+            .declare_subscriber(format!("{prefix}**"))
+            .with(FifoChannel::new(CHANNEL))
+            .wait()
+            .map_err(|e| BusError::Port {
+                port: "subscriber",
+                topic: "**",
+                backend: NAME,
+                reason: e.to_string(),
+            })?;
+        Ok(AnySubPort {
+            subscriber,
+            prefix,
+            stats,
+        })
+    }
+
+    /// Publishes raw bytes on a key (tests and tools: what a foreign peer could send).
+    pub(crate) fn put_raw(&self, key: &str, bytes: Vec<u8>) -> Result<(), BusError> {
+        self.session
+            .put(key, bytes)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(|e| BusError::Send {
+                topic: "raw",
+                reason: format!("{key}: {e}"),
+            })
+    }
+}
+
+/// Publishing end.
+#[derive(Debug)]
+pub(crate) struct PubPort {
+    publisher: Publisher<'static>,
+    buf: Vec<u8>,
+    topic: &'static TopicInfo,
+}
+
+impl PubPort {
+    pub(crate) fn send<M: Message>(&mut self, msg: &M) -> Result<(), BusError> {
+        wire::encode_into(msg, &mut self.buf);
+        self.publisher
+            .put(self.buf.as_slice())
+            .wait()
+            .map_err(|e| BusError::Send {
+                topic: self.topic.name,
+                reason: e.to_string(),
+            })
+    }
+}
+
+/// Receiving end.
+#[derive(Debug)]
+pub(crate) struct SubPort {
+    subscriber: Subscriber<FifoChannelHandler<Sample>>,
+    topic: &'static TopicInfo,
+}
+
+impl SubPort {
+    fn decode<M: Message>(&self, sample: &Sample, stats: &BusStats) -> Option<M> {
+        let bytes = sample.payload().to_bytes();
+        match wire::decode::<M>(&bytes) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                let reason = match e {
+                    DecodeError::Fingerprint { .. } => DropReason::SchemaMismatch,
+                    _ => DropReason::Undecodable,
+                };
+                stats.record(
+                    reason,
+                    self.topic.name,
+                    &format!("zenoh key {}", sample.key_expr()),
+                    &e.to_string(),
+                );
+                None
+            }
+        }
+    }
+
+    pub(crate) fn try_recv<M: Message>(&self, stats: &BusStats) -> Result<Option<M>, BusError> {
+        loop {
+            match self.subscriber.try_recv() {
+                Ok(Some(sample)) => {
+                    if let Some(m) = self.decode(&sample, stats) {
+                        return Ok(Some(m));
+                    }
+                }
+                Ok(None) => return Ok(None),
+                Err(e) => {
+                    return Err(BusError::Receive {
+                        topic: self.topic.name,
+                        reason: e.to_string(),
+                    })
+                }
+            }
+        }
+    }
+
+    /// Waits at most `timeout` for the next decodable message.
+    pub(crate) fn recv_timeout<M: Message>(
+        &self,
+        timeout: Duration,
+        stats: &BusStats,
+    ) -> Result<Option<M>, BusError> {
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            match self.subscriber.recv_timeout(left) {
+                Ok(Some(sample)) => {
+                    if let Some(m) = self.decode(&sample, stats) {
+                        return Ok(Some(m));
+                    }
+                }
+                Ok(None) => return Ok(None),
+                Err(e) => {
+                    return Err(BusError::Receive {
+                        topic: self.topic.name,
+                        reason: e.to_string(),
+                    })
+                }
+            }
+        }
+    }
+}
+
+/// What a wildcard subscriber receives: a known topic and its envelope bytes.
+#[derive(Debug)]
+pub struct RawMessage {
+    /// The topic.
+    pub topic: &'static TopicInfo,
+    /// Envelope bytes (fingerprint + postcard).
+    pub bytes: Vec<u8>,
+}
+
+/// Receives every key under `sailbench/<rig>/`; keys that name no topic are counted and dropped.
+#[derive(Debug)]
+pub(crate) struct AnySubPort {
+    subscriber: Subscriber<FifoChannelHandler<Sample>>,
+    prefix: String,
+    stats: Arc<BusStats>,
+}
+
+impl AnySubPort {
+    pub(crate) fn recv_timeout(&self, timeout: Duration) -> Result<Option<RawMessage>, BusError> {
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            let sample = match self.subscriber.recv_timeout(left) {
+                Ok(Some(s)) => s,
+                Ok(None) => return Ok(None),
+                Err(e) => {
+                    return Err(BusError::Receive {
+                        topic: "**",
+                        reason: e.to_string(),
+                    })
+                }
+            };
+            let key = sample.key_expr().as_str();
+            let name = key.strip_prefix(&self.prefix).unwrap_or(key);
+            match topic_by_name(name) {
+                Some(topic) => {
+                    return Ok(Some(RawMessage {
+                        topic,
+                        bytes: sample.payload().to_bytes().into_owned(),
+                    }))
+                }
+                None => self.stats.record(
+                    DropReason::UnknownTopic,
+                    name,
+                    &format!("zenoh key {key}"),
+                    "no topic of this name in the bus schema",
+                ),
+            }
+        }
+    }
+}
