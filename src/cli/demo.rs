@@ -1,0 +1,276 @@
+//! `demo`, `node`, `clock`: the scripted exchange in one process or as separate processes.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use anyhow::{bail, Context};
+use clap::Args;
+use sailbench_bus::lockstep::{run_in_process, run_participant, Clock, ClockReport, RunSpec};
+use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
+use sailbench_demo::{transcript_digest, DemoOptions, SERVICES};
+
+use super::bus_args::BusArgs;
+
+/// `sailbench demo`.
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// Steps to run.
+    #[arg(long, default_value_t = 3000)]
+    pub steps: u64,
+    /// Step length, ms.
+    #[arg(long, default_value_t = 20)]
+    pub dt_ms: u64,
+    /// Seed of the plant's noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where to write the recorder's transcript.
+    #[arg(long, value_name = "FILE")]
+    pub transcript: Option<PathBuf>,
+    /// zenoh backend: TCP port on 127.0.0.1 of the router the clock process runs.
+    #[arg(long, default_value_t = 7447)]
+    pub zenoh_port: u16,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `sailbench node`.
+#[derive(Args, Debug)]
+pub struct NodeArgs {
+    /// Service to run (plant, helm, servo, power, monitor, recorder).
+    pub service: String,
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// Seed of the plant's noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where the recorder writes its transcript.
+    #[arg(long, value_name = "FILE")]
+    pub transcript: Option<PathBuf>,
+    /// Longest wait for the clock, s.
+    #[arg(long, default_value_t = 20.0)]
+    pub timeout_s: f64,
+}
+
+/// `sailbench clock`.
+#[derive(Args, Debug)]
+pub struct ClockArgs {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// Participants to wait for.
+    #[arg(long)]
+    pub participants: usize,
+    /// Steps to run.
+    #[arg(long, default_value_t = 3000)]
+    pub steps: u64,
+    /// Step length, ms (in real-time mode: the period).
+    #[arg(long, default_value_t = 20)]
+    pub dt_ms: u64,
+    /// Real-time mode: tick at the wall-clock rate, count deadline misses.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Longest wait for a participant, s.
+    #[arg(long, default_value_t = 20.0)]
+    pub timeout_s: f64,
+}
+
+/// What a demo run produced.
+#[derive(Debug, serde::Serialize)]
+pub struct DemoReport {
+    pub backend: &'static str,
+    pub services: usize,
+    pub steps: u64,
+    pub wall_s: f64,
+    pub transcript_bytes: usize,
+    pub transcript_digest: String,
+    pub step_us_p50: Option<f64>,
+    pub step_us_p99: Option<f64>,
+}
+
+fn percentile_us(v: &[u64], q: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_unstable();
+    let i = ((s.len() as f64 - 1.0) * q).round() as usize;
+    Some(s[i] as f64 / 1000.0)
+}
+
+/// Runs the six demo services in this process.
+pub fn run_demo_in_process(
+    steps: u64,
+    dt_ns: u64,
+    seed: u64,
+    transcript: &std::path::Path,
+) -> anyhow::Result<f64> {
+    let bus = Bus::in_process();
+    let opts = DemoOptions {
+        seed,
+        transcript: Some(transcript.to_path_buf()),
+    };
+    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
+    for name in SERVICES {
+        let node = Node::new(&bus, name)?;
+        let svc = sailbench_demo::build(name, &node, &opts)?;
+        members.push((node, svc));
+    }
+    let start = std::time::Instant::now();
+    run_in_process(&mut members, &RunSpec::new(dt_ns, steps))?;
+    Ok(start.elapsed().as_secs_f64())
+}
+
+/// Runs the six demo services as child processes of `sailbench node`, with the clock here.
+pub fn run_demo_processes(
+    cfg: &BusConfig,
+    steps: u64,
+    dt_ns: u64,
+    seed: u64,
+    transcript: &std::path::Path,
+    zenoh_port: u16,
+) -> anyhow::Result<ClockReport> {
+    let mut clock_cfg = cfg.clone();
+    let mut child_flags = BusArgs::child_flags(cfg);
+    if cfg.backend == BackendKind::Zenoh {
+        // The clock's process is the router; every service connects to it as a client, so
+        // each service's data and its step-done travel in order on one link.
+        let ep = format!("tcp/127.0.0.1:{zenoh_port}");
+        clock_cfg.zenoh.mode = ZenohMode::Router;
+        clock_cfg.zenoh.listen = vec![ep.clone()];
+        clock_cfg.zenoh.connect.clear();
+        child_flags.extend([
+            "--zenoh-mode".into(),
+            "client".into(),
+            "--connect".into(),
+            ep,
+        ]);
+    }
+    let bus = Bus::open(&clock_cfg, "clock")?;
+    let mut clock = Clock::new(&bus, SERVICES.len(), Duration::from_secs(20))?;
+    let exe = std::env::current_exe().context("cannot find the sailbench executable")?;
+    let mut children: Vec<(String, Child)> = Vec::new();
+    for name in SERVICES {
+        let mut cmd = Command::new(&exe);
+        cmd.arg("node").arg(name).args(&child_flags);
+        cmd.arg("--seed").arg(seed.to_string());
+        if *name == "recorder" {
+            cmd.arg("--transcript").arg(transcript);
+        }
+        cmd.stdin(Stdio::null());
+        let child = cmd
+            .spawn()
+            .with_context(|| format!("cannot start service process '{name}'"))?;
+        children.push((name.to_string(), child));
+    }
+    let result = clock.run_lockstep(&RunSpec::new(dt_ns, steps));
+    let mut failed = Vec::new();
+    for (name, mut child) in children {
+        if result.is_err() {
+            let _ = child.kill();
+        }
+        let status = child
+            .wait()
+            .with_context(|| format!("waiting for '{name}'"))?;
+        if !status.success() {
+            failed.push(format!("{name} ({status})"));
+        }
+    }
+    let report = result?;
+    if !failed.is_empty() {
+        bail!("service processes failed: {}", failed.join(", "));
+    }
+    Ok(report)
+}
+
+/// `sailbench demo`.
+pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
+    let cfg = a.bus.config()?;
+    let dt_ns = a.dt_ms * 1_000_000;
+    let dir = tempfile::tempdir()?;
+    let transcript = a
+        .transcript
+        .clone()
+        .unwrap_or_else(|| dir.path().join("transcript.bin"));
+    let (wall_s, step_ns) = match cfg.backend {
+        BackendKind::InProcess => (
+            run_demo_in_process(a.steps, dt_ns, a.seed, &transcript)?,
+            Vec::new(),
+        ),
+        _ => {
+            let r = run_demo_processes(&cfg, a.steps, dt_ns, a.seed, &transcript, a.zenoh_port)?;
+            (r.wall_s, r.step_ns)
+        }
+    };
+    let bytes = std::fs::read(&transcript)
+        .with_context(|| format!("cannot read the transcript {}", transcript.display()))?;
+    let report = DemoReport {
+        backend: cfg.backend.name(),
+        services: SERVICES.len(),
+        steps: a.steps,
+        wall_s,
+        transcript_bytes: bytes.len(),
+        transcript_digest: transcript_digest(&bytes),
+        step_us_p50: percentile_us(&step_ns, 0.5),
+        step_us_p99: percentile_us(&step_ns, 0.99),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "demo: {} services on {}, {} steps of {} ms ({:.0} s sim) in {:.3} s wall",
+            report.services,
+            report.backend,
+            report.steps,
+            a.dt_ms,
+            (a.steps * a.dt_ms) as f64 / 1000.0,
+            report.wall_s
+        );
+        println!(
+            "transcript: {} bytes, digest {}",
+            report.transcript_bytes, report.transcript_digest
+        );
+        if let (Some(p50), Some(p99)) = (report.step_us_p50, report.step_us_p99) {
+            println!("lockstep step: p50 {p50:.1} us, p99 {p99:.1} us");
+        }
+    }
+    Ok(())
+}
+
+/// `sailbench node`.
+pub fn node(a: NodeArgs) -> anyhow::Result<()> {
+    let cfg = a.bus.config()?;
+    let bus = Bus::open(&cfg, &a.service)?;
+    let mut node = Node::new(&bus, &a.service)?;
+    let opts = DemoOptions {
+        seed: a.seed,
+        transcript: a.transcript.clone(),
+    };
+    let mut svc = sailbench_demo::build(&a.service, &node, &opts)?;
+    run_participant(
+        &mut node,
+        svc.as_mut(),
+        Duration::from_secs_f64(a.timeout_s),
+    )?;
+    Ok(())
+}
+
+/// `sailbench clock`.
+pub fn clock(a: ClockArgs) -> anyhow::Result<()> {
+    let cfg = a.bus.config()?;
+    let bus = Bus::open(&cfg, "clock")?;
+    let mut clock = Clock::new(&bus, a.participants, Duration::from_secs_f64(a.timeout_s))?;
+    let spec = RunSpec::new(a.dt_ms * 1_000_000, a.steps);
+    let r = if a.realtime {
+        clock.run_realtime(&spec)?
+    } else {
+        clock.run_lockstep(&spec)?
+    };
+    println!(
+        "clock: {} steps in {:.3} s, missed {}",
+        r.steps, r.wall_s, r.missed
+    );
+    Ok(())
+}

@@ -1,0 +1,8 @@
+//! The subcommands.
+
+pub mod bench;
+pub mod bridge;
+pub mod bus_args;
+pub mod demo;
+pub mod inspect;
+pub mod schema;

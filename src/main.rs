@@ -1,0 +1,66 @@
+//! `sailbench`: the operator's command for the Hybrid Sailboat-II hardware-in-the-loop bench.
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "sailbench",
+    version,
+    about = "Hardware-in-the-loop test bench for the Hybrid Sailboat-II"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run the scripted six-service demo exchange under the lockstep clock.
+    Demo(cli::demo::DemoArgs),
+    /// Run one service alone as a lockstep participant (what each process of a rig runs).
+    Node(cli::demo::NodeArgs),
+    /// Run the lockstep or real-time clock for services in other processes.
+    Clock(cli::demo::ClockArgs),
+    /// Forward topics between the local iceoryx2 bus and zenoh, both directions.
+    Bridge(cli::bridge::BridgeArgs),
+    /// List live services with their last-seen age.
+    Nodes(cli::inspect::NodesArgs),
+    /// List topics with publishers, subscribers and measured rate.
+    Topics(cli::inspect::TopicsArgs),
+    /// Print the messages of one topic, one per line.
+    Echo(cli::inspect::EchoArgs),
+    /// Print the bus schema: topics, message fields and the byte format.
+    Schema(cli::schema::SchemaArgs),
+    /// Benchmarks (ratios against a baseline measured in the same run).
+    Bench(cli::bench::BenchArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("SAILBENCH_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo(a) => cli::demo::demo(a),
+        Command::Node(a) => cli::demo::node(a),
+        Command::Clock(a) => cli::demo::clock(a),
+        Command::Bridge(a) => cli::bridge::bridge(a),
+        Command::Nodes(a) => cli::inspect::nodes(a),
+        Command::Topics(a) => cli::inspect::topics(a),
+        Command::Echo(a) => cli::inspect::echo(a),
+        Command::Schema(a) => cli::schema::schema(a),
+        Command::Bench(a) => cli::bench::bench(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sailbench: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
