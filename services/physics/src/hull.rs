@@ -1,0 +1,93 @@
+//! Hull hydrodynamics (surge/sway/yaw damping, leeway) and above-water windage.
+
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Hull coefficients. Forces in the body frame (x forward, y starboard).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HullParams {
+    /// Linear surge drag, N per (m/s).
+    pub surge_linear_n_s_m: f64,
+    /// Quadratic surge drag, N per (m/s)^2.
+    pub surge_quadratic_n_s2_m2: f64,
+    /// Wave-making surge drag, `-c * u^3 * |u|`, N per (m/s)^4: the steep
+    /// rise toward hull speed (~0.9 m/s for a 0.5 m hull).
+    pub surge_wave_n_s4_m4: f64,
+    /// Linear sway drag, N per (m/s).
+    pub sway_linear_n_s_m: f64,
+    /// Quadratic sway (cross-flow) drag, N per (m/s)^2.
+    pub sway_quadratic_n_s2_m2: f64,
+    /// Hull side force from leeway, `Y = -c * |u| * v`, N per (m/s)^2.
+    pub sway_lift_n_s2_m2: f64,
+    /// Body x (m, forward +) where the leeway side force acts.
+    pub lateral_centre_x_m: f64,
+    /// Linear yaw damping, N*m per (rad/s).
+    pub yaw_linear_n_m_s: f64,
+    /// Quadratic yaw damping, N*m per (rad/s)^2.
+    pub yaw_quadratic_n_m_s2: f64,
+    /// Above-water area (hulls, mast, electronics) exposed to the wind, m^2.
+    pub windage_area_m2: f64,
+    /// Drag coefficient of that area.
+    pub windage_cd: f64,
+    /// Radius of the circle around the centre of gravity used for wall contact, m.
+    pub collision_radius_m: f64,
+}
+
+/// Hydrodynamic hull force `(X, Y, N)` for body velocity `nu = (u, v, r)`.
+#[inline]
+pub fn hull_force(p: &HullParams, nu: &Vector3<f64>) -> Vector3<f64> {
+    let (u, v, r) = (nu.x, nu.y, nu.z);
+    let u_abs = u.abs();
+    let x = -(p.surge_linear_n_s_m * u
+        + p.surge_quadratic_n_s2_m2 * u * u_abs
+        + p.surge_wave_n_s4_m4 * u * u * u * u_abs);
+    let lift = -p.sway_lift_n_s2_m2 * u.abs() * v;
+    let y = lift - (p.sway_linear_n_s_m * v + p.sway_quadratic_n_s2_m2 * v * v.abs());
+    let n = p.lateral_centre_x_m * lift
+        - (p.yaw_linear_n_m_s * r + p.yaw_quadratic_n_m_s2 * r * r.abs());
+    Vector3::new(x, y, n)
+}
+
+/// Windage drag (N, body frame) from the apparent wind at the centre of gravity.
+#[inline]
+pub fn windage_force(half_rho_cd_area: f64, apparent: Vector2<f64>) -> Vector2<f64> {
+    apparent * (half_rho_cd_area * apparent.norm())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> HullParams {
+        HullParams {
+            surge_linear_n_s_m: 0.02,
+            surge_quadratic_n_s2_m2: 0.15,
+            surge_wave_n_s4_m4: 0.1,
+            sway_linear_n_s_m: 0.1,
+            sway_quadratic_n_s2_m2: 10.0,
+            sway_lift_n_s2_m2: 4.0,
+            lateral_centre_x_m: 0.0,
+            yaw_linear_n_m_s: 0.005,
+            yaw_quadratic_n_m_s2: 0.01,
+            windage_area_m2: 0.02,
+            windage_cd: 1.0,
+            collision_radius_m: 0.25,
+        }
+    }
+
+    #[test]
+    fn sway_resists_much_more_than_surge() {
+        let p = params();
+        let surge = hull_force(&p, &Vector3::new(0.5, 0.0, 0.0)).x.abs();
+        let sway = hull_force(&p, &Vector3::new(0.0, 0.5, 0.0)).y.abs();
+        assert!(sway > 10.0 * surge);
+    }
+
+    #[test]
+    fn forces_oppose_motion() {
+        let p = params();
+        let f = hull_force(&p, &Vector3::new(0.3, -0.1, 0.2));
+        assert!(f.x < 0.0 && f.y > 0.0 && f.z < 0.0);
+    }
+}

@@ -1,0 +1,200 @@
+//! Every shipped parameter file parses; each kind of bad value is rejected
+//! with a message naming the file, the key, the value and what was expected.
+
+use sailbench_physics::params::{BOAT_TOML, POOL_TOML};
+use sailbench_physics::{BoatParams, EnvParams, Params, ParamsError};
+use std::path::Path;
+
+fn params_dir() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/params"))
+}
+
+#[test]
+fn every_shipped_parameter_file_parses() {
+    let mut seen = 0;
+    for entry in std::fs::read_dir(params_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            match path.file_name().and_then(|n| n.to_str()) {
+                Some("boat.toml") => {
+                    BoatParams::load(&path).unwrap();
+                }
+                Some("pool.toml") => {
+                    EnvParams::load(&path).unwrap();
+                }
+                other => panic!("unexpected parameter file {other:?}: add it to this test"),
+            }
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 2);
+    let from_disk = Params::load_dir(params_dir()).unwrap();
+    assert_eq!(
+        from_disk,
+        Params::paper_defaults(),
+        "embedded copy differs from the file"
+    );
+}
+
+#[test]
+fn every_shipped_key_has_a_comment() {
+    for (name, text) in [("boat.toml", BOAT_TOML), ("pool.toml", POOL_TOML)] {
+        for line in text.lines() {
+            let t = line.trim();
+            if t.is_empty() || t.starts_with('#') || t.starts_with('[') {
+                continue;
+            }
+            assert!(t.contains('#'), "{name}: key without a comment: {t}");
+        }
+    }
+}
+
+#[test]
+fn defaults_match_the_paper() {
+    let p = Params::paper_defaults();
+    assert_eq!(p.boat.mass.mass_kg, 0.601);
+    assert_eq!((p.env.pool.width_m, p.env.pool.length_m), (8.0, 12.0));
+    assert!((1.2..=1.4).contains(&p.env.wind.mean_speed_m_s));
+    assert_eq!(p.env.wind.from_deg, 0.0);
+    assert_eq!(p.boat.rudder.max_angle_deg, 40.0);
+}
+
+fn replace_line(text: &str, key: &str, new_line: &str) -> String {
+    let mut done = false;
+    let out: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if !done && l.trim_start().starts_with(&format!("{key} ")) {
+                done = true;
+                new_line.to_owned()
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect();
+    assert!(done, "key {key} not found");
+    out.join("\n")
+}
+
+fn boat_error(text: &str) -> (ParamsError, String) {
+    let e = BoatParams::from_toml_str(text, "params/boat.toml").unwrap_err();
+    let msg = e.to_string();
+    (e, msg)
+}
+
+fn assert_mentions(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "message {msg:?} does not mention {p:?}");
+    }
+}
+
+#[test]
+fn unknown_key_is_rejected_with_file_key_and_value() {
+    let text = BOAT_TOML.replace("[hull]\n", "[hull]\nsurge_drag_typo = 0.3\n");
+    let (e, msg) = boat_error(&text);
+    assert!(matches!(e, ParamsError::UnknownKey { .. }), "{e:?}");
+    assert_mentions(
+        &msg,
+        &[
+            "params/boat.toml",
+            "hull.surge_drag_typo",
+            "0.3",
+            "surge_linear_n_s_m",
+        ],
+    );
+}
+
+#[test]
+fn unknown_table_is_rejected() {
+    let text = format!("{BOAT_TOML}\n[keel]\narea_m2 = 0.01\n");
+    let (e, msg) = boat_error(&text);
+    assert!(matches!(e, ParamsError::UnknownKey { .. }), "{e:?}");
+    assert_mentions(&msg, &["params/boat.toml", "keel"]);
+}
+
+#[test]
+fn nan_is_rejected_with_the_expected_range() {
+    let text = replace_line(BOAT_TOML, "mass_kg", "mass_kg = nan");
+    let (e, msg) = boat_error(&text);
+    assert!(matches!(e, ParamsError::NotFinite { .. }), "{e:?}");
+    assert_mentions(
+        &msg,
+        &["params/boat.toml", "mass.mass_kg", "NaN", "(0, 20]"],
+    );
+}
+
+#[test]
+fn infinity_is_rejected() {
+    let text = replace_line(BOAT_TOML, "area_m2", "area_m2 = inf");
+    let (e, msg) = boat_error(&text);
+    assert!(matches!(e, ParamsError::NotFinite { .. }), "{e:?}");
+    assert_mentions(&msg, &["params/boat.toml", "sail.area_m2", "inf", "(0, 1]"]);
+}
+
+#[test]
+fn wrong_type_is_rejected_with_key_value_and_type() {
+    let text = replace_line(BOAT_TOML, "max_thrust_n", "max_thrust_n = \"strong\"");
+    let (e, msg) = boat_error(&text);
+    assert!(matches!(e, ParamsError::WrongType { .. }), "{e:?}");
+    assert_mentions(
+        &msg,
+        &[
+            "params/boat.toml",
+            "motor.max_thrust_n",
+            "\"strong\"",
+            "f64",
+        ],
+    );
+}
+
+#[test]
+fn out_of_range_is_rejected_with_key_value_and_range() {
+    let text = replace_line(BOAT_TOML, "max_angle_deg", "max_angle_deg = 120.0");
+    let (e, msg) = boat_error(&text);
+    assert!(matches!(e, ParamsError::OutOfRange { .. }), "{e:?}");
+    assert_mentions(
+        &msg,
+        &["params/boat.toml", "sail.max_angle_deg", "120", "(0, 90]"],
+    );
+
+    let text = replace_line(POOL_TOML, "dt_s", "dt_s = -0.01");
+    let e = EnvParams::from_toml_str(&text, "params/pool.toml").unwrap_err();
+    assert_mentions(
+        &e.to_string(),
+        &["params/pool.toml", "sim.dt_s", "-0.01", "(0, 0.1]"],
+    );
+}
+
+#[test]
+fn nested_key_out_of_range_names_the_full_path() {
+    let text = replace_line(BOAT_TOML, "stall_angle_deg", "stall_angle_deg = 75.0");
+    let (_, msg) = boat_error(&text);
+    assert_mentions(&msg, &["sail.aero.stall_angle_deg", "75", "(0, 60]"]);
+}
+
+#[test]
+fn missing_key_is_rejected() {
+    let text = BOAT_TOML
+        .lines()
+        .filter(|l| !l.starts_with("windage_cd "))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let (e, msg) = boat_error(&text);
+    assert!(matches!(e, ParamsError::MissingKey { .. }), "{e:?}");
+    assert_mentions(&msg, &["params/boat.toml", "windage_cd"]);
+}
+
+#[test]
+fn syntax_error_names_file_and_line() {
+    let text = replace_line(POOL_TOML, "width_m", "width_m = = 8");
+    let e = EnvParams::from_toml_str(&text, "params/pool.toml").unwrap_err();
+    assert!(matches!(e, ParamsError::Syntax { .. }), "{e:?}");
+    assert_mentions(&e.to_string(), &["params/pool.toml", "line"]);
+}
+
+#[test]
+fn missing_file_is_an_error_not_a_panic() {
+    let e = BoatParams::load(Path::new("/nonexistent/boat.toml")).unwrap_err();
+    assert!(matches!(e, ParamsError::Read { .. }));
+    assert_mentions(&e.to_string(), &["/nonexistent/boat.toml"]);
+}
