@@ -1,0 +1,357 @@
+//! The course controller: the paper's PC program (section III), as a pure state machine.
+//!
+//! ```text
+//!            upper bar  ───────────────────────────────
+//!             ReturnToLeftBar  <───────  CloseHauled{Right,Left}
+//!   left bar  |                 middle |  tacking   | right bar
+//!             ReturnToStart            |  region    |
+//!                 start ●  BeamReach ─────────────> |
+//!            lower bar  ───────────────────────────────
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::angle::{bearing_deg, wrap180};
+use crate::bar::BarLatch;
+use crate::config::CourseConfig;
+use crate::motor::MotorSide;
+use crate::pid::RudderBase;
+use crate::tack::Tack;
+
+/// The leg the course controller is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Leg {
+    /// From the start point, setpoint `wind + 90` (beam reach to the right), motors off, until
+    /// the right bar.
+    BeamReach,
+    /// Heading `+theta` (right tacking) toward the right bar.
+    CloseHauledRight,
+    /// Heading `-theta` (left tacking) toward the middle bar.
+    CloseHauledLeft,
+    /// After the upper bar: setpoint `-alpha1`, the bearing toward the midpoint of the left bar.
+    ReturnToLeftBar,
+    /// After the left bar: setpoint `alpha2`, the bearing toward the start point.
+    ReturnToStart,
+}
+
+/// A position fix in the pool frame, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Fix {
+    /// x, metres (left to right).
+    pub x_m: f64,
+    /// y, metres (lower to upper, upwind).
+    pub y_m: f64,
+}
+
+/// One step's input.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CourseInput {
+    /// The camera position fix, or `None` when the boat is not seen (non-finite counts as none).
+    pub fix: Option<Fix>,
+    /// The boat's heading, degrees, or `None` when missing.
+    pub heading_deg: Option<f64>,
+}
+
+/// Why a loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LoopEnd {
+    /// The boat came within `start_radius_m` of the start point.
+    StartPoint,
+    /// The boat reached the lower bar.
+    LowerBar,
+}
+
+/// Something that happened during a step, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum CourseEvent {
+    /// A loop begins (loop 0 on the first step, then right after each [`CourseEvent::LoopDone`]).
+    LoopStart {
+        /// 0-based loop index.
+        loop_index: u32,
+    },
+    /// The leg changed.
+    LegChange {
+        /// Previous leg.
+        from: Leg,
+        /// New leg.
+        to: Leg,
+    },
+    /// A tack began: the setpoint switched onto `+theta` or `-theta` from the other one, or
+    /// from the beam reach onto `-theta` at the right bar (tack number 1 of a loop).
+    TackStart {
+        /// 1-based running tack count over all loops.
+        tack_number: u32,
+        /// The tack being turned onto.
+        to: Tack,
+        /// The assisting motor: the one that turns the bow toward the new setpoint.
+        side: MotorSide,
+    },
+    /// A tack ended.
+    TackEnd {
+        /// Same number as its start.
+        tack_number: u32,
+        /// True when |error| fell below `tack_end_error_deg`; false when the tack was cut short
+        /// by the next tack or by leaving the close-hauled legs at the upper bar.
+        completed: bool,
+    },
+    /// A loop ended.
+    LoopDone {
+        /// 0-based index of the loop that ended.
+        loop_index: u32,
+        /// What ended it.
+        reason: LoopEnd,
+    },
+}
+
+/// One step's output.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CourseOutput {
+    /// Current leg.
+    pub leg: Leg,
+    /// Heading setpoint for the rudder PID, degrees, (-180, 180].
+    pub setpoint_deg: f64,
+    /// Rudder base for the PID: `Left` on `CloseHauledRight`, `Right` on `CloseHauledLeft`,
+    /// `Middle` otherwise.
+    pub rudder_base: RudderBase,
+    /// True from a tack's start until |setpoint - heading| < `tack_end_error_deg`.
+    pub tack_in_progress: bool,
+    /// The assisting motor side while a tack is in progress (feed to
+    /// [`crate::motor::MotorInput::tack`]).
+    pub assist_side: Option<MotorSide>,
+    /// 0-based index of the loop in progress.
+    pub loop_index: u32,
+    /// Loops completed so far.
+    pub loops_completed: u32,
+    /// Tacks started so far, all loops.
+    pub tack_count: u32,
+    /// What happened in this step, in order.
+    pub events: Vec<CourseEvent>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct ActiveTack {
+    number: u32,
+    side: MotorSide,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Bars {
+    left: BarLatch,
+    middle: BarLatch,
+    right: BarLatch,
+    upper: BarLatch,
+    lower: BarLatch,
+    start: BarLatch,
+}
+
+/// The course state machine.
+///
+/// Sequence per loop: `BeamReach` until the right bar, then `CloseHauledLeft` (`-theta`);
+/// at the middle bar `CloseHauledRight` (`+theta`); at the right bar `CloseHauledLeft` again,
+/// and so on; the upper bar (checked first, in either close-hauled leg) gives `ReturnToLeftBar`
+/// with the bearing from the current fix to the left bar's midpoint; the left bar gives
+/// `ReturnToStart` with the bearing from the current fix to the start point; the start circle or
+/// the lower bar ends the loop and the next one begins with `BeamReach` in the same step.
+///
+/// - The return bearings are computed once, at the crossing that enters the leg, from that fix
+///   (the paper: "calculated by the current position"); the setpoint is then constant for the leg.
+/// - Tacks: every switch between `+theta` and `-theta` counts, and so does the first turn from
+///   the beam reach onto `-theta` at the right bar. The turn at the upper bar is not a tack.
+/// - A tack is in progress from its start until `|wrap180(setpoint - heading)| <
+///   tack_end_error_deg`; with no heading it stays in progress. Turning onto `-theta` is
+///   assisted by the RIGHT motor (bow to port), onto `+theta` by the LEFT motor.
+/// - Bar crossings go through [`BarLatch`] with `bar_hysteresis_m`; only the bars relevant to the
+///   current leg are acted on, so a bar acts once per approach.
+/// - No fix: no transition, the last setpoint is held; tack ends are still detected from the
+///   heading.
+/// - Setpoints are relative to `wind_from_deg` (`+theta` means `wind_from + theta`); the bars
+///   stay axis-aligned in the pool frame.
+#[derive(Debug, Clone)]
+pub struct CourseController {
+    cfg: CourseConfig,
+    leg: Leg,
+    setpoint_deg: f64,
+    bars: Bars,
+    tack: Option<ActiveTack>,
+    tack_count: u32,
+    loop_index: u32,
+    loops_completed: u32,
+    started: bool,
+}
+
+impl CourseController {
+    /// A controller at the start of loop 0 on the beam reach (the boat is released at the start
+    /// point). `cfg` should have passed [`CourseConfig::validate`].
+    pub fn new(cfg: CourseConfig) -> Self {
+        let latch = BarLatch::new(cfg.bar_hysteresis_m);
+        let setpoint_deg = wrap180(cfg.wind_from_deg + 90.0);
+        Self {
+            cfg,
+            leg: Leg::BeamReach,
+            setpoint_deg,
+            bars: Bars {
+                left: latch,
+                middle: latch,
+                right: latch,
+                upper: latch,
+                lower: latch,
+                start: latch,
+            },
+            tack: None,
+            tack_count: 0,
+            loop_index: 0,
+            loops_completed: 0,
+            started: false,
+        }
+    }
+
+    /// The parameters in use.
+    pub fn config(&self) -> &CourseConfig {
+        &self.cfg
+    }
+
+    /// The current leg.
+    pub fn leg(&self) -> Leg {
+        self.leg
+    }
+
+    /// Advances the state machine with the latest fix and heading.
+    pub fn step(&mut self, input: &CourseInput) -> CourseOutput {
+        let mut events = Vec::new();
+        if !self.started {
+            self.started = true;
+            events.push(CourseEvent::LoopStart {
+                loop_index: self.loop_index,
+            });
+        }
+        let fix = input.fix.filter(|f| f.x_m.is_finite() && f.y_m.is_finite());
+        if let Some(f) = fix {
+            self.update_bars(f);
+            self.transition(f, &mut events);
+        }
+        if let (Some(t), Some(h)) = (self.tack, input.heading_deg.filter(|h| h.is_finite())) {
+            if wrap180(self.setpoint_deg - h).abs() < self.cfg.tack_end_error_deg {
+                self.tack = None;
+                events.push(CourseEvent::TackEnd {
+                    tack_number: t.number,
+                    completed: true,
+                });
+            }
+        }
+        CourseOutput {
+            leg: self.leg,
+            setpoint_deg: self.setpoint_deg,
+            rudder_base: match self.leg {
+                Leg::CloseHauledRight => RudderBase::Left,
+                Leg::CloseHauledLeft => RudderBase::Right,
+                _ => RudderBase::Middle,
+            },
+            tack_in_progress: self.tack.is_some(),
+            assist_side: self.tack.map(|t| t.side),
+            loop_index: self.loop_index,
+            loops_completed: self.loops_completed,
+            tack_count: self.tack_count,
+            events,
+        }
+    }
+
+    fn update_bars(&mut self, f: Fix) {
+        let c = &self.cfg;
+        let b = &mut self.bars;
+        b.left.update(c.left_bar_x_m - f.x_m);
+        b.middle.update(c.middle_bar_x_m - f.x_m);
+        b.right.update(f.x_m - c.right_bar_x_m);
+        b.upper.update(f.y_m - c.upper_bar_y_m);
+        b.lower.update(c.lower_bar_y_m - f.y_m);
+        let dist = (f.x_m - c.start_x_m).hypot(f.y_m - c.start_y_m);
+        b.start.update(c.start_radius_m - dist);
+    }
+
+    fn transition(&mut self, f: Fix, events: &mut Vec<CourseEvent>) {
+        let here = (f.x_m, f.y_m);
+        match self.leg {
+            Leg::BeamReach => {
+                if self.bars.right.take() {
+                    self.start_tack(Tack::Left, events);
+                }
+            }
+            Leg::CloseHauledRight | Leg::CloseHauledLeft => {
+                if self.bars.upper.take() {
+                    self.end_tack_cut_short(events);
+                    let mid = (
+                        self.cfg.left_bar_x_m,
+                        0.5 * (self.cfg.upper_bar_y_m + self.cfg.lower_bar_y_m),
+                    );
+                    self.enter(Leg::ReturnToLeftBar, bearing_deg(here, mid), events);
+                } else if self.leg == Leg::CloseHauledRight && self.bars.right.take() {
+                    self.start_tack(Tack::Left, events);
+                } else if self.leg == Leg::CloseHauledLeft && self.bars.middle.take() {
+                    self.start_tack(Tack::Right, events);
+                }
+            }
+            Leg::ReturnToLeftBar => {
+                if self.bars.left.take() {
+                    let start = (self.cfg.start_x_m, self.cfg.start_y_m);
+                    self.enter(Leg::ReturnToStart, bearing_deg(here, start), events);
+                }
+            }
+            Leg::ReturnToStart => {
+                let reason = if self.bars.start.take() {
+                    Some(LoopEnd::StartPoint)
+                } else if self.bars.lower.take() {
+                    Some(LoopEnd::LowerBar)
+                } else {
+                    None
+                };
+                if let Some(reason) = reason {
+                    events.push(CourseEvent::LoopDone {
+                        loop_index: self.loop_index,
+                        reason,
+                    });
+                    self.loops_completed += 1;
+                    self.loop_index += 1;
+                    events.push(CourseEvent::LoopStart {
+                        loop_index: self.loop_index,
+                    });
+                    let beam = wrap180(self.cfg.wind_from_deg + 90.0);
+                    self.enter(Leg::BeamReach, beam, events);
+                }
+            }
+        }
+    }
+
+    fn enter(&mut self, to: Leg, setpoint_deg: f64, events: &mut Vec<CourseEvent>) {
+        events.push(CourseEvent::LegChange { from: self.leg, to });
+        self.leg = to;
+        self.setpoint_deg = setpoint_deg;
+    }
+
+    fn start_tack(&mut self, to: Tack, events: &mut Vec<CourseEvent>) {
+        self.end_tack_cut_short(events);
+        let (leg, side) = match to {
+            Tack::Right => (Leg::CloseHauledRight, MotorSide::Left),
+            Tack::Left => (Leg::CloseHauledLeft, MotorSide::Right),
+        };
+        let setpoint = wrap180(self.cfg.wind_from_deg + to.sign() * self.cfg.theta_deg);
+        self.enter(leg, setpoint, events);
+        self.tack_count += 1;
+        self.tack = Some(ActiveTack {
+            number: self.tack_count,
+            side,
+        });
+        events.push(CourseEvent::TackStart {
+            tack_number: self.tack_count,
+            to,
+            side,
+        });
+    }
+
+    fn end_tack_cut_short(&mut self, events: &mut Vec<CourseEvent>) {
+        if let Some(t) = self.tack.take() {
+            events.push(CourseEvent::TackEnd {
+                tack_number: t.number,
+                completed: false,
+            });
+        }
+    }
+}

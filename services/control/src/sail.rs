@@ -1,0 +1,113 @@
+//! Sail chooser: the Phi of greatest forward force for the current tack and |theta|, converted
+//! to the sail angle relative to the hull (paper section II-C, CONVENTIONS.md).
+
+use std::path::Path;
+
+use crate::angle::phi_to_sail_angle;
+use crate::error::{MapError, SailError};
+use crate::force_map::ForceMap;
+use crate::tack::Tack;
+
+/// Reachable sail angles relative to the hull, degrees (servo range).
+pub const SAIL_LIMIT_DEG: f64 = 90.0;
+
+/// The chooser's answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SailChoice {
+    /// The tack the map was read for.
+    pub tack: Tack,
+    /// `|theta|` asked for, degrees.
+    pub theta_deg: f64,
+    /// Signed heading relative to the wind used for the conversion: `+theta` on the right tack,
+    /// `-theta` on the left.
+    pub theta_s_deg: f64,
+    /// The chosen Phi (a column of the map), degrees in [0, 360).
+    pub phi_deg: f64,
+    /// Sail angle relative to the hull, degrees in [-90, 90]; + = boom out to starboard.
+    pub sail_angle_deg: f64,
+    /// Forward force at the choice, newtons, linearly interpolated between theta rows.
+    pub f_forward_n: f64,
+}
+
+/// Picks the sail setting from a loaded [`ForceMap`]. There is no fallback rule: without a valid
+/// map there is no chooser (a missing or bad map is a [`MapError`]).
+#[derive(Debug, Clone)]
+pub struct SailChooser {
+    map: ForceMap,
+}
+
+impl SailChooser {
+    /// A chooser over an already loaded map.
+    pub fn new(map: ForceMap) -> Self {
+        Self { map }
+    }
+
+    /// Loads the map file and builds the chooser.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, MapError> {
+        ForceMap::load(path).map(Self::new)
+    }
+
+    /// The map in use.
+    pub fn map(&self) -> &ForceMap {
+        &self.map
+    }
+
+    /// The best sail setting for `tack` at `|theta| = theta_deg`.
+    ///
+    /// F_forward is interpolated linearly between the two theta rows around `theta_deg` (each
+    /// tack's grid shares its Phi columns). Each Phi column is converted with
+    /// `sail = -wrap180(Phi - theta_s - 180)` at `theta_s = tack.sign() * theta_deg`; columns
+    /// whose sail angle is outside [-90, 90] are skipped. Among the rest the greatest force wins;
+    /// ties go to the smaller Phi.
+    pub fn choose(&self, tack: Tack, theta_deg: f64) -> Result<SailChoice, SailError> {
+        let g = self.map.grid(tack);
+        let (min, max) = (g.thetas[0], g.thetas[g.thetas.len() - 1]);
+        if !(theta_deg >= min && theta_deg <= max) {
+            return Err(SailError::ThetaOutOfRange {
+                tack,
+                theta_deg,
+                min,
+                max,
+            });
+        }
+        // Row interval [i, i + 1] holding theta (i + 1 == i when on the last row).
+        let i = g
+            .thetas
+            .partition_point(|&t| t <= theta_deg)
+            .saturating_sub(1);
+        let j = (i + 1).min(g.thetas.len() - 1);
+        let w = if j == i {
+            0.0
+        } else {
+            (theta_deg - g.thetas[i]) / (g.thetas[j] - g.thetas[i])
+        };
+        let theta_s = tack.sign() * theta_deg;
+        let mut best: Option<SailChoice> = None;
+        for (k, &phi) in g.phis.iter().enumerate() {
+            let sail = phi_to_sail_angle(phi, theta_s);
+            if sail.abs() > SAIL_LIMIT_DEG {
+                continue;
+            }
+            let f = g.f[i][k] + w * (g.f[j][k] - g.f[i][k]);
+            if best.is_none_or(|b| f > b.f_forward_n) {
+                best = Some(SailChoice {
+                    tack,
+                    theta_deg,
+                    theta_s_deg: theta_s,
+                    phi_deg: phi,
+                    sail_angle_deg: sail,
+                    f_forward_n: f,
+                });
+            }
+        }
+        best.ok_or(SailError::NoReachableCell { tack, theta_deg })
+    }
+
+    /// Same as [`choose`](Self::choose) with the tack taken from the sign of the signed heading
+    /// relative to the wind (`theta_s >= 0` is the right tack) and `|theta_s|`. Use this with
+    /// the measured heading so the map side always matches the side the wind is on, also in the
+    /// middle of a tack.
+    pub fn choose_for_heading(&self, theta_s_deg: f64) -> Result<SailChoice, SailError> {
+        self.choose(Tack::of_theta_s(theta_s_deg), theta_s_deg.abs())
+    }
+}
