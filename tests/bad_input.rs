@@ -1,0 +1,126 @@
+//! Garbage bytes, a foreign schema fingerprint and unknown topics are counted, reported and
+//! dropped; the subscriber keeps working. A foreign schema on iceoryx2 is refused by name.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+use sailbench_bus::{Bus, BusError, DropReason, Node};
+use sailbench_bus_schema::{wire, CompassHeading, Header, COMPASS, SCHEMA_FINGERPRINT};
+
+#[test]
+fn garbage_and_foreign_fingerprint_on_zenoh_are_counted_and_dropped() {
+    let port = free_port();
+    let rx_bus = Bus::open(&zenoh_config("bad", Some(port), None), "rx").expect("rx");
+    let tx_bus = Bus::open(&zenoh_config("bad", None, Some(port)), "tx").expect("tx");
+    let rx = Node::new(&rx_bus, "rx").expect("node");
+    let tx = Node::new(&tx_bus, "tx").expect("node");
+    let mut sub = rx.subscriber(COMPASS).expect("sub");
+    let any = rx_bus.any_subscriber().expect("wildcard");
+    let mut publisher = tx.publisher(COMPASS).expect("pub");
+
+    // Wait until the link carries data.
+    let mut k = 0u64;
+    let first = wait_for(Duration::from_secs(10), || {
+        k += 1;
+        publisher
+            .publish(
+                k,
+                CompassHeading {
+                    header: Header::default(),
+                    heading_deg: 0.0,
+                },
+            )
+            .ok()?;
+        std::thread::sleep(Duration::from_millis(30));
+        sub.try_recv().ok().flatten()
+    });
+    assert!(first.is_some());
+    while sub.try_recv().expect("recv").is_some() {}
+
+    let good = CompassHeading {
+        header: Header::at(5),
+        heading_deg: 33.0,
+    };
+    let mut foreign = wire::encode(&good);
+    foreign[..8].copy_from_slice(&(SCHEMA_FINGERPRINT ^ 1).to_le_bytes());
+    for _ in 0..3 {
+        tx_bus
+            .put_raw("sensors/compass", vec![0xde, 0xad])
+            .expect("garbage");
+        tx_bus
+            .put_raw("sensors/compass", foreign.clone())
+            .expect("foreign");
+    }
+    tx_bus
+        .put_raw("no/such/topic", vec![1, 2, 3])
+        .expect("unknown");
+    publisher.publish(99, good).expect("good");
+
+    let got = wait_for(Duration::from_secs(10), || sub.try_recv().expect("recv"));
+    let got = got.expect("the good message after the bad ones");
+    assert_eq!(got.heading_deg, 33.0);
+    assert!(
+        sub.try_recv().expect("recv").is_none(),
+        "bad payloads were delivered"
+    );
+    let stats = rx_bus.stats();
+    assert_eq!(stats.count(DropReason::Undecodable, "sensors/compass"), 3);
+    assert_eq!(
+        stats.count(DropReason::SchemaMismatch, "sensors/compass"),
+        3
+    );
+
+    // The wildcard subscriber sees the unknown key and counts it.
+    let unknown = wait_for(Duration::from_secs(5), || {
+        let _ = any.recv_timeout(Duration::from_millis(50));
+        (stats.count(DropReason::UnknownTopic, "no/such/topic") > 0).then_some(())
+    });
+    assert!(unknown.is_some(), "unknown topic not counted");
+}
+
+#[test]
+fn foreign_schema_on_iceoryx2_is_refused_with_both_fingerprints() {
+    use iceoryx2::prelude::*;
+    use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
+    let space = IoxSpace::new("foreign");
+    let cfg = space.config("bad");
+    let config = sailbench_bus::iceoryx_config(&cfg.iceoryx2).expect("config");
+    // A peer from another build created the service with its own fingerprint.
+    let node = NodeBuilder::new()
+        .config(&config)
+        .create::<ipc_threadsafe::Service>()
+        .expect("node");
+    let key = AttributeKey::new(b"sailbench.schema").expect("key");
+    let value = AttributeValue::new(b"00000000deadbeef").expect("value");
+    let _service = node
+        .service_builder(&"sailbench/bad/sensors/compass".try_into().expect("name"))
+        .publish_subscribe::<CompassHeading>()
+        .max_publishers(16)
+        .max_subscribers(32)
+        .max_nodes(64)
+        .subscriber_max_buffer_size(256)
+        .history_size(0)
+        .create_with_attributes(
+            &AttributeSpecifier::new()
+                .define(&key, &value)
+                .expect("define"),
+        )
+        .expect("foreign service");
+
+    let bus = Bus::open(&cfg, "ours").expect("bus");
+    let ours = sailbench_bus::Node::new(&bus, "ours").expect("node");
+    let err = ours
+        .subscriber(COMPASS)
+        .expect_err("must refuse a foreign schema");
+    assert!(matches!(err, BusError::SchemaMismatch { .. }), "{err:?}");
+    let text = err.to_string();
+    assert!(text.contains("sensors/compass"), "{text}");
+    assert!(
+        text.contains(&format!("{SCHEMA_FINGERPRINT:016x}")),
+        "{text}"
+    );
+    // Other topics still work.
+    assert!(ours.subscriber(sailbench_bus_schema::RUDDER_CMD).is_ok());
+}

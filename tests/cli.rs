@@ -1,0 +1,141 @@
+//! The operator command: help on every subcommand, clear errors on bad input, the live views.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+#[test]
+fn every_subcommand_has_help() {
+    for sub in [
+        "demo", "node", "clock", "bridge", "nodes", "topics", "echo", "schema", "bench",
+    ] {
+        let out = run(&s(&[sub, "--help"]), Duration::from_secs(20));
+        assert!(out.status.success(), "{sub} --help failed");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("Usage"),
+            "{sub}"
+        );
+    }
+}
+
+#[test]
+fn unknown_topic_and_backend_are_named_in_the_error() {
+    let out = run(&s(&["echo", "no/such"]), Duration::from_secs(20));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no/such") && err.contains("rudder/cmd"),
+        "{err}"
+    );
+
+    let out = run(
+        &s(&["nodes", "--backend", "carrier-pigeon"]),
+        Duration::from_secs(20),
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("carrier-pigeon") && err.contains("iceoryx2"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_bus_config_file_names_file_and_key() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("bus.toml");
+    std::fs::write(&path, "backend = \"iceoryx2\"\nrig = \"lab\"\nspeed = 3\n").expect("write");
+    let out = run(
+        &s(&["nodes", "--bus-config", &path.display().to_string()]),
+        Duration::from_secs(20),
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bus.toml") && err.contains("speed"), "{err}");
+
+    std::fs::write(&path, "rig = \"bad rig!\"\n").expect("write");
+    let out = run(
+        &s(&["nodes", "--bus-config", &path.display().to_string()]),
+        Duration::from_secs(20),
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("rig") && err.contains("bad rig!"), "{err}");
+}
+
+#[test]
+fn nodes_and_topics_show_a_running_bridge() {
+    let space = IoxSpace::new("live");
+    let port = free_port();
+    let mut args = s(&[
+        "bridge",
+        "--duration-s",
+        "30",
+        "--name",
+        "bridge-live",
+        "--listen",
+    ]);
+    args.push(format!("tcp/127.0.0.1:{port}"));
+    args.extend(space.flags("live"));
+    let _bridge = Guard::spawn(sailbench(&args));
+
+    let mut nodes = s(&["nodes", "--json", "--window-s", "2.5"]);
+    nodes.extend(space.flags("live"));
+    let listed = wait_for(Duration::from_secs(20), || {
+        let out = run(&nodes, Duration::from_secs(20));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let rows: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        rows.as_array()?
+            .iter()
+            .find(|r| r["name"] == "bridge-live")
+            .cloned()
+    })
+    .expect("bridge-live listed by nodes");
+    assert!(listed["last_seen_ms"].as_u64().expect("age") < 2500);
+    assert!(listed["subscribes"]
+        .as_array()
+        .expect("list")
+        .iter()
+        .any(|t| t == "rudder/cmd"));
+
+    let mut topics = s(&["topics", "--json", "--window-s", "2.5"]);
+    topics.extend(space.flags("live"));
+    let out = run(&topics, Duration::from_secs(20));
+    assert!(out.status.success());
+    let rows: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let hb = rows
+        .as_array()
+        .expect("rows")
+        .iter()
+        .find(|r| r["topic"] == "sys/heartbeat")
+        .expect("heartbeat row")
+        .clone();
+    assert!(hb["publishers"].as_u64().expect("pubs") >= 1);
+    assert!(hb["rate_hz"].as_f64().expect("rate") > 0.0, "{hb}");
+    let cmd = rows
+        .as_array()
+        .expect("rows")
+        .iter()
+        .find(|r| r["topic"] == "rudder/cmd")
+        .expect("rudder row")
+        .clone();
+    assert!(cmd["subscribers"].as_u64().expect("subs") >= 1, "{cmd}");
+}
+
+#[test]
+fn wire_format_doc_is_current() {
+    let out = run(&s(&["schema", "--markdown"]), Duration::from_secs(20));
+    assert!(out.status.success());
+    let doc =
+        std::fs::read_to_string(repo_path("docs/wire-format.md")).expect("docs/wire-format.md");
+    assert!(
+        doc == String::from_utf8_lossy(&out.stdout),
+        "docs/wire-format.md is stale: run `sailbench schema --markdown > docs/wire-format.md`"
+    );
+}
