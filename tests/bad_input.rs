@@ -97,8 +97,8 @@ fn foreign_schema_on_iceoryx2_is_refused_with_both_fingerprints() {
     let _service = node
         .service_builder(&"sailbench/bad/sensors/compass".try_into().expect("name"))
         .publish_subscribe::<CompassHeading>()
-        .max_publishers(16)
-        .max_subscribers(32)
+        .max_publishers(8)
+        .max_subscribers(16)
         .max_nodes(64)
         .subscriber_max_buffer_size(256)
         .history_size(0)

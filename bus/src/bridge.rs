@@ -171,12 +171,12 @@ impl Bridge {
                 continue;
             }
             idle = idle.saturating_add(1);
-            if idle < 2_000 {
-                std::hint::spin_loop();
-            } else if idle < 4_000 {
+            // Yield rather than spin: on a 2-core machine the zenoh runtime threads need the
+            // core to move the data we are waiting for.
+            if idle < 20_000 {
                 std::thread::yield_now();
             } else {
-                std::thread::sleep(Duration::from_micros(200));
+                std::thread::sleep(Duration::from_micros(100));
             }
         }
         Ok(())

@@ -89,7 +89,7 @@ fn pingpong(
             if t0.elapsed() > Duration::from_secs(5) {
                 bail!("round trip {i} lost (no answer within 5 s)");
             }
-            std::hint::spin_loop();
+            std::thread::yield_now();
         }
         if i >= warmup as u64 {
             out.push(t0.elapsed().as_nanos() as u64 / 2);
@@ -139,7 +139,7 @@ fn ours(a: Bus, b: Bus, a2: Bus, b2: Bus, rounds: usize, burst: usize) -> anyhow
             if let Some(m) = sub.try_recv()? {
                 publ.publish(m.header.time_ns, m)?;
             } else {
-                std::hint::spin_loop();
+                std::thread::yield_now();
             }
         }
         Ok(())
@@ -179,7 +179,7 @@ fn ours(a: Bus, b: Bus, a2: Bus, b2: Bus, rounds: usize, burst: usize) -> anyhow
                     {
                         break;
                     }
-                    std::hint::spin_loop();
+                    std::thread::yield_now();
                 }
             }
         }
@@ -200,7 +200,11 @@ fn ours(a: Bus, b: Bus, a2: Bus, b2: Bus, rounds: usize, burst: usize) -> anyhow
     })
 }
 
-fn raw_iceoryx2(prefix: &str, root: &std::path::Path, rounds: usize) -> anyhow::Result<Figures> {
+fn raw_iceoryx2<S: iceoryx2::service::Service>(
+    prefix: &str,
+    root: &std::path::Path,
+    rounds: usize,
+) -> anyhow::Result<Figures> {
     use iceoryx2::prelude::*;
     let settings = sailbench_bus::IceoryxSettings {
         prefix: prefix.into(),
@@ -211,9 +215,7 @@ fn raw_iceoryx2(prefix: &str, root: &std::path::Path, rounds: usize) -> anyhow::
     let stop2 = Arc::clone(&stop);
     let config2 = config.clone();
     let echo = std::thread::spawn(move || -> anyhow::Result<()> {
-        let node = NodeBuilder::new()
-            .config(&config2)
-            .create::<ipc::Service>()?;
+        let node = NodeBuilder::new().config(&config2).create::<S>()?;
         let ping = node
             .service_builder(&"raw/ping".try_into()?)
             .publish_subscribe::<PowerSample>()
@@ -229,14 +231,12 @@ fn raw_iceoryx2(prefix: &str, root: &std::path::Path, rounds: usize) -> anyhow::
                 let m = *s.payload();
                 publ.loan_uninit()?.write_payload(m).send()?;
             } else {
-                std::hint::spin_loop();
+                std::thread::yield_now();
             }
         }
         Ok(())
     });
-    let node = NodeBuilder::new()
-        .config(&config)
-        .create::<ipc::Service>()?;
+    let node = NodeBuilder::new().config(&config).create::<S>()?;
     let ping = node
         .service_builder(&"raw/ping".try_into()?)
         .publish_subscribe::<PowerSample>()
@@ -296,7 +296,7 @@ fn raw_zenoh(port: u16, rounds: usize) -> anyhow::Result<Figures> {
                     .put(s.payload().to_bytes().into_owned())
                     .wait()
                     .map_err(|e| anyhow::anyhow!("{e}"))?,
-                _ => std::hint::spin_loop(),
+                _ => std::thread::yield_now(),
             }
         }
         Ok(())
@@ -370,7 +370,7 @@ fn bridge_path(
         while !s2.load(Ordering::Relaxed) {
             match sub.try_recv()? {
                 Some(m) if m.header.source != me => publ.publish(m.header.time_ns, m)?,
-                _ => std::hint::spin_loop(),
+                _ => std::thread::yield_now(),
             }
         }
         Ok(())
@@ -423,7 +423,12 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
         r,
         a.burst,
     )?;
-    let raw_iox = raw_iceoryx2(&prefix, root, r)?;
+    let raw_iox = raw_iceoryx2::<iceoryx2::prelude::ipc::Service>(&prefix, root, r)?;
+    let raw_iox_ts = raw_iceoryx2::<iceoryx2::prelude::ipc_threadsafe::Service>(
+        &format!("{prefix}ts"),
+        root,
+        r,
+    )?;
     let p = a.port;
     let zen = ours(
         Bus::open(&zcfg("ping", Some(p), None), "bench-a")?,
@@ -458,6 +463,7 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
             "ratio_to_raw_p50": raw.map(|r| (ratio(f, r) * 1000.0).round() / 1000.0),
         })
     };
+    let iox_vs_threadsafe = ratio(&iox, &raw_iox_ts);
     let out = json!({
         "backends": {
             "in_process": entry(&inproc, None),
@@ -465,12 +471,14 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
             "zenoh": entry(&zen, Some(&raw_zen)),
             "bridge": entry(&bridge, Some(&raw_zen)),
             "raw_iceoryx2": entry(&raw_iox, Some(&raw_iox)),
+            "raw_iceoryx2_threadsafe": entry(&raw_iox_ts, Some(&raw_iox)),
             "raw_zenoh": entry(&raw_zen, Some(&raw_zen)),
         },
         "lockstep_tick_us": {
             "in_process": (tick_in_process * 100.0).round() / 100.0,
             "iceoryx2": (tick_iox * 100.0).round() / 100.0,
         },
+        "iceoryx2_ratio_to_raw_threadsafe_p50": (iox_vs_threadsafe * 1000.0).round() / 1000.0,
         "lockstep_services": sailbench_demo::SERVICES.len(),
         "payload": "PowerSample",
         "payload_bytes_shm": std::mem::size_of::<PowerSample>(),
@@ -489,6 +497,7 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
         ("in-process", &inproc, None),
         ("iceoryx2", &iox, Some(&raw_iox)),
         ("raw iceoryx2", &raw_iox, None),
+        ("raw iox2 ts", &raw_iox_ts, Some(&raw_iox)),
         ("zenoh", &zen, Some(&raw_zen)),
         ("raw zenoh", &raw_zen, None),
         ("bridge path", &bridge, Some(&raw_zen)),
@@ -507,6 +516,7 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
             raw.map_or("-".into(), |r| format!("{:.2}", ratio(f, r)))
         );
     }
+    println!("our iceoryx2 path against raw ipc_threadsafe (the service type it uses): {iox_vs_threadsafe:.2}x");
     println!(
         "lockstep tick, {} services: in-process {:.2} us/step, iceoryx2 processes p50 {:.2} us/step",
         sailbench_demo::SERVICES.len(),
