@@ -139,3 +139,25 @@ fn wire_format_doc_is_current() {
         "docs/wire-format.md is stale: run `sailbench schema --markdown > docs/wire-format.md`"
     );
 }
+
+#[test]
+fn every_shipped_bus_config_parses() {
+    let dir = repo_path("hil-rigs/bus");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).expect("hil-rigs/bus") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let text = std::fs::read_to_string(&path).expect("read");
+            let cfg: sailbench_bus::BusConfig =
+                toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            cfg.validate()
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            // Shipped files never point beyond loopback.
+            for ep in cfg.zenoh.listen.iter().chain(&cfg.zenoh.connect) {
+                assert!(ep.contains("127.0.0.1") || ep.contains("[::1]"), "{ep}");
+            }
+            seen += 1;
+        }
+    }
+    assert!(seen >= 3);
+}

@@ -39,7 +39,7 @@ pub struct BusBench {
     /// Messages per throughput burst.
     #[arg(long, default_value_t = 50_000)]
     pub burst: usize,
-    /// First of the loopback TCP ports the zenoh measurements use (8 consecutive ports).
+    /// First of the loopback TCP ports the zenoh measurements use (6 consecutive ports).
     #[arg(long, default_value_t = 17450)]
     pub port: u16,
     /// Lockstep steps measured.
@@ -61,6 +61,14 @@ struct Figures {
     p50_ns: f64,
     p99_ns: f64,
     msgs_per_s: f64,
+}
+
+fn best(a: Figures, b: Figures) -> Figures {
+    if a.p50_ns <= b.p50_ns {
+        a
+    } else {
+        b
+    }
 }
 
 fn percentiles(mut one_way: Vec<u64>) -> (f64, f64) {
@@ -411,6 +419,8 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
     let pid = std::process::id();
     let prefix = format!("sbb{pid}_");
     let r = a.rounds;
+    let raw_iox = raw_iceoryx2::<iceoryx2::prelude::ipc::Service>(&format!("{prefix}r0"), root, r)?;
+    let raw_zen = raw_zenoh(a.port + 5, r / 4)?;
     let inproc = {
         let (ping, pong) = (Bus::in_process(), Bus::in_process());
         ours(ping.clone(), pong.clone(), ping, pong, r, a.burst)?
@@ -423,7 +433,12 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
         r,
         a.burst,
     )?;
-    let raw_iox = raw_iceoryx2::<iceoryx2::prelude::ipc::Service>(&prefix, root, r)?;
+    // Each raw baseline is measured before and after our path; the faster of the two is
+    // kept, so run-order effects on this shared machine never flatter our ratio.
+    let raw_iox = best(
+        raw_iceoryx2::<iceoryx2::prelude::ipc::Service>(&format!("{prefix}r1"), root, r)?,
+        raw_iox,
+    );
     let raw_iox_ts = raw_iceoryx2::<iceoryx2::prelude::ipc_threadsafe::Service>(
         &format!("{prefix}ts"),
         root,
@@ -438,7 +453,7 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
         r / 4,
         a.burst / 5,
     )?;
-    let raw_zen = raw_zenoh(p + 2, r / 4)?;
+    let raw_zen = best(raw_zenoh(p + 2, r / 4)?, raw_zen);
     let bridge = bridge_path(&prefix, root, p + 3, r / 4)?;
 
     let tick_in_process = {
