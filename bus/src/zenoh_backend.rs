@@ -178,21 +178,31 @@ impl SubPort {
         }
     }
 
+    /// One result of the FIFO: a message, a dropped bad payload, or nothing.
+    fn take<M: Message>(
+        &self,
+        got: zenoh::Result<Option<Sample>>,
+        stats: &BusStats,
+    ) -> Result<Polled<M>, BusError> {
+        match got {
+            Ok(Some(sample)) => Ok(match self.decode(&sample, stats) {
+                Some(m) => Polled::Message(m),
+                None => Polled::Dropped,
+            }),
+            Ok(None) => Ok(Polled::Empty),
+            Err(e) => Err(BusError::Receive {
+                topic: self.topic.name,
+                reason: e.to_string(),
+            }),
+        }
+    }
+
     pub(crate) fn try_recv<M: Message>(&self, stats: &BusStats) -> Result<Option<M>, BusError> {
         loop {
-            match self.subscriber.try_recv() {
-                Ok(Some(sample)) => {
-                    if let Some(m) = self.decode(&sample, stats) {
-                        return Ok(Some(m));
-                    }
-                }
-                Ok(None) => return Ok(None),
-                Err(e) => {
-                    return Err(BusError::Receive {
-                        topic: self.topic.name,
-                        reason: e.to_string(),
-                    })
-                }
+            match self.take(self.subscriber.try_recv(), stats)? {
+                Polled::Message(m) => return Ok(Some(m)),
+                Polled::Dropped => continue,
+                Polled::Empty => return Ok(None),
             }
         }
     }
@@ -206,22 +216,19 @@ impl SubPort {
         let deadline = std::time::Instant::now() + timeout;
         loop {
             let left = deadline.saturating_duration_since(std::time::Instant::now());
-            match self.subscriber.recv_timeout(left) {
-                Ok(Some(sample)) => {
-                    if let Some(m) = self.decode(&sample, stats) {
-                        return Ok(Some(m));
-                    }
-                }
-                Ok(None) => return Ok(None),
-                Err(e) => {
-                    return Err(BusError::Receive {
-                        topic: self.topic.name,
-                        reason: e.to_string(),
-                    })
-                }
+            match self.take(self.subscriber.recv_timeout(left), stats)? {
+                Polled::Message(m) => return Ok(Some(m)),
+                Polled::Dropped => continue,
+                Polled::Empty => return Ok(None),
             }
         }
     }
+}
+
+enum Polled<M> {
+    Message(M),
+    Dropped,
+    Empty,
 }
 
 /// What a wildcard subscriber receives: a known topic and its envelope bytes.

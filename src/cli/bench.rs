@@ -208,6 +208,22 @@ fn ours(a: Bus, b: Bus, a2: Bus, b2: Bus, rounds: usize, burst: usize) -> anyhow
     })
 }
 
+type RawFactory<S> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, PowerSample, ()>;
+
+/// The ping and pong services of the raw iceoryx2 baseline, plain iceoryx2 defaults.
+fn raw_services<S: iceoryx2::service::Service>(
+    node: &iceoryx2::prelude::Node<S>,
+) -> anyhow::Result<(RawFactory<S>, RawFactory<S>)> {
+    let open = |name: &str| -> anyhow::Result<RawFactory<S>> {
+        Ok(node
+            .service_builder(&name.try_into()?)
+            .publish_subscribe::<PowerSample>()
+            .open_or_create()?)
+    };
+    Ok((open("raw/ping")?, open("raw/pong")?))
+}
+
 fn raw_iceoryx2<S: iceoryx2::service::Service>(
     prefix: &str,
     root: &std::path::Path,
@@ -224,14 +240,7 @@ fn raw_iceoryx2<S: iceoryx2::service::Service>(
     let config2 = config.clone();
     let echo = std::thread::spawn(move || -> anyhow::Result<()> {
         let node = NodeBuilder::new().config(&config2).create::<S>()?;
-        let ping = node
-            .service_builder(&"raw/ping".try_into()?)
-            .publish_subscribe::<PowerSample>()
-            .open_or_create()?;
-        let pong = node
-            .service_builder(&"raw/pong".try_into()?)
-            .publish_subscribe::<PowerSample>()
-            .open_or_create()?;
+        let (ping, pong) = raw_services(&node)?;
         let sub = ping.subscriber_builder().create()?;
         let publ = pong.publisher_builder().create()?;
         while !stop2.load(Ordering::Relaxed) {
@@ -245,14 +254,7 @@ fn raw_iceoryx2<S: iceoryx2::service::Service>(
         Ok(())
     });
     let node = NodeBuilder::new().config(&config).create::<S>()?;
-    let ping = node
-        .service_builder(&"raw/ping".try_into()?)
-        .publish_subscribe::<PowerSample>()
-        .open_or_create()?;
-    let pong = node
-        .service_builder(&"raw/pong".try_into()?)
-        .publish_subscribe::<PowerSample>()
-        .open_or_create()?;
+    let (ping, pong) = raw_services(&node)?;
     let publ = ping.publisher_builder().create()?;
     let sub = pong.subscriber_builder().create()?;
     std::thread::sleep(Duration::from_millis(300));
