@@ -11,6 +11,21 @@ fn realtime_clock_steps_six_processes_and_counts_misses() {
     let space = IoxSpace::new("rt");
     let dir = tempfile::tempdir().expect("tempdir");
     let transcript = dir.path().join("rt.bin");
+    // Clock and participants start together, as a rig supervisor would start them; this
+    // guards against the lost wake-up fixed in `iox::SubPort::wait` (a zero socket timeout
+    // blocked a joining participant forever).
+    let mut args = s(&[
+        "clock",
+        "--realtime",
+        "--participants",
+        "6",
+        "--steps",
+        "50",
+        "--dt-ms",
+        "20",
+    ]);
+    args.extend(space.flags("rt"));
+    let clock = Guard::spawn(sailbench(&args));
     let mut services = Vec::new();
     for name in sailbench_demo::SERVICES {
         let mut args = s(&["node", name, "--timeout-s", "30"]);

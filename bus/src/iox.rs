@@ -320,9 +320,20 @@ impl<M: Message> SubPort<M> {
             }
             std::thread::yield_now();
         }
+        let left = timeout.saturating_sub(SPIN);
         match &self.listener {
+            // A socket receive timeout of zero means "wait forever": a wait whose time is
+            // (nearly) up must not block at all.
+            Some(l) if left < Duration::from_micros(50) => {
+                l.try_wait(|_| {})
+                    .map(|_| ())
+                    .map_err(|e| BusError::Receive {
+                        topic: self.topic.name,
+                        reason: format!("wake event: {e:?}"),
+                    })
+            }
             Some(l) => l
-                .timed_wait(|_| {}, timeout)
+                .timed_wait(|_| {}, left)
                 .map(|_| ())
                 .map_err(|e| BusError::Receive {
                     topic: self.topic.name,
