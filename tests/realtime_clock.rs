@@ -36,18 +36,7 @@ fn realtime_clock_steps_six_processes_and_counts_misses() {
         }
         services.push(Guard::spawn(sailbench(&args)));
     }
-    let mut args = s(&[
-        "clock",
-        "--realtime",
-        "--participants",
-        "6",
-        "--steps",
-        "50",
-        "--dt-ms",
-        "20",
-    ]);
-    args.extend(space.flags("rt"));
-    let out = run(&args, Duration::from_secs(60));
+    let out = clock.wait_output(Duration::from_secs(60));
     assert!(
         out.status.success(),
         "{}",
