@@ -10,12 +10,16 @@ use crate::node::NodeShared;
 use crate::stats::BusStats;
 use crate::{inproc, iox, zenoh_backend, BusError};
 
+// Ports are few and live long; boxing the large iceoryx2 variant would add an indirection
+// to every send for no gain.
+#[allow(clippy::large_enum_variant)]
 pub(crate) enum PubInner<M: Message> {
     InProcess(inproc::PubPort),
     Iceoryx2(iox::PubPort<M>),
     Zenoh(zenoh_backend::PubPort),
 }
 
+#[allow(clippy::large_enum_variant)]
 pub(crate) enum SubInner<M: Message> {
     InProcess(inproc::SubPort<M>),
     Iceoryx2(iox::SubPort<M>),

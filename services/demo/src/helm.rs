@@ -46,7 +46,7 @@ impl Service for Helm {
             self.heading = Some(f64::from(c.heading_deg));
         }
         let now = ctx.now_ns;
-        let want = if (now / TACK_EVERY_NS) % 2 == 0 {
+        let want = if (now / TACK_EVERY_NS).is_multiple_of(2) {
             40.0
         } else {
             -40.0

@@ -75,7 +75,7 @@ impl Service for Plant {
                 heading_deg: (self.heading + 0.5 * noise) as f32,
             },
         )?;
-        if ctx.step % 3 == 0 {
+        if ctx.step.is_multiple_of(3) {
             self.frame += 1;
             self.fix.publish(
                 now,

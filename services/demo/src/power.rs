@@ -44,7 +44,7 @@ impl Service for Power {
                 power_w: power_w as f32,
             },
         )?;
-        if ctx.step % 10 == 0 {
+        if ctx.step.is_multiple_of(10) {
             self.energy.publish(
                 now,
                 EnergyTotals {
