@@ -1,0 +1,264 @@
+//! Every shipped parameter file parses and matches the paper; each kind of
+//! bad value is rejected with a message naming file, key, value, expected.
+
+use sailbench_sensors::electrical_params::ELECTRICAL_TOML;
+use sailbench_sensors::sensors_params::SENSORS_TOML;
+use sailbench_sensors::star_params::STAR_TOML;
+use sailbench_sensors::{ElectricalParams, ParamsError, SensorsParams, StarParams};
+use std::path::Path;
+
+fn params_dir() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/params"))
+}
+
+#[test]
+fn every_shipped_params_file_parses() {
+    let mut seen = 0;
+    for entry in std::fs::read_dir(params_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            match path.file_name().and_then(|n| n.to_str()) {
+                Some("star.toml") => assert_eq!(
+                    StarParams::load(&path).unwrap(),
+                    StarParams::paper_defaults()
+                ),
+                Some("sensors.toml") => {
+                    assert_eq!(
+                        SensorsParams::load(&path).unwrap(),
+                        SensorsParams::paper_defaults()
+                    )
+                }
+                Some("electrical.toml") => {
+                    assert_eq!(
+                        ElectricalParams::load(&path).unwrap(),
+                        ElectricalParams::paper_defaults()
+                    )
+                }
+                other => panic!("unexpected parameter file {other:?}: add it to this test"),
+            }
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 3);
+}
+
+#[test]
+fn every_shipped_key_has_a_comment() {
+    for (name, text) in [
+        ("star.toml", STAR_TOML),
+        ("sensors.toml", SENSORS_TOML),
+        ("electrical.toml", ELECTRICAL_TOML),
+    ] {
+        for line in text.lines() {
+            let t = line.trim();
+            if t.is_empty() || t.starts_with('#') || (t.starts_with('[') && !t.starts_with("[[")) {
+                continue;
+            }
+            assert!(t.contains('#'), "{name}: key without a comment: {t}");
+        }
+    }
+}
+
+#[test]
+fn defaults_match_the_paper() {
+    let s = StarParams::paper_defaults();
+    assert_eq!(s.cameras.len(), 6);
+    assert_eq!((s.pool.width_m, s.pool.length_m), (8.0, 12.0));
+    let e = ElectricalParams::paper_defaults();
+    assert_eq!((e.battery.empty_v, e.battery.full_v), (7.8, 8.4));
+    assert_eq!((e.ina219.bus_lsb_mv, e.ina219.shunt_lsb_uv), (4.0, 10.0));
+    let n = SensorsParams::paper_defaults();
+    assert_eq!(
+        (n.rudder_left.min_deg, n.rudder_left.max_deg),
+        (-40.0, 40.0)
+    );
+    assert_eq!((n.sail.min_deg, n.sail.max_deg), (-90.0, 90.0));
+}
+
+/// Replaces the first line whose key is `key` (inside `[section]` if given,
+/// or the `nth` `[[cameras]]` entry for camera keys).
+fn replace(text: &str, section: &str, key: &str, new_line: &str) -> String {
+    let mut in_section = section.is_empty();
+    let mut done = false;
+    let out: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let t = l.trim_start();
+            if t.starts_with('[') {
+                in_section = t.starts_with(section);
+            }
+            if !done && in_section && t.starts_with(&format!("{key} ")) {
+                done = true;
+                new_line.to_owned()
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect();
+    assert!(done, "key {key} not found");
+    out.join("\n")
+}
+
+fn assert_names(e: &ParamsError, parts: &[&str]) {
+    let msg = e.to_string();
+    println!("{msg}");
+    for p in parts {
+        assert!(msg.contains(p), "`{msg}` lacks `{p}`");
+    }
+}
+
+#[test]
+fn out_of_range_value_is_rejected() {
+    let t = replace(ELECTRICAL_TOML, "[battery]", "empty_v", "empty_v = 8.6");
+    let e = ElectricalParams::from_toml_str(&t, "params/electrical.toml").unwrap_err();
+    assert!(matches!(e, ParamsError::OutOfRange { .. }), "{e:?}");
+    assert_names(
+        &e,
+        &[
+            "params/electrical.toml",
+            "battery.empty_v",
+            "8.6",
+            "[0, 8.4)",
+        ],
+    );
+    let t = replace(SENSORS_TOML, "[rudder_left]", "max_deg", "max_deg = 45.0");
+    let e = SensorsParams::from_toml_str(&t, "params/sensors.toml").unwrap_err();
+    assert_names(
+        &e,
+        &[
+            "params/sensors.toml",
+            "rudder_left.max_deg",
+            "45",
+            "[0, 40]",
+        ],
+    );
+    let t = replace(
+        STAR_TOML,
+        "[detection]",
+        "dropout_probability",
+        "dropout_probability = 1.0",
+    );
+    let e = StarParams::from_toml_str(&t, "params/star.toml").unwrap_err();
+    assert_names(
+        &e,
+        &[
+            "params/star.toml",
+            "detection.dropout_probability",
+            "1",
+            "[0, 1)",
+        ],
+    );
+}
+
+#[test]
+fn camera_key_errors_name_the_array_entry() {
+    // Third camera (index 2): yaw out of range.
+    let mut t = String::new();
+    let mut n = -1;
+    for l in STAR_TOML.lines() {
+        if l.starts_with("[[cameras]]") {
+            n += 1;
+        }
+        if n == 2 && l.starts_with("yaw_deg ") {
+            t.push_str("yaw_deg = 200.0\n");
+        } else {
+            t.push_str(l);
+            t.push('\n');
+        }
+    }
+    let e = StarParams::from_toml_str(&t, "star.toml").unwrap_err();
+    assert_names(
+        &e,
+        &["star.toml", "cameras[2].yaw_deg", "200", "[-180, 180]"],
+    );
+    // Wrong type inside an array entry.
+    let t = t.replace("yaw_deg = 200.0", "yaw_deg = \"north\"");
+    let e = StarParams::from_toml_str(&t, "star.toml").unwrap_err();
+    assert!(matches!(e, ParamsError::WrongType { .. }), "{e:?}");
+    assert_names(&e, &["star.toml", "cameras[2].yaw_deg", "\"north\"", "f64"]);
+}
+
+#[test]
+fn non_finite_values_are_rejected() {
+    for bad in ["nan", "inf", "-inf"] {
+        let t = replace(
+            SENSORS_TOML,
+            "[compass]",
+            "noise_std_deg",
+            &format!("noise_std_deg = {bad}"),
+        );
+        let e = SensorsParams::from_toml_str(&t, "params/sensors.toml").unwrap_err();
+        assert!(matches!(e, ParamsError::NotFinite { .. }), "{e:?}");
+        assert_names(
+            &e,
+            &["params/sensors.toml", "compass.noise_std_deg", "[0, 45]"],
+        );
+    }
+}
+
+#[test]
+fn wrong_type_is_rejected() {
+    let t = replace(
+        ELECTRICAL_TOML,
+        "[ina219]",
+        "shunt_ohm",
+        "shunt_ohm = \"0.1\"",
+    );
+    let e = ElectricalParams::from_toml_str(&t, "params/electrical.toml").unwrap_err();
+    assert!(matches!(e, ParamsError::WrongType { .. }), "{e:?}");
+    assert_names(
+        &e,
+        &[
+            "params/electrical.toml",
+            "ina219.shunt_ohm",
+            "\"0.1\"",
+            "f64",
+        ],
+    );
+    let t = replace(STAR_TOML, "[intrinsics]", "width_px", "width_px = 1280.5");
+    let e = StarParams::from_toml_str(&t, "params/star.toml").unwrap_err();
+    assert!(matches!(e, ParamsError::WrongType { .. }), "{e:?}");
+    assert_names(&e, &["params/star.toml", "intrinsics.width_px", "1280.5"]);
+}
+
+#[test]
+fn unknown_and_missing_keys_are_rejected() {
+    let t = replace(
+        ELECTRICAL_TOML,
+        "[load]",
+        "motor_exponent",
+        "motor_exponent = 1.5\nmotor_exponnent = 1.5",
+    );
+    let e = ElectricalParams::from_toml_str(&t, "params/electrical.toml").unwrap_err();
+    assert!(matches!(e, ParamsError::UnknownKey { .. }), "{e:?}");
+    assert_names(
+        &e,
+        &[
+            "params/electrical.toml",
+            "load.motor_exponnent",
+            "1.5",
+            "motor_exponent",
+        ],
+    );
+    let t = replace(SENSORS_TOML, "[sail]", "initial_deg", "");
+    let e = SensorsParams::from_toml_str(&t, "params/sensors.toml").unwrap_err();
+    assert!(matches!(e, ParamsError::MissingKey { .. }), "{e:?}");
+    assert_names(&e, &["params/sensors.toml", "initial_deg"]);
+}
+
+#[test]
+fn views_that_leave_the_pool_uncovered_are_rejected() {
+    let t = replace(STAR_TOML, "[intrinsics]", "focal_px", "focal_px = 1000.0");
+    let e = StarParams::from_toml_str(&t, "params/star.toml").unwrap_err();
+    assert!(matches!(e, ParamsError::Coverage { .. }), "{e:?}");
+    assert_names(
+        &e,
+        &["params/star.toml", "cameras", "seen by no camera", "cover"],
+    );
+}
+
+#[test]
+fn a_missing_file_names_the_path() {
+    let e = StarParams::load(Path::new("/nonexistent/star.toml")).unwrap_err();
+    assert_names(&e, &["/nonexistent/star.toml"]);
+}
