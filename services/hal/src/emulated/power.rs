@@ -1,0 +1,44 @@
+//! Emulated power monitor.
+
+use super::{lock, SharedDevices};
+use crate::{DeviceFault, PowerMonitor, PowerReadError, PowerReading};
+
+/// A power monitor reading [`super::EmulatedDevices::power`]; power = voltage x current.
+#[derive(Debug, Clone)]
+pub struct EmulatedPower {
+    shared: SharedDevices,
+}
+
+impl EmulatedPower {
+    /// Power monitor on `shared`.
+    pub fn new(shared: SharedDevices) -> Self {
+        Self { shared }
+    }
+}
+
+impl PowerMonitor for EmulatedPower {
+    fn read_power(&mut self) -> Result<PowerReading, PowerReadError> {
+        let d = lock(&self.shared).map_err(PowerReadError::Device)?;
+        if d.power_offline {
+            return Err(PowerReadError::Device(DeviceFault::Offline {
+                device: "emulated power monitor",
+            }));
+        }
+        let t = d.power;
+        let reading = PowerReading {
+            bus_voltage_v: t.bus_voltage_v,
+            current_a: t.current_a,
+            power_w: t.bus_voltage_v * t.current_a,
+        };
+        for (quantity, value) in [
+            ("bus_voltage_v", reading.bus_voltage_v),
+            ("current_a", reading.current_a),
+            ("power_w", reading.power_w),
+        ] {
+            if !value.is_finite() {
+                return Err(PowerReadError::NotFinite { quantity, value });
+            }
+        }
+        Ok(reading)
+    }
+}

@@ -1,0 +1,47 @@
+//! The two bow motors behind their ESCs.
+
+use crate::error::{ArmError, DisarmError, SafeStateError, SetDutyError};
+
+/// Duty of the two bow motors, each in [0, 1]. The RIGHT motor alone turns the bow to
+/// port, the LEFT motor alone to starboard.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotorDuty {
+    /// Left motor duty, [0, 1].
+    pub left: f64,
+    /// Right motor duty, [0, 1].
+    pub right: f64,
+}
+
+impl MotorDuty {
+    /// Both motors stopped.
+    pub const ZERO: Self = Self {
+        left: 0.0,
+        right: 0.0,
+    };
+}
+
+/// Two ESC-driven motors with an arming interlock.
+///
+/// Disarmed motors ignore duty commands: [`Motors::set_duty`] then succeeds, sends
+/// nothing and returns [`MotorDuty::ZERO`]. Arming starts at duty 0; the caller holds
+/// it there for the ESC's own arming time (time is the caller's, not this crate's).
+pub trait Motors {
+    /// Arms the ESCs at duty 0.
+    fn arm(&mut self) -> Result<(), ArmError>;
+
+    /// Disarms: duty 0 and, on the real rig, no more pulses to the ESCs.
+    fn disarm(&mut self) -> Result<(), DisarmError>;
+
+    /// Whether the motors are armed.
+    fn is_armed(&self) -> bool;
+
+    /// Sets both duties, each clipped to [0, 1]; returns the applied duty
+    /// ([`MotorDuty::ZERO`] while disarmed). NaN or infinite duty is rejected.
+    fn set_duty(&mut self, duty: MotorDuty) -> Result<MotorDuty, SetDutyError>;
+
+    /// The applied duty (zero while disarmed).
+    fn duty(&self) -> MotorDuty;
+
+    /// Sets duty 0 on both motors whatever the state; arming is left as it was.
+    fn safe_state(&mut self) -> Result<(), SafeStateError>;
+}

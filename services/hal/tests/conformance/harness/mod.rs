@@ -1,0 +1,4 @@
+//! One harness per (trait, implementation).
+
+pub mod emulated;
+pub mod real;

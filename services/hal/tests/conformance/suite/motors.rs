@@ -1,0 +1,146 @@
+//! Conformance of `Motors`.
+
+use sailbench_hal::{MotorDuty, Motors, SetDutyError};
+
+/// What the ESC outputs must show after a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MotorOutput {
+    /// Armed, at this duty.
+    Duty(MotorDuty),
+    /// Disarmed: no drive.
+    Off,
+}
+
+/// Builds a device under test expecting, in order, the given outputs.
+pub trait MotorHarness {
+    type Dut: Motors;
+    fn new(expected: &[MotorOutput]) -> Self;
+    fn dut(&mut self) -> &mut Self::Dut;
+    fn check_step(&mut self, i: usize);
+    fn finish(self);
+}
+
+const fn duty(left: f64, right: f64) -> MotorDuty {
+    MotorDuty { left, right }
+}
+
+pub fn starts_disarmed_and_ignores_duty<H: MotorHarness>() {
+    let mut h = H::new(&[]);
+    assert!(!h.dut().is_armed());
+    assert_eq!(h.dut().set_duty(duty(0.5, 0.7)).unwrap(), MotorDuty::ZERO);
+    assert_eq!(h.dut().duty(), MotorDuty::ZERO);
+    h.finish();
+}
+
+pub fn arm_starts_at_zero_and_duty_is_clipped<H: MotorHarness>() {
+    let exp = [
+        MotorOutput::Duty(MotorDuty::ZERO),
+        MotorOutput::Duty(duty(1.0, 0.0)),
+        MotorOutput::Duty(duty(0.25, 0.75)),
+    ];
+    let mut h = H::new(&exp);
+    h.dut().arm().unwrap();
+    assert!(h.dut().is_armed());
+    assert_eq!(h.dut().duty(), MotorDuty::ZERO);
+    h.check_step(0);
+    assert_eq!(h.dut().set_duty(duty(1.5, -0.2)).unwrap(), duty(1.0, 0.0));
+    h.check_step(1);
+    assert_eq!(
+        h.dut().set_duty(duty(0.25, 0.75)).unwrap(),
+        duty(0.25, 0.75)
+    );
+    assert_eq!(h.dut().duty(), duty(0.25, 0.75));
+    h.check_step(2);
+    h.finish();
+}
+
+pub fn safe_state_zeroes_the_motors_and_keeps_them_armed<H: MotorHarness>() {
+    let exp = [
+        MotorOutput::Duty(MotorDuty::ZERO),
+        MotorOutput::Duty(duty(0.6, 0.3)),
+        MotorOutput::Duty(MotorDuty::ZERO),
+    ];
+    let mut h = H::new(&exp);
+    h.dut().arm().unwrap();
+    h.check_step(0);
+    h.dut().set_duty(duty(0.6, 0.3)).unwrap();
+    h.check_step(1);
+    h.dut().safe_state().unwrap();
+    assert_eq!(h.dut().duty(), MotorDuty::ZERO);
+    assert!(h.dut().is_armed());
+    h.check_step(2);
+    h.finish();
+}
+
+pub fn safe_state_when_disarmed_keeps_them_off<H: MotorHarness>() {
+    let mut h = H::new(&[MotorOutput::Off]);
+    h.dut().safe_state().unwrap();
+    assert_eq!(h.dut().duty(), MotorDuty::ZERO);
+    h.check_step(0);
+    h.finish();
+}
+
+pub fn disarm_stops_and_later_duty_is_ignored<H: MotorHarness>() {
+    let exp = [
+        MotorOutput::Duty(MotorDuty::ZERO),
+        MotorOutput::Duty(duty(0.9, 0.9)),
+        MotorOutput::Off,
+    ];
+    let mut h = H::new(&exp);
+    h.dut().arm().unwrap();
+    h.check_step(0);
+    h.dut().set_duty(duty(0.9, 0.9)).unwrap();
+    h.check_step(1);
+    h.dut().disarm().unwrap();
+    assert!(!h.dut().is_armed());
+    h.check_step(2);
+    assert_eq!(h.dut().set_duty(duty(1.0, 1.0)).unwrap(), MotorDuty::ZERO);
+    assert_eq!(h.dut().duty(), MotorDuty::ZERO);
+    h.finish();
+}
+
+pub fn non_finite_duty_is_rejected<H: MotorHarness>() {
+    let mut h = H::new(&[MotorOutput::Duty(MotorDuty::ZERO)]);
+    h.dut().arm().unwrap();
+    h.check_step(0);
+    for bad in [duty(f64::NAN, 0.0), duty(0.0, f64::INFINITY)] {
+        assert!(matches!(
+            h.dut().set_duty(bad),
+            Err(SetDutyError::NotFinite { .. })
+        ));
+    }
+    assert_eq!(h.dut().duty(), MotorDuty::ZERO);
+    h.finish();
+}
+
+macro_rules! instantiate_motor_conformance {
+    ($module:ident, $harness:ty) => {
+        mod $module {
+            use $crate::suite::motors as s;
+            #[test]
+            fn starts_disarmed_and_ignores_duty() {
+                s::starts_disarmed_and_ignores_duty::<$harness>();
+            }
+            #[test]
+            fn arm_starts_at_zero_and_duty_is_clipped() {
+                s::arm_starts_at_zero_and_duty_is_clipped::<$harness>();
+            }
+            #[test]
+            fn safe_state_zeroes_the_motors_and_keeps_them_armed() {
+                s::safe_state_zeroes_the_motors_and_keeps_them_armed::<$harness>();
+            }
+            #[test]
+            fn safe_state_when_disarmed_keeps_them_off() {
+                s::safe_state_when_disarmed_keeps_them_off::<$harness>();
+            }
+            #[test]
+            fn disarm_stops_and_later_duty_is_ignored() {
+                s::disarm_stops_and_later_duty_is_ignored::<$harness>();
+            }
+            #[test]
+            fn non_finite_duty_is_rejected() {
+                s::non_finite_duty_is_rejected::<$harness>();
+            }
+        }
+    };
+}
