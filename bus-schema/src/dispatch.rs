@@ -9,7 +9,7 @@ macro_rules! dispatch_topic {
     ($index:expr, |$topic:ident| $body:expr) => {{
         let index: usize = $index;
         $crate::dispatch_topic!(@arms index, $topic, $body,
-            WIND POSE CAMERA_FIX COMPASS RUDDER_CMD RUDDER_STATE SAIL_CMD SAIL_STATE
+            WIND POSE CAMERA_FIX COMPASS RUDDER_CMD RUDDER_STATE SAIL_CMD SAIL_STATE SAIL_FORCE
             MOTOR_CMD MOTOR_STATE POWER ENERGY NAV EVENTS HEARTBEAT TICK STEP_DONE)
     }};
     (@arms $index:ident, $topic:ident, $body:expr, $($konst:ident)*) => {

@@ -138,16 +138,22 @@ messages! {
         angle_deg: f32,
     }
 
-    /// Sail servo position and the sail force sensor.
+    /// Sail servo position.
     struct SailFeedback {
         /// Header.
         header: Header,
         /// Sail angle relative to the hull, degrees.
         angle_deg: f32,
+    }
+
+    /// The force sensor on the sail (paper Fig. 4): the wind's force in the sail frame.
+    struct SailForce {
+        /// Header.
+        header: Header,
         /// Force along the sail frame's x axis (the paper's Fx), N.
-        force_x_n: f32,
+        fx_n: f32,
         /// Force along the sail frame's y axis (the paper's Fy), N.
-        force_y_n: f32,
+        fy_n: f32,
     }
 
     /// Duty command for the two bow motors.
@@ -329,8 +335,10 @@ topics! {
     RUDDER_STATE: RudderFeedback = "rudder/state" @ 50.0;
     /// Sail command.
     SAIL_CMD: SailCommand = "sail/cmd" @ 10.0;
-    /// Sail servo feedback and sail force sensor.
+    /// Sail servo feedback.
     SAIL_STATE: SailFeedback = "sail/state" @ 10.0;
+    /// Sail force sensor.
+    SAIL_FORCE: SailForce = "sensors/sail_force" @ 50.0;
     /// Motor duty command.
     MOTOR_CMD: MotorCommand = "motor/cmd" @ 50.0;
     /// Motor state.

@@ -44,6 +44,7 @@ roundtrip_all! {
     rudder_state: RudderFeedback,
     sail_cmd: SailCommand,
     sail_state: SailFeedback,
+    sail_force: SailForce,
     motor_cmd: MotorCommand,
     motor_state: MotorFeedback,
     power: PowerSample,
@@ -57,9 +58,9 @@ roundtrip_all! {
 
 #[test]
 fn every_topic_has_a_roundtrip_case() {
-    // 17 cases above; a new topic must be added to the list.
+    // 18 cases above; a new topic must be added to the list.
     assert_eq!(
-        TOPIC_COUNT, 17,
+        TOPIC_COUNT, 18,
         "add the new message type to roundtrip_all!"
     );
 }
