@@ -1,12 +1,18 @@
-//! Environment services: the pool's physics and the boat's emulated actuators on the bus.
+//! Environment services: the pool's physics, the boat's emulated actuators and its emulated
+//! sensors, on the bus. Each wraps a pure model of `sailbench-physics` or `sailbench-sensors`.
 //!
 //! | service | reads | writes |
 //! |---|---|---|
-//! | `physics` | `rudder/state`, `sail/state`, `motor/state` | `env/pose`, `env/wind`, `run/event` |
+//! | `physics` | `rudder/state`, `sail/state`, `motor/state` | `env/pose`, `env/wind`, `sensors/sail_force`, `run/event` |
 //! | `actuators` | `rudder/cmd`, `sail/cmd`, `motor/cmd` | `rudder/state`, `sail/state`, `motor/state` |
+//! | `compass` | `env/pose` | `sensors/compass` |
+//! | `star` | `env/pose` | `star/fix` |
+//! | `power-module` | `rudder/state`, `sail/state`, `motor/state` | `power/sample` |
 
 mod actuators;
+mod onboard;
 mod physics;
 
-pub use actuators::{ActuatorLimits, ActuatorService};
+pub use actuators::ActuatorService;
+pub use onboard::{CompassService, PowerModuleService, StarService};
 pub use physics::PhysicsService;

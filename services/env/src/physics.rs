@@ -1,9 +1,10 @@
 use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
 use sailbench_bus_schema::*;
-use sailbench_physics::{BoatState, Controls, Params, World};
+use sailbench_physics::{BoatState, Controls, ForceSensor, Params, World};
 
 /// The wind/pool physics: steps the 3-DOF world with the actuator positions the boat reports,
-/// publishes the true pose and wind; a wall contact is a `LeftPool` event.
+/// publishes the true pose and wind and the sail force sensor's reading; a wall contact is a
+/// `LeftPool` event.
 pub struct PhysicsService {
     rudder: Subscriber<RudderFeedback>,
     sail: Subscriber<SailFeedback>,
@@ -11,6 +12,8 @@ pub struct PhysicsService {
     pose: Publisher<TruePose>,
     wind: Publisher<TrueWind>,
     events: Publisher<RunEvent>,
+    force: Publisher<SailForce>,
+    force_sensor: ForceSensor,
     world: World,
     controls: Controls,
     in_contact: bool,
@@ -35,6 +38,8 @@ impl PhysicsService {
             pose: node.publisher(POSE)?,
             wind: node.publisher(WIND)?,
             events: node.publisher(EVENTS)?,
+            force: node.publisher(SAIL_FORCE)?,
+            force_sensor: ForceSensor::new(&params.boat.force_sensor, seed ^ 0x5a11),
             world: World::with_state(params, seed, start),
             controls: Controls::default(),
             in_contact: false,
@@ -91,6 +96,17 @@ impl Service for PhysicsService {
                 header: Header::at(now),
                 speed_m_s: rep.sensors.true_wind_speed_m_s as f32,
                 from_deg: rep.sensors.true_wind_from_deg() as f32,
+            },
+        )?;
+        let (fx, fy) = self
+            .force_sensor
+            .measure(rep.sensors.sail_fx_n, rep.sensors.sail_fy_n);
+        self.force.publish(
+            now,
+            SailForce {
+                header: Header::at(now),
+                fx_n: fx as f32,
+                fy_n: fy as f32,
             },
         )?;
         let contact = rep.wall_contact.is_some();

@@ -1,0 +1,159 @@
+use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
+use sailbench_bus_schema::*;
+use sailbench_sensors::{
+    Compass, CompassParams, ElectricalLoad, ElectricalParams, PowerModule, StarEmulator, StarParams,
+};
+
+/// The boat's compass, emulated from the true heading.
+#[derive(Debug)]
+pub struct CompassService {
+    pose: Subscriber<TruePose>,
+    out: Publisher<CompassHeading>,
+    compass: Compass,
+}
+
+impl CompassService {
+    /// A compass on `node`.
+    pub fn new(node: &Node, params: CompassParams, seed: u64) -> Result<Self, BusError> {
+        Ok(Self {
+            pose: node.subscriber(POSE)?,
+            out: node.publisher(COMPASS)?,
+            compass: Compass::new(params, seed),
+        })
+    }
+}
+
+impl Service for CompassService {
+    fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+        let now = ctx.now_ns;
+        if let Some(p) = self.pose.latest(now)? {
+            let heading = self.compass.step(now, p.heading_deg);
+            self.out.publish(
+                now,
+                CompassHeading {
+                    header: Header::at(now),
+                    heading_deg: heading as f32,
+                },
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The STAr ceiling cameras, emulated: fixes of the true position, with their noise,
+/// seams, latency and drop-outs; nothing while the boat is outside every view.
+#[derive(Debug)]
+pub struct StarService {
+    pose: Subscriber<TruePose>,
+    out: Publisher<CameraFix>,
+    star: StarEmulator,
+}
+
+impl StarService {
+    /// The cameras on `node`.
+    pub fn new(node: &Node, params: StarParams, seed: u64) -> Result<Self, BusError> {
+        Ok(Self {
+            pose: node.subscriber(POSE)?,
+            out: node.publisher(CAMERA_FIX)?,
+            star: StarEmulator::new(params, seed),
+        })
+    }
+}
+
+impl Service for StarService {
+    fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+        let now = ctx.now_ns;
+        let Some(p) = self.pose.latest(now)? else {
+            return Ok(());
+        };
+        for f in self.star.step(now, p.x_m, p.y_m) {
+            self.out.publish(
+                now,
+                CameraFix {
+                    header: Header::at(now),
+                    x_m: f.x_m as f32,
+                    y_m: f.y_m as f32,
+                    quality: f.quality as f32,
+                    frame_id: f.frame_id,
+                    camera: f.camera,
+                    valid: true,
+                },
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The current-voltage module, emulated: the electrical load of the servos (by their speed)
+/// and motors (by duty) plus the electronics, through the battery and the INA219.
+#[derive(Debug)]
+pub struct PowerModuleService {
+    rudder: Subscriber<RudderFeedback>,
+    sail: Subscriber<SailFeedback>,
+    motor: Subscriber<MotorFeedback>,
+    out: Publisher<PowerSample>,
+    module: PowerModule,
+    last: Option<(u64, [f64; 3])>,
+    load: ElectricalLoad,
+}
+
+impl PowerModuleService {
+    /// The module on `node`.
+    pub fn new(node: &Node, params: &ElectricalParams, seed: u64) -> Result<Self, BusError> {
+        Ok(Self {
+            rudder: node.subscriber(RUDDER_STATE)?,
+            sail: node.subscriber(SAIL_STATE)?,
+            motor: node.subscriber(MOTOR_STATE)?,
+            out: node.publisher(POWER)?,
+            module: PowerModule::new(params, seed),
+            last: None,
+            load: ElectricalLoad::default(),
+        })
+    }
+
+    /// The module, for reports (true energy drawn).
+    pub fn module(&self) -> &PowerModule {
+        &self.module
+    }
+}
+
+impl Service for PowerModuleService {
+    fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+        let now = ctx.now_ns;
+        // The load of the step that just ended, then the new load from this step's inputs.
+        for r in self.module.step(now, &self.load) {
+            self.out.publish(
+                r.time_ns,
+                PowerSample {
+                    header: Header::at(r.time_ns),
+                    bus_voltage_v: r.bus_voltage_v as f32,
+                    current_a: r.current_a as f32,
+                    power_w: r.power_w as f32,
+                },
+            )?;
+        }
+        let rudder = self.rudder.latest(now)?;
+        let sail = self.sail.latest(now)?;
+        if let Some(m) = self.motor.latest(now)? {
+            self.load.motor_left_duty = f64::from(m.left_duty);
+            self.load.motor_right_duty = f64::from(m.right_duty);
+        }
+        if let (Some(r), Some(s)) = (rudder, sail) {
+            let angles = [
+                f64::from(r.left_deg),
+                f64::from(r.right_deg),
+                f64::from(s.angle_deg),
+            ];
+            if let Some((t, prev)) = self.last {
+                let dt = now.saturating_sub(t) as f64 * 1e-9;
+                if dt > 0.0 {
+                    self.load.rudder_left_rate_deg_s = (angles[0] - prev[0]).abs() / dt;
+                    self.load.rudder_right_rate_deg_s = (angles[1] - prev[1]).abs() / dt;
+                    self.load.sail_rate_deg_s = (angles[2] - prev[2]).abs() / dt;
+                }
+            }
+            self.last = Some((now, angles));
+        }
+        Ok(())
+    }
+}
