@@ -17,6 +17,10 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Sail the paper's course fully emulated and print energy per theta.
+    Sail(cli::sail::SailArgs),
+    /// Generate the forward-force map (paper eq. 3-4) from the physics parameters.
+    Forcemap(cli::sail::ForceMapArgs),
     /// Run the scripted six-service demo exchange under the lockstep clock.
     Demo(cli::demo::DemoArgs),
     /// Run one service alone as a lockstep participant (what each process of a rig runs).
@@ -46,6 +50,8 @@ fn main() -> std::process::ExitCode {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Sail(a) => cli::sail::sail_cmd(a),
+        Command::Forcemap(a) => cli::sail::forcemap(a),
         Command::Demo(a) => cli::demo::demo(a),
         Command::Node(a) => cli::demo::node(a),
         Command::Clock(a) => cli::demo::clock(a),

@@ -161,3 +161,60 @@ fn every_shipped_bus_config_parses() {
     }
     assert!(seen >= 3);
 }
+
+#[test]
+fn shipped_force_map_is_what_the_generator_writes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("map.csv");
+    let r = run(
+        &s(&["forcemap", "--out", &out.display().to_string()]),
+        Duration::from_secs(60),
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let fresh = std::fs::read_to_string(&out).expect("generated map");
+    let shipped =
+        std::fs::read_to_string(repo_path("hil-rigs/maps/forward-force.csv")).expect("shipped map");
+    assert!(
+        fresh == shipped,
+        "hil-rigs/maps/forward-force.csv is stale: run `sailbench forcemap`"
+    );
+}
+
+#[test]
+fn sail_runs_the_course_fully_emulated() {
+    let args = s(&[
+        "sail",
+        "--theta",
+        "40",
+        "--loops",
+        "2",
+        "--seeds",
+        "4",
+        "--json",
+        "--controller",
+        &repo_path("services/control/params/controller.toml")
+            .display()
+            .to_string(),
+        "--force-map",
+        &repo_path("hil-rigs/maps/forward-force.csv")
+            .display()
+            .to_string(),
+    ]);
+    let out = run(&args, Duration::from_secs(120));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    assert_eq!(run["finished"], true, "{run}");
+    assert_eq!(run["left_pool"], 0, "{run}");
+    let loops = run["loops"].as_array().expect("loops");
+    assert_eq!(loops.len(), 2);
+    for l in loops {
+        let t = l["time_s"].as_f64().expect("time");
+        assert!((40.0..90.0).contains(&t), "{l}");
+        assert!(l["energy_j"].as_f64().expect("energy") > 100.0, "{l}");
+        assert!(l["tacks"].as_u64().expect("tacks") >= 2, "{l}");
+    }
+}

@@ -5,4 +5,5 @@ pub mod bridge;
 pub mod bus_args;
 pub mod demo;
 pub mod inspect;
+pub mod sail;
 pub mod schema;
