@@ -25,6 +25,106 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// Bus latency p50/p99 and messages per second per backend, raw baselines, lockstep tick.
     Bus(BusBench),
+    /// Steps per second of the physics plus emulated sensors, in one process.
+    Physics(PhysicsBench),
+}
+
+/// `sailbench bench physics`.
+#[derive(Args, Debug)]
+pub struct PhysicsBench {
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Simulated seconds per measurement.
+    #[arg(long, default_value_t = 300.0)]
+    pub sim_s: f64,
+    /// Measurements (the best is kept, against the noise of a shared machine).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: u32,
+}
+
+/// One timed run of `sim_s` simulated seconds; with `sensors` the compass, STAr cameras and
+/// power module are stepped too. Returns (steps, wall seconds).
+fn physics_run(sim_s: f64, sensors: bool) -> (u64, f64) {
+    use sailbench_physics::{BoatState, Controls, Params, World};
+    use sailbench_sensors::{Compass, ElectricalLoad, ElectricalParams, PowerModule, SensorsParams, StarEmulator, StarParams};
+    let params = Params::paper_defaults();
+    let dt = params.env.sim.dt_s;
+    let steps = (sim_s / dt).round() as u64;
+    let mut world = World::with_state(params, 1, BoatState::at_rest(2.0, 2.0, 90.0));
+    let sp = SensorsParams::paper_defaults();
+    let mut compass = Compass::new(sp.compass, 2);
+    let mut star = StarEmulator::new(StarParams::paper_defaults(), 3);
+    let mut power = PowerModule::new(&ElectricalParams::paper_defaults(), 4);
+    let mut sink = 0.0f64;
+    let start = Instant::now();
+    for k in 0..steps {
+        // A slow weave keeps the boat moving through the pool and the sail working.
+        let phase = k as f64 * dt * 0.3;
+        let controls = Controls {
+            rudder_deg: 10.0 * phase.sin(),
+            sail_deg: 40.0,
+            motor_left: if k % 500 < 50 { 0.6 } else { 0.0 },
+            motor_right: 0.0,
+        };
+        let rep = world.step(&controls);
+        sink += rep.state.x;
+        if sensors {
+            let now = (k as f64 * dt * 1e9) as u64;
+            sink += compass.step(now, rep.state.heading_deg());
+            for f in star.step(now, rep.state.x.clamp(0.0, 8.0), rep.state.y.clamp(0.0, 12.0)) {
+                sink += f.x_m;
+            }
+            let load = ElectricalLoad {
+                motor_left_duty: controls.motor_left,
+                ..ElectricalLoad::default()
+            };
+            for r in power.step(now, &load) {
+                sink += r.power_w;
+            }
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    std::hint::black_box(sink);
+    (steps, wall)
+}
+
+fn physics_bench(a: &PhysicsBench) -> anyhow::Result<()> {
+    let best = |sensors: bool| {
+        (0..a.repeats.max(1))
+            .map(|_| physics_run(a.sim_s, sensors))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .unwrap_or((0, f64::NAN))
+    };
+    let (steps, wall_base) = best(false);
+    let (_, wall) = best(true);
+    let steps_per_s = steps as f64 / wall;
+    let rtf = a.sim_s / wall;
+    let base_rtf = a.sim_s / wall_base;
+    if a.json {
+        println!(
+            "{}",
+            json!({
+                "steps_per_s": steps_per_s.round(),
+                "real_time_factor": rtf.round(),
+                "physics_only_real_time_factor": base_rtf.round(),
+                "sensors_cost_ratio": (wall / wall_base * 1000.0).round() / 1000.0,
+                "sim_s": a.sim_s,
+                "steps": steps,
+            })
+        );
+        return Ok(());
+    }
+    println!(
+        "physics + sensors: {steps} steps ({:.0} s sim) in {:.4} s: {:.0} steps/s, {:.0}x real time",
+        a.sim_s, wall, steps_per_s, rtf
+    );
+    println!(
+        "physics alone (baseline, same run): {:.0}x real time; sensors cost {:.2}x",
+        base_rtf,
+        wall / wall_base
+    );
+    Ok(())
 }
 
 /// `sailbench bench bus`.
@@ -546,5 +646,6 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
 pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     match a.what {
         BenchWhat::Bus(b) => bus_bench(&b),
+        BenchWhat::Physics(b) => physics_bench(&b),
     }
 }
