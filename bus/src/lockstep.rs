@@ -320,6 +320,16 @@ impl Clock {
 
     /// Runs `spec.steps` lockstep steps, then stops the participants.
     pub fn run_lockstep(&mut self, spec: &RunSpec) -> Result<ClockReport, BusError> {
+        self.run_lockstep_until(spec, |_| Ok(false))
+    }
+
+    /// Runs lockstep steps until `spec.steps` or until `done(step)` says so after a step
+    /// (every participant has answered it, so what they published in it has arrived).
+    pub fn run_lockstep_until(
+        &mut self,
+        spec: &RunSpec,
+        mut done: impl FnMut(u64) -> Result<bool, BusError>,
+    ) -> Result<ClockReport, BusError> {
         self.wait_ready()?;
         let mut report = ClockReport {
             step_ns: Vec::with_capacity(spec.steps as usize),
@@ -357,9 +367,12 @@ impl Clock {
                 self.node.heartbeat(now_ns, NodeStateCode::Running, true)?;
             }
             report.steps += 1;
+            if done(step)? {
+                break;
+            }
         }
         report.wall_s = run_start.elapsed().as_secs_f64();
-        let end = spec.steps * spec.dt_ns;
+        let end = report.steps * spec.dt_ns;
         self.send_tick(STOP_STEP, end, spec.dt_ns, ClockMode::Lockstep)?;
         Ok(report)
     }

@@ -2,10 +2,13 @@
 //!
 //! [`full_emulation`] builds every service of the Hybrid Sailboat-II bench (environment,
 //! emulated sensors and actuators, boat services, course controller) on one bus, and
-//! [`sail`] runs it in this process under the lockstep clock and reports each loop.
+//! [`sail`] runs it in this process under the lockstep clock and reports each loop. The same
+//! services run one per process with [`build_service`] (`sailbench node`).
 
 mod emulation;
 mod report;
 
-pub use emulation::{full_emulation, sail, EmulationSetup, SailError};
-pub use report::{LoopRecord, RunRecord};
+pub use emulation::{
+    build_service, full_emulation, report_service, sail, EmulationSetup, SailError, RIG_SERVICES,
+};
+pub use report::{LoopRecord, ReportService, RunRecord};

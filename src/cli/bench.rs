@@ -47,7 +47,10 @@ pub struct PhysicsBench {
 /// power module are stepped too. Returns (steps, wall seconds).
 fn physics_run(sim_s: f64, sensors: bool) -> (u64, f64) {
     use sailbench_physics::{BoatState, Controls, Params, World};
-    use sailbench_sensors::{Compass, ElectricalLoad, ElectricalParams, PowerModule, SensorsParams, StarEmulator, StarParams};
+    use sailbench_sensors::{
+        Compass, ElectricalLoad, ElectricalParams, PowerModule, SensorsParams, StarEmulator,
+        StarParams,
+    };
     let params = Params::paper_defaults();
     let dt = params.env.sim.dt_s;
     let steps = (sim_s / dt).round() as u64;
@@ -72,7 +75,11 @@ fn physics_run(sim_s: f64, sensors: bool) -> (u64, f64) {
         if sensors {
             let now = (k as f64 * dt * 1e9) as u64;
             sink += compass.step(now, rep.state.heading_deg());
-            for f in star.step(now, rep.state.x.clamp(0.0, 8.0), rep.state.y.clamp(0.0, 12.0)) {
+            for f in star.step(
+                now,
+                rep.state.x.clamp(0.0, 8.0),
+                rep.state.y.clamp(0.0, 12.0),
+            ) {
                 sink += f.x_m;
             }
             let load = ElectricalLoad {

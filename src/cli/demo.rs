@@ -40,16 +40,26 @@ pub struct DemoArgs {
 /// `sailbench node`.
 #[derive(Args, Debug)]
 pub struct NodeArgs {
-    /// Service to run (plant, helm, servo, power, monitor, recorder).
+    /// Service to run: one of the bench (physics, actuators, compass, star, power-module,
+    /// course, rudder, sail, motor, power, report) or, with `--kind demo`, of the demo
+    /// exchange (plant, helm, servo, power, monitor, recorder).
     pub service: String,
+    /// Which set the service belongs to.
+    #[arg(long, default_value = "rig", value_parser = ["rig", "demo"])]
+    pub kind: String,
     #[command(flatten)]
     pub bus: BusArgs,
-    /// Seed of the plant's noise.
+    #[command(flatten)]
+    pub rig: super::sail::RigArgs,
+    /// Seed of the noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Where the recorder writes its transcript.
+    /// Where the demo recorder writes its transcript.
     #[arg(long, value_name = "FILE")]
     pub transcript: Option<PathBuf>,
+    /// Where the report service writes the run record (JSON).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
     /// Longest wait for the clock, s.
     #[arg(long, default_value_t = 20.0)]
     pub timeout_s: f64,
@@ -154,7 +164,10 @@ pub fn run_demo_processes(
     let mut children: Vec<(String, Child)> = Vec::new();
     for name in SERVICES {
         let mut cmd = Command::new(&exe);
-        cmd.arg("node").arg(name).args(&child_flags);
+        cmd.arg("node")
+            .arg(name)
+            .args(["--kind", "demo"])
+            .args(&child_flags);
         cmd.arg("--seed").arg(seed.to_string());
         if *name == "recorder" {
             cmd.arg("--transcript").arg(transcript);
@@ -248,7 +261,21 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
         seed: a.seed,
         transcript: a.transcript.clone(),
     };
-    let mut svc = sailbench_demo::build(&a.service, &node, &opts)?;
+    let mut svc: Box<dyn Service> = if a.kind == "demo" {
+        sailbench_demo::build(&a.service, &node, &opts)?
+    } else {
+        let setup = a.rig.setup(a.seed)?;
+        if a.service == "report" {
+            Box::new(sailbench_rigs::report_service(
+                &node,
+                &setup,
+                a.rig.loops,
+                a.record.clone(),
+            )?)
+        } else {
+            sailbench_rigs::build_service(&a.service, &node, &setup)?
+        }
+    };
     run_participant(
         &mut node,
         svc.as_mut(),

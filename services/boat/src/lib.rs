@@ -76,7 +76,7 @@ pub fn build(name: &str, node: &Node, setup: &BoatSetup) -> Result<Box<dyn Servi
             c.course.wind_from_deg,
         )?),
         "motor" => Box::new(MotorService::new(node, c.motor.clone())?),
-        "power" => Box::new(PowerService::new(node)?),
+        "power" => Box::new(PowerService::new(node, true)?),
         other => return Err(BuildError::Unknown(other.to_string())),
     })
 }

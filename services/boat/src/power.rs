@@ -7,7 +7,7 @@ use sailbench_control::{Boundary, EnergyIntegrator};
 pub struct PowerService {
     samples: Subscriber<PowerSample>,
     events: Subscriber<RunEvent>,
-    energy: Publisher<EnergyTotals>,
+    energy: Option<Publisher<EnergyTotals>>,
     integrator: EnergyIntegrator,
     loop_index: u32,
     tacks: u32,
@@ -22,12 +22,17 @@ impl std::fmt::Debug for PowerService {
 }
 
 impl PowerService {
-    /// A power service on `node`.
-    pub fn new(node: &Node) -> Result<Self, BusError> {
+    /// A power service on `node`; with `publish_totals` false it only integrates (a report
+    /// keeping its own account of the same samples).
+    pub fn new(node: &Node, publish_totals: bool) -> Result<Self, BusError> {
         Ok(Self {
             samples: node.subscriber(POWER)?,
             events: node.subscriber(EVENTS)?,
-            energy: node.publisher(ENERGY)?,
+            energy: if publish_totals {
+                Some(node.publisher(ENERGY)?)
+            } else {
+                None
+            },
             integrator: EnergyIntegrator::new(),
             loop_index: 0,
             tacks: 0,
@@ -85,8 +90,8 @@ impl Service for PowerService {
             .map(|s| s.energy_j)
             .sum::<f64>()
             + self.integrator.open_tack().map_or(0.0, |s| s.energy_j);
-        if ctx.step.is_multiple_of(5) {
-            self.energy.publish(
+        if let (true, Some(energy)) = (ctx.step.is_multiple_of(5), self.energy.as_mut()) {
+            energy.publish(
                 now,
                 EnergyTotals {
                     header: Header::at(now),
