@@ -28,7 +28,7 @@ fn realtime_clock_steps_six_processes_and_counts_misses() {
     let clock = Guard::spawn(sailbench(&args));
     let mut services = Vec::new();
     for name in sailbench_demo::SERVICES {
-        let mut args = s(&["node", name, "--timeout-s", "30"]);
+        let mut args = s(&["node", name, "--kind", "demo", "--timeout-s", "30"]);
         args.extend(space.flags("rt"));
         if *name == "recorder" {
             args.push("--transcript".into());
