@@ -27,6 +27,8 @@ enum Command {
     Node(cli::demo::NodeArgs),
     /// Run the lockstep or real-time clock for services in other processes.
     Clock(cli::demo::ClockArgs),
+    /// Publish the real STAr PC's position datagrams (UDP) as star/fix.
+    StarLink(cli::star_link::StarLinkArgs),
     /// Forward topics between the local iceoryx2 bus and zenoh, both directions.
     Bridge(cli::bridge::BridgeArgs),
     /// List live services with their last-seen age.
@@ -55,6 +57,7 @@ fn main() -> std::process::ExitCode {
         Command::Demo(a) => cli::demo::demo(a),
         Command::Node(a) => cli::demo::node(a),
         Command::Clock(a) => cli::demo::clock(a),
+        Command::StarLink(a) => cli::star_link::star_link(a),
         Command::Bridge(a) => cli::bridge::bridge(a),
         Command::Nodes(a) => cli::inspect::nodes(a),
         Command::Topics(a) => cli::inspect::topics(a),

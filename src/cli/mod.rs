@@ -7,3 +7,4 @@ pub mod demo;
 pub mod inspect;
 pub mod sail;
 pub mod schema;
+pub mod star_link;

@@ -8,10 +8,13 @@
 //! | `compass` | `env/pose` | `sensors/compass` |
 //! | `star` | `env/pose` | `star/fix` |
 //! | `power-module` | `rudder/state`, `sail/state`, `motor/state` | `power/sample` |
+//!
+//! The real STAr PC replaces the `star` service through [`star_link`] (`sailbench star-link`).
 
 mod actuators;
 mod onboard;
 mod physics;
+pub mod star_link;
 
 pub use actuators::ActuatorService;
 pub use onboard::{CompassService, PowerModuleService, StarService};
