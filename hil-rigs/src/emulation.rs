@@ -95,6 +95,44 @@ pub fn build_service(
     })
 }
 
+/// The bench with the boat's devices behind the hardware traits: the Pi's device service
+/// over the emulated twins of the real drivers, fed by the environment, in place of the
+/// actuator, compass and power-module emulators.
+pub fn hal_emulation(
+    bus: &Bus,
+    setup: &EmulationSetup,
+) -> Result<Vec<(Node, Box<dyn Service>)>, SailError> {
+    use sailbench_devices::{DeviceService, Devices, EmulatedFeed};
+    use sailbench_hal::emulated::EmulatedRig;
+    let rig = EmulatedRig::new();
+    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
+    let node = Node::new(bus, "physics")?;
+    let svc = build_service("physics", &node, setup)?;
+    members.push((node, svc));
+    let node = Node::new(bus, "device-feed")?;
+    let feed = EmulatedFeed::new(&node, rig.shared.clone(), &setup.electrical)?;
+    members.push((node, Box::new(feed)));
+    let node = Node::new(bus, "devices")?;
+    let devices = Devices {
+        rudders: rig.rudders,
+        sail: rig.sail,
+        motors: rig.motors,
+        power: rig.power,
+        compass: rig.compass,
+    };
+    // The INA219 is read at 10 Hz, as on the boat.
+    let dt = setup.physics.env.sim.dt_s;
+    let every = ((0.1 / dt).round() as u64).max(1);
+    let svc = DeviceService::new(&node, devices, every)?;
+    members.push((node, Box::new(svc)));
+    for name in ["star", "course", "rudder", "sail", "motor", "power"] {
+        let node = Node::new(bus, name)?;
+        let svc = build_service(name, &node, setup)?;
+        members.push((node, svc));
+    }
+    Ok(members)
+}
+
 /// Every service of the bench on `bus`.
 pub fn full_emulation(
     bus: &Bus,
@@ -129,8 +167,23 @@ pub fn report_service(
 /// Sails `loops` loops (at most `time_limit_s`) fully emulated in this process; stops after
 /// the step in which the last loop ended.
 pub fn sail(setup: &EmulationSetup, loops: u32, time_limit_s: f64) -> Result<RunRecord, SailError> {
+    sail_with(setup, loops, time_limit_s, false)
+}
+
+/// As [`sail`]; with `hal` the boat's devices sit behind the hardware traits
+/// ([`hal_emulation`]).
+pub fn sail_with(
+    setup: &EmulationSetup,
+    loops: u32,
+    time_limit_s: f64,
+    hal: bool,
+) -> Result<RunRecord, SailError> {
     let bus = Bus::in_process();
-    let mut members = full_emulation(&bus, setup)?;
+    let mut members = if hal {
+        hal_emulation(&bus, setup)?
+    } else {
+        full_emulation(&bus, setup)?
+    };
     let node = Node::new(&bus, "report")?;
     let report = report_service(&node, setup, loops, None)?;
     let done = report.done_handle();

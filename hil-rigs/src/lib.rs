@@ -9,6 +9,7 @@ mod emulation;
 mod report;
 
 pub use emulation::{
-    build_service, full_emulation, report_service, sail, EmulationSetup, SailError, RIG_SERVICES,
+    build_service, full_emulation, hal_emulation, report_service, sail, sail_with, EmulationSetup,
+    SailError, RIG_SERVICES,
 };
 pub use report::{LoopRecord, ReportService, RunRecord};

@@ -59,3 +59,17 @@ fn same_seed_same_run_other_seed_other_run() {
     let c = run(40.0, 6);
     assert_ne!(a.total_energy_j.to_bits(), c.total_energy_j.to_bits());
 }
+
+#[test]
+fn the_course_sails_with_the_devices_behind_the_hardware_traits() {
+    // The Pi's device service over the emulated twins of the real drivers replaces the
+    // actuator, compass and power-module emulators.
+    let r = sailbench_rigs::sail_with(&setup(40.0, 2), 2, 400.0, true).expect("run");
+    assert!(r.finished, "{} loops in {} s", r.loops.len(), r.sim_s);
+    assert_eq!(r.left_pool, 0);
+    for l in &r.loops {
+        assert!((40.0..90.0).contains(&l.time_s), "{l:?}");
+        assert!(l.energy_j > 100.0, "{l:?}");
+    }
+    assert!(r.tacking_energy_per_tack_j > 0.0);
+}

@@ -1,0 +1,198 @@
+use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
+use sailbench_bus_schema::*;
+use sailbench_hal::{
+    Compass, MotorDuty, Motors, PowerMonitor, RudderAngles, RudderServos, SailServo,
+};
+
+/// The five devices the Pi drives or reads.
+#[derive(Debug)]
+pub struct Devices<R, S, M, P, C> {
+    /// Two rudder servos.
+    pub rudders: R,
+    /// Sail servo.
+    pub sail: S,
+    /// Two ESCs.
+    pub motors: M,
+    /// Current-voltage module.
+    pub power: P,
+    /// Compass.
+    pub compass: C,
+}
+
+/// Commands in, hardware out; hardware readings back onto the bus.
+///
+/// A device error is counted and reported once per device, and the step goes on: a broken
+/// compass must not stop the rudders. A motor error, or a rejected motor command, puts the
+/// motors into their safe state (duty 0).
+pub struct DeviceService<R, S, M, P, C> {
+    devices: Devices<R, S, M, P, C>,
+    rudder_cmd: Subscriber<RudderCommand>,
+    sail_cmd: Subscriber<SailCommand>,
+    motor_cmd: Subscriber<MotorCommand>,
+    rudder_state: Publisher<RudderFeedback>,
+    sail_state: Publisher<SailFeedback>,
+    motor_state: Publisher<MotorFeedback>,
+    compass_out: Publisher<CompassHeading>,
+    power_out: Publisher<PowerSample>,
+    power_every: u64,
+    errors: [u64; 5],
+}
+
+impl<R, S, M, P, C> std::fmt::Debug for DeviceService<R, S, M, P, C> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DeviceService")
+            .field("errors", &self.errors)
+            .finish_non_exhaustive()
+    }
+}
+
+const NAMES: [&str; 5] = ["rudders", "sail", "motors", "power", "compass"];
+
+impl<R, S, M, P, C> DeviceService<R, S, M, P, C>
+where
+    R: RudderServos,
+    S: SailServo,
+    M: Motors,
+    P: PowerMonitor,
+    C: Compass,
+{
+    /// The device service on `node`; the power module is read every `power_every` steps.
+    pub fn new(
+        node: &Node,
+        devices: Devices<R, S, M, P, C>,
+        power_every: u64,
+    ) -> Result<Self, BusError> {
+        Ok(Self {
+            devices,
+            rudder_cmd: node.subscriber(RUDDER_CMD)?,
+            sail_cmd: node.subscriber(SAIL_CMD)?,
+            motor_cmd: node.subscriber(MOTOR_CMD)?,
+            rudder_state: node.publisher(RUDDER_STATE)?,
+            sail_state: node.publisher(SAIL_STATE)?,
+            motor_state: node.publisher(MOTOR_STATE)?,
+            compass_out: node.publisher(COMPASS)?,
+            power_out: node.publisher(POWER)?,
+            power_every: power_every.max(1),
+            errors: [0; 5],
+        })
+    }
+
+    /// Device errors so far, per device (rudders, sail, motors, power, compass).
+    pub fn errors(&self) -> [u64; 5] {
+        self.errors
+    }
+
+    /// The devices.
+    pub fn devices(&self) -> &Devices<R, S, M, P, C> {
+        &self.devices
+    }
+
+    fn fault(&mut self, device: usize, err: &dyn std::fmt::Display) {
+        if self.errors[device] == 0 {
+            tracing::warn!(
+                device = NAMES[device],
+                "device error (further errors of this device are only counted): {err}"
+            );
+        }
+        self.errors[device] += 1;
+    }
+}
+
+impl<R, S, M, P, C> Service for DeviceService<R, S, M, P, C>
+where
+    R: RudderServos + Send,
+    S: SailServo + Send,
+    M: Motors + Send,
+    P: PowerMonitor + Send,
+    C: Compass + Send,
+{
+    fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+        let now = ctx.now_ns;
+        if let Some(c) = self.rudder_cmd.latest(now)? {
+            let angles = RudderAngles {
+                left_deg: f64::from(c.left_deg),
+                right_deg: f64::from(c.right_deg),
+            };
+            if let Err(e) = self.devices.rudders.set_angles(angles) {
+                self.fault(0, &e);
+            }
+        }
+        if let Some(c) = self.sail_cmd.latest(now)? {
+            if let Err(e) = self.devices.sail.set_angle(f64::from(c.angle_deg)) {
+                self.fault(1, &e);
+            }
+        }
+        if let Some(c) = self.motor_cmd.latest(now)? {
+            let duty = MotorDuty {
+                left: f64::from(c.left_duty),
+                right: f64::from(c.right_duty),
+            };
+            let armed = self.devices.motors.is_armed() || {
+                let r = self.devices.motors.arm();
+                if let Err(e) = &r {
+                    self.fault(2, e);
+                }
+                r.is_ok()
+            };
+            if armed {
+                if let Err(e) = self.devices.motors.set_duty(duty) {
+                    self.fault(2, &e);
+                    if let Err(e) = self.devices.motors.safe_state() {
+                        self.fault(2, &e);
+                    }
+                }
+            }
+        }
+        let r = self.devices.rudders.actual();
+        self.rudder_state.publish(
+            now,
+            RudderFeedback {
+                header: Header::at(now),
+                left_deg: r.left_deg as f32,
+                right_deg: r.right_deg as f32,
+            },
+        )?;
+        self.sail_state.publish(
+            now,
+            SailFeedback {
+                header: Header::at(now),
+                angle_deg: self.devices.sail.actual() as f32,
+            },
+        )?;
+        let d = self.devices.motors.duty();
+        self.motor_state.publish(
+            now,
+            MotorFeedback {
+                header: Header::at(now),
+                left_duty: d.left as f32,
+                right_duty: d.right as f32,
+                armed: self.devices.motors.is_armed(),
+            },
+        )?;
+        match self.devices.compass.heading_deg() {
+            Ok(h) => self.compass_out.publish(
+                now,
+                CompassHeading {
+                    header: Header::at(now),
+                    heading_deg: h as f32,
+                },
+            )?,
+            Err(e) => self.fault(4, &e),
+        }
+        if ctx.step.is_multiple_of(self.power_every) {
+            match self.devices.power.read_power() {
+                Ok(p) => self.power_out.publish(
+                    now,
+                    PowerSample {
+                        header: Header::at(now),
+                        bus_voltage_v: p.bus_voltage_v as f32,
+                        current_a: p.current_a as f32,
+                        power_w: p.power_w as f32,
+                    },
+                )?,
+                Err(e) => self.fault(3, &e),
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,121 @@
+//! The device service over the emulated drivers: commands reach the devices, readings reach
+//! the bus, and a broken device is counted without stopping the others.
+
+use sailbench_bus::{Bus, Node, Service, StepCtx};
+use sailbench_bus_schema::*;
+use sailbench_devices::{DeviceService, Devices};
+use sailbench_hal::emulated::EmulatedRig;
+
+fn ctx(step: u64) -> StepCtx {
+    StepCtx {
+        step,
+        now_ns: step * 20_000_000,
+        dt_ns: 20_000_000,
+    }
+}
+
+#[test]
+fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
+    let bus = Bus::in_process();
+    let rig = EmulatedRig::new();
+    let shared = rig.shared.clone();
+    let node = Node::new(&bus, "devices").expect("node");
+    let devices = Devices {
+        rudders: rig.rudders,
+        sail: rig.sail,
+        motors: rig.motors,
+        power: rig.power,
+        compass: rig.compass,
+    };
+    let mut svc = DeviceService::new(&node, devices, 5).expect("service");
+    let pc = Node::new(&bus, "pc").expect("node");
+    let mut rudder = pc.publisher(RUDDER_CMD).expect("pub");
+    let mut motor = pc.publisher(MOTOR_CMD).expect("pub");
+    let mut compass = pc.subscriber(COMPASS).expect("sub");
+    let mut state = pc.subscriber(RUDDER_STATE).expect("sub");
+    let mut motors = pc.subscriber(MOTOR_STATE).expect("sub");
+
+    shared.lock().expect("lock").compass_raw_deg = 30.0;
+    rudder
+        .publish(
+            0,
+            RudderCommand {
+                header: Header::default(),
+                left_deg: 55.0,
+                right_deg: -10.0,
+            },
+        )
+        .expect("pub");
+    motor
+        .publish(
+            0,
+            MotorCommand {
+                header: Header::default(),
+                left_duty: 0.5,
+                right_duty: 2.0,
+            },
+        )
+        .expect("pub");
+    svc.step(&ctx(1)).expect("step");
+    let d = shared.lock().expect("lock").clone();
+    assert_eq!(
+        (d.rudders.commanded.left_deg, d.rudders.commanded.right_deg),
+        (40.0, -10.0),
+        "clipped to 40"
+    );
+    assert!(d.motors.armed);
+    assert_eq!(
+        (d.motors.duty.left, d.motors.duty.right),
+        (0.5, 1.0),
+        "duty clipped to 1"
+    );
+    assert_eq!(
+        compass
+            .latest(ctx(2).now_ns)
+            .expect("recv")
+            .map(|c| c.heading_deg),
+        Some(30.0)
+    );
+    assert!(motors
+        .latest(ctx(2).now_ns)
+        .expect("recv")
+        .is_some_and(|m| m.armed));
+
+    // The compass dies: it is counted, the rudders keep being driven and reported.
+    shared.lock().expect("lock").compass_offline = true;
+    rudder
+        .publish(
+            ctx(2).now_ns,
+            RudderCommand {
+                header: Header::default(),
+                left_deg: 5.0,
+                right_deg: 5.0,
+            },
+        )
+        .expect("pub");
+    svc.step(&ctx(3))
+        .expect("a dead compass must not fail the step");
+    assert_eq!(svc.errors()[4], 1);
+    assert_eq!(shared.lock().expect("lock").rudders.commanded.left_deg, 5.0);
+    assert!(state.latest(ctx(4).now_ns).expect("recv").is_some());
+    assert!(
+        compass.latest(ctx(4).now_ns).expect("recv").is_none(),
+        "no heading from a dead compass"
+    );
+
+    // A command the ESCs reject (NaN) puts the motors into their safe state.
+    motor
+        .publish(
+            ctx(3).now_ns,
+            MotorCommand {
+                header: Header::default(),
+                left_duty: f32::NAN,
+                right_duty: 0.3,
+            },
+        )
+        .expect("pub");
+    svc.step(&ctx(4)).expect("step");
+    let d = shared.lock().expect("lock").clone();
+    assert_eq!((d.motors.duty.left, d.motors.duty.right), (0.0, 0.0));
+    assert_eq!(svc.errors()[2], 1);
+}
