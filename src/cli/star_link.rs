@@ -1,6 +1,8 @@
 //! `sailbench star-link`: the real STAr PC's positions onto the bus.
+//!
+//! An I/O loop, so it is written with tokio: the UDP receive, the run-time limit and Ctrl-C
+//! are one `select!`, and a stop always prints the summary.
 
-use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -8,6 +10,7 @@ use clap::Args;
 use sailbench_bus::{Bus, DropReason, Node};
 use sailbench_bus_schema::{CameraFix, Header, CAMERA_FIX};
 use sailbench_env::star_link::parse_star_datagram;
+use tokio::net::UdpSocket;
 
 use super::bus_args::BusArgs;
 
@@ -29,13 +32,22 @@ pub struct StarLinkArgs {
 }
 
 pub fn star_link(a: StarLinkArgs) -> anyhow::Result<()> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_io()
+        .enable_time()
+        .build()
+        .context("cannot start the I/O runtime")?;
+    rt.block_on(run(a))
+}
+
+async fn run(a: StarLinkArgs) -> anyhow::Result<()> {
     let cfg = a.bus.config()?;
     let bus = Bus::open(&cfg, "star-link")?;
     let node = Node::new(&bus, "star-link")?;
     let mut publisher = node.publisher(CAMERA_FIX)?;
-    let socket =
-        UdpSocket::bind(&a.udp).with_context(|| format!("--udp {}: cannot bind", a.udp))?;
-    socket.set_read_timeout(Some(Duration::from_millis(100)))?;
+    let socket = UdpSocket::bind(&a.udp)
+        .await
+        .with_context(|| format!("--udp {}: cannot bind", a.udp))?;
     eprintln!(
         "star-link: STAr datagrams on udp {} -> star/fix ({} rig '{}')",
         a.udp,
@@ -45,24 +57,18 @@ pub fn star_link(a: StarLinkArgs) -> anyhow::Result<()> {
     // Fixes are stamped with the time since the link started: the real-time rig's clock
     // starts with it.
     let start = Instant::now();
-    let limit = a.duration_s.map(Duration::from_secs_f64);
+    let limit = tokio::time::sleep(
+        a.duration_s
+            .map_or(Duration::MAX / 4, Duration::from_secs_f64),
+    );
+    tokio::pin!(limit);
     let (mut published, mut frame) = (0u64, 0u32);
     let mut buf = [0u8; 512];
-    loop {
-        if a.count.is_some_and(|c| published >= c) || limit.is_some_and(|l| start.elapsed() >= l) {
-            break;
-        }
-        let (n, from) = match socket.recv_from(&mut buf) {
-            Ok(x) => x,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                continue
-            }
-            Err(e) => return Err(e).context("receiving STAr datagrams"),
+    while a.count.is_none_or(|c| published < c) {
+        let (n, from) = tokio::select! {
+            r = socket.recv_from(&mut buf) => r.context("receiving STAr datagrams")?,
+            _ = &mut limit => break,
+            _ = tokio::signal::ctrl_c() => break,
         };
         match parse_star_datagram(&buf[..n]) {
             Ok(d) => {
