@@ -12,6 +12,9 @@ use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
 use crate::report::{ReportService, RunRecord};
 
+/// The services of a bench with their nodes, in stepping order.
+pub type Members = Vec<(Node, Box<dyn Service>)>;
+
 /// Everything the fully emulated rig is built from.
 #[derive(Debug, Clone)]
 pub struct EmulationSetup {
@@ -98,10 +101,7 @@ pub fn build_service(
 /// The bench with the boat's devices behind the hardware traits: the Pi's device service
 /// over the emulated twins of the real drivers, fed by the environment, in place of the
 /// actuator, compass and power-module emulators.
-pub fn hal_emulation(
-    bus: &Bus,
-    setup: &EmulationSetup,
-) -> Result<Vec<(Node, Box<dyn Service>)>, SailError> {
+pub fn hal_emulation(bus: &Bus, setup: &EmulationSetup) -> Result<Members, SailError> {
     use sailbench_devices::{DeviceService, Devices, EmulatedFeed};
     use sailbench_hal::emulated::EmulatedRig;
     let rig = EmulatedRig::new();
@@ -134,10 +134,7 @@ pub fn hal_emulation(
 }
 
 /// Every service of the bench on `bus`.
-pub fn full_emulation(
-    bus: &Bus,
-    setup: &EmulationSetup,
-) -> Result<Vec<(Node, Box<dyn Service>)>, SailError> {
+pub fn full_emulation(bus: &Bus, setup: &EmulationSetup) -> Result<Members, SailError> {
     let mut members = Vec::new();
     for name in RIG_SERVICES {
         let node = Node::new(bus, name)?;

@@ -10,6 +10,6 @@ mod report;
 
 pub use emulation::{
     build_service, full_emulation, hal_emulation, report_service, sail, sail_with, EmulationSetup,
-    SailError, RIG_SERVICES,
+    Members, SailError, RIG_SERVICES,
 };
 pub use report::{LoopRecord, ReportService, RunRecord};
