@@ -31,7 +31,6 @@ pub mod rudder;
 pub mod sail;
 pub mod sensor;
 pub mod state;
-mod toml_keys;
 pub mod wind;
 pub mod world;
 

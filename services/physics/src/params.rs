@@ -14,8 +14,8 @@ use crate::pool::PoolParams;
 use crate::rudder::RudderParams;
 use crate::sail::SailParams;
 use crate::sensor::ForceSensorParams;
-use crate::toml_keys::deserialize_error;
 use crate::wind::WindParams;
+use sailbench_params::deserialize_error;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

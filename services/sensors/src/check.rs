@@ -1,7 +1,7 @@
 //! Shared loading and range-check helpers for the parameter files.
 
 use crate::error::ParamsError;
-use crate::toml_keys::deserialize_error;
+use sailbench_params::deserialize_error;
 use serde::de::DeserializeOwned;
 use std::path::Path;
 

@@ -27,7 +27,6 @@ pub mod sensors_params;
 pub mod servo;
 pub mod star;
 pub mod star_params;
-mod toml_keys;
 
 pub use battery::{Battery, BatteryParams, Operating};
 pub use camera::{Camera, CameraMount, Intrinsics};

@@ -2,7 +2,7 @@
 //! dotted key and the value as written, by locating the error's byte span in
 //! the document's spanned parse tree (arrays of tables appear as `key[i]`).
 
-use crate::error::ParamsError;
+use crate::ParamsError;
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
@@ -91,7 +91,7 @@ fn backticked(s: &str) -> Option<&str> {
 }
 
 /// Builds the error for a failed `toml::from_str` of `text` (named `file`).
-pub(crate) fn deserialize_error(text: &str, file: &str, e: &toml::de::Error) -> ParamsError {
+pub fn deserialize_error(text: &str, file: &str, e: &toml::de::Error) -> ParamsError {
     let file = file.to_owned();
     let message = e.message().to_owned();
     // A syntax error: the document itself does not parse.
