@@ -1,9 +1,12 @@
 //! Shared by every crate that loads a parameter file: [`ParamsError`], whose every variant
 //! names the file and, for one value, the dotted key, the value as written and what was
-//! expected; and [`deserialize_error`], which finds that key and value for a `toml` error.
+//! expected; [`deserialize_error`], which finds that key and value for a `toml` error; and
+//! [`read`], [`parse`] and [`Check`], the loading and range checks every file goes through.
 
+mod check;
 mod error;
 mod toml_keys;
 
+pub use check::{parse, read, Check};
 pub use error::ParamsError;
 pub use toml_keys::deserialize_error;

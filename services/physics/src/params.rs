@@ -15,7 +15,7 @@ use crate::rudder::RudderParams;
 use crate::sail::SailParams;
 use crate::sensor::ForceSensorParams;
 use crate::wind::WindParams;
-use sailbench_params::deserialize_error;
+use sailbench_params::{parse, read, Check};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -153,17 +153,10 @@ impl Params {
     }
 }
 
-fn read(path: &Path) -> Result<String, ParamsError> {
-    std::fs::read_to_string(path).map_err(|source| ParamsError::Read {
-        file: path.display().to_string(),
-        source,
-    })
-}
-
 impl BoatParams {
     /// Parses and validates a `boat.toml` text; `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
-        let p: Self = toml::from_str(text).map_err(|e| deserialize_error(text, file, &e))?;
+        let p: Self = parse(text, file)?;
         p.validate(file)?;
         Ok(p)
     }
@@ -220,13 +213,13 @@ impl BoatParams {
         c.closed("sail.mast_x_m", s.mast_x_m, -1.0, 1.0)?;
         c.closed("sail.ce_along_boom_m", s.ce_along_boom_m, 0.0, 1.0)?;
         c.open("sail.max_angle_deg", s.max_angle_deg, 0.0, 90.0)?;
-        c.foil("sail.aero", &s.aero)?;
+        check_foil(&c, "sail.aero", &s.aero)?;
         let r = &self.rudder;
         c.open("rudder.area_m2", r.area_m2, 0.0, 0.1)?;
         c.closed("rudder.x_m", r.x_m, -1.0, 1.0)?;
         c.closed("rudder.y_m", r.y_m, 0.0, 0.5)?;
         c.open("rudder.max_angle_deg", r.max_angle_deg, 0.0, 90.0)?;
-        c.foil("rudder.aero", &r.aero)?;
+        check_foil(&c, "rudder.aero", &r.aero)?;
         let mo = &self.motor;
         c.closed("motor.max_thrust_n", mo.max_thrust_n, 0.0, 20.0)?;
         c.open(
@@ -247,7 +240,7 @@ impl BoatParams {
 impl EnvParams {
     /// Parses and validates a `pool.toml` text; `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
-        let p: Self = toml::from_str(text).map_err(|e| deserialize_error(text, file, &e))?;
+        let p: Self = parse(text, file)?;
         p.validate(file)?;
         Ok(p)
     }
@@ -304,66 +297,16 @@ impl EnvParams {
     }
 }
 
-/// Range checker that names the file in its errors.
-struct Check<'a> {
-    file: &'a str,
-}
-
-impl Check<'_> {
-    fn finite(&self, key: &str, v: f64, expected: &str) -> Result<(), ParamsError> {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            Err(ParamsError::NotFinite {
-                file: self.file.to_owned(),
-                key: key.to_owned(),
-                value: v,
-                expected: expected.to_owned(),
-            })
-        }
-    }
-
-    fn out(&self, key: &str, v: f64, expected: String) -> ParamsError {
-        ParamsError::OutOfRange {
-            file: self.file.to_owned(),
-            key: key.to_owned(),
-            value: v,
-            expected,
-        }
-    }
-
-    /// `lo <= v <= hi`.
-    fn closed(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
-        let expected = format!("a number in [{lo}, {hi}]");
-        self.finite(key, v, &expected)?;
-        if (lo..=hi).contains(&v) {
-            Ok(())
-        } else {
-            Err(self.out(key, v, expected))
-        }
-    }
-
-    /// `lo < v <= hi`.
-    fn open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
-        let expected = format!("a number in ({lo}, {hi}]");
-        self.finite(key, v, &expected)?;
-        if v > lo && v <= hi {
-            Ok(())
-        } else {
-            Err(self.out(key, v, expected))
-        }
-    }
-
-    fn foil(&self, prefix: &str, f: &FoilParams) -> Result<(), ParamsError> {
-        let k = |name: &str| format!("{prefix}.{name}");
-        self.open(&k("lift_slope_per_rad"), f.lift_slope_per_rad, 0.0, 10.0)?;
-        self.open(&k("stall_angle_deg"), f.stall_angle_deg, 0.0, 60.0)?;
-        self.open(&k("stall_width_deg"), f.stall_width_deg, 0.0, 30.0)?;
-        self.closed(&k("cd0"), f.cd0, 0.0, 1.0)?;
-        self.closed(&k("induced_drag_factor"), f.induced_drag_factor, 0.0, 2.0)?;
-        self.closed(&k("cd90"), f.cd90, 0.0, 3.0)?;
-        Ok(())
-    }
+/// The range checks of a foil's coefficients, under `prefix`.
+fn check_foil(c: &Check<'_>, prefix: &str, f: &FoilParams) -> Result<(), ParamsError> {
+    let k = |name: &str| format!("{prefix}.{name}");
+    c.open(&k("lift_slope_per_rad"), f.lift_slope_per_rad, 0.0, 10.0)?;
+    c.open(&k("stall_angle_deg"), f.stall_angle_deg, 0.0, 60.0)?;
+    c.open(&k("stall_width_deg"), f.stall_width_deg, 0.0, 30.0)?;
+    c.closed(&k("cd0"), f.cd0, 0.0, 1.0)?;
+    c.closed(&k("induced_drag_factor"), f.induced_drag_factor, 0.0, 2.0)?;
+    c.closed(&k("cd90"), f.cd90, 0.0, 3.0)?;
+    Ok(())
 }
 
 #[cfg(test)]

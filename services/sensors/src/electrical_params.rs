@@ -2,10 +2,10 @@
 //! (`params/electrical.toml`).
 
 use crate::battery::BatteryParams;
-use crate::check::{parse, read, Check};
 use crate::error::ParamsError;
 use crate::ina219::Ina219Params;
 use crate::load::LoadParams;
+use sailbench_params::{parse, read, Check};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

@@ -15,7 +15,6 @@
 pub mod angles;
 pub mod battery;
 pub mod camera;
-mod check;
 pub mod compass;
 pub mod electrical_params;
 pub mod error;

@@ -1,9 +1,9 @@
 //! Parameters of the onboard sensors (`params/sensors.toml`).
 
-use crate::check::{parse, read, Check};
 use crate::compass::CompassParams;
 use crate::error::ParamsError;
 use crate::servo::ServoParams;
+use sailbench_params::{parse, read, Check};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

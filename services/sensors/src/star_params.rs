@@ -1,8 +1,8 @@
 //! Parameters of the emulated STAr arena (`params/star.toml`).
 
 use crate::camera::{Camera, CameraMount, Intrinsics};
-use crate::check::{parse, read, Check};
 use crate::error::ParamsError;
+use sailbench_params::{parse, read, Check};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

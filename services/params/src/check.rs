@@ -1,12 +1,11 @@
 //! Shared loading and range-check helpers for the parameter files.
 
-use crate::error::ParamsError;
-use sailbench_params::deserialize_error;
+use crate::{deserialize_error, ParamsError};
 use serde::de::DeserializeOwned;
 use std::path::Path;
 
 /// Reads a file into a string, naming it in the error.
-pub(crate) fn read(path: &Path) -> Result<String, ParamsError> {
+pub fn read(path: &Path) -> Result<String, ParamsError> {
     std::fs::read_to_string(path).map_err(|source| ParamsError::Read {
         file: path.display().to_string(),
         source,
@@ -15,18 +14,20 @@ pub(crate) fn read(path: &Path) -> Result<String, ParamsError> {
 
 /// Deserialises `text` (named `file` in errors) with the schema's
 /// `deny_unknown_fields`; no range checks yet.
-pub(crate) fn parse<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ParamsError> {
+pub fn parse<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ParamsError> {
     toml::from_str(text).map_err(|e| deserialize_error(text, file, &e))
 }
 
 /// Range checks that name the file in every error.
-pub(crate) struct Check<'a> {
+#[derive(Debug, Clone, Copy)]
+pub struct Check<'a> {
     /// File path or name.
-    pub(crate) file: &'a str,
+    pub file: &'a str,
 }
 
 impl Check<'_> {
-    fn finite(&self, key: &str, v: f64, expected: &str) -> Result<(), ParamsError> {
+    /// A finite value, or `NotFinite` naming the key.
+    pub fn finite(&self, key: &str, v: f64, expected: &str) -> Result<(), ParamsError> {
         if v.is_finite() {
             Ok(())
         } else {
@@ -40,7 +41,7 @@ impl Check<'_> {
     }
 
     /// An out-of-range error for `key`.
-    pub(crate) fn out(&self, key: &str, v: f64, expected: String) -> ParamsError {
+    pub fn out(&self, key: &str, v: f64, expected: String) -> ParamsError {
         ParamsError::OutOfRange {
             file: self.file.to_owned(),
             key: key.to_owned(),
@@ -50,7 +51,7 @@ impl Check<'_> {
     }
 
     /// `lo <= v <= hi`.
-    pub(crate) fn closed(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
+    pub fn closed(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
         let expected = format!("a number in [{lo}, {hi}]");
         self.finite(key, v, &expected)?;
         if (lo..=hi).contains(&v) {
@@ -61,7 +62,7 @@ impl Check<'_> {
     }
 
     /// `lo < v <= hi`.
-    pub(crate) fn open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
+    pub fn open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
         let expected = format!("a number in ({lo}, {hi}]");
         self.finite(key, v, &expected)?;
         if v > lo && v <= hi {
@@ -72,7 +73,7 @@ impl Check<'_> {
     }
 
     /// `lo <= v < hi` (a probability that must leave some frames, say).
-    pub(crate) fn half_open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
+    pub fn half_open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
         let expected = format!("a number in [{lo}, {hi})");
         self.finite(key, v, &expected)?;
         if v >= lo && v < hi {
@@ -83,7 +84,7 @@ impl Check<'_> {
     }
 
     /// An integer in `[lo, hi]`.
-    pub(crate) fn int(&self, key: &str, v: u32, lo: u32, hi: u32) -> Result<(), ParamsError> {
+    pub fn int(&self, key: &str, v: u32, lo: u32, hi: u32) -> Result<(), ParamsError> {
         if (lo..=hi).contains(&v) {
             Ok(())
         } else {
