@@ -6,6 +6,7 @@ use std::time::Duration;
 use sailbench_bus_schema::{Message, Topic, STEP_DONE, TICK};
 
 use crate::config::{BackendKind, BusConfig};
+use crate::fault::{LinkLoss, LossState};
 use crate::inproc::{self, Hub};
 use crate::iox::IoxBus;
 use crate::port::{PubInner, SubInner};
@@ -23,6 +24,8 @@ struct Inner {
     config: BusConfig,
     backend: Backend,
     stats: Arc<BusStats>,
+    /// Injected loss per topic index, with its seed and the subscribers made so far.
+    losses: Mutex<Vec<(usize, LinkLoss, u64, u64)>>,
 }
 
 /// A handle on the bus. Cheap to clone; every clone talks over the same backend instance.
@@ -64,6 +67,7 @@ impl Bus {
                 config: config.clone(),
                 backend,
                 stats: Arc::new(BusStats::default()),
+                losses: Mutex::new(Vec::new()),
             }),
         })
     }
@@ -75,6 +79,7 @@ impl Bus {
                 config: BusConfig::default(),
                 backend: Backend::InProcess(Arc::new(Hub::new())),
                 stats: Arc::new(BusStats::default()),
+                losses: Mutex::new(Vec::new()),
             }),
         }
     }
@@ -91,6 +96,27 @@ impl Bus {
     /// The configuration it was opened with.
     pub fn config(&self) -> &BusConfig {
         &self.inner.config
+    }
+
+    /// Loses messages of `topic` (by name) with `loss` at every subscriber made from now on,
+    /// each with its own generator derived from `seed`. Returns false for an unknown topic.
+    pub fn inject_loss(&self, topic: &str, loss: LinkLoss, seed: u64) -> bool {
+        let Some(info) = sailbench_bus_schema::topic_by_name(topic) else {
+            return false;
+        };
+        let mut l = self.inner.losses.lock().unwrap_or_else(|p| p.into_inner());
+        l.retain(|e| e.0 != info.index);
+        l.push((info.index, loss, seed, 0));
+        true
+    }
+
+    /// The loss state of the next subscriber on topic `index`, if loss is injected there.
+    pub(crate) fn loss_for(&self, index: usize) -> Option<LossState> {
+        let mut l = self.inner.losses.lock().unwrap_or_else(|p| p.into_inner());
+        let e = l.iter_mut().find(|e| e.0 == index)?;
+        e.3 += 1;
+        let seed = e.2 ^ (index as u64) << 32 ^ e.3.wrapping_mul(0x2545_f491_4f6c_dd1d);
+        Some(LossState::new(e.1, seed))
     }
 
     /// Counters of dropped bad input.

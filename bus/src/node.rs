@@ -144,12 +144,14 @@ impl Node {
         self.shared
             .sub_mask
             .fetch_or(1 << topic.index, Ordering::Relaxed);
-        Ok(Subscriber::new(
+        let mut sub = Subscriber::new(
             topic,
             inner,
             Arc::clone(self.bus.stats()),
             Arc::clone(&self.shared),
-        ))
+        );
+        sub.set_loss(self.bus.loss_for(topic.index));
+        Ok(sub)
     }
 
     /// Sends a heartbeat stamped `time_ns`.

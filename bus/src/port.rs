@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use sailbench_bus_schema::{Message, Topic, HEARTBEAT, STEP_DONE, TICK};
 
+use crate::fault::LossState;
 use crate::node::NodeShared;
 use crate::stats::BusStats;
 use crate::{inproc, iox, zenoh_backend, BusError};
@@ -127,6 +128,8 @@ pub struct Subscriber<M: Message> {
     /// Received, not yet handed out.
     pending: VecDeque<M>,
     out: Vec<M>,
+    /// Injected loss, for fault scenarios.
+    loss: Option<LossState>,
 }
 
 impl<M: Message> std::fmt::Debug for Subscriber<M> {
@@ -154,12 +157,22 @@ impl<M: Message> Subscriber<M> {
             delivered: 0,
             pending: VecDeque::new(),
             out: Vec::new(),
+            loss: None,
         }
     }
 
     /// The topic.
     pub fn topic(&self) -> Topic<M> {
         self.topic
+    }
+
+    pub(crate) fn set_loss(&mut self, loss: Option<LossState>) {
+        self.loss = loss;
+    }
+
+    /// Messages lost to injected loss (see [`crate::Bus::inject_loss`]).
+    pub fn lost(&self) -> u64 {
+        self.loss.as_ref().map_or(0, |l| l.lost)
     }
 
     /// Messages received from the backend so far.
@@ -290,6 +303,9 @@ impl<M: Message> Subscriber<M> {
         self.delivered += self.out.len() as u64;
         self.out
             .sort_by_key(|m| (m.header().time_ns, m.header().source, m.header().seq));
+        if let Some(loss) = &mut self.loss {
+            self.out.retain(|m| loss.passes(m.header().time_ns));
+        }
         Ok(&self.out)
     }
 

@@ -10,7 +10,10 @@ use sailbench_env::{
 use sailbench_physics::{BoatState, Params};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
-use crate::report::{ReportService, RunRecord};
+use crate::report::{ReportOptions, ReportService, RunRecord, SeriesRow};
+use sailbench_bus::LinkLoss;
+use sailbench_env::Blackout;
+use sailbench_physics::GustEvent;
 
 /// The services of a bench with their nodes, in stepping order.
 pub type Members = Vec<(Node, Box<dyn Service>)>;
@@ -30,6 +33,43 @@ pub struct EmulationSetup {
     pub boat: BoatSetup,
     /// Seed of every noise source (each service derives its own).
     pub seed: u64,
+    /// Faults the environment injects (none by default).
+    pub faults: Faults,
+}
+
+/// Faults injected into a run (scenario files list them).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Faults {
+    /// Windows in which cameras deliver no fix.
+    pub camera_blackouts: Vec<Blackout>,
+    /// Scripted gusts on top of the random ones.
+    pub gusts: Vec<GustEvent>,
+    /// Message loss on a topic (by name), at every subscriber of it.
+    pub losses: Vec<(String, LinkLoss)>,
+    /// A service (by name) that stops stepping at a sim time, ns: killed.
+    pub kills: Vec<(String, u64)>,
+}
+
+/// How one run goes: loops, limits, stop rules, series, where the devices sit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunPlan {
+    /// Loops to sail.
+    pub loops: u32,
+    /// Sim time limit, s.
+    pub time_limit_s: f64,
+    /// Stall and wall rules, series rate.
+    pub report: ReportOptions,
+    /// The boat's devices behind the hardware traits ([`hal_emulation`]).
+    pub hal: bool,
+}
+
+/// What one run leaves.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// The record.
+    pub record: RunRecord,
+    /// The time series (empty unless the plan asks for one).
+    pub series: Vec<SeriesRow>,
 }
 
 /// Why a run failed.
@@ -44,6 +84,9 @@ pub enum SailError {
     /// A boat service could not be built.
     #[error(transparent)]
     Build(#[from] sailbench_boat::BuildError),
+    /// A fault names a topic the schema does not have.
+    #[error("unknown topic '{0}' in a message-loss fault: expected a topic of `sailbench topics`")]
+    UnknownTopic(String),
     /// The service name is unknown.
     #[error("unknown service '{0}': expected one of {list}", list = RIG_SERVICES.join(", "))]
     Unknown(String),
@@ -75,7 +118,10 @@ pub fn build_service(
         "physics" => {
             let c = &setup.boat.controller.course;
             let start = BoatState::at_rest(c.start_x_m, c.start_y_m, c.wind_from_deg + 90.0);
-            Box::new(PhysicsService::new(node, setup.physics, s, start)?)
+            Box::new(
+                PhysicsService::new(node, setup.physics, s, start)?
+                    .with_gusts(setup.faults.gusts.clone()),
+            )
         }
         "actuators" => Box::new(ActuatorService::new(node, &setup.sensors)?),
         "compass" => Box::new(CompassService::new(
@@ -83,11 +129,10 @@ pub fn build_service(
             setup.sensors.compass,
             s.wrapping_add(1),
         )?),
-        "star" => Box::new(StarService::new(
-            node,
-            setup.star.clone(),
-            s.wrapping_add(2),
-        )?),
+        "star" => Box::new(
+            StarService::new(node, setup.star.clone(), s.wrapping_add(2))?
+                .with_blackouts(setup.faults.camera_blackouts.clone()),
+        ),
         "power-module" => Box::new(PowerModuleService::new(
             node,
             &setup.electrical,
@@ -175,20 +220,57 @@ pub fn sail_with(
     time_limit_s: f64,
     hal: bool,
 ) -> Result<RunRecord, SailError> {
+    let plan = RunPlan {
+        loops,
+        time_limit_s,
+        report: ReportOptions::default(),
+        hal,
+    };
+    Ok(run(setup, &plan)?.record)
+}
+
+/// Runs one plan fully emulated in this process with the setup's faults; stops after the
+/// step in which the report's stop rule fired (loops done, stall, wall) or at the limit.
+pub fn run(setup: &EmulationSetup, plan: &RunPlan) -> Result<RunOutput, SailError> {
     let bus = Bus::in_process();
-    let mut members = if hal {
+    for (i, (topic, loss)) in setup.faults.losses.iter().enumerate() {
+        if !bus.inject_loss(topic, *loss, setup.seed ^ (0x1055 + i as u64)) {
+            return Err(SailError::UnknownTopic(topic.clone()));
+        }
+    }
+    let mut members = if plan.hal {
         hal_emulation(&bus, setup)?
     } else {
         full_emulation(&bus, setup)?
     };
+    let mut kill_at = Vec::with_capacity(members.len());
+    for (node, _) in &members {
+        kill_at.push(
+            setup
+                .faults
+                .kills
+                .iter()
+                .filter(|k| k.0 == node.name())
+                .map(|k| k.1)
+                .min()
+                .unwrap_or(u64::MAX),
+        );
+    }
+    for (name, _) in &setup.faults.kills {
+        if !members.iter().any(|(n, _)| n.name() == name) {
+            return Err(SailError::Unknown(name.clone()));
+        }
+    }
     let node = Node::new(&bus, "report")?;
-    let report = report_service(&node, setup, loops, None)?;
+    let report = report_service(&node, setup, plan.loops, None)?.with_options(plan.report);
     let done = report.done_handle();
     let record = report.record_handle();
+    let series = report.series_handle();
     members.push((node, Box::new(report)));
+    kill_at.push(u64::MAX);
 
     let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
-    let max_steps = (time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
+    let max_steps = (plan.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
     let fail = |node: &Node, step: u64| {
         let service = node.name().to_string();
         move |source| RunError::Service {
@@ -204,8 +286,10 @@ pub fn sail_with(
             now_ns: step * dt_ns,
             dt_ns,
         };
-        for (node, svc) in members.iter_mut() {
-            svc.step(&ctx).map_err(fail(node, step))?;
+        for ((node, svc), kill) in members.iter_mut().zip(&kill_at) {
+            if ctx.now_ns < *kill {
+                svc.step(&ctx).map_err(fail(node, step))?;
+            }
         }
         step += 1;
         if done.load(Ordering::Relaxed) {
@@ -216,5 +300,7 @@ pub fn sail_with(
         svc.finish().map_err(fail(node, step))?;
     }
     let r = record.lock().unwrap_or_else(|p| p.into_inner()).take();
-    r.ok_or_else(|| SailError::Unknown("report".into()))
+    let series = std::mem::take(&mut *series.lock().unwrap_or_else(|p| p.into_inner()));
+    let record = r.ok_or_else(|| SailError::Unknown("report".into()))?;
+    Ok(RunOutput { record, series })
 }

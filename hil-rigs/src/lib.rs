@@ -9,7 +9,7 @@ mod emulation;
 mod report;
 
 pub use emulation::{
-    build_service, full_emulation, hal_emulation, report_service, sail, sail_with, EmulationSetup,
-    Members, SailError, RIG_SERVICES,
+    build_service, full_emulation, hal_emulation, report_service, run, sail, sail_with,
+    EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError, RIG_SERVICES,
 };
-pub use report::{LoopRecord, ReportService, RunRecord};
+pub use report::{LoopRecord, ReportOptions, ReportService, RunRecord, SeriesRow, StopReason};

@@ -22,6 +22,7 @@ fn setup(theta: f64, seed: u64) -> EmulationSetup {
             sail: SailChooser::new(ForceMap::from_csv_str(&csv, "generated").expect("map")),
         },
         seed,
+        faults: Default::default(),
     }
 }
 

@@ -55,6 +55,7 @@ impl RigArgs {
                 sail: SailChooser::load(&self.force_map)?,
             },
             seed,
+            faults: Default::default(),
         })
     }
 

@@ -17,5 +17,5 @@ mod physics;
 pub mod star_link;
 
 pub use actuators::ActuatorService;
-pub use onboard::{CompassService, PowerModuleService, StarService};
+pub use onboard::{Blackout, CompassService, PowerModuleService, StarService};
 pub use physics::PhysicsService;

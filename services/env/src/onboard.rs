@@ -40,6 +40,24 @@ impl Service for CompassService {
     }
 }
 
+/// A window in which cameras deliver nothing (a fault: lights, a cable, the STAr PC).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Blackout {
+    /// Start, sim ns.
+    pub from_ns: u64,
+    /// End (excluded), sim ns.
+    pub until_ns: u64,
+    /// Cameras that go dark (0-5); empty = all of them.
+    pub cameras: Vec<u8>,
+}
+
+impl Blackout {
+    fn hides(&self, now: u64, camera: u8) -> bool {
+        (self.from_ns..self.until_ns).contains(&now)
+            && (self.cameras.is_empty() || self.cameras.contains(&camera))
+    }
+}
+
 /// The STAr ceiling cameras, emulated: fixes of the true position, with their noise,
 /// seams, latency and drop-outs; nothing while the boat is outside every view.
 #[derive(Debug)]
@@ -47,6 +65,7 @@ pub struct StarService {
     pose: Subscriber<TruePose>,
     out: Publisher<CameraFix>,
     star: StarEmulator,
+    blackouts: Vec<Blackout>,
 }
 
 impl StarService {
@@ -56,7 +75,14 @@ impl StarService {
             pose: node.subscriber(POSE)?,
             out: node.publisher(CAMERA_FIX)?,
             star: StarEmulator::new(params, seed),
+            blackouts: Vec::new(),
         })
+    }
+
+    /// The same cameras going dark in these windows.
+    pub fn with_blackouts(mut self, blackouts: Vec<Blackout>) -> Self {
+        self.blackouts = blackouts;
+        self
     }
 }
 
@@ -67,6 +93,9 @@ impl Service for StarService {
             return Ok(());
         };
         for f in self.star.step(now, p.x_m, p.y_m) {
+            if self.blackouts.iter().any(|b| b.hides(now, f.camera)) {
+                continue;
+            }
             self.out.publish(
                 now,
                 CameraFix {

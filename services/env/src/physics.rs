@@ -48,6 +48,12 @@ impl PhysicsService {
         })
     }
 
+    /// The same physics with scripted gusts (fault scenarios).
+    pub fn with_gusts(mut self, gusts: Vec<sailbench_physics::GustEvent>) -> Self {
+        self.world.set_gust_events(gusts);
+        self
+    }
+
     /// The world, for reports.
     pub fn world(&self) -> &World {
         &self.world

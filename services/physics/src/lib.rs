@@ -41,5 +41,5 @@ pub use params::{BoatParams, EnvParams, Params};
 pub use pool::WallContact;
 pub use sensor::ForceSensor;
 pub use state::{BoatState, Controls};
-pub use wind::WindField;
+pub use wind::{GustEvent, WindField};
 pub use world::{Sensors, StepReport, World};

@@ -33,6 +33,34 @@ pub struct WindParams {
     pub gust_direction_tau_s: f64,
 }
 
+/// A scripted gust: speed and direction offsets that rise and fall as a raised cosine
+/// (smooth at both ends) over `duration_s` from `start_s`, on top of the random gusts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GustEvent {
+    /// Sim time the gust starts, s.
+    pub start_s: f64,
+    /// How long it lasts, s (> 0).
+    pub duration_s: f64,
+    /// Peak change of the wind speed, m/s (negative = a lull).
+    pub speed_delta_m_s: f64,
+    /// Peak change of the FROM direction, degrees (clockwise positive).
+    pub direction_delta_deg: f64,
+}
+
+impl GustEvent {
+    /// The pulse's weight at `t_s`: 0 outside, rising to 1 at mid-gust.
+    #[inline]
+    pub fn weight(&self, t_s: f64) -> f64 {
+        let x = (t_s - self.start_s) / self.duration_s;
+        if (0.0..1.0).contains(&x) {
+            0.5 * (1.0 - (core::f64::consts::TAU * x).cos())
+        } else {
+            0.0
+        }
+    }
+}
+
 /// One exactly discretised Ornstein-Uhlenbeck process (zero mean).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Ou {
@@ -68,6 +96,11 @@ pub struct WindField {
     /// `-(sin, cos)` of the current FROM direction: unit vector of the flow.
     flow_dir: Vector2<f64>,
     rng: ChaCha8Rng,
+    /// Scripted gusts, their current speed offset, and the step clock they run on.
+    events: Vec<GustEvent>,
+    event_speed: f64,
+    dt_s: f64,
+    steps: u64,
 }
 
 impl WindField {
@@ -85,7 +118,16 @@ impl WindField {
             ),
             flow_dir: Self::flow_dir(p.from_deg.to_radians()),
             rng: ChaCha8Rng::seed_from_u64(seed),
+            events: Vec::new(),
+            event_speed: 0.0,
+            dt_s,
+            steps: 0,
         }
+    }
+
+    /// Adds scripted gusts (replacing any set before); they act from the next step on.
+    pub fn set_events(&mut self, events: Vec<GustEvent>) {
+        self.events = events;
     }
 
     fn flow_dir(from_rad: f64) -> Vector2<f64> {
@@ -98,9 +140,23 @@ impl WindField {
     pub fn advance(&mut self) {
         let (n1, n2) = self.normal_pair();
         self.speed.advance(n1);
-        if self.direction.kick != 0.0 {
-            self.direction.advance(n2);
-            self.flow_dir = Self::flow_dir(self.p.from_deg.to_radians() + self.direction.value);
+        self.steps += 1;
+        let mut event_dir = 0.0;
+        if !self.events.is_empty() {
+            let t = self.steps as f64 * self.dt_s;
+            self.event_speed = 0.0;
+            for e in &self.events {
+                let w = e.weight(t);
+                self.event_speed += w * e.speed_delta_m_s;
+                event_dir += w * e.direction_delta_deg.to_radians();
+            }
+        }
+        if self.direction.kick != 0.0 || !self.events.is_empty() {
+            if self.direction.kick != 0.0 {
+                self.direction.advance(n2);
+            }
+            self.flow_dir =
+                Self::flow_dir(self.p.from_deg.to_radians() + self.direction.value + event_dir);
         }
     }
 
@@ -118,7 +174,8 @@ impl WindField {
             (y - self.centre.y) * self.inv_half.y,
         );
         let factor = 1.0 + self.p.cross_variation * rel.x + self.p.along_variation * rel.y;
-        let speed = ((self.p.mean_speed_m_s + self.speed.value) * factor).max(0.0);
+        let speed =
+            ((self.p.mean_speed_m_s + self.speed.value + self.event_speed) * factor).max(0.0);
         self.flow_dir * speed
     }
 
@@ -138,6 +195,42 @@ impl WindField {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_scripted_gust_rises_and_falls_back_to_the_mean() {
+        let mut p = params();
+        p.gust_speed_sigma_m_s = 0.0;
+        p.gust_direction_sigma_deg = 0.0;
+        let mut w = WindField::new(&p, &POOL, 0.1, 1);
+        w.set_events(vec![GustEvent {
+            start_s: 1.0,
+            duration_s: 2.0,
+            speed_delta_m_s: 0.5,
+            direction_delta_deg: 20.0,
+        }]);
+        let mut speeds = Vec::new();
+        let mut dirs = Vec::new();
+        for _ in 0..40 {
+            w.advance();
+            let v = w.velocity_at(4.0, 6.0);
+            speeds.push(v.norm());
+            dirs.push((-v.x).atan2(-v.y).to_degrees());
+        }
+        let base = p.mean_speed_m_s;
+        assert!((speeds[5] - base).abs() < 1e-12, "before: {}", speeds[5]);
+        // Mid-gust at t = 2 s (step 20): the full offsets.
+        assert!(
+            (speeds[19] - (base + 0.5)).abs() < 1e-9,
+            "peak {}",
+            speeds[19]
+        );
+        assert!(
+            (dirs[19] - (p.from_deg + 20.0)).abs() < 1e-6,
+            "dir {}",
+            dirs[19]
+        );
+        assert!((speeds[35] - base).abs() < 1e-12, "after: {}", speeds[35]);
+    }
 
     fn params() -> WindParams {
         WindParams {

@@ -123,6 +123,11 @@ impl World {
         }
     }
 
+    /// Scripted gusts on top of the random ones (fault scenarios).
+    pub fn set_gust_events(&mut self, events: Vec<crate::wind::GustEvent>) {
+        self.wind.set_events(events);
+    }
+
     /// Advances by one fixed `dt`: RK4 with wind and controls held, walls,
     /// then the gusts advance.
     pub fn step(&mut self, controls: &Controls) -> StepReport {
