@@ -41,6 +41,14 @@ enum Command {
     Schema(cli::schema::SchemaArgs),
     /// Benchmarks (ratios against a baseline measured in the same run).
     Bench(cli::bench::BenchArgs),
+    /// Check a scenario file, or print the scenario JSON schema.
+    Scenario(cli::campaign::ScenarioArgs),
+    /// Run every run of a scenario file fully emulated, in parallel, resumably.
+    Campaign(cli::campaign::CampaignArgs),
+    /// The paper's Table I and figures from a campaign directory.
+    Report(cli::campaign::ReportArgs),
+    /// Fit the electrical model (and named boat parameters) to a measured table or run.
+    Calibrate(cli::calibrate::CalibrateArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -64,6 +72,10 @@ fn main() -> std::process::ExitCode {
         Command::Echo(a) => cli::inspect::echo(a),
         Command::Schema(a) => cli::schema::schema(a),
         Command::Bench(a) => cli::bench::bench(a),
+        Command::Scenario(a) => cli::campaign::scenario(a),
+        Command::Campaign(a) => cli::campaign::campaign_cmd(a),
+        Command::Report(a) => cli::campaign::report_cmd(a),
+        Command::Calibrate(a) => cli::calibrate::calibrate_cmd(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -121,7 +121,7 @@ pub struct ReportOptions {
 impl Default for ReportOptions {
     fn default() -> Self {
         Self {
-            stall_speed_m_s: 0.1,
+            stall_speed_m_s: 0.2,
             stall_timeout_s: None,
             stop_on_left_pool: false,
             series_every_steps: None,

@@ -3,6 +3,8 @@
 pub mod bench;
 pub mod bridge;
 pub mod bus_args;
+pub mod calibrate;
+pub mod campaign;
 pub mod demo;
 pub mod inspect;
 pub mod sail;

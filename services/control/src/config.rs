@@ -149,7 +149,21 @@ pub struct ControllerConfig {
     pub course: CourseConfig,
 }
 
+/// The shipped `params/controller.toml`.
+pub const CONTROLLER_TOML: &str = include_str!("../params/controller.toml");
+
 impl ControllerConfig {
+    /// The shipped `params/controller.toml`.
+    ///
+    /// # Panics
+    /// Only if the embedded file is invalid, which the test `every_shipped_params_file_parses` rules out.
+    pub fn shipped() -> Self {
+        match Self::from_toml_str(CONTROLLER_TOML, "params/controller.toml") {
+            Ok(c) => c,
+            Err(e) => panic!("the shipped controller file is invalid: {e}"),
+        }
+    }
+
     /// Reads, parses and validates a parameter file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();

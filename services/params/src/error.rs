@@ -106,4 +106,17 @@ pub enum ParamsError {
         /// What was expected.
         expected: String,
     },
+    /// A value of the right type that means nothing here (an unknown topic or service, an
+    /// empty list, a window that ends before it starts).
+    #[error("{file}: key `{key}` = {value}; expected {expected}")]
+    Invalid {
+        /// File path or name.
+        file: String,
+        /// Dotted key.
+        key: String,
+        /// The value as written.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
 }

@@ -1,0 +1,461 @@
+//! Running a campaign: every run fully emulated, in parallel up to `jobs`, into a directory
+//! that keeps each finished run, so an interrupted campaign resumes where it stopped.
+//!
+//! Layout of the directory:
+//! - `campaign.json`: scenario name, file and fingerprint, the run ids;
+//! - `runs/<id>/record.json`: the run (written last: its presence marks the run done),
+//!   with `loops.csv`, `tacks.csv` and `series.csv` beside it, or `error.txt` for a run that
+//!   failed;
+//! - `results.csv`, `results.json`: one row per run; `summary.json`: per theta over seeds.
+
+use std::io::Write as _;
+use std::panic::AssertUnwindSafe;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use serde::{Deserialize, Serialize};
+
+use crate::plan::{Campaign, RunSpec};
+use crate::summary::{Failure, RunResult, Summary};
+
+/// Why a campaign could not run (a single failed run is not one of these: it is reported
+/// and the rest continue).
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    /// Writing or reading the output directory failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The directory holds another campaign.
+    #[error(
+        "{path}: holds the campaign '{found_name}' with fingerprint {found}, not '{name}' with \
+         fingerprint {expected} (the scenario or a file it reads changed); use a new --out \
+         directory or remove this one"
+    )]
+    Foreign {
+        /// campaign.json.
+        path: PathBuf,
+        /// Its scenario name.
+        found_name: String,
+        /// Its fingerprint.
+        found: String,
+        /// This scenario's name.
+        name: String,
+        /// This scenario's fingerprint.
+        expected: String,
+    },
+    /// A file of the directory does not parse.
+    #[error("{path}: {message}")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
+    move |source| CampaignError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so a reader (or a resumed
+/// campaign) never sees half a file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+        f.write_all(bytes).map_err(io(&tmp))?;
+        f.sync_all().map_err(io(&tmp))?;
+    }
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// `campaign.json`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CampaignFile {
+    /// Scenario name.
+    pub scenario: String,
+    /// The scenario file.
+    pub file: String,
+    /// Fingerprint of its inputs.
+    pub fingerprint: String,
+    /// Whether it sweeps the wind.
+    pub sweeps_wind: bool,
+    /// Run ids in campaign order.
+    pub runs: Vec<String>,
+    /// Course geometry of the runs (bars and start point), for the report's figures.
+    pub course: sailbench_control::CourseConfig,
+    /// Pool size (width, length), m.
+    pub pool_m: (f64, f64),
+}
+
+/// What a campaign did.
+#[derive(Debug)]
+pub struct Outcome {
+    /// Every run with a record (kept from before and new).
+    pub results: Vec<RunResult>,
+    /// Runs that failed without a record.
+    pub errors: Vec<Failure>,
+    /// Runs kept from an earlier, interrupted campaign.
+    pub skipped: usize,
+    /// Runs sailed now.
+    pub ran: usize,
+    /// Sim seconds sailed now.
+    pub sim_s: f64,
+    /// The summary written.
+    pub summary: Summary,
+}
+
+/// Options of [`run`].
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// Runs sailed at once.
+    pub jobs: usize,
+    /// Draw a progress bar (on stderr, when it is a terminal).
+    pub progress: bool,
+    /// Stop after this many new runs (the rest stay for a resume); None: all.
+    pub max_runs: Option<usize>,
+}
+
+/// A run's directory.
+pub fn run_dir(out: &Path, id: &str) -> PathBuf {
+    out.join("runs").join(id)
+}
+
+/// Reads a finished run back, or None when it is not finished.
+pub fn read_result(out: &Path, id: &str) -> Result<Option<RunResult>, CampaignError> {
+    let path = run_dir(out, id).join("record.json");
+    match std::fs::read_to_string(&path) {
+        Ok(text) => serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| CampaignError::Corrupt {
+                path,
+                message: format!("not a run record: {e}"),
+            }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(io(&path)(e)),
+    }
+}
+
+fn csv_bytes<T: Serialize>(rows: &[T]) -> Result<Vec<u8>, String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| e.to_string())?;
+    }
+    w.into_inner().map_err(|e| e.to_string())
+}
+
+#[derive(Serialize)]
+struct TackRow {
+    index: usize,
+    energy_j: f64,
+}
+
+fn save_run(
+    dir: &Path,
+    result: &RunResult,
+    series: &[sailbench_rigs::SeriesRow],
+) -> Result<(), CampaignError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let err = |path: PathBuf| move |message: String| CampaignError::Corrupt { path, message };
+    let loops = csv_bytes(&result.record.loops).map_err(err(dir.join("loops.csv")))?;
+    write_atomic(&dir.join("loops.csv"), &loops)?;
+    let tacks: Vec<TackRow> = result
+        .record
+        .tack_energies_j
+        .iter()
+        .enumerate()
+        .map(|(index, e)| TackRow {
+            index,
+            energy_j: *e,
+        })
+        .collect();
+    write_atomic(
+        &dir.join("tacks.csv"),
+        &csv_bytes(&tacks).map_err(err(dir.join("tacks.csv")))?,
+    )?;
+    if !series.is_empty() {
+        let s = csv_bytes(series).map_err(err(dir.join("series.csv")))?;
+        write_atomic(&dir.join("series.csv"), &s)?;
+    }
+    let json = serde_json::to_vec_pretty(result)
+        .map_err(|e| err(dir.join("record.json"))(e.to_string()))?;
+    write_atomic(&dir.join("record.json"), &json)
+}
+
+/// Maps `f` over `items` on `jobs` threads; results in input order.
+pub fn parallel_map<T: Sync, R: Send>(
+    items: &[T],
+    jobs: usize,
+    f: impl Fn(&T) -> R + Sync,
+) -> Vec<R> {
+    let next = AtomicUsize::new(0);
+    let out: Mutex<Vec<(usize, R)>> = Mutex::new(Vec::with_capacity(items.len()));
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1).min(items.len().max(1)) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(item) = items.get(i) else { break };
+                let r = f(item);
+                out.lock().unwrap_or_else(|p| p.into_inner()).push((i, r));
+            });
+        }
+    });
+    let mut v = out.into_inner().unwrap_or_else(|p| p.into_inner());
+    v.sort_by_key(|e| e.0);
+    v.into_iter().map(|e| e.1).collect()
+}
+
+/// Sails one run, catching a panic as a failure so the campaign goes on.
+pub fn sail_one(spec: &RunSpec) -> Result<(RunResult, Vec<sailbench_rigs::SeriesRow>), String> {
+    let out = std::panic::catch_unwind(AssertUnwindSafe(|| {
+        sailbench_rigs::run(&spec.setup, &spec.plan)
+    }));
+    match out {
+        Ok(Ok(o)) => Ok((
+            RunResult {
+                id: spec.id.clone(),
+                wind_m_s: spec.wind_m_s,
+                record: o.record,
+            },
+            o.series,
+        )),
+        Ok(Err(e)) => Err(e.to_string()),
+        Err(p) => Err(format!(
+            "panicked: {}",
+            p.downcast_ref::<String>()
+                .map(String::as_str)
+                .or_else(|| p.downcast_ref::<&str>().copied())
+                .unwrap_or("(no message)")
+        )),
+    }
+}
+
+/// Runs `campaign` into `out`.
+pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, CampaignError> {
+    std::fs::create_dir_all(out.join("runs")).map_err(io(out))?;
+    let sweeps_wind = campaign.scenario.runs.wind_speed_m_s.is_some();
+    let meta = CampaignFile {
+        scenario: campaign.scenario.name.clone(),
+        file: campaign.file.display().to_string(),
+        fingerprint: campaign.fingerprint.clone(),
+        sweeps_wind,
+        runs: campaign.runs.iter().map(|r| r.id.clone()).collect(),
+        course: campaign
+            .runs
+            .first()
+            .map(|r| r.setup.boat.controller.course.clone())
+            .unwrap_or_default(),
+        pool_m: campaign.runs.first().map_or((8.0, 12.0), |r| {
+            (
+                r.setup.physics.env.pool.width_m,
+                r.setup.physics.env.pool.length_m,
+            )
+        }),
+    };
+    let meta_path = out.join("campaign.json");
+    match std::fs::read_to_string(&meta_path) {
+        Ok(text) => {
+            let found: CampaignFile =
+                serde_json::from_str(&text).map_err(|e| CampaignError::Corrupt {
+                    path: meta_path.clone(),
+                    message: format!("not a campaign file: {e}"),
+                })?;
+            if found.fingerprint != meta.fingerprint {
+                return Err(CampaignError::Foreign {
+                    path: meta_path,
+                    found_name: found.scenario,
+                    found: found.fingerprint,
+                    name: meta.scenario,
+                    expected: meta.fingerprint,
+                });
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let json = serde_json::to_vec_pretty(&meta).map_err(|e| CampaignError::Corrupt {
+                path: meta_path.clone(),
+                message: e.to_string(),
+            })?;
+            write_atomic(&meta_path, &json)?;
+        }
+        Err(e) => return Err(io(&meta_path)(e)),
+    }
+
+    let mut done: Vec<Option<RunResult>> = Vec::with_capacity(campaign.runs.len());
+    for r in &campaign.runs {
+        done.push(read_result(out, &r.id)?);
+    }
+    let skipped = done.iter().filter(|d| d.is_some()).count();
+    let mut todo: Vec<usize> = (0..campaign.runs.len())
+        .filter(|i| done[*i].is_none())
+        .collect();
+    if let Some(max) = opts.max_runs {
+        todo.truncate(max);
+    }
+
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(todo.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} runs  {elapsed_precise} elapsed  ETA {eta}  {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        if skipped > 0 {
+            b.println(format!("resuming: {skipped} finished runs kept"));
+        }
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<(usize, Result<RunResult, String>, f64)>> = Mutex::new(Vec::new());
+    let jobs = opts.jobs.max(1).min(todo.len().max(1));
+    let io_error: Mutex<Option<CampaignError>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&i) = todo.get(k) else { break };
+                let spec = &campaign.runs[i];
+                let dir = run_dir(out, &spec.id);
+                let res = match sail_one(spec) {
+                    Ok((result, series)) => {
+                        let _ = std::fs::remove_file(dir.join("error.txt"));
+                        match save_run(&dir, &result, &series) {
+                            Ok(()) => Ok(result),
+                            Err(e) => {
+                                let msg = e.to_string();
+                                io_error
+                                    .lock()
+                                    .unwrap_or_else(|p| p.into_inner())
+                                    .get_or_insert(e);
+                                Err(msg)
+                            }
+                        }
+                    }
+                    Err(msg) => {
+                        let _ = std::fs::create_dir_all(&dir);
+                        let _ = write_atomic(&dir.join("error.txt"), msg.as_bytes());
+                        bar.println(format!("run {} failed: {msg}", spec.id));
+                        Err(msg)
+                    }
+                };
+                let sim = res.as_ref().map_or(0.0, |r| r.record.sim_s);
+                bar.set_message(spec.id.clone());
+                bar.inc(1);
+                results
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push((i, res, sim));
+            });
+        }
+    });
+    bar.finish_and_clear();
+    if let Some(e) = io_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
+    let mut errors = Vec::new();
+    let mut sim_s = 0.0;
+    let new = results.into_inner().unwrap_or_else(|p| p.into_inner());
+    let ran = new.len();
+    for (i, res, sim) in new {
+        sim_s += sim;
+        match res {
+            Ok(r) => done[i] = Some(r),
+            Err(reason) => errors.push(Failure {
+                id: campaign.runs[i].id.clone(),
+                reason,
+            }),
+        }
+    }
+    errors.sort_by(|a, b| a.id.cmp(&b.id));
+    let results: Vec<RunResult> = done.into_iter().flatten().collect();
+    let summary = write_outputs(out, &campaign.scenario.name, &results, &errors, sweeps_wind)?;
+    Ok(Outcome {
+        results,
+        errors,
+        skipped,
+        ran,
+        sim_s,
+        summary,
+    })
+}
+
+#[derive(Serialize)]
+struct ResultRow<'a> {
+    id: &'a str,
+    theta_deg: f64,
+    wind_m_s: f64,
+    seed: u64,
+    finished: bool,
+    stop: String,
+    loops: usize,
+    total_energy_j: f64,
+    energy_per_loop_j: f64,
+    tacking_energy_per_tack_j: f64,
+    tacks: u32,
+    tacks_per_loop: f64,
+    loop_time_s: f64,
+    stall_time_s: f64,
+    distance_m: f64,
+    left_pool: u32,
+    sim_s: f64,
+}
+
+/// Writes `results.csv`, `results.json` and `summary.json`.
+pub fn write_outputs(
+    out: &Path,
+    scenario: &str,
+    results: &[RunResult],
+    errors: &[Failure],
+    sweeps_wind: bool,
+) -> Result<Summary, CampaignError> {
+    let rows: Vec<ResultRow> = results
+        .iter()
+        .map(|r| {
+            let rec = &r.record;
+            let n = rec.loops.len().max(1) as f64;
+            ResultRow {
+                id: &r.id,
+                theta_deg: rec.theta_deg,
+                wind_m_s: r.wind_m_s,
+                seed: rec.seed,
+                finished: rec.finished,
+                stop: format!("{:?}", rec.stop),
+                loops: rec.loops.len(),
+                total_energy_j: rec.total_energy_j,
+                energy_per_loop_j: rec.total_energy_j / n,
+                tacking_energy_per_tack_j: rec.tacking_energy_per_tack_j,
+                tacks: rec.tacks_completed,
+                tacks_per_loop: rec.loops.iter().map(|l| f64::from(l.tacks)).sum::<f64>() / n,
+                loop_time_s: rec.loops.iter().map(|l| l.time_s).sum::<f64>() / n,
+                stall_time_s: rec.stall_time_s,
+                distance_m: rec.distance_m,
+                left_pool: rec.left_pool,
+                sim_s: rec.sim_s,
+            }
+        })
+        .collect();
+    let corrupt = |path: PathBuf| move |message: String| CampaignError::Corrupt { path, message };
+    let p = out.join("results.csv");
+    write_atomic(&p, &csv_bytes(&rows).map_err(corrupt(p.clone()))?)?;
+    let p = out.join("results.json");
+    let json = serde_json::to_vec_pretty(results).map_err(|e| corrupt(p.clone())(e.to_string()))?;
+    write_atomic(&p, &json)?;
+    let summary = Summary::of(scenario, results, errors, sweeps_wind);
+    let p = out.join("summary.json");
+    let json =
+        serde_json::to_vec_pretty(&summary).map_err(|e| corrupt(p.clone())(e.to_string()))?;
+    write_atomic(&p, &json)?;
+    Ok(summary)
+}

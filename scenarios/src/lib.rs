@@ -1,0 +1,26 @@
+//! Experiment campaigns for the Hybrid Sailboat-II bench.
+//!
+//! - [`format`]: the scenario file (course, wind, boat files, theta list, loops, seeds, stop
+//!   rules, faults, outputs), typed and validated; [`schema`] gives its JSON schema.
+//! - [`plan`]: a loaded scenario expanded into runs ([`Campaign`], [`RunSpec`]).
+//! - [`campaign`]: runs them in parallel, resumably, into a directory of results.
+//! - [`summary`]: aggregates per theta over seeds.
+//! - [`report`]: the paper's Table I and figures, the energy-time fits.
+//! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
+//!   parameters) to a measured table or a recorded run.
+
+pub mod calibrate;
+pub mod campaign;
+pub mod format;
+pub mod plan;
+pub mod report;
+pub mod summary;
+
+pub use format::Scenario;
+pub use plan::{Campaign, RunSpec, ScenarioError, RIGS};
+
+/// The JSON schema of the scenario file, for editors.
+pub fn schema() -> String {
+    let s = schemars::schema_for!(Scenario);
+    serde_json::to_string_pretty(&s).unwrap_or_default()
+}

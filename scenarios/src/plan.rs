@@ -1,0 +1,549 @@
+//! Loading a scenario file and expanding it into runs.
+
+use std::path::{Path, PathBuf};
+
+use sailbench_boat::BoatSetup;
+use sailbench_bus::LinkLoss;
+use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
+use sailbench_env::Blackout;
+use sailbench_params::{parse, read, Check, ParamsError};
+use sailbench_physics::{force_map, GustEvent, Params};
+use sailbench_rigs::{EmulationSetup, Faults, ReportOptions, RunPlan, RIG_SERVICES};
+use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
+
+use crate::format::{Fault, Only, Scenario};
+
+/// Why a scenario could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The scenario file itself, or a parameter file it names.
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+    /// The controller file it names.
+    #[error(transparent)]
+    Controller(#[from] sailbench_control::ConfigError),
+    /// The force map it names.
+    #[error(transparent)]
+    Map(#[from] sailbench_control::MapError),
+}
+
+/// The rigs a scenario may name.
+pub const RIGS: &[&str] = &["full-emulation", "hal-emulation"];
+
+/// One run of a campaign, ready to sail.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// Stable id, also the run's directory name: `theta40_s3` or `theta40_w1.30_s3`.
+    pub id: String,
+    /// Heading angle, degrees.
+    pub theta_deg: f64,
+    /// Mean wind speed, m/s.
+    pub wind_m_s: f64,
+    /// Seed.
+    pub seed: u64,
+    /// What it is built from (faults included).
+    pub setup: EmulationSetup,
+    /// How it goes.
+    pub plan: RunPlan,
+}
+
+/// A loaded, validated scenario and its runs.
+#[derive(Debug, Clone)]
+pub struct Campaign {
+    /// The file it came from.
+    pub file: PathBuf,
+    /// What the file says.
+    pub scenario: Scenario,
+    /// Every run, in campaign order (theta, then wind, then seed).
+    pub runs: Vec<RunSpec>,
+    /// Fingerprint of the scenario and every file it reads: a campaign directory made from
+    /// another fingerprint is not resumed.
+    pub fingerprint: String,
+}
+
+fn invalid(file: &str, key: &str, value: impl std::fmt::Display, expected: &str) -> ParamsError {
+    ParamsError::Invalid {
+        file: file.to_owned(),
+        key: key.to_owned(),
+        value: value.to_string(),
+        expected: expected.to_owned(),
+    }
+}
+
+impl Scenario {
+    /// Parses TOML text; `file` labels the errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
+        let s: Scenario = parse(text, file)?;
+        s.validate(file)?;
+        Ok(s)
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ParamsError> {
+        let text = read(path)?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The seeds of the runs.
+    pub fn seeds(&self) -> Vec<u64> {
+        match (&self.runs.seeds, self.runs.repetitions) {
+            (Some(s), _) => s.clone(),
+            (None, Some(n)) => (1..=u64::from(n)).collect(),
+            (None, None) => vec![1],
+        }
+    }
+
+    /// Checks what serde cannot; `file` labels the errors.
+    pub fn validate(&self, file: &str) -> Result<(), ParamsError> {
+        let c = Check { file };
+        let name_ok = !self.name.is_empty()
+            && self
+                .name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_');
+        if !name_ok {
+            return Err(invalid(
+                file,
+                "name",
+                format!("{:?}", self.name),
+                "a non-empty name of letters, digits, '-' and '_'",
+            ));
+        }
+        if !RIGS.contains(&self.rig.as_str()) {
+            return Err(invalid(
+                file,
+                "rig",
+                format!("{:?}", self.rig),
+                &format!("one of {}", RIGS.join(", ")),
+            ));
+        }
+        let r = &self.runs;
+        if r.theta_deg.is_empty() {
+            return Err(invalid(file, "runs.theta_deg", "[]", "at least one angle"));
+        }
+        for (i, t) in r.theta_deg.iter().enumerate() {
+            let key = format!("runs.theta_deg[{i}]");
+            c.finite(&key, *t, "a number in (0, 90)")?;
+            if !(*t > 0.0 && *t < 90.0) {
+                return Err(c.out(&key, *t, "a number in (0, 90)".into()));
+            }
+        }
+        c.int("runs.loops", r.loops, 1, 1000)?;
+        match (&r.seeds, r.repetitions) {
+            (Some(_), Some(n)) => {
+                return Err(invalid(
+                    file,
+                    "runs.repetitions",
+                    n,
+                    "either `seeds` or `repetitions`, not both",
+                ))
+            }
+            (Some(s), None) if s.is_empty() => {
+                return Err(invalid(file, "runs.seeds", "[]", "at least one seed"))
+            }
+            (None, Some(n)) => c.int("runs.repetitions", n, 1, 10_000)?,
+            _ => {}
+        }
+        if let Some(w) = &r.wind_speed_m_s {
+            if w.is_empty() {
+                return Err(invalid(
+                    file,
+                    "runs.wind_speed_m_s",
+                    "[]",
+                    "at least one speed",
+                ));
+            }
+            for (i, v) in w.iter().enumerate() {
+                c.closed(&format!("runs.wind_speed_m_s[{i}]"), *v, 0.0, 10.0)?;
+            }
+        }
+        if let Some(v) = self.wind.mean_speed_m_s {
+            c.closed("wind.mean_speed_m_s", v, 0.0, 10.0)?;
+        }
+        if let Some(v) = self.wind.gust_speed_sigma_m_s {
+            c.closed("wind.gust_speed_sigma_m_s", v, 0.0, 5.0)?;
+        }
+        if let Some(v) = self.wind.gust_direction_sigma_deg {
+            c.closed("wind.gust_direction_sigma_deg", v, 0.0, 90.0)?;
+        }
+        let s = &self.stop;
+        c.open("stop.time_limit_s", s.time_limit_s, 0.0, 86_400.0)?;
+        c.open("stop.stall_speed_m_s", s.stall_speed_m_s, 0.0, 5.0)?;
+        if let Some(t) = s.stall_timeout_s {
+            c.open("stop.stall_timeout_s", t, 0.0, 86_400.0)?;
+        }
+        let o = &self.outputs;
+        c.open("outputs.series_rate_hz", o.series_rate_hz, 0.0, 1000.0)?;
+        for (i, f) in self.faults.iter().enumerate() {
+            self.validate_fault(&c, i, f)?;
+        }
+        Ok(())
+    }
+
+    fn validate_fault(&self, c: &Check, i: usize, f: &Fault) -> Result<(), ParamsError> {
+        let k = |field: &str| format!("faults[{i}].{field}");
+        let window = |from: f64, until: f64, from_key: &str, until_key: &str| {
+            c.closed(&k(from_key), from, 0.0, 86_400.0)?;
+            c.closed(&k(until_key), until, 0.0, 86_400.0)?;
+            if until <= from {
+                return Err(c.out(
+                    &k(until_key),
+                    until,
+                    format!("a time after {from_key} = {from}"),
+                ));
+            }
+            Ok(())
+        };
+        match f {
+            Fault::CameraBlackout {
+                from_s,
+                until_s,
+                cameras,
+                ..
+            } => {
+                window(*from_s, *until_s, "from_s", "until_s")?;
+                if let Some(cam) = cameras.iter().find(|c| **c > 5) {
+                    return Err(invalid(c.file, &k("cameras"), cam, "camera numbers 0-5"));
+                }
+            }
+            Fault::CompassBiasStep { at_s, bias_deg, .. } => {
+                c.closed(&k("at_s"), *at_s, 0.0, 86_400.0)?;
+                c.closed(&k("bias_deg"), *bias_deg, -180.0, 180.0)?;
+            }
+            Fault::Gust {
+                start_s,
+                duration_s,
+                speed_delta_m_s,
+                direction_delta_deg,
+                ..
+            } => {
+                c.closed(&k("start_s"), *start_s, 0.0, 86_400.0)?;
+                c.open(&k("duration_s"), *duration_s, 0.0, 3600.0)?;
+                c.closed(&k("speed_delta_m_s"), *speed_delta_m_s, -10.0, 10.0)?;
+                c.closed(
+                    &k("direction_delta_deg"),
+                    *direction_delta_deg,
+                    -180.0,
+                    180.0,
+                )?;
+            }
+            Fault::MessageDrop {
+                topic,
+                rate,
+                from_s,
+                until_s,
+                ..
+            } => {
+                if sailbench_bus_schema::topic_by_name(topic).is_none() {
+                    let names: Vec<&str> = sailbench_bus_schema::TOPICS
+                        .iter()
+                        .map(|t| t.name)
+                        .collect();
+                    return Err(invalid(
+                        c.file,
+                        &k("topic"),
+                        format!("{topic:?}"),
+                        &format!("one of {}", names.join(", ")),
+                    ));
+                }
+                c.closed(&k("rate"), *rate, 0.0, 1.0)?;
+                window(
+                    *from_s,
+                    until_s.unwrap_or(f64::MAX / 4.0).min(86_400.0),
+                    "from_s",
+                    "until_s",
+                )?;
+            }
+            Fault::KillService { service, at_s, .. } => {
+                let services = self.services();
+                if !services.contains(&service.as_str()) {
+                    return Err(invalid(
+                        c.file,
+                        &k("service"),
+                        format!("{service:?}"),
+                        &format!("one of the rig's services: {}", services.join(", ")),
+                    ));
+                }
+                c.closed(&k("at_s"), *at_s, 0.0, 86_400.0)?;
+            }
+        }
+        if let Some(t) = &f.only().theta_deg {
+            if let Some(bad) = t.iter().find(|t| !self.runs.theta_deg.contains(t)) {
+                return Err(invalid(
+                    c.file,
+                    &k("only.theta_deg"),
+                    bad,
+                    "an angle of runs.theta_deg",
+                ));
+            }
+        }
+        if let Some(s) = &f.only().seeds {
+            let seeds = self.seeds();
+            if let Some(bad) = s.iter().find(|s| !seeds.contains(s)) {
+                return Err(invalid(c.file, &k("only.seeds"), bad, "a seed of the runs"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The services of the scenario's rig.
+    pub fn services(&self) -> Vec<&'static str> {
+        if self.rig == "hal-emulation" {
+            vec![
+                "physics",
+                "device-feed",
+                "devices",
+                "star",
+                "course",
+                "rudder",
+                "sail",
+                "motor",
+                "power",
+            ]
+        } else {
+            RIG_SERVICES.to_vec()
+        }
+    }
+}
+
+impl Only {
+    fn matches(&self, theta: f64, seed: u64) -> bool {
+        self.theta_deg.as_ref().is_none_or(|t| t.contains(&theta))
+            && self.seeds.as_ref().is_none_or(|s| s.contains(&seed))
+    }
+}
+
+/// FNV-1a, 64 bit: a stable fingerprint of the campaign's inputs (no need for a
+/// cryptographic hash: it only tells a changed scenario from the one a directory holds).
+fn fnv(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for b in p.iter().chain(&[0xff]) {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+impl Campaign {
+    /// Loads a scenario file and every parameter file it names (relative to it), and expands
+    /// the runs.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = read(path)?;
+        let file = path.display().to_string();
+        let scenario = Scenario::from_toml_str(&text, &file)?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let resolve = |p: &Option<String>| p.as_ref().map(|p| base.join(p));
+        let b = &scenario.boat;
+        let mut inputs: Vec<Vec<u8>> = vec![text.clone().into_bytes()];
+        let mut physics = match resolve(&b.physics_dir) {
+            Some(d) => {
+                for f in ["boat.toml", "pool.toml"] {
+                    inputs.push(read(&d.join(f))?.into_bytes());
+                }
+                Params::load_dir(&d)?
+            }
+            None => Params::paper_defaults(),
+        };
+        let mut controller = match resolve(&b.controller) {
+            Some(p) => {
+                inputs.push(read(&p)?.into_bytes());
+                ControllerConfig::load(&p)?
+            }
+            None => ControllerConfig::shipped(),
+        };
+        let electrical = match resolve(&b.electrical) {
+            Some(p) => {
+                inputs.push(read(&p)?.into_bytes());
+                ElectricalParams::load(&p)?
+            }
+            None => ElectricalParams::paper_defaults(),
+        };
+        let sensors = match resolve(&b.sensors) {
+            Some(p) => {
+                inputs.push(read(&p)?.into_bytes());
+                SensorsParams::load(&p)?
+            }
+            None => SensorsParams::paper_defaults(),
+        };
+        let star = match resolve(&b.star) {
+            Some(p) => {
+                inputs.push(read(&p)?.into_bytes());
+                StarParams::load(&p)?
+            }
+            None => StarParams::paper_defaults(),
+        };
+        // Course and wind overrides, checked by the same rules as their own files.
+        let co = &scenario.course;
+        let c = &mut controller.course;
+        for (slot, v) in [
+            (&mut c.left_bar_x_m, co.left_bar_x_m),
+            (&mut c.middle_bar_x_m, co.middle_bar_x_m),
+            (&mut c.right_bar_x_m, co.right_bar_x_m),
+            (&mut c.upper_bar_y_m, co.upper_bar_y_m),
+            (&mut c.lower_bar_y_m, co.lower_bar_y_m),
+            (&mut c.start_x_m, co.start_x_m),
+            (&mut c.start_y_m, co.start_y_m),
+        ] {
+            if let Some(v) = v {
+                *slot = v;
+            }
+        }
+        controller.course.validate(&file)?;
+        let w = &scenario.wind;
+        let pw = &mut physics.env.wind;
+        if let Some(v) = w.mean_speed_m_s {
+            pw.mean_speed_m_s = v;
+        }
+        if let Some(v) = w.gust_speed_sigma_m_s {
+            pw.gust_speed_sigma_m_s = v;
+        }
+        if let Some(v) = w.gust_direction_sigma_deg {
+            pw.gust_direction_sigma_deg = v;
+        }
+        physics.validate()?;
+        let map = match resolve(&b.force_map) {
+            Some(p) => {
+                inputs.push(read(&p)?.into_bytes());
+                ForceMap::load(&p)?
+            }
+            None => {
+                // The map the shipped file holds: generated from these physics, written and
+                // read as CSV exactly as `sailbench forcemap` and the sail service do.
+                let csv =
+                    force_map::generate(&physics).to_csv("generated from the scenario's physics");
+                ForceMap::from_csv_str(&csv, "generated force map")?
+            }
+        };
+        let version = env!("CARGO_PKG_VERSION");
+        let refs: Vec<&[u8]> = inputs
+            .iter()
+            .map(|v| v.as_slice())
+            .chain([version.as_bytes()])
+            .collect();
+        let fingerprint = format!("{:016x}", fnv(&refs));
+
+        let winds: Vec<Option<f64>> = match &scenario.runs.wind_speed_m_s {
+            Some(w) => w.iter().copied().map(Some).collect(),
+            None => vec![None],
+        };
+        let report = ReportOptions {
+            stall_speed_m_s: scenario.stop.stall_speed_m_s,
+            stall_timeout_s: scenario.stop.stall_timeout_s,
+            stop_on_left_pool: scenario.stop.stop_on_left_pool,
+            series_every_steps: scenario.outputs.series.then(|| {
+                let every = 1.0 / (scenario.outputs.series_rate_hz * physics.env.sim.dt_s);
+                (every.round() as u64).max(1)
+            }),
+        };
+        let plan = RunPlan {
+            loops: scenario.runs.loops,
+            time_limit_s: scenario.stop.time_limit_s,
+            report,
+            hal: scenario.rig == "hal-emulation",
+        };
+        let sail = SailChooser::new(map);
+        let mut runs = Vec::new();
+        for &theta in &scenario.runs.theta_deg {
+            for wind in &winds {
+                for seed in scenario.seeds() {
+                    let mut physics = physics;
+                    if let Some(v) = wind {
+                        physics.env.wind.mean_speed_m_s = *v;
+                    }
+                    let mut controller = controller.clone();
+                    controller.course.theta_deg = theta;
+                    let mut sensors = sensors.clone();
+                    let faults = faults_for(&scenario.faults, theta, seed, &mut sensors);
+                    let id = match wind {
+                        Some(w) => format!("theta{theta}_w{w:.2}_s{seed}"),
+                        None => format!("theta{theta}_s{seed}"),
+                    };
+                    runs.push(RunSpec {
+                        id,
+                        theta_deg: theta,
+                        wind_m_s: physics.env.wind.mean_speed_m_s,
+                        seed,
+                        setup: EmulationSetup {
+                            physics,
+                            sensors,
+                            star: star.clone(),
+                            electrical: electrical.clone(),
+                            boat: BoatSetup {
+                                controller,
+                                sail: sail.clone(),
+                            },
+                            seed,
+                            faults,
+                        },
+                        plan,
+                    });
+                }
+            }
+        }
+        Ok(Self {
+            file: path.to_path_buf(),
+            scenario,
+            runs,
+            fingerprint,
+        })
+    }
+}
+
+fn secs(s: f64) -> u64 {
+    (s * 1e9).round() as u64
+}
+
+/// The faults of one run; a compass bias step goes into the compass parameters.
+fn faults_for(list: &[Fault], theta: f64, seed: u64, sensors: &mut SensorsParams) -> Faults {
+    let mut f = Faults::default();
+    for fault in list.iter().filter(|f| f.only().matches(theta, seed)) {
+        match fault {
+            Fault::CameraBlackout {
+                from_s,
+                until_s,
+                cameras,
+                ..
+            } => f.camera_blackouts.push(Blackout {
+                from_ns: secs(*from_s),
+                until_ns: secs(*until_s),
+                cameras: cameras.clone(),
+            }),
+            Fault::CompassBiasStep { at_s, bias_deg, .. } => {
+                sensors.compass.bias_step_at_s = *at_s;
+                sensors.compass.bias_step_deg = *bias_deg;
+            }
+            Fault::Gust {
+                start_s,
+                duration_s,
+                speed_delta_m_s,
+                direction_delta_deg,
+                ..
+            } => f.gusts.push(GustEvent {
+                start_s: *start_s,
+                duration_s: *duration_s,
+                speed_delta_m_s: *speed_delta_m_s,
+                direction_delta_deg: *direction_delta_deg,
+            }),
+            Fault::MessageDrop {
+                topic,
+                rate,
+                from_s,
+                until_s,
+                ..
+            } => f.losses.push((
+                topic.clone(),
+                LinkLoss {
+                    probability: *rate,
+                    from_ns: secs(*from_s),
+                    until_ns: until_s.map_or(u64::MAX, secs),
+                },
+            )),
+            Fault::KillService { service, at_s, .. } => {
+                f.kills.push((service.clone(), secs(*at_s)))
+            }
+        }
+    }
+    f
+}

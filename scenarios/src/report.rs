@@ -1,0 +1,806 @@
+//! `sailbench report`: the paper's Table I and Figs. 8-12 from a campaign directory, and the
+//! energy-time fits that predict a long cruise.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::{read_result, run_dir, CampaignFile};
+use crate::summary::{RunResult, Stat, Summary};
+use sailbench_rigs::SeriesRow;
+
+/// Why a report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// The reference table.
+    #[error(transparent)]
+    Reference(#[from] sailbench_params::ParamsError),
+    /// Drawing a figure failed.
+    #[error("figure {figure}: {message}")]
+    Plot {
+        /// The figure file.
+        figure: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// The campaign directory.
+    #[error(transparent)]
+    Campaign(#[from] crate::campaign::CampaignError),
+}
+
+fn file_err(path: &Path) -> impl Fn(String) -> ReportError + '_ {
+    move |message| ReportError::File {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+/// The measured table a campaign is compared with (the paper's Table I format).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Reference {
+    /// Where it comes from.
+    #[serde(default)]
+    pub source: String,
+    /// Heading angles, degrees.
+    pub heading_angle_deg: Vec<f64>,
+    /// Total energy of the loops, J.
+    pub total_energy_5_loops_j: Vec<f64>,
+    /// Energy per loop, J.
+    pub energy_per_loop_j: Vec<f64>,
+    /// Energy per tack, J.
+    pub tacking_energy_j: Vec<f64>,
+    /// Tacks per loop.
+    #[serde(default)]
+    pub tacks_per_loop: Vec<f64>,
+    /// Anything else the file holds.
+    #[serde(flatten)]
+    pub other: BTreeMap<String, toml::Value>,
+}
+
+impl Reference {
+    /// Reads a reference table; every list must have one value per angle.
+    pub fn load(path: &Path) -> Result<Self, sailbench_params::ParamsError> {
+        let file = path.display().to_string();
+        let text = sailbench_params::read(path)?;
+        let r: Reference = sailbench_params::parse(&text, &file)?;
+        let n = r.heading_angle_deg.len();
+        for (key, len) in [
+            ("total_energy_5_loops_j", r.total_energy_5_loops_j.len()),
+            ("energy_per_loop_j", r.energy_per_loop_j.len()),
+            ("tacking_energy_j", r.tacking_energy_j.len()),
+        ] {
+            if len != n {
+                return Err(sailbench_params::ParamsError::Invalid {
+                    file,
+                    key: key.into(),
+                    value: format!("{len} values"),
+                    expected: format!("{n} values, one per heading_angle_deg"),
+                });
+            }
+        }
+        Ok(r)
+    }
+
+    /// The index of `theta` in the table.
+    pub fn index_of(&self, theta: f64) -> Option<usize> {
+        self.heading_angle_deg
+            .iter()
+            .position(|t| (t - theta).abs() < 1e-9)
+    }
+}
+
+fn pm(s: &Stat) -> String {
+    format!("{:.1} ± {:.1}", s.mean, s.sd)
+}
+
+fn thetas(summary: &Summary) -> Vec<(f64, &crate::summary::ThetaSummary)> {
+    let mut v: Vec<(f64, _)> = summary
+        .by_theta
+        .iter()
+        .filter_map(|(k, s)| k.parse::<f64>().ok().map(|t| (t, s)))
+        .collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    v
+}
+
+/// Table I as Markdown: total energy of the loops, energy per loop, tacking energy (mean ± sd
+/// over seeds) next to the reference, with tacks per loop, loop time and stall time.
+pub fn table_markdown(summary: &Summary, reference: Option<&Reference>) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| θ (deg) | runs | total energy (J) | paper | energy per loop (J) | paper | Δ | tacking energy (J) | paper | Δ | tacks/loop | paper | loop time (s) | stall time (s) | left pool |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for (t, th) in thetas(summary) {
+        let r = reference.and_then(|r| r.index_of(t).map(|i| (r, i)));
+        let paper = |f: &dyn Fn(&Reference, usize) -> Option<f64>| {
+            r.and_then(|(r, i)| f(r, i))
+                .map_or("-".into(), |v| format!("{v}"))
+        };
+        let delta = |model: f64, f: &dyn Fn(&Reference, usize) -> Option<f64>| {
+            r.and_then(|(r, i)| f(r, i))
+                .map_or("-".into(), |p| format!("{:+.1} %", 100.0 * (model - p) / p))
+        };
+        let tot = |r: &Reference, i: usize| r.total_energy_5_loops_j.get(i).copied();
+        let per = |r: &Reference, i: usize| r.energy_per_loop_j.get(i).copied();
+        let tack = |r: &Reference, i: usize| r.tacking_energy_j.get(i).copied();
+        let tpl = |r: &Reference, i: usize| r.tacks_per_loop.get(i).copied();
+        let _ =
+            writeln!(
+            s,
+            "| {t} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {} |",
+            th.runs,
+            pm(&th.total_energy_j),
+            paper(&tot),
+            pm(&th.energy_per_loop_j),
+            paper(&per),
+            delta(th.energy_per_loop_j.mean, &per),
+            format!("{:.2} ± {:.2}", th.tacking_energy_j.mean, th.tacking_energy_j.sd),
+            paper(&tack),
+            delta(th.tacking_energy_j.mean, &tack),
+            th.tacks_per_loop_mode,
+            paper(&tpl),
+            th.loop_time_s.mean,
+            th.stall_time_s.mean,
+            th.left_pool,
+        );
+    }
+    s
+}
+
+/// One run's energy-time line fit `E = a t + b`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LineFit {
+    /// Slope, W.
+    pub a_w: f64,
+    /// Intercept, J.
+    pub b_j: f64,
+    /// Coefficient of determination.
+    pub r2: f64,
+}
+
+/// Least squares of `y = a x + b`.
+pub fn fit_line(x: &[f64], y: &[f64]) -> Option<LineFit> {
+    let n = x.len().min(y.len());
+    if n < 2 {
+        return None;
+    }
+    let mx = x[..n].iter().sum::<f64>() / n as f64;
+    let my = y[..n].iter().sum::<f64>() / n as f64;
+    let sxx: f64 = x[..n].iter().map(|v| (v - mx).powi(2)).sum();
+    let sxy: f64 = x[..n]
+        .iter()
+        .zip(&y[..n])
+        .map(|(a, b)| (a - mx) * (b - my))
+        .sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let a = sxy / sxx;
+    let b = my - a * mx;
+    let ss_tot: f64 = y[..n].iter().map(|v| (v - my).powi(2)).sum();
+    let ss_res: f64 = x[..n]
+        .iter()
+        .zip(&y[..n])
+        .map(|(xi, yi)| (yi - (a * xi + b)).powi(2))
+        .sum();
+    let r2 = if ss_tot > 0.0 {
+        1.0 - ss_res / ss_tot
+    } else {
+        1.0
+    };
+    Some(LineFit { a_w: a, b_j: b, r2 })
+}
+
+/// Per theta: the energy-time fits over its runs and the predicted energy of a cruise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CruisePrediction {
+    /// Heading angle, degrees.
+    pub theta_deg: f64,
+    /// Runs fitted.
+    pub runs: usize,
+    /// Slope over runs, W.
+    pub a_w: Stat,
+    /// Intercept over runs, J.
+    pub b_j: Stat,
+    /// R² over runs.
+    pub r2: Stat,
+    /// Cruise length, s.
+    pub cruise_s: f64,
+    /// Predicted energy of the cruise, J: mean and sd over the runs' fits.
+    pub energy_j: Stat,
+}
+
+/// What [`write`] produced.
+#[derive(Debug)]
+pub struct Written {
+    /// The Markdown report (also in `report.md`).
+    pub markdown: String,
+    /// Files written.
+    pub written: Vec<PathBuf>,
+}
+
+fn read_series(path: &Path) -> Result<Vec<SeriesRow>, ReportError> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| file_err(path)(e.to_string()))?;
+    let mut rows = Vec::new();
+    for row in r.deserialize() {
+        rows.push(row.map_err(|e| file_err(path)(e.to_string()))?);
+    }
+    Ok(rows)
+}
+
+/// Loads a campaign directory's results.
+pub fn load_dir(dir: &Path) -> Result<(CampaignFile, Vec<RunResult>, Summary), ReportError> {
+    let meta_path = dir.join("campaign.json");
+    let text = std::fs::read_to_string(&meta_path)
+        .map_err(|e| file_err(&meta_path)(format!("not a campaign directory: {e}")))?;
+    let meta: CampaignFile =
+        serde_json::from_str(&text).map_err(|e| file_err(&meta_path)(e.to_string()))?;
+    let mut results = Vec::new();
+    for id in &meta.runs {
+        if let Some(r) = read_result(dir, id)? {
+            results.push(r);
+        }
+    }
+    let sp = dir.join("summary.json");
+    let text = std::fs::read_to_string(&sp).map_err(|e| file_err(&sp)(e.to_string()))?;
+    let summary: Summary = serde_json::from_str(&text).map_err(|e| file_err(&sp)(e.to_string()))?;
+    Ok((meta, results, summary))
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(0, 170, 200),
+    RGBColor(220, 40, 160),
+    RGBColor(200, 30, 30),
+    RGBColor(30, 150, 40),
+    RGBColor(20, 60, 220),
+    RGBColor(120, 120, 120),
+];
+
+fn color(i: usize) -> RGBColor {
+    COLORS[i % COLORS.len()]
+}
+
+fn ensure_font() -> Result<(), String> {
+    use std::sync::OnceLock;
+    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        // Both backends lay text out with ab_glyph and need a TrueType font; the
+        // machine's DejaVu Sans (or the one SAILBENCH_FONT names) is registered once.
+        let candidates: Vec<PathBuf> = std::env::var_os("SAILBENCH_FONT")
+            .map(PathBuf::from)
+            .into_iter()
+            .chain(
+                [
+                    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+                    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+                    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+                ]
+                .map(PathBuf::from),
+            )
+            .collect();
+        for c in &candidates {
+            if let Ok(bytes) = std::fs::read(c) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+                    .map_err(|_| format!("{}: not a usable TrueType font", c.display()));
+            }
+        }
+        Err(format!(
+            "no TrueType font found for the figures (tried {}); install DejaVu Sans \
+             (Debian: fonts-dejavu-core) or set SAILBENCH_FONT",
+            candidates
+                .iter()
+                .map(|c| c.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    })
+    .clone()
+}
+
+/// Draws a figure as `<stem>.svg` and `<stem>.png` with the same drawing code.
+macro_rules! plot_both {
+    ($out:expr, $stem:expr, $size:expr, $written:expr, |$root:ident| $body:block) => {{
+        let stem: &str = $stem;
+        let svg = $out.join(format!("{stem}.svg"));
+        ensure_font().map_err(|message| ReportError::Plot { figure: svg.display().to_string(), message })?;
+        {
+            let $root = SVGBackend::new(&svg, $size).into_drawing_area();
+            let r: Result<(), String> = (|| {
+                $root.fill(&WHITE).map_err(|e| e.to_string())?;
+                $body
+                $root.present().map_err(|e| e.to_string())
+            })();
+            r.map_err(|message| ReportError::Plot { figure: svg.display().to_string(), message })?;
+        }
+        $written.push(svg);
+        let png = $out.join(format!("{stem}.png"));
+        {
+            let $root = BitMapBackend::new(&png, $size).into_drawing_area();
+            let r: Result<(), String> = (|| {
+                $root.fill(&WHITE).map_err(|e| e.to_string())?;
+                $body
+                $root.present().map_err(|e| e.to_string())
+            })();
+            r.map_err(|message| ReportError::Plot { figure: png.display().to_string(), message })?;
+        }
+        $written.push(png);
+    }};
+}
+
+fn e2s<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Writes the report of campaign `dir` into `out`: `report.md`, `table1.csv`, `fits.csv`,
+/// and Figs. 8-12 as SVG and PNG.
+pub fn write(
+    dir: &Path,
+    out: &Path,
+    reference: Option<&Reference>,
+    cruise_s: f64,
+) -> Result<Written, ReportError> {
+    let (meta, results, summary) = load_dir(dir)?;
+    std::fs::create_dir_all(out).map_err(|e| file_err(out)(e.to_string()))?;
+    let mut written = Vec::new();
+    let thetas: Vec<f64> = thetas(&summary).into_iter().map(|(t, _)| t).collect();
+
+    // Series of every run with one (the first seed's run is the one drawn per theta).
+    let mut series: BTreeMap<String, Vec<SeriesRow>> = BTreeMap::new();
+    for r in &results {
+        let p = run_dir(dir, &r.id).join("series.csv");
+        if p.exists() {
+            series.insert(r.id.clone(), read_series(&p)?);
+        }
+    }
+    let first_run = |t: f64| -> Option<&RunResult> {
+        results
+            .iter()
+            .filter(|r| r.record.theta_deg == t && series.contains_key(&r.id))
+            .min_by_key(|r| r.record.seed)
+    };
+
+    // Fits and cruise predictions.
+    let mut preds = Vec::new();
+    for &t in &thetas {
+        let mut fits = Vec::new();
+        for r in results.iter().filter(|r| r.record.theta_deg == t) {
+            if let Some(s) = series.get(&r.id) {
+                let x: Vec<f64> = s.iter().map(|row| row.t_s).collect();
+                let y: Vec<f64> = s.iter().map(|row| row.energy_j).collect();
+                if let Some(f) = fit_line(&x, &y) {
+                    fits.push(f);
+                }
+            }
+        }
+        if fits.is_empty() {
+            continue;
+        }
+        let col = |f: fn(&LineFit) -> f64| fits.iter().map(f).collect::<Vec<_>>();
+        preds.push(CruisePrediction {
+            theta_deg: t,
+            runs: fits.len(),
+            a_w: Stat::of(&col(|f| f.a_w)),
+            b_j: Stat::of(&col(|f| f.b_j)),
+            r2: Stat::of(&col(|f| f.r2)),
+            cruise_s,
+            energy_j: Stat::of(
+                &fits
+                    .iter()
+                    .map(|f| f.a_w * cruise_s + f.b_j)
+                    .collect::<Vec<_>>(),
+            ),
+        });
+    }
+
+    // Markdown and CSV.
+    let mut md = String::new();
+    let _ = writeln!(md, "# {}: energy per heading angle\n", meta.scenario);
+    md.push_str(&table_markdown(&summary, reference));
+    let _ = writeln!(
+        md,
+        "\nEnergy-time line E = a·t + b per run, then mean ± sd over runs; the cruise energy is \
+         a·{cruise_s:.0} s + b.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| θ (deg) | runs | a (W) | b (J) | R² | cruise energy (J) |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for p in &preds {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.3} ± {:.3} | {:.1} ± {:.1} | {:.4} | {:.0} ± {:.0} |",
+            p.theta_deg,
+            p.runs,
+            p.a_w.mean,
+            p.a_w.sd,
+            p.b_j.mean,
+            p.b_j.sd,
+            p.r2.mean,
+            p.energy_j.mean,
+            p.energy_j.sd
+        );
+    }
+    if !summary.failed.is_empty() {
+        let _ = writeln!(md, "\nFailed runs:\n");
+        for f in &summary.failed {
+            let _ = writeln!(md, "- {}: {}", f.id, f.reason);
+        }
+    }
+    let p = out.join("report.md");
+    std::fs::write(&p, &md).map_err(|e| file_err(&p)(e.to_string()))?;
+    written.push(p);
+
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let _ = w.write_record([
+        "theta_deg",
+        "runs",
+        "total_energy_j_mean",
+        "total_energy_j_sd",
+        "paper_total_energy_j",
+        "energy_per_loop_j_mean",
+        "energy_per_loop_j_sd",
+        "paper_energy_per_loop_j",
+        "tacking_energy_j_mean",
+        "tacking_energy_j_sd",
+        "paper_tacking_energy_j",
+        "tacks_per_loop_mode",
+        "loop_time_s_mean",
+        "stall_time_s_mean",
+        "left_pool",
+    ]);
+    for (t, th) in self::thetas(&summary) {
+        let r = reference.and_then(|r| r.index_of(t).map(|i| (r, i)));
+        let pv = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+        let _ = w.write_record([
+            t.to_string(),
+            th.runs.to_string(),
+            th.total_energy_j.mean.to_string(),
+            th.total_energy_j.sd.to_string(),
+            pv(r.and_then(|(r, i)| r.total_energy_5_loops_j.get(i).copied())),
+            th.energy_per_loop_j.mean.to_string(),
+            th.energy_per_loop_j.sd.to_string(),
+            pv(r.and_then(|(r, i)| r.energy_per_loop_j.get(i).copied())),
+            th.tacking_energy_j.mean.to_string(),
+            th.tacking_energy_j.sd.to_string(),
+            pv(r.and_then(|(r, i)| r.tacking_energy_j.get(i).copied())),
+            th.tacks_per_loop_mode.to_string(),
+            th.loop_time_s.mean.to_string(),
+            th.stall_time_s.mean.to_string(),
+            th.left_pool.to_string(),
+        ]);
+    }
+    let p = out.join("table1.csv");
+    let bytes = w.into_inner().map_err(|e| file_err(&p)(e.to_string()))?;
+    std::fs::write(&p, bytes).map_err(|e| file_err(&p)(e.to_string()))?;
+    written.push(p);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for p in &preds {
+        let _ = w.serialize((
+            p.theta_deg,
+            p.runs,
+            p.a_w.mean,
+            p.a_w.sd,
+            p.b_j.mean,
+            p.b_j.sd,
+            p.r2.mean,
+            p.cruise_s,
+            p.energy_j.mean,
+            p.energy_j.sd,
+        ));
+    }
+    let p = out.join("fits.csv");
+    let mut bytes = b"theta_deg,runs,a_w_mean,a_w_sd,b_j_mean,b_j_sd,r2_mean,cruise_s,cruise_energy_j_mean,cruise_energy_j_sd\n".to_vec();
+    bytes.extend(w.into_inner().map_err(|e| file_err(&p)(e.to_string()))?);
+    std::fs::write(&p, bytes).map_err(|e| file_err(&p)(e.to_string()))?;
+    written.push(p);
+
+    let (pw, pl) = meta.pool_m;
+    let c = &meta.course;
+    let bars = [
+        ((c.left_bar_x_m, 0.0), (c.left_bar_x_m, pl)),
+        ((c.middle_bar_x_m, 0.0), (c.middle_bar_x_m, pl)),
+        ((c.right_bar_x_m, 0.0), (c.right_bar_x_m, pl)),
+        ((0.0, c.upper_bar_y_m), (pw, c.upper_bar_y_m)),
+        ((0.0, c.lower_bar_y_m), (pw, c.lower_bar_y_m)),
+    ];
+    let bar_style = ShapeStyle::from(&RGBColor(150, 150, 150)).stroke_width(1);
+
+    // Fig. 8: every loop of one run per theta, one panel each.
+    let panels = thetas.len().max(1);
+    plot_both!(
+        out,
+        "fig8_trajectories",
+        (300 * panels as u32, 420),
+        written,
+        |root| {
+            let areas = root.split_evenly((1, panels));
+            for (i, (&t, area)) in thetas.iter().zip(areas.iter()).enumerate() {
+                let mut ch = ChartBuilder::on(area)
+                    .caption(format!("θ = {t}°"), ("sans-serif", 18))
+                    .margin(8)
+                    .x_label_area_size(28)
+                    .y_label_area_size(32)
+                    .build_cartesian_2d(0.0..pw, 0.0..pl)
+                    .map_err(e2s)?;
+                ch.configure_mesh()
+                    .x_desc("x (m)")
+                    .y_desc("y (m)")
+                    .draw()
+                    .map_err(e2s)?;
+                for b in bars {
+                    ch.draw_series(LineSeries::new([b.0, b.1], bar_style))
+                        .map_err(e2s)?;
+                }
+                if let Some(run) = first_run(t) {
+                    let s = &series[&run.id];
+                    ch.draw_series(LineSeries::new(s.iter().map(|r| (r.x_m, r.y_m)), &color(i)))
+                        .map_err(e2s)?;
+                }
+            }
+            Ok::<(), String>(())?;
+        }
+    );
+
+    // Fig. 9: one loop per theta overlaid (the second loop, clear of the start).
+    plot_both!(out, "fig9_one_loop", (520, 720), written, |root| {
+        let mut ch = ChartBuilder::on(&root)
+            .caption("One loop per heading angle", ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.0..pw, 0.0..pl)
+            .map_err(e2s)?;
+        ch.configure_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .draw()
+            .map_err(e2s)?;
+        for b in bars {
+            ch.draw_series(LineSeries::new([b.0, b.1], bar_style))
+                .map_err(e2s)?;
+        }
+        for (i, &t) in thetas.iter().enumerate() {
+            if let Some(run) = first_run(t) {
+                let want = if run.record.loops.len() > 1 { 1 } else { 0 };
+                let pts: Vec<(f64, f64)> = series[&run.id]
+                    .iter()
+                    .filter(|r| r.loop_index == want)
+                    .map(|r| (r.x_m, r.y_m))
+                    .collect();
+                let col = color(i);
+                ch.draw_series(LineSeries::new(pts, &col))
+                    .map_err(e2s)?
+                    .label(format!("θ = {t}°"))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
+            }
+        }
+        ch.configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(e2s)?;
+        Ok::<(), String>(())?;
+    });
+
+    // Fig. 10: cumulative energy against time.
+    let t_max = series
+        .values()
+        .filter_map(|s| s.last())
+        .map(|r| r.t_s)
+        .fold(1.0, f64::max);
+    let e_max = series
+        .values()
+        .filter_map(|s| s.last())
+        .map(|r| r.energy_j)
+        .fold(1.0, f64::max);
+    plot_both!(
+        out,
+        "fig10_cumulative_energy",
+        (800, 500),
+        written,
+        |root| {
+            let mut ch = ChartBuilder::on(&root)
+                .caption("Cumulative energy", ("sans-serif", 20))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0.0..t_max * 1.02, 0.0..e_max * 1.05)
+                .map_err(e2s)?;
+            ch.configure_mesh()
+                .x_desc("time (s)")
+                .y_desc("energy (J)")
+                .draw()
+                .map_err(e2s)?;
+            for (i, &t) in thetas.iter().enumerate() {
+                if let Some(run) = first_run(t) {
+                    let col = color(i);
+                    ch.draw_series(LineSeries::new(
+                        series[&run.id].iter().map(|r| (r.t_s, r.energy_j)),
+                        &col,
+                    ))
+                    .map_err(e2s)?
+                    .label(format!("θ = {t}°"))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
+                }
+            }
+            ch.configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(e2s)?;
+            Ok::<(), String>(())?;
+        }
+    );
+
+    // Fig. 11: power over one loop, at the theta nearest 40.
+    let t40 = thetas
+        .iter()
+        .copied()
+        .min_by(|a, b| (a - 40.0).abs().total_cmp(&(b - 40.0).abs()));
+    if let Some(run) = t40.and_then(first_run) {
+        let want = if run.record.loops.len() > 1 { 1 } else { 0 };
+        let rows: Vec<&SeriesRow> = series[&run.id]
+            .iter()
+            .filter(|r| r.loop_index == want)
+            .collect();
+        if let (Some(first), Some(last)) = (rows.first(), rows.last()) {
+            let (t0, t1) = (first.t_s, last.t_s.max(first.t_s + 1.0));
+            let p_max = rows.iter().map(|r| r.power_w).fold(1.0, f64::max);
+            let theta = run.record.theta_deg;
+            plot_both!(out, "fig11_power_one_loop", (800, 400), written, |root| {
+                let mut ch = ChartBuilder::on(&root)
+                    .caption(
+                        format!("Power over one loop, θ = {theta}°"),
+                        ("sans-serif", 20),
+                    )
+                    .margin(10)
+                    .x_label_area_size(35)
+                    .y_label_area_size(45)
+                    .build_cartesian_2d(0.0..(t1 - t0), 0.0..p_max * 1.1)
+                    .map_err(e2s)?;
+                ch.configure_mesh()
+                    .x_desc("time in loop (s)")
+                    .y_desc("power (W)")
+                    .draw()
+                    .map_err(e2s)?;
+                ch.draw_series(LineSeries::new(
+                    rows.iter().map(|r| (r.t_s - t0, r.power_w)),
+                    &color(1),
+                ))
+                .map_err(e2s)?;
+                Ok::<(), String>(())?;
+            });
+        }
+    }
+
+    // Fig. 12: energy per loop (box plot over every loop) and tacking energy against theta.
+    let (lo, hi) = (
+        thetas.first().copied().unwrap_or(30.0) - 5.0,
+        thetas.last().copied().unwrap_or(60.0) + 5.0,
+    );
+    let by: Vec<(f64, Vec<f64>, Stat)> = self::thetas(&summary)
+        .into_iter()
+        .map(|(t, s)| (t, s.loop_energies_j.clone(), s.tacking_energy_j))
+        .collect();
+    let e_hi = by
+        .iter()
+        .flat_map(|b| b.1.iter())
+        .copied()
+        .fold(1.0, f64::max);
+    let tk_hi = by.iter().map(|b| b.2.mean + b.2.sd).fold(1.0, f64::max);
+    plot_both!(out, "fig12_energy_vs_theta", (1000, 420), written, |root| {
+        let (left, right) = root.split_horizontally(500);
+        let mut ch = ChartBuilder::on(&left)
+            .caption("Energy per loop", ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(lo..hi, 0f32..(e_hi * 1.1) as f32)
+            .map_err(e2s)?;
+        ch.configure_mesh()
+            .x_desc("θ (deg)")
+            .y_desc("energy per loop (J)")
+            .draw()
+            .map_err(e2s)?;
+        for (i, (t, e, _)) in by.iter().enumerate() {
+            if e.is_empty() {
+                continue;
+            }
+            let q = Quartiles::new(e);
+            ch.draw_series([Boxplot::new_vertical(*t, &q).width(24).style(color(i))])
+                .map_err(e2s)?;
+        }
+        let mut ch = ChartBuilder::on(&right)
+            .caption("Tacking energy", ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(lo..hi, 0.0..tk_hi * 1.2)
+            .map_err(e2s)?;
+        ch.configure_mesh()
+            .x_desc("θ (deg)")
+            .y_desc("energy per tack (J)")
+            .draw()
+            .map_err(e2s)?;
+        ch.draw_series(by.iter().enumerate().map(|(i, (t, _, s))| {
+            ErrorBar::new_vertical(
+                *t,
+                s.mean - s.sd,
+                s.mean,
+                s.mean + s.sd,
+                color(i).filled(),
+                10,
+            )
+        }))
+        .map_err(e2s)?;
+        if let Some(r) = reference {
+            ch.draw_series(
+                r.heading_angle_deg
+                    .iter()
+                    .zip(&r.tacking_energy_j)
+                    .map(|(t, e)| Cross::new((*t, *e), 6, BLACK)),
+            )
+            .map_err(e2s)?
+            .label("paper")
+            .legend(|(x, y)| Cross::new((x, y), 6, BLACK));
+            ch.configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(e2s)?;
+        }
+        Ok::<(), String>(())?;
+    });
+
+    let p = out.join("predictions.json");
+    let json = serde_json::to_vec_pretty(&preds).map_err(|e| file_err(&p)(e.to_string()))?;
+    std::fs::write(&p, json).map_err(|e| file_err(&p)(e.to_string()))?;
+    written.push(p);
+    Ok(Written {
+        markdown: md,
+        written,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_fit_recovers_slope_intercept_and_r2() {
+        let x: Vec<f64> = (0..50).map(f64::from).collect();
+        let y: Vec<f64> = x.iter().map(|v| 3.5 * v + 2.0).collect();
+        let f = fit_line(&x, &y).expect("fit");
+        assert!(
+            (f.a_w - 3.5).abs() < 1e-12 && (f.b_j - 2.0).abs() < 1e-9 && (f.r2 - 1.0).abs() < 1e-12
+        );
+        let noisy: Vec<f64> = y
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + if i % 2 == 0 { 5.0 } else { -5.0 })
+            .collect();
+        let g = fit_line(&x, &noisy).expect("fit");
+        assert!(g.r2 < 1.0 && g.r2 > 0.9, "r2 {}", g.r2);
+        assert!(fit_line(&[1.0], &[1.0]).is_none());
+    }
+}

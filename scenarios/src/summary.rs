@@ -1,0 +1,227 @@
+//! Aggregates of a campaign per theta over its seeds (`summary.json`).
+
+use std::collections::BTreeMap;
+
+use sailbench_rigs::RunRecord;
+use serde::{Deserialize, Serialize};
+
+/// Mean and sample standard deviation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stat {
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation (0 for one value).
+    pub sd: f64,
+    /// Values aggregated.
+    pub n: usize,
+}
+
+impl Stat {
+    /// Of these values (all zero when empty).
+    pub fn of(values: &[f64]) -> Self {
+        let n = values.len();
+        if n == 0 {
+            return Self::default();
+        }
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let sd = if n > 1 {
+            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        Self { mean, sd, n }
+    }
+}
+
+/// One theta's aggregate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ThetaSummary {
+    /// Runs at this theta.
+    pub runs: usize,
+    /// Energy per loop: per run the mean of its loops, then over runs, J.
+    pub energy_per_loop_j: Stat,
+    /// Every loop's energy, J (the box plot's data).
+    pub loop_energies_j: Vec<f64>,
+    /// Energy of the completed loops of a run, J.
+    pub total_energy_j: Stat,
+    /// Energy per tack: per run the mean of its tacks, then over runs, J.
+    pub tacking_energy_j: Stat,
+    /// The most common number of tacks in a loop (ties: the smaller).
+    pub tacks_per_loop_mode: u32,
+    /// Tacks per loop, mean over loops.
+    pub tacks_per_loop: Stat,
+    /// Loop time over every loop, s.
+    pub loop_time_s: Stat,
+    /// Stall time per run, s.
+    pub stall_time_s: Stat,
+    /// Distance sailed per loop, m.
+    pub distance_per_loop_m: Stat,
+    /// Motor-on time per loop, s.
+    pub motor_per_loop_s: Stat,
+    /// Wall contacts over all runs.
+    pub left_pool: u32,
+    /// Runs that sailed every loop.
+    pub finished: usize,
+}
+
+/// A failed run, as the summary lists it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Failure {
+    /// Run id.
+    pub id: String,
+    /// What went wrong.
+    pub reason: String,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Runs in the campaign.
+    pub runs: usize,
+    /// Per theta (keys: the angle as written, e.g. "40").
+    pub by_theta: BTreeMap<String, ThetaSummary>,
+    /// Per theta and wind speed, when the campaign sweeps the wind (keys "40@1.30").
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub by_condition: BTreeMap<String, ThetaSummary>,
+    /// Runs that failed or did not finish.
+    pub failed: Vec<Failure>,
+}
+
+/// The key of an angle in `by_theta`.
+pub fn theta_key(theta: f64) -> String {
+    format!("{theta}")
+}
+
+fn aggregate(records: &[&RunRecord]) -> ThetaSummary {
+    let per_loop: Vec<f64> = records
+        .iter()
+        .filter(|r| !r.loops.is_empty())
+        .map(|r| r.total_energy_j / r.loops.len() as f64)
+        .collect();
+    let loops: Vec<_> = records.iter().flat_map(|r| r.loops.iter()).collect();
+    let mut counts: BTreeMap<u32, usize> = BTreeMap::new();
+    for l in &loops {
+        *counts.entry(l.tacks).or_default() += 1;
+    }
+    let mode = counts
+        .iter()
+        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+        .map_or(0, |(k, _)| *k);
+    let finished: Vec<&&RunRecord> = records.iter().filter(|r| r.finished).collect();
+    ThetaSummary {
+        runs: records.len(),
+        energy_per_loop_j: Stat::of(&per_loop),
+        loop_energies_j: loops.iter().map(|l| l.energy_j).collect(),
+        total_energy_j: Stat::of(
+            &finished
+                .iter()
+                .map(|r| r.total_energy_j)
+                .collect::<Vec<_>>(),
+        ),
+        tacking_energy_j: Stat::of(
+            &records
+                .iter()
+                .filter(|r| !r.tack_energies_j.is_empty())
+                .map(|r| r.tacking_energy_per_tack_j)
+                .collect::<Vec<_>>(),
+        ),
+        tacks_per_loop_mode: mode,
+        tacks_per_loop: Stat::of(&loops.iter().map(|l| f64::from(l.tacks)).collect::<Vec<_>>()),
+        loop_time_s: Stat::of(&loops.iter().map(|l| l.time_s).collect::<Vec<_>>()),
+        stall_time_s: Stat::of(&records.iter().map(|r| r.stall_time_s).collect::<Vec<_>>()),
+        distance_per_loop_m: Stat::of(&loops.iter().map(|l| l.distance_m).collect::<Vec<_>>()),
+        motor_per_loop_s: Stat::of(&loops.iter().map(|l| l.motor_s).collect::<Vec<_>>()),
+        left_pool: records.iter().map(|r| r.left_pool).sum(),
+        finished: finished.len(),
+    }
+}
+
+/// A run's record with the campaign's labels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// Run id.
+    pub id: String,
+    /// Mean wind speed of the run, m/s.
+    pub wind_m_s: f64,
+    /// The record.
+    #[serde(flatten)]
+    pub record: RunRecord,
+}
+
+impl Summary {
+    /// Aggregates `results` (and lists `errors`, runs that produced no record).
+    pub fn of(
+        scenario: &str,
+        results: &[RunResult],
+        errors: &[Failure],
+        sweeps_wind: bool,
+    ) -> Self {
+        let mut thetas: Vec<f64> = Vec::new();
+        for r in results {
+            if !thetas.contains(&r.record.theta_deg) {
+                thetas.push(r.record.theta_deg);
+            }
+        }
+        let mut by_theta = BTreeMap::new();
+        let mut by_condition = BTreeMap::new();
+        for t in &thetas {
+            let recs: Vec<&RunRecord> = results
+                .iter()
+                .filter(|r| r.record.theta_deg == *t)
+                .map(|r| &r.record)
+                .collect();
+            by_theta.insert(theta_key(*t), aggregate(&recs));
+            if sweeps_wind {
+                let mut winds: Vec<f64> = Vec::new();
+                for r in results.iter().filter(|r| r.record.theta_deg == *t) {
+                    if !winds.contains(&r.wind_m_s) {
+                        winds.push(r.wind_m_s);
+                    }
+                }
+                for w in winds {
+                    let recs: Vec<&RunRecord> = results
+                        .iter()
+                        .filter(|r| r.record.theta_deg == *t && r.wind_m_s == w)
+                        .map(|r| &r.record)
+                        .collect();
+                    by_condition.insert(format!("{}@{w:.2}", theta_key(*t)), aggregate(&recs));
+                }
+            }
+        }
+        let mut failed: Vec<Failure> = errors.to_vec();
+        for r in results.iter().filter(|r| !r.record.finished) {
+            failed.push(Failure {
+                id: r.id.clone(),
+                reason: format!(
+                    "did not finish: {} of its loops, stopped by {:?} at {:.1} s",
+                    r.record.loops.len(),
+                    r.record.stop,
+                    r.record.sim_s
+                ),
+            });
+        }
+        Self {
+            scenario: scenario.to_string(),
+            runs: results.len() + errors.len(),
+            by_theta,
+            by_condition,
+            failed,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stat_is_mean_and_sample_sd() {
+        let s = Stat::of(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
+        assert_eq!(s.mean, 5.0);
+        assert!((s.sd - 2.138_089_935).abs() < 1e-9);
+        assert_eq!(Stat::of(&[3.0]).sd, 0.0);
+        assert_eq!(Stat::of(&[]).n, 0);
+    }
+}
