@@ -53,21 +53,28 @@ impl PubPort {
     pub(crate) fn send<M: Message>(&self, msg: &M) {
         let mut topics = self.hub.lock();
         let subs = &mut topics[self.topic];
-        subs.retain(|q| {
-            q.downcast_ref::<Weak<Mutex<VecDeque<M>>>>()
-                .is_some_and(|w| w.strong_count() > 0)
-        });
+        let mut dead = false;
         for q in subs.iter() {
-            if let Some(q) = q
+            match q
                 .downcast_ref::<Weak<Mutex<VecDeque<M>>>>()
                 .and_then(Weak::upgrade)
             {
-                let mut q = q.lock().unwrap_or_else(|p| p.into_inner());
-                if q.len() >= QUEUE_LIMIT {
-                    q.pop_front();
+                Some(q) => {
+                    let mut q = q.lock().unwrap_or_else(|p| p.into_inner());
+                    if q.len() >= QUEUE_LIMIT {
+                        q.pop_front();
+                    }
+                    q.push_back(*msg);
                 }
-                q.push_back(*msg);
+                None => dead = true,
             }
+        }
+        // Dropped subscribers are swept only when one is found gone, not on every send.
+        if dead {
+            subs.retain(|q| {
+                q.downcast_ref::<Weak<Mutex<VecDeque<M>>>>()
+                    .is_some_and(|w| w.strong_count() > 0)
+            });
         }
     }
 }
@@ -83,6 +90,14 @@ impl<M: Message> SubPort<M> {
         let queue: Queue<M> = Arc::new(Mutex::new(VecDeque::new()));
         hub.lock()[topic].push(Box::new(Arc::downgrade(&queue)));
         Self { queue }
+    }
+
+    /// Moves every queued message to the end of `into` under one lock.
+    pub(crate) fn take_all(&self, into: &mut VecDeque<M>) -> usize {
+        let mut q = self.queue.lock().unwrap_or_else(|p| p.into_inner());
+        let n = q.len();
+        into.extend(q.drain(..));
+        n
     }
 
     pub(crate) fn try_recv(&self) -> Option<M> {

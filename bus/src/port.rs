@@ -127,6 +127,8 @@ pub struct Subscriber<M: Message> {
     delivered: u64,
     /// Received, not yet handed out.
     pending: VecDeque<M>,
+    /// Scratch for `drain`'s partition of `pending`.
+    keep: VecDeque<M>,
     out: Vec<M>,
     /// Injected loss, for fault scenarios.
     loss: Option<LossState>,
@@ -156,6 +158,7 @@ impl<M: Message> Subscriber<M> {
             received: 0,
             delivered: 0,
             pending: VecDeque::new(),
+            keep: VecDeque::new(),
             out: Vec::new(),
             loss: None,
         }
@@ -190,6 +193,18 @@ impl<M: Message> Subscriber<M> {
             self.received += 1;
         }
         Ok(m)
+    }
+
+    /// Moves everything the backend holds into `pending`.
+    fn poll_all(&mut self) -> Result<(), BusError> {
+        if let SubInner::InProcess(s) = &self.inner {
+            self.received += s.take_all(&mut self.pending) as u64;
+            return Ok(());
+        }
+        while let Some(m) = self.poll()? {
+            self.pending.push_back(m);
+        }
+        Ok(())
     }
 
     fn wait_backend(&mut self, timeout: Duration) -> Result<Option<M>, BusError> {
@@ -260,11 +275,9 @@ impl<M: Message> Subscriber<M> {
             i if i == TICK.index || i == STEP_DONE.index || i == HEARTBEAT.index => 0,
             i => self.node.watermark(i),
         };
-        while let Some(m) = self.poll()? {
-            self.pending.push_back(m);
-        }
-        let mut have = self.delivered + self.early(now_ns);
-        if have < want {
+        self.poll_all()?;
+        if want > self.delivered {
+            let mut have = self.delivered + self.early(now_ns);
             let timeout = self.node.lockstep_timeout();
             let start = Instant::now();
             while have < want {
@@ -283,26 +296,27 @@ impl<M: Message> Subscriber<M> {
                 if let Some(m) = self.wait_backend(left.min(Duration::from_millis(5)))? {
                     self.pending.push_back(m);
                 }
-                while let Some(m) = self.poll()? {
-                    self.pending.push_back(m);
-                }
+                self.poll_all()?;
                 have = self.delivered + self.early(now_ns);
             }
         }
         self.out.clear();
-        let mut i = 0;
-        while i < self.pending.len() {
-            if self.pending[i].header().time_ns < now_ns {
-                if let Some(m) = self.pending.remove(i) {
-                    self.out.push(m);
-                }
+        // One pass: messages of earlier steps out, later ones kept in their order.
+        let keep = &mut self.keep;
+        keep.clear();
+        for m in self.pending.drain(..) {
+            if m.header().time_ns < now_ns {
+                self.out.push(m);
             } else {
-                i += 1;
+                keep.push_back(m);
             }
         }
+        std::mem::swap(&mut self.pending, keep);
         self.delivered += self.out.len() as u64;
-        self.out
-            .sort_by_key(|m| (m.header().time_ns, m.header().source, m.header().seq));
+        if self.out.len() > 1 {
+            self.out
+                .sort_by_key(|m| (m.header().time_ns, m.header().source, m.header().seq));
+        }
         if let Some(loss) = &mut self.loss {
             self.out.retain(|m| loss.passes(m.header().time_ns));
         }

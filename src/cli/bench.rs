@@ -27,6 +27,8 @@ pub enum BenchWhat {
     Bus(BusBench),
     /// Steps per second of the physics plus emulated sensors, in one process.
     Physics(PhysicsBench),
+    /// Real-time factor of the paper campaign in one process and of a run over iceoryx2.
+    Campaign(super::bench_campaign::CampaignBench),
 }
 
 /// `sailbench bench physics`.
@@ -654,5 +656,6 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     match a.what {
         BenchWhat::Bus(b) => bus_bench(&b),
         BenchWhat::Physics(b) => physics_bench(&b),
+        BenchWhat::Campaign(b) => super::bench_campaign::campaign_bench(&b),
     }
 }
