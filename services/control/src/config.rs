@@ -121,13 +121,13 @@ pub struct CourseConfig {
 impl Default for CourseConfig {
     fn default() -> Self {
         Self {
-            left_bar_x_m: 1.0,
-            middle_bar_x_m: 4.0,
-            right_bar_x_m: 7.0,
-            upper_bar_y_m: 11.0,
-            lower_bar_y_m: 1.0,
-            start_x_m: 2.0,
-            start_y_m: 2.0,
+            left_bar_x_m: 1.3,
+            middle_bar_x_m: 4.5,
+            right_bar_x_m: 6.8,
+            upper_bar_y_m: 10.5,
+            lower_bar_y_m: 0.9,
+            start_x_m: 2.5,
+            start_y_m: 1.5,
             start_radius_m: 0.5,
             theta_deg: 40.0,
             wind_from_deg: 0.0,

@@ -1,0 +1,128 @@
+//! The calibration recovers powers it did not see: a table made by a campaign with known
+//! powers, and a series with a known power law.
+
+use std::io::Write as _;
+
+use sailbench_scenarios::calibrate::{fit_series, fit_table, rewrite_electrical};
+use sailbench_scenarios::campaign::{parallel_map, sail_one};
+use sailbench_scenarios::report::Reference;
+use sailbench_scenarios::summary::{theta_key, Summary};
+use sailbench_scenarios::Campaign;
+
+#[test]
+fn the_table_fit_recovers_the_powers_a_campaign_was_sailed_with() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let f = dir.path().join("s.toml");
+    std::fs::write(&f, "name = \"cal\"\n[runs]\ntheta_deg = [40, 50]\nloops = 1\nseeds = [3]\n[outputs]\nseries = false\n").unwrap();
+    let mut c = Campaign::load(&f).expect("scenario");
+    // The "measurement": the same runs with powers the fit is not told.
+    let (base, motor) = (2.75, 11.5);
+    let mut truth = c.runs.clone();
+    for r in &mut truth {
+        r.setup.electrical.load.electronics_w = base;
+        r.setup.electrical.load.motor_full_duty_w = motor;
+    }
+    let results: Vec<_> = parallel_map(&truth, 2, sail_one)
+        .into_iter()
+        .map(|r| r.expect("run").0)
+        .collect();
+    let s = Summary::of("truth", &results, &[], false);
+    let th = |t: f64| &s.by_theta[&theta_key(t)];
+    let text = format!(
+        "heading_angle_deg = [40, 50]\ntotal_energy_5_loops_j = [{}, {}]\nenergy_per_loop_j = [{}, {}]\ntacking_energy_j = [{}, {}]\n",
+        th(40.0).total_energy_j.mean, th(50.0).total_energy_j.mean,
+        th(40.0).energy_per_loop_j.mean, th(50.0).energy_per_loop_j.mean,
+        th(40.0).tacking_energy_j.mean, th(50.0).tacking_energy_j.mean,
+    );
+    let tf = dir.path().join("table.toml");
+    std::fs::write(&tf, text).unwrap();
+    let table = Reference::load(&tf).expect("table");
+    // Start from other powers: the fit must not depend on them.
+    for r in &mut c.runs {
+        r.setup.electrical.load.electronics_w = 9.0;
+        r.setup.electrical.load.motor_full_duty_w = 1.0;
+    }
+    let fit = fit_table(&c, &table, &[], 2, &|_| {}).expect("fit");
+    assert!(
+        (fit.electronics_w - base).abs() < 0.02 * base,
+        "base {} vs {base}",
+        fit.electronics_w
+    );
+    assert!(
+        (fit.motor_full_duty_w - motor).abs() < 0.03 * motor,
+        "motor {} vs {motor}",
+        fit.motor_full_duty_w
+    );
+    assert!(fit.rms_loop < 0.01 && fit.rms_tack < 0.02, "{fit:?}");
+    assert_eq!(fit.residuals.len(), 2);
+}
+
+#[test]
+fn the_series_fit_recovers_a_power_law_and_rejects_bad_rows() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = dir.path().join("series.csv");
+    let mut f = std::fs::File::create(&p).unwrap();
+    writeln!(f, "t_s,motor_left,motor_right,power_w").unwrap();
+    for i in 0..400 {
+        let duty = if i % 10 < 3 {
+            0.2 + 0.1 * f64::from(i % 7)
+        } else {
+            0.0
+        };
+        let (l, r) = if i % 2 == 0 { (duty, 0.0) } else { (0.0, duty) };
+        let noise = if i % 3 == 0 { 0.01 } else { -0.005 };
+        let power = 3.4 + 9.0 * (l.powf(1.5) + r.powf(1.5)) + noise;
+        writeln!(f, "{},{l},{r},{power}", f64::from(i) * 0.1).unwrap();
+    }
+    drop(f);
+    let fit = fit_series(&p, 1.5).expect("fit");
+    assert!(
+        (fit.electronics_w - 3.4).abs() < 0.01 && (fit.motor_full_duty_w - 9.0).abs() < 0.05,
+        "{fit:?}"
+    );
+    assert_eq!(fit.samples, 400);
+    std::fs::write(
+        &p,
+        "t_s,motor_left,motor_right,power_w\n0,0,0,3.1\n1,0.5,0,abc\n",
+    )
+    .unwrap();
+    let e = fit_series(&p, 1.5).expect_err("bad row").to_string();
+    assert!(
+        e.contains("series.csv")
+            && e.contains("row 3")
+            && e.contains("power_w")
+            && e.contains("abc"),
+        "{e}"
+    );
+    std::fs::write(&p, "t,power\n0,1\n").unwrap();
+    let e = fit_series(&p, 1.5).expect_err("no columns").to_string();
+    assert!(e.contains("motor_left"), "{e}");
+}
+
+#[test]
+fn the_shipped_electrical_file_is_the_calibrations_output() {
+    // The two powers in the shipped file are what `sailbench calibrate` wrote: the file says
+    // so, and rewriting it with its own values changes nothing but the note.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap();
+    let text =
+        std::fs::read_to_string(root.join("services/sensors/params/electrical.toml")).unwrap();
+    let first = text.lines().next().unwrap_or("");
+    assert!(
+        first.starts_with("# calibrated: `sailbench calibrate --table"),
+        "{first}"
+    );
+    let p = sailbench_sensors::ElectricalParams::paper_defaults();
+    let again =
+        rewrite_electrical(&text, p.load.electronics_w, p.load.motor_full_duty_w, "x").unwrap();
+    let strip = |t: &str| {
+        t.lines()
+            .skip(1)
+            .map(str::trim_end)
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let norm = |t: &str| strip(t).split_whitespace().collect::<Vec<_>>().join(" ");
+    assert_eq!(norm(&again), norm(&text));
+}

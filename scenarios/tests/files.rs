@@ -1,0 +1,194 @@
+//! Every shipped scenario loads; bad scenarios get errors that name file, key, value and
+//! what was expected.
+
+use std::path::{Path, PathBuf};
+
+use sailbench_scenarios::{Campaign, Scenario};
+
+fn shipped() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .expect("scenarios dir")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml") && !p.ends_with("Cargo.toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn every_shipped_scenario_loads_with_its_runs() {
+    let files = shipped();
+    let names: Vec<String> = files
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    for want in [
+        "paper-theta-sweep.toml",
+        "wind-speed-sweep.toml",
+        "faults.toml",
+    ] {
+        assert!(
+            names.iter().any(|n| n == want),
+            "{want} missing from {names:?}"
+        );
+    }
+    for f in &files {
+        let c = Campaign::load(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        let s = &c.scenario;
+        let winds = s.runs.wind_speed_m_s.as_ref().map_or(1, Vec::len);
+        assert_eq!(
+            c.runs.len(),
+            s.runs.theta_deg.len() * winds * s.seeds().len(),
+            "{}",
+            f.display()
+        );
+        let mut ids: Vec<&str> = c.runs.iter().map(|r| r.id.as_str()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(ids.len(), c.runs.len(), "run ids must be unique");
+    }
+    let paper = Campaign::load(
+        &files[files
+            .iter()
+            .position(|p| p.ends_with("paper-theta-sweep.toml"))
+            .unwrap()],
+    )
+    .unwrap();
+    assert_eq!(
+        paper.scenario.runs.theta_deg,
+        vec![35.0, 40.0, 45.0, 50.0, 55.0]
+    );
+    assert_eq!(paper.scenario.runs.loops, 5);
+    assert!(paper.scenario.seeds().len() >= 8);
+}
+
+fn err(text: &str) -> String {
+    Scenario::from_toml_str(text, "bad.toml")
+        .expect_err("must be rejected")
+        .to_string()
+}
+
+const GOOD: &str = "name = \"t\"\n[runs]\ntheta_deg = [40]\n";
+
+#[test]
+fn bad_scenarios_name_file_key_value_and_expectation() {
+    assert!(Scenario::from_toml_str(GOOD, "good.toml").is_ok());
+    let e = err("name = \"t\"\nthetas = 3\n[runs]\ntheta_deg = [40]\n");
+    assert!(
+        e.contains("bad.toml") && e.contains("thetas") && e.contains("expected"),
+        "{e}"
+    );
+    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40, 95]\n");
+    assert!(
+        e.contains("runs.theta_deg[1]") && e.contains("95") && e.contains("(0, 90)"),
+        "{e}"
+    );
+    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\nseeds = [1]\nrepetitions = 3\n");
+    assert!(
+        e.contains("runs.repetitions") && e.contains("not both"),
+        "{e}"
+    );
+    let e = err(&format!(
+        "{GOOD}[[faults]]\nkind = \"message_drop\"\ntopic = \"sensors/compas\"\nrate = 0.1\n"
+    ));
+    assert!(
+        e.contains("faults[0].topic")
+            && e.contains("sensors/compas")
+            && e.contains("sensors/compass"),
+        "{e}"
+    );
+    let e = err(&format!(
+        "{GOOD}[[faults]]\nkind = \"kill_service\"\nservice = \"helm\"\nat_s = 3.0\n"
+    ));
+    assert!(
+        e.contains("faults[0].service") && e.contains("helm") && e.contains("rudder"),
+        "{e}"
+    );
+    let e = err(&format!(
+        "{GOOD}[[faults]]\nkind = \"camera_blackout\"\nfrom_s = 20.0\nuntil_s = 10.0\n"
+    ));
+    assert!(
+        e.contains("faults[0].until_s") && e.contains("10") && e.contains("after"),
+        "{e}"
+    );
+    let e = err(&format!("{GOOD}[[faults]]\nkind = \"meteor\"\n"));
+    assert!(e.contains("bad.toml") && e.contains("meteor"), "{e}");
+    let e = err(&format!("{GOOD}[[faults]]\nkind = \"gust\"\nstart_s = 1.0\nduration_s = 2.0\nonly = {{ theta_deg = [45] }}\n"));
+    assert!(
+        e.contains("faults[0].only.theta_deg") && e.contains("45"),
+        "{e}"
+    );
+    let e = err("name = \"t\"\nrig = \"moon\"\n[runs]\ntheta_deg = [40]\n");
+    assert!(
+        e.contains("rig") && e.contains("moon") && e.contains("full-emulation"),
+        "{e}"
+    );
+    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\n[stop]\ntime_limit_s = -1.0\n");
+    assert!(e.contains("stop.time_limit_s") && e.contains("-1"), "{e}");
+}
+
+#[test]
+fn a_missing_parameter_file_is_named_relative_to_the_scenario() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let f = dir.path().join("s.toml");
+    std::fs::write(
+        &f,
+        format!("{GOOD}[boat]\nelectrical = \"nope/electrical.toml\"\n"),
+    )
+    .unwrap();
+    let e = Campaign::load(&f).expect_err("missing file").to_string();
+    assert!(
+        e.contains("nope/electrical.toml") && e.contains("cannot read"),
+        "{e}"
+    );
+    std::fs::write(&f, format!("{GOOD}[course]\nmiddle_bar_x_m = 9.5\n")).unwrap();
+    let e = Campaign::load(&f)
+        .expect_err("bar outside the pool")
+        .to_string();
+    assert!(
+        e.contains("course.middle_bar_x_m") && e.contains("9.5"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_schema_describes_every_section() {
+    let s: serde_json::Value = serde_json::from_str(&sailbench_scenarios::schema()).expect("json");
+    let props = s["properties"].as_object().expect("properties");
+    for k in [
+        "name", "rig", "boat", "course", "wind", "runs", "stop", "faults", "outputs",
+    ] {
+        assert!(props.contains_key(k), "schema lacks {k}");
+    }
+    let text = sailbench_scenarios::schema();
+    for kind in [
+        "camera_blackout",
+        "compass_bias_step",
+        "gust",
+        "message_drop",
+        "kill_service",
+    ] {
+        assert!(text.contains(kind), "schema lacks fault kind {kind}");
+    }
+}
+
+#[test]
+fn the_default_boat_is_the_shipped_files() {
+    // A scenario naming no file must sail what `sailbench sail` sails from the repo's files.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let c = sailbench_control::ControllerConfig::load(
+        root.join("services/control/params/controller.toml"),
+    )
+    .unwrap();
+    assert_eq!(c, sailbench_control::ControllerConfig::shipped());
+    let map =
+        sailbench_control::ForceMap::load(root.join("hil-rigs/maps/forward-force.csv")).unwrap();
+    let csv = sailbench_physics::force_map::generate(&sailbench_physics::Params::paper_defaults())
+        .to_csv("x");
+    let generated = sailbench_control::ForceMap::from_csv_str(&csv, "generated").unwrap();
+    assert_eq!(
+        map, generated,
+        "hil-rigs/maps/forward-force.csv is stale: run `sailbench forcemap`"
+    );
+}

@@ -1,0 +1,282 @@
+//! `sailbench campaign`, `report`, `scenario` and `calibrate` as an operator runs them.
+
+mod common;
+
+use std::path::Path;
+use std::time::Duration;
+
+use common::*;
+
+const T: Duration = Duration::from_secs(300);
+
+fn scenario(dir: &Path, name: &str, body: &str) -> String {
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, format!("name = \"{name}\"\n{body}")).expect("write scenario");
+    p.display().to_string()
+}
+
+const SMALL: &str =
+    "[runs]\ntheta_deg = [40, 50]\nloops = 2\nseeds = [1, 2, 3]\n[outputs]\nseries_rate_hz = 2.0\n";
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let sc = scenario(tmp.path(), "small", SMALL);
+    let clean = tmp.path().join("clean");
+    let out = run(
+        &s(&[
+            "campaign",
+            &sc,
+            "--out",
+            &clean.display().to_string(),
+            "--quiet",
+        ]),
+        T,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&clean.join("summary.json"))).expect("json");
+    assert_eq!(summary["runs"], 6);
+    for t in ["40", "50"] {
+        let th = &summary["by_theta"][t];
+        for k in ["energy_per_loop_j", "total_energy_j", "tacking_energy_j"] {
+            assert!(th[k]["mean"].as_f64().expect(k) > 0.0, "{k}: {th}");
+            assert!(th[k]["sd"].as_f64().is_some(), "{k} sd");
+        }
+        assert!(th["tacks_per_loop_mode"].as_u64().is_some());
+        assert!(th["loop_time_s"]["mean"].as_f64().unwrap() > 20.0);
+        assert!(th["stall_time_s"]["mean"].as_f64().is_some());
+        assert_eq!(th["finished"], 3);
+        assert!(th["left_pool"].as_u64().is_some());
+    }
+    let run_dir = clean.join("runs/theta40_s1");
+    let loops = read(&run_dir.join("loops.csv"));
+    assert!(
+        loops.starts_with("index,time_s,energy_j,tacks,stall_s,distance_m,motor_s"),
+        "{loops}"
+    );
+    assert_eq!(loops.lines().count(), 3, "header and two loops");
+    let series = read(&run_dir.join("series.csv"));
+    assert!(series
+        .lines()
+        .next()
+        .unwrap()
+        .contains("x_m,y_m,heading_deg"));
+    assert!(series.lines().count() > 50);
+    assert!(read(&run_dir.join("tacks.csv")).starts_with("index,energy_j"));
+    assert!(read(&clean.join("results.csv")).lines().count() == 7);
+
+    // Interrupted: one job, killed once the first run is on disk, then run again.
+    let resumed = tmp.path().join("resumed");
+    let args = s(&[
+        "campaign",
+        &sc,
+        "--out",
+        &resumed.display().to_string(),
+        "--quiet",
+        "--jobs",
+        "1",
+    ]);
+    let mut g = Guard::spawn(sailbench(&args));
+    let first = wait_for(T, || {
+        std::fs::read_dir(resumed.join("runs")).ok().and_then(|d| {
+            d.flatten()
+                .find(|e| e.path().join("record.json").exists())
+                .map(|e| e.path())
+        })
+    })
+    .expect("a first run finished");
+    let kept = read(&first.join("record.json"));
+    if let Some(c) = g.0.as_mut() {
+        c.kill().expect("kill");
+        c.wait().expect("wait");
+    }
+    let out = run(&args, T);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        !err.contains("0 kept from before"),
+        "the finished run must be kept: {err}"
+    );
+    assert_eq!(
+        read(&first.join("record.json")),
+        kept,
+        "a kept run is not sailed again"
+    );
+    assert_eq!(
+        read(&resumed.join("summary.json")).replace("resumed", "clean"),
+        read(&clean.join("summary.json"))
+    );
+    assert_eq!(
+        read(&resumed.join("results.json")),
+        read(&clean.join("results.json"))
+    );
+
+    // A directory of another campaign is refused, naming both.
+    let other = scenario(tmp.path(), "other", "[runs]\ntheta_deg = [45]\nloops = 1\n");
+    let out = run(
+        &s(&[
+            "campaign",
+            &other,
+            "--out",
+            &clean.display().to_string(),
+            "--quiet",
+        ]),
+        T,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("campaign.json")
+            && err.contains("'small'")
+            && err.contains("'other'"),
+        "{err}"
+    );
+
+    // The report: Table I next to the paper, the figures in SVG and PNG, the fits.
+    let reference = repo_path("../shared/reference/paper-table1.toml")
+        .display()
+        .to_string();
+    let out = run(
+        &s(&[
+            "report",
+            &clean.display().to_string(),
+            "--reference",
+            &reference,
+        ]),
+        T,
+    );
+    let md = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(md.contains("| 40 | 3 |") && md.contains("| 234 |"), "{md}");
+    assert!(md.contains("R²") && md.contains("cruise energy"), "{md}");
+    for f in [
+        "fig8_trajectories",
+        "fig9_one_loop",
+        "fig10_cumulative_energy",
+        "fig11_power_one_loop",
+        "fig12_energy_vs_theta",
+    ] {
+        let svg = read(&clean.join(format!("report/{f}.svg")));
+        assert!(
+            svg.contains("<svg") && (svg.contains("<polyline") || svg.contains("<path")),
+            "{f}.svg"
+        );
+        let png = std::fs::read(clean.join(format!("report/{f}.png"))).expect("png");
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{f}.png");
+    }
+    let table = read(&clean.join("report/table1.csv"));
+    assert!(
+        table.starts_with("theta_deg,runs,total_energy_j_mean"),
+        "{table}"
+    );
+    assert_eq!(table.lines().count(), 3);
+    let fits = read(&clean.join("report/fits.csv"));
+    assert_eq!(fits.lines().count(), 3, "{fits}");
+}
+
+#[test]
+fn a_failed_run_is_reported_while_the_others_finish() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let body = "[runs]\ntheta_deg = [40]\nloops = 1\nseeds = [1, 2]\n[stop]\ntime_limit_s = 200.0\n\
+                [[faults]]\nkind = \"kill_service\"\nservice = \"rudder\"\nat_s = 5.0\nonly = { seeds = [2] }\n";
+    let sc = scenario(tmp.path(), "killed", body);
+    let dir = tmp.path().join("out");
+    let out = run(
+        &s(&[
+            "campaign",
+            &sc,
+            "--out",
+            &dir.display().to_string(),
+            "--quiet",
+        ]),
+        T,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("failed: theta40_s2"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&dir.join("summary.json"))).unwrap();
+    assert_eq!(summary["by_theta"]["40"]["finished"], 1, "{summary}");
+    assert_eq!(summary["failed"][0]["id"], "theta40_s2");
+    assert!(dir.join("runs/theta40_s1/record.json").exists());
+}
+
+#[test]
+fn scenario_check_and_schema_speak_to_the_operator() {
+    let out = run(
+        &s(&[
+            "scenario",
+            "check",
+            &repo_path("scenarios/paper-theta-sweep.toml")
+                .display()
+                .to_string(),
+        ]),
+        T,
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("40 runs"), "{text}");
+    let tmp = tempfile::tempdir().expect("tmp");
+    let bad = scenario(tmp.path(), "bad", "[runs]\ntheta_deg = [40]\nloops = 0\n");
+    let out = run(&s(&["scenario", "check", &bad]), T);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("bad.toml")
+            && err.contains("runs.loops")
+            && err.contains('0'),
+        "{err}"
+    );
+    let out = run(&s(&["scenario", "schema"]), T);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("schema is JSON");
+    assert!(v["properties"]["runs"].is_object());
+}
+
+#[test]
+fn calibrate_from_a_series_writes_a_valid_electrical_file() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let series = tmp.path().join("series.csv");
+    let mut text = String::from("t_s,motor_left,motor_right,power_w\n");
+    for i in 0..100 {
+        let d = if i % 4 == 0 { 0.6 } else { 0.0 };
+        text.push_str(&format!("{},{d},0,{}\n", i, 3.0 + 12.0 * f64::powf(d, 1.5)));
+    }
+    std::fs::write(&series, text).unwrap();
+    let out_file = tmp.path().join("electrical.toml");
+    let out = run(
+        &s(&[
+            "calibrate",
+            "--series",
+            &series.display().to_string(),
+            "--electrical",
+            &repo_path("services/sensors/params/electrical.toml")
+                .display()
+                .to_string(),
+            "--out",
+            &out_file.display().to_string(),
+        ]),
+        T,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let e = sailbench_sensors::ElectricalParams::load(&out_file).expect("valid electrical file");
+    assert!(
+        (e.load.electronics_w - 3.0).abs() < 1e-3 && (e.load.motor_full_duty_w - 12.0).abs() < 1e-3,
+        "{e:?}"
+    );
+    assert!(read(&out_file).starts_with("# calibrated: `sailbench calibrate --series"));
+}
