@@ -182,13 +182,6 @@ fn the_default_boat_is_the_shipped_files() {
     )
     .unwrap();
     assert_eq!(c, sailbench_control::ControllerConfig::shipped());
-    let map =
-        sailbench_control::ForceMap::load(root.join("hil-rigs/maps/forward-force.csv")).unwrap();
-    let csv = sailbench_physics::force_map::generate(&sailbench_physics::Params::paper_defaults())
-        .to_csv("x");
-    let generated = sailbench_control::ForceMap::from_csv_str(&csv, "generated").unwrap();
-    assert_eq!(
-        map, generated,
-        "hil-rigs/maps/forward-force.csv is stale: run `sailbench forcemap`"
-    );
+    // hil-rigs' own test holds hil-rigs/maps/forward-force.csv to the generated map, which
+    // is what a scenario naming no map sails with.
 }
