@@ -90,6 +90,15 @@ impl<M: Message> Publisher<M> {
         self.send(msg)
     }
 
+    /// Sends `msg` with its header untouched and counts it as this node's publication, so
+    /// lockstep peers wait for it like for any message of the step (a replayer putting a
+    /// recording back on the bus with the original times, sources and sequence numbers).
+    pub fn republish(&mut self, msg: &M) -> Result<(), BusError> {
+        self.send(msg)?;
+        self.node.count_published(self.topic.index);
+        Ok(())
+    }
+
     fn send(&mut self, msg: &M) -> Result<(), BusError> {
         match &mut self.inner {
             PubInner::InProcess(p) => {
