@@ -1,9 +1,8 @@
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
 
 use sailbench_boat::BoatSetup;
 use sailbench_bus::lockstep::RunError;
-use sailbench_bus::{Bus, BusError, Node, Service, StepCtx};
+use sailbench_bus::{Bus, BusError, Node, Service};
 use sailbench_env::{
     ActuatorService, CompassService, PhysicsService, PowerModuleService, StarService,
 };
@@ -32,6 +31,29 @@ pub struct EmulationSetup {
     pub seed: u64,
 }
 
+impl EmulationSetup {
+    /// The paper's boat, pool, sensors and controller defaults at `theta_deg`, with the
+    /// force map generated from the physics (what tests and quick runs sail with).
+    pub fn generated(theta_deg: f64, seed: u64) -> Result<Self, sailbench_control::MapError> {
+        let physics = Params::paper_defaults();
+        let csv = sailbench_physics::force_map::generate(&physics).to_csv("generated");
+        let mut controller = sailbench_control::ControllerConfig::default();
+        controller.course.theta_deg = theta_deg;
+        let map = sailbench_control::ForceMap::from_csv_str(&csv, "generated")?;
+        Ok(Self {
+            physics,
+            sensors: SensorsParams::paper_defaults(),
+            star: StarParams::paper_defaults(),
+            electrical: ElectricalParams::paper_defaults(),
+            boat: BoatSetup {
+                controller,
+                sail: sailbench_control::SailChooser::new(map),
+            },
+            seed,
+        })
+    }
+}
+
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SailError {
@@ -44,6 +66,9 @@ pub enum SailError {
     /// A boat service could not be built.
     #[error(transparent)]
     Build(#[from] sailbench_boat::BuildError),
+    /// The recorder failed.
+    #[error(transparent)]
+    Record(#[from] sailbench_recorder::RecordError),
     /// The service name is unknown.
     #[error("unknown service '{0}': expected one of {list}", list = RIG_SERVICES.join(", "))]
     Unknown(String),
@@ -176,45 +201,9 @@ pub fn sail_with(
     hal: bool,
 ) -> Result<RunRecord, SailError> {
     let bus = Bus::in_process();
-    let mut members = if hal {
-        hal_emulation(&bus, setup)?
-    } else {
-        full_emulation(&bus, setup)?
+    let extras = crate::RunExtras {
+        hal,
+        ..crate::RunExtras::default()
     };
-    let node = Node::new(&bus, "report")?;
-    let report = report_service(&node, setup, loops, None)?;
-    let done = report.done_handle();
-    let record = report.record_handle();
-    members.push((node, Box::new(report)));
-
-    let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
-    let max_steps = (time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
-    let fail = |node: &Node, step: u64| {
-        let service = node.name().to_string();
-        move |source| RunError::Service {
-            service,
-            step,
-            source,
-        }
-    };
-    let mut step = 0;
-    while step < max_steps {
-        let ctx = StepCtx {
-            step,
-            now_ns: step * dt_ns,
-            dt_ns,
-        };
-        for (node, svc) in members.iter_mut() {
-            svc.step(&ctx).map_err(fail(node, step))?;
-        }
-        step += 1;
-        if done.load(Ordering::Relaxed) {
-            break;
-        }
-    }
-    for (node, svc) in members.iter_mut() {
-        svc.finish().map_err(fail(node, step))?;
-    }
-    let r = record.lock().unwrap_or_else(|p| p.into_inner()).take();
-    r.ok_or_else(|| SailError::Unknown("report".into()))
+    Ok(crate::sail_on(&bus, setup, loops, time_limit_s, extras)?.record)
 }

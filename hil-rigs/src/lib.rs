@@ -6,10 +6,14 @@
 //! services run one per process with [`build_service`] (`sailbench node`).
 
 mod emulation;
+mod recording;
 mod report;
 
 pub use emulation::{
     build_service, full_emulation, hal_emulation, report_service, sail, sail_with, EmulationSetup,
     Members, SailError, RIG_SERVICES,
+};
+pub use recording::{
+    recorder_member, recording_name, sail_on, sail_recorded, AfterStep, RunExtras, RunOutcome,
 };
 pub use report::{LoopRecord, ReportService, RunRecord};

@@ -1,28 +1,10 @@
 //! The fully emulated bench sails the paper's course: every service on the bus, emulated
 //! sensors with their noise, the boat services and the course controller.
 
-use sailbench_boat::BoatSetup;
-use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
-use sailbench_physics::{force_map, Params};
 use sailbench_rigs::{sail, EmulationSetup, RunRecord};
-use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
 fn setup(theta: f64, seed: u64) -> EmulationSetup {
-    let physics = Params::paper_defaults();
-    let csv = force_map::generate(&physics).to_csv("test");
-    let mut controller = ControllerConfig::default();
-    controller.course.theta_deg = theta;
-    EmulationSetup {
-        physics,
-        sensors: SensorsParams::paper_defaults(),
-        star: StarParams::paper_defaults(),
-        electrical: ElectricalParams::paper_defaults(),
-        boat: BoatSetup {
-            controller,
-            sail: SailChooser::new(ForceMap::from_csv_str(&csv, "generated").expect("map")),
-        },
-        seed,
-    }
+    EmulationSetup::generated(theta, seed).expect("generated map")
 }
 
 fn run(theta: f64, seed: u64) -> RunRecord {

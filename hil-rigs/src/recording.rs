@@ -1,0 +1,153 @@
+//! Runs with extra members on the bus: a recorder writing the run to MCAP, a live view,
+//! anything that watches; and pacing for runs a person watches.
+
+use std::path::Path;
+use std::sync::atomic::Ordering;
+
+use sailbench_bus::lockstep::RunError;
+use sailbench_bus::{Bus, Node, Service, StepCtx};
+use sailbench_bus_schema::TOPIC_COUNT;
+use sailbench_recorder::{RecorderOptions, RecorderService};
+
+use crate::emulation::{full_emulation, hal_emulation, report_service, EmulationSetup, Members};
+use crate::{RunRecord, SailError};
+
+/// Called after every step of a run.
+pub type AfterStep<'a> = Box<dyn FnMut(&StepCtx) + 'a>;
+
+/// What goes into a run besides the bench's own services.
+#[derive(Default)]
+pub struct RunExtras<'a> {
+    /// Boat's devices behind the hardware traits ([`hal_emulation`]).
+    pub hal: bool,
+    /// More members, built on the run's bus (recorders, live views, probes); stepped after
+    /// the bench's services.
+    pub members: Members,
+    /// Called after every step (e.g. to pace the run to the wall clock for a live view).
+    pub after_step: Option<AfterStep<'a>>,
+}
+
+impl std::fmt::Debug for RunExtras<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunExtras")
+            .field("hal", &self.hal)
+            .field("members", &self.members.len())
+            .finish_non_exhaustive()
+    }
+}
+
+/// What a run produced and what it put on the bus.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutcome {
+    /// The run's record.
+    pub record: RunRecord,
+    /// Messages published per topic index by every member, the extras included.
+    pub published: [u64; TOPIC_COUNT],
+    /// Steps run.
+    pub steps: u64,
+}
+
+/// Sails `loops` loops (at most `time_limit_s`) fully emulated on `bus` (an in-process bus
+/// the caller made, so that it can build `extras.members` on it first); stops after the
+/// step in which the last loop ended.
+pub fn sail_on(
+    bus: &Bus,
+    setup: &EmulationSetup,
+    loops: u32,
+    time_limit_s: f64,
+    extras: RunExtras<'_>,
+) -> Result<RunOutcome, SailError> {
+    let RunExtras {
+        hal,
+        members: extra,
+        mut after_step,
+    } = extras;
+    let mut members = if hal {
+        hal_emulation(bus, setup)?
+    } else {
+        full_emulation(bus, setup)?
+    };
+    let node = Node::new(bus, "report")?;
+    let report = report_service(&node, setup, loops, None)?;
+    let done = report.done_handle();
+    let record = report.record_handle();
+    members.push((node, Box::new(report)));
+    members.extend(extra);
+
+    let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
+    let max_steps = (time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
+    let fail = |node: &Node, step: u64| {
+        let service = node.name().to_string();
+        move |source| RunError::Service {
+            service,
+            step,
+            source,
+        }
+    };
+    let mut step = 0;
+    while step < max_steps {
+        let ctx = StepCtx {
+            step,
+            now_ns: step * dt_ns,
+            dt_ns,
+        };
+        for (node, svc) in members.iter_mut() {
+            svc.step(&ctx).map_err(fail(node, step))?;
+        }
+        if let Some(f) = after_step.as_mut() {
+            f(&ctx);
+        }
+        step += 1;
+        if done.load(Ordering::Relaxed) {
+            break;
+        }
+    }
+    for (node, svc) in members.iter_mut() {
+        svc.finish().map_err(fail(node, step))?;
+    }
+    let mut published = [0u64; TOPIC_COUNT];
+    for (node, _) in &members {
+        for (sum, n) in published.iter_mut().zip(node.published_counts()) {
+            *sum += n;
+        }
+    }
+    let r = record.lock().unwrap_or_else(|p| p.into_inner()).take();
+    let record = r.ok_or_else(|| SailError::Unknown("report".into()))?;
+    Ok(RunOutcome {
+        record,
+        published,
+        steps: step,
+    })
+}
+
+/// The recorder member of a run: every topic of `bus` into the MCAP file at `path`.
+pub fn recorder_member(
+    bus: &Bus,
+    path: &Path,
+    opts: RecorderOptions,
+) -> Result<(Node, Box<dyn Service>), SailError> {
+    let node = Node::new(bus, "recorder")?;
+    let rec = RecorderService::create(&node, path, opts)?;
+    Ok((node, Box::new(rec)))
+}
+
+/// As [`crate::sail`], recording every topic of the run to the MCAP file at `path` (one
+/// file per run; created or truncated).
+pub fn sail_recorded(
+    setup: &EmulationSetup,
+    loops: u32,
+    time_limit_s: f64,
+    path: &Path,
+) -> Result<RunOutcome, SailError> {
+    let bus = Bus::in_process();
+    let extras = RunExtras {
+        members: vec![recorder_member(&bus, path, RecorderOptions::default())?],
+        ..RunExtras::default()
+    };
+    sail_on(&bus, setup, loops, time_limit_s, extras)
+}
+
+/// File name of a run's recording in a directory of runs: `theta<θ>-seed<s>.mcap`.
+pub fn recording_name(theta_deg: f64, seed: u64) -> String {
+    format!("theta{theta_deg}-seed{seed}.mcap")
+}
