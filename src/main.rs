@@ -41,6 +41,10 @@ enum Command {
     Schema(cli::schema::SchemaArgs),
     /// Benchmarks (ratios against a baseline measured in the same run).
     Bench(cli::bench::BenchArgs),
+    /// Check, recover and export MCAP recordings of runs.
+    Log(cli::log::LogArgs),
+    /// Publish a recording back onto the bus (real time, n x, or lockstep).
+    Replay(cli::replay::ReplayArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -64,6 +68,8 @@ fn main() -> std::process::ExitCode {
         Command::Echo(a) => cli::inspect::echo(a),
         Command::Schema(a) => cli::schema::schema(a),
         Command::Bench(a) => cli::bench::bench(a),
+        Command::Log(a) => cli::log::log(a),
+        Command::Replay(a) => cli::replay::replay(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

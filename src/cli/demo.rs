@@ -41,7 +41,7 @@ pub struct DemoArgs {
 #[derive(Args, Debug)]
 pub struct NodeArgs {
     /// Service to run: one of the bench (physics, actuators, compass, star, power-module,
-    /// course, rudder, sail, motor, power, report) or, with `--kind demo`, of the demo
+    /// course, rudder, sail, motor, power, report, recorder, live) or, with `--kind demo`, of the demo
     /// exchange (plant, helm, servo, power, monitor, recorder).
     pub service: String,
     /// Which set the service belongs to.
@@ -63,6 +63,15 @@ pub struct NodeArgs {
     /// Longest wait for the clock, s.
     #[arg(long, default_value_t = 20.0)]
     pub timeout_s: f64,
+    /// Where the `recorder` service writes the run (MCAP).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub mcap: Option<PathBuf>,
+    /// Address of the `live` service's Foxglove WebSocket server.
+    #[arg(long, value_name = "ADDR", default_value = super::live::LIVE_ADDR)]
+    pub live: String,
+    /// `live` service: how many times faster than real time the run goes.
+    #[arg(long, default_value_t = 1.0)]
+    pub live_speed: f64,
 }
 
 /// `sailbench clock`.
@@ -261,8 +270,24 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
         seed: a.seed,
         transcript: a.transcript.clone(),
     };
+    // Kept alive while the `live` service runs.
+    let mut _live_server = None;
     let mut svc: Box<dyn Service> = if a.kind == "demo" {
         sailbench_demo::build(&a.service, &node, &opts)?
+    } else if a.service == "recorder" {
+        let Some(path) = &a.mcap else {
+            bail!("node recorder: --mcap <FILE.mcap> is required");
+        };
+        let opts = sailbench_recorder::RecorderOptions::default();
+        Box::new(sailbench_recorder::RecorderService::create(
+            &node, path, opts,
+        )?)
+    } else if a.service == "live" {
+        let setup = a.rig.setup(a.seed)?;
+        let server = super::live::start(&a.live, &setup)?;
+        let svc = super::live::paced_service(&server, &node, a.live_speed)?;
+        _live_server = Some(server);
+        Box::new(svc)
     } else {
         let setup = a.rig.setup(a.seed)?;
         if a.service == "report" {

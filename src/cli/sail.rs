@@ -10,7 +10,10 @@ use sailbench_bus::{BackendKind, Bus, BusConfig, Node, ZenohMode};
 use sailbench_bus_schema::{EventKind, EVENTS};
 use sailbench_control::{ControllerConfig, SailChooser};
 use sailbench_physics::{force_map, Params};
-use sailbench_rigs::{sail, EmulationSetup, RunRecord, RIG_SERVICES};
+use sailbench_recorder::RecorderOptions;
+use sailbench_rigs::{
+    recorder_member, sail, sail_on, EmulationSetup, RunExtras, RunRecord, RIG_SERVICES,
+};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
 use anyhow::Context as _;
@@ -91,6 +94,17 @@ pub struct SailArgs {
     /// One JSON line per run instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Record every topic of each run to MCAP: this file for a single run; for several runs
+    /// a directory with one `theta<θ>-seed<s>.mcap` per run.
+    #[arg(long, value_name = "FILE.mcap|DIR")]
+    pub record: Option<PathBuf>,
+    /// Stream the runs live to Foxglove over WebSocket (default 127.0.0.1:8765), paced to
+    /// --live-speed times real time.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = super::live::LIVE_ADDR)]
+    pub live: Option<String>,
+    /// With --live: how many times faster than real time the run goes.
+    #[arg(long, default_value_t = 1.0)]
+    pub live_speed: f64,
 }
 
 /// `sailbench forcemap`.
@@ -126,6 +140,7 @@ fn sail_processes(
     theta: f64,
     seed: u64,
     setup: &EmulationSetup,
+    mcap: Option<&Path>,
 ) -> anyhow::Result<RunRecord> {
     use std::process::{Command, Stdio};
     use std::time::Duration;
@@ -146,7 +161,13 @@ fn sail_processes(
     let dir = tempfile::tempdir()?;
     let record = dir.path().join("record.json");
     let bus = Bus::open(&clock_cfg, "clock")?;
-    let names: Vec<&str> = RIG_SERVICES.iter().copied().chain(["report"]).collect();
+    let mut names: Vec<&str> = RIG_SERVICES.iter().copied().chain(["report"]).collect();
+    if mcap.is_some() {
+        names.push("recorder");
+    }
+    if a.live.is_some() {
+        names.push("live");
+    }
     let mut clock = Clock::new(&bus, names.len(), Duration::from_secs(30))?;
     let watcher = Node::new(&bus, "clock-watch")?;
     let mut events = watcher.subscriber(EVENTS)?;
@@ -165,6 +186,13 @@ fn sail_processes(
         }
         if *name == "report" {
             cmd.arg("--record").arg(&record);
+        }
+        if let (true, Some(path)) = (*name == "recorder", mcap) {
+            cmd.arg("--mcap").arg(path);
+        }
+        if let (true, Some(addr)) = (*name == "live", &a.live) {
+            cmd.arg("--live").arg(addr);
+            cmd.arg("--live-speed").arg(a.live_speed.to_string());
         }
         cmd.stdin(Stdio::null());
         children.push((
@@ -199,6 +227,30 @@ fn sail_processes(
     let text = std::fs::read_to_string(&record)
         .with_context(|| format!("no run record at {}", record.display()))?;
     Ok(serde_json::from_str(&text)?)
+}
+
+/// One run in this process with a recorder and/or a live view on its bus.
+fn sail_watched(
+    setup: &EmulationSetup,
+    a: &SailArgs,
+    mcap: Option<&Path>,
+    live: Option<&sailbench_recorder::live::LiveServer>,
+) -> anyhow::Result<RunRecord> {
+    let bus = Bus::in_process();
+    let mut extras = RunExtras::default();
+    if let Some(path) = mcap {
+        extras
+            .members
+            .push(recorder_member(&bus, path, RecorderOptions::default())?);
+    }
+    if let Some(server) = live {
+        let node = Node::new(&bus, "live")?;
+        let svc = server.service(&node)?;
+        extras.members.push((node, Box::new(svc)));
+        let mut pacer = super::live::Pacer::new(a.live_speed)?;
+        extras.after_step = Some(Box::new(move |ctx| pacer.pace(ctx.now_ns)));
+    }
+    Ok(sail_on(&bus, setup, a.rig.loops, a.time_limit_s, extras)?.record)
 }
 
 pub fn forcemap(a: ForceMapArgs) -> anyhow::Result<()> {
@@ -243,16 +295,46 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
     let cfg = a.bus.config()?;
     let reference = a.reference.as_deref().map(reference).transpose()?;
     let mut runs: Vec<RunRecord> = Vec::new();
+    let several = a.theta.len() * a.seeds.len() > 1;
+    let mcap_path = |theta: f64, seed: u64| -> anyhow::Result<Option<PathBuf>> {
+        let Some(p) = &a.record else {
+            return Ok(None);
+        };
+        if several || p.is_dir() {
+            std::fs::create_dir_all(p).with_context(|| {
+                format!("--record {}: cannot create the directory", p.display())
+            })?;
+            Ok(Some(p.join(sailbench_rigs::recording_name(theta, seed))))
+        } else {
+            Ok(Some(p.clone()))
+        }
+    };
+    let live = match (&a.live, cfg.backend) {
+        (Some(addr), BackendKind::InProcess) => {
+            let setup = a
+                .rig
+                .setup_at(a.theta.first().copied().unwrap_or(40.0), 0)?;
+            Some(super::live::start(addr, &setup)?)
+        }
+        _ => None,
+    };
     for &theta in &a.theta {
         if !(0.0..=90.0).contains(&theta) {
             bail!("--theta {theta}: expected a close-hauled angle between 0 and 90 degrees");
         }
         for &seed in &a.seeds {
             let setup = a.rig.setup_at(theta, seed)?;
+            let mcap = mcap_path(theta, seed)?;
             let run = match cfg.backend {
-                BackendKind::InProcess => sail(&setup, a.rig.loops, a.time_limit_s)?,
-                _ => sail_processes(&cfg, &a, theta, seed, &setup)?,
+                BackendKind::InProcess if mcap.is_none() && live.is_none() => {
+                    sail(&setup, a.rig.loops, a.time_limit_s)?
+                }
+                BackendKind::InProcess => sail_watched(&setup, &a, mcap.as_deref(), live.as_ref())?,
+                _ => sail_processes(&cfg, &a, theta, seed, &setup, mcap.as_deref())?,
             };
+            if let Some(p) = &mcap {
+                eprintln!("recorded theta {theta} seed {seed} to {}", p.display());
+            }
             if a.json {
                 println!("{}", serde_json::to_string(&run)?);
             }

@@ -1,0 +1,502 @@
+//! Recordings: an emulated run recorded to MCAP and read back by an independent reader;
+//! a recorder killed mid-run; replay determinism; damaged files.
+
+mod common;
+#[path = "support/mcap_spec.rs"]
+mod mcap_spec;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+
+use common::*;
+use sailbench_bus::{node_id, Bus, Node, Service, StepCtx};
+use sailbench_bus_schema::{topic_by_name, TOPICS, TOPIC_COUNT};
+use sailbench_recorder::{read_file, RecorderOptions, RecorderService, ReplayFilter, Replayer};
+use sailbench_rigs::{sail_recorded, EmulationSetup};
+use serde_json::Value;
+
+fn setup(theta: f64, seed: u64) -> EmulationSetup {
+    EmulationSetup::generated(theta, seed).expect("generated map")
+}
+
+/// Runs sailbench with `args`; (exit success, stdout + stderr). Never a panic inside.
+fn sb(args: &[&str]) -> (bool, String) {
+    let out = run(&s(args), Duration::from_secs(60));
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!text.contains("panicked"), "{text}");
+    (out.status.success(), text)
+}
+
+/// `sailbench log check <p> [--recover <r>]`.
+fn log_check(p: &Path, recover: Option<&Path>) -> (bool, String) {
+    let mut args = vec!["log", "check", p.to_str().unwrap()];
+    if let Some(r) = recover {
+        args.extend(["--recover", r.to_str().unwrap()]);
+    }
+    sb(&args)
+}
+
+fn json_type_ok(ty: &str, v: &Value) -> bool {
+    match ty {
+        "number" => v.is_number(),
+        "integer" => v.is_u64() || v.is_i64(),
+        "boolean" => v.is_boolean(),
+        "object" => v.is_object(),
+        "array" => v.is_array(),
+        _ => false,
+    }
+}
+
+/// Checks a payload against its JSON schema's properties, one level into objects and arrays.
+fn matches_schema(schema: &Value, v: &Value) -> Result<(), String> {
+    let props = schema["properties"]
+        .as_object()
+        .ok_or("schema without properties")?;
+    let obj = v.as_object().ok_or("payload is not an object")?;
+    let mut want: Vec<&String> = props.keys().collect();
+    let mut have: Vec<&String> = obj.keys().collect();
+    want.sort();
+    have.sort();
+    if want != have {
+        return Err(format!("fields {have:?}, schema {want:?}"));
+    }
+    for (k, p) in props {
+        let ty = p["type"].as_str().unwrap_or("");
+        if !json_type_ok(ty, &obj[k]) {
+            return Err(format!("{k}: {} is not {ty}", obj[k]));
+        }
+        if ty == "object" {
+            matches_schema(p, &obj[k]).map_err(|e| format!("{k}.{e}"))?;
+        }
+        if ty == "array" {
+            let items = obj[k].as_array().unwrap();
+            if items.len() as u64 != p["minItems"].as_u64().unwrap_or(0) {
+                return Err(format!("{k}: {} items", items.len()));
+            }
+            let ity = p["items"]["type"].as_str().unwrap_or("");
+            if let Some(bad) = items.iter().find(|x| !json_type_ok(ity, x)) {
+                return Err(format!("{k}: item {bad} is not {ity}"));
+            }
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn recorded_run_reads_back_with_an_independent_reader() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let outcome = sail_recorded(&setup(40.0, 1), 1, 20.0, &path).expect("run");
+    let bytes = std::fs::read(&path).unwrap();
+    let file = mcap_spec::read(&bytes).expect("spec reader");
+    assert!(file.stopped.is_none(), "{:?}", file.stopped);
+    assert!(file.footer);
+    assert_eq!(file.channels.len(), TOPIC_COUNT);
+    assert!(
+        file.chunks.len() >= 10,
+        "{} chunks for 20 s",
+        file.chunks.len()
+    );
+
+    let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+    for m in &file.messages {
+        *counts
+            .entry(file.channels[&m.channel_id].topic.clone())
+            .or_default() += 1;
+    }
+    for t in TOPICS {
+        let n = counts.get(t.name).copied().unwrap_or(0);
+        assert_eq!(n, outcome.published[t.index], "messages on {}", t.name);
+    }
+    assert!(counts["env/pose"] >= 999, "{counts:?}");
+    // The summary's statistics agree with what the records hold.
+    let stats = file.stats_counts.as_ref().expect("statistics record");
+    for (id, c) in &file.channels {
+        assert_eq!(
+            stats.get(id).copied().unwrap_or(0),
+            counts.get(&c.topic).copied().unwrap_or(0)
+        );
+    }
+    // Log times never go back, and equal the header time of the payload.
+    let mut last = 0;
+    for m in &file.messages {
+        assert!(m.log_time >= last, "log time {} after {last}", m.log_time);
+        last = m.log_time;
+        let ch = &file.channels[&m.channel_id];
+        let schema = &file.schemas[&ch.schema_id];
+        assert_eq!(ch.encoding, "json");
+        assert_eq!(schema.encoding, "jsonschema");
+        let schema: Value = serde_json::from_slice(&schema.data).expect("schema is JSON");
+        let v: Value = serde_json::from_slice(&m.data).expect("payload is JSON");
+        matches_schema(&schema, &v).unwrap_or_else(|e| panic!("{}: {e}", ch.topic));
+        assert_eq!(v["header"]["time_ns"].as_u64(), Some(m.log_time));
+        assert_eq!(v["header"]["seq"].as_u64(), Some(u64::from(m.sequence)));
+    }
+    // The crate's own reader sees the same.
+    let rec = read_file(&path).unwrap();
+    assert!(rec.complete && rec.damage.is_none());
+    assert_eq!(rec.messages.len(), file.messages.len());
+    assert_eq!(rec.dt_ns(), Some(20_000_000));
+}
+
+/// Per (topic, source): the header seqs of `rec`'s messages run 0, 1, 2, ... without gap.
+fn seqs_contiguous(rec: &sailbench_recorder::Recording) -> BTreeMap<String, u64> {
+    let mut next: BTreeMap<(String, u64), u64> = BTreeMap::new();
+    for m in &rec.messages {
+        let topic = rec.channels[&m.channel_id].topic.clone();
+        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        let source = v["header"]["source"].as_u64().unwrap();
+        let seq = v["header"]["seq"].as_u64().unwrap();
+        let want = next.entry((topic.clone(), source)).or_insert(0);
+        assert_eq!(
+            seq, *want,
+            "{topic} from {source:08x}: seq {seq}, expected {want}"
+        );
+        *want += 1;
+    }
+    let mut per_topic = BTreeMap::new();
+    for ((t, _), n) in next {
+        *per_topic.entry(t).or_insert(0) += n;
+    }
+    per_topic
+}
+
+#[test]
+fn recorder_killed_mid_run_leaves_every_complete_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("killed.mcap");
+    let mut cmd = sailbench(&s(&[
+        "sail",
+        "--theta",
+        "40",
+        "--seeds",
+        "1",
+        "--loops",
+        "50",
+        "--time-limit-s",
+        "100000",
+        "--record",
+        path.to_str().unwrap(),
+    ]));
+    cmd.current_dir(repo_path("."));
+    let mut guard = Guard::spawn(cmd);
+    // Wait for a file of several chunks (one per simulated second at least).
+    let grown = wait_for(Duration::from_secs(120), || {
+        let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        (len > 400_000).then_some(len)
+    });
+    let child = guard.0.as_mut().expect("child");
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before it was killed"
+    );
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+    assert!(grown.is_some(), "the recording did not grow");
+
+    let bytes = std::fs::read(&path).unwrap();
+    let spec = mcap_spec::read(&bytes).expect("magic and header survive");
+    assert!(!spec.footer);
+    let rec = read_file(&path).expect("readable");
+    assert!(!rec.complete);
+    assert!(rec.damage.is_some());
+    assert!(rec.chunks >= 5, "{} chunks", rec.chunks);
+    // Both readers find the same messages: every one of every whole chunk.
+    assert_eq!(rec.messages.len(), spec.messages.len());
+    assert_eq!(rec.chunks, spec.chunks.len());
+    // No gap in any publisher's sequence up to the cut.
+    let counts = seqs_contiguous(&rec);
+    // Chunks end between steps: every step up to the cut is there whole.
+    let (_, last) = rec.span_ns().unwrap();
+    for topic in [
+        "env/pose",
+        "sensors/compass",
+        "rudder/cmd",
+        "motor/cmd",
+        "nav/state",
+        "rudder/state",
+    ] {
+        // One message per step from the topic's first to the last step of the file.
+        let first = rec.topic_messages(topic).map(|m| m.log_time).min().unwrap();
+        let t_last = rec.topic_messages(topic).map(|m| m.log_time).max().unwrap();
+        assert_eq!(t_last, last, "{topic}");
+        assert_eq!(
+            counts[topic],
+            (last - first) / 20_000_000 + 1,
+            "{topic} up to {last} ns"
+        );
+    }
+
+    // `log check` says what is wrong; --recover writes a clean file with all of it.
+    let (ok, err) = log_check(&path, None);
+    assert!(!ok);
+    assert!(
+        err.contains("killed.mcap") && err.contains("damaged"),
+        "{err}"
+    );
+    let fixed = dir.path().join("fixed.mcap");
+    let (ok, text) = log_check(&path, Some(&fixed));
+    assert!(ok, "{text}");
+    let want = format!("recovered {} messages up to", rec.messages.len());
+    assert!(text.contains(&want), "{text}");
+    let again = read_file(&fixed).unwrap();
+    assert!(again.complete, "{:?}", again.damage);
+    assert_eq!(again.messages, rec.messages);
+}
+
+const ENV_TOPICS: &[&str] = &[
+    "env/wind",
+    "env/pose",
+    "star/fix",
+    "sensors/compass",
+    "rudder/state",
+    "sail/state",
+    "sensors/sail_force",
+    "motor/state",
+    "power/sample",
+    "run/event",
+];
+const COMMANDS: &[&str] = &[
+    "rudder/cmd",
+    "sail/cmd",
+    "motor/cmd",
+    "power/energy",
+    "nav/state",
+];
+
+/// Replays the environment of `recorded` into freshly built boat services and records
+/// their commands to `out`, stepping `steps` steps of `dt_ns`.
+fn replay_into_boat(recorded: &Path, out: &Path, setup: &EmulationSetup, shift_ns: u64) {
+    let rec = read_file(recorded).unwrap();
+    let dt_ns = rec.dt_ns().expect("dt in the metadata");
+    let (_, last) = rec.span_ns().unwrap();
+    let steps = last / dt_ns + 1;
+    let bus = Bus::in_process();
+    let replay_node = Node::new(&bus, "replay").unwrap();
+    let filter = ReplayFilter {
+        topics: ENV_TOPICS.iter().map(|t| t.to_string()).collect(),
+        // The course's own events come from the course under test.
+        exclude_sources: sailbench_boat::SERVICES
+            .iter()
+            .map(|n| node_id(n))
+            .collect(),
+    };
+    let mut replayer = Replayer::new(&replay_node, &rec, &filter).unwrap();
+    assert!(replayer.len() > 1000);
+    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
+    for name in sailbench_boat::SERVICES {
+        let node = Node::new(&bus, name).unwrap();
+        let svc = sailbench_boat::build(name, &node, &setup.boat).unwrap();
+        members.push((node, svc));
+    }
+    let rnode = Node::new(&bus, "recorder").unwrap();
+    let opts = RecorderOptions {
+        topics: Some(
+            COMMANDS
+                .iter()
+                .map(|t| topic_by_name(t).unwrap().index)
+                .collect(),
+        ),
+        ..RecorderOptions::default()
+    };
+    let mut recorder = RecorderService::create(&rnode, out, opts).unwrap();
+    for step in 0..steps {
+        let ctx = StepCtx {
+            step,
+            now_ns: step * dt_ns,
+            dt_ns,
+        };
+        // `shift_ns` publishes the recording late: the control case that must differ.
+        replayer
+            .publish_until((ctx.now_ns + dt_ns).saturating_sub(shift_ns))
+            .unwrap();
+        for (_, svc) in members.iter_mut() {
+            svc.step(&ctx).unwrap();
+        }
+        recorder.step(&ctx).unwrap();
+    }
+    for (_, svc) in members.iter_mut() {
+        svc.finish().unwrap();
+    }
+    recorder.finish().unwrap();
+    if shift_ns == 0 {
+        assert_eq!(replayer.published(), replayer.len());
+    }
+}
+
+fn payloads(rec: &sailbench_recorder::Recording, topic: &str) -> Vec<Vec<u8>> {
+    rec.topic_messages(topic).map(|m| m.data.clone()).collect()
+}
+
+#[test]
+fn replayed_environment_reproduces_the_commands_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let original = dir.path().join("original.mcap");
+    let setup = setup(40.0, 3);
+    sail_recorded(&setup, 1, 30.0, &original).expect("run");
+    let replayed = dir.path().join("replayed.mcap");
+    replay_into_boat(&original, &replayed, &setup, 0);
+    let a = read_file(&original).unwrap();
+    let b = read_file(&replayed).unwrap();
+    for topic in COMMANDS {
+        let (pa, pb) = (payloads(&a, topic), payloads(&b, topic));
+        assert!(
+            pa.len() > 100 || *topic == "power/energy" && pa.len() > 20,
+            "{topic}: {}",
+            pa.len()
+        );
+        assert_eq!(pa.len(), pb.len(), "{topic}");
+        for (i, (x, y)) in pa.iter().zip(&pb).enumerate() {
+            // JSON with shortest round-trip floats: equal text is equal bits.
+            assert_eq!(
+                String::from_utf8_lossy(x),
+                String::from_utf8_lossy(y),
+                "{topic} message {i}"
+            );
+        }
+    }
+    // The commands vary (a replay of a constant would prove little).
+    let distinct: std::collections::BTreeSet<String> = a
+        .topic_messages("rudder/cmd")
+        .map(|m| serde_json::from_slice::<Value>(&m.data).unwrap()["left_deg"].to_string())
+        .collect();
+    assert!(
+        distinct.len() > 20,
+        "{} distinct rudder commands",
+        distinct.len()
+    );
+
+    // Control: a replay that holds each message back until the step after the one that
+    // needs it (publishing at step k only what is older than step k-1) changes them.
+    let late = dir.path().join("late.mcap");
+    replay_into_boat(&original, &late, &setup, 2 * 20_000_000);
+    let c = read_file(&late).unwrap();
+    assert!(
+        payloads(&a, "rudder/cmd") != payloads(&c, "rudder/cmd"),
+        "late replay reproduced the commands"
+    );
+}
+
+#[test]
+fn damaged_files_get_a_clear_report_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("good.mcap");
+    sail_recorded(&setup(40.0, 1), 1, 10.0, &path).expect("run");
+    let bytes = std::fs::read(&path).unwrap();
+    let total = read_file(&path).unwrap().messages.len();
+    let spec = mcap_spec::read(&bytes).unwrap();
+    assert!(spec.chunks.len() >= 5);
+    let (ok, text) = log_check(&path, None);
+    assert!(ok, "{text}");
+    assert!(
+        text.contains("complete MCAP") && text.contains("env/pose"),
+        "{text}"
+    );
+
+    // A damaged file: `log check` fails naming it and the damage; --recover writes a
+    // clean file of what could be read and says how much.
+    let damaged = |name: &str, data: &[u8], damage: &str| {
+        let p = dir.path().join(format!("{name}.mcap"));
+        std::fs::write(&p, data).unwrap();
+        let (ok, text) = log_check(&p, None);
+        assert!(!ok);
+        assert!(
+            text.contains(&format!("{name}.mcap")) && text.contains(damage),
+            "{text}"
+        );
+        let out = dir.path().join(format!("{name}-fixed.mcap"));
+        let (ok, text) = log_check(&p, Some(&out));
+        assert!(ok, "{text}");
+        let fixed = read_file(&out).unwrap();
+        assert!(fixed.complete);
+        let n = fixed.messages.len();
+        assert!(
+            text.contains(&format!("recovered {n} messages up to")),
+            "{text}"
+        );
+        n
+    };
+    // Truncated in the middle of the third chunk: the first two are kept.
+    let (off, len) = spec.chunks[2];
+    let n = damaged(
+        "cut",
+        &bytes[..off + len / 2],
+        "damaged after 2 whole chunks",
+    );
+    assert_eq!(n, spec.chunk_messages[..2].iter().sum::<usize>());
+    // One byte flipped inside the compressed data of the second chunk: that chunk is
+    // skipped, the chunks around it are kept.
+    let (off, len) = spec.chunks[1];
+    let mut bad = bytes.clone();
+    bad[off + len - 40] ^= 0x5a;
+    let n = damaged("flipped", &bad, "chunk 2 skipped");
+    assert_eq!(total - n, spec.chunk_messages[1]);
+
+    // Not MCAP at all, and empty.
+    let junk = dir.path().join("junk.mcap");
+    std::fs::write(&junk, b"this is not a recording").unwrap();
+    let (ok, text) = log_check(&junk, None);
+    assert!(
+        !ok && text.contains("junk.mcap") && text.contains("not an MCAP recording"),
+        "{text}"
+    );
+    let empty = dir.path().join("empty.mcap");
+    std::fs::write(&empty, b"").unwrap();
+    let (ok, text) = log_check(&empty, None);
+    assert!(!ok && text.contains("empty.mcap"), "{text}");
+    let (ok, text) = log_check(&dir.path().join("missing.mcap"), None);
+    assert!(!ok && text.contains("missing.mcap"), "{text}");
+}
+
+#[test]
+fn export_writes_one_csv_row_per_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    sail_recorded(&setup(40.0, 1), 1, 5.0, &path).expect("run");
+    let csv = dir.path().join("rudder.csv");
+    let (ok, text) = sb(&[
+        "log",
+        "export",
+        path.to_str().unwrap(),
+        "--topic",
+        "rudder/cmd",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(ok, "{text}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("log_time_ns,header.seq,header.source,header.time_ns,left_deg,right_deg")
+    );
+    let rec = read_file(&path).unwrap();
+    let msgs: Vec<_> = rec.topic_messages("rudder/cmd").collect();
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), msgs.len());
+    for (row, m) in rows.iter().zip(&msgs) {
+        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        let cells: Vec<&str> = row.split(',').collect();
+        assert_eq!(cells[0], m.log_time.to_string());
+        assert_eq!(
+            cells[4].parse::<f32>().unwrap(),
+            v["left_deg"].as_f64().unwrap() as f32
+        );
+    }
+    let (ok, err) = sb(&[
+        "log",
+        "export",
+        path.to_str().unwrap(),
+        "--topic",
+        "no/such",
+    ]);
+    assert!(
+        !ok && err.contains("no/such") && err.contains("rudder/cmd"),
+        "{err}"
+    );
+}
