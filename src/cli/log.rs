@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand};
-use sailbench_recorder::{export_csv, read_file, write_recording, Recording};
+use sailbench_recorder::{export_csv, read_file, write_recording, ExportError, Recording};
 
 /// `sailbench log`.
 #[derive(Args, Debug)]
@@ -172,8 +172,11 @@ fn export(a: ExportArgs) -> anyhow::Result<()> {
         None => {
             let stdout = std::io::stdout();
             let mut lock = stdout.lock();
-            export_csv(&rec, &a.topic, &mut lock)
-                .with_context(|| format!("{}", a.file.display()))?
+            match export_csv(&rec, &a.topic, &mut lock) {
+                // The reader went away (`| head`): not an error of the export.
+                Err(ExportError::Io(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => 0,
+                r => r.with_context(|| format!("{}", a.file.display()))?,
+            }
         }
     };
     if let Some(path) = &a.out {

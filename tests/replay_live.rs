@@ -1,0 +1,190 @@
+//! A recording replayed across processes into a service under test, and the live view.
+
+mod common;
+
+use std::net::TcpStream;
+use std::time::Duration;
+
+use common::*;
+use sailbench_recorder::read_file;
+use serde_json::{json, Value};
+
+/// `sailbench sail` at theta 40 for one loop or `limit_s`, from the repository root.
+fn sail_cmd(limit_s: &str, extra: &[&str]) -> std::process::Command {
+    let mut args = s(&[
+        "sail",
+        "--theta",
+        "40",
+        "--loops",
+        "1",
+        "--time-limit-s",
+        limit_s,
+    ]);
+    args.extend(s(extra));
+    let mut cmd = sailbench(&args);
+    cmd.current_dir(repo_path("."));
+    cmd
+}
+
+#[test]
+fn lockstep_replay_drives_a_rudder_process_to_the_recorded_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    let original = dir.path().join("original.mcap");
+    let cmd = sail_cmd("10", &["--record", original.to_str().unwrap()]);
+    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let space = IoxSpace::new("replay");
+    let flags = space.flags("replay");
+    let replayed = dir.path().join("replayed.mcap");
+    let with = |mut args: Vec<String>| {
+        args.extend(flags.clone());
+        let mut c = sailbench(&args);
+        c.current_dir(repo_path("."));
+        Guard::spawn(c)
+    };
+    let clock = with(s(&[
+        "clock",
+        "--participants",
+        "3",
+        "--steps",
+        "500",
+        "--dt-ms",
+        "20",
+    ]));
+    let replay = with(s(&[
+        "replay",
+        original.to_str().unwrap(),
+        "--lockstep",
+        "--topic",
+        "sensors/compass",
+        "--topic",
+        "nav/state",
+    ]));
+    let rudder = with(s(&["node", "rudder"]));
+    let recorder = with(s(&[
+        "node",
+        "recorder",
+        "--mcap",
+        replayed.to_str().unwrap(),
+    ]));
+    for (name, g) in [
+        ("clock", clock),
+        ("replay", replay),
+        ("rudder", rudder),
+        ("recorder", recorder),
+    ] {
+        let out = g.wait_output(Duration::from_secs(120));
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let a = read_file(&original).unwrap();
+    let b = read_file(&replayed).unwrap();
+    assert!(b.complete);
+    let cmds = |r: &sailbench_recorder::Recording| -> Vec<Vec<u8>> {
+        r.topic_messages("rudder/cmd")
+            .map(|m| m.data.clone())
+            .collect()
+    };
+    let (ca, cb) = (cmds(&a), cmds(&b));
+    assert!(ca.len() > 400, "{}", ca.len());
+    assert_eq!(ca.len(), cb.len());
+    assert!(
+        ca == cb,
+        "the rudder process did not reproduce the recorded commands"
+    );
+    // Only the chosen topics were replayed.
+    assert_eq!(b.topic_messages("env/pose").count(), 0);
+    assert_eq!(
+        b.topic_messages("sensors/compass").count(),
+        a.topic_messages("sensors/compass").count()
+    );
+}
+
+fn connect(port: u16) -> Option<tungstenite::WebSocket<TcpStream>> {
+    use tungstenite::client::IntoClientRequest;
+    let stream = TcpStream::connect(("127.0.0.1", port)).ok()?;
+    stream
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .ok()?;
+    let mut req = format!("ws://127.0.0.1:{port}")
+        .into_client_request()
+        .ok()?;
+    req.headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().ok()?);
+    tungstenite::client(req, stream).ok().map(|(ws, _)| ws)
+}
+
+#[test]
+fn live_view_streams_the_run_over_the_foxglove_protocol() {
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let cmd = sail_cmd("60", &["--live", &addr, "--live-speed", "4"]);
+    let _run = Guard::spawn(cmd);
+    let mut ws = wait_for(Duration::from_secs(30), || connect(port)).expect("connect");
+    let mut channels: std::collections::BTreeMap<String, u64> = Default::default();
+    let mut server_info = false;
+    while !(server_info && channels.contains_key("env/pose") && channels.contains_key("/pool")) {
+        if let tungstenite::Message::Text(t) = ws.read().expect("server message") {
+            let v: Value = serde_json::from_str(&t).unwrap();
+            match v["op"].as_str() {
+                Some("serverInfo") => server_info = true,
+                Some("advertise") => {
+                    for c in v["channels"].as_array().unwrap() {
+                        channels.insert(
+                            c["topic"].as_str().unwrap().into(),
+                            c["id"].as_u64().unwrap(),
+                        );
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    for t in [
+        "rudder/cmd",
+        "sail/cmd",
+        "motor/cmd",
+        "power/sample",
+        "power/energy",
+        "sensors/compass",
+        "/tf",
+        "/trajectory",
+    ] {
+        assert!(channels.contains_key(t), "no channel {t}: {channels:?}");
+    }
+    let sub = json!({"op": "subscribe", "subscriptions": [
+        {"id": 1, "channelId": channels["env/pose"]},
+        {"id": 2, "channelId": channels["/pool"]},
+    ]});
+    ws.send(tungstenite::Message::Text(sub.to_string().into()))
+        .unwrap();
+    let mut poses = Vec::new();
+    let mut pool = false;
+    while poses.len() < 20 || !pool {
+        if let tungstenite::Message::Binary(b) = ws.read().expect("data") {
+            assert_eq!(b[0], 0x01, "message data opcode");
+            let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
+            let t = u64::from_le_bytes(b[5..13].try_into().unwrap());
+            match sub {
+                1 => {
+                    let v: Value = serde_json::from_slice(&b[13..]).expect("pose is JSON");
+                    assert_eq!(v["header"]["time_ns"].as_u64(), Some(t));
+                    assert!(v["x_m"].as_f64().is_some_and(|x| (0.0..=8.0).contains(&x)));
+                    poses.push(t);
+                }
+                2 => pool = true,
+                other => panic!("subscription {other}"),
+            }
+        }
+    }
+    // Sim time goes forward message by message.
+    assert!(poses.windows(2).all(|w| w[0] < w[1]), "{poses:?}");
+}
