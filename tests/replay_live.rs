@@ -169,7 +169,10 @@ fn live_view_streams_the_run_over_the_foxglove_protocol() {
     let mut poses = Vec::new();
     let mut pool = false;
     while poses.len() < 20 || !pool {
-        if let tungstenite::Message::Binary(b) = ws.read().expect("data") {
+        let msg = ws
+            .read()
+            .unwrap_or_else(|e| panic!("after {} poses (pool seen: {pool}): {e}", poses.len()));
+        if let tungstenite::Message::Binary(b) = msg {
             assert_eq!(b[0], 0x01, "message data opcode");
             let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
             let t = u64::from_le_bytes(b[5..13].try_into().unwrap());
@@ -187,4 +190,40 @@ fn live_view_streams_the_run_over_the_foxglove_protocol() {
     }
     // Sim time goes forward message by message.
     assert!(poses.windows(2).all(|w| w[0] < w[1]), "{poses:?}");
+}
+
+#[test]
+fn the_foxglove_layout_plots_fields_the_bench_streams() {
+    let text =
+        std::fs::read_to_string(repo_path("hil-rigs/foxglove/sailbench-layout.json")).unwrap();
+    let layout: Value = serde_json::from_str(&text).expect("layout is JSON");
+    let panels = layout["configById"].as_object().unwrap();
+    assert!(panels.contains_key("3D!pool"));
+    let topics = panels["3D!pool"]["topics"].as_object().unwrap();
+    for t in ["/pool", "/trajectory", "/tf"] {
+        assert!(topics.contains_key(t), "3D panel misses {t}");
+    }
+    let mut paths = 0;
+    for (id, p) in panels.iter().filter(|(id, _)| id.starts_with("Plot!")) {
+        for path in p["paths"].as_array().unwrap() {
+            // `"topic/name".field`
+            let v = path["value"].as_str().unwrap();
+            let (topic, field) = v
+                .strip_prefix('"')
+                .and_then(|r| r.split_once("\"."))
+                .unwrap_or_else(|| panic!("{id}: {v}"));
+            let info = sailbench_bus_schema::topic_by_name(topic)
+                .unwrap_or_else(|| panic!("{id}: no topic {topic}"));
+            assert!(
+                sailbench_recorder::live::LIVE_TOPICS.contains(&info.index),
+                "{id}: {topic} is not streamed live"
+            );
+            assert!(
+                info.fields.iter().any(|f| f.name == field),
+                "{id}: {topic} has no {field}"
+            );
+            paths += 1;
+        }
+    }
+    assert!(paths >= 10);
 }
