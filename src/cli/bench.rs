@@ -27,6 +27,8 @@ pub enum BenchWhat {
     Bus(BusBench),
     /// Steps per second of the physics plus emulated sensors, in one process.
     Physics(PhysicsBench),
+    /// What recording every topic to MCAP costs a run, against the same run unrecorded.
+    Record(super::bench_record::RecordBench),
 }
 
 /// `sailbench bench physics`.
@@ -654,5 +656,6 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     match a.what {
         BenchWhat::Bus(b) => bus_bench(&b),
         BenchWhat::Physics(b) => physics_bench(&b),
+        BenchWhat::Record(b) => super::bench_record::record_bench(&b),
     }
 }

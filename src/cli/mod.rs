@@ -1,6 +1,7 @@
 //! The subcommands.
 
 pub mod bench;
+pub mod bench_record;
 pub mod bridge;
 pub mod bus_args;
 pub mod demo;

@@ -169,6 +169,9 @@ impl RecorderService {
         let mut writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .compression_threads(0)
+            // zstd level 1: as fast as the default level here and the files came out ~6%
+            // smaller (`sailbench bench record`); JSON encoding dominates the cost.
+            .compression_level(1)
             // Chunks end only where this service says (`flush` after a whole step), so every
             // chunk on disk holds whole steps.
             .chunk_size(None)
