@@ -227,3 +227,82 @@ fn the_foxglove_layout_plots_fields_the_bench_streams() {
     }
     assert!(paths >= 10);
 }
+
+#[test]
+fn free_running_replay_publishes_the_recorded_messages_with_their_headers() {
+    use sailbench_bus::{Bus, Node};
+    let dir = tempfile::tempdir().unwrap();
+    let original = dir.path().join("original.mcap");
+    let out = Guard::spawn(sail_cmd("4", &["--record", original.to_str().unwrap()]))
+        .wait_output(Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let space = IoxSpace::new("rtreplay");
+    let bus = Bus::open(&space.config("rtreplay"), "probe").unwrap();
+    let node = Node::new(&bus, "probe").unwrap();
+    let mut compass = node.subscriber(sailbench_bus_schema::COMPASS).unwrap();
+    let mut args = s(&[
+        "replay",
+        original.to_str().unwrap(),
+        "--speed",
+        "8",
+        "--topic",
+        "sensors/compass",
+    ]);
+    args.extend(space.flags("rtreplay"));
+    let mut replay = Guard::spawn(sailbench(&args));
+    let mut got = Vec::new();
+    let done = wait_for(Duration::from_secs(60), || {
+        while let Some(m) = compass.try_recv().unwrap() {
+            got.push(m);
+        }
+        replay.0.as_mut().unwrap().try_wait().unwrap().map(|_| ())
+    });
+    assert!(done.is_some(), "replay did not finish");
+    while let Some(m) = compass.try_recv().unwrap() {
+        got.push(m);
+    }
+    let out = replay.wait_output(Duration::from_secs(10));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let rec = read_file(&original).unwrap();
+    let want: Vec<Vec<u8>> = rec
+        .topic_messages("sensors/compass")
+        .map(|m| m.data.clone())
+        .collect();
+    assert!(
+        err.contains(&format!("replayed {n} of {n} messages", n = want.len())),
+        "{err}"
+    );
+    let seen: Vec<Vec<u8>> = got.iter().map(|m| serde_json::to_vec(m).unwrap()).collect();
+    assert_eq!(seen.len(), want.len());
+    assert!(seen == want, "replayed messages differ from the recording");
+}
+
+#[test]
+fn recording_subcommands_have_help_and_refuse_bad_flags() {
+    for sub in [
+        &["log", "--help"][..],
+        &["log", "check", "--help"],
+        &["log", "export", "--help"],
+        &["replay", "--help"],
+    ] {
+        let out = run(&s(sub), Duration::from_secs(20));
+        assert!(
+            out.status.success() && String::from_utf8_lossy(&out.stdout).contains("Usage"),
+            "{sub:?}"
+        );
+    }
+    let out = run(&s(&["replay", "x.mcap"]), Duration::from_secs(20));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("in-process"), "{err}");
+    let out = run(
+        &s(&["sail", "--live", "nonsense", "--time-limit-s", "1"]),
+        Duration::from_secs(20),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("nonsense"), "{err}");
+}
