@@ -49,6 +49,10 @@ enum Command {
     Report(cli::campaign::ReportArgs),
     /// Fit the electrical model (and named boat parameters) to a measured table or run.
     Calibrate(cli::calibrate::CalibrateArgs),
+    /// Check, recover and export MCAP recordings of runs.
+    Log(cli::log::LogArgs),
+    /// Publish a recording back onto the bus (real time, n x, or lockstep).
+    Replay(cli::replay::ReplayArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -76,6 +80,8 @@ fn main() -> std::process::ExitCode {
         Command::Campaign(a) => cli::campaign::campaign_cmd(a),
         Command::Report(a) => cli::campaign::report_cmd(a),
         Command::Calibrate(a) => cli::calibrate::calibrate_cmd(a),
+        Command::Log(a) => cli::log::log(a),
+        Command::Replay(a) => cli::replay::replay(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,9 +1,8 @@
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
 
 use sailbench_boat::BoatSetup;
 use sailbench_bus::lockstep::RunError;
-use sailbench_bus::{Bus, BusError, Node, Service, StepCtx};
+use sailbench_bus::{Bus, BusError, Node, Service};
 use sailbench_env::{
     ActuatorService, CompassService, PhysicsService, PowerModuleService, StarService,
 };
@@ -72,6 +71,30 @@ pub struct RunOutput {
     pub series: Vec<SeriesRow>,
 }
 
+impl EmulationSetup {
+    /// The paper's boat, pool, sensors and controller defaults at `theta_deg`, with the
+    /// force map generated from the physics (what tests and quick runs sail with).
+    pub fn generated(theta_deg: f64, seed: u64) -> Result<Self, sailbench_control::MapError> {
+        let physics = Params::paper_defaults();
+        let csv = sailbench_physics::force_map::generate(&physics).to_csv("generated");
+        let mut controller = sailbench_control::ControllerConfig::shipped();
+        controller.course.theta_deg = theta_deg;
+        let map = sailbench_control::ForceMap::from_csv_str(&csv, "generated")?;
+        Ok(Self {
+            physics,
+            sensors: SensorsParams::paper_defaults(),
+            star: StarParams::paper_defaults(),
+            electrical: ElectricalParams::paper_defaults(),
+            boat: BoatSetup {
+                controller,
+                sail: sailbench_control::SailChooser::new(map),
+            },
+            seed,
+            faults: Faults::default(),
+        })
+    }
+}
+
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SailError {
@@ -87,6 +110,9 @@ pub enum SailError {
     /// A fault names a topic the schema does not have.
     #[error("unknown topic '{0}' in a message-loss fault: expected a topic of `sailbench topics`")]
     UnknownTopic(String),
+    /// The recorder failed.
+    #[error(transparent)]
+    Record(#[from] sailbench_recorder::RecordError),
     /// The service name is unknown.
     #[error("unknown service '{0}': expected one of {list}", list = RIG_SERVICES.join(", "))]
     Unknown(String),
@@ -232,75 +258,33 @@ pub fn sail_with(
 /// Runs one plan fully emulated in this process with the setup's faults; stops after the
 /// step in which the report's stop rule fired (loops done, stall, wall) or at the limit.
 pub fn run(setup: &EmulationSetup, plan: &RunPlan) -> Result<RunOutput, SailError> {
-    let bus = Bus::in_process();
-    for (i, (topic, loss)) in setup.faults.losses.iter().enumerate() {
-        if !bus.inject_loss(topic, *loss, setup.seed ^ (0x1055 + i as u64)) {
-            return Err(SailError::UnknownTopic(topic.clone()));
-        }
-    }
-    let mut members = if plan.hal {
-        hal_emulation(&bus, setup)?
-    } else {
-        full_emulation(&bus, setup)?
-    };
-    let mut kill_at = Vec::with_capacity(members.len());
-    for (node, _) in &members {
-        kill_at.push(
-            setup
-                .faults
-                .kills
-                .iter()
-                .filter(|k| k.0 == node.name())
-                .map(|k| k.1)
-                .min()
-                .unwrap_or(u64::MAX),
-        );
-    }
-    for (name, _) in &setup.faults.kills {
-        if !members.iter().any(|(n, _)| n.name() == name) {
-            return Err(SailError::Unknown(name.clone()));
-        }
-    }
-    let node = Node::new(&bus, "report")?;
-    let report = report_service(&node, setup, plan.loops, None)?.with_options(plan.report);
-    let done = report.done_handle();
-    let record = report.record_handle();
-    let series = report.series_handle();
-    members.push((node, Box::new(report)));
-    kill_at.push(u64::MAX);
+    run_recorded(setup, plan, None)
+}
 
-    let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
-    let max_steps = (plan.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
-    let fail = |node: &Node, step: u64| {
-        let service = node.name().to_string();
-        move |source| RunError::Service {
-            service,
-            step,
-            source,
-        }
+/// As [`run`], with every topic recorded to the MCAP file at `record` (if any).
+pub fn run_recorded(
+    setup: &EmulationSetup,
+    plan: &RunPlan,
+    record: Option<&std::path::Path>,
+) -> Result<RunOutput, SailError> {
+    let bus = Bus::in_process();
+    let mut members = Vec::new();
+    if let Some(path) = record {
+        members.push(crate::recorder_member(
+            &bus,
+            path,
+            sailbench_recorder::RecorderOptions::default(),
+        )?);
+    }
+    let extras = crate::RunExtras {
+        hal: plan.hal,
+        report: plan.report,
+        members,
+        ..crate::RunExtras::default()
     };
-    let mut step = 0;
-    while step < max_steps {
-        let ctx = StepCtx {
-            step,
-            now_ns: step * dt_ns,
-            dt_ns,
-        };
-        for ((node, svc), kill) in members.iter_mut().zip(&kill_at) {
-            if ctx.now_ns < *kill {
-                svc.step(&ctx).map_err(fail(node, step))?;
-            }
-        }
-        step += 1;
-        if done.load(Ordering::Relaxed) {
-            break;
-        }
-    }
-    for (node, svc) in members.iter_mut() {
-        svc.finish().map_err(fail(node, step))?;
-    }
-    let r = record.lock().unwrap_or_else(|p| p.into_inner()).take();
-    let series = std::mem::take(&mut *series.lock().unwrap_or_else(|p| p.into_inner()));
-    let record = r.ok_or_else(|| SailError::Unknown("report".into()))?;
-    Ok(RunOutput { record, series })
+    let o = crate::sail_on(&bus, setup, plan.loops, plan.time_limit_s, extras)?;
+    Ok(RunOutput {
+        record: o.record,
+        series: o.series,
+    })
 }

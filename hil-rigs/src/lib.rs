@@ -6,10 +6,15 @@
 //! services run one per process with [`build_service`] (`sailbench node`).
 
 mod emulation;
+mod recording;
 mod report;
 
 pub use emulation::{
     build_service, full_emulation, hal_emulation, report_service, run, sail, sail_with,
     EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError, RIG_SERVICES,
+    run_recorded,
+};
+pub use recording::{
+    recorder_member, recording_name, sail_on, sail_recorded, AfterStep, RunExtras, RunOutcome,
 };
 pub use report::{LoopRecord, ReportOptions, ReportService, RunRecord, SeriesRow, StopReason};

@@ -29,6 +29,8 @@ pub enum BenchWhat {
     Physics(PhysicsBench),
     /// Real-time factor of the paper campaign in one process and of a run over iceoryx2.
     Campaign(super::bench_campaign::CampaignBench),
+    /// What recording every topic to MCAP costs a run, against the same run unrecorded.
+    Record(super::bench_record::RecordBench),
 }
 
 /// `sailbench bench physics`.
@@ -657,5 +659,6 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         BenchWhat::Bus(b) => bus_bench(&b),
         BenchWhat::Physics(b) => physics_bench(&b),
         BenchWhat::Campaign(b) => super::bench_campaign::campaign_bench(&b),
+        BenchWhat::Record(b) => super::bench_record::record_bench(&b),
     }
 }

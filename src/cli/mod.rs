@@ -2,12 +2,16 @@
 
 pub mod bench;
 pub mod bench_campaign;
+pub mod bench_record;
 pub mod bridge;
 pub mod bus_args;
 pub mod calibrate;
 pub mod campaign;
 pub mod demo;
 pub mod inspect;
+pub mod live;
+pub mod log;
+pub mod replay;
 pub mod sail;
 pub mod schema;
 pub mod star_link;
