@@ -73,6 +73,15 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
     assert!(series.lines().count() > 50);
     assert!(read(&run_dir.join("tacks.csv")).starts_with("index,energy_j"));
     assert!(read(&clean.join("results.csv")).lines().count() == 7);
+    // Every run leaves its MCAP recording, readable to the end.
+    let mcap = run_dir.join("run.mcap").display().to_string();
+    let out = run(&s(&["log", "check", &mcap]), T);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && text.contains("nav/state"),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     // Interrupted: one job, killed once the first run is on disk, then run again.
     let resumed = tmp.path().join("resumed");

@@ -10,9 +10,8 @@ mod recording;
 mod report;
 
 pub use emulation::{
-    build_service, full_emulation, hal_emulation, report_service, run, sail, sail_with,
-    EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError, RIG_SERVICES,
-    run_recorded,
+    build_service, full_emulation, hal_emulation, report_service, run, run_recorded, sail,
+    sail_with, EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError, RIG_SERVICES,
 };
 pub use recording::{
     recorder_member, recording_name, sail_on, sail_recorded, AfterStep, RunExtras, RunOutcome,

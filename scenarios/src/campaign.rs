@@ -4,8 +4,8 @@
 //! Layout of the directory:
 //! - `campaign.json`: scenario name, file and fingerprint, the run ids;
 //! - `runs/<id>/record.json`: the run (written last: its presence marks the run done),
-//!   with `loops.csv`, `tacks.csv` and `series.csv` beside it, or `error.txt` for a run that
-//!   failed;
+//!   with `loops.csv`, `tacks.csv`, `series.csv` and the MCAP recording `run.mcap` beside
+//!   it, or `error.txt` for a run that failed;
 //! - `results.csv`, `results.json`: one row per run; `summary.json`: per theta over seeds.
 
 use std::io::Write as _;
@@ -217,8 +217,16 @@ pub fn parallel_map<T: Sync, R: Send>(
 
 /// Sails one run, catching a panic as a failure so the campaign goes on.
 pub fn sail_one(spec: &RunSpec) -> Result<(RunResult, Vec<sailbench_rigs::SeriesRow>), String> {
+    sail_one_recorded(spec, None)
+}
+
+/// As [`sail_one`], recording every topic to the MCAP file `record` (if any).
+pub fn sail_one_recorded(
+    spec: &RunSpec,
+    record: Option<&Path>,
+) -> Result<(RunResult, Vec<sailbench_rigs::SeriesRow>), String> {
     let out = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        sailbench_rigs::run(&spec.setup, &spec.plan)
+        sailbench_rigs::run_recorded(&spec.setup, &spec.plan, record)
     }));
     match out {
         Ok(Ok(o)) => Ok((
@@ -328,7 +336,12 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
                 let Some(&i) = todo.get(k) else { break };
                 let spec = &campaign.runs[i];
                 let dir = run_dir(out, &spec.id);
-                let res = match sail_one(spec) {
+                let mcap = dir.join("run.mcap");
+                let record = campaign.scenario.outputs.record.then_some(mcap.as_path());
+                if record.is_some() {
+                    let _ = std::fs::create_dir_all(&dir);
+                }
+                let res = match sail_one_recorded(spec, record) {
                     Ok((result, series)) => {
                         let _ = std::fs::remove_file(dir.join("error.txt"));
                         match save_run(&dir, &result, &series) {

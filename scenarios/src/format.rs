@@ -256,6 +256,9 @@ pub struct Outputs {
     pub series: bool,
     /// Rows per second of sim time in the series.
     pub series_rate_hz: f64,
+    /// Record every topic of each run to `runs/<id>/run.mcap` (Foxglove opens it;
+    /// `sailbench log check` reads it).
+    pub record: bool,
 }
 
 impl Default for Outputs {
@@ -263,6 +266,7 @@ impl Default for Outputs {
         Self {
             series: true,
             series_rate_hz: 5.0,
+            record: true,
         }
     }
 }

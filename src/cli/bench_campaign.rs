@@ -55,8 +55,16 @@ pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
     let rtf = o.sim_s / wall;
 
     // One run (theta 40 or the first, seed 1) over iceoryx2: each service its own process.
-    let theta = if c.scenario.runs.theta_deg.contains(&40.0) { 40.0 } else { c.scenario.runs.theta_deg[0] };
-    let spec = c.runs.iter().find(|r| r.theta_deg == theta).context("no run")?;
+    let theta = if c.scenario.runs.theta_deg.contains(&40.0) {
+        40.0
+    } else {
+        c.scenario.runs.theta_deg[0]
+    };
+    let spec = c
+        .runs
+        .iter()
+        .find(|r| r.theta_deg == theta)
+        .context("no run")?;
     let t1 = Instant::now();
     let single = campaign::sail_one(spec).map_err(|e| anyhow::anyhow!(e))?.0;
     let single_wall = t1.elapsed().as_secs_f64();
@@ -65,21 +73,40 @@ pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
     let exe = std::env::current_exe()?;
     let t2 = Instant::now();
     let out = std::process::Command::new(exe)
-        .args(["sail", "--backend", "iceoryx2", "--rig", "bench-campaign", "--iox-prefix", &prefix])
+        .args([
+            "sail",
+            "--backend",
+            "iceoryx2",
+            "--rig",
+            "bench-campaign",
+            "--iox-prefix",
+            &prefix,
+        ])
         .arg("--iox-root")
         .arg(root.path())
-        .args(["--theta", &theta.to_string(), "--seeds", &spec.seed.to_string(), "--json"])
+        .args([
+            "--theta",
+            &theta.to_string(),
+            "--seeds",
+            &spec.seed.to_string(),
+            "--json",
+        ])
         .args(["--loops", &c.scenario.runs.loops.to_string()])
         .output()?;
     let iox_wall = t2.elapsed().as_secs_f64();
     if !out.status.success() {
-        bail!("the iceoryx2 run failed: {}", String::from_utf8_lossy(&out.stderr));
+        bail!(
+            "the iceoryx2 run failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
-    let rec: serde_json::Value = serde_json::from_slice(&out.stdout).context("the iceoryx2 run's record")?;
+    let rec: serde_json::Value =
+        serde_json::from_slice(&out.stdout).context("the iceoryx2 run's record")?;
     let iox_sim = rec["sim_s"].as_f64().unwrap_or(0.0);
     let iox_rtf = iox_sim / iox_wall;
     // Both sail the same run; a differing record means the two set-ups differ.
-    let same = (rec["total_energy_j"].as_f64() == Some(single.record.total_energy_j)) && iox_sim == single.record.sim_s;
+    let same = (rec["total_energy_j"].as_f64() == Some(single.record.total_energy_j))
+        && iox_sim == single.record.sim_s;
 
     if a.json {
         println!(

@@ -98,6 +98,21 @@ impl Script {
 }
 
 /// One loop of the course from the start point; `noisy` adds fix jitter at every bar.
+/// The geometry these scripted tracks were drawn for (bars at x 1, 4, 7 and y 1, 11, start
+/// at (2, 2)); the course logic is the same for any geometry.
+fn track_course() -> CourseConfig {
+    CourseConfig {
+        left_bar_x_m: 1.0,
+        middle_bar_x_m: 4.0,
+        right_bar_x_m: 7.0,
+        upper_bar_y_m: 11.0,
+        lower_bar_y_m: 1.0,
+        start_x_m: 2.0,
+        start_y_m: 2.0,
+        ..CourseConfig::default()
+    }
+}
+
 fn one_loop(c: &CourseConfig, s: &mut Script, noisy: bool) {
     let th = c.theta_deg;
     let xj: &[(f64, f64)] = if noisy {
@@ -241,7 +256,7 @@ fn check_outputs(c: &CourseConfig, o: &sailbench_control::CourseOutput) {
 
 #[test]
 fn scripted_track_drives_every_transition_in_order() {
-    let c = CourseConfig::default();
+    let c = track_course();
     let s = script(&c, 3, false);
     // Hand check of the oracle for loop 0 (theta 40, 5 cm overshoot): right bar at y = 2,
     // middle bar at y ~ 5.8, right bar at y ~ 9.5, upper bar during the left tack.
@@ -260,7 +275,7 @@ fn scripted_track_drives_every_transition_in_order() {
 
 #[test]
 fn noise_at_every_bar_does_not_double_trigger() {
-    let c = CourseConfig::default();
+    let c = track_course();
     let clean = script(&c, 2, false);
     let noisy = script(&c, 2, true);
     assert!(noisy.track.len() > clean.track.len());
@@ -283,7 +298,7 @@ fn other_thetas_walk_the_course_too() {
     for theta in [35.0, 45.0, 50.0, 55.0] {
         let c = CourseConfig {
             theta_deg: theta,
-            ..CourseConfig::default()
+            ..track_course()
         };
         let s = script(&c, 2, false);
         let d = drive(&c, &s.track);
@@ -311,7 +326,7 @@ fn step(ctl: &mut CourseController, x: f64, y: f64, h: f64) -> sailbench_control
 
 #[test]
 fn first_turn_from_beam_reach_counts_as_a_tack() {
-    let mut ctl = CourseController::new(CourseConfig::default());
+    let mut ctl = CourseController::new(track_course());
     let o = step(&mut ctl, 2.0, 2.0, 90.0);
     assert_eq!(o.events, vec![CourseEvent::LoopStart { loop_index: 0 }]);
     assert_eq!(
@@ -337,7 +352,7 @@ fn first_turn_from_beam_reach_counts_as_a_tack() {
 
 #[test]
 fn lost_fix_holds_the_setpoint_and_heading_still_ends_the_tack() {
-    let mut ctl = CourseController::new(CourseConfig::default());
+    let mut ctl = CourseController::new(track_course());
     step(&mut ctl, 2.0, 2.0, 90.0);
     let before = step(&mut ctl, 7.05, 2.0, 90.0);
     assert_eq!(before.setpoint_deg, -40.0);
@@ -371,7 +386,7 @@ fn lost_fix_holds_the_setpoint_and_heading_still_ends_the_tack() {
 
 #[test]
 fn upper_bar_during_a_tack_cuts_it_short() {
-    let mut ctl = CourseController::new(CourseConfig::default());
+    let mut ctl = CourseController::new(track_course());
     step(&mut ctl, 2.0, 2.0, 90.0);
     step(&mut ctl, 7.05, 2.0, 90.0);
     step(&mut ctl, 7.0, 2.0, -40.0);
@@ -401,7 +416,7 @@ fn upper_bar_during_a_tack_cuts_it_short() {
 
 #[test]
 fn lower_bar_ends_the_loop_too() {
-    let mut ctl = CourseController::new(CourseConfig::default());
+    let mut ctl = CourseController::new(track_course());
     step(&mut ctl, 2.0, 2.0, 90.0);
     step(&mut ctl, 7.05, 2.0, 90.0);
     step(&mut ctl, 6.0, 11.05, -40.0);
@@ -429,7 +444,7 @@ fn lower_bar_ends_the_loop_too() {
 fn setpoints_follow_the_wind_direction() {
     let c = CourseConfig {
         wind_from_deg: 10.0,
-        ..CourseConfig::default()
+        ..track_course()
     };
     let mut ctl = CourseController::new(c);
     assert_eq!(step(&mut ctl, 2.0, 2.0, 100.0).setpoint_deg, 100.0);
@@ -439,7 +454,7 @@ fn setpoints_follow_the_wind_direction() {
 
 #[test]
 fn boat_already_past_the_right_bar_at_release_tacks_at_once() {
-    let mut ctl = CourseController::new(CourseConfig::default());
+    let mut ctl = CourseController::new(track_course());
     let o = step(&mut ctl, 7.5, 2.0, 90.0);
     assert_eq!(o.leg, Leg::CloseHauledLeft);
     assert_eq!(o.tack_count, 1);

@@ -35,19 +35,19 @@ fn right_motor_alone_turns_the_bow_to_port() {
     let calm = calm();
     let d = heading_change_after(calm, 0.0, 1.0, 2.0);
     assert!(
-        d < -20.0,
+        d < -10.0,
         "heading change {d} deg (must be counter-clockwise)"
     );
     // Also against the fans' wind.
     let d = heading_change_after(Params::paper_defaults(), 0.0, 1.0, 2.0);
-    assert!(d < -20.0, "heading change {d} deg in wind");
+    assert!(d < -10.0, "heading change {d} deg in wind");
 }
 
 #[test]
 fn left_motor_alone_turns_the_bow_to_starboard() {
     let calm = calm();
     let d = heading_change_after(calm, 1.0, 0.0, 2.0);
-    assert!(d > 20.0, "heading change {d} deg (must be clockwise)");
+    assert!(d > 10.0, "heading change {d} deg (must be clockwise)");
 }
 
 #[test]

@@ -131,12 +131,16 @@ fn paper_length_run_stays_within_the_voltage_window() {
         "5 loops: {energy:.0} J ({mean_w:.2} W mean), bus {lo:.3}..{hi:.3} V, {:.1} mAh",
         m.battery().drawn_mah()
     );
-    assert!((3.5..=6.0).contains(&mean_w), "mean power {mean_w}");
+    // Order of the paper's 234-289 J per 60 s loop (the calibrated powers put about 3 W in
+    // the valley).
+    assert!((2.5..=6.0).contains(&mean_w), "mean power {mean_w}");
     assert!(lo >= 7.8 && hi <= 8.4, "bus {lo}..{hi}");
-    // Reading energy (rectangle rule on the logged power) agrees with the truth.
+    // Reading energy (rectangle rule on the logged power) agrees with the truth. The 10 Hz
+    // samples alias the script's 50 ms rudder pulses (they land on a pulse one time in five,
+    // twice its duty): about 0.08 W of the 3.15 W mean.
     let logged: f64 = readings.iter().map(|r| r.power_w * 0.1).sum();
     assert!(
-        (logged - energy).abs() / energy < 0.02,
+        (logged - energy).abs() / energy < 0.03,
         "logged {logged} vs {energy}"
     );
 }
@@ -150,8 +154,9 @@ fn power_reading_is_within_quantisation_of_true_power() {
     let mut worst: f64 = 0.0;
     for i in 0..=2000u64 {
         let load = ElectricalLoad {
-            motor_left_duty: (i % 50) as f64 / 50.0,
-            motor_right_duty: (i % 31) as f64 / 31.0,
+            // Up to the tack-assist duty on both motors: inside the module's 3.2 A range.
+            motor_left_duty: 0.6 * (i % 50) as f64 / 50.0,
+            motor_right_duty: 0.6 * (i % 31) as f64 / 31.0,
             ..IDLE
         };
         for r in m.step(i * 100_000_000, &load) {
