@@ -41,15 +41,32 @@ enum Command {
     Schema(cli::schema::SchemaArgs),
     /// Benchmarks (ratios against a baseline measured in the same run).
     Bench(cli::bench::BenchArgs),
+    /// Rigs: start, supervise and stop one side of a rig; check rig files.
+    Rig(cli::rig::RigCmdArgs),
+    /// Make a CA and the TLS certificates of the PC, the Pi and the router.
+    Certs(cli::certs::CertsArgs),
+    /// Publish one message (JSON) on a topic, e.g. to poke a command by hand.
+    Put(cli::put::PutArgs),
 }
 
 fn main() -> std::process::ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_env("SAILBENCH_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .init();
+    {
+        use tracing_subscriber::layer::SubscriberExt as _;
+        use tracing_subscriber::util::SubscriberInitExt as _;
+        use tracing_subscriber::Layer as _;
+        let acl = tracing_subscriber::filter::Targets::new()
+            .with_target(cli::acl_watch::ACL_TARGET, tracing::Level::TRACE);
+        tracing_subscriber::registry()
+            .with(
+                tracing_subscriber::fmt::layer()
+                    .with_writer(std::io::stderr)
+                    .with_filter(filter),
+            )
+            .with(cli::acl_watch::AclWatch.with_filter(acl))
+            .init();
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Sail(a) => cli::sail::sail_cmd(a),
@@ -64,6 +81,9 @@ fn main() -> std::process::ExitCode {
         Command::Echo(a) => cli::inspect::echo(a),
         Command::Schema(a) => cli::schema::schema(a),
         Command::Bench(a) => cli::bench::bench(a),
+        Command::Rig(a) => cli::rig::rig(a),
+        Command::Certs(a) => cli::certs::certs(a),
+        Command::Put(a) => cli::put::put(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

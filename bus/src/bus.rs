@@ -57,7 +57,7 @@ impl Bus {
                 &config.rig,
                 process,
             )?)),
-            BackendKind::Zenoh => Backend::Zenoh(ZenohBus::open(config)?),
+            BackendKind::Zenoh => Backend::Zenoh(ZenohBus::open(config, process)?),
         };
         Ok(Self {
             inner: Arc::new(Inner {
@@ -158,6 +158,33 @@ impl Bus {
                 value: self.kind().name().into(),
                 expected: "zenoh (wildcard subscriptions need key expressions)".into(),
             }),
+        }
+    }
+
+    /// Watches the liveliness of the rig's processes (zenoh): who is up, whose link is lost.
+    pub fn link_watch(&self) -> Result<crate::link::LinkWatch, BusError> {
+        match &self.inner.backend {
+            Backend::Zenoh(z) => z.link_watch(),
+            _ => Err(self.needs_zenoh("link state travels with zenoh's liveliness tokens")),
+        }
+    }
+
+    /// Pings every process of the rig (zenoh); each reply with its round trip.
+    pub fn ping_all(
+        &self,
+        timeout: Duration,
+    ) -> Result<Vec<(crate::link::PingReply, Duration)>, BusError> {
+        match &self.inner.backend {
+            Backend::Zenoh(z) => z.ping_all(timeout),
+            _ => Err(self.needs_zenoh("pings are zenoh queries")),
+        }
+    }
+
+    fn needs_zenoh(&self, why: &str) -> BusError {
+        BusError::Config {
+            key: "backend".into(),
+            value: self.kind().name().into(),
+            expected: format!("zenoh ({why})"),
         }
     }
 

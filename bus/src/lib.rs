@@ -25,6 +25,7 @@ pub mod config;
 mod error;
 mod inproc;
 mod iox;
+pub mod link;
 pub mod lockstep;
 mod node;
 mod port;

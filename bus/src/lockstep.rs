@@ -19,6 +19,7 @@
 //! process, across processes over iceoryx2 or across a zenoh link.
 
 use std::collections::{HashMap, HashSet};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use sailbench_bus_schema::{
@@ -174,9 +175,25 @@ pub fn run_participant(
             }
             report.steps += 1;
         }
-        tick = next_tick(&mut ticks, tick.step, timeout, node.name())?;
+        let last = Waited {
+            step: tick.step,
+            time_ns: tick.header.time_ns,
+            realtime: !lockstep,
+        };
+        tick = next_tick(&mut ticks, last, timeout, node.name(), svc)?;
     }
 }
+
+/// The tick a participant last saw.
+#[derive(Debug, Clone, Copy)]
+struct Waited {
+    step: u64,
+    time_ns: u64,
+    realtime: bool,
+}
+
+/// How often a waiting participant's service gets [`Service::idle`].
+const IDLE_EVERY: Duration = Duration::from_millis(10);
 
 fn send_done(
     node: &Node,
@@ -195,22 +212,37 @@ fn send_done(
 
 fn next_tick(
     ticks: &mut Subscriber<ClockTick>,
-    last: u64,
+    waited: Waited,
     timeout: Duration,
     name: &str,
-) -> Result<ClockTick, BusError> {
+    svc: &mut dyn Service,
+) -> Result<ClockTick, RunError> {
+    let last = waited.step;
     let start = Instant::now();
     loop {
         let left = timeout.saturating_sub(start.elapsed());
-        match ticks.recv_timeout(left)? {
+        if left.is_zero() {
+            return Err(BusError::Timeout {
+                what: format!("tick after step {last} (node '{name}')"),
+                waited_ms: timeout.as_millis() as u64,
+            }
+            .into());
+        }
+        match ticks.recv_timeout(left.min(IDLE_EVERY))? {
             // Ticks are sent once each; an old one can only be a duplicate.
             Some(t) if t.step == STOP_STEP || t.step > last || last == READY_STEP => return Ok(t),
             Some(_) => continue,
             None => {
-                return Err(BusError::Timeout {
-                    what: format!("tick after step {last} (node '{name}')"),
-                    waited_ms: timeout.as_millis() as u64,
-                })
+                let now_ns = if waited.realtime {
+                    waited.time_ns + start.elapsed().as_nanos() as u64
+                } else {
+                    waited.time_ns
+                };
+                svc.idle(now_ns).map_err(|source| RunError::Service {
+                    service: name.to_string(),
+                    step: last,
+                    source,
+                })?;
             }
         }
     }
@@ -381,6 +413,15 @@ impl Clock {
     /// whose answers are not all in when the next tick is due counts as missed, and so does
     /// a tick the clock itself sends more than one period late.
     pub fn run_realtime(&mut self, spec: &RunSpec) -> Result<ClockReport, BusError> {
+        self.run_realtime_until(spec, |_| Ok(false))
+    }
+
+    /// As [`Self::run_realtime`], stopping early when `done(step)` says so after a step.
+    pub fn run_realtime_until(
+        &mut self,
+        spec: &RunSpec,
+        mut done: impl FnMut(u64) -> Result<bool, BusError>,
+    ) -> Result<ClockReport, BusError> {
         self.wait_ready()?;
         let period = Duration::from_nanos(spec.dt_ns);
         let mut report = ClockReport::default();
@@ -391,12 +432,14 @@ impl Clock {
             wait_until(due);
             let late = Instant::now().saturating_duration_since(due);
             report.tick_lateness_ns.push(late.as_nanos() as u64);
+            let before = report.missed;
             if late > period {
                 report.missed += 1;
             }
             if step > 0 && answered.len() < self.participants {
                 report.missed += 1;
             }
+            crate::link::DEADLINE_MISSES.fetch_add(report.missed - before, Ordering::Relaxed);
             answered.clear();
             self.send_tick(step, step * spec.dt_ns, spec.dt_ns, ClockMode::RealTime)?;
             let next_due = due + period;
@@ -415,14 +458,18 @@ impl Clock {
                 }
             }
             report.steps += 1;
+            if done(step)? {
+                break;
+            }
         }
         if answered.len() < self.participants {
             report.missed += 1;
+            crate::link::DEADLINE_MISSES.fetch_add(1, Ordering::Relaxed);
         }
         report.wall_s = start.elapsed().as_secs_f64();
         self.send_tick(
             STOP_STEP,
-            spec.steps * spec.dt_ns,
+            report.steps * spec.dt_ns,
             spec.dt_ns,
             ClockMode::RealTime,
         )?;

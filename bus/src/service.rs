@@ -33,6 +33,16 @@ pub trait Service: Send {
     /// outputs stamped `ctx.now_ns`.
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError>;
 
+    /// Called about every 10 ms while a participant waits for the next tick. `now_ns` is
+    /// the time the service may act on: in real-time mode the last tick's time plus the
+    /// wall time waited since (the real boat keeps moving while the PC is silent); in
+    /// lockstep the last tick's time (a paused clock pauses the emulated world too). The
+    /// boat side's failsafe checks its command timeout here.
+    fn idle(&mut self, now_ns: u64) -> Result<(), ServiceError> {
+        let _ = now_ns;
+        Ok(())
+    }
+
     /// Called once after the last step (flush files, print summaries).
     fn finish(&mut self) -> Result<(), ServiceError> {
         Ok(())

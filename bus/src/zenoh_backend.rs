@@ -28,18 +28,34 @@ const CHANNEL: usize = 4096;
 pub(crate) struct ZenohBus {
     session: Session,
     rig: String,
+    _presence: Arc<crate::link::Presence>,
 }
 
 impl ZenohBus {
-    pub(crate) fn open(config: &BusConfig) -> Result<Self, BusError> {
+    pub(crate) fn open(config: &BusConfig, process: &str) -> Result<Self, BusError> {
         let zc = config.zenoh.to_zenoh_config()?;
         let session = zenoh::open(zc)
             .wait()
             .map_err(|e| BusError::backend(NAME, e))?;
+        let presence = crate::link::Presence::declare(&session, &config.rig, process)?;
         Ok(Self {
             session,
             rig: config.rig.clone(),
+            _presence: Arc::new(presence),
         })
+    }
+
+    /// Watches the rig's processes' liveliness tokens.
+    pub(crate) fn link_watch(&self) -> Result<crate::link::LinkWatch, BusError> {
+        crate::link::LinkWatch::new(&self.session, &self.rig)
+    }
+
+    /// Pings every process of the rig.
+    pub(crate) fn ping_all(
+        &self,
+        timeout: Duration,
+    ) -> Result<Vec<(crate::link::PingReply, Duration)>, BusError> {
+        crate::link::ping_all(&self.session, &self.rig, timeout)
     }
 
     pub(crate) fn key(&self, topic: &str) -> String {

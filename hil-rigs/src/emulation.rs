@@ -93,6 +93,11 @@ pub fn build_service(
             &setup.electrical,
             s.wrapping_add(3),
         )?),
+        "devices" => Box::new(crate::devices::emulated_devices(
+            node,
+            setup,
+            sailbench_devices::DEFAULT_COMMAND_TIMEOUT_NS,
+        )?),
         n if sailbench_boat::SERVICES.contains(&n) => sailbench_boat::build(n, node, &setup.boat)?,
         other => return Err(SailError::Unknown(other.to_string())),
     })
@@ -176,12 +181,40 @@ pub fn sail_with(
     hal: bool,
 ) -> Result<RunRecord, SailError> {
     let bus = Bus::in_process();
-    let mut members = if hal {
+    let members = if hal {
         hal_emulation(&bus, setup)?
     } else {
         full_emulation(&bus, setup)?
     };
-    let node = Node::new(&bus, "report")?;
+    run_members(&bus, members, setup, loops, time_limit_s)
+}
+
+/// As [`sail`] with the services `names` (rig-file names; `devices` is the Pi's device
+/// service over the emulated twins, with its failsafe) in this process, in that order.
+pub fn sail_named(
+    setup: &EmulationSetup,
+    names: &[&str],
+    loops: u32,
+    time_limit_s: f64,
+) -> Result<RunRecord, SailError> {
+    let bus = Bus::in_process();
+    let mut members: Members = Vec::new();
+    for name in names {
+        let node = Node::new(&bus, name)?;
+        let svc = build_service(name, &node, setup)?;
+        members.push((node, svc));
+    }
+    run_members(&bus, members, setup, loops, time_limit_s)
+}
+
+fn run_members(
+    bus: &Bus,
+    mut members: Members,
+    setup: &EmulationSetup,
+    loops: u32,
+    time_limit_s: f64,
+) -> Result<RunRecord, SailError> {
+    let node = Node::new(bus, "report")?;
     let report = report_service(&node, setup, loops, None)?;
     let done = report.done_handle();
     let record = report.record_handle();

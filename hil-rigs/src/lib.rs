@@ -5,11 +5,13 @@
 //! [`sail`] runs it in this process under the lockstep clock and reports each loop. The same
 //! services run one per process with [`build_service`] (`sailbench node`).
 
+pub mod devices;
 mod emulation;
 mod report;
+pub mod rig;
 
 pub use emulation::{
-    build_service, full_emulation, hal_emulation, report_service, sail, sail_with, EmulationSetup,
-    Members, SailError, RIG_SERVICES,
+    build_service, full_emulation, hal_emulation, report_service, sail, sail_named, sail_with,
+    EmulationSetup, Members, SailError, RIG_SERVICES,
 };
 pub use report::{LoopRecord, ReportService, RunRecord};

@@ -27,6 +27,8 @@ pub enum BenchWhat {
     Bus(BusBench),
     /// Steps per second of the physics plus emulated sensors, in one process.
     Physics(PhysicsBench),
+    /// Loop jitter of the real-time scheduler at a fixed rate, against a plain sleep loop.
+    Rt(super::rt::RtBench),
 }
 
 /// `sailbench bench physics`.
@@ -654,5 +656,6 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     match a.what {
         BenchWhat::Bus(b) => bus_bench(&b),
         BenchWhat::Physics(b) => physics_bench(&b),
+        BenchWhat::Rt(b) => super::rt::rt_bench(&b),
     }
 }

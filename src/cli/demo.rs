@@ -63,6 +63,58 @@ pub struct NodeArgs {
     /// Longest wait for the clock, s.
     #[arg(long, default_value_t = 20.0)]
     pub timeout_s: f64,
+    /// `devices`: the failsafe's command timeout, ms.
+    #[arg(long, default_value_t = 200)]
+    pub failsafe_timeout_ms: u64,
+    /// `devices`: engage the failsafe when this process (the PC's clock) leaves the bus.
+    #[arg(long)]
+    pub link_peer: Option<String>,
+    /// `devices`: the real drivers (build with `--features pi`) or their emulated twins.
+    #[arg(long, default_value = "emulated", value_parser = ["emulated", "real"])]
+    pub hal: String,
+    /// `devices --hal real`: the I2C bus.
+    #[arg(long, default_value = "/dev/i2c-1")]
+    pub i2c: PathBuf,
+    /// `devices --hal real`: the pin table.
+    #[arg(long, default_value = "services/hal/rigs/hybrid-sailboat-ii.toml")]
+    pub pin_table: PathBuf,
+}
+
+/// The boat's device service for `sailbench node devices`.
+fn devices_service(
+    a: &NodeArgs,
+    node: &Node,
+    setup: &sailbench_rigs::EmulationSetup,
+) -> anyhow::Result<Box<dyn Service>> {
+    let timeout_ns = a.failsafe_timeout_ms.saturating_mul(1_000_000);
+    let watch = match &a.link_peer {
+        Some(peer) => Some((node.bus().link_watch()?, peer.clone())),
+        None => None,
+    };
+    if a.hal == "real" {
+        #[cfg(feature = "pi")]
+        {
+            let svc = sailbench_rigs::devices::real_devices(
+                node,
+                setup,
+                timeout_ns,
+                &a.i2c,
+                &a.pin_table,
+            )
+            .map_err(|e| anyhow::anyhow!("cannot open the real devices: {e}"))?;
+            return Ok(match watch {
+                Some((w, p)) => Box::new(svc.watch_link(w, &p)),
+                None => Box::new(svc),
+            });
+        }
+        #[cfg(not(feature = "pi"))]
+        bail!("--hal real: this sailbench was built without the real drivers (build with --features pi)");
+    }
+    let svc = sailbench_rigs::devices::emulated_devices(node, setup, timeout_ns)?;
+    Ok(match watch {
+        Some((w, p)) => Box::new(svc.watch_link(w, &p)),
+        None => Box::new(svc),
+    })
 }
 
 /// `sailbench clock`.
@@ -265,7 +317,9 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
         sailbench_demo::build(&a.service, &node, &opts)?
     } else {
         let setup = a.rig.setup(a.seed)?;
-        if a.service == "report" {
+        if a.service == "devices" {
+            devices_service(&a, &node, &setup)?
+        } else if a.service == "report" {
             Box::new(sailbench_rigs::report_service(
                 &node,
                 &setup,

@@ -67,6 +67,53 @@ struct NodeRow {
     heartbeats: u64,
     publishes: Vec<&'static str>,
     subscribes: Vec<&'static str>,
+    /// zenoh: the process's link ("up": its liveliness token is live; "lost": it went
+    /// away while listening), its host, the ping round trip and its deadline misses.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    link: Option<LinkInfo>,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+struct LinkInfo {
+    state: &'static str,
+    process: String,
+    host: String,
+    rtt_ms: Option<f64>,
+    missed: u64,
+}
+
+/// Link state and latency per pid (zenoh): tokens seen during the window, then one ping.
+fn link_infos(
+    bus: &Bus,
+    watch: &sailbench_bus::link::LinkWatch,
+) -> anyhow::Result<(BTreeMap<u32, LinkInfo>, Vec<String>)> {
+    use sailbench_bus::link::LinkEvent;
+    let mut state: BTreeMap<String, (&'static str, String)> = BTreeMap::new();
+    while let Some(ev) = watch.try_next() {
+        match ev {
+            LinkEvent::Up { zid, process } => state.insert(zid, ("up", process)),
+            LinkEvent::Down { zid, process } => state.insert(zid, ("lost", process)),
+        };
+    }
+    let lost = state
+        .iter()
+        .filter(|(_, (st, _))| *st == "lost")
+        .map(|(zid, (_, p))| format!("{p} ({zid})"))
+        .collect();
+    let mut out = BTreeMap::new();
+    for (r, rtt) in bus.ping_all(Duration::from_millis(1000))? {
+        out.insert(
+            r.pid,
+            LinkInfo {
+                state: state.get(&r.zid).map_or("up", |s| s.0),
+                process: r.process,
+                host: r.host,
+                rtt_ms: Some(rtt.as_secs_f64() * 1e3),
+                missed: r.missed,
+            },
+        );
+    }
+    Ok((out, lost))
 }
 
 fn topic_names(mask: u32) -> Vec<&'static str> {
@@ -102,7 +149,12 @@ pub fn nodes(a: NodesArgs) -> anyhow::Result<()> {
     let bus = Bus::open(&cfg, "sailbench-nodes")?;
     let node = Node::new(&bus, "sailbench-nodes")?;
     let mut sub = node.subscriber(HEARTBEAT)?;
+    let watch = bus.link_watch().ok();
     let seen = listen_heartbeats(&mut sub, Duration::from_secs_f64(a.window_s))?;
+    let (links, lost) = match &watch {
+        Some(w) => link_infos(&bus, w)?,
+        None => (BTreeMap::new(), Vec::new()),
+    };
     let now = Instant::now();
     let rows: Vec<NodeRow> = seen
         .into_iter()
@@ -117,26 +169,56 @@ pub fn nodes(a: NodesArgs) -> anyhow::Result<()> {
             heartbeats: n,
             publishes: topic_names(hb.publishes),
             subscribes: topic_names(hb.subscribes),
+            link: links.get(&hb.pid).cloned(),
         })
         .collect();
     if a.json {
         println!("{}", serde_json::to_string(&rows)?);
         return Ok(());
     }
+    let _ = &lost;
     println!(
-        "{:<20} {:<8} {:>7} {:<9} {:>9}  publishes",
-        "node", "id", "pid", "state", "last seen"
+        "{:<20} {:<8} {:>7} {:<9} {:>9}  {:<5} {:<12} {:>8} {:>6}  publishes",
+        "node", "id", "pid", "state", "last seen", "link", "host", "rtt ms", "missed"
     );
     for r in &rows {
+        let (link, host, rtt, missed) = match &r.link {
+            Some(l) => (
+                l.state.to_string(),
+                l.host.clone(),
+                l.rtt_ms.map_or("-".into(), |x| format!("{x:.2}")),
+                l.missed.to_string(),
+            ),
+            None => ("-".into(), "-".into(), "-".into(), "-".into()),
+        };
         println!(
-            "{:<20} {:<8} {:>7} {:<9} {:>7}ms  {}",
+            "{:<20} {:<8} {:>7} {:<9} {:>7}ms  {:<5} {:<12} {:>8} {:>6}  {}",
             r.name,
             r.id,
             r.pid,
             r.state,
             r.last_seen_ms,
+            link,
+            host,
+            rtt,
+            missed,
             r.publishes.join(",")
         );
+    }
+    for l in links.values().filter(|l| {
+        !rows
+            .iter()
+            .any(|r| r.link.as_ref().is_some_and(|x| x.process == l.process))
+    }) {
+        if l.process != "sailbench-nodes" {
+            println!(
+                "(process {} on {}: link {}, no heartbeat)",
+                l.process, l.host, l.state
+            );
+        }
+    }
+    for l in &lost {
+        println!("lost link: {l}");
     }
     if rows.is_empty() {
         println!(

@@ -4,6 +4,11 @@ use sailbench_hal::{
     Compass, MotorDuty, Motors, PowerMonitor, RudderAngles, RudderServos, SailServo,
 };
 
+use crate::failsafe::{Failsafe, FailsafeAction, TripReason};
+
+/// Sail angle of the safe state: boom fully out, the sail eased.
+pub const SAIL_EASED_DEG: f64 = sailbench_hal::SAIL_LIMIT_DEG;
+
 /// The five devices the Pi drives or reads.
 #[derive(Debug)]
 pub struct Devices<R, S, M, P, C> {
@@ -36,6 +41,9 @@ pub struct DeviceService<R, S, M, P, C> {
     power_out: Publisher<PowerSample>,
     power_every: u64,
     errors: [u64; 5],
+    failsafe: Failsafe,
+    events: Publisher<RunEvent>,
+    last_now_ns: u64,
 }
 
 impl<R, S, M, P, C> std::fmt::Debug for DeviceService<R, S, M, P, C> {
@@ -45,6 +53,9 @@ impl<R, S, M, P, C> std::fmt::Debug for DeviceService<R, S, M, P, C> {
             .finish_non_exhaustive()
     }
 }
+
+/// Default command timeout of the failsafe, ns (200 ms).
+pub const DEFAULT_COMMAND_TIMEOUT_NS: u64 = 200_000_000;
 
 const NAMES: [&str; 5] = ["rudders", "sail", "motors", "power", "compass"];
 
@@ -56,7 +67,8 @@ where
     P: PowerMonitor,
     C: Compass,
 {
-    /// The device service on `node`; the power module is read every `power_every` steps.
+    /// The device service on `node`; the power module is read every `power_every` steps;
+    /// the failsafe engages after 200 ms without a command ([`Self::with_failsafe_timeout`]).
     pub fn new(
         node: &Node,
         devices: Devices<R, S, M, P, C>,
@@ -74,7 +86,82 @@ where
             power_out: node.publisher(POWER)?,
             power_every: power_every.max(1),
             errors: [0; 5],
+            failsafe: Failsafe::new(DEFAULT_COMMAND_TIMEOUT_NS),
+            events: node.publisher(EVENTS)?,
+            last_now_ns: 0,
         })
+    }
+
+    /// Sets the failsafe's command timeout.
+    pub fn with_failsafe_timeout(mut self, timeout_ns: u64) -> Self {
+        self.failsafe = Failsafe::new(timeout_ns);
+        self
+    }
+
+    /// The failsafe.
+    pub fn failsafe(&self) -> &Failsafe {
+        &self.failsafe
+    }
+
+    /// The link to the PC was lost at `now_ns` (the adapter that watches the link calls
+    /// this); engages the failsafe.
+    pub fn link_lost(&mut self, now_ns: u64) -> Result<Option<(TripReason, u64)>, BusError> {
+        let action = self.failsafe.link_lost(now_ns);
+        self.act(action, now_ns)
+    }
+
+    /// Time passed to `now_ns` with no step (the clock is silent): checks the command
+    /// timeout.
+    pub fn idle(&mut self, now_ns: u64) -> Result<Option<(TripReason, u64)>, BusError> {
+        let action = self.failsafe.poll(now_ns);
+        self.act(action, now_ns)
+    }
+
+    /// Applies a failsafe action; returns the reason and the command age when it engaged.
+    fn act(
+        &mut self,
+        action: FailsafeAction,
+        now_ns: u64,
+    ) -> Result<Option<(TripReason, u64)>, BusError> {
+        match action {
+            FailsafeAction::Engage { reason, stale_ns } => {
+                self.safe_state();
+                tracing::warn!(
+                    reason = reason.name(),
+                    stale_ms = stale_ns as f64 / 1e6,
+                    "failsafe engaged: motors off, rudders middle, sail eased"
+                );
+                self.events.publish(
+                    now_ns,
+                    RunEvent {
+                        header: Header::at(now_ns),
+                        kind: EventKind::Failsafe.code(),
+                        loop_index: 0,
+                        tack_index: 0,
+                        value: reason.code(),
+                    },
+                )?;
+                Ok(Some((reason, stale_ns)))
+            }
+            FailsafeAction::Release => {
+                tracing::warn!("failsafe released by a fresh command");
+                Ok(None)
+            }
+            FailsafeAction::None => Ok(None),
+        }
+    }
+
+    /// Motors off, rudders middle, sail eased; errors are counted per device.
+    pub fn safe_state(&mut self) {
+        if let Err(e) = self.devices.motors.safe_state() {
+            self.fault(2, &e);
+        }
+        if let Err(e) = self.devices.rudders.set_angles(RudderAngles::both(0.0)) {
+            self.fault(0, &e);
+        }
+        if let Err(e) = self.devices.sail.set_angle(SAIL_EASED_DEG) {
+            self.fault(1, &e);
+        }
     }
 
     /// Device errors so far, per device (rudders, sail, motors, power, compass).
@@ -108,7 +195,26 @@ where
 {
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
         let now = ctx.now_ns;
-        if let Some(c) = self.rudder_cmd.latest(now)? {
+        self.last_now_ns = now;
+        let rudder = self.rudder_cmd.latest(now)?;
+        let sail = self.sail_cmd.latest(now)?;
+        let motor = self.motor_cmd.latest(now)?;
+        let fresh = [
+            rudder.map(|c| c.header.time_ns),
+            sail.map(|c| c.header.time_ns),
+            motor.map(|c| c.header.time_ns),
+        ]
+        .into_iter()
+        .flatten()
+        .max();
+        if let Some(t) = fresh {
+            let action = self.failsafe.command(t);
+            self.act(action, now)?;
+        }
+        let action = self.failsafe.poll(now);
+        self.act(action, now)?;
+        let allowed = self.failsafe.commands_allowed();
+        if let Some(c) = rudder.filter(|_| allowed) {
             let angles = RudderAngles {
                 left_deg: f64::from(c.left_deg),
                 right_deg: f64::from(c.right_deg),
@@ -117,12 +223,12 @@ where
                 self.fault(0, &e);
             }
         }
-        if let Some(c) = self.sail_cmd.latest(now)? {
+        if let Some(c) = sail.filter(|_| allowed) {
             if let Err(e) = self.devices.sail.set_angle(f64::from(c.angle_deg)) {
                 self.fault(1, &e);
             }
         }
-        if let Some(c) = self.motor_cmd.latest(now)? {
+        if let Some(c) = motor.filter(|_| allowed) {
             let duty = MotorDuty {
                 left: f64::from(c.left_duty),
                 right: f64::from(c.right_duty),

@@ -5,7 +5,9 @@
 //! which [`EmulatedFeed`] keeps in step with the environment.
 
 mod device;
+pub mod failsafe;
 mod feed;
 
-pub use device::{DeviceService, Devices};
+pub use device::{DeviceService, Devices, DEFAULT_COMMAND_TIMEOUT_NS, SAIL_EASED_DEG};
+pub use failsafe::{Failsafe, FailsafeAction, FailsafeState, TripReason};
 pub use feed::EmulatedFeed;

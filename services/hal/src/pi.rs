@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use linux_embedded_hal::{Delay, I2cdev};
+use linux_embedded_hal::Delay;
+pub use linux_embedded_hal::I2cdev;
 
 use crate::real::{RealRig, RealRigInitError, RigBuses};
 use crate::rig::PinTable;

@@ -1,0 +1,188 @@
+//! Link state across machines (zenoh): every process on zenoh holds a liveliness token
+//! `sailbench/<rig>/_link/<process>/<zid>` and answers a ping queryable
+//! `sailbench/<rig>/_ping/<process>/<zid>` with a small JSON report (process, pid, host,
+//! deadline misses). A lost link shows as the token's removal, which zenoh signals once the
+//! transport's lease expires; the ping's round trip is the link latency `sailbench nodes`
+//! shows (wall clock of the asking process, so no shared clock is needed).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Subscriber;
+use zenoh::query::Queryable;
+use zenoh::sample::{Sample, SampleKind};
+use zenoh::{Session, Wait};
+
+use crate::BusError;
+
+/// Deadline misses of the real-time clock in this process (shown by `sailbench nodes`).
+pub static DEADLINE_MISSES: AtomicU64 = AtomicU64::new(0);
+
+/// What a process answers to a ping.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct PingReply {
+    /// Process name given to `Bus::open`.
+    pub process: String,
+    /// OS process id.
+    pub pid: u32,
+    /// Host name.
+    pub host: String,
+    /// zenoh session id.
+    pub zid: String,
+    /// Real-time deadline misses counted in that process.
+    pub missed: u64,
+}
+
+/// Keeps this process's token and ping queryable declared.
+pub(crate) struct Presence {
+    _token: LivelinessToken,
+    _ping: Queryable<()>,
+}
+
+impl std::fmt::Debug for Presence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Presence").finish_non_exhaustive()
+    }
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+/// A process name as one key chunk: '/', '*', '$', '#', '?', '@' would change the key's meaning.
+fn chunk(name: &str) -> String {
+    name.chars()
+        .map(|c| if "/*$#?@ ".contains(c) { '_' } else { c })
+        .collect()
+}
+
+impl Presence {
+    pub(crate) fn declare(session: &Session, rig: &str, process: &str) -> Result<Self, BusError> {
+        let zid = session.zid().to_string();
+        let p = chunk(process);
+        let err = |e: zenoh::Error| BusError::backend("zenoh", e);
+        let token = session
+            .liveliness()
+            .declare_token(format!("sailbench/{rig}/_link/{p}/{zid}"))
+            .wait()
+            .map_err(err)?;
+        let base = PingReply {
+            process: process.to_string(),
+            pid: std::process::id(),
+            host: host_name(),
+            zid: zid.clone(),
+            missed: 0,
+        };
+        let ping = session
+            .declare_queryable(format!("sailbench/{rig}/_ping/{p}/{zid}"))
+            .callback(move |q| {
+                let mut r = base.clone();
+                r.missed = DEADLINE_MISSES.load(Ordering::Relaxed);
+                let body = serde_json::to_vec(&r).unwrap_or_default();
+                if let Err(e) = q.reply(q.key_expr().clone(), body).wait() {
+                    tracing::debug!("ping reply failed: {e}");
+                }
+            })
+            .wait()
+            .map_err(err)?;
+        Ok(Self {
+            _token: token,
+            _ping: ping,
+        })
+    }
+}
+
+/// A process appeared or vanished.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LinkEvent {
+    /// Its token is live (at start: already live).
+    Up {
+        /// Process name.
+        process: String,
+        /// zenoh session id.
+        zid: String,
+    },
+    /// Its token went away: the process ended or the link to it was lost.
+    Down {
+        /// Process name.
+        process: String,
+        /// zenoh session id.
+        zid: String,
+    },
+}
+
+/// Watches the liveliness tokens of a rig's processes.
+pub struct LinkWatch {
+    sub: Subscriber<FifoChannelHandler<Sample>>,
+    prefix: String,
+}
+
+impl std::fmt::Debug for LinkWatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LinkWatch")
+            .field("prefix", &self.prefix)
+            .finish()
+    }
+}
+
+impl LinkWatch {
+    pub(crate) fn new(session: &Session, rig: &str) -> Result<Self, BusError> {
+        let prefix = format!("sailbench/{rig}/_link/");
+        let sub = session
+            .liveliness()
+            .declare_subscriber(format!("{prefix}**"))
+            .history(true)
+            .with(FifoChannel::new(256))
+            .wait()
+            .map_err(|e| BusError::backend("zenoh", e))?;
+        Ok(Self { sub, prefix })
+    }
+
+    /// The next event, if one is pending.
+    pub fn try_next(&self) -> Option<LinkEvent> {
+        loop {
+            let sample = self.sub.try_recv().ok().flatten()?;
+            let key = sample.key_expr().as_str();
+            let Some((process, zid)) = key
+                .strip_prefix(&self.prefix)
+                .and_then(|rest| rest.rsplit_once('/'))
+            else {
+                continue;
+            };
+            let (process, zid) = (process.to_string(), zid.to_string());
+            return Some(match sample.kind() {
+                SampleKind::Put => LinkEvent::Up { process, zid },
+                SampleKind::Delete => LinkEvent::Down { process, zid },
+            });
+        }
+    }
+}
+
+/// Pings every process of the rig; returns each reply with its round trip.
+pub(crate) fn ping_all(
+    session: &Session,
+    rig: &str,
+    timeout: Duration,
+) -> Result<Vec<(PingReply, Duration)>, BusError> {
+    let start = Instant::now();
+    let replies = session
+        .get(format!("sailbench/{rig}/_ping/**"))
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| BusError::backend("zenoh", e))?;
+    let mut out = Vec::new();
+    while let Ok(reply) = replies.recv() {
+        let rtt = start.elapsed();
+        if let Ok(sample) = reply.result() {
+            let bytes = sample.payload().to_bytes();
+            if let Ok(r) = serde_json::from_slice::<PingReply>(&bytes) {
+                out.push((r, rtt));
+            }
+        }
+    }
+    Ok(out)
+}

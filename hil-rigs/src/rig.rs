@@ -1,0 +1,676 @@
+//! Rig files: which service runs where (the PC or the Pi), real or emulated, over which
+//! transport, and how the zenoh link between the machines is secured.
+//!
+//! TOML, `deny_unknown_fields`, then [`RigFile::validate`]; every error names the file, the
+//! key (dotted path), the value and what was expected. The shipped rigs are in
+//! `hil-rigs/rigs/`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+/// Services a rig may name.
+pub const RIG_FILE_SERVICES: &[&str] = &[
+    "physics",
+    "actuators",
+    "compass",
+    "star",
+    "power-module",
+    "course",
+    "rudder",
+    "sail",
+    "motor",
+    "power",
+    "devices",
+    "report",
+];
+
+/// The emulators that `devices` replaces (they would drive the same servos).
+const DEVICE_EMULATORS: &[&str] = &["actuators", "compass", "power-module"];
+
+/// Why a rig file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    /// The file could not be read.
+    #[error("{file}: cannot read the rig file: {source}")]
+    Read {
+        /// The file.
+        file: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Not TOML, a wrong type or an unknown key.
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// toml's message (names the key and the line).
+        message: String,
+    },
+    /// A value serde accepted but the rig cannot run with.
+    #[error("{file}: key `{key}` = {value}: expected {expected}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// Dotted key.
+        key: String,
+        /// The value found.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+}
+
+/// A machine of the rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "kebab-case")]
+pub enum Side {
+    /// The bench PC: environment, controllers, recorder, the clock.
+    Pc,
+    /// The boat's Raspberry Pi.
+    Pi,
+}
+
+impl Side {
+    /// Name as in the file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Pc => "pc",
+            Self::Pi => "pi",
+        }
+    }
+}
+
+impl std::str::FromStr for Side {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "pc" => Ok(Self::Pc),
+            "pi" => Ok(Self::Pi),
+            other => Err(format!("side {other:?}: expected pc or pi")),
+        }
+    }
+}
+
+/// Real hardware or its emulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Implementation {
+    /// Emulated on the bench.
+    #[default]
+    Emulated,
+    /// Real: `devices` drives the real drivers, `star` takes the real STAr PC's positions.
+    Real,
+}
+
+/// How a service reaches the others.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Transport {
+    /// All services in one process.
+    Inproc,
+    /// Each service its own process on one machine, shared memory.
+    Iceoryx2,
+    /// Across machines.
+    Zenoh,
+}
+
+impl Transport {
+    /// Name as in the file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Inproc => "inproc",
+            Self::Iceoryx2 => "iceoryx2",
+            Self::Zenoh => "zenoh",
+        }
+    }
+}
+
+/// What happens when a service process ends with a failure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Restart {
+    /// Report it and stop the side.
+    #[default]
+    Never,
+    /// Start it again, at most `max_restarts` times.
+    OnFailure,
+}
+
+/// How the clock steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClockKind {
+    /// Tick / step-done barrier: bit-identical runs.
+    #[default]
+    Lockstep,
+    /// Fixed wall-clock rate, deadline misses counted: what real hardware needs.
+    Realtime,
+}
+
+/// One service of the rig.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServiceSpec {
+    /// Which machine runs it.
+    pub side: Side,
+    /// Real or emulated.
+    #[serde(default, rename = "impl")]
+    pub implementation: Implementation,
+    /// Transport.
+    pub transport: Transport,
+    /// Restart policy.
+    #[serde(default)]
+    pub restart: Restart,
+    /// Most restarts with `on-failure`.
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+}
+
+fn default_max_restarts() -> u32 {
+    3
+}
+
+/// The boat side's failsafe.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailsafeSpec {
+    /// Safe state after this long without a command, ms.
+    #[serde(default = "default_timeout_ms")]
+    pub command_timeout_ms: u64,
+}
+
+fn default_timeout_ms() -> u64 {
+    200
+}
+
+impl Default for FailsafeSpec {
+    fn default() -> Self {
+        Self {
+            command_timeout_ms: default_timeout_ms(),
+        }
+    }
+}
+
+/// Real hardware of the Pi.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HardwareSpec {
+    /// The pin table (which PCA9685 channel drives what).
+    pub pin_table: PathBuf,
+    /// The I2C bus.
+    #[serde(default = "default_i2c")]
+    pub i2c_bus: PathBuf,
+}
+
+fn default_i2c() -> PathBuf {
+    PathBuf::from("/dev/i2c-1")
+}
+
+/// The real STAr PC.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StarSpec {
+    /// UDP address `sailbench star-link` binds.
+    pub bind: String,
+}
+
+/// zenoh between the machines.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZenohSpec {
+    /// `router`: the PC's `rig up` is the router and every service a client of it;
+    /// `peer`: peer to peer, the Pi connects to the PC.
+    #[serde(default = "default_topology")]
+    pub topology: String,
+    /// Where the PC listens for the other machine (`tls/<addr>:<port>` or `tcp/...`).
+    /// Loopback by default: nothing leaves the machine until the lab's address is set.
+    #[serde(default = "default_endpoint")]
+    pub endpoint: String,
+    /// Lease of a link, ms: a lost link is noticed within about this long.
+    #[serde(default = "default_lease")]
+    pub lease_ms: u64,
+    /// TLS.
+    #[serde(default)]
+    pub tls: Option<TlsSpec>,
+    /// Access control on the router.
+    #[serde(default)]
+    pub acl: Option<AclSpec>,
+}
+
+fn default_topology() -> String {
+    "router".into()
+}
+fn default_endpoint() -> String {
+    "tls/127.0.0.1:7447".into()
+}
+fn default_lease() -> u64 {
+    1000
+}
+
+/// TLS files (made by `sailbench certs --out <dir>`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TlsSpec {
+    /// Directory with ca.pem and <name>.pem / <name>-key.pem for pc, pi and router.
+    pub certs_dir: PathBuf,
+    /// Require client certificates (mutual TLS).
+    #[serde(default = "yes")]
+    pub mutual: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Who may do what.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AclSpec {
+    /// Certificate common name of the PC's controller: the only identity allowed to put
+    /// actuator commands.
+    #[serde(default = "default_controller")]
+    pub controller_cn: String,
+    /// Certificate common names allowed on the rig otherwise (the Pi).
+    #[serde(default = "default_others")]
+    pub boat_cns: Vec<String>,
+}
+
+fn default_controller() -> String {
+    "sailbench-pc".into()
+}
+fn default_others() -> Vec<String> {
+    vec!["sailbench-pi".into()]
+}
+
+/// A rig file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigFile {
+    /// Rig name (also the `<rig>` of the zenoh keys unless `bus_rig` is set).
+    pub name: String,
+    /// What the rig is for.
+    #[serde(default)]
+    pub description: String,
+    /// The `<rig>` of `sailbench/<rig>/<topic>`.
+    #[serde(default)]
+    pub bus_rig: Option<String>,
+    /// Lockstep or real time.
+    #[serde(default)]
+    pub clock: ClockKind,
+    /// The boat side's failsafe.
+    #[serde(default)]
+    pub failsafe: FailsafeSpec,
+    /// Real hardware of the Pi (needed when `devices` is real).
+    #[serde(default)]
+    pub hardware: Option<HardwareSpec>,
+    /// The real STAr PC (needed when `star` is real).
+    #[serde(default)]
+    pub star_link: Option<StarSpec>,
+    /// zenoh between the machines (needed when a service uses zenoh).
+    #[serde(default)]
+    pub zenoh: Option<ZenohSpec>,
+    /// The services by name.
+    pub services: BTreeMap<String, ServiceSpec>,
+}
+
+/// A loaded, checked rig.
+#[derive(Debug, Clone)]
+pub struct Rig {
+    /// The file it came from.
+    pub file: PathBuf,
+    /// Its content.
+    pub spec: RigFile,
+}
+
+impl Rig {
+    /// Reads and checks `path`.
+    pub fn load(path: &Path) -> Result<Self, RigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| RigError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and checks `text` as if read from `path`.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, RigError> {
+        let file = path.display().to_string();
+        let spec: RigFile = toml::from_str(text).map_err(|e| RigError::Parse {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        spec.validate(&file)?;
+        Ok(Self {
+            file: path.to_path_buf(),
+            spec,
+        })
+    }
+
+    /// The bus rig name.
+    pub fn bus_rig(&self) -> &str {
+        self.spec.bus_rig.as_deref().unwrap_or(&self.spec.name)
+    }
+
+    /// The rig's single transport.
+    pub fn transport(&self) -> Transport {
+        self.spec
+            .services
+            .values()
+            .next()
+            .map_or(Transport::Inproc, |s| s.transport)
+    }
+
+    /// Services of `side`, in name order.
+    pub fn services_of(&self, side: Side) -> Vec<(&str, &ServiceSpec)> {
+        self.spec
+            .services
+            .iter()
+            .filter(|(_, s)| s.side == side)
+            .map(|(n, s)| (n.as_str(), s))
+            .collect()
+    }
+
+    /// Whether a service is a lockstep participant (the real STAr link is not: it
+    /// publishes as datagrams arrive).
+    pub fn participates(name: &str, s: &ServiceSpec) -> bool {
+        !(name == "star" && s.implementation == Implementation::Real)
+    }
+}
+
+impl RigFile {
+    /// The checks serde cannot make.
+    pub fn validate(&self, file: &str) -> Result<(), RigError> {
+        let bad = |key: &str, value: &dyn std::fmt::Display, expected: &str| RigError::Invalid {
+            file: file.to_string(),
+            key: key.to_string(),
+            value: value.to_string(),
+            expected: expected.to_string(),
+        };
+        let name_ok = |n: &str| {
+            !n.is_empty()
+                && n.len() <= 32
+                && n.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        };
+        if !name_ok(&self.name) {
+            return Err(bad(
+                "name",
+                &format!("{:?}", self.name),
+                "1-32 letters, digits, '-' or '_'",
+            ));
+        }
+        if let Some(b) = &self.bus_rig {
+            if !name_ok(b) {
+                return Err(bad(
+                    "bus_rig",
+                    &format!("{b:?}"),
+                    "1-32 letters, digits, '-' or '_'",
+                ));
+            }
+        }
+        if self.services.is_empty() {
+            return Err(bad("services", &"{}", "at least one service"));
+        }
+        let t = self.failsafe.command_timeout_ms;
+        if !(10..=10_000).contains(&t) {
+            return Err(bad("failsafe.command_timeout_ms", &t, "10 to 10000 ms"));
+        }
+        let first = self.services.values().next().map(|s| s.transport);
+        for (name, s) in &self.services {
+            let key = |k: &str| format!("services.{name}.{k}");
+            if !RIG_FILE_SERVICES.contains(&name.as_str()) {
+                return Err(bad(
+                    &format!("services.{name}"),
+                    &format!("{name:?}"),
+                    &format!("a service of {}", RIG_FILE_SERVICES.join(", ")),
+                ));
+            }
+            if Some(s.transport) != first {
+                return Err(bad(
+                    &key("transport"),
+                    &format!("{:?}", s.transport.name()),
+                    &format!(
+                        "the transport of every other service ({:?}); mixing transports needs the bridge, which rig up does not start",
+                        first.map_or("", Transport::name)
+                    ),
+                ));
+            }
+            if s.side == Side::Pi && s.transport != Transport::Zenoh {
+                return Err(bad(
+                    &key("transport"),
+                    &format!("{:?}", s.transport.name()),
+                    "\"zenoh\" for a service on the Pi (the only transport between machines)",
+                ));
+            }
+            if s.implementation == Implementation::Real
+                && !matches!(name.as_str(), "devices" | "star")
+            {
+                return Err(bad(
+                    &key("impl"),
+                    &"\"real\"",
+                    "\"emulated\" (only devices and star have a real counterpart)",
+                ));
+            }
+            if s.implementation == Implementation::Real && s.transport == Transport::Inproc {
+                return Err(bad(
+                    &key("transport"),
+                    &"\"inproc\"",
+                    "iceoryx2 or zenoh for a real service (it runs as its own process)",
+                ));
+            }
+            if s.restart == Restart::OnFailure && !(1..=100).contains(&s.max_restarts) {
+                return Err(bad(&key("max_restarts"), &s.max_restarts, "1 to 100"));
+            }
+        }
+        if self.services.contains_key("devices") {
+            if let Some(e) = DEVICE_EMULATORS
+                .iter()
+                .find(|e| self.services.contains_key(**e))
+            {
+                return Err(bad(
+                    &format!("services.{e}"),
+                    &format!("{e:?}"),
+                    "no emulator of a device the `devices` service already drives",
+                ));
+            }
+        }
+        let real = |n: &str| {
+            self.services
+                .get(n)
+                .is_some_and(|s| s.implementation == Implementation::Real)
+        };
+        if (real("devices") || real("star")) && self.clock != ClockKind::Realtime {
+            return Err(bad(
+                "clock",
+                &"\"lockstep\"",
+                "\"realtime\" on a rig with real hardware (it cannot wait for the clock)",
+            ));
+        }
+        if real("devices") && self.hardware.is_none() {
+            return Err(bad(
+                "hardware",
+                &"(missing)",
+                "a [hardware] table with pin_table when devices is real",
+            ));
+        }
+        if real("star") && self.star_link.is_none() {
+            return Err(bad(
+                "star_link",
+                &"(missing)",
+                "a [star_link] table with bind when star is real",
+            ));
+        }
+        if let Some(sl) = &self.star_link {
+            if sl.bind.parse::<std::net::SocketAddr>().is_err() {
+                return Err(bad(
+                    "star_link.bind",
+                    &format!("{:?}", sl.bind),
+                    "an address:port like 127.0.0.1:5005",
+                ));
+            }
+        }
+        let zenoh = first == Some(Transport::Zenoh);
+        match (&self.zenoh, zenoh) {
+            (None, true) => {
+                return Err(bad(
+                    "zenoh",
+                    &"(missing)",
+                    "a [zenoh] table when services use zenoh",
+                ))
+            }
+            (Some(z), _) => validate_zenoh(z, &bad)?,
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+fn validate_zenoh(
+    z: &ZenohSpec,
+    bad: &dyn Fn(&str, &dyn std::fmt::Display, &str) -> RigError,
+) -> Result<(), RigError> {
+    if !matches!(z.topology.as_str(), "router" | "peer") {
+        return Err(bad(
+            "zenoh.topology",
+            &format!("{:?}", z.topology),
+            "\"router\" or \"peer\"",
+        ));
+    }
+    let (proto, addr) = z.endpoint.split_once('/').unwrap_or(("", ""));
+    if !matches!(proto, "tcp" | "tls") || addr.parse::<std::net::SocketAddr>().is_err() {
+        return Err(bad(
+            "zenoh.endpoint",
+            &format!("{:?}", z.endpoint),
+            "tls/<ip>:<port> or tcp/<ip>:<port>",
+        ));
+    }
+    if z.tls.is_some() != (proto == "tls") {
+        return Err(bad(
+            "zenoh.endpoint",
+            &format!("{:?}", z.endpoint),
+            "a tls/ endpoint exactly when [zenoh.tls] is set",
+        ));
+    }
+    if !(100..=60_000).contains(&z.lease_ms) {
+        return Err(bad("zenoh.lease_ms", &z.lease_ms, "100 to 60000 ms"));
+    }
+    if let Some(acl) = &z.acl {
+        if z.tls.as_ref().is_none_or(|t| !t.mutual) {
+            return Err(bad(
+                "zenoh.acl",
+                &"(set)",
+                "[zenoh.tls] with mutual = true: the access rules name certificate common names",
+            ));
+        }
+        if z.topology != "router" {
+            return Err(bad(
+                "zenoh.topology",
+                &format!("{:?}", z.topology),
+                "\"router\" with [zenoh.acl]: the router is where the rules are enforced",
+            ));
+        }
+        let cn_ok = |c: &str| !c.is_empty() && !c.contains('"');
+        if !cn_ok(&acl.controller_cn) {
+            return Err(bad(
+                "zenoh.acl.controller_cn",
+                &format!("{:?}", acl.controller_cn),
+                "a certificate common name",
+            ));
+        }
+        if let Some((i, c)) = acl
+            .boat_cns
+            .iter()
+            .enumerate()
+            .find(|(_, c)| !cn_ok(c) || **c == acl.controller_cn)
+        {
+            return Err(bad(
+                &format!("zenoh.acl.boat_cns[{i}]"),
+                &format!("{c:?}"),
+                "a certificate common name other than the controller's",
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "t"
+[zenoh]
+endpoint = "tls/127.0.0.1:7447"
+[zenoh.tls]
+certs_dir = "certs"
+[zenoh.acl]
+[services.physics]
+side = "pc"
+transport = "zenoh"
+[services.devices]
+side = "pi"
+transport = "zenoh"
+restart = "on-failure"
+"#;
+
+    fn err(text: &str) -> String {
+        Rig::parse(text, Path::new("rig.toml"))
+            .expect_err("must be refused")
+            .to_string()
+    }
+
+    #[test]
+    fn the_good_rig_loads_with_defaults() {
+        let r = Rig::parse(GOOD, Path::new("rig.toml")).expect("valid");
+        assert_eq!(r.spec.failsafe.command_timeout_ms, 200);
+        assert_eq!(r.spec.services["devices"].max_restarts, 3);
+        assert_eq!(r.bus_rig(), "t");
+        assert_eq!(r.services_of(Side::Pi).len(), 1);
+    }
+
+    #[test]
+    fn errors_name_file_key_value_and_expectation() {
+        let e = err(&GOOD.replace("side = \"pi\"", "side = \"moon\""));
+        assert!(e.contains("rig.toml") && e.contains("moon"), "{e}");
+        let e = err(&format!("{GOOD}\nextra = 1\n"));
+        assert!(e.contains("unknown field") && e.contains("extra"), "{e}");
+        let e = err(&GOOD.replace("[services.physics]", "[services.warp]"));
+        assert!(
+            e.contains("services.warp") && e.contains("expected a service of"),
+            "{e}"
+        );
+        let e = err(&GOOD.replace("[zenoh.acl]", "[failsafe]\ncommand_timeout_ms = 5"));
+        assert!(
+            e.contains("`failsafe.command_timeout_ms` = 5: expected 10 to 10000 ms"),
+            "{e}"
+        );
+        let e = err(&GOOD.replacen(
+            "side = \"pi\"\ntransport = \"zenoh\"",
+            "side = \"pi\"\ntransport = \"iceoryx2\"",
+            1,
+        ));
+        assert!(e.contains("services.devices.transport"), "{e}");
+        let e = err(&GOOD.replace("tls/127.0.0.1:7447", "tls/lab-pc:7447"));
+        assert!(e.contains("`zenoh.endpoint` = \"tls/lab-pc:7447\""), "{e}");
+        let e = err(&GOOD.replace("[zenoh.tls]\ncerts_dir = \"certs\"", ""));
+        assert!(e.contains("zenoh.endpoint"), "{e}");
+        let e = err(&GOOD.replace(
+            "transport = \"zenoh\"\nrestart",
+            "impl = \"real\"\ntransport = \"zenoh\"\nrestart",
+        ));
+        assert!(e.contains("`clock`") && e.contains("realtime"), "{e}");
+        let e = err(&format!(
+            "{GOOD}\n[services.actuators]\nside = \"pc\"\ntransport = \"zenoh\"\n"
+        ));
+        assert!(e.contains("services.actuators"), "{e}");
+        let e = err(&GOOD.replace(
+            "restart = \"on-failure\"",
+            "restart = \"on-failure\"\nmax_restarts = 0",
+        ));
+        assert!(e.contains("services.devices.max_restarts` = 0"), "{e}");
+    }
+}

@@ -1,0 +1,92 @@
+//! `sailbench put`: publish a message given as JSON, e.g. a motor command by hand.
+//!
+//! The header may be left out. Messages are stamped with the time of the clock's latest
+//! tick when a clock runs (so a boat side in real time takes them as fresh), else with
+//! `--time-ns`.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use clap::Args;
+use sailbench_bus::{Bus, Node};
+use sailbench_bus_schema::{dispatch_topic, topic_by_name, Message, Topic, TICK, TOPICS};
+
+use super::bus_args::BusArgs;
+
+/// `sailbench put`.
+#[derive(Args, Debug)]
+pub struct PutArgs {
+    /// Topic name, e.g. motor/cmd.
+    pub topic: String,
+    /// The message as JSON, e.g. '{"left_duty":0.5,"right_duty":0}'.
+    pub json: String,
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// How many times to publish it.
+    #[arg(long, default_value_t = 1)]
+    pub count: u64,
+    /// Pause between two messages, ms.
+    #[arg(long, default_value_t = 20)]
+    pub interval_ms: u64,
+    /// Stamp when no clock ticks, ns.
+    #[arg(long, default_value_t = 0)]
+    pub time_ns: u64,
+    /// Wait this long for the subscribers (and a tick) before the first message, ms.
+    #[arg(long, default_value_t = 500)]
+    pub settle_ms: u64,
+}
+
+fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::Result<()> {
+    let mut v: serde_json::Value = serde_json::from_str(&a.json)
+        .with_context(|| format!("{}: the message is not JSON", a.topic))?;
+    if let Some(obj) = v.as_object_mut() {
+        obj.entry("header")
+            .or_insert_with(|| serde_json::json!({"time_ns": 0, "seq": 0, "source": 0}));
+    }
+    let msg: M = serde_json::from_value(v).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: the JSON does not make a {}: {e}",
+            a.topic,
+            topic.info().type_name
+        )
+    })?;
+    let mut publisher = node.publisher(topic)?;
+    let mut ticks = node.subscriber(TICK)?;
+    let mut stamp = a.time_ns;
+    let mut take_ticks = |stamp: &mut u64| -> anyhow::Result<()> {
+        while let Some(t) = ticks.try_recv()? {
+            *stamp = (*stamp).max(t.header.time_ns);
+        }
+        Ok(())
+    };
+    let settle = Instant::now() + Duration::from_millis(a.settle_ms);
+    while Instant::now() < settle {
+        take_ticks(&mut stamp)?;
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    for i in 0..a.count {
+        take_ticks(&mut stamp)?;
+        publisher.publish(stamp, msg)?;
+        if i + 1 < a.count {
+            std::thread::sleep(Duration::from_millis(a.interval_ms));
+        }
+    }
+    // Let zenoh flush before the session closes.
+    std::thread::sleep(Duration::from_millis(100));
+    println!("put {} x {} (last stamp {} ns)", a.count, a.topic, stamp);
+    Ok(())
+}
+
+pub fn put(a: PutArgs) -> anyhow::Result<()> {
+    let Some(info) = topic_by_name(&a.topic) else {
+        bail!(
+            "unknown topic '{}': expected one of {}",
+            a.topic,
+            TOPICS.iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
+        );
+    };
+    let cfg = a.bus.config()?;
+    let bus = Bus::open(&cfg, "sailbench-put")?;
+    let node = Node::new(&bus, "sailbench-put")?;
+    dispatch_topic!(info.index, |topic| put_topic(&node, topic, &a)).unwrap_or(Ok(()))
+}

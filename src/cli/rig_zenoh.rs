@@ -1,0 +1,91 @@
+//! The zenoh settings a rig's processes run with: TLS identity, lease, and on the PC's
+//! router the access rules that let only the controller's certificate put actuator
+//! commands.
+
+use std::path::Path;
+
+use anyhow::bail;
+use sailbench_rigs::rig::{AclSpec, ZenohSpec};
+
+/// The actuator command topics only the controller may put.
+pub const ACTUATOR_TOPICS: [&str; 3] = ["rudder/cmd", "sail/cmd", "motor/cmd"];
+
+fn path_json(p: &Path) -> anyhow::Result<String> {
+    let abs = std::path::absolute(p)?;
+    let s = abs.display().to_string();
+    if s.contains('"') || s.contains('\\') {
+        bail!("certificate path {s:?}: expected a path without quotes or backslashes");
+    }
+    Ok(format!("\"{s}\""))
+}
+
+/// A zenoh JSON5 config for one process: `ident` is the certificate name in `certs`
+/// (pc, pi or router); `acl` the access_control section (router only).
+pub fn session_json5(
+    z: &ZenohSpec,
+    certs: Option<&Path>,
+    ident: &str,
+    acl: Option<String>,
+    connect_timeout_ms: u64,
+) -> anyhow::Result<String> {
+    let mut tls = String::new();
+    if let (Some(t), Some(dir)) = (&z.tls, certs) {
+        let ca = path_json(&dir.join("ca.pem"))?;
+        let cert = path_json(&dir.join(format!("{ident}.pem")))?;
+        let key = path_json(&dir.join(format!("{ident}-key.pem")))?;
+        tls = format!(
+            r#", tls: {{ root_ca_certificate: {ca}, listen_certificate: {cert}, listen_private_key: {key},
+                connect_certificate: {cert}, connect_private_key: {key}, enable_mtls: {mtls},
+                verify_name_on_connect: true }}"#,
+            mtls = t.mutual
+        );
+    }
+    let lease = z.lease_ms;
+    let acl = acl
+        .map(|a| format!(", access_control: {a}"))
+        .unwrap_or_default();
+    // A client started before the router keeps trying for the rig's timeout.
+    let connect = format!(
+        "connect: {{ timeout_ms: {connect_timeout_ms}, retry: {{ period_init_ms: 200, period_max_ms: 1000, period_increase_factor: 2 }} }}"
+    );
+    Ok(format!(
+        "{{ {connect}, transport: {{ link: {{ tx: {{ lease: {lease}, keep_alive: 4 }}{tls} }} }}{acl} }}\n"
+    ))
+}
+
+/// The access_control section: default deny; the controller may do everything on the
+/// rig's keys; the boat's identities everything but put (or delete) actuator commands.
+pub fn acl_json(acl: &AclSpec, rig: &str) -> String {
+    let q = |v: &[String]| {
+        v.iter()
+            .map(|s| format!("\"{s}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let actuators: Vec<String> = ACTUATOR_TOPICS
+        .iter()
+        .map(|t| format!("sailbench/{rig}/{t}"))
+        .collect();
+    format!(
+        r#"{{ enabled: true, default_permission: "deny",
+  rules: [
+    {{ id: "bench", permission: "allow", flows: ["ingress", "egress"],
+      messages: ["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+                 "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"],
+      key_exprs: ["sailbench/{rig}/**"] }},
+    {{ id: "no-actuators", permission: "deny", flows: ["ingress"],
+      messages: ["put", "delete"], key_exprs: [{act}] }}
+  ],
+  subjects: [
+    {{ id: "controller", cert_common_names: ["{ctl}"] }},
+    {{ id: "boat", cert_common_names: [{boat}] }}
+  ],
+  policies: [
+    {{ id: "controller", rules: ["bench"], subjects: ["controller"] }},
+    {{ id: "boat", rules: ["bench", "no-actuators"], subjects: ["boat"] }}
+  ] }}"#,
+        act = q(&actuators),
+        ctl = acl.controller_cn,
+        boat = q(&acl.boat_cns),
+    )
+}
