@@ -83,10 +83,7 @@ where
         let before = self.dev.failsafe().trips();
         self.dev.step(ctx)?;
         if self.dev.failsafe().trips() > before {
-            println!(
-                "devices: failsafe engaged (command-timeout) at t = {:.3} s",
-                ctx.now_s()
-            );
+            report(self.dev.last_trip());
         }
         Ok(())
     }

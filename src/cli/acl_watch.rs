@@ -16,6 +16,24 @@ pub const ACL_TARGET: &str = "zenoh::net::routing::interceptor::access_control";
 /// Denied attempts: text -> (count, printed).
 static DENIED: Mutex<BTreeMap<String, (u64, bool)>> = Mutex::new(BTreeMap::new());
 
+/// Who a zenoh id is (its interface, certificate common name, ...), learnt from the
+/// decisions zenoh traces with the subject spelled out.
+static SUBJECTS: Mutex<BTreeMap<String, String>> = Mutex::new(BTreeMap::new());
+
+fn learn_subject(text: &str) {
+    // "<zid> on <subject> is (un)authorized to ..."
+    if let Some((zid, rest)) = text.split_once(" on ") {
+        if let Some((subject, _)) = rest.split_once(" is ") {
+            if !zid.contains(' ') {
+                SUBJECTS
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .insert(zid.to_string(), subject.to_string());
+            }
+        }
+    }
+}
+
 thread_local! {
     /// Inside zenoh's computation of a key's permission cache: its decisions are no
     /// attempts (it evaluates every action once when a key is first declared).
@@ -44,6 +62,7 @@ impl<S: Subscriber> Layer<S> for AclWatch {
             CACHING.with(|c| c.set(true));
             return;
         }
+        learn_subject(&m.0);
         if CACHING.with(|c| c.get()) {
             // The last action the cache computation evaluates.
             if m.0.contains("Declare Liveliness Subscriber (") {
@@ -55,8 +74,21 @@ impl<S: Subscriber> Layer<S> for AclWatch {
         if !text.contains(" is unauthorized to ") {
             return;
         }
+        let mut text = text.to_string();
+        if let Some((zid, rest)) = text.split_once(" is unauthorized to ") {
+            if !zid.contains(" on ") {
+                let who = SUBJECTS
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .get(zid)
+                    .cloned();
+                if let Some(who) = who {
+                    text = format!("{zid} on {who} is unauthorized to {rest}");
+                }
+            }
+        }
         let mut d = DENIED.lock().unwrap_or_else(|p| p.into_inner());
-        d.entry(text.to_string()).or_insert((0, false)).0 += 1;
+        d.entry(text).or_insert((0, false)).0 += 1;
     }
 }
 

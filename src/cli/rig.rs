@@ -698,7 +698,10 @@ fn supervise(rig: &Rig, side: Side, a: &UpArgs) -> anyhow::Result<()> {
             super::acl_watch::report_new();
             let mut s = sup.lock().unwrap_or_else(|p| p.into_inner());
             let running = s.poll()?;
-            Ok(stop.load(Ordering::SeqCst) || s.failed.is_some() || !running)
+            // A side with no service of its own (the PC of a rig whose services all run on
+            // the Pi) runs its clock until the end or a signal.
+            let ended = !s.procs.is_empty() && !running;
+            Ok(stop.load(Ordering::SeqCst) || s.failed.is_some() || ended)
         }
     };
     sup.lock().unwrap_or_else(|p| p.into_inner()).start_all()?;
@@ -708,7 +711,14 @@ fn supervise(rig: &Rig, side: Side, a: &UpArgs) -> anyhow::Result<()> {
         wait_side(watch)
     };
     let mut s = sup.lock().unwrap_or_else(|p| p.into_inner());
-    s.stop_all(Duration::from_secs(5));
+    // After a clean end the children stop by themselves (the clock's stop tick); after a
+    // signal or a failure they are told to at once.
+    let grace = if stop.load(Ordering::SeqCst) || s.failed.is_some() || result.is_err() {
+        Duration::ZERO
+    } else {
+        Duration::from_secs(5)
+    };
+    s.stop_all(grace);
     super::acl_watch::report_new();
     super::acl_watch::summary();
     result?;

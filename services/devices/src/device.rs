@@ -44,6 +44,7 @@ pub struct DeviceService<R, S, M, P, C> {
     failsafe: Failsafe,
     events: Publisher<RunEvent>,
     last_now_ns: u64,
+    last_trip: Option<(TripReason, u64)>,
 }
 
 impl<R, S, M, P, C> std::fmt::Debug for DeviceService<R, S, M, P, C> {
@@ -89,6 +90,7 @@ where
             failsafe: Failsafe::new(DEFAULT_COMMAND_TIMEOUT_NS),
             events: node.publisher(EVENTS)?,
             last_now_ns: 0,
+            last_trip: None,
         })
     }
 
@@ -101,6 +103,11 @@ where
     /// The failsafe.
     pub fn failsafe(&self) -> &Failsafe {
         &self.failsafe
+    }
+
+    /// Why the failsafe last engaged, and how old the last command was then (ns).
+    pub fn last_trip(&self) -> Option<(TripReason, u64)> {
+        self.last_trip
     }
 
     /// The link to the PC was lost at `now_ns` (the adapter that watches the link calls
@@ -125,6 +132,7 @@ where
     ) -> Result<Option<(TripReason, u64)>, BusError> {
         match action {
             FailsafeAction::Engage { reason, stale_ns } => {
+                self.last_trip = Some((reason, stale_ns));
                 self.safe_state();
                 tracing::warn!(
                     reason = reason.name(),

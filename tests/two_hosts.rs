@@ -1,0 +1,452 @@
+//! Two hosts made as network namespaces joined by a veth pair: the boat side (the Pi) in
+//! one, the PC side in the other, talking zenoh only over that pair.
+//!
+//! - a short emulated scenario in lockstep gives the same run record over the two-host rig
+//!   as in one process (full-emulation);
+//! - over mutual TLS with access control, a peer with the boat's certificate cannot move the
+//!   motors and its attempt is reported by the router, while the controller's certificate
+//!   can;
+//! - bringing the veth down engages the boat's failsafe (measured: how long after the last
+//!   command, and wall time from the cut), and the PC reports the lost peer.
+//!
+//! Needs root (ip netns); skipped with a message otherwise.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use common::*;
+
+static NEXT: AtomicU32 = AtomicU32::new(0);
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("ip {args:?}: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+/// Two namespaces and the veth pair between them; removed on drop, also after a failure.
+struct Hosts {
+    pc: String,
+    pi: String,
+    pi_if: String,
+    pc_ip: String,
+}
+
+impl Hosts {
+    /// `None` (with the reason printed) when this machine cannot make namespaces.
+    fn new() -> Option<Self> {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            eprintln!("SKIPPED: the two-host tests need root for ip netns");
+            return None;
+        }
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let id = format!("{}{}", std::process::id() % 100_000, n);
+        let net = format!("10.{}.{}", 100 + std::process::id() % 100, 10 + n);
+        let hosts = Self {
+            pc: format!("sbpc{id}"),
+            pi: format!("sbpi{id}"),
+            pi_if: format!("sbb{id}"),
+            pc_ip: format!("{net}.1"),
+        };
+        let pc_if = format!("sba{id}");
+        let setup = || -> Result<(), String> {
+            ip(&["netns", "add", &hosts.pc])?;
+            ip(&["netns", "add", &hosts.pi])?;
+            ip(&[
+                "link",
+                "add",
+                &pc_if,
+                "netns",
+                &hosts.pc,
+                "type",
+                "veth",
+                "peer",
+                "name",
+                &hosts.pi_if,
+                "netns",
+                &hosts.pi,
+            ])?;
+            ip(&[
+                "-n",
+                &hosts.pc,
+                "addr",
+                "add",
+                &format!("{net}.1/24"),
+                "dev",
+                &pc_if,
+            ])?;
+            ip(&[
+                "-n",
+                &hosts.pi,
+                "addr",
+                "add",
+                &format!("{net}.2/24"),
+                "dev",
+                &hosts.pi_if,
+            ])?;
+            for (ns, dev) in [(&hosts.pc, &pc_if), (&hosts.pi, &hosts.pi_if)] {
+                ip(&["-n", ns, "link", "set", dev, "up"])?;
+                ip(&["-n", ns, "link", "set", "lo", "up"])?;
+            }
+            Ok(())
+        };
+        match setup() {
+            Ok(()) => Some(hosts),
+            Err(e) if std::env::var_os("CI").is_some() => panic!("cannot make the two hosts: {e}"),
+            Err(e) => {
+                eprintln!("SKIPPED: cannot make network namespaces here: {e}");
+                None
+            }
+        }
+    }
+
+    /// `sailbench args` inside namespace `ns`, from the repository root.
+    fn sailbench(&self, ns: &str, args: &[String]) -> Command {
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", ns, BIN])
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdin(Stdio::null());
+        c
+    }
+
+    /// Brings the boat's end of the link down.
+    fn cut(&self) {
+        ip(&["-n", &self.pi, "link", "set", &self.pi_if, "down"]).expect("veth down");
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        // Deleting a namespace deletes the veth end inside it, and with it the pair.
+        let _ = ip(&["netns", "del", &self.pc]);
+        let _ = ip(&["netns", "del", &self.pi]);
+    }
+}
+
+/// A process whose stdout lines are collected as they come; SIGTERM, then SIGKILL, on drop
+/// (so `rig up` stops its own children).
+struct Live {
+    child: Option<Child>,
+    lines: Arc<Mutex<Vec<(Instant, String)>>>,
+}
+
+impl Live {
+    fn spawn(mut cmd: Command) -> Self {
+        cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
+        let mut child = cmd.spawn().expect("spawn");
+        let out = child.stdout.take().expect("stdout");
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let sink = Arc::clone(&lines);
+        std::thread::spawn(move || {
+            for line in BufReader::new(out).lines().map_while(Result::ok) {
+                sink.lock().unwrap().push((Instant::now(), line));
+            }
+        });
+        Self {
+            child: Some(child),
+            lines,
+        }
+    }
+
+    /// The first line containing every needle, waiting at most `timeout`.
+    fn wait_line(&self, needles: &[&str], timeout: Duration) -> Option<(Instant, String)> {
+        wait_for(timeout, || {
+            self.lines
+                .lock()
+                .unwrap()
+                .iter()
+                .find(|(_, l)| needles.iter().all(|n| l.contains(n)))
+                .cloned()
+        })
+    }
+
+    fn text(&self) -> String {
+        let l = self.lines.lock().unwrap();
+        l.iter()
+            .map(|(_, s)| s.as_str())
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    /// Waits for the exit within `timeout`.
+    fn wait(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
+        let child = self.child.as_mut()?;
+        let status = wait_for(timeout, || child.try_wait().ok().flatten());
+        if status.is_some() {
+            self.child = None;
+        }
+        status
+    }
+}
+
+impl Drop for Live {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            if let Ok(pid) = i32::try_from(c.id()) {
+                // SAFETY: kill(2) on our own, not yet reaped child.
+                unsafe {
+                    libc::kill(pid, libc::SIGTERM);
+                }
+            }
+            if wait_for(Duration::from_secs(10), || c.try_wait().ok().flatten()).is_none() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+}
+
+fn bench_flags() -> Vec<String> {
+    s(&["--node-theta", "45", "--loops", "1", "--seed", "3"])
+}
+
+#[test]
+fn lockstep_over_two_hosts_gives_the_record_of_one_process() {
+    let Some(hosts) = Hosts::new() else { return };
+    let port = 7447;
+    let ep = format!("tcp/{}:{port}", hosts.pc_ip);
+    let rig = format!("two{}", NEXT.fetch_add(1, Ordering::Relaxed));
+    let mut common = s(&["pi-emulated", "--endpoint", &ep, "--bus-rig", &rig]);
+    common.extend(bench_flags());
+    let mut pi_args = s(&["rig", "up"]);
+    pi_args.extend(common.clone());
+    pi_args.extend(s(&["--side", "pi"]));
+    let _pi = Live::spawn(hosts.sailbench(&hosts.pi, &pi_args));
+    let mut pc_args = s(&["rig", "up"]);
+    pc_args.extend(common);
+    pc_args.extend(s(&["--side", "pc", "--json"]));
+    let mut pc = Live::spawn(hosts.sailbench(&hosts.pc, &pc_args));
+    let status = pc.wait(Duration::from_secs(240));
+    let text = pc.text();
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the PC side failed ({status:?}):\n{text}"
+    );
+    let two_hosts = text
+        .lines()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("no run record:\n{text}"))
+        .to_string();
+
+    let mut args = s(&["rig", "up", "full-emulation", "--json"]);
+    args.extend(bench_flags());
+    let mut cmd = sailbench(&args);
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
+    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(120));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let one = String::from_utf8(out.stdout).expect("utf-8");
+    let record: serde_json::Value = serde_json::from_str(one.trim()).expect("json");
+    assert_eq!(record["finished"], true, "{record}");
+    assert_eq!(two_hosts, one.trim(), "two hosts differ from one process");
+}
+
+fn write_rig(dir: &Path, certs: &Path, ep: &str, rig: &str) -> std::path::PathBuf {
+    let text = format!(
+        r#"name = "secured"
+bus_rig = "{rig}"
+clock = "realtime"
+[failsafe]
+command_timeout_ms = 200
+[zenoh]
+topology = "router"
+endpoint = "{ep}"
+lease_ms = 1000
+[zenoh.tls]
+certs_dir = "{certs}"
+[zenoh.acl]
+controller_cn = "sailbench-pc"
+boat_cns = ["sailbench-pi"]
+[services.devices]
+side = "pi"
+transport = "zenoh"
+"#,
+        certs = certs.display()
+    );
+    let p = dir.join("secured.toml");
+    std::fs::write(&p, text).expect("rig file");
+    p
+}
+
+/// A zenoh client config with the TLS identity `who` (as an operator's tool would use).
+fn identity(dir: &Path, certs: &Path, who: &str) -> std::path::PathBuf {
+    let f = |n: &str| certs.join(n).display().to_string();
+    let text = format!(
+        r#"{{ transport: {{ link: {{ tls: {{ root_ca_certificate: "{ca}", connect_certificate: "{c}", connect_private_key: "{k}", listen_certificate: "{c}", listen_private_key: "{k}", enable_mtls: true }} }} }} }}"#,
+        ca = f("ca.pem"),
+        c = f(&format!("{who}.pem")),
+        k = f(&format!("{who}-key.pem")),
+    );
+    let p = dir.join(format!("{who}.json5"));
+    std::fs::write(&p, text).expect("identity file");
+    p
+}
+
+fn client(rig: &str, ep: &str, id: &Path) -> Vec<String> {
+    s(&[
+        "--backend",
+        "zenoh",
+        "--rig",
+        rig,
+        "--zenoh-mode",
+        "client",
+        "--connect",
+        ep,
+        "--zenoh-config",
+        &id.display().to_string(),
+    ])
+}
+
+/// Left duties the boat's motors ran during about a second.
+fn motor_duties(hosts: &Hosts, flags: &[String]) -> Vec<f64> {
+    let mut args = s(&["echo", "motor/state", "--json", "--duration-s", "1.5"]);
+    args.extend_from_slice(flags);
+    let mut c = hosts.sailbench(&hosts.pi, &args);
+    c.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let out = Guard(Some(c.spawn().expect("echo"))).wait_output(Duration::from_secs(30));
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|v| v["left_duty"].as_f64())
+        .collect()
+}
+
+#[test]
+fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
+    let Some(hosts) = Hosts::new() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let certs = dir.path().join("certs");
+    let out = run(
+        &s(&[
+            "certs",
+            "--out",
+            &certs.display().to_string(),
+            "--host",
+            &hosts.pc_ip,
+        ]),
+        Duration::from_secs(30),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ep = format!("tls/{}:7447", hosts.pc_ip);
+    let rig = format!("sec{}", NEXT.fetch_add(1, Ordering::Relaxed));
+    let file = write_rig(dir.path(), &certs, &ep, &rig);
+    let f = file.display().to_string();
+    let pc = Live::spawn(hosts.sailbench(
+        &hosts.pc,
+        &s(&["rig", "up", &f, "--side", "pc", "--duration-s", "120"]),
+    ));
+    let pi = Live::spawn(hosts.sailbench(&hosts.pi, &s(&["rig", "up", &f, "--side", "pi"])));
+    assert!(
+        pc.wait_line(&["peer 'devices' up"], Duration::from_secs(60))
+            .is_some(),
+        "the boat never joined over TLS:\n{}\n---\n{}",
+        pc.text(),
+        pi.text()
+    );
+
+    // The boat's own identity may not command the motors: the router drops and reports it.
+    let boat_id = identity(dir.path(), &certs, "pi");
+    let mut attack = s(&["put", "motor/cmd", r#"{"left_duty":0.37,"right_duty":0.0}"#]);
+    attack.extend(s(&["--count", "40", "--interval-ms", "20"]));
+    attack.extend(client(&rig, &ep, &boat_id));
+    let mut c = hosts.sailbench(&hosts.pi, &attack);
+    c.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let attacker = Guard(Some(c.spawn().expect("put")));
+    let during = motor_duties(&hosts, &client(&rig, &ep, &boat_id));
+    let out = attacker.wait_output(Duration::from_secs(30));
+    assert!(
+        out.status.success(),
+        "PC:\n{}\nPi:\n{}\nput: {}",
+        pc.text(),
+        pi.text(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!during.is_empty(), "no motor state seen:\n{}", pi.text());
+    assert!(
+        during.iter().all(|&d| d == 0.0),
+        "an unauthorised peer moved the motors: {during:?}"
+    );
+    let denied = pc.wait_line(
+        &["access denied", "sailbench-pi", "Put", "motor/cmd"],
+        Duration::from_secs(10),
+    );
+    assert!(
+        denied.is_some(),
+        "the attempt was not reported:\n{}",
+        pc.text()
+    );
+
+    // The controller's identity may; keep commanding while the link is cut.
+    let pc_id = identity(dir.path(), &certs, "pc");
+    let mut ok = s(&["put", "motor/cmd", r#"{"left_duty":0.37,"right_duty":0.0}"#]);
+    ok.extend(s(&["--count", "1500", "--interval-ms", "20"]));
+    ok.extend(client(&rig, &ep, &pc_id));
+    let mut c = hosts.sailbench(&hosts.pc, &ok);
+    c.stdout(Stdio::null()).stderr(Stdio::null());
+    let _controller = Guard(Some(c.spawn().expect("put")));
+    let moved = motor_duties(&hosts, &client(&rig, &ep, &boat_id));
+    assert!(
+        moved.iter().any(|&d| (d - 0.37).abs() < 1e-6),
+        "the controller could not move the motors: {moved:?}\n{}",
+        pi.text()
+    );
+
+    let cut = Instant::now();
+    hosts.cut();
+    let timeout_ms = 200.0;
+    let (at, line) = pi
+        .wait_line(&["failsafe engaged"], Duration::from_secs(20))
+        .unwrap_or_else(|| panic!("no failsafe after the cut:\n{}", pi.text()));
+    let stale_ms: f64 = line
+        .split(") ")
+        .nth(1)
+        .and_then(|r| r.split(" ms").next())
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or_else(|| panic!("cannot read the command age from {line:?}"));
+    let wall_ms = at.duration_since(cut).as_secs_f64() * 1e3;
+    eprintln!(
+        "failsafe: engaged {stale_ms:.1} ms after the last command, {wall_ms:.0} ms (wall) after the cut; timeout {timeout_ms} ms"
+    );
+    assert!(
+        line.contains("command-timeout") || line.contains("link-lost"),
+        "{line}"
+    );
+    assert!(
+        stale_ms >= timeout_ms || line.contains("link-lost"),
+        "engaged before the timeout: {line}"
+    );
+    assert!(
+        stale_ms <= 5.0 * timeout_ms,
+        "engaged {stale_ms} ms after the last command, over 5x the {timeout_ms} ms timeout"
+    );
+    assert!(
+        pc.wait_line(&["lost peer 'devices'"], Duration::from_secs(20))
+            .is_some(),
+        "the PC did not report the lost peer:\n{}",
+        pc.text()
+    );
+}
