@@ -415,6 +415,23 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
         pi.text()
     );
 
+    // `nodes` shows the boat's device service with its link and the ping round trip.
+    let mut args = s(&["nodes", "--json", "--window-s", "2.5"]);
+    args.extend(client(&rig, &ep, &boat_id));
+    let mut c = hosts.sailbench(&hosts.pi, &args);
+    c.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let out = Guard(Some(c.spawn().expect("nodes"))).wait_output(Duration::from_secs(30));
+    let rows: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("nodes --json: {e}"));
+    let devices = rows
+        .as_array()
+        .and_then(|r| r.iter().find(|n| n["name"] == "devices"))
+        .unwrap_or_else(|| panic!("no devices node in {rows}"));
+    assert_eq!(devices["link"]["state"], "up", "{devices}");
+    let rtt = devices["link"]["rtt_ms"].as_f64().expect("rtt");
+    eprintln!("nodes: devices link up, ping round trip {rtt:.2} ms");
+    assert!(rtt > 0.0, "{devices}");
+
     let cut = Instant::now();
     hosts.cut();
     let timeout_ms = 200.0;

@@ -39,7 +39,7 @@ pub struct RigCmdArgs {
 #[derive(Subcommand, Debug)]
 pub enum RigCmd {
     /// Start, supervise and stop the processes of one side of a rig.
-    Up(UpArgs),
+    Up(Box<UpArgs>),
     /// Check a rig file (and the files it names).
     Check(CheckArgs),
 }
@@ -116,7 +116,7 @@ pub fn resolve(rig: &str) -> PathBuf {
 pub fn rig(a: RigCmdArgs) -> anyhow::Result<()> {
     match a.cmd {
         RigCmd::Check(c) => check(c),
-        RigCmd::Up(u) => up(u),
+        RigCmd::Up(u) => up(*u),
     }
 }
 

@@ -1,0 +1,167 @@
+//! Rig files and `rig up`'s supervision: every shipped rig file loads, a bad one is refused
+//! with file, key and value named, a killed service is reported with its signal and
+//! restarted per its policy, and SIGTERM stops the side and its children.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::process::Stdio;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use common::*;
+use sailbench_rigs::rig::Rig;
+
+#[test]
+fn every_shipped_rig_file_loads() {
+    let dir = repo_path("hil-rigs/rigs");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).expect("hil-rigs/rigs") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let rig = Rig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!rig.spec.services.is_empty());
+            n += 1;
+        }
+    }
+    for name in ["full-emulation", "local-processes", "pi-hil", "camera-real"] {
+        assert!(
+            dir.join(format!("{name}.toml")).is_file(),
+            "{name} is not shipped"
+        );
+    }
+    assert!(n >= 4);
+}
+
+#[test]
+fn rig_check_names_file_key_and_value() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("bad.toml");
+    std::fs::write(
+        &p,
+        "name = \"bad\"\n[failsafe]\ncommand_timeout_ms = 99999\n[services.physics]\nside = \"pc\"\ntransport = \"inproc\"\n",
+    )
+    .expect("write");
+    let out = run(
+        &s(&["rig", "check", &p.display().to_string()]),
+        Duration::from_secs(30),
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml")
+            && err.contains("failsafe.command_timeout_ms")
+            && err.contains("99999")
+            && err.contains("expected 10 to 10000 ms"),
+        "{err}"
+    );
+    // Tests run from the package root, where a name resolves under hil-rigs/rigs.
+    let ok = run(
+        &s(&["rig", "check", "full-emulation"]),
+        Duration::from_secs(30),
+    );
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+}
+
+struct Lines(Arc<Mutex<Vec<String>>>);
+
+impl Lines {
+    fn find(&self, needle: &str, timeout: Duration) -> Option<String> {
+        wait_for(timeout, || {
+            self.0
+                .lock()
+                .unwrap()
+                .iter()
+                .find(|l| l.contains(needle))
+                .cloned()
+        })
+    }
+    fn text(&self) -> String {
+        self.0.lock().unwrap().join("\n")
+    }
+}
+
+fn pid_of(line: &str) -> i32 {
+    line.rsplit("pid ")
+        .next()
+        .and_then(|r| r.trim_end_matches(')').parse().ok())
+        .unwrap_or_else(|| panic!("no pid in {line:?}"))
+}
+
+fn kill(pid: i32, sig: i32) {
+    // SAFETY: kill(2) on a process this test's rig started.
+    unsafe {
+        libc::kill(pid, sig);
+    }
+}
+
+#[test]
+fn a_killed_service_is_reported_restarted_and_sigterm_stops_the_side() {
+    let space = IoxSpace::new("rigup");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rig = dir.path().join("rt.toml");
+    std::fs::write(
+        &rig,
+        "name = \"rt\"\nclock = \"realtime\"\n[services.physics]\nside = \"pc\"\ntransport = \"iceoryx2\"\nrestart = \"on-failure\"\nmax_restarts = 1\n[services.compass]\nside = \"pc\"\ntransport = \"iceoryx2\"\n",
+    )
+    .expect("rig");
+    let mut cmd = sailbench(&s(&[
+        "rig",
+        "up",
+        &rig.display().to_string(),
+        "--duration-s",
+        "120",
+        "--iox-prefix",
+        &space.prefix,
+        "--iox-root",
+        &space.root.path().display().to_string(),
+    ]));
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
+    cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
+    let mut guard = Guard(Some(cmd.spawn().expect("rig up")));
+    let child = guard.0.as_mut().expect("child");
+    let out = child.stdout.take().expect("stdout");
+    let lines = Lines(Arc::new(Mutex::new(Vec::new())));
+    let sink = Arc::clone(&lines.0);
+    std::thread::spawn(move || {
+        for l in BufReader::new(out).lines().map_while(Result::ok) {
+            sink.lock().unwrap().push(l);
+        }
+    });
+    let started = lines
+        .find("started 'physics'", Duration::from_secs(30))
+        .unwrap_or_else(|| panic!("no start:\n{}", lines.text()));
+    let compass = pid_of(
+        &lines
+            .find("started 'compass'", Duration::from_secs(30))
+            .expect("compass"),
+    );
+    lines
+        .find("rig: t = ", Duration::from_secs(30))
+        .unwrap_or_else(|| panic!("the clock does not run:\n{}", lines.text()));
+    kill(pid_of(&started), libc::SIGKILL);
+    let restarted = lines
+        .find("restart 1 of 1", Duration::from_secs(30))
+        .unwrap_or_else(|| panic!("no restart:\n{}", lines.text()));
+    assert!(
+        restarted.contains("'physics' crashed (killed by signal 9 (SIGKILL))"),
+        "{restarted}"
+    );
+    // SIGTERM: rig up stops its children and ends.
+    let rig_pid = i32::try_from(guard.0.as_ref().expect("child").id()).expect("pid");
+    kill(rig_pid, libc::SIGTERM);
+    let status = wait_for(Duration::from_secs(30), || {
+        guard.0.as_mut().expect("child").try_wait().ok().flatten()
+    });
+    assert!(status.is_some(), "rig up did not stop:\n{}", lines.text());
+    // Its compass child is gone too (kill with signal 0 probes the pid).
+    let gone = wait_for(Duration::from_secs(10), || {
+        // SAFETY: probing a pid with signal 0 sends nothing.
+        (unsafe { libc::kill(compass, 0) } != 0).then_some(())
+    });
+    assert!(gone.is_some(), "a child outlived rig up:\n{}", lines.text());
+}
