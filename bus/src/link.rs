@@ -171,6 +171,9 @@ pub(crate) fn ping_all(
     let start = Instant::now();
     let replies = session
         .get(format!("sailbench/{rig}/_ping/**"))
+        // Every process answers, not only the nearest one.
+        .target(zenoh::query::QueryTarget::All)
+        .consolidation(zenoh::query::ConsolidationMode::None)
         .timeout(timeout)
         .wait()
         .map_err(|e| BusError::backend("zenoh", e))?;
