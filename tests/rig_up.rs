@@ -165,3 +165,42 @@ fn a_killed_service_is_reported_restarted_and_sigterm_stops_the_side() {
     });
     assert!(gone.is_some(), "a child outlived rig up:\n{}", lines.text());
 }
+
+#[test]
+fn local_processes_rig_gives_the_record_of_sail() {
+    let space = IoxSpace::new("riglp");
+    let mut args = s(&[
+        "rig",
+        "up",
+        "local-processes",
+        "--json",
+        "--node-theta",
+        "45",
+        "--loops",
+        "1",
+        "--seed",
+        "3",
+        "--iox-prefix",
+        &space.prefix,
+        "--iox-root",
+        &space.root.path().display().to_string(),
+    ]);
+    args.extend(s(&["--bus-rig", "riglp"]));
+    let mut cmd = sailbench(&args);
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
+    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(180));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    let rig = text.lines().last().expect("record").to_string();
+    let mut cmd = sailbench(&s(&[
+        "sail", "--theta", "45", "--loops", "1", "--seeds", "3", "--json",
+    ]));
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
+    let sail = Guard::spawn(cmd).wait_output(Duration::from_secs(60));
+    assert!(sail.status.success());
+    assert_eq!(rig, String::from_utf8(sail.stdout).expect("utf-8").trim());
+}
