@@ -26,6 +26,7 @@ mod error;
 mod fault;
 mod inproc;
 mod iox;
+pub mod link;
 pub mod lockstep;
 mod node;
 mod port;

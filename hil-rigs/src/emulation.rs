@@ -164,6 +164,11 @@ pub fn build_service(
             &setup.electrical,
             s.wrapping_add(3),
         )?),
+        "devices" => Box::new(crate::devices::emulated_devices(
+            node,
+            setup,
+            sailbench_devices::DEFAULT_COMMAND_TIMEOUT_NS,
+        )?),
         n if sailbench_boat::SERVICES.contains(&n) => sailbench_boat::build(n, node, &setup.boat)?,
         other => return Err(SailError::Unknown(other.to_string())),
     })
@@ -287,4 +292,26 @@ pub fn run_recorded(
         record: o.record,
         series: o.series,
     })
+}
+
+/// As [`sail`] with the services `names` (rig-file names; `devices` is the Pi's device
+/// service over the emulated twins, with its failsafe) in this process, in that order.
+pub fn sail_named(
+    setup: &EmulationSetup,
+    names: &[&str],
+    loops: u32,
+    time_limit_s: f64,
+) -> Result<RunRecord, SailError> {
+    let bus = Bus::in_process();
+    let mut members: Members = Vec::new();
+    for name in names {
+        let node = Node::new(&bus, name)?;
+        let svc = build_service(name, &node, setup)?;
+        members.push((node, svc));
+    }
+    let extras = crate::RunExtras {
+        bench: Some(members),
+        ..crate::RunExtras::default()
+    };
+    Ok(crate::sail_on(&bus, setup, loops, time_limit_s, extras)?.record)
 }

@@ -5,13 +5,16 @@
 //! [`sail`] runs it in this process under the lockstep clock and reports each loop. The same
 //! services run one per process with [`build_service`] (`sailbench node`).
 
+pub mod devices;
 mod emulation;
 mod recording;
 mod report;
+pub mod rig;
 
 pub use emulation::{
     build_service, full_emulation, hal_emulation, report_service, run, run_recorded, sail,
-    sail_with, EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError, RIG_SERVICES,
+    sail_named, sail_with, EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError,
+    RIG_SERVICES,
 };
 pub use recording::{
     recorder_member, recording_name, sail_on, sail_recorded, AfterStep, RunExtras, RunOutcome,

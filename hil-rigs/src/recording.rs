@@ -27,6 +27,9 @@ pub struct RunExtras<'a> {
     pub after_step: Option<AfterStep<'a>>,
     /// Stop rules and time series of the report.
     pub report: ReportOptions,
+    /// The bench's own services, built by the caller on the run's bus (default: the full
+    /// or the hal emulation).
+    pub bench: Option<Members>,
 }
 
 impl std::fmt::Debug for RunExtras<'_> {
@@ -67,16 +70,17 @@ pub fn sail_on(
         members: extra,
         mut after_step,
         report: report_opts,
+        bench,
     } = extras;
     for (i, (topic, loss)) in setup.faults.losses.iter().enumerate() {
         if !bus.inject_loss(topic, *loss, setup.seed ^ (0x1055 + i as u64)) {
             return Err(SailError::UnknownTopic(topic.clone()));
         }
     }
-    let mut members = if hal {
-        hal_emulation(bus, setup)?
-    } else {
-        full_emulation(bus, setup)?
+    let mut members = match bench {
+        Some(m) => m,
+        None if hal => hal_emulation(bus, setup)?,
+        None => full_emulation(bus, setup)?,
     };
     for (name, _) in &setup.faults.kills {
         if !members.iter().any(|(n, _)| n.name() == name) {

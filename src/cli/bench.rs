@@ -31,6 +31,8 @@ pub enum BenchWhat {
     Campaign(super::bench_campaign::CampaignBench),
     /// What recording every topic to MCAP costs a run, against the same run unrecorded.
     Record(super::bench_record::RecordBench),
+    /// Loop jitter of the real-time scheduler at a fixed rate, against a plain sleep loop.
+    Rt(super::rt::RtBench),
 }
 
 /// `sailbench bench physics`.
@@ -660,5 +662,6 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         BenchWhat::Physics(b) => physics_bench(&b),
         BenchWhat::Campaign(b) => super::bench_campaign::campaign_bench(&b),
         BenchWhat::Record(b) => super::bench_record::record_bench(&b),
+        BenchWhat::Rt(b) => super::rt::rt_bench(&b),
     }
 }

@@ -1,5 +1,6 @@
 //! The subcommands.
 
+pub mod acl_watch;
 pub mod bench;
 pub mod bench_campaign;
 pub mod bench_record;
@@ -7,11 +8,16 @@ pub mod bridge;
 pub mod bus_args;
 pub mod calibrate;
 pub mod campaign;
+pub mod certs;
 pub mod demo;
 pub mod inspect;
 pub mod live;
 pub mod log;
+pub mod put;
 pub mod replay;
+pub mod rig;
+pub mod rig_zenoh;
+pub mod rt;
 pub mod sail;
 pub mod schema;
 pub mod star_link;
