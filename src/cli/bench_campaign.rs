@@ -23,6 +23,9 @@ pub struct CampaignBench {
     /// Keep the time series (as `sailbench campaign` does by default).
     #[arg(long)]
     pub series: bool,
+    /// Record every run to MCAP (as `sailbench campaign` does by default).
+    #[arg(long)]
+    pub record: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -36,6 +39,7 @@ pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
             r.plan.report.series_every_steps = None;
         }
     }
+    c.scenario.outputs.record = a.record;
     let jobs = a.jobs.unwrap_or_else(super::campaign::cores);
     let dir = tempfile::tempdir()?;
     let start = Instant::now();

@@ -84,7 +84,7 @@ impl SailChooser {
         let theta_s = tack.sign() * theta_deg;
         let mut best: Option<SailChoice> = None;
         for (k, &phi) in g.phis.iter().enumerate() {
-            let sail = phi_to_sail_angle(phi, theta_s);
+            let sail = sail_angle_in_range(phi, theta_s);
             if sail.abs() > SAIL_LIMIT_DEG {
                 continue;
             }
@@ -109,5 +109,49 @@ impl SailChooser {
     /// middle of a tack.
     pub fn choose_for_heading(&self, theta_s_deg: f64) -> Result<SailChoice, SailError> {
         self.choose(Tack::of_theta_s(theta_s_deg), theta_s_deg.abs())
+    }
+}
+
+/// [`phi_to_sail_angle`] bit for bit, without the floating remainder for the arguments the
+/// chooser meets (Phi in [0, 360), theta_s in [-180, 180]): the sail chooser scans every Phi
+/// of the map on every step, and the remainder was a third of a campaign's time.
+#[inline]
+fn sail_angle_in_range(phi_deg: f64, theta_s_deg: f64) -> f64 {
+    let d = phi_deg - theta_s_deg - 180.0;
+    // f64::rem_euclid(d, 360) is d on [0, 360) and d + 360 on (-360, 0), exactly.
+    let w = if (0.0..360.0).contains(&d) {
+        d
+    } else if d > -360.0 && d < 0.0 {
+        d + 360.0
+    } else {
+        return phi_to_sail_angle(phi_deg, theta_s_deg);
+    };
+    -(if w > 180.0 { w - 360.0 } else { w })
+}
+
+#[cfg(test)]
+mod fast_angle_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+        #[test]
+        fn the_fast_sail_angle_is_the_exact_one(phi in 0.0f64..360.0, theta_s in -180.0f64..=180.0) {
+            prop_assert_eq!(sail_angle_in_range(phi, theta_s).to_bits(), phi_to_sail_angle(phi, theta_s).to_bits());
+        }
+    }
+
+    #[test]
+    fn edges_match_too() {
+        for phi in [0.0, 1.0, 90.0, 179.0, 180.0, 270.0, 359.0] {
+            for theta_s in [-180.0, -90.0, -40.0, -0.0, 0.0, 35.0, 90.0, 180.0] {
+                assert_eq!(
+                    sail_angle_in_range(phi, theta_s).to_bits(),
+                    phi_to_sail_angle(phi, theta_s).to_bits(),
+                    "phi {phi} theta_s {theta_s}"
+                );
+            }
+        }
     }
 }
