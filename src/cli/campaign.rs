@@ -75,6 +75,9 @@ pub struct CampaignArgs {
     /// Print the Table I report when done (with the paper's values from this table).
     #[arg(long)]
     pub reference: Option<PathBuf>,
+    /// Also write the report (Table I, figures, fits) into <out>/report and print it.
+    #[arg(long)]
+    pub report: bool,
 }
 
 /// The machine's cores, for `--jobs`.
