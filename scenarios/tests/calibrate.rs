@@ -126,3 +126,41 @@ fn the_shipped_electrical_file_is_the_calibrations_output() {
     let norm = |t: &str| strip(t).split_whitespace().collect::<Vec<_>>().join(" ");
     assert_eq!(norm(&again), norm(&text));
 }
+
+#[test]
+fn a_named_physics_parameter_is_fitted_within_its_bounds() {
+    use sailbench_scenarios::calibrate::FreeParam;
+    let dir = tempfile::tempdir().expect("tmp");
+    let f = dir.path().join("s.toml");
+    std::fs::write(
+        &f,
+        "name = \"fit\"\n[runs]\ntheta_deg = [40, 50]\nloops = 1\nseeds = [2]\n[outputs]\nseries = false\nrecord = false\n",
+    )
+    .unwrap();
+    let c = Campaign::load(&f).expect("scenario");
+    let tf = dir.path().join("table.toml");
+    std::fs::write(
+        &tf,
+        "heading_angle_deg = [40, 50]\ntotal_energy_5_loops_j = [1200, 1400]\nenergy_per_loop_j = [240, 280]\ntacking_energy_j = [12, 15]\n",
+    )
+    .unwrap();
+    let table = Reference::load(&tf).expect("table");
+    let free: FreeParam = "boat.hull.yaw_linear_n_m_s=0.015:0.03".parse().unwrap();
+    let evals = std::sync::atomic::AtomicUsize::new(0);
+    let fit = fit_table(&c, &table, &[free], 2, &|_| {
+        evals.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    })
+    .expect("fit");
+    let (key, v) = &fit.physics[0];
+    assert_eq!(key, "boat.hull.yaw_linear_n_m_s");
+    assert!((0.015..=0.03).contains(v), "{v}");
+    assert!(
+        evals.into_inner() >= 10,
+        "the search evaluates the objective"
+    );
+    let bad: FreeParam = "boat.hull.no_such_key=0:1".parse().unwrap();
+    let e = fit_table(&c, &table, &[bad], 2, &|_| {})
+        .expect_err("unknown key")
+        .to_string();
+    assert!(e.contains("no_such_key"), "{e}");
+}
