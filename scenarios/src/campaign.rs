@@ -325,53 +325,40 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<(usize, Result<RunResult, String>, f64)>> = Mutex::new(Vec::new());
-    let jobs = opts.jobs.max(1).min(todo.len().max(1));
     let io_error: Mutex<Option<CampaignError>> = Mutex::new(None);
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&i) = todo.get(k) else { break };
-                let spec = &campaign.runs[i];
-                let dir = run_dir(out, &spec.id);
-                let mcap = dir.join("run.mcap");
-                let record = campaign.scenario.outputs.record.then_some(mcap.as_path());
-                if record.is_some() {
-                    let _ = std::fs::create_dir_all(&dir);
-                }
-                let res = match sail_one_recorded(spec, record) {
-                    Ok((result, series)) => {
-                        let _ = std::fs::remove_file(dir.join("error.txt"));
-                        match save_run(&dir, &result, &series) {
-                            Ok(()) => Ok(result),
-                            Err(e) => {
-                                let msg = e.to_string();
-                                io_error
-                                    .lock()
-                                    .unwrap_or_else(|p| p.into_inner())
-                                    .get_or_insert(e);
-                                Err(msg)
-                            }
-                        }
-                    }
-                    Err(msg) => {
-                        let _ = std::fs::create_dir_all(&dir);
-                        let _ = write_atomic(&dir.join("error.txt"), msg.as_bytes());
-                        bar.println(format!("run {} failed: {msg}", spec.id));
+    let new = parallel_map(&todo, opts.jobs, |&i| {
+        let spec = &campaign.runs[i];
+        let dir = run_dir(out, &spec.id);
+        let mcap = dir.join("run.mcap");
+        let record = campaign.scenario.outputs.record.then_some(mcap.as_path());
+        if record.is_some() {
+            let _ = std::fs::create_dir_all(&dir);
+        }
+        let res = match sail_one_recorded(spec, record) {
+            Ok((result, series)) => {
+                let _ = std::fs::remove_file(dir.join("error.txt"));
+                match save_run(&dir, &result, &series) {
+                    Ok(()) => Ok(result),
+                    Err(e) => {
+                        let msg = e.to_string();
+                        io_error
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .get_or_insert(e);
                         Err(msg)
                     }
-                };
-                let sim = res.as_ref().map_or(0.0, |r| r.record.sim_s);
-                bar.set_message(spec.id.clone());
-                bar.inc(1);
-                results
-                    .lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .push((i, res, sim));
-            });
-        }
+                }
+            }
+            Err(msg) => {
+                let _ = std::fs::create_dir_all(&dir);
+                let _ = write_atomic(&dir.join("error.txt"), msg.as_bytes());
+                bar.println(format!("run {} failed: {msg}", spec.id));
+                Err(msg)
+            }
+        };
+        bar.set_message(spec.id.clone());
+        bar.inc(1);
+        res
     });
     bar.finish_and_clear();
     if let Some(e) = io_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
@@ -379,10 +366,9 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
     }
     let mut errors = Vec::new();
     let mut sim_s = 0.0;
-    let new = results.into_inner().unwrap_or_else(|p| p.into_inner());
     let ran = new.len();
-    for (i, res, sim) in new {
-        sim_s += sim;
+    for (&i, res) in todo.iter().zip(new) {
+        sim_s += res.as_ref().map_or(0.0, |r| r.record.sim_s);
         match res {
             Ok(r) => done[i] = Some(r),
             Err(reason) => errors.push(Failure {

@@ -454,7 +454,7 @@ impl Campaign {
                     }
                     let mut controller = controller.clone();
                     controller.course.theta_deg = theta;
-                    let mut sensors = sensors.clone();
+                    let mut sensors = sensors;
                     let faults = faults_for(&scenario.faults, theta, seed, &mut sensors);
                     let id = match wind {
                         Some(w) => format!("theta{theta}_w{w:.2}_s{seed}"),
@@ -469,7 +469,7 @@ impl Campaign {
                             physics,
                             sensors,
                             star: star.clone(),
-                            electrical: electrical.clone(),
+                            electrical,
                             boat: BoatSetup {
                                 controller,
                                 sail: sail.clone(),

@@ -143,14 +143,15 @@ pub fn table_markdown(summary: &Summary, reference: Option<&Reference>) -> Strin
         let _ =
             writeln!(
             s,
-            "| {t} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {} |",
+            "| {t} | {} | {} | {} | {} | {} | {} | {:.2} ± {:.2} | {} | {} | {} | {} | {:.1} | {:.1} | {} |",
             th.runs,
             pm(&th.total_energy_j),
             paper(&tot),
             pm(&th.energy_per_loop_j),
             paper(&per),
             delta(th.energy_per_loop_j.mean, &per),
-            format!("{:.2} ± {:.2}", th.tacking_energy_j.mean, th.tacking_energy_j.sd),
+            th.tacking_energy_j.mean,
+            th.tacking_energy_j.sd,
             paper(&tack),
             delta(th.tacking_energy_j.mean, &tack),
             th.tacks_per_loop_mode,
