@@ -138,7 +138,7 @@ impl Default for Stop {
         Self {
             time_limit_s: 900.0,
             stop_on_left_pool: false,
-            stall_speed_m_s: 0.2,
+            stall_speed_m_s: sailbench_rigs::ReportOptions::default().stall_speed_m_s,
             stall_timeout_s: None,
         }
     }

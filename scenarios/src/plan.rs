@@ -313,17 +313,12 @@ impl Only {
     }
 }
 
-/// FNV-1a, 64 bit: a stable fingerprint of the campaign's inputs (no need for a
-/// cryptographic hash: it only tells a changed scenario from the one a directory holds).
+/// A stable fingerprint of the campaign's inputs: the bus schema's FNV-1a over each part,
+/// with a separator byte after each.
 fn fnv(parts: &[&[u8]]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for b in p.iter().chain(&[0xff]) {
-            h ^= u64::from(*b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    h
+    parts.iter().fold(0xcbf2_9ce4_8422_2325, |h, p| {
+        sailbench_bus_schema::fnv1a64(sailbench_bus_schema::fnv1a64(h, p), &[0xff])
+    })
 }
 
 impl Campaign {

@@ -262,28 +262,6 @@ pub fn forcemap(a: ForceMapArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-#[derive(Debug, serde::Deserialize)]
-struct Reference {
-    heading_angle_deg: Vec<f64>,
-    total_energy_5_loops_j: Vec<f64>,
-    energy_per_loop_j: Vec<f64>,
-    tacking_energy_j: Vec<f64>,
-}
-
-fn reference(path: &Path) -> anyhow::Result<Reference> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    #[derive(serde::Deserialize)]
-    struct File {
-        #[serde(flatten)]
-        r: Reference,
-        #[serde(flatten)]
-        _rest: toml::Table,
-    }
-    let f: File = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    Ok(f.r)
-}
-
 fn mean(v: &[f64]) -> f64 {
     if v.is_empty() {
         f64::NAN
@@ -294,7 +272,11 @@ fn mean(v: &[f64]) -> f64 {
 
 pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
     let cfg = a.bus.config()?;
-    let reference = a.reference.as_deref().map(reference).transpose()?;
+    let reference = a
+        .reference
+        .as_deref()
+        .map(sailbench_scenarios::report::Reference::load)
+        .transpose()?;
     let mut runs: Vec<RunRecord> = Vec::new();
     let several = a.theta.len() * a.seeds.len() > 1;
     let mcap_path = |theta: f64, seed: u64| -> anyhow::Result<Option<PathBuf>> {
