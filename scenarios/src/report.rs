@@ -349,6 +349,44 @@ fn e2s<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
+/// A line between two points of the pool, m.
+type Bar = ((f64, f64), (f64, f64));
+
+/// The pool in metres with its bars drawn, for the trajectory figures.
+fn pool_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    font: u32,
+    (width, length): (f64, f64),
+    bars: &[Bar],
+) -> Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    String,
+> {
+    let mut ch = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", font))
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(36)
+        .build_cartesian_2d(0.0..width, 0.0..length)
+        .map_err(e2s)?;
+    ch.configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .draw()
+        .map_err(e2s)?;
+    let style = ShapeStyle::from(&RGBColor(150, 150, 150)).stroke_width(1);
+    for b in bars {
+        ch.draw_series(LineSeries::new([b.0, b.1], style))
+            .map_err(e2s)?;
+    }
+    Ok(ch)
+}
+
 /// Writes the report of campaign `dir` into `out`: `report.md`, `table1.csv`, `fits.csv`,
 /// and Figs. 8-12 as SVG and PNG.
 pub fn write(
@@ -360,7 +398,7 @@ pub fn write(
     let (meta, results, summary) = load_dir(dir)?;
     std::fs::create_dir_all(out).map_err(|e| file_err(out)(e.to_string()))?;
     let mut written = Vec::new();
-    let thetas: Vec<f64> = thetas(&summary).into_iter().map(|(t, _)| t).collect();
+    let angles: Vec<f64> = thetas(&summary).into_iter().map(|(t, _)| t).collect();
 
     // Series of every run with one (the first seed's run is the one drawn per theta).
     let mut series: BTreeMap<String, Vec<SeriesRow>> = BTreeMap::new();
@@ -379,7 +417,7 @@ pub fn write(
 
     // Fits and cruise predictions.
     let mut preds = Vec::new();
-    for &t in &thetas {
+    for &t in &angles {
         let mut fits = Vec::new();
         for r in results.iter().filter(|r| r.record.theta_deg == t) {
             if let Some(s) = series.get(&r.id) {
@@ -467,7 +505,7 @@ pub fn write(
         "stall_time_s_mean",
         "left_pool",
     ]);
-    for (t, th) in self::thetas(&summary) {
+    for (t, th) in thetas(&summary) {
         let r = reference.and_then(|r| r.index_of(t).map(|i| (r, i)));
         let pv = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
         let _ = w.write_record([
@@ -515,17 +553,16 @@ pub fn write(
 
     let (pw, pl) = meta.pool_m;
     let c = &meta.course;
-    let bars = [
+    let bars: [Bar; 5] = [
         ((c.left_bar_x_m, 0.0), (c.left_bar_x_m, pl)),
         ((c.middle_bar_x_m, 0.0), (c.middle_bar_x_m, pl)),
         ((c.right_bar_x_m, 0.0), (c.right_bar_x_m, pl)),
         ((0.0, c.upper_bar_y_m), (pw, c.upper_bar_y_m)),
         ((0.0, c.lower_bar_y_m), (pw, c.lower_bar_y_m)),
     ];
-    let bar_style = ShapeStyle::from(&RGBColor(150, 150, 150)).stroke_width(1);
 
     // Fig. 8: every loop of one run per theta, one panel each.
-    let panels = thetas.len().max(1);
+    let panels = angles.len().max(1);
     plot_both!(
         out,
         "fig8_trajectories",
@@ -533,23 +570,8 @@ pub fn write(
         written,
         |root| {
             let areas = root.split_evenly((1, panels));
-            for (i, (&t, area)) in thetas.iter().zip(areas.iter()).enumerate() {
-                let mut ch = ChartBuilder::on(area)
-                    .caption(format!("θ = {t}°"), ("sans-serif", 18))
-                    .margin(8)
-                    .x_label_area_size(28)
-                    .y_label_area_size(32)
-                    .build_cartesian_2d(0.0..pw, 0.0..pl)
-                    .map_err(e2s)?;
-                ch.configure_mesh()
-                    .x_desc("x (m)")
-                    .y_desc("y (m)")
-                    .draw()
-                    .map_err(e2s)?;
-                for b in bars {
-                    ch.draw_series(LineSeries::new([b.0, b.1], bar_style))
-                        .map_err(e2s)?;
-                }
+            for (i, (&t, area)) in angles.iter().zip(areas.iter()).enumerate() {
+                let mut ch = pool_chart(area, &format!("θ = {t}°"), 18, (pw, pl), &bars)?;
                 if let Some(run) = first_run(t) {
                     let s = &series[&run.id];
                     ch.draw_series(LineSeries::new(s.iter().map(|r| (r.x_m, r.y_m)), &color(i)))
@@ -562,23 +584,8 @@ pub fn write(
 
     // Fig. 9: one loop per theta overlaid (the second loop, clear of the start).
     plot_both!(out, "fig9_one_loop", (520, 720), written, |root| {
-        let mut ch = ChartBuilder::on(&root)
-            .caption("One loop per heading angle", ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(40)
-            .build_cartesian_2d(0.0..pw, 0.0..pl)
-            .map_err(e2s)?;
-        ch.configure_mesh()
-            .x_desc("x (m)")
-            .y_desc("y (m)")
-            .draw()
-            .map_err(e2s)?;
-        for b in bars {
-            ch.draw_series(LineSeries::new([b.0, b.1], bar_style))
-                .map_err(e2s)?;
-        }
-        for (i, &t) in thetas.iter().enumerate() {
+        let mut ch = pool_chart(&root, "One loop per heading angle", 20, (pw, pl), &bars)?;
+        for (i, &t) in angles.iter().enumerate() {
             if let Some(run) = first_run(t) {
                 let want = if run.record.loops.len() > 1 { 1 } else { 0 };
                 let pts: Vec<(f64, f64)> = series[&run.id]
@@ -630,7 +637,7 @@ pub fn write(
                 .y_desc("energy (J)")
                 .draw()
                 .map_err(e2s)?;
-            for (i, &t) in thetas.iter().enumerate() {
+            for (i, &t) in angles.iter().enumerate() {
                 if let Some(run) = first_run(t) {
                     let col = color(i);
                     ch.draw_series(LineSeries::new(
@@ -653,7 +660,7 @@ pub fn write(
     );
 
     // Fig. 11: power over one loop, at the theta nearest 40.
-    let t40 = thetas
+    let t40 = angles
         .iter()
         .copied()
         .min_by(|a, b| (a - 40.0).abs().total_cmp(&(b - 40.0).abs()));
@@ -695,10 +702,10 @@ pub fn write(
 
     // Fig. 12: energy per loop (box plot over every loop) and tacking energy against theta.
     let (lo, hi) = (
-        thetas.first().copied().unwrap_or(30.0) - 5.0,
-        thetas.last().copied().unwrap_or(60.0) + 5.0,
+        angles.first().copied().unwrap_or(30.0) - 5.0,
+        angles.last().copied().unwrap_or(60.0) + 5.0,
     );
-    let by: Vec<(f64, Vec<f64>, Stat)> = self::thetas(&summary)
+    let by: Vec<(f64, Vec<f64>, Stat)> = thetas(&summary)
         .into_iter()
         .map(|(t, s)| (t, s.loop_energies_j.clone(), s.tacking_energy_j))
         .collect();
