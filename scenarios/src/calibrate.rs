@@ -387,55 +387,58 @@ pub fn fit_series(path: &Path, exponent: f64) -> Result<SeriesFit, CalibrateErro
     })
 }
 
+/// Sets `path` of `doc` to the number written as `repr`, keeping the comments around it.
+fn set_number(doc: &mut toml_edit::DocumentMut, path: &[&str], repr: &str) -> Result<(), String> {
+    let (last, tables) = path.split_last().ok_or("empty key")?;
+    let mut table = doc.as_table_mut();
+    for t in tables {
+        table = table
+            .get_mut(t)
+            .and_then(|i| i.as_table_mut())
+            .ok_or_else(|| format!("no table [{}]", tables.join(".")))?;
+    }
+    let value = table
+        .get_mut(last)
+        .and_then(|i| i.as_value_mut())
+        .ok_or_else(|| format!("no key {}", path.join(".")))?;
+    let decor = value.decor().clone();
+    let mut new: toml_edit::Value = repr.parse().map_err(|e| format!("{repr}: {e}"))?;
+    *new.decor_mut() = decor;
+    *value = new;
+    Ok(())
+}
+
 /// `text` of an electrical file with the two powers replaced (comments and every other line
 /// kept), headed by a note of where they came from.
 pub fn rewrite_electrical(text: &str, base: f64, motor: f64, note: &str) -> Result<String, String> {
-    let mut out = String::new();
-    let mut seen = (false, false);
-    for line in text.lines() {
-        let key = line.split('=').next().unwrap_or("").trim();
-        let comment = line.find('#').map(|i| &line[i..]).unwrap_or("");
-        if key == "electronics_w" && !line.trim_start().starts_with('#') {
-            out.push_str(&format!("electronics_w = {base:.4}          {comment}\n"));
-            seen.0 = true;
-        } else if key == "motor_full_duty_w" && !line.trim_start().starts_with('#') {
-            out.push_str(&format!("motor_full_duty_w = {motor:.4}     {comment}\n"));
-            seen.1 = true;
-        } else if line.starts_with("# calibrated:") {
-            continue;
-        } else {
-            out.push_str(line);
-            out.push('\n');
-        }
-    }
-    if !(seen.0 && seen.1) {
-        return Err("expected the keys load.electronics_w and load.motor_full_duty_w".into());
-    }
-    Ok(format!("# calibrated: {note}\n{out}"))
+    let body: String = text
+        .lines()
+        .skip_while(|l| l.starts_with("# calibrated:"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let mut doc: toml_edit::DocumentMut = body.parse().map_err(|e| format!("{e}"))?;
+    let expected =
+        |e: String| format!("{e}: expected the keys load.electronics_w and load.motor_full_duty_w");
+    set_number(&mut doc, &["load", "electronics_w"], &format!("{base:.4}")).map_err(expected)?;
+    set_number(
+        &mut doc,
+        &["load", "motor_full_duty_w"],
+        &format!("{motor:.4}"),
+    )
+    .map_err(expected)?;
+    Ok(format!("# calibrated: {note}\n{doc}"))
 }
 
-/// A physics file's text with fitted keys (`boat.<section>.<key>`) replaced.
-pub fn rewrite_physics(text: &str, file: &str, fitted: &[(String, f64)]) -> String {
-    let mut section = String::new();
-    let mut out = String::new();
-    for line in text.lines() {
-        let t = line.trim();
-        if t.starts_with('[') && t.ends_with(']') {
-            section = t.trim_matches(|c| c == '[' || c == ']').to_string();
-        }
-        let key = t.split('=').next().unwrap_or("").trim();
-        let full = format!("{file}.{section}.{key}");
-        if let Some((_, v)) = fitted.iter().find(|(k, _)| *k == full) {
-            let comment = line.find('#').map(|i| &line[i..]).unwrap_or("");
-            out.push_str(&format!(
-                "{key} = {v:.6}   {comment} (fitted by sailbench calibrate)\n"
-            ));
-        } else {
-            out.push_str(line);
-            out.push('\n');
+/// A physics file's text with fitted keys (`<file>.<section>.<key>`) replaced, comments kept.
+pub fn rewrite_physics(text: &str, file: &str, fitted: &[(String, f64)]) -> Result<String, String> {
+    let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e| format!("{e}"))?;
+    for (key, v) in fitted {
+        if let Some(rest) = key.strip_prefix(&format!("{file}.")) {
+            let path: Vec<&str> = rest.split('.').collect();
+            set_number(&mut doc, &path, &format!("{v:.6}"))?;
         }
     }
-    out
+    Ok(doc.to_string())
 }
 
 #[cfg(test)]

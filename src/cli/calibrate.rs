@@ -85,8 +85,9 @@ pub fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
                         None => shipped.to_string(),
                     };
                     let out = dir.join(format!("{file}.toml"));
-                    std::fs::write(&out, calibrate::rewrite_physics(&text, file, &fit.physics))
-                        .with_context(|| out.display().to_string())?;
+                    let new = calibrate::rewrite_physics(&text, file, &fit.physics)
+                        .map_err(|e| anyhow::anyhow!("{file}.toml: {e}"))?;
+                    std::fs::write(&out, new).with_context(|| out.display().to_string())?;
                 }
             }
             let mut r = String::new();
