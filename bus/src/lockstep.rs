@@ -272,6 +272,7 @@ pub struct Clock {
     participants: usize,
     timeout: Duration,
     counts: HashMap<u32, [u64; TOPIC_SLOTS]>,
+    names: HashMap<u32, String>,
 }
 
 impl std::fmt::Debug for Clock {
@@ -295,7 +296,32 @@ impl Clock {
             participants,
             timeout,
             counts: HashMap::new(),
+            names: HashMap::new(),
         })
+    }
+
+    /// Names the participants expected, so that a timeout can say who did not answer.
+    pub fn with_names<'a>(mut self, names: impl IntoIterator<Item = &'a str>) -> Self {
+        self.names = names
+            .into_iter()
+            .map(|n| (crate::node::node_id(n), n.to_string()))
+            .collect();
+        self
+    }
+
+    /// The joined participants not in `answered`, by name where known.
+    fn missing(&self, answered: &HashSet<u32>) -> String {
+        let mut out: Vec<String> = self
+            .counts
+            .keys()
+            .filter(|id| !answered.contains(id))
+            .map(|id| match self.names.get(id) {
+                Some(n) => format!("'{n}'"),
+                None => format!("node {id:08x}"),
+            })
+            .collect();
+        out.sort();
+        out.join(", ")
     }
 
     /// Waits until every participant has joined.
@@ -385,9 +411,10 @@ impl Clock {
                     None => {
                         return Err(BusError::Timeout {
                             what: format!(
-                                "step-done of step {step} ({} of {} answered)",
+                                "step-done of step {step} ({} of {} answered; missing {})",
                                 answered.len(),
-                                self.participants
+                                self.participants,
+                                self.missing(&answered)
                             ),
                             waited_ms: spec.timeout.as_millis() as u64,
                         })

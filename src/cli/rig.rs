@@ -668,12 +668,13 @@ fn supervise(rig: &Rig, side: Side, a: &UpArgs) -> anyhow::Result<()> {
         if realtime { "real-time" } else { "lockstep" },
         sup.procs.len()
     );
-    let participants = rig
+    let participants: Vec<&str> = rig
         .spec
         .services
         .iter()
         .filter(|(n, s)| Rig::participates(n, s))
-        .count();
+        .map(|(n, _)| n.as_str())
+        .collect();
     let sup = Arc::new(Mutex::new(sup));
     let watch = {
         let sup = Arc::clone(&sup);
@@ -705,16 +706,20 @@ fn supervise(rig: &Rig, side: Side, a: &UpArgs) -> anyhow::Result<()> {
         }
     };
     sup.lock().unwrap_or_else(|p| p.into_inner()).start_all()?;
-    let result = if side == Side::Pc && participants > 0 {
-        run_clock(&bus, rig, a, participants, realtime, watch, &stop)
+    let result = if side == Side::Pc && !participants.is_empty() {
+        run_clock(&bus, rig, a, &participants, realtime, watch, &stop)
     } else {
         wait_side(watch)
     };
     let mut s = sup.lock().unwrap_or_else(|p| p.into_inner());
     // After a clean end the children stop by themselves (the clock's stop tick); after a
-    // signal or a failure they are told to at once.
-    let grace = if stop.load(Ordering::SeqCst) || s.failed.is_some() || result.is_err() {
+    // signal or a crash they are told to at once. When the clock itself gave up, the
+    // participant it waited for is likely near its own timeout: a short grace lets it say
+    // what it was waiting for.
+    let grace = if stop.load(Ordering::SeqCst) || s.failed.is_some() {
         Duration::ZERO
+    } else if result.is_err() {
+        Duration::from_secs(2)
     } else {
         Duration::from_secs(5)
     };
@@ -747,7 +752,7 @@ fn run_clock(
     bus: &Bus,
     rig: &Rig,
     a: &UpArgs,
-    participants: usize,
+    participants: &[&str],
     realtime: bool,
     mut watch: impl FnMut() -> anyhow::Result<bool>,
     stop: &AtomicBool,
@@ -755,7 +760,8 @@ fn run_clock(
     let setup = a.bench.setup_at(a.bench.node_theta, a.seed)?;
     let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
     let timeout = Duration::from_secs_f64(a.timeout_s);
-    let mut clock = Clock::new(bus, participants, timeout)?;
+    let mut clock =
+        Clock::new(bus, participants.len(), timeout)?.with_names(participants.iter().copied());
     let watcher = Node::new(bus, "rig-watch")?;
     let mut events = watcher.subscriber(EVENTS)?;
     let mut last_poll = Instant::now();
