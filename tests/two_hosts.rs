@@ -1,9 +1,10 @@
 //! Two hosts made as network namespaces joined by a veth pair: the boat side (the Pi) in
 //! one, the PC side in the other, talking zenoh only over that pair.
 //!
-//! - a short emulated scenario in lockstep gives the same run record over the two-host rig
-//!   as in one process (full-emulation);
-//! - over mutual TLS with access control, a peer with the boat's certificate cannot move the
+//! - a short emulated scenario in lockstep over zenoh with mutual TLS (QUIC) and access
+//!   control gives the same run record over the two-host rig as in one process
+//!   (full-emulation);
+//! - with mutual TLS and access control, a peer with the boat's certificate cannot move the
 //!   motors and its attempt is reported by the router, while the controller's certificate
 //!   can;
 //! - bringing the veth down engages the boat's failsafe (measured: how long after the last
@@ -220,10 +221,12 @@ fn bench_flags() -> Vec<String> {
 #[test]
 fn lockstep_over_two_hosts_gives_the_record_of_one_process() {
     let Some(hosts) = Hosts::new() else { return };
-    let port = 7447;
-    let ep = format!("tcp/{}:{port}", hosts.pc_ip);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let certs = make_certs(dir.path(), &hosts.pc_ip);
+    let ep = format!("quic/{}:7447", hosts.pc_ip);
     let rig = format!("two{}", NEXT.fetch_add(1, Ordering::Relaxed));
     let mut common = s(&["pi-emulated", "--endpoint", &ep, "--bus-rig", &rig]);
+    common.extend(s(&["--certs", &certs.display().to_string()]));
     common.extend(bench_flags());
     let mut pi_args = s(&["rig", "up"]);
     pi_args.extend(common.clone());
@@ -259,6 +262,27 @@ fn lockstep_over_two_hosts_gives_the_record_of_one_process() {
     let record: serde_json::Value = serde_json::from_str(one.trim()).expect("json");
     assert_eq!(record["finished"], true, "{record}");
     assert_eq!(two_hosts, one.trim(), "two hosts differ from one process");
+}
+
+/// A CA and the pc, pi and router certificates for `host`, in `dir/certs`.
+fn make_certs(dir: &Path, host: &str) -> std::path::PathBuf {
+    let certs = dir.join("certs");
+    let out = run(
+        &s(&[
+            "certs",
+            "--out",
+            &certs.display().to_string(),
+            "--host",
+            host,
+        ]),
+        Duration::from_secs(30),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    certs
 }
 
 fn write_rig(dir: &Path, certs: &Path, ep: &str, rig: &str) -> std::path::PathBuf {
@@ -335,23 +359,8 @@ fn motor_duties(hosts: &Hosts, flags: &[String]) -> Vec<f64> {
 fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
     let Some(hosts) = Hosts::new() else { return };
     let dir = tempfile::tempdir().expect("tempdir");
-    let certs = dir.path().join("certs");
-    let out = run(
-        &s(&[
-            "certs",
-            "--out",
-            &certs.display().to_string(),
-            "--host",
-            &hosts.pc_ip,
-        ]),
-        Duration::from_secs(30),
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let ep = format!("tls/{}:7447", hosts.pc_ip);
+    let certs = make_certs(dir.path(), &hosts.pc_ip);
+    let ep = format!("quic/{}:7447", hosts.pc_ip);
     let rig = format!("sec{}", NEXT.fetch_add(1, Ordering::Relaxed));
     let file = write_rig(dir.path(), &certs, &ep, &rig);
     let f = file.display().to_string();
@@ -363,7 +372,7 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
     assert!(
         pc.wait_line(&["peer 'devices' up"], Duration::from_secs(60))
             .is_some(),
-        "the boat never joined over TLS:\n{}\n---\n{}",
+        "the boat never joined over QUIC:\n{}\n---\n{}",
         pc.text(),
         pi.text()
     );

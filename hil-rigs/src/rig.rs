@@ -225,7 +225,8 @@ pub struct ZenohSpec {
     /// `peer`: peer to peer, the Pi connects to the PC.
     #[serde(default = "default_topology")]
     pub topology: String,
-    /// Where the PC listens for the other machine (`tls/<addr>:<port>` or `tcp/...`).
+    /// Where the PC listens for the other machine: `quic/<addr>:<port>` or `tls/...` (both
+    /// TLS 1.3 with the `[zenoh.tls]` certificates), or plain `tcp/...`.
     /// Loopback by default: nothing leaves the machine until the lab's address is set.
     #[serde(default = "default_endpoint")]
     pub endpoint: String,
@@ -244,7 +245,7 @@ fn default_topology() -> String {
     "router".into()
 }
 fn default_endpoint() -> String {
-    "tls/127.0.0.1:7447".into()
+    "quic/127.0.0.1:7447".into()
 }
 fn default_lease() -> u64 {
     1000
@@ -525,6 +526,20 @@ impl RigFile {
             (Some(z), _) => validate_zenoh(z, &bad)?,
             _ => {}
         }
+        if let Some(z) = &self.zenoh {
+            // zenoh 1.10's TLS link reads and writes one rustls stream from two tasks at
+            // once (upstream eclipse-zenoh/zenoh#2557); under the traffic of a lockstep run
+            // a message stays undelivered and the clock waits for it forever. Its QUIC link
+            // carries the same mutual TLS without that fault.
+            if zenoh && self.clock == ClockKind::Lockstep && z.endpoint.starts_with("tls/") {
+                return Err(bad(
+                    "zenoh.endpoint",
+                    &format!("{:?}", z.endpoint),
+                    "quic/<ip>:<port> (or tcp/) with clock = \"lockstep\": lockstep over \
+                     zenoh's tls/ link stalls",
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -541,18 +556,18 @@ fn validate_zenoh(
         ));
     }
     let (proto, addr) = z.endpoint.split_once('/').unwrap_or(("", ""));
-    if !matches!(proto, "tcp" | "tls") || addr.parse::<std::net::SocketAddr>().is_err() {
+    if !matches!(proto, "tcp" | "tls" | "quic") || addr.parse::<std::net::SocketAddr>().is_err() {
         return Err(bad(
             "zenoh.endpoint",
             &format!("{:?}", z.endpoint),
-            "tls/<ip>:<port> or tcp/<ip>:<port>",
+            "quic/<ip>:<port>, tls/<ip>:<port> or tcp/<ip>:<port>",
         ));
     }
-    if z.tls.is_some() != (proto == "tls") {
+    if z.tls.is_some() != (proto != "tcp") {
         return Err(bad(
             "zenoh.endpoint",
             &format!("{:?}", z.endpoint),
-            "a tls/ endpoint exactly when [zenoh.tls] is set",
+            "a quic/ or tls/ endpoint exactly when [zenoh.tls] is set",
         ));
     }
     if !(100..=60_000).contains(&z.lease_ms) {
@@ -604,7 +619,7 @@ mod tests {
     const GOOD: &str = r#"
 name = "t"
 [zenoh]
-endpoint = "tls/127.0.0.1:7447"
+endpoint = "quic/127.0.0.1:7447"
 [zenoh.tls]
 certs_dir = "certs"
 [zenoh.acl]
@@ -654,8 +669,8 @@ restart = "on-failure"
             1,
         ));
         assert!(e.contains("services.devices.transport"), "{e}");
-        let e = err(&GOOD.replace("tls/127.0.0.1:7447", "tls/lab-pc:7447"));
-        assert!(e.contains("`zenoh.endpoint` = \"tls/lab-pc:7447\""), "{e}");
+        let e = err(&GOOD.replace("quic/127.0.0.1:7447", "quic/lab-pc:7447"));
+        assert!(e.contains("`zenoh.endpoint` = \"quic/lab-pc:7447\""), "{e}");
         let e = err(&GOOD.replace("[zenoh.tls]\ncerts_dir = \"certs\"", ""));
         assert!(e.contains("zenoh.endpoint"), "{e}");
         let e = err(&GOOD.replace(
@@ -672,5 +687,21 @@ restart = "on-failure"
             "restart = \"on-failure\"\nmax_restarts = 0",
         ));
         assert!(e.contains("services.devices.max_restarts` = 0"), "{e}");
+    }
+
+    #[test]
+    fn lockstep_over_the_tls_link_is_refused_real_time_over_it_is_not() {
+        let tls = GOOD.replace("quic/", "tls/");
+        let e = err(&tls);
+        assert!(
+            e.contains("`zenoh.endpoint` = \"tls/127.0.0.1:7447\"") && e.contains("lockstep"),
+            "{e}"
+        );
+        let realtime = tls.replace("name = \"t\"", "name = \"t\"\nclock = \"realtime\"");
+        Rig::parse(&realtime, Path::new("rig.toml")).expect("real time over tls/ is allowed");
+        let tcp = GOOD
+            .replace("quic/", "tcp/")
+            .replace("[zenoh.tls]\ncerts_dir = \"certs\"\n[zenoh.acl]\n", "");
+        Rig::parse(&tcp, Path::new("rig.toml")).expect("lockstep over tcp/ is allowed");
     }
 }
