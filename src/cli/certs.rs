@@ -43,13 +43,25 @@ fn write(path: &Path, text: &str, secret: bool) -> anyhow::Result<()> {
 }
 
 pub fn certs(a: CertsArgs) -> anyhow::Result<()> {
-    for n in &a.names {
+    for line in make(&a.out, &a.hosts, &a.names)? {
+        println!("{line}");
+    }
+    println!(
+        "wrote the CA and {} certificates to {}",
+        a.names.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// Writes the CA and one certificate per name to `out`; returns a line per certificate.
+pub fn make(out: &Path, hosts: &[String], names: &[String]) -> anyhow::Result<Vec<String>> {
+    for n in names {
         if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
             anyhow::bail!("--name {n:?}: expected letters, digits and '-'");
         }
     }
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("cannot create {}", a.out.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut ca = CertificateParams::new(Vec::<String>::new())?;
     ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
     ca.distinguished_name
@@ -61,12 +73,13 @@ pub fn certs(a: CertsArgs) -> anyhow::Result<()> {
     ];
     let ca_key = KeyPair::generate()?;
     let ca_cert = ca.self_signed(&ca_key)?;
-    write(&a.out.join("ca.pem"), &ca_cert.pem(), false)?;
-    write(&a.out.join("ca-key.pem"), &ca_key.serialize_pem(), true)?;
+    write(&out.join("ca.pem"), &ca_cert.pem(), false)?;
+    write(&out.join("ca-key.pem"), &ca_key.serialize_pem(), true)?;
     let issuer = Issuer::new(ca, ca_key);
-    for name in &a.names {
-        let mut p = CertificateParams::new(a.hosts.clone())
-            .with_context(|| format!("--host {:?}: expected host names or addresses", a.hosts))?;
+    let mut lines = Vec::new();
+    for name in names {
+        let mut p = CertificateParams::new(hosts.to_vec())
+            .with_context(|| format!("--host {hosts:?}: expected host names or addresses"))?;
         let cn = format!("sailbench-{name}");
         p.distinguished_name.push(DnType::CommonName, cn.as_str());
         p.use_authority_key_identifier_extension = true;
@@ -80,18 +93,16 @@ pub fn certs(a: CertsArgs) -> anyhow::Result<()> {
         ];
         let key = KeyPair::generate()?;
         let cert = p.signed_by(&key, &issuer)?;
-        write(&a.out.join(format!("{name}.pem")), &cert.pem(), false)?;
+        write(&out.join(format!("{name}.pem")), &cert.pem(), false)?;
         write(
-            &a.out.join(format!("{name}-key.pem")),
+            &out.join(format!("{name}-key.pem")),
             &key.serialize_pem(),
             true,
         )?;
-        println!("{name}: common name {cn}, valid for {}", a.hosts.join(", "));
+        lines.push(format!(
+            "{name}: common name {cn}, valid for {}",
+            hosts.join(", ")
+        ));
     }
-    println!(
-        "wrote the CA and {} certificates to {}",
-        a.names.len(),
-        a.out.display()
-    );
-    Ok(())
+    Ok(lines)
 }
