@@ -33,6 +33,8 @@ pub enum BenchWhat {
     Record(super::bench_record::RecordBench),
     /// Loop jitter of the real-time scheduler at a fixed rate, against a plain sleep loop.
     Rt(super::rt::RtBench),
+    /// zenoh's tcp/, tls/ and quic/ links: round trip and a lockstep pattern, against tcp/.
+    Links(super::bench_links::LinksBench),
 }
 
 /// `sailbench bench physics`.
@@ -663,5 +665,6 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         BenchWhat::Campaign(b) => super::bench_campaign::campaign_bench(&b),
         BenchWhat::Record(b) => super::bench_record::record_bench(&b),
         BenchWhat::Rt(b) => super::rt::rt_bench(&b),
+        BenchWhat::Links(b) => super::bench_links::links_bench(&b),
     }
 }

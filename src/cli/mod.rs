@@ -3,6 +3,7 @@
 pub mod acl_watch;
 pub mod bench;
 pub mod bench_campaign;
+pub mod bench_links;
 pub mod bench_record;
 pub mod bridge;
 pub mod bus_args;
