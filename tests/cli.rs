@@ -218,3 +218,27 @@ fn sail_runs_the_course_fully_emulated() {
         assert!(l["tacks"].as_u64().expect("tacks") >= 2, "{l}");
     }
 }
+
+#[test]
+fn a_missing_parameter_file_is_named_once_with_its_cause() {
+    let out = run(
+        &s(&[
+            "sail",
+            "--controller",
+            "/nonexistent/controller.toml",
+            "--json",
+        ]),
+        Duration::from_secs(20),
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/nonexistent/controller.toml") && err.contains("cannot read"),
+        "{err}"
+    );
+    assert_eq!(
+        err.matches("No such file or directory").count(),
+        1,
+        "the cause is repeated: {err}"
+    );
+}
