@@ -284,6 +284,12 @@ messages! {
         node: u32,
         /// Per topic index, messages this node has published since it started.
         published: [u64; TOPIC_SLOTS],
+        /// Bit per topic index: the topics this node publishes.
+        publishes: u32,
+        /// Bit per topic index: the topics this node subscribes to.
+        subscribes: u32,
+        /// Bit per topic index: published topics whose publisher knows a subscriber.
+        matched: u32,
     }
 }
 

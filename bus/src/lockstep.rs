@@ -4,7 +4,9 @@
 //! Lockstep protocol:
 //! 1. each participant joins by sending `StepDone { step: READY_STEP }` every 20 ms until it
 //!    sees the first tick;
-//! 2. once the expected number of participants has joined, the clock sends
+//! 2. once the expected number of participants has joined, and every participant's publisher
+//!    of a topic another participant subscribes to knows a subscriber (on zenoh a route is
+//!    there only once the subscriber's declaration has reached the publisher), the clock sends
 //!    `ClockTick { step: k, watermarks }` where `watermarks[t]` is how many messages all
 //!    participants had published on topic `t` by the end of step k-1;
 //! 3. each participant runs its step: `Subscriber::drain` waits until the watermark of its
@@ -23,8 +25,8 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use sailbench_bus_schema::{
-    ClockMode, ClockTick, Header, NodeStateCode, StepDone, READY_STEP, STEP_DONE, STOP_STEP, TICK,
-    TOPIC_SLOTS,
+    ClockMode, ClockTick, Header, NodeStateCode, StepDone, HEARTBEAT, READY_STEP, STEP_DONE,
+    STOP_STEP, TICK, TOPICS, TOPIC_SLOTS,
 };
 
 use crate::port::{Publisher, Subscriber};
@@ -201,11 +203,15 @@ fn send_done(
     time_ns: u64,
     step: u64,
 ) -> Result<(), BusError> {
+    let (publishes, subscribes, matched) = node.masks();
     let msg = StepDone {
         header: Header::at(time_ns),
         step,
         node: node.id(),
         published: node.published_counts(),
+        publishes,
+        subscribes,
+        matched,
     };
     done.publish(time_ns, msg)
 }
@@ -315,38 +321,94 @@ impl Clock {
             .counts
             .keys()
             .filter(|id| !answered.contains(id))
-            .map(|id| match self.names.get(id) {
-                Some(n) => format!("'{n}'"),
-                None => format!("node {id:08x}"),
-            })
+            .map(|id| self.name_of(*id))
             .collect();
         out.sort();
         out.join(", ")
     }
 
-    /// Waits until every participant has joined.
+    /// Waits until every participant has joined and every publisher of a participant knows
+    /// a subscriber on each topic another participant subscribes to: a message sent before
+    /// its route exists would be lost, and its subscriber would wait for it forever.
     pub fn wait_ready(&mut self) -> Result<(), BusError> {
         let start = Instant::now();
         self.node.heartbeat(0, NodeStateCode::Starting, true)?;
-        while self.counts.len() < self.participants {
+        let mut masks: HashMap<u32, (u32, u32, u32)> = HashMap::new();
+        loop {
+            let joined = self.counts.len() >= self.participants;
+            let unmatched = if joined {
+                self.unmatched(&masks)
+            } else {
+                Vec::new()
+            };
+            if joined && unmatched.is_empty() {
+                return Ok(());
+            }
             let left = self.timeout.saturating_sub(start.elapsed());
             if left.is_zero() {
-                return Err(BusError::Timeout {
-                    what: format!(
+                let what = if !joined {
+                    format!(
                         "{} participants to join ({} joined)",
                         self.participants,
                         self.counts.len()
-                    ),
+                    )
+                } else {
+                    format!(
+                        "the routes of the joined participants ({})",
+                        unmatched.join("; ")
+                    )
+                };
+                return Err(BusError::Timeout {
+                    what,
                     waited_ms: self.timeout.as_millis() as u64,
                 });
             }
-            if let Some(d) = self.done.recv_timeout(left)? {
+            if let Some(d) = self
+                .done
+                .recv_timeout(left.min(Duration::from_millis(50)))?
+            {
                 if d.step == READY_STEP {
                     self.counts.insert(d.node, d.published);
+                    masks.insert(d.node, (d.publishes, d.subscribes, d.matched));
                 }
             }
         }
-        Ok(())
+    }
+
+    fn name_of(&self, id: u32) -> String {
+        match self.names.get(&id) {
+            Some(n) => format!("'{n}'"),
+            None => format!("node {id:08x}"),
+        }
+    }
+
+    /// Per participant and topic it publishes that another participant subscribes to, but
+    /// whose publisher knows no subscriber yet: "'motor' publishes motor/cmd ('devices'
+    /// subscribes), no route yet".
+    fn unmatched(&self, masks: &HashMap<u32, (u32, u32, u32)>) -> Vec<String> {
+        let clock_topics = (1u32 << TICK.index) | (1 << STEP_DONE.index) | (1 << HEARTBEAT.index);
+        let mut out = Vec::new();
+        for (&id, &(publishes, _, matched)) in masks {
+            let owed = publishes & !matched & !clock_topics;
+            for t in (0..TOPIC_SLOTS).filter(|t| owed & (1 << t) != 0) {
+                let mut subs: Vec<String> = masks
+                    .iter()
+                    .filter(|(&other, m)| other != id && m.1 & (1 << t) != 0)
+                    .map(|(&other, _)| self.name_of(other))
+                    .collect();
+                if !subs.is_empty() {
+                    subs.sort();
+                    let topic = TOPICS.get(t).map_or("?", |i| i.name);
+                    out.push(format!(
+                        "{} publishes {topic} ({} subscribes), no route yet",
+                        self.name_of(id),
+                        subs.join(", ")
+                    ));
+                }
+            }
+        }
+        out.sort();
+        out
     }
 
     fn watermarks(&self) -> [u64; TOPIC_SLOTS] {

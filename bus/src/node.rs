@@ -24,6 +24,8 @@ pub(crate) struct NodeShared {
     watermarks: [AtomicU64; TOPIC_SLOTS],
     pub_mask: AtomicU32,
     sub_mask: AtomicU32,
+    /// Published topics whose publisher knows a matching subscriber.
+    matched_mask: AtomicU32,
     lockstep: AtomicBool,
     timeout_ms: AtomicU64,
 }
@@ -35,6 +37,7 @@ impl NodeShared {
             watermarks: std::array::from_fn(|_| AtomicU64::new(0)),
             pub_mask: AtomicU32::new(0),
             sub_mask: AtomicU32::new(0),
+            matched_mask: AtomicU32::new(0),
             lockstep: AtomicBool::new(false),
             timeout_ms: AtomicU64::new(10_000),
         }
@@ -49,6 +52,16 @@ impl NodeShared {
             self.watermarks[topic].load(Ordering::Relaxed)
         } else {
             0
+        }
+    }
+
+    /// Marks whether the publisher of `topic` knows a matching subscriber.
+    pub(crate) fn set_matched(&self, topic: usize, matched: bool) {
+        if matched {
+            self.matched_mask.fetch_or(1 << topic, Ordering::Relaxed);
+        } else {
+            self.matched_mask
+                .fetch_and(!(1 << topic), Ordering::Relaxed);
         }
     }
 
@@ -118,10 +131,20 @@ impl Node {
 
     /// A publisher on `topic`.
     pub fn publisher<M: Message>(&self, topic: Topic<M>) -> Result<Publisher<M>, BusError> {
-        let inner = self.bus.pub_port(topic)?;
+        let mut inner = self.bus.pub_port(topic)?;
         self.shared
             .pub_mask
             .fetch_or(1 << topic.index, Ordering::Relaxed);
+        match &mut inner {
+            // zenoh routes a message only to subscribers its tables already hold; the
+            // lockstep clock starts once every publisher has seen its subscribers.
+            crate::port::PubInner::Zenoh(p) => {
+                p.watch_matching(Arc::clone(&self.shared), topic.index)?
+            }
+            // In-process and iceoryx2 publishers reach every subscriber that exists when
+            // they send.
+            _ => self.shared.set_matched(topic.index, true),
+        }
         Ok(Publisher::new(
             topic,
             inner,
@@ -173,6 +196,15 @@ impl Node {
             lockstep,
         };
         self.heartbeat.publish(time_ns, hb)
+    }
+
+    /// Bits per topic index: published, subscribed, and published with a known subscriber.
+    pub fn masks(&self) -> (u32, u32, u32) {
+        (
+            self.shared.pub_mask.load(Ordering::Relaxed),
+            self.shared.sub_mask.load(Ordering::Relaxed),
+            self.shared.matched_mask.load(Ordering::Relaxed),
+        )
     }
 
     /// Per topic, messages this node published since it started.

@@ -84,6 +84,7 @@ impl ZenohBus {
             publisher,
             buf: Vec::with_capacity(64),
             topic,
+            matching: None,
         })
     }
 
@@ -148,12 +149,37 @@ impl ZenohBus {
 /// Publishing end.
 #[derive(Debug)]
 pub(crate) struct PubPort {
+    // Before the publisher: fields drop in order, and the listener must go first (after
+    // the publisher it is already gone, and zenoh logs an error).
+    matching: Option<zenoh::matching::MatchingListener<()>>,
     publisher: Publisher<'static>,
     buf: Vec<u8>,
     topic: &'static TopicInfo,
 }
 
 impl PubPort {
+    /// Keeps `node`'s matched bit of `topic` equal to whether this publisher knows a
+    /// matching subscriber (zenoh calls back on every change, and at once if it matches).
+    pub(crate) fn watch_matching(
+        &mut self,
+        node: Arc<crate::node::NodeShared>,
+        topic: usize,
+    ) -> Result<(), BusError> {
+        let listener = self
+            .publisher
+            .matching_listener()
+            .callback(move |status| node.set_matched(topic, status.matching()))
+            .wait()
+            .map_err(|e| BusError::Port {
+                port: "matching listener",
+                topic: self.topic.name,
+                backend: NAME,
+                reason: e.to_string(),
+            })?;
+        self.matching = Some(listener);
+        Ok(())
+    }
+
     pub(crate) fn send<M: Message>(&mut self, msg: &M) -> Result<(), BusError> {
         wire::encode_into(msg, &mut self.buf);
         self.publisher

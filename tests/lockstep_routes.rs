@@ -1,0 +1,137 @@
+//! The lockstep clock over zenoh starts only when every publisher knows the subscribers of
+//! its topic: zenoh routes a message only where its tables hold a subscriber, so a message
+//! sent before the subscriber's declaration arrived would be lost, and the subscriber would
+//! wait for it forever.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+use sailbench_bus::lockstep::{run_participant, Clock, RunSpec};
+use sailbench_bus::{Bus, BusConfig, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
+use sailbench_bus_schema::{CompassHeading, Header, COMPASS};
+
+#[test]
+fn a_zenoh_publisher_is_matched_once_a_remote_subscriber_is_known() {
+    let port = free_port();
+    let a = Bus::open(&zenoh_config("routes", Some(port), None), "a").expect("a");
+    let b = Bus::open(&zenoh_config("routes", None, Some(port)), "b").expect("b");
+    let pub_node = Node::new(&a, "p").expect("node");
+    let _publisher = pub_node.publisher(COMPASS).expect("pub");
+    let bit = 1u32 << COMPASS.index;
+    assert_eq!(pub_node.masks().0 & bit, bit, "published topics");
+    assert_eq!(
+        pub_node.masks().2 & bit,
+        0,
+        "matched with no subscriber anywhere"
+    );
+
+    let sub_node = Node::new(&b, "q").expect("node");
+    let sub = sub_node.subscriber(COMPASS).expect("sub");
+    let seen = wait_for(Duration::from_secs(10), || {
+        (pub_node.masks().2 & bit != 0).then_some(())
+    });
+    assert!(
+        seen.is_some(),
+        "the publisher never saw the remote subscriber"
+    );
+    drop(sub);
+    let gone = wait_for(Duration::from_secs(10), || {
+        (pub_node.masks().2 & bit == 0).then_some(())
+    });
+    assert!(
+        gone.is_some(),
+        "the publisher still matches a subscriber that left"
+    );
+}
+
+struct Talker(Publisher<CompassHeading>);
+impl Service for Talker {
+    fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+        self.0.publish(
+            ctx.now_ns,
+            CompassHeading {
+                header: Header::default(),
+                heading_deg: ctx.step as f32,
+            },
+        )?;
+        Ok(())
+    }
+}
+
+struct Listener(Subscriber<CompassHeading>, Vec<f32>);
+impl Service for Listener {
+    fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+        let got: Vec<f32> = self
+            .0
+            .drain(ctx.now_ns)?
+            .iter()
+            .map(|m| m.heading_deg)
+            .collect();
+        self.1.extend(got);
+        Ok(())
+    }
+}
+
+/// Peers that reach each other only through the clock's session unless gossip lets them
+/// find each other; returns the clock's result and what the listener got.
+fn run(gossip: bool, tag: &str) -> (Result<u64, String>, Vec<f32>) {
+    let port = free_port();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("zenoh.json5");
+    std::fs::write(
+        &file,
+        format!("{{ scouting: {{ gossip: {{ enabled: {gossip} }} }} }}"),
+    )
+    .expect("config");
+    let cfg = |listen: Option<u16>, connect: Option<u16>| -> BusConfig {
+        let mut c = zenoh_config(tag, listen, connect);
+        c.zenoh.config_file = Some(file.clone());
+        c
+    };
+    let clock_bus = Bus::open(&cfg(Some(port), None), "clock").expect("clock bus");
+    let (pc, qc) = (cfg(None, Some(port)), cfg(None, Some(port)));
+    let talker = std::thread::spawn(move || {
+        let bus = Bus::open(&pc, "p").expect("p bus");
+        let mut node = Node::new(&bus, "p").expect("node");
+        let mut svc = Talker(node.publisher(COMPASS).expect("pub"));
+        run_participant(&mut node, &mut svc, Duration::from_secs(6)).map(|_| ())
+    });
+    let listener = std::thread::spawn(move || {
+        let bus = Bus::open(&qc, "q").expect("q bus");
+        let mut node = Node::new(&bus, "q").expect("node");
+        let mut svc = Listener(node.subscriber(COMPASS).expect("sub"), Vec::new());
+        let r = run_participant(&mut node, &mut svc, Duration::from_secs(6));
+        (r.map(|_| ()), svc.1)
+    });
+    let mut clock = Clock::new(&clock_bus, 2, Duration::from_secs(4))
+        .expect("clock")
+        .with_names(["p", "q"]);
+    let result = clock
+        .run_lockstep(&RunSpec::new(20_000_000, 50))
+        .map(|r| r.steps)
+        .map_err(|e| e.to_string());
+    let _ = talker.join().expect("talker thread");
+    let (_, got) = listener.join().expect("listener thread");
+    (result, got)
+}
+
+#[test]
+fn the_clock_waits_for_routes_and_names_a_publisher_without_one() {
+    // The peers find each other: the run goes through, every message of steps 0..48 seen.
+    let (result, got) = run(true, "routes-ok");
+    assert_eq!(result, Ok(50));
+    let want: Vec<f32> = (0..49).map(|s| s as f32).collect();
+    assert_eq!(got, want);
+
+    // Without gossip the talker never learns the listener's subscription (a peer does not
+    // route for others): the clock does not start, and says which route is missing.
+    let (result, got) = run(false, "routes-none");
+    let err = result.expect_err("the clock must not start without the route");
+    assert!(
+        err.contains("'p' publishes sensors/compass ('q' subscribes), no route yet"),
+        "{err}"
+    );
+    assert!(got.is_empty(), "{got:?}");
+}
