@@ -104,3 +104,14 @@ impl BusArgs {
         v
     }
 }
+
+/// The topic of this name, or an error that lists the topics there are.
+pub fn named_topic(name: &str) -> anyhow::Result<&'static sailbench_bus_schema::TopicInfo> {
+    sailbench_bus_schema::topic_by_name(name).ok_or_else(|| {
+        let all: Vec<&str> = sailbench_bus_schema::TOPICS
+            .iter()
+            .map(|t| t.name)
+            .collect();
+        anyhow::anyhow!("unknown topic '{name}': expected one of {}", all.join(", "))
+    })
+}

@@ -3,11 +3,10 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use anyhow::bail;
 use clap::Args;
 use sailbench_bus::{heartbeat_name, Bus, Node, Subscriber};
 use sailbench_bus_schema::{
-    dispatch_topic, topic_by_name, Heartbeat, Message, NodeStateCode, Topic, HEARTBEAT, TOPICS,
+    dispatch_topic, Heartbeat, Message, NodeStateCode, Topic, HEARTBEAT, TOPICS,
 };
 
 use super::bus_args::BusArgs;
@@ -348,13 +347,7 @@ fn echo_topic<M: Message>(node: &Node, topic: Topic<M>, a: &EchoArgs) -> anyhow:
 }
 
 pub fn echo(a: EchoArgs) -> anyhow::Result<()> {
-    let Some(info) = topic_by_name(&a.topic) else {
-        bail!(
-            "unknown topic '{}': expected one of {}",
-            a.topic,
-            TOPICS.iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
-        );
-    };
+    let info = super::bus_args::named_topic(&a.topic)?;
     let cfg = a.bus.config()?;
     let bus = Bus::open(&cfg, "sailbench-echo")?;
     let node = Node::new(&bus, "sailbench-echo")?;

@@ -6,10 +6,10 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Args;
 use sailbench_bus::{Bus, Node};
-use sailbench_bus_schema::{dispatch_topic, topic_by_name, Message, Topic, TICK, TOPICS};
+use sailbench_bus_schema::{dispatch_topic, Message, Topic, TICK};
 
 use super::bus_args::BusArgs;
 
@@ -78,13 +78,7 @@ fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::R
 }
 
 pub fn put(a: PutArgs) -> anyhow::Result<()> {
-    let Some(info) = topic_by_name(&a.topic) else {
-        bail!(
-            "unknown topic '{}': expected one of {}",
-            a.topic,
-            TOPICS.iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
-        );
-    };
+    let info = super::bus_args::named_topic(&a.topic)?;
     let cfg = a.bus.config()?;
     let bus = Bus::open(&cfg, "sailbench-put")?;
     let node = Node::new(&bus, "sailbench-put")?;
