@@ -10,21 +10,13 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-/// Services a rig may name.
-pub const RIG_FILE_SERVICES: &[&str] = &[
-    "physics",
-    "actuators",
-    "compass",
-    "star",
-    "power-module",
-    "course",
-    "rudder",
-    "sail",
-    "motor",
-    "power",
-    "devices",
-    "report",
-];
+/// Services a rig may name besides those of the emulated bench ([`crate::RIG_SERVICES`]):
+/// the Pi's device service and the run report.
+const RIG_ONLY_SERVICES: &[&str] = &["devices", "report"];
+
+fn rig_services() -> impl Iterator<Item = &'static str> {
+    crate::RIG_SERVICES.iter().chain(RIG_ONLY_SERVICES).copied()
+}
 
 /// The emulators that `devices` replaces (they would drive the same servos).
 const DEVICE_EMULATORS: &[&str] = &["actuators", "compass", "power-module"];
@@ -423,11 +415,12 @@ impl RigFile {
         let first = self.services.values().next().map(|s| s.transport);
         for (name, s) in &self.services {
             let key = |k: &str| format!("services.{name}.{k}");
-            if !RIG_FILE_SERVICES.contains(&name.as_str()) {
+            if !rig_services().any(|n| n == name) {
+                let all: Vec<&str> = rig_services().collect();
                 return Err(bad(
                     &format!("services.{name}"),
                     &format!("{name:?}"),
-                    &format!("a service of {}", RIG_FILE_SERVICES.join(", ")),
+                    &format!("a service of {}", all.join(", ")),
                 ));
             }
             if Some(s.transport) != first {
