@@ -95,11 +95,6 @@ where
     }
 }
 
-/// The power module is read at 10 Hz, as on the boat.
-fn power_every(setup: &EmulationSetup) -> u64 {
-    ((0.1 / setup.physics.env.sim.dt_s).round() as u64).max(1)
-}
-
 /// Emulated twins of the boat's devices.
 pub type EmulatedBoatDevices = BoatDevices<
     sailbench_hal::emulated::EmulatedRudders,
@@ -117,17 +112,14 @@ pub fn emulated_devices(
 ) -> Result<EmulatedBoatDevices, BusError> {
     let rig = sailbench_hal::emulated::EmulatedRig::new();
     let feed = EmulatedFeed::new(node, rig.shared.clone(), &setup.electrical)?;
-    let devices = Devices {
-        rudders: rig.rudders,
-        sail: rig.sail,
-        motors: rig.motors,
-        power: rig.power,
-        compass: rig.compass,
-    };
     Ok(BoatDevices {
         feed: Some(feed),
-        dev: DeviceService::new(node, devices, power_every(setup))?
-            .with_failsafe_timeout(timeout_ns),
+        dev: DeviceService::new(
+            node,
+            Devices::from(rig),
+            crate::emulation::power_read_every(setup),
+        )?
+        .with_failsafe_timeout(timeout_ns),
         link: None,
     })
 }
@@ -162,7 +154,7 @@ pub fn real_devices(
     };
     Ok(BoatDevices {
         feed: None,
-        dev: DeviceService::new(node, devices, power_every(setup))?
+        dev: DeviceService::new(node, devices, crate::emulation::power_read_every(setup))?
             .with_failsafe_timeout(timeout_ns),
         link: None,
     })

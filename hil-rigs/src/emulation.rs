@@ -174,6 +174,11 @@ pub fn build_service(
     })
 }
 
+/// Steps between two reads of the power module: 10 Hz, as on the boat.
+pub(crate) fn power_read_every(setup: &EmulationSetup) -> u64 {
+    ((0.1 / setup.physics.env.sim.dt_s).round() as u64).max(1)
+}
+
 /// The bench with the boat's devices behind the hardware traits: the Pi's device service
 /// over the emulated twins of the real drivers, fed by the environment, in place of the
 /// actuator, compass and power-module emulators.
@@ -189,17 +194,7 @@ pub fn hal_emulation(bus: &Bus, setup: &EmulationSetup) -> Result<Members, SailE
     let feed = EmulatedFeed::new(&node, rig.shared.clone(), &setup.electrical)?;
     members.push((node, Box::new(feed)));
     let node = Node::new(bus, "devices")?;
-    let devices = Devices {
-        rudders: rig.rudders,
-        sail: rig.sail,
-        motors: rig.motors,
-        power: rig.power,
-        compass: rig.compass,
-    };
-    // The INA219 is read at 10 Hz, as on the boat.
-    let dt = setup.physics.env.sim.dt_s;
-    let every = ((0.1 / dt).round() as u64).max(1);
-    let svc = DeviceService::new(&node, devices, every)?;
+    let svc = DeviceService::new(&node, Devices::from(rig), power_read_every(setup))?;
     members.push((node, Box::new(svc)));
     for name in ["star", "course", "rudder", "sail", "motor", "power"] {
         let node = Node::new(bus, name)?;

@@ -24,6 +24,28 @@ pub struct Devices<R, S, M, P, C> {
     pub compass: C,
 }
 
+/// The emulated twins of an [`sailbench_hal::emulated::EmulatedRig`] (keep a clone of its
+/// `shared` state first: the environment feeds the twins through it).
+pub type EmulatedDevices = Devices<
+    sailbench_hal::emulated::EmulatedRudders,
+    sailbench_hal::emulated::EmulatedSail,
+    sailbench_hal::emulated::EmulatedMotors,
+    sailbench_hal::emulated::EmulatedPower,
+    sailbench_hal::emulated::EmulatedCompass,
+>;
+
+impl From<sailbench_hal::emulated::EmulatedRig> for EmulatedDevices {
+    fn from(rig: sailbench_hal::emulated::EmulatedRig) -> Self {
+        Self {
+            rudders: rig.rudders,
+            sail: rig.sail,
+            motors: rig.motors,
+            power: rig.power,
+            compass: rig.compass,
+        }
+    }
+}
+
 /// Commands in, hardware out; hardware readings back onto the bus.
 ///
 /// A device error is counted and reported once per device, and the step goes on: a broken

@@ -20,13 +20,7 @@ fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
     let rig = EmulatedRig::new();
     let shared = rig.shared.clone();
     let node = Node::new(&bus, "devices").expect("node");
-    let devices = Devices {
-        rudders: rig.rudders,
-        sail: rig.sail,
-        motors: rig.motors,
-        power: rig.power,
-        compass: rig.compass,
-    };
+    let devices = Devices::from(rig);
     let mut svc = DeviceService::new(&node, devices, 5).expect("service");
     let pc = Node::new(&bus, "pc").expect("node");
     let mut rudder = pc.publisher(RUDDER_CMD).expect("pub");
