@@ -186,7 +186,7 @@ fn best(a: Figures, b: Figures) -> Figures {
     }
 }
 
-fn percentiles(mut one_way: Vec<u64>) -> (f64, f64) {
+pub(super) fn percentiles(mut one_way: Vec<u64>) -> (f64, f64) {
     one_way.sort_unstable();
     let at = |q: f64| one_way[((one_way.len() as f64 - 1.0) * q).round() as usize] as f64;
     (at(0.5), at(0.99))

@@ -80,18 +80,10 @@ fn session(
         set(&mut c, "connect/endpoints", ep)?;
     }
     if link != "tcp" {
-        let f = |n: &str| certs.join(n).display().to_string();
         set(
             &mut c,
             "transport/link/tls",
-            format!(
-                r#"{{ root_ca_certificate: "{ca}", listen_certificate: "{c}", listen_private_key: "{k}",
-                     connect_certificate: "{c}", connect_private_key: "{k}", enable_mtls: true,
-                     verify_name_on_connect: true }}"#,
-                ca = f("ca.pem"),
-                c = f(&format!("{who}.pem")),
-                k = f(&format!("{who}-key.pem")),
-            ),
+            super::rig_zenoh::tls_json5(certs, who, true)?,
         )?;
     }
     zenoh::open(c)
@@ -202,6 +194,8 @@ fn measure(link: &str, port: u16, certs: &Path, a: &LinksBench) -> anyhow::Resul
             }
         }
         while pongs.try_recv().ok().flatten().is_some() {}
+        // Not `bench bus`'s `pingpong`: that stops at the first lost round trip, this
+        // counts them and goes on, which is what tells a lossy link from a dead one.
         let mut one_way = Vec::with_capacity(a.rounds);
         for i in 0..a.rounds as u64 {
             let t0 = Instant::now();
@@ -227,16 +221,11 @@ fn measure(link: &str, port: u16, certs: &Path, a: &LinksBench) -> anyhow::Resul
         }
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         echo.join().map_err(|_| anyhow!("echo thread panicked"))?;
-        one_way.sort_unstable();
-        let q = |f: f64| {
-            one_way
-                .get(((one_way.len().saturating_sub(1)) as f64 * f).round() as usize)
-                .copied()
-                .unwrap_or(0) as f64
-                / 1e3
-        };
-        out.rtt_p50_us = 2.0 * q(0.5);
-        out.rtt_p99_us = 2.0 * q(0.99);
+        if !one_way.is_empty() {
+            let (p50, p99) = super::bench::percentiles(one_way);
+            out.rtt_p50_us = 2.0 * p50 / 1e3;
+            out.rtt_p99_us = 2.0 * p99 / 1e3;
+        }
     }
 
     // The lockstep pattern, both sides at once.

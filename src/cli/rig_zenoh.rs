@@ -19,6 +19,19 @@ fn path_json(p: &Path) -> anyhow::Result<String> {
     Ok(format!("\"{s}\""))
 }
 
+/// zenoh's `transport/link/tls` section (the `tls/` and `quic/` links) for the identity
+/// `ident` of `sailbench certs` in `dir`.
+pub fn tls_json5(dir: &Path, ident: &str, mutual: bool) -> anyhow::Result<String> {
+    let ca = path_json(&dir.join("ca.pem"))?;
+    let cert = path_json(&dir.join(format!("{ident}.pem")))?;
+    let key = path_json(&dir.join(format!("{ident}-key.pem")))?;
+    Ok(format!(
+        r#"{{ root_ca_certificate: {ca}, listen_certificate: {cert}, listen_private_key: {key},
+              connect_certificate: {cert}, connect_private_key: {key}, enable_mtls: {mutual},
+              verify_name_on_connect: true }}"#
+    ))
+}
+
 /// A zenoh JSON5 config for one process: `ident` is the certificate name in `certs`
 /// (pc, pi or router); `acl` the access_control section (router only).
 pub fn session_json5(
@@ -30,15 +43,7 @@ pub fn session_json5(
 ) -> anyhow::Result<String> {
     let mut tls = String::new();
     if let (Some(t), Some(dir)) = (&z.tls, certs) {
-        let ca = path_json(&dir.join("ca.pem"))?;
-        let cert = path_json(&dir.join(format!("{ident}.pem")))?;
-        let key = path_json(&dir.join(format!("{ident}-key.pem")))?;
-        tls = format!(
-            r#", tls: {{ root_ca_certificate: {ca}, listen_certificate: {cert}, listen_private_key: {key},
-                connect_certificate: {cert}, connect_private_key: {key}, enable_mtls: {mtls},
-                verify_name_on_connect: true }}"#,
-            mtls = t.mutual
-        );
+        tls = format!(", tls: {}", tls_json5(dir, ident, t.mutual)?);
     }
     let lease = z.lease_ms;
     let acl = acl
