@@ -52,7 +52,7 @@ fn camera_real_sails_the_course_on_positions_from_a_star_pc() {
     let mut nav = node.subscriber(NAV).expect("nav");
     let mut fixes = node.subscriber(CAMERA_FIX).expect("fix");
     let tx = UdpSocket::bind("127.0.0.1:0").expect("udp");
-    let (mut sent, mut max_leg_changes, mut tacks) = (0u32, 0u32, 0u32);
+    let (mut sent, mut leg_changes, mut tacks) = (0u32, 0u32, 0u32);
     let mut last_leg = None;
     let mut pose_at = std::collections::HashMap::new();
     let mut delays_ms = Vec::new();
@@ -82,7 +82,7 @@ fn camera_real_sails_the_course_on_positions_from_a_star_pc() {
         while let Some(n) = nav.try_recv().expect("nav") {
             idle = false;
             if last_leg.is_some_and(|l| l != n.leg) {
-                max_leg_changes += 1;
+                leg_changes += 1;
             }
             last_leg = Some(n.leg);
             tacks = tacks.max(n.tack_count);
@@ -106,7 +106,7 @@ fn camera_real_sails_the_course_on_positions_from_a_star_pc() {
     assert!(!delays_ms.is_empty(), "no fix came back:\n{stdout}");
     eprintln!(
         "camera-real: {sent} datagrams sent, {} fixes back, fix stamp minus pose time p50 {:.1} ms p95 {:.1} ms; \
-         {:.1} m from the start after {:.1} s, {tacks} tacks, {max_leg_changes} leg changes",
+         {:.1} m from the start after {:.1} s, {tacks} tacks, {leg_changes} leg changes",
         delays_ms.len(),
         pct(0.5),
         pct(0.95),
@@ -120,7 +120,7 @@ fn camera_real_sails_the_course_on_positions_from_a_star_pc() {
     );
     // Steering on those positions, the boat got round the course's first turns.
     assert!(
-        tacks >= 1 && max_leg_changes >= 1,
-        "no tack on the STAr positions ({tacks} tacks, {max_leg_changes} leg changes):\n{stdout}\n{stderr}"
+        tacks >= 1 && leg_changes >= 1,
+        "no tack on the STAr positions ({tacks} tacks, {leg_changes} leg changes):\n{stdout}\n{stderr}"
     );
 }
