@@ -349,6 +349,24 @@ fn e2s<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
+/// The figures' legend: white, framed, at `at` (plotters' default is `MiddleRight`).
+fn legend<'a, DB, CT>(
+    ch: &mut ChartContext<'a, DB, CT>,
+    at: SeriesLabelPosition,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    CT: plotters::coord::CoordTranslate,
+{
+    ch.configure_series_labels()
+        .position(at)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(e2s)
+}
+
 /// A line between two points of the pool, m.
 type Bar = ((f64, f64), (f64, f64));
 
@@ -600,11 +618,7 @@ pub fn write(
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
             }
         }
-        ch.configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(e2s)?;
+        legend(&mut ch, SeriesLabelPosition::MiddleRight)?;
         Ok::<(), String>(())?;
     });
 
@@ -649,12 +663,7 @@ pub fn write(
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
                 }
             }
-            ch.configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(e2s)?;
+            legend(&mut ch, SeriesLabelPosition::UpperLeft)?;
             Ok::<(), String>(())?;
         }
     );
@@ -770,12 +779,7 @@ pub fn write(
             .map_err(e2s)?
             .label("paper")
             .legend(|(x, y)| Cross::new((x, y), 6, BLACK));
-            ch.configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(e2s)?;
+            legend(&mut ch, SeriesLabelPosition::UpperLeft)?;
         }
         Ok::<(), String>(())?;
     });
