@@ -25,7 +25,7 @@ struct Inner {
     backend: Backend,
     stats: Arc<BusStats>,
     /// Injected loss per topic index, with its seed and the subscribers made so far.
-    losses: Mutex<Vec<(usize, LinkLoss, u64, u64)>>,
+    losses: Mutex<Vec<(usize, LinkLoss, u64)>>,
 }
 
 /// A handle on the bus. Cheap to clone; every clone talks over the same backend instance.
@@ -106,16 +106,17 @@ impl Bus {
         };
         let mut l = self.inner.losses.lock().unwrap_or_else(|p| p.into_inner());
         l.retain(|e| e.0 != info.index);
-        l.push((info.index, loss, seed, 0));
+        l.push((info.index, loss, seed));
         true
     }
 
-    /// The loss state of the next subscriber on topic `index`, if loss is injected there.
-    pub(crate) fn loss_for(&self, index: usize) -> Option<LossState> {
-        let mut l = self.inner.losses.lock().unwrap_or_else(|p| p.into_inner());
-        let e = l.iter_mut().find(|e| e.0 == index)?;
-        e.3 += 1;
-        let seed = e.2 ^ (index as u64) << 32 ^ e.3.wrapping_mul(0x2545_f491_4f6c_dd1d);
+    /// The loss state of a subscriber of node `node_id` on topic `index`, if loss is injected
+    /// there: seeded by the topic and the node, not by the order subscribers are made, so a
+    /// run with loss is the same in one process and as processes.
+    pub(crate) fn loss_for(&self, index: usize, node_id: u32) -> Option<LossState> {
+        let l = self.inner.losses.lock().unwrap_or_else(|p| p.into_inner());
+        let e = l.iter().find(|e| e.0 == index)?;
+        let seed = e.2 ^ (index as u64) << 32 ^ u64::from(node_id).wrapping_mul(0x2545_f491_4f6c_dd1d);
         Some(LossState::new(e.1, seed))
     }
 

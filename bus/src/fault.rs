@@ -7,7 +7,7 @@
 
 /// Loss on one topic: every message stamped in `[from_ns, until_ns)` is lost with
 /// `probability`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LinkLoss {
     /// Chance that one message is lost, 0 to 1.
     pub probability: f64,

@@ -126,54 +126,94 @@ pub fn run_participant(
     svc: &mut dyn Service,
     timeout: Duration,
 ) -> Result<ParticipantReport, RunError> {
-    let mut ticks = node.subscriber(TICK)?;
-    let mut done = node.publisher(STEP_DONE)?;
-    node.heartbeat(0, NodeStateCode::Starting, true)?;
+    run_members(&mut [(node, svc)], timeout)
+}
+
+/// Runs several services of one process as lockstep participants: one wake per tick for
+/// the process, every service stepped in order, one step-done per service (each with its
+/// own node's counts, so the clock sees the same participants as one process each).
+pub fn run_group(
+    members: &mut [(Node, Box<dyn Service>)],
+    timeout: Duration,
+) -> Result<ParticipantReport, RunError> {
+    let mut refs: Vec<(&mut Node, &mut dyn Service)> = members
+        .iter_mut()
+        .map(|(n, s)| (n, s.as_mut() as &mut dyn Service))
+        .collect();
+    run_members(&mut refs, timeout)
+}
+
+fn run_members(
+    members: &mut [(&mut Node, &mut dyn Service)],
+    timeout: Duration,
+) -> Result<ParticipantReport, RunError> {
+    let Some((first, _)) = members.first() else {
+        return Ok(ParticipantReport::default());
+    };
+    let mut ticks = first.subscriber(TICK)?;
+    let mut dones = Vec::with_capacity(members.len());
+    for (node, _) in members.iter_mut() {
+        dones.push(node.publisher(STEP_DONE)?);
+        node.heartbeat(0, NodeStateCode::Starting, true)?;
+    }
+    let names = members
+        .iter()
+        .map(|(n, _)| n.name())
+        .collect::<Vec<_>>()
+        .join(", ");
 
     let joined = Instant::now();
     let mut tick = loop {
-        send_done(node, &mut done, 0, READY_STEP)?;
+        for ((node, _), done) in members.iter().zip(dones.iter_mut()) {
+            send_done(node, done, 0, READY_STEP)?;
+        }
         if let Some(t) = ticks.recv_timeout(Duration::from_millis(20))? {
             break t;
         }
         if joined.elapsed() > timeout {
             return Err(BusError::Timeout {
-                what: format!("the clock's first tick (node '{}')", node.name()),
+                what: format!("the clock's first tick (node '{names}')"),
                 waited_ms: timeout.as_millis() as u64,
             }
             .into());
         }
     };
     let lockstep = tick.mode == ClockMode::Lockstep.code();
-    node.set_lockstep(lockstep, timeout);
+    for (node, _) in members.iter_mut() {
+        node.set_lockstep(lockstep, timeout);
+    }
     let heartbeat_every = (1_000_000_000 / tick.dt_ns.max(1)).max(1);
 
     let mut report = ParticipantReport::default();
     loop {
         if tick.step == STOP_STEP {
-            svc.finish().map_err(|source| RunError::Service {
-                service: node.name().to_string(),
-                step: report.steps,
-                source,
-            })?;
-            node.heartbeat(tick.header.time_ns, NodeStateCode::Stopping, lockstep)?;
+            for (node, svc) in members.iter_mut() {
+                svc.finish().map_err(|source| RunError::Service {
+                    service: node.name().to_string(),
+                    step: report.steps,
+                    source,
+                })?;
+                node.heartbeat(tick.header.time_ns, NodeStateCode::Stopping, lockstep)?;
+            }
             return Ok(report);
         }
         if tick.step != READY_STEP {
-            node.set_watermarks(&tick.watermarks);
             let ctx = StepCtx {
                 step: tick.step,
                 now_ns: tick.header.time_ns,
                 dt_ns: tick.dt_ns,
             };
-            svc.step(&ctx).map_err(|source| RunError::Service {
-                service: node.name().to_string(),
-                step: tick.step,
-                source,
-            })?;
-            send_done(node, &mut done, ctx.now_ns, tick.step)?;
-            if tick.step % heartbeat_every == 0 {
-                node.heartbeat(ctx.now_ns, NodeStateCode::Running, lockstep)?;
+            for ((node, svc), done) in members.iter_mut().zip(dones.iter_mut()) {
+                node.set_watermarks(&tick.watermarks);
+                svc.step(&ctx).map_err(|source| RunError::Service {
+                    service: node.name().to_string(),
+                    step: tick.step,
+                    source,
+                })?;
+                send_done(node, done, ctx.now_ns, tick.step)?;
+                if tick.step % heartbeat_every == 0 {
+                    node.heartbeat(ctx.now_ns, NodeStateCode::Running, lockstep)?;
+                }
             }
             report.steps += 1;
         }
@@ -182,7 +222,7 @@ pub fn run_participant(
             time_ns: tick.header.time_ns,
             realtime: !lockstep,
         };
-        tick = next_tick(&mut ticks, last, timeout, node.name(), svc)?;
+        tick = next_tick(&mut ticks, last, timeout, &names, members)?;
     }
 }
 
@@ -221,7 +261,7 @@ fn next_tick(
     waited: Waited,
     timeout: Duration,
     name: &str,
-    svc: &mut dyn Service,
+    members: &mut [(&mut Node, &mut dyn Service)],
 ) -> Result<ClockTick, RunError> {
     let last = waited.step;
     let start = Instant::now();
@@ -244,11 +284,13 @@ fn next_tick(
                 } else {
                     waited.time_ns
                 };
-                svc.idle(now_ns).map_err(|source| RunError::Service {
-                    service: name.to_string(),
-                    step: last,
-                    source,
-                })?;
+                for (node, svc) in members.iter_mut() {
+                    svc.idle(now_ns).map_err(|source| RunError::Service {
+                        service: node.name().to_string(),
+                        step: last,
+                        source,
+                    })?;
+                }
             }
         }
     }
@@ -279,6 +321,23 @@ pub struct Clock {
     timeout: Duration,
     counts: HashMap<u32, [u64; TOPIC_SLOTS]>,
     names: HashMap<u32, String>,
+    retire: Retire,
+    retired: HashSet<u32>,
+}
+
+/// Participants the clock stops waiting for from the next tick on (a service killed by a
+/// fault): what they published before still counts in the watermarks.
+#[derive(Debug, Clone, Default)]
+pub struct Retire(std::sync::Arc<std::sync::Mutex<Vec<u32>>>);
+
+impl Retire {
+    /// Stop waiting for the participant `name`.
+    pub fn retire(&self, name: &str) {
+        self.0
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push(crate::node::node_id(name));
+    }
 }
 
 impl std::fmt::Debug for Clock {
@@ -303,7 +362,24 @@ impl Clock {
             timeout,
             counts: HashMap::new(),
             names: HashMap::new(),
+            retire: Retire::default(),
+            retired: HashSet::new(),
         })
+    }
+
+    /// A handle to retire participants while a run goes on (see [`Retire`]).
+    pub fn retire_handle(&self) -> Retire {
+        self.retire.clone()
+    }
+
+    fn take_retired(&mut self) {
+        let mut q = self.retire.0.lock().unwrap_or_else(|p| p.into_inner());
+        self.retired.extend(q.drain(..));
+    }
+
+    /// Participants still answering.
+    fn expected(&self) -> usize {
+        self.participants.saturating_sub(self.retired.len())
     }
 
     /// Names the participants expected, so that a timeout can say who did not answer.
@@ -320,7 +396,7 @@ impl Clock {
         let mut out: Vec<String> = self
             .counts
             .keys()
-            .filter(|id| !answered.contains(id))
+            .filter(|id| !answered.contains(id) && !self.retired.contains(id))
             .map(|id| self.name_of(*id))
             .collect();
         out.sort();
@@ -460,12 +536,17 @@ impl Clock {
         for step in 0..spec.steps {
             let now_ns = step * spec.dt_ns;
             let sent = Instant::now();
+            self.take_retired();
             self.send_tick(step, now_ns, spec.dt_ns, ClockMode::Lockstep)?;
             answered.clear();
-            while answered.len() < self.participants {
+            while answered.len() < self.expected() {
                 let left = spec.timeout.saturating_sub(sent.elapsed());
                 match self.done.recv_timeout(left)? {
-                    Some(d) if d.step == step && self.counts.contains_key(&d.node) => {
+                    Some(d)
+                        if d.step == step
+                            && self.counts.contains_key(&d.node)
+                            && !self.retired.contains(&d.node) =>
+                    {
                         answered.insert(d.node);
                         self.counts.insert(d.node, d.published);
                     }
@@ -475,7 +556,7 @@ impl Clock {
                             what: format!(
                                 "step-done of step {step} ({} of {} answered; missing {})",
                                 answered.len(),
-                                self.participants,
+                                self.expected(),
                                 self.missing(&answered)
                             ),
                             waited_ms: spec.timeout.as_millis() as u64,
@@ -525,21 +606,22 @@ impl Clock {
             if late > period {
                 report.missed += 1;
             }
-            if step > 0 && answered.len() < self.participants {
+            if step > 0 && answered.len() < self.expected() {
                 report.missed += 1;
             }
             crate::link::DEADLINE_MISSES.fetch_add(report.missed - before, Ordering::Relaxed);
             answered.clear();
+            self.take_retired();
             self.send_tick(step, step * spec.dt_ns, spec.dt_ns, ClockMode::RealTime)?;
             let next_due = due + period;
             // Collect answers until shortly before the next tick is due.
             loop {
                 let left = next_due.saturating_duration_since(Instant::now());
-                if left < Duration::from_micros(200) || answered.len() == self.participants {
+                if left < Duration::from_micros(200) || answered.len() >= self.expected() {
                     break;
                 }
                 match self.done.recv_timeout(left - Duration::from_micros(150))? {
-                    Some(d) if d.step == step => {
+                    Some(d) if d.step == step && !self.retired.contains(&d.node) => {
                         answered.insert(d.node);
                     }
                     Some(_) => {}
@@ -551,7 +633,7 @@ impl Clock {
                 break;
             }
         }
-        if answered.len() < self.participants {
+        if answered.len() < self.expected() {
             report.missed += 1;
             crate::link::DEADLINE_MISSES.fetch_add(1, Ordering::Relaxed);
         }

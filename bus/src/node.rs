@@ -173,7 +173,7 @@ impl Node {
             Arc::clone(self.bus.stats()),
             Arc::clone(&self.shared),
         );
-        sub.set_loss(self.bus.loss_for(topic.index));
+        sub.set_loss(self.bus.loss_for(topic.index, self.id));
         Ok(sub)
     }
 
