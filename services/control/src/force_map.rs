@@ -111,6 +111,25 @@ impl ForceMap {
     pub fn source(&self) -> &Path {
         &self.source
     }
+
+    /// The map as CSV in the format [`Self::from_csv_str`] reads; every value is written
+    /// in Rust's shortest round-trip form, so reading it back gives the same map bit for
+    /// bit (how a run's setup travels to the processes of a rig).
+    pub fn to_csv(&self) -> String {
+        let mut out = String::with_capacity(64 * 1024);
+        out.push_str(HEADER);
+        out.push('\n');
+        for tack in [Tack::Right, Tack::Left] {
+            let g = self.grid(tack);
+            for (i, theta) in g.thetas.iter().enumerate() {
+                for (j, phi) in g.phis.iter().enumerate() {
+                    let f = g.f.get(i).and_then(|row| row.get(j)).copied().unwrap_or(f64::NAN);
+                    out.push_str(&format!("{},{theta:?},{phi:?},{f:?}\n", tack.as_str()));
+                }
+            }
+        }
+        out
+    }
 }
 
 /// Normalizes -0.0 to 0.0 so bit patterns compare like values.

@@ -41,7 +41,7 @@ impl Service for CompassService {
 }
 
 /// A window in which cameras deliver nothing (a fault: lights, a cable, the STAr PC).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Blackout {
     /// Start, sim ns.
     pub from_ns: u64,
