@@ -1,14 +1,14 @@
 use std::path::PathBuf;
 
+use serde::{Deserialize, Serialize};
+
 use sailbench_boat::BoatSetup;
 use sailbench_bus::lockstep::RunError;
 use sailbench_bus::{Bus, BusError, Node, Service};
-use sailbench_env::{
-    ActuatorService, CompassService, PhysicsService, PowerModuleService, StarService,
-};
-use sailbench_physics::{BoatState, Params};
+use sailbench_physics::Params;
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
+use crate::registry::{ServiceKind, EMULATED_BENCH};
 use crate::report::{ReportOptions, ReportService, RunRecord, SeriesRow};
 use sailbench_bus::LinkLoss;
 use sailbench_env::Blackout;
@@ -37,7 +37,7 @@ pub struct EmulationSetup {
 }
 
 /// Faults injected into a run (scenario files list them).
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Faults {
     /// Windows in which cameras deliver no fix.
     pub camera_blackouts: Vec<Blackout>,
@@ -49,8 +49,8 @@ pub struct Faults {
     pub kills: Vec<(String, u64)>,
 }
 
-/// How one run goes: loops, limits, stop rules, series, where the devices sit.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// How one run goes: loops, limits, stop rules, series.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunPlan {
     /// Loops to sail.
     pub loops: u32,
@@ -58,8 +58,17 @@ pub struct RunPlan {
     pub time_limit_s: f64,
     /// Stall and wall rules, series rate.
     pub report: ReportOptions,
-    /// The boat's devices behind the hardware traits ([`hal_emulation`]).
-    pub hal: bool,
+}
+
+impl RunPlan {
+    /// `loops` loops within `time_limit_s`, the report's default rules, no series.
+    pub fn new(loops: u32, time_limit_s: f64) -> Self {
+        Self {
+            loops,
+            time_limit_s,
+            report: ReportOptions::default(),
+        }
+    }
 }
 
 /// What one run leaves.
@@ -114,64 +123,14 @@ pub enum SailError {
     #[error(transparent)]
     Record(#[from] sailbench_recorder::RecordError),
     /// The service name is unknown.
-    #[error("unknown service '{0}': expected one of {list}", list = RIG_SERVICES.join(", "))]
+    #[error("unknown service '{0}': expected one of {list}", list = ServiceKind::names())]
     Unknown(String),
-}
-
-/// Every service of the emulated bench, in the order an in-process runner steps them
-/// (any order gives the same run: steps see only earlier steps' messages).
-pub const RIG_SERVICES: &[&str] = &[
-    "physics",
-    "actuators",
-    "compass",
-    "star",
-    "power-module",
-    "course",
-    "rudder",
-    "sail",
-    "motor",
-    "power",
-];
-
-/// Builds one service of the emulated bench on `node`.
-pub fn build_service(
-    name: &str,
-    node: &Node,
-    setup: &EmulationSetup,
-) -> Result<Box<dyn Service>, SailError> {
-    let s = setup.seed;
-    Ok(match name {
-        "physics" => {
-            let c = &setup.boat.controller.course;
-            let start = BoatState::at_rest(c.start_x_m, c.start_y_m, c.wind_from_deg + 90.0);
-            Box::new(
-                PhysicsService::new(node, setup.physics, s, start)?
-                    .with_gusts(setup.faults.gusts.clone()),
-            )
-        }
-        "actuators" => Box::new(ActuatorService::new(node, &setup.sensors)?),
-        "compass" => Box::new(CompassService::new(
-            node,
-            setup.sensors.compass,
-            s.wrapping_add(1),
-        )?),
-        "star" => Box::new(
-            StarService::new(node, setup.star.clone(), s.wrapping_add(2))?
-                .with_blackouts(setup.faults.camera_blackouts.clone()),
-        ),
-        "power-module" => Box::new(PowerModuleService::new(
-            node,
-            &setup.electrical,
-            s.wrapping_add(3),
-        )?),
-        "devices" => Box::new(crate::devices::emulated_devices(
-            node,
-            setup,
-            sailbench_devices::DEFAULT_COMMAND_TIMEOUT_NS,
-        )?),
-        n if sailbench_boat::SERVICES.contains(&n) => sailbench_boat::build(n, node, &setup.boat)?,
-        other => return Err(SailError::Unknown(other.to_string())),
-    })
+    /// The run cannot be set up as asked (a file, a layout, a process).
+    #[error("{0}")]
+    Setup(String),
+    /// The rig file.
+    #[error(transparent)]
+    Rig(#[from] crate::rig::RigError),
 }
 
 /// Steps between two reads of the power module: 10 Hz, as on the boat.
@@ -179,37 +138,20 @@ pub(crate) fn power_read_every(setup: &EmulationSetup) -> u64 {
     ((0.1 / setup.physics.env.sim.dt_s).round() as u64).max(1)
 }
 
-/// The bench with the boat's devices behind the hardware traits: the Pi's device service
-/// over the emulated twins of the real drivers, fed by the environment, in place of the
-/// actuator, compass and power-module emulators.
-pub fn hal_emulation(bus: &Bus, setup: &EmulationSetup) -> Result<Members, SailError> {
-    use sailbench_devices::{DeviceService, Devices, EmulatedFeed};
-    use sailbench_hal::emulated::EmulatedRig;
-    let rig = EmulatedRig::new();
-    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
-    let node = Node::new(bus, "physics")?;
-    let svc = build_service("physics", &node, setup)?;
-    members.push((node, svc));
-    let node = Node::new(bus, "device-feed")?;
-    let feed = EmulatedFeed::new(&node, rig.shared.clone(), &setup.electrical)?;
-    members.push((node, Box::new(feed)));
-    let node = Node::new(bus, "devices")?;
-    let svc = DeviceService::new(&node, Devices::from(rig), power_read_every(setup))?;
-    members.push((node, Box::new(svc)));
-    for name in ["star", "course", "rudder", "sail", "motor", "power"] {
-        let node = Node::new(bus, name)?;
-        let svc = build_service(name, &node, setup)?;
-        members.push((node, svc));
-    }
-    Ok(members)
-}
-
-/// Every service of the bench on `bus`.
-pub fn full_emulation(bus: &Bus, setup: &EmulationSetup) -> Result<Members, SailError> {
-    let mut members = Vec::new();
-    for name in RIG_SERVICES {
-        let node = Node::new(bus, name)?;
-        let svc = build_service(name, &node, setup)?;
+/// Builds `kinds` on `bus`, one node each, in stepping order.
+pub fn build_members(
+    bus: &Bus,
+    kinds: &[ServiceKind],
+    setup: &EmulationSetup,
+    plan: &RunPlan,
+    opts: &crate::registry::BuildOptions,
+) -> Result<Members, SailError> {
+    let mut kinds = kinds.to_vec();
+    kinds.sort_by_key(|k| k.rank());
+    let mut members: Members = Vec::with_capacity(kinds.len());
+    for kind in kinds {
+        let node = Node::new(bus, kind.name())?;
+        let svc = crate::registry::build(kind, &node, setup, plan, opts)?;
         members.push((node, svc));
     }
     Ok(members)
@@ -232,37 +174,30 @@ pub fn report_service(
     )
 }
 
-/// Sails `loops` loops (at most `time_limit_s`) fully emulated in this process; stops after
-/// the step in which the last loop ended.
+/// Sails `loops` loops (at most `time_limit_s`) on the emulated bench in this process;
+/// stops after the step in which the last loop ended.
 pub fn sail(setup: &EmulationSetup, loops: u32, time_limit_s: f64) -> Result<RunRecord, SailError> {
-    sail_with(setup, loops, time_limit_s, false)
+    Ok(run(setup, &RunPlan::new(loops, time_limit_s))?.record)
 }
 
-/// As [`sail`]; with `hal` the boat's devices sit behind the hardware traits
-/// ([`hal_emulation`]).
-pub fn sail_with(
-    setup: &EmulationSetup,
-    loops: u32,
-    time_limit_s: f64,
-    hal: bool,
-) -> Result<RunRecord, SailError> {
-    let plan = RunPlan {
-        loops,
-        time_limit_s,
-        report: ReportOptions::default(),
-        hal,
-    };
-    Ok(run(setup, &plan)?.record)
-}
-
-/// Runs one plan fully emulated in this process with the setup's faults; stops after the
-/// step in which the report's stop rule fired (loops done, stall, wall) or at the limit.
+/// Runs one plan on the emulated bench in this process with the setup's faults; stops after
+/// the step in which the report's stop rule fired (loops done, stall, wall) or at the limit.
 pub fn run(setup: &EmulationSetup, plan: &RunPlan) -> Result<RunOutput, SailError> {
     run_recorded(setup, plan, None)
 }
 
 /// As [`run`], with every topic recorded to the MCAP file at `record` (if any).
 pub fn run_recorded(
+    setup: &EmulationSetup,
+    plan: &RunPlan,
+    record: Option<&std::path::Path>,
+) -> Result<RunOutput, SailError> {
+    run_services(EMULATED_BENCH, setup, plan, record)
+}
+
+/// As [`run_recorded`] with the services `kinds` in this process.
+pub fn run_services(
+    kinds: &[ServiceKind],
     setup: &EmulationSetup,
     plan: &RunPlan,
     record: Option<&std::path::Path>,
@@ -277,36 +212,13 @@ pub fn run_recorded(
         )?);
     }
     let extras = crate::RunExtras {
-        hal: plan.hal,
-        report: plan.report,
         members,
+        services: Some(kinds.to_vec()),
         ..crate::RunExtras::default()
     };
-    let o = crate::sail_on(&bus, setup, plan.loops, plan.time_limit_s, extras)?;
+    let o = crate::sail_on(&bus, setup, plan, extras)?;
     Ok(RunOutput {
         record: o.record,
         series: o.series,
     })
-}
-
-/// As [`sail`] with the services `names` (rig-file names; `devices` is the Pi's device
-/// service over the emulated twins, with its failsafe) in this process, in that order.
-pub fn sail_named(
-    setup: &EmulationSetup,
-    names: &[&str],
-    loops: u32,
-    time_limit_s: f64,
-) -> Result<RunRecord, SailError> {
-    let bus = Bus::in_process();
-    let mut members: Members = Vec::new();
-    for name in names {
-        let node = Node::new(&bus, name)?;
-        let svc = build_service(name, &node, setup)?;
-        members.push((node, svc));
-    }
-    let extras = crate::RunExtras {
-        bench: Some(members),
-        ..crate::RunExtras::default()
-    };
-    Ok(crate::sail_on(&bus, setup, loops, time_limit_s, extras)?.record)
 }

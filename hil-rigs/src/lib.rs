@@ -1,22 +1,30 @@
-//! Rigs: which services make up a bench, and how they are wired.
-//!
-//! [`full_emulation`] builds every service of the Hybrid Sailboat-II bench (environment,
-//! emulated sensors and actuators, boat services, course controller) on one bus, and
-//! [`sail`] runs it in this process under the lockstep clock and reports each loop. The same
-//! services run one per process with [`build_service`] (`sailbench node`).
+//! The run assembler of the bench: which services exist ([`registry`]), where each runs
+//! ([`layout`], from a [`rig`] file), and the one entry point that sails a run on any
+//! layout ([`sail_run`]): every service in this process, or processes over iceoryx2 on one
+//! machine and zenoh across two, started and stopped by the [`supervisor`].
 
 pub mod devices;
 mod emulation;
+pub mod layout;
 mod recording;
+pub mod registry;
 mod report;
 pub mod rig;
+mod run;
+pub mod supervisor;
+pub mod zenoh_config;
 
 pub use emulation::{
-    build_service, full_emulation, hal_emulation, report_service, run, run_recorded, sail,
-    sail_named, sail_with, EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError,
-    RIG_SERVICES,
+    build_members, report_service, run, run_recorded, run_services, sail, EmulationSetup, Faults,
+    Members, RunOutput, RunPlan, SailError,
 };
+pub use layout::{Layout, Placed, Process};
 pub use recording::{
-    recorder_member, recording_name, sail_on, sail_recorded, AfterStep, RunExtras, RunOutcome,
+    kill_notes, recorder_member, recording_name, sail_on, sail_recorded, AfterStep, RunExtras,
+    RunOutcome,
 };
+pub use registry::{ServiceKind, EMULATED_BENCH};
 pub use report::{LoopRecord, ReportOptions, ReportService, RunRecord, SeriesRow, StopReason};
+pub use run::{
+    drive_pc_side, sail_run, serve_side, RunEnv, RunFile, PC_PROCESS, PI_PROCESS, RECORD_FILE, SERIES_FILE,
+};

@@ -9,8 +9,9 @@ use sailbench_bus::{Bus, Node, Service, StepCtx};
 use sailbench_bus_schema::TOPIC_COUNT;
 use sailbench_recorder::{RecorderOptions, RecorderService};
 
-use crate::emulation::{full_emulation, hal_emulation, report_service, EmulationSetup, Members};
-use crate::{ReportOptions, RunRecord, SailError, SeriesRow};
+use crate::emulation::{build_members, report_service, EmulationSetup, Members};
+use crate::registry::{BuildOptions, ServiceKind, EMULATED_BENCH};
+use crate::{RunPlan, RunRecord, SailError, SeriesRow};
 
 /// Called after every step of a run.
 pub type AfterStep<'a> = Box<dyn FnMut(&StepCtx) + 'a>;
@@ -18,24 +19,19 @@ pub type AfterStep<'a> = Box<dyn FnMut(&StepCtx) + 'a>;
 /// What goes into a run besides the bench's own services.
 #[derive(Default)]
 pub struct RunExtras<'a> {
-    /// Boat's devices behind the hardware traits ([`hal_emulation`]).
-    pub hal: bool,
+    /// The bench's services (default: [`EMULATED_BENCH`]), built on the run's bus.
+    pub services: Option<Vec<ServiceKind>>,
     /// More members, built on the run's bus (recorders, live views, probes); stepped after
     /// the bench's services.
     pub members: Members,
     /// Called after every step (e.g. to pace the run to the wall clock for a live view).
     pub after_step: Option<AfterStep<'a>>,
-    /// Stop rules and time series of the report.
-    pub report: ReportOptions,
-    /// The bench's own services, built by the caller on the run's bus (default: the full
-    /// or the hal emulation).
-    pub bench: Option<Members>,
 }
 
 impl std::fmt::Debug for RunExtras<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RunExtras")
-            .field("hal", &self.hal)
+            .field("services", &self.services)
             .field("members", &self.members.len())
             .finish_non_exhaustive()
     }
@@ -54,41 +50,37 @@ pub struct RunOutcome {
     pub series: Vec<SeriesRow>,
 }
 
-/// Sails `loops` loops (at most `time_limit_s`) fully emulated on `bus` (an in-process bus
-/// the caller made, so that it can build `extras.members` on it first), with the setup's
-/// faults (message loss at every subscriber made from here on, killed services); stops after
-/// the step in which the report's stop rule fired (loops done, stall, wall) or at the limit.
+/// Sails the plan on `bus` (an in-process bus the caller made, so that it can build
+/// `extras.members` on it first), with the setup's faults (message loss at every subscriber
+/// made from here on, killed services); stops after the step in which the report's stop
+/// rule fired (loops done, stall, wall) or at the limit.
 pub fn sail_on(
     bus: &Bus,
     setup: &EmulationSetup,
-    loops: u32,
-    time_limit_s: f64,
+    plan: &RunPlan,
     extras: RunExtras<'_>,
 ) -> Result<RunOutcome, SailError> {
     let RunExtras {
-        hal,
+        services,
         members: extra,
         mut after_step,
-        report: report_opts,
-        bench,
     } = extras;
+    let (loops, time_limit_s) = (plan.loops, plan.time_limit_s);
     for (i, (topic, loss)) in setup.faults.losses.iter().enumerate() {
         if !bus.inject_loss(topic, *loss, setup.seed ^ (0x1055 + i as u64)) {
             return Err(SailError::UnknownTopic(topic.clone()));
         }
     }
-    let mut members = match bench {
-        Some(m) => m,
-        None if hal => hal_emulation(bus, setup)?,
-        None => full_emulation(bus, setup)?,
-    };
+    let kinds = services.unwrap_or_else(|| EMULATED_BENCH.to_vec());
+    let opts = BuildOptions::default();
+    let mut members = build_members(bus, &kinds, setup, plan, &opts)?;
     for (name, _) in &setup.faults.kills {
         if !members.iter().any(|(n, _)| n.name() == name) {
             return Err(SailError::Unknown(name.clone()));
         }
     }
     let node = Node::new(bus, "report")?;
-    let report = report_service(&node, setup, loops, None)?.with_options(report_opts);
+    let report = report_service(&node, setup, loops, None)?.with_options(plan.report);
     let done = report.done_handle();
     let record = report.record_handle();
     let series = report.series_handle();
@@ -149,7 +141,8 @@ pub fn sail_on(
         }
     }
     let r = record.lock().unwrap_or_else(|p| p.into_inner()).take();
-    let record = r.ok_or_else(|| SailError::Unknown("report".into()))?;
+    let mut record = r.ok_or_else(|| SailError::Unknown("report".into()))?;
+    record.faults = kill_notes(&setup.faults.kills, step * dt_ns);
     let series = std::mem::take(&mut *series.lock().unwrap_or_else(|p| p.into_inner()));
     Ok(RunOutcome {
         record,
@@ -157,6 +150,19 @@ pub fn sail_on(
         steps: step,
         series,
     })
+}
+
+/// The kills that happened before `end_ns`, in words ("sail killed at 120 s").
+pub fn kill_notes(kills: &[(String, u64)], end_ns: u64) -> Vec<String> {
+    let mut v: Vec<&(String, u64)> = kills.iter().filter(|k| k.1 < end_ns).collect();
+    v.sort_by_key(|k| k.1);
+    v.iter()
+        .map(|(name, at)| {
+            let s = format!("{:.3}", *at as f64 * 1e-9);
+            let s = s.trim_end_matches('0').trim_end_matches('.');
+            format!("{name} killed at {s} s")
+        })
+        .collect()
 }
 
 /// The recorder member of a run: every topic of `bus` into the MCAP file at `path`.
@@ -183,7 +189,7 @@ pub fn sail_recorded(
         members: vec![recorder_member(&bus, path, RecorderOptions::default())?],
         ..RunExtras::default()
     };
-    sail_on(&bus, setup, loops, time_limit_s, extras)
+    sail_on(&bus, setup, &RunPlan::new(loops, time_limit_s), extras)
 }
 
 /// File name of a run's recording in a directory of runs: `theta<θ>-seed<s>.mcap`.

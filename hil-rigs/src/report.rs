@@ -69,6 +69,9 @@ pub struct RunRecord {
     pub finished: bool,
     /// Why the run ended.
     pub stop: StopReason,
+    /// Faults that changed the run's course, in words ("sail killed at 120 s").
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<String>,
 }
 
 /// One row of a run's time series (what the paper's figures are drawn from).
@@ -105,7 +108,7 @@ pub struct SeriesRow {
 }
 
 /// How a run is watched and when it stops, besides its loop count.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ReportOptions {
     /// Below this speed through the water, close-hauled and out of a tack, the boat counts as
     /// stalled, m/s.
@@ -290,6 +293,7 @@ impl ReportService {
             } else {
                 StopReason::TimeLimit
             }),
+            faults: Vec::new(),
         }
     }
 
@@ -445,6 +449,15 @@ impl Service for ReportService {
     fn finish(&mut self) -> Result<(), ServiceError> {
         let record = self.record();
         if let Some(path) = &self.out {
+            // The series first: the record's presence tells the runner both are there.
+            let series = self.series.lock().unwrap_or_else(|p| p.into_inner());
+            if !series.is_empty() {
+                let spath = path.with_file_name(crate::SERIES_FILE);
+                let text = serde_json::to_string(&*series)?;
+                std::fs::write(&spath, text)
+                    .map_err(|e| format!("cannot write the series {}: {e}", spath.display()))?;
+            }
+            drop(series);
             let text = serde_json::to_string(&record)?;
             std::fs::write(path, text)
                 .map_err(|e| format!("cannot write the run record {}: {e}", path.display()))?;

@@ -10,16 +10,27 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-/// Services a rig may name besides those of the emulated bench ([`crate::RIG_SERVICES`]):
-/// the Pi's device service and the run report.
-const RIG_ONLY_SERVICES: &[&str] = &["devices", "report"];
+use crate::registry::ServiceKind;
 
-fn rig_services() -> impl Iterator<Item = &'static str> {
-    crate::RIG_SERVICES.iter().chain(RIG_ONLY_SERVICES).copied()
+/// The rigs shipped in `hil-rigs/rigs/`, built into the program so that a rig name works
+/// from any directory.
+pub const SHIPPED: &[(&str, &str)] = &[
+    ("emulated", include_str!("../rigs/emulated.toml")),
+    ("hal-emulated", include_str!("../rigs/hal-emulated.toml")),
+    ("local-processes", include_str!("../rigs/local-processes.toml")),
+    (
+        "local-processes-per-service",
+        include_str!("../rigs/local-processes-per-service.toml"),
+    ),
+    ("pi-emulated", include_str!("../rigs/pi-emulated.toml")),
+    ("pi-hil", include_str!("../rigs/pi-hil.toml")),
+    ("camera-real", include_str!("../rigs/camera-real.toml")),
+];
+
+/// The names of the shipped rigs, comma separated.
+pub fn shipped_names() -> String {
+    SHIPPED.iter().map(|r| r.0).collect::<Vec<_>>().join(", ")
 }
-
-/// The emulators that `devices` replaces (they would drive the same servos).
-const DEVICE_EMULATORS: &[&str] = &["actuators", "compass", "power-module"];
 
 /// Why a rig file was refused.
 #[derive(Debug, thiserror::Error)]
@@ -40,6 +51,14 @@ pub enum RigError {
         file: String,
         /// toml's message (names the key and the line).
         message: String,
+    },
+    /// No shipped rig has this name.
+    #[error("unknown rig '{name}': expected {expected}")]
+    Unknown {
+        /// The name.
+        name: String,
+        /// What there is.
+        expected: String,
     },
     /// A value serde accepted but the rig cannot run with.
     #[error("{file}: key `{key}` = {value}: expected {expected}")]
@@ -97,39 +116,11 @@ pub enum Implementation {
     Real,
 }
 
-/// How a service reaches the others.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Transport {
-    /// All services in one process.
-    Inproc,
-    /// Each service its own process on one machine, shared memory.
-    Iceoryx2,
-    /// Across machines.
-    Zenoh,
-}
+/// How a service reaches the others: the bus backend (one word for one concept: a rig
+/// file says `in-process`, `iceoryx2` or `zenoh`, as `--backend` does).
+pub use sailbench_bus::BackendKind as Transport;
 
-impl Transport {
-    /// Name as in the file.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Inproc => "inproc",
-            Self::Iceoryx2 => "iceoryx2",
-            Self::Zenoh => "zenoh",
-        }
-    }
-}
-
-/// What happens when a service process ends with a failure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Restart {
-    /// Report it and stop the side.
-    #[default]
-    Never,
-    /// Start it again, at most `max_restarts` times.
-    OnFailure,
-}
+pub use crate::supervisor::Restart;
 
 /// How the clock steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
@@ -159,6 +150,10 @@ pub struct ServiceSpec {
     /// Most restarts with `on-failure`.
     #[serde(default = "default_max_restarts")]
     pub max_restarts: u32,
+    /// The process it runs in (absent: a process of its own, named after it). Services
+    /// that name the same process run in it together, stepped in the bench's order.
+    #[serde(default)]
+    pub process: Option<String>,
 }
 
 fn default_max_restarts() -> u32 {
@@ -319,6 +314,22 @@ pub struct Rig {
 }
 
 impl Rig {
+    /// A shipped rig by name (see [`SHIPPED`]), or a rig file by path (a value with a `/`
+    /// or ending in `.toml`).
+    pub fn resolve(name_or_path: &str) -> Result<Self, RigError> {
+        let p = Path::new(name_or_path);
+        if name_or_path.contains('/') || p.extension().is_some() {
+            return Self::load(p);
+        }
+        match SHIPPED.iter().find(|r| r.0 == name_or_path) {
+            Some((name, text)) => Self::parse(text, &Path::new("hil-rigs/rigs").join(format!("{name}.toml"))),
+            None => Err(RigError::Unknown {
+                name: name_or_path.to_string(),
+                expected: format!("a shipped rig ({}) or the path of a rig file", shipped_names()),
+            }),
+        }
+    }
+
     /// Reads and checks `path`.
     pub fn load(path: &Path) -> Result<Self, RigError> {
         let file = path.display().to_string();
@@ -343,6 +354,37 @@ impl Rig {
         })
     }
 
+    /// The files the rig names must be there (relative paths: from the working directory);
+    /// `certs` checks that certificate directory instead of the rig's.
+    pub fn check_files(&self, certs: Option<&Path>) -> Result<(), RigError> {
+        let file = self.file.display().to_string();
+        if let Some(h) = &self.spec.hardware {
+            if !h.pin_table.is_file() {
+                return Err(RigError::Invalid {
+                    file,
+                    key: "hardware.pin_table".into(),
+                    value: format!("{:?}", h.pin_table.display().to_string()),
+                    expected: "an existing pin table file".into(),
+                });
+            }
+        }
+        if let Some(tls) = self.spec.zenoh.as_ref().and_then(|z| z.tls.as_ref()) {
+            let dir = certs.unwrap_or(&tls.certs_dir);
+            if !dir.join("ca.pem").is_file() {
+                return Err(RigError::Invalid {
+                    file,
+                    key: "zenoh.tls.certs_dir".into(),
+                    value: format!("{:?}", dir.display().to_string()),
+                    expected: format!(
+                        "a directory with ca.pem (make one with `sailbench certs --out {}`)",
+                        dir.display()
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The bus rig name.
     pub fn bus_rig(&self) -> &str {
         self.spec.bus_rig.as_deref().unwrap_or(&self.spec.name)
@@ -354,7 +396,7 @@ impl Rig {
             .services
             .values()
             .next()
-            .map_or(Transport::Inproc, |s| s.transport)
+            .map_or(Transport::InProcess, |s| s.transport)
     }
 
     /// Services of `side`, in name order.
@@ -370,7 +412,16 @@ impl Rig {
     /// Whether a service is a lockstep participant (the real STAr link is not: it
     /// publishes as datagrams arrive).
     pub fn participates(name: &str, s: &ServiceSpec) -> bool {
-        !(name == "star" && s.implementation == Implementation::Real)
+        ServiceKind::from_name(name)
+            .is_some_and(|k| k.participates(s.implementation == Implementation::Real))
+    }
+
+    /// Whether the service `name` is on the rig with its real implementation.
+    pub fn is_real(&self, name: &str) -> bool {
+        self.spec
+            .services
+            .get(name)
+            .is_some_and(|s| s.implementation == Implementation::Real)
     }
 }
 
@@ -415,13 +466,61 @@ impl RigFile {
         let first = self.services.values().next().map(|s| s.transport);
         for (name, s) in &self.services {
             let key = |k: &str| format!("services.{name}.{k}");
-            if !rig_services().any(|n| n == name) {
-                let all: Vec<&str> = rig_services().collect();
+            let Some(kind) = ServiceKind::from_name(name) else {
                 return Err(bad(
                     &format!("services.{name}"),
                     &format!("{name:?}"),
-                    &format!("a service of {}", all.join(", ")),
+                    &format!("a service of {}", ServiceKind::names()),
                 ));
+            };
+            if let Some(p) = &s.process {
+                if !name_ok(p) {
+                    return Err(bad(
+                        &key("process"),
+                        &format!("{p:?}"),
+                        "1-32 letters, digits, '-' or '_'",
+                    ));
+                }
+                if s.transport == Transport::InProcess {
+                    return Err(bad(
+                        &key("process"),
+                        &format!("{p:?}"),
+                        "no process name on an in-process rig (every service is in one process)",
+                    ));
+                }
+                if kind == ServiceKind::Star && s.implementation == Implementation::Real {
+                    return Err(bad(
+                        &key("process"),
+                        &format!("{p:?}"),
+                        "no shared process for the real STAr link (it is `sailbench star-link`, a process of its own)",
+                    ));
+                }
+                let mates: Vec<(&String, &ServiceSpec)> = self
+                    .services
+                    .iter()
+                    .filter(|(_, o)| o.process.as_deref() == Some(p.as_str()))
+                    .collect();
+                if let Some((other, o)) = mates
+                    .iter()
+                    .find(|(_, o)| o.side != s.side || o.restart != s.restart || o.max_restarts != s.max_restarts)
+                {
+                    return Err(bad(
+                        &key("process"),
+                        &format!("{p:?}"),
+                        &format!(
+                            "the side, restart and max_restarts of every service in that process (`{other}` has side {}, restart {:?})",
+                            o.side.name(),
+                            o.restart
+                        ),
+                    ));
+                }
+                if self.services.contains_key(p) && self.services[p].process.as_deref() != Some(p.as_str()) {
+                    return Err(bad(
+                        &key("process"),
+                        &format!("{p:?}"),
+                        &format!("a process name that is not the name of another service's own process (`{p}`)"),
+                    ));
+                }
             }
             if Some(s.transport) != first {
                 return Err(bad(
@@ -440,19 +539,17 @@ impl RigFile {
                     "\"zenoh\" for a service on the Pi (the only transport between machines)",
                 ));
             }
-            if s.implementation == Implementation::Real
-                && !matches!(name.as_str(), "devices" | "star")
-            {
+            if s.implementation == Implementation::Real && !kind.has_real() {
                 return Err(bad(
                     &key("impl"),
                     &"\"real\"",
                     "\"emulated\" (only devices and star have a real counterpart)",
                 ));
             }
-            if s.implementation == Implementation::Real && s.transport == Transport::Inproc {
+            if s.implementation == Implementation::Real && s.transport == Transport::InProcess {
                 return Err(bad(
                     &key("transport"),
-                    &"\"inproc\"",
+                    &"\"in-process\"",
                     "iceoryx2 or zenoh for a real service (it runs as its own process)",
                 ));
             }
@@ -461,9 +558,10 @@ impl RigFile {
             }
         }
         if self.services.contains_key("devices") {
-            if let Some(e) = DEVICE_EMULATORS
-                .iter()
-                .find(|e| self.services.contains_key(**e))
+            if let Some(e) = self
+                .services
+                .keys()
+                .find(|n| ServiceKind::from_name(n).is_some_and(|k| k.replaced_by_devices()))
             {
                 return Err(bad(
                     &format!("services.{e}"),

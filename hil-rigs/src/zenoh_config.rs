@@ -4,24 +4,27 @@
 
 use std::path::Path;
 
-use anyhow::bail;
-use sailbench_rigs::rig::{AclSpec, ZenohSpec};
+use crate::rig::{AclSpec, ZenohSpec};
+use crate::SailError;
 
 /// The actuator command topics only the controller may put.
 pub const ACTUATOR_TOPICS: [&str; 3] = ["rudder/cmd", "sail/cmd", "motor/cmd"];
 
-fn path_json(p: &Path) -> anyhow::Result<String> {
-    let abs = std::path::absolute(p)?;
+fn path_json(p: &Path) -> Result<String, SailError> {
+    let abs = std::path::absolute(p)
+        .map_err(|e| SailError::Setup(format!("certificate path {}: {e}", p.display())))?;
     let s = abs.display().to_string();
     if s.contains('"') || s.contains('\\') {
-        bail!("certificate path {s:?}: expected a path without quotes or backslashes");
+        return Err(SailError::Setup(format!(
+            "certificate path {s:?}: expected a path without quotes or backslashes"
+        )));
     }
     Ok(format!("\"{s}\""))
 }
 
 /// zenoh's `transport/link/tls` section (the `tls/` and `quic/` links) for the identity
 /// `ident` of `sailbench certs` in `dir`.
-pub fn tls_json5(dir: &Path, ident: &str, mutual: bool) -> anyhow::Result<String> {
+pub fn tls_json5(dir: &Path, ident: &str, mutual: bool) -> Result<String, SailError> {
     let ca = path_json(&dir.join("ca.pem"))?;
     let cert = path_json(&dir.join(format!("{ident}.pem")))?;
     let key = path_json(&dir.join(format!("{ident}-key.pem")))?;
@@ -40,7 +43,7 @@ pub fn session_json5(
     ident: &str,
     acl: Option<String>,
     connect_timeout_ms: u64,
-) -> anyhow::Result<String> {
+) -> Result<String, SailError> {
     let mut tls = String::new();
     if let (Some(t), Some(dir)) = (&z.tls, certs) {
         tls = format!(", tls: {}", tls_json5(dir, ident, t.mutual)?);

@@ -46,7 +46,15 @@ fn same_seed_same_run_other_seed_other_run() {
 fn the_course_sails_with_the_devices_behind_the_hardware_traits() {
     // The Pi's device service over the emulated twins of the real drivers replaces the
     // actuator, compass and power-module emulators.
-    let r = sailbench_rigs::sail_with(&setup(40.0, 2), 2, 400.0, true).expect("run");
+    let layout = sailbench_rigs::Layout::resolve("hal-emulated").expect("shipped rig");
+    let r = sailbench_rigs::sail_run(
+        &layout,
+        &setup(40.0, 2),
+        &sailbench_rigs::RunPlan::new(2, 400.0),
+        &mut sailbench_rigs::RunEnv::default(),
+    )
+    .expect("run")
+    .record;
     assert!(r.finished, "{} loops in {} s", r.loops.len(), r.sim_s);
     assert_eq!(r.left_pool, 0);
     for l in &r.loops {

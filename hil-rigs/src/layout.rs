@@ -1,0 +1,277 @@
+//! The layout of a rig: which services run in which process, on which machine, over which
+//! transport. Made from a rig file; the run entry point ([`crate::sail_run`]) reads nothing
+//! else to know where to start what.
+
+use crate::registry::ServiceKind;
+use crate::rig::{ClockKind, Implementation, Restart, Rig, Side, Transport};
+
+/// One service placed in a process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Placed {
+    /// The service.
+    pub kind: ServiceKind,
+    /// Real or emulated.
+    pub implementation: Implementation,
+}
+
+impl Placed {
+    /// Whether it is the real counterpart.
+    pub fn is_real(&self) -> bool {
+        self.implementation == Implementation::Real
+    }
+}
+
+/// One process of a layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Process {
+    /// Its name (a supervisor label; the service's name for a process of one service).
+    pub name: String,
+    /// The machine it runs on.
+    pub side: Side,
+    /// Its services, in stepping order.
+    pub services: Vec<Placed>,
+    /// What happens when it fails.
+    pub restart: Restart,
+    /// Most restarts with `on-failure`.
+    pub max_restarts: u32,
+}
+
+impl Process {
+    /// The names of its services, comma separated (the `sailbench node` argument).
+    pub fn service_list(&self) -> String {
+        self.services
+            .iter()
+            .map(|p| p.kind.name())
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
+    /// Whether it holds `kind`.
+    pub fn holds(&self, kind: ServiceKind) -> bool {
+        self.services.iter().any(|p| p.kind == kind)
+    }
+}
+
+/// Where every service of a rig runs.
+#[derive(Debug, Clone)]
+pub struct Layout {
+    /// The rig file it was made from.
+    pub rig: Rig,
+    /// The processes: one for an in-process rig.
+    pub processes: Vec<Process>,
+}
+
+impl Layout {
+    /// The layout a rig file describes.
+    pub fn of(rig: Rig) -> Self {
+        let mut processes: Vec<Process> = Vec::new();
+        let mut specs: Vec<(ServiceKind, &crate::rig::ServiceSpec)> = rig
+            .spec
+            .services
+            .iter()
+            .filter_map(|(n, s)| ServiceKind::from_name(n).map(|k| (k, s)))
+            .collect();
+        specs.sort_by_key(|(k, _)| k.rank());
+        let in_process = rig.transport() == Transport::InProcess;
+        for (kind, s) in specs {
+            let name = if in_process {
+                "bench".to_string()
+            } else {
+                s.process.clone().unwrap_or_else(|| kind.name().to_string())
+            };
+            let placed = Placed {
+                kind,
+                implementation: s.implementation,
+            };
+            match processes.iter_mut().find(|p| p.name == name) {
+                Some(p) => p.services.push(placed),
+                None => processes.push(Process {
+                    name,
+                    side: s.side,
+                    services: vec![placed],
+                    restart: s.restart,
+                    max_restarts: s.max_restarts,
+                }),
+            }
+        }
+        Self { rig, processes }
+    }
+
+    /// The emulated bench with its report, each service its own process on this machine over
+    /// `transport` (`sailbench sail --backend`); on zenoh the runner is the router at
+    /// `endpoint` (plain TCP on loopback).
+    pub fn per_service(transport: Transport, endpoint: &str) -> Result<Self, crate::rig::RigError> {
+        let mut text = format!("name = \"per-service-{}\"\nbus_rig = \"pool\"\n", transport.name());
+        if transport == Transport::Zenoh {
+            text.push_str(&format!("[zenoh]\nendpoint = {endpoint:?}\n"));
+        }
+        for k in crate::registry::EMULATED_BENCH.iter().chain([&ServiceKind::Report]) {
+            text.push_str(&format!(
+                "[services.{}]\nside = \"pc\"\ntransport = \"{}\"\n",
+                k.name(),
+                transport.name()
+            ));
+        }
+        Ok(Self::of(Rig::parse(&text, std::path::Path::new("(--backend)"))?))
+    }
+
+    /// Loads a shipped rig by name, or a rig file by path, and lays it out.
+    pub fn resolve(name_or_path: &str) -> Result<Self, crate::rig::RigError> {
+        Ok(Self::of(Rig::resolve(name_or_path)?))
+    }
+
+    /// The rig's name.
+    pub fn name(&self) -> &str {
+        &self.rig.spec.name
+    }
+
+    /// The transport between its processes.
+    pub fn transport(&self) -> Transport {
+        self.rig.transport()
+    }
+
+    /// Whether every service runs in this process.
+    pub fn in_process(&self) -> bool {
+        self.transport() == Transport::InProcess
+    }
+
+    /// Lockstep or real time.
+    pub fn clock(&self) -> ClockKind {
+        self.rig.spec.clock
+    }
+
+    /// Every placed service.
+    pub fn services(&self) -> impl Iterator<Item = &Placed> {
+        self.processes.iter().flat_map(|p| p.services.iter())
+    }
+
+    /// The placed service of `kind`, if the rig has it.
+    pub fn service(&self, kind: ServiceKind) -> Option<&Placed> {
+        self.services().find(|p| p.kind == kind)
+    }
+
+    /// The process that holds `kind`.
+    pub fn process_of(&self, kind: ServiceKind) -> Option<&Process> {
+        self.processes.iter().find(|p| p.holds(kind))
+    }
+
+    /// The processes of `side`.
+    pub fn processes_of(&self, side: Side) -> impl Iterator<Item = &Process> {
+        self.processes.iter().filter(move |p| p.side == side)
+    }
+
+    /// The lockstep participants (node names), over both sides.
+    pub fn participants(&self) -> Vec<&'static str> {
+        self.services()
+            .filter(|p| p.kind.participates(p.is_real()))
+            .map(|p| p.kind.name())
+            .collect()
+    }
+
+    /// Whether a real device drives the boat (servos, compass, power: the device service
+    /// with the real drivers).
+    pub fn real_devices(&self) -> bool {
+        self.service(ServiceKind::Devices).is_some_and(Placed::is_real)
+    }
+
+    /// Whether the positions come from the real STAr PC.
+    pub fn real_star(&self) -> bool {
+        self.service(ServiceKind::Star).is_some_and(Placed::is_real)
+    }
+
+    /// What a run needs and this rig lacks: a service that makes each input of the course,
+    /// the controllers and the report; None when the rig can sail a run.
+    pub fn missing_for_a_run(&self) -> Option<String> {
+        use ServiceKind as K;
+        let has = |k: K| self.service(k).is_some();
+        let mut missing: Vec<&str> = [K::Physics, K::Star, K::Course, K::Rudder, K::Sail, K::Motor, K::Power, K::Report]
+            .into_iter()
+            .filter(|k| !has(*k))
+            .map(K::name)
+            .collect();
+        if !has(K::Devices) {
+            missing.extend(
+                [K::Actuators, K::Compass, K::PowerModule]
+                    .into_iter()
+                    .filter(|k| !has(*k))
+                    .map(K::name),
+            );
+        }
+        (!missing.is_empty()).then(|| missing.join(", "))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::SHIPPED;
+
+    #[test]
+    fn every_shipped_rig_loads_and_can_sail_a_run() {
+        for (name, _) in SHIPPED {
+            let l = Layout::resolve(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(l.name(), *name);
+            assert_eq!(l.missing_for_a_run(), None, "{name}");
+            let n: usize = l.processes.iter().map(|p| p.services.len()).sum();
+            assert_eq!(n, l.rig.spec.services.len(), "{name}: every service placed once");
+        }
+    }
+
+    #[test]
+    fn process_groups_are_laid_out_as_the_file_says() {
+        let l = Layout::resolve("local-processes").expect("shipped");
+        let names: Vec<&str> = l.processes.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, ["pc", "boat"]);
+        assert_eq!(l.processes[1].service_list(), "actuators,compass,power-module");
+        assert!(l.processes[0].holds(ServiceKind::Report));
+        let per = Layout::resolve("local-processes-per-service").expect("shipped");
+        assert_eq!(per.processes.len(), 11);
+        assert!(per.processes.iter().all(|p| p.services.len() == 1 && p.name == p.services[0].kind.name()));
+        let one = Layout::resolve("emulated").expect("shipped");
+        assert_eq!(one.processes.len(), 1);
+        assert!(one.in_process());
+        let pi = Layout::resolve("pi-hil").expect("shipped");
+        assert!(pi.real_devices() && !pi.real_star());
+        assert_eq!(pi.processes_of(Side::Pi).count(), 1);
+        assert!(!Layout::resolve("camera-real").expect("shipped").participants().contains(&"star"));
+    }
+
+    #[test]
+    fn unknown_rigs_and_uncovered_needs_are_named() {
+        let e = Layout::resolve("moon").expect_err("unknown").to_string();
+        assert!(e.contains("unknown rig 'moon'") && e.contains("local-processes"), "{e}");
+        let text = r#"
+name = "thin"
+[services.physics]
+side = "pc"
+transport = "in-process"
+[services.report]
+side = "pc"
+transport = "in-process"
+"#;
+        let rig = Rig::parse(text, std::path::Path::new("thin.toml")).expect("valid file");
+        let m = Layout::of(rig).missing_for_a_run().expect("lacks services");
+        assert!(m.starts_with("star, course") && m.ends_with("power-module"), "{m}");
+    }
+
+    #[test]
+    fn a_process_shared_by_services_of_two_sides_is_refused() {
+        let text = r#"
+name = "mixed"
+[zenoh]
+endpoint = "tcp/127.0.0.1:7447"
+[services.physics]
+side = "pc"
+transport = "zenoh"
+process = "one"
+[services.devices]
+side = "pi"
+transport = "zenoh"
+process = "one"
+"#;
+        let e = Rig::parse(text, std::path::Path::new("mixed.toml"))
+            .expect_err("refused")
+            .to_string();
+        assert!(e.contains("mixed.toml") && e.contains("process") && e.contains("side"), "{e}");
+    }
+}

@@ -1,0 +1,736 @@
+//! The one run entry point: [`sail_run`] sails one run of a scenario on a layout and returns
+//! its outputs, whether every service is in this process or the services are processes
+//! (iceoryx2 on one machine, zenoh across two) under the lockstep or real-time clock.
+//!
+//! On a process layout this process is the PC's: it writes the run's setup to a run file
+//! ([`RunFile`]), starts the PC's processes (`sailbench node --run-file … <services>`) under
+//! the [`Supervisor`], runs the clock (and, on zenoh, is the router), kills a service's
+//! process when a `kill_service` fault is due, and reads the record and series back from
+//! the report's directory. The Pi's processes are started by the Pi's own `rig up --side
+//! pi` ([`serve_side`]).
+//!
+//! This module waits on the wall clock (processes, timeouts): it is the bench's runner, not a
+//! service, so it may read the time.
+#![allow(clippy::disallowed_methods)]
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use sailbench_boat::BoatSetup;
+use sailbench_bus::link::LinkEvent;
+use sailbench_bus::lockstep::{Clock, RunSpec};
+use sailbench_bus::{BackendKind, Bus, BusConfig, Node, ZenohMode};
+use sailbench_bus_schema::{EventKind, EVENTS};
+use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
+use sailbench_physics::{BoatParams, EnvParams, Params};
+use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
+
+use crate::layout::{Layout, Process};
+use crate::registry::ServiceKind;
+use crate::rig::{ClockKind, Side};
+use crate::supervisor::{Event, ProcSpec, Supervisor};
+use crate::{EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow};
+
+/// The run record a report writes into its directory.
+pub const RECORD_FILE: &str = "record.json";
+/// The time series a report writes next to its record (when the plan asks for one).
+pub const SERIES_FILE: &str = "series.json";
+/// The name of the PC's runner process on the bus (the clock, and the router).
+pub const PC_PROCESS: &str = "rig-pc";
+/// The name of the Pi's `rig up` process on the bus.
+pub const PI_PROCESS: &str = "rig-pi";
+
+/// A run's setup and plan as a file: what each process of a rig builds its services from.
+/// JSON, every number in its round-trip form, so a process builds bit for bit the services
+/// the in-process runner would.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunFile {
+    /// Boat physics.
+    pub boat: BoatParams,
+    /// Pool, wind and simulation.
+    pub env: EnvParams,
+    /// Compass and servos.
+    pub sensors: SensorsParams,
+    /// STAr cameras.
+    pub star: StarParams,
+    /// Electrical model.
+    pub electrical: ElectricalParams,
+    /// PID, motor rule, course.
+    pub controller: ControllerConfig,
+    /// The forward-force map, as CSV.
+    pub force_map_csv: String,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// Faults of the run.
+    pub faults: Faults,
+    /// Loops, limits, stop rules, series.
+    pub plan: RunPlan,
+}
+
+impl RunFile {
+    /// The file of a run.
+    pub fn new(setup: &EmulationSetup, plan: &RunPlan) -> Self {
+        Self {
+            boat: setup.physics.boat,
+            env: setup.physics.env,
+            sensors: setup.sensors,
+            star: setup.star.clone(),
+            electrical: setup.electrical,
+            controller: setup.boat.controller.clone(),
+            force_map_csv: setup.boat.sail.map().to_csv(),
+            seed: setup.seed,
+            faults: setup.faults.clone(),
+            plan: *plan,
+        }
+    }
+
+    /// Writes it to `path`.
+    pub fn write(&self, path: &Path) -> Result<(), SailError> {
+        let text = serde_json::to_string(self)
+            .map_err(|e| SailError::Setup(format!("cannot encode the run file: {e}")))?;
+        std::fs::write(path, text)
+            .map_err(|e| SailError::Setup(format!("{}: cannot write the run file: {e}", path.display())))
+    }
+
+    /// Reads a run file and checks every part by the rules of its own file.
+    pub fn read(path: &Path) -> Result<(EmulationSetup, RunPlan), SailError> {
+        let file = path.display().to_string();
+        let bad = |what: String| SailError::Setup(format!("{file}: {what}"));
+        let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot read the run file: {e}")))?;
+        // A run file is a few hundred kB (the force map); refuse a device or a huge file.
+        if !meta.is_file() || meta.len() > 64 << 20 {
+            return Err(bad("expected a regular run file of at most 64 MiB".into()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read the run file: {e}")))?;
+        let f: RunFile = serde_json::from_str(&text).map_err(|e| bad(format!("not a run file: {e}")))?;
+        let physics = Params {
+            boat: f.boat,
+            env: f.env,
+        };
+        physics.validate().map_err(|e| bad(e.to_string()))?;
+        f.controller.validate(path).map_err(|e| bad(e.to_string()))?;
+        f.sensors.validate(&file).map_err(|e| bad(e.to_string()))?;
+        f.star.validate(&file).map_err(|e| bad(e.to_string()))?;
+        f.electrical.validate(&file).map_err(|e| bad(e.to_string()))?;
+        let map = ForceMap::from_csv_str(&f.force_map_csv, path).map_err(|e| bad(e.to_string()))?;
+        Ok((
+            EmulationSetup {
+                physics,
+                sensors: f.sensors,
+                star: f.star,
+                electrical: f.electrical,
+                boat: BoatSetup {
+                    controller: f.controller,
+                    sail: SailChooser::new(map),
+                },
+                seed: f.seed,
+                faults: f.faults,
+            },
+            f.plan,
+        ))
+    }
+}
+
+/// How a run is started besides its setup and layout.
+pub struct RunEnv<'a> {
+    /// The `sailbench` program the processes of a process layout run.
+    pub exe: Option<PathBuf>,
+    /// Record every topic of the run to this MCAP file.
+    pub mcap: Option<PathBuf>,
+    /// iceoryx2 file prefix of the run's services (each run adds its own suffix).
+    pub iox_prefix: Option<String>,
+    /// iceoryx2 root directory.
+    pub iox_root: Option<PathBuf>,
+    /// Where the PC listens for the Pi (overrides the rig's `zenoh.endpoint`).
+    pub endpoint: Option<String>,
+    /// The certificate directory (overrides the rig's `zenoh.tls.certs_dir`).
+    pub certs: Option<PathBuf>,
+    /// The `<rig>` of the bus keys (overrides the rig's `bus_rig`).
+    pub bus_rig: Option<String>,
+    /// Longest wait for a participant or the clock.
+    pub timeout: Duration,
+    /// Real-time rigs: wall-clock length of a run at most (the sim time limit counts too).
+    pub duration: Option<Duration>,
+    /// Set from outside (Ctrl-C) to stop the run between two steps.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Called between steps about every 50 ms with the sim time, ns (progress bars, the
+    /// access-control watch).
+    pub on_poll: Option<Box<dyn FnMut(u64) + 'a>>,
+    /// Print the supervisor's events (started, crashed, restarted).
+    pub verbose: bool,
+}
+
+impl Default for RunEnv<'_> {
+    fn default() -> Self {
+        Self {
+            exe: None,
+            mcap: None,
+            iox_prefix: None,
+            iox_root: None,
+            endpoint: None,
+            certs: None,
+            bus_rig: None,
+            timeout: Duration::from_secs(30),
+            duration: None,
+            stop: None,
+            on_poll: None,
+            verbose: false,
+        }
+    }
+}
+
+impl std::fmt::Debug for RunEnv<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunEnv")
+            .field("exe", &self.exe)
+            .field("mcap", &self.mcap)
+            .field("iox_prefix", &self.iox_prefix)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Sails one run of `setup` and `plan` on `layout` and returns its record and series.
+pub fn sail_run(
+    layout: &Layout,
+    setup: &EmulationSetup,
+    plan: &RunPlan,
+    env: &mut RunEnv<'_>,
+) -> Result<RunOutput, SailError> {
+    if let Some(m) = layout.missing_for_a_run() {
+        return Err(SailError::Setup(format!(
+            "{}: the rig lacks services a run needs: {m}",
+            layout.rig.file.display()
+        )));
+    }
+    if layout.in_process() {
+        let kinds: Vec<ServiceKind> = layout
+            .services()
+            .map(|p| p.kind)
+            .filter(|k| !matches!(k, ServiceKind::Report | ServiceKind::Recorder))
+            .collect();
+        return crate::run_services(&kinds, setup, plan, env.mcap.as_deref());
+    }
+    ProcessRun::new(layout, Side::Pc, env)?
+        .sail(setup, plan, env)?
+        .ok_or_else(|| SailError::Setup("the rig has no report".into()))
+}
+
+/// The PC's side of one run on a process layout that need not make a record (a rig of
+/// devices only, driven by its clock): the run's outputs when the rig has a report.
+pub fn drive_pc_side(
+    layout: &Layout,
+    setup: &EmulationSetup,
+    plan: &RunPlan,
+    env: &mut RunEnv<'_>,
+) -> Result<Option<RunOutput>, SailError> {
+    if layout.in_process() {
+        return sail_run(layout, setup, plan, env).map(Some);
+    }
+    ProcessRun::new(layout, Side::Pc, env)?.sail(setup, plan, env)
+}
+
+/// The bus configs of one side: the runner's own and its children's (as a file).
+struct SideBus {
+    own: BusConfig,
+    child_file: PathBuf,
+}
+
+/// One run of a process layout, on one side.
+struct ProcessRun<'l> {
+    layout: &'l Layout,
+    side: Side,
+    dir: tempfile::TempDir,
+    bus: SideBus,
+    exe: PathBuf,
+}
+
+impl<'l> ProcessRun<'l> {
+    fn new(layout: &'l Layout, side: Side, env: &RunEnv<'_>) -> Result<Self, SailError> {
+        let exe = env
+            .exe
+            .clone()
+            .ok_or_else(|| SailError::Setup("a process rig needs the sailbench program".into()))?;
+        let dir = tempfile::tempdir()
+            .map_err(|e| SailError::Setup(format!("cannot make a run directory: {e}")))?;
+        let bus = side_bus(layout, side, env, dir.path())?;
+        Ok(Self {
+            layout,
+            side,
+            dir,
+            bus,
+            exe,
+        })
+    }
+
+    /// The supervisor entry of one process.
+    fn proc_spec(&self, p: &Process, run_file: &Path, env: &RunEnv<'_>) -> ProcSpec {
+        let rig = &self.layout.rig;
+        let child = self.bus.child_file.display().to_string();
+        let timeout = env.timeout.as_secs_f64().to_string();
+        let mut args: Vec<String>;
+        if p.services.len() == 1 && p.services[0].kind == ServiceKind::Star && p.services[0].is_real() {
+            let bind = rig.spec.star_link.as_ref().map_or("127.0.0.1:5005".into(), |s| s.bind.clone());
+            args = vec!["star-link".into(), "--udp".into(), bind, "--bus-config".into(), child];
+        } else {
+            args = vec![
+                "node".into(),
+                p.service_list(),
+                "--run-file".into(),
+                run_file.display().to_string(),
+                "--bus-config".into(),
+                child,
+                "--timeout-s".into(),
+                timeout,
+            ];
+            if p.holds(ServiceKind::Report) {
+                args.extend(["--report-dir".into(), self.dir.path().display().to_string()]);
+                if let Some(m) = &env.mcap {
+                    args.extend(["--mcap".into(), m.display().to_string()]);
+                }
+            }
+            if p.holds(ServiceKind::Devices) {
+                args.extend([
+                    "--failsafe-timeout-ms".into(),
+                    rig.spec.failsafe.command_timeout_ms.to_string(),
+                ]);
+                if self.layout.transport() == BackendKind::Zenoh {
+                    args.extend(["--link-peer".into(), PC_PROCESS.into()]);
+                }
+                if self.layout.real_devices() {
+                    if let Some(h) = &rig.spec.hardware {
+                        args.extend([
+                            "--hal".into(),
+                            "real".into(),
+                            "--i2c".into(),
+                            h.i2c_bus.display().to_string(),
+                            "--pin-table".into(),
+                            h.pin_table.display().to_string(),
+                        ]);
+                    }
+                }
+            }
+        }
+        ProcSpec {
+            name: p.name.clone(),
+            program: self.exe.clone(),
+            args,
+            env: Vec::new(),
+            restart: p.restart,
+            max_restarts: p.max_restarts,
+        }
+    }
+
+    fn supervisor(&self, run_file: &Path, env: &RunEnv<'_>, realtime: bool) -> Result<Supervisor, SailError> {
+        let mut sup = Supervisor::new(realtime);
+        for p in self.layout.processes_of(self.side) {
+            sup.add(self.proc_spec(p, run_file, env))
+                .map_err(|e| SailError::Setup(e.to_string()))?;
+        }
+        Ok(sup)
+    }
+
+    /// The PC's side of one run: children, clock, kills, the record back.
+    fn sail(
+        self,
+        setup: &EmulationSetup,
+        plan: &RunPlan,
+        env: &mut RunEnv<'_>,
+    ) -> Result<Option<RunOutput>, SailError> {
+        let run_file = self.dir.path().join("run.json");
+        RunFile::new(setup, plan).write(&run_file)?;
+        let realtime = self.layout.clock() == ClockKind::Realtime;
+        let mut sup = self.supervisor(&run_file, env, realtime)?;
+        let bus = Bus::open(&self.bus.own, PC_PROCESS)?;
+        let participants = self.layout.participants();
+        let mut clock = Clock::new(&bus, participants.len(), env.timeout)?
+            .with_names(participants.iter().copied());
+        let retire = clock.retire_handle();
+        let watcher = Node::new(&bus, "rig-watch")?;
+        let mut events = watcher.subscriber(EVENTS)?;
+        let links = if bus.kind() == BackendKind::Zenoh {
+            Some(bus.link_watch()?)
+        } else {
+            None
+        };
+        let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
+        let mut kills: Vec<(String, u64, bool)> = setup
+            .faults
+            .kills
+            .iter()
+            .map(|(n, at)| (n.clone(), *at, false))
+            .collect();
+        sup.start_all().map_err(|e| SailError::Setup(e.to_string()))?;
+        if env.verbose {
+            for p in self.layout.processes_of(self.side) {
+                println!(
+                    "rig: started '{}' (pid {})",
+                    p.name,
+                    sup.pid(&p.name).map_or("?".into(), |p| p.to_string())
+                );
+            }
+        }
+        let peers: Vec<String> = layout_peers(self.layout, self.side);
+        let mut failure: Option<String> = None;
+        let mut last_poll = Instant::now();
+        let started = Instant::now();
+        let stop = env.stop.clone();
+        let verbose = env.verbose;
+        let layout = self.layout;
+        let mut on_poll = env.on_poll.take();
+        let duration = env.duration;
+        let mut check = |step: u64| -> Result<bool, sailbench_bus::BusError> {
+            let mut done = false;
+            while let Some(e) = events.try_recv()? {
+                done |= e.kind == EventKind::RunDone.code();
+                if e.kind == EventKind::Failsafe.code() && verbose {
+                    println!(
+                        "rig: boat reports failsafe engaged ({})",
+                        if e.value == 2.0 { "link-lost" } else { "command-timeout" }
+                    );
+                }
+            }
+            let next_ns = (step + 1) * dt_ns;
+            for (name, at, fired) in kills.iter_mut().filter(|k| !k.2) {
+                if next_ns >= *at {
+                    *fired = true;
+                    if let Some(p) = ServiceKind::from_name(name).and_then(|k| layout.process_of(k)) {
+                        for s in &p.services {
+                            retire.retire(s.kind.name());
+                        }
+                        let _ = sup.kill(&p.name, libc::SIGKILL);
+                        if verbose {
+                            println!("rig: fault: killed '{}' at {} s", p.name, *at as f64 * 1e-9);
+                        }
+                    }
+                }
+            }
+            if last_poll.elapsed() > Duration::from_millis(50) {
+                last_poll = Instant::now();
+                if let Some(f) = on_poll.as_mut() {
+                    f(step * dt_ns);
+                }
+                if let Some(l) = &links {
+                    while let Some(ev) = l.try_next() {
+                        match ev {
+                            LinkEvent::Up { process, zid } if verbose && peers.contains(&process) => {
+                                println!("rig: peer '{process}' up ({zid})")
+                            }
+                            LinkEvent::Down { process, zid } if verbose && peers.contains(&process) => {
+                                println!("rig: lost peer '{process}' ({zid})")
+                            }
+                            _ => {}
+                        }
+                    }
+                }
+                match sup.poll() {
+                    Ok(evs) => {
+                        for ev in evs {
+                            match ev {
+                                Event::Crashed { name, how, restart } => {
+                                    if verbose || restart.is_none() {
+                                        match restart {
+                                            Some((n, max)) => println!("rig: service '{name}' crashed ({how}); restart {n} of {max}"),
+                                            None => println!("rig: service '{name}' crashed ({how})"),
+                                        }
+                                    }
+                                }
+                                Event::Exited { name, .. } if verbose => println!("rig: '{name}' finished"),
+                                _ => {}
+                            }
+                        }
+                    }
+                    Err(e) => failure = Some(e.to_string()),
+                }
+                if let Some(f) = sup.failed() {
+                    failure.get_or_insert_with(|| f.to_string());
+                }
+                if failure.is_some() {
+                    done = true;
+                }
+                if duration.is_some_and(|d| started.elapsed() >= d) {
+                    done = true;
+                }
+            }
+            Ok(done || stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)))
+        };
+        let steps = (plan.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
+        let mut spec = RunSpec::new(dt_ns, steps);
+        spec.timeout = env.timeout;
+        let result = if realtime {
+            clock.run_realtime_until(&spec, &mut check)
+        } else {
+            clock.run_lockstep_until(&spec, &mut check)
+        };
+        drop(check);
+        let interrupted = stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+        // After a clean end the children stop by themselves (the clock's stop tick); after a
+        // crash or a signal they are told to at once; when the clock gave up, a short grace
+        // lets the participant it waited for say what it was waiting for.
+        let grace = if interrupted || failure.is_some() {
+            Duration::ZERO
+        } else if result.is_err() {
+            Duration::from_secs(2)
+        } else {
+            Duration::from_secs(10)
+        };
+        let stopped = sup.stop_all(grace);
+        env.on_poll = on_poll;
+        if let Some(f) = failure.or_else(|| sup.failed().map(str::to_string)) {
+            return Err(SailError::Setup(f));
+        }
+        let report = result?;
+        if interrupted {
+            return Err(SailError::Setup(format!(
+                "interrupted at {:.1} s (sim time)",
+                (report.steps * dt_ns) as f64 * 1e-9
+            )));
+        }
+        if !stopped.killed.is_empty() && env.verbose {
+            println!("rig: did not stop by themselves: {}", stopped.killed.join(", "));
+        }
+        if self.layout.service(ServiceKind::Report).is_none() {
+            return Ok(None);
+        }
+        let mut out = read_outputs(self.dir.path())?;
+        out.record.faults = crate::kill_notes(&setup.faults.kills, report.steps * dt_ns);
+        Ok(Some(out))
+    }
+}
+
+/// The bus process names of the other side's processes (and the PC's runner).
+fn layout_peers(layout: &Layout, side: Side) -> Vec<String> {
+    layout
+        .processes
+        .iter()
+        .filter(|p| p.side != side)
+        .map(|p| p.service_list().replace(',', "+"))
+        .chain([PC_PROCESS.to_string()])
+        .collect()
+}
+
+/// The record and series a report left in `dir`.
+fn read_outputs(dir: &Path) -> Result<RunOutput, SailError> {
+    let path = dir.join(RECORD_FILE);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| SailError::Setup(format!("no run record at {}: {e}", path.display())))?;
+    let record: RunRecord = serde_json::from_str(&text)
+        .map_err(|e| SailError::Setup(format!("{}: not a run record: {e}", path.display())))?;
+    let spath = dir.join(SERIES_FILE);
+    let series: Vec<SeriesRow> = match std::fs::read_to_string(&spath) {
+        Ok(t) => serde_json::from_str(&t)
+            .map_err(|e| SailError::Setup(format!("{}: not a series: {e}", spath.display())))?,
+        Err(_) => Vec::new(),
+    };
+    Ok(RunOutput { record, series })
+}
+
+/// The side's bus configs: this process's (router or client) and the children's file.
+fn side_bus(layout: &Layout, side: Side, env: &RunEnv<'_>, dir: &Path) -> Result<SideBus, SailError> {
+    let rig = &layout.rig;
+    let mut own = BusConfig {
+        rig: env.bus_rig.clone().unwrap_or_else(|| rig.bus_rig().to_string()),
+        backend: layout.transport(),
+        ..BusConfig::default()
+    };
+    let mut child = own.clone();
+    match layout.transport() {
+        BackendKind::Iceoryx2 => {
+            // The prefix as given, so that `sailbench echo` or a STAr feed on the same
+            // prefix sees the run.
+            if let Some(p) = &env.iox_prefix {
+                own.iceoryx2.prefix = p.clone();
+            }
+            own.iceoryx2.root_path = env.iox_root.clone();
+            child = own.clone();
+        }
+        BackendKind::Zenoh => {
+            let z = rig
+                .spec
+                .zenoh
+                .as_ref()
+                .ok_or_else(|| SailError::Setup(format!("{}: a zenoh rig without [zenoh]", rig.file.display())))?;
+            let mut z = z.clone();
+            if let Some(ep) = &env.endpoint {
+                z.endpoint = ep.clone();
+            }
+            let certs = env
+                .certs
+                .clone()
+                .or_else(|| z.tls.as_ref().map(|t| t.certs_dir.clone()));
+            let router = z.topology == "router";
+            let connect_ms = env.timeout.as_millis() as u64;
+            let ident = side.name();
+            let child_z = dir.join(format!("{ident}-zenoh.json5"));
+            write(&child_z, &crate::zenoh_config::session_json5(&z, certs.as_deref(), ident, None, connect_ms)?)?;
+            child.zenoh.config_file = Some(child_z.clone());
+            child.zenoh.mode = if router { ZenohMode::Client } else { ZenohMode::Peer };
+            child.zenoh.connect = vec![z.endpoint.clone()];
+            if side == Side::Pc {
+                let own_z = dir.join("router-zenoh.json5");
+                let acl = z.acl.as_ref().map(|acl| crate::zenoh_config::acl_json(acl, &own.rig));
+                let who = if router { "router" } else { "pc" };
+                write(&own_z, &crate::zenoh_config::session_json5(&z, certs.as_deref(), who, acl, connect_ms)?)?;
+                own.zenoh.config_file = Some(own_z);
+                own.zenoh.mode = if router { ZenohMode::Router } else { ZenohMode::Peer };
+                own.zenoh.listen = vec![z.endpoint.clone()];
+            } else {
+                own.zenoh.mode = ZenohMode::Client;
+                own.zenoh.config_file = Some(child_z);
+                own.zenoh.connect = vec![z.endpoint.clone()];
+            }
+        }
+        BackendKind::InProcess => {
+            return Err(SailError::Setup("an in-process rig has no processes".into()))
+        }
+    }
+    own.validate()?;
+    child.validate()?;
+    let child_file = dir.join("bus.toml");
+    let text = toml::to_string(&child)
+        .map_err(|e| SailError::Setup(format!("cannot encode the bus config: {e}")))?;
+    write(&child_file, &text)?;
+    Ok(SideBus { own, child_file })
+}
+
+fn write(path: &Path, text: &str) -> Result<(), SailError> {
+    std::fs::write(path, text).map_err(|e| SailError::Setup(format!("cannot write {}: {e}", path.display())))
+}
+
+/// One side's processes of a process layout without the clock: what the Pi's `rig up`
+/// runs. Starts the side's processes for the run `setup`/`plan`, supervises them (restart
+/// per policy on real-time rigs) and returns when they have all ended, on `env.stop`, or
+/// on a failure (the failure named).
+pub fn serve_side(
+    layout: &Layout,
+    side: Side,
+    setup: &EmulationSetup,
+    plan: &RunPlan,
+    env: &mut RunEnv<'_>,
+) -> Result<(), SailError> {
+    let run = ProcessRun::new(layout, side, env)?;
+    let run_file = run.dir.path().join("run.json");
+    RunFile::new(setup, plan).write(&run_file)?;
+    let realtime = layout.clock() == ClockKind::Realtime;
+    let mut sup = run.supervisor(&run_file, env, realtime)?;
+    let bus = Bus::open(&run.bus.own, if side == Side::Pc { PC_PROCESS } else { PI_PROCESS })?;
+    let links = if bus.kind() == BackendKind::Zenoh {
+        Some(bus.link_watch()?)
+    } else {
+        None
+    };
+    sup.start_all().map_err(|e| SailError::Setup(e.to_string()))?;
+    for p in layout.processes_of(side) {
+        println!(
+            "rig: started '{}' (pid {})",
+            p.name,
+            sup.pid(&p.name).map_or("?".into(), |p| p.to_string())
+        );
+    }
+    let peers = layout_peers(layout, side);
+    let mut failure = None;
+    loop {
+        if let Some(l) = &links {
+            while let Some(ev) = l.try_next() {
+                match ev {
+                    LinkEvent::Up { process, zid } if peers.contains(&process) => {
+                        println!("rig: peer '{process}' up ({zid})")
+                    }
+                    LinkEvent::Down { process, zid } if peers.contains(&process) => {
+                        println!("rig: lost peer '{process}' ({zid})")
+                    }
+                    _ => {}
+                }
+            }
+        }
+        if let Some(f) = env.on_poll.as_mut() {
+            f(0);
+        }
+        for ev in sup.poll().map_err(|e| SailError::Setup(e.to_string()))? {
+            match ev {
+                Event::Crashed { name, how, restart: Some((n, max)) } => {
+                    println!("rig: service '{name}' crashed ({how}); restart {n} of {max}")
+                }
+                Event::Crashed { name, how, restart: None } => {
+                    println!("rig: service '{name}' crashed ({how})")
+                }
+                Event::Exited { name, .. } => println!("rig: '{name}' finished"),
+                _ => {}
+            }
+        }
+        if let Some(f) = sup.failed() {
+            failure = Some(f.to_string());
+            break;
+        }
+        if sup.running() == 0 || env.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    sup.stop_all(if failure.is_some() { Duration::ZERO } else { Duration::from_secs(2) });
+    match failure {
+        Some(f) => Err(SailError::Setup(f)),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_file_gives_back_the_setup_bit_for_bit() {
+        let mut setup = EmulationSetup::generated(40.0, 7).expect("setup");
+        setup.faults.kills.push(("sail".into(), 3_000_000_000));
+        setup.faults.gusts.push(sailbench_physics::GustEvent {
+            start_s: 1.25,
+            duration_s: 0.1 + 0.2,
+            speed_delta_m_s: 1.0 / 3.0,
+            direction_delta_deg: -7.5,
+        });
+        let plan = RunPlan::new(2, 123.456);
+        let dir = tempfile::tempdir().expect("dir");
+        let path = dir.path().join("run.json");
+        RunFile::new(&setup, &plan).write(&path).expect("write");
+        let (back, plan2) = RunFile::read(&path).expect("read");
+        assert_eq!(plan2, plan);
+        assert_eq!(back.physics, setup.physics);
+        assert_eq!(back.faults, setup.faults);
+        assert_eq!(back.boat.controller, setup.boat.controller);
+        assert_eq!(back.boat.sail.map().grid(sailbench_control::Tack::Left), setup.boat.sail.map().grid(sailbench_control::Tack::Left));
+        assert_eq!(back.boat.sail.map().grid(sailbench_control::Tack::Right), setup.boat.sail.map().grid(sailbench_control::Tack::Right));
+        assert_eq!(back.seed, 7);
+    }
+
+    #[test]
+    fn a_damaged_run_file_is_a_clear_error() {
+        let dir = tempfile::tempdir().expect("dir");
+        let path = dir.path().join("run.json");
+        let setup = EmulationSetup::generated(40.0, 1).expect("setup");
+        RunFile::new(&setup, &RunPlan::new(1, 10.0)).write(&path).expect("write");
+        let text = std::fs::read_to_string(&path).expect("read");
+        std::fs::write(&path, &text[..text.len() / 2]).expect("cut");
+        let e = RunFile::read(&path).expect_err("cut").to_string();
+        assert!(e.contains("run.json") && e.contains("not a run file"), "{e}");
+        let e = RunFile::read(Path::new("/dev/zero")).expect_err("device").to_string();
+        assert!(e.contains("regular run file"), "{e}");
+        std::fs::write(&path, text.replace("\"seed\":1", "\"seed\":1,\"extra\":2")).expect("write");
+        let e = RunFile::read(&path).expect_err("unknown key").to_string();
+        assert!(e.contains("extra"), "{e}");
+    }
+
+    #[test]
+    fn a_rig_that_cannot_sail_a_run_is_refused_before_anything_starts() {
+        let text = "name = \"thin\"\n[services.physics]\nside = \"pc\"\ntransport = \"in-process\"\n";
+        let rig = crate::rig::Rig::parse(text, Path::new("thin.toml")).expect("valid file");
+        let setup = EmulationSetup::generated(40.0, 1).expect("setup");
+        let e = sail_run(&Layout::of(rig), &setup, &RunPlan::new(1, 1.0), &mut RunEnv::default())
+            .expect_err("refused")
+            .to_string();
+        assert!(e.contains("thin.toml") && e.contains("course"), "{e}");
+    }
+}
