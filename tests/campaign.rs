@@ -151,7 +151,7 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
     );
 
     // The report: Table I next to the paper, the figures in SVG and PNG, the fits.
-    let reference = repo_path("../shared/reference/paper-table1.toml")
+    let reference = repo_path("scenarios/reference/paper-table1.toml")
         .display()
         .to_string();
     let out = run(

@@ -24,7 +24,15 @@ fn every_shipped_rig_file_loads() {
             n += 1;
         }
     }
-    for name in ["full-emulation", "local-processes", "pi-hil", "camera-real"] {
+    for name in [
+        "emulated",
+        "hal-emulated",
+        "local-processes",
+        "local-processes-per-service",
+        "pi-emulated",
+        "pi-hil",
+        "camera-real",
+    ] {
         assert!(
             dir.join(format!("{name}.toml")).is_file(),
             "{name} is not shipped"
@@ -39,7 +47,7 @@ fn rig_check_names_file_key_and_value() {
     let p = dir.path().join("bad.toml");
     std::fs::write(
         &p,
-        "name = \"bad\"\n[failsafe]\ncommand_timeout_ms = 99999\n[services.physics]\nside = \"pc\"\ntransport = \"inproc\"\n",
+        "name = \"bad\"\n[failsafe]\ncommand_timeout_ms = 99999\n[services.physics]\nside = \"pc\"\ntransport = \"in-process\"\n",
     )
     .expect("write");
     let out = run(
@@ -55,9 +63,9 @@ fn rig_check_names_file_key_and_value() {
             && err.contains("expected 10 to 10000 ms"),
         "{err}"
     );
-    // Tests run from the package root, where a name resolves under hil-rigs/rigs.
+    // A shipped rig's name works from any directory.
     let ok = run(
-        &s(&["rig", "check", "full-emulation"]),
+        &s(&["rig", "check", "hal-emulated"]),
         Duration::from_secs(30),
     );
     assert!(
@@ -104,11 +112,12 @@ fn a_killed_service_is_reported_restarted_and_sigterm_stops_the_side() {
     let space = IoxSpace::new("rigup");
     let dir = tempfile::tempdir().expect("tempdir");
     let rig = dir.path().join("rt.toml");
-    std::fs::write(
-        &rig,
-        "name = \"rt\"\nclock = \"realtime\"\n[services.physics]\nside = \"pc\"\ntransport = \"iceoryx2\"\nrestart = \"on-failure\"\nmax_restarts = 1\n[services.compass]\nside = \"pc\"\ntransport = \"iceoryx2\"\n",
-    )
-    .expect("rig");
+    // The emulated bench in real time, one process per service; physics restarts once.
+    let mut text = String::from("name = \"rt\"\nclock = \"realtime\"\n[services.physics]\nside = \"pc\"\ntransport = \"iceoryx2\"\nrestart = \"on-failure\"\nmax_restarts = 1\n");
+    for n in ["actuators", "compass", "star", "power-module", "course", "rudder", "sail", "motor", "power", "report"] {
+        text.push_str(&format!("[services.{n}]\nside = \"pc\"\ntransport = \"iceoryx2\"\n"));
+    }
+    std::fs::write(&rig, text).expect("rig");
     let mut cmd = sailbench(&s(&[
         "rig",
         "up",

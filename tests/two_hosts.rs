@@ -3,7 +3,7 @@
 //!
 //! - a short emulated scenario in lockstep over zenoh with mutual TLS (QUIC) and access
 //!   control gives the same run record over the two-host rig as in one process
-//!   (full-emulation);
+//!   (hal-emulated);
 //! - with mutual TLS and access control, a peer with the boat's certificate cannot move the
 //!   motors and its attempt is reported by the router, while the controller's certificate
 //!   can;
@@ -248,7 +248,7 @@ fn lockstep_over_two_hosts_gives_the_record_of_one_process() {
         .unwrap_or_else(|| panic!("no run record:\n{text}"))
         .to_string();
 
-    let mut args = s(&["rig", "up", "full-emulation", "--json"]);
+    let mut args = s(&["rig", "up", "hal-emulated", "--json"]);
     args.extend(bench_flags());
     let mut cmd = sailbench(&args);
     cmd.current_dir(env!("CARGO_MANIFEST_DIR"));

@@ -116,14 +116,31 @@ pub struct Outcome {
 }
 
 /// Options of [`run`].
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Default)]
 pub struct Options {
-    /// Runs sailed at once.
+    /// Runs sailed at once (process rigs sail one at a time).
     pub jobs: usize,
     /// Draw a progress bar (on stderr, when it is a terminal).
     pub progress: bool,
     /// Stop after this many new runs (the rest stay for a resume); None: all.
     pub max_runs: Option<usize>,
+    /// The `sailbench` program the processes of a process rig run.
+    pub exe: Option<PathBuf>,
+    /// iceoryx2 file prefix of the runs (process rigs).
+    pub iox_prefix: Option<String>,
+    /// iceoryx2 root directory (process rigs).
+    pub iox_root: Option<PathBuf>,
+    /// Where the PC listens for the Pi (overrides the rig's).
+    pub endpoint: Option<String>,
+    /// The certificate directory (overrides the rig's).
+    pub certs: Option<PathBuf>,
+    /// Longest wait for a participant, s (process rigs; 0: 30 s).
+    pub timeout_s: f64,
+    /// Set by Ctrl-C: the campaign stops between or inside runs (an interrupted run is
+    /// reported, not kept).
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Print the supervisor's events.
+    pub verbose: bool,
 }
 
 /// A run's directory.
@@ -215,18 +232,22 @@ pub fn parallel_map<T: Sync, R: Send>(
     v.into_iter().map(|e| e.1).collect()
 }
 
-/// Sails one run, catching a panic as a failure so the campaign goes on.
+/// Sails one run with the rig's services in this process, catching a panic as a failure
+/// so the campaign goes on.
 pub fn sail_one(spec: &RunSpec) -> Result<(RunResult, Vec<sailbench_rigs::SeriesRow>), String> {
-    sail_one_recorded(spec, None)
+    sail_one_on(spec, None, &mut sailbench_rigs::RunEnv::default())
 }
 
-/// As [`sail_one`], recording every topic to the MCAP file `record` (if any).
-pub fn sail_one_recorded(
+/// Sails one run on `layout` (None: the rig's services in this process), with `env`
+/// (recording, processes, Ctrl-C), catching a panic as a failure.
+pub fn sail_one_on(
     spec: &RunSpec,
-    record: Option<&Path>,
+    layout: Option<&sailbench_rigs::Layout>,
+    env: &mut sailbench_rigs::RunEnv<'_>,
 ) -> Result<(RunResult, Vec<sailbench_rigs::SeriesRow>), String> {
-    let out = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        sailbench_rigs::run_recorded(&spec.setup, &spec.plan, record)
+    let out = std::panic::catch_unwind(AssertUnwindSafe(|| match layout {
+        Some(l) => sailbench_rigs::sail_run(l, &spec.setup, &spec.plan, env),
+        None => sailbench_rigs::run_services(&spec.services, &spec.setup, &spec.plan, env.mcap.as_deref()),
     }));
     match out {
         Ok(Ok(o)) => Ok((
@@ -326,15 +347,47 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         indicatif::ProgressBar::hidden()
     };
     let io_error: Mutex<Option<CampaignError>> = Mutex::new(None);
-    let new = parallel_map(&todo, opts.jobs, |&i| {
-        let spec = &campaign.runs[i];
+    let layout = &campaign.layout;
+    let real_hw = layout.real_devices() || layout.real_star();
+    let first_new = std::sync::atomic::AtomicBool::new(true);
+    let stopped = |o: &Options| o.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+    let sail_at = |i: &usize| -> Result<RunResult, String> {
+        let spec = &campaign.runs[*i];
+        if stopped(&opts) {
+            return Err("not sailed: the campaign was stopped".into());
+        }
         let dir = run_dir(out, &spec.id);
         let mcap = dir.join("run.mcap");
-        let record = campaign.scenario.outputs.record.then_some(mcap.as_path());
+        let record = campaign.scenario.outputs.record.then_some(mcap.clone());
         if record.is_some() {
             let _ = std::fs::create_dir_all(&dir);
         }
-        let res = match sail_one_recorded(spec, record) {
+        if real_hw && !first_new.swap(false, Ordering::SeqCst) {
+            between_runs(&campaign.scenario.between_runs, &spec.id, &bar);
+        }
+        let mut env = sailbench_rigs::RunEnv {
+            exe: opts.exe.clone(),
+            mcap: record,
+            iox_prefix: opts.iox_prefix.clone(),
+            iox_root: opts.iox_root.clone(),
+            endpoint: opts.endpoint.clone(),
+            certs: opts.certs.clone(),
+            stop: opts.stop.clone(),
+            verbose: opts.verbose,
+            ..sailbench_rigs::RunEnv::default()
+        };
+        if opts.timeout_s > 0.0 {
+            env.timeout = std::time::Duration::from_secs_f64(opts.timeout_s);
+        }
+        let loops = spec.plan.loops;
+        if !layout.in_process() {
+            let bar = bar.clone();
+            let id = spec.id.clone();
+            env.on_poll = Some(Box::new(move |now_ns| {
+                bar.set_message(format!("{id}: t = {:.0} s of up to {loops} loops", now_ns as f64 * 1e-9));
+            }));
+        }
+        let res = match sail_one_on(spec, Some(layout), &mut env) {
             Ok((result, series)) => {
                 let _ = std::fs::remove_file(dir.join("error.txt"));
                 match save_run(&dir, &result, &series) {
@@ -349,6 +402,11 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
                     }
                 }
             }
+            Err(msg) if stopped(&opts) => {
+                // Stopped by the operator: reported, not kept, sailed again on a resume.
+                bar.println(format!("run {}: {msg}", spec.id));
+                Err(msg)
+            }
             Err(msg) => {
                 let _ = std::fs::create_dir_all(&dir);
                 let _ = write_atomic(&dir.join("error.txt"), msg.as_bytes());
@@ -359,7 +417,10 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         bar.set_message(spec.id.clone());
         bar.inc(1);
         res
-    });
+    };
+    // Runs of a process rig share its ports, prefixes and hardware: one at a time.
+    let jobs = if layout.in_process() { opts.jobs } else { 1 };
+    let new = parallel_map(&todo, jobs, sail_at);
     bar.finish_and_clear();
     if let Some(e) = io_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(e);
@@ -388,6 +449,22 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         sim_s,
         summary,
     })
+}
+
+/// Puts the boat back to its start before the run `id` on a rig with real hardware, as the
+/// scenario says: the operator's Enter, then a settle time.
+fn between_runs(b: &crate::format::BetweenRuns, id: &str, bar: &indicatif::ProgressBar) {
+    if b.wait_for_operator {
+        bar.suspend(|| {
+            eprintln!("campaign: put the boat at its start for run {id}, then press Enter");
+            let mut line = String::new();
+            let _ = std::io::stdin().read_line(&mut line);
+        });
+    }
+    if b.settle_s > 0.0 {
+        bar.println(format!("campaign: {:.0} s for the water to settle before run {id}", b.settle_s));
+        std::thread::sleep(std::time::Duration::from_secs_f64(b.settle_s));
+    }
 }
 
 #[derive(Serialize)]

@@ -17,10 +17,16 @@ pub struct Scenario {
     /// What the campaign is for.
     #[serde(default)]
     pub description: String,
-    /// Which rig runs it: `full-emulation` (every service emulated in one process) or
-    /// `hal-emulation` (the boat's devices behind the hardware traits, emulated twins).
+    /// Which rig runs it: a shipped rig (`emulated`, every service in one process, the
+    /// default; `hal-emulated`; `local-processes`; `local-processes-per-service`;
+    /// `pi-emulated`; `pi-hil`; `camera-real`) or the path of a rig file. `sailbench
+    /// campaign --rig` overrides it.
     #[serde(default = "default_rig")]
     pub rig: String,
+    /// How the boat is put back to its start between two runs on a rig with real hardware
+    /// (an emulated environment is simply reset).
+    #[serde(default)]
+    pub between_runs: BetweenRuns,
     /// Parameter files of the boat and its environment (paths relative to the scenario file;
     /// absent = the shipped defaults).
     #[serde(default)]
@@ -45,7 +51,17 @@ pub struct Scenario {
 }
 
 fn default_rig() -> String {
-    "full-emulation".into()
+    "emulated".into()
+}
+
+/// Between two runs on a rig with real hardware.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct BetweenRuns {
+    /// Wait for the operator to press Enter (after putting the boat at its start).
+    pub wait_for_operator: bool,
+    /// Then wait this long for the water to settle, s.
+    pub settle_s: f64,
 }
 
 /// Parameter files, relative to the scenario file.

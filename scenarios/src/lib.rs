@@ -17,7 +17,7 @@ pub mod report;
 pub mod summary;
 
 pub use format::Scenario;
-pub use plan::{Campaign, RunSpec, ScenarioError, RIGS};
+pub use plan::{Campaign, RunSpec, ScenarioError};
 
 /// The JSON schema of the scenario file, for editors.
 pub fn schema() -> String {

@@ -8,7 +8,7 @@ use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
 use sailbench_env::Blackout;
 use sailbench_params::{parse, read, Check, ParamsError};
 use sailbench_physics::{force_map, GustEvent, Params};
-use sailbench_rigs::{EmulationSetup, Faults, ReportOptions, RunPlan, RIG_SERVICES};
+use sailbench_rigs::{EmulationSetup, Faults, Layout, ReportOptions, RunPlan, ServiceKind};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
 use crate::format::{Fault, Only, Scenario};
@@ -27,9 +27,6 @@ pub enum ScenarioError {
     Map(#[from] sailbench_control::MapError),
 }
 
-/// The rigs a scenario may name.
-pub const RIGS: &[&str] = &["full-emulation", "hal-emulation"];
-
 /// One run of a campaign, ready to sail.
 #[derive(Debug, Clone)]
 pub struct RunSpec {
@@ -45,6 +42,8 @@ pub struct RunSpec {
     pub setup: EmulationSetup,
     /// How it goes.
     pub plan: RunPlan,
+    /// The rig's services, for sailing the run in one process ([`crate::campaign::sail_one`]).
+    pub services: Vec<ServiceKind>,
 }
 
 /// A loaded, validated scenario and its runs.
@@ -59,6 +58,8 @@ pub struct Campaign {
     /// Fingerprint of the scenario and every file it reads: a campaign directory made from
     /// another fingerprint is not resumed.
     pub fingerprint: String,
+    /// Where its runs sail.
+    pub layout: Layout,
 }
 
 fn invalid(file: &str, key: &str, value: impl std::fmt::Display, expected: &str) -> ParamsError {
@@ -109,14 +110,11 @@ impl Scenario {
                 "a non-empty name of letters, digits, '-' and '_'",
             ));
         }
-        if !RIGS.contains(&self.rig.as_str()) {
-            return Err(invalid(
-                file,
-                "rig",
-                format!("{:?}", self.rig),
-                &format!("one of {}", RIGS.join(", ")),
-            ));
+        if self.rig.is_empty() {
+            return Err(invalid(file, "rig", "\"\"", "a rig name or the path of a rig file"));
         }
+        let b = &self.between_runs;
+        c.closed("between_runs.settle_s", b.settle_s, 0.0, 3600.0)?;
         let r = &self.runs;
         if r.theta_deg.is_empty() {
             return Err(invalid(file, "runs.theta_deg", "[]", "at least one angle"));
@@ -255,13 +253,12 @@ impl Scenario {
                 )?;
             }
             Fault::KillService { service, at_s, .. } => {
-                let services = self.services();
-                if !services.contains(&service.as_str()) {
+                if ServiceKind::from_name(service).is_none() {
                     return Err(invalid(
                         c.file,
                         &k("service"),
                         format!("{service:?}"),
-                        &format!("one of the rig's services: {}", services.join(", ")),
+                        &format!("a service: {}", ServiceKind::names()),
                     ));
                 }
                 c.closed(&k("at_s"), *at_s, 0.0, 86_400.0)?;
@@ -286,23 +283,59 @@ impl Scenario {
         Ok(())
     }
 
-    /// The services of the scenario's rig.
-    pub fn services(&self) -> Vec<&'static str> {
-        if self.rig == "hal-emulation" {
-            vec![
-                "physics",
-                "device-feed",
-                "devices",
-                "star",
-                "course",
-                "rudder",
-                "sail",
-                "motor",
-                "power",
-            ]
-        } else {
-            RIG_SERVICES.to_vec()
+    /// Checks that every fault can act on `layout`: the emulator it acts in is there, and a
+    /// killed service has a process of its own (killing a shared process would kill others).
+    pub fn check_faults_on(&self, layout: &Layout, file: &str) -> Result<(), ParamsError> {
+        let rig = layout.name();
+        let refuse = |i: usize, key: &str, value: String, why: String| {
+            invalid(file, &format!("faults[{i}].{key}"), value, &why)
+        };
+        for (i, f) in self.faults.iter().enumerate() {
+            match f {
+                Fault::CompassBiasStep { .. } if layout.service(ServiceKind::Compass).is_none() => {
+                    let why = if layout.real_devices() {
+                        "the compass is the real BNO055 on this rig"
+                    } else {
+                        "the device service reads the compass behind the hardware traits; the bias step acts in the compass emulator"
+                    };
+                    return Err(refuse(i, "kind", "\"compass_bias_step\"".into(), format!(
+                        "a fault that can act on rig '{rig}': it has no compass emulator ({why})"
+                    )));
+                }
+                Fault::CameraBlackout { .. } if layout.real_star() => {
+                    return Err(refuse(i, "kind", "\"camera_blackout\"".into(), format!(
+                        "a fault that can act on rig '{rig}': its positions come from the real STAr PC"
+                    )));
+                }
+                Fault::KillService { service, .. } => {
+                    let kind = ServiceKind::from_name(service);
+                    let Some(p) = kind.and_then(|k| layout.process_of(k)) else {
+                        let names: Vec<&str> = layout.services().map(|p| p.kind.name()).collect();
+                        return Err(refuse(i, "service", format!("{service:?}"), format!(
+                            "one of the services of rig '{rig}': {}",
+                            names.join(", ")
+                        )));
+                    };
+                    if !layout.in_process() && p.services.len() > 1 {
+                        return Err(refuse(i, "service", format!("{service:?}"), format!(
+                            "a service with a process of its own on rig '{rig}' (it shares process '{}' with {}; killing it would kill them too)",
+                            p.name,
+                            p.services.iter().map(|s| s.kind.name()).filter(|n| n != service).collect::<Vec<_>>().join(", ")
+                        )));
+                    }
+                    if kind == Some(ServiceKind::Report) {
+                        return Err(refuse(i, "service", format!("{service:?}"), "a service of the boat or its environment (the report keeps the run's record)".into()));
+                    }
+                    if p.side == sailbench_rigs::rig::Side::Pi {
+                        return Err(refuse(i, "service", format!("{service:?}"), format!(
+                            "a service on the PC of rig '{rig}' (the PC cannot kill a process on the Pi)"
+                        )));
+                    }
+                }
+                _ => {}
+            }
         }
+        Ok(())
     }
 }
 
@@ -323,15 +356,44 @@ fn fnv(parts: &[&[u8]]) -> u64 {
 
 impl Campaign {
     /// Loads a scenario file and every parameter file it names (relative to it), and expands
-    /// the runs.
+    /// the runs on the scenario's rig.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        Self::load_on(path, None)
+    }
+
+    /// As [`Self::load`], on the rig `rig` (a shipped rig's name or a rig file's path)
+    /// instead of the scenario's.
+    pub fn load_on(path: &Path, rig: Option<&str>) -> Result<Self, ScenarioError> {
         let text = read(path)?;
         let file = path.display().to_string();
-        let scenario = Scenario::from_toml_str(&text, &file)?;
+        let mut scenario = Scenario::from_toml_str(&text, &file)?;
+        if let Some(r) = rig {
+            scenario.rig = r.to_string();
+        }
+        let layout = Layout::resolve(&scenario.rig).map_err(|e| {
+            let key = if rig.is_some() { "--rig" } else { "rig" };
+            invalid(&file, key, format!("{:?}", scenario.rig), &e.to_string())
+        })?;
+        if let Some(m) = layout.missing_for_a_run() {
+            return Err(invalid(
+                &file,
+                "rig",
+                format!("{:?}", scenario.rig),
+                &format!("a rig with every service a run needs ({} lacks {m})", layout.rig.file.display()),
+            )
+            .into());
+        }
+        scenario.check_faults_on(&layout, &file)?;
         let base = path.parent().unwrap_or(Path::new("."));
         let resolve = |p: &Option<String>| p.as_ref().map(|p| base.join(p));
         let b = &scenario.boat;
-        let mut inputs: Vec<Vec<u8>> = vec![text.clone().into_bytes()];
+        let rig_text = std::fs::read(&layout.rig.file).unwrap_or_else(|_| {
+            sailbench_rigs::rig::SHIPPED
+                .iter()
+                .find(|r| r.0 == layout.name())
+                .map_or(Vec::new(), |r| r.1.as_bytes().to_vec())
+        });
+        let mut inputs: Vec<Vec<u8>> = vec![text.clone().into_bytes(), rig_text];
         let mut physics = match resolve(&b.physics_dir) {
             Some(d) => {
                 for f in ["boat.toml", "pool.toml"] {
@@ -436,9 +498,13 @@ impl Campaign {
             loops: scenario.runs.loops,
             time_limit_s: scenario.stop.time_limit_s,
             report,
-            hal: scenario.rig == "hal-emulation",
         };
         let sail = SailChooser::new(map);
+        let services: Vec<ServiceKind> = layout
+            .services()
+            .map(|p| p.kind)
+            .filter(|k| !matches!(k, ServiceKind::Report | ServiceKind::Recorder))
+            .collect();
         let mut runs = Vec::new();
         for &theta in &scenario.runs.theta_deg {
             for wind in &winds {
@@ -473,6 +539,7 @@ impl Campaign {
                             faults,
                         },
                         plan,
+                        services: services.clone(),
                     });
                 }
             }
@@ -482,6 +549,7 @@ impl Campaign {
             scenario,
             runs,
             fingerprint,
+            layout,
         })
     }
 }

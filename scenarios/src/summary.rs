@@ -195,7 +195,12 @@ impl Summary {
             failed.push(Failure {
                 id: r.id.clone(),
                 reason: format!(
-                    "did not finish: {} of its loops, stopped by {:?} at {:.1} s",
+                    "did not finish: {}{} of its loops, stopped by {:?} at {:.1} s",
+                    r.record
+                        .faults
+                        .iter()
+                        .map(|f| format!("{f}; "))
+                        .collect::<String>(),
                     r.record.loops.len(),
                     r.record.stop,
                     r.record.sim_s

@@ -16,8 +16,8 @@ fn root() -> &'static Path {
 
 #[test]
 fn the_emulated_theta_sweep_reproduces_table_one() {
-    let reference = Reference::load(&root().join("../shared/reference/paper-table1.toml"))
-        .expect("the paper's table in ../shared/reference");
+    let reference = Reference::load(&root().join("scenarios/reference/paper-table1.toml"))
+        .expect("the paper's table shipped in scenarios/reference");
     let mut c = Campaign::load(&root().join("scenarios/paper-theta-sweep.toml")).expect("scenario");
     assert!(c.scenario.seeds().len() >= 8, "at least 8 seeds");
     for r in &mut c.runs {

@@ -119,9 +119,12 @@ fn bad_scenarios_name_file_key_value_and_expectation() {
         e.contains("faults[0].only.theta_deg") && e.contains("45"),
         "{e}"
     );
-    let e = err("name = \"t\"\nrig = \"moon\"\n[runs]\ntheta_deg = [40]\n");
+    let dir = tempfile::tempdir().expect("dir");
+    let moon = dir.path().join("moon.toml");
+    std::fs::write(&moon, "name = \"t\"\nrig = \"moon\"\n[runs]\ntheta_deg = [40]\n").expect("write");
+    let e = sailbench_scenarios::Campaign::load(&moon).expect_err("unknown rig").to_string();
     assert!(
-        e.contains("rig") && e.contains("moon") && e.contains("full-emulation"),
+        e.contains("moon.toml") && e.contains("`rig`") && e.contains("moon") && e.contains("local-processes"),
         "{e}"
     );
     let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\n[stop]\ntime_limit_s = -1.0\n");
@@ -184,4 +187,31 @@ fn the_default_boat_is_the_shipped_files() {
     assert_eq!(c, sailbench_control::ControllerConfig::shipped());
     // hil-rigs' own test holds hil-rigs/maps/forward-force.csv to the generated map, which
     // is what a scenario naming no map sails with.
+}
+
+#[test]
+fn the_shipped_paper_table_equals_the_project_reference() {
+    use sailbench_scenarios::report::Reference;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shipped = Reference::load(&dir.join("reference/paper-table1.toml")).expect("shipped table");
+    assert_eq!(shipped.heading_angle_deg, [35.0, 40.0, 45.0, 50.0, 55.0]);
+    let project = dir.join("../../shared/reference/paper-table1.toml");
+    if !project.is_file() {
+        eprintln!("no {} here: only the shipped table is checked", project.display());
+        return;
+    }
+    let reference = Reference::load(&project).expect("project table");
+    assert_eq!(shipped.heading_angle_deg, reference.heading_angle_deg);
+    assert_eq!(shipped.total_energy_5_loops_j, reference.total_energy_5_loops_j);
+    assert_eq!(shipped.energy_per_loop_j, reference.energy_per_loop_j);
+    assert_eq!(shipped.tacking_energy_j, reference.tacking_energy_j);
+    let text = |p: &std::path::Path| {
+        std::fs::read_to_string(p)
+            .expect("read")
+            .lines()
+            .filter(|l| !l.starts_with("source"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(text(&dir.join("reference/paper-table1.toml")), text(&project), "the copies differ");
 }

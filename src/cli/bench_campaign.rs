@@ -49,7 +49,7 @@ pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
         campaign::Options {
             jobs,
             progress: false,
-            max_runs: None,
+            ..campaign::Options::default()
         },
     )?;
     let wall = start.elapsed().as_secs_f64();

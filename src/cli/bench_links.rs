@@ -83,7 +83,7 @@ fn session(
         set(
             &mut c,
             "transport/link/tls",
-            super::rig_zenoh::tls_json5(certs, who, true)?,
+            sailbench_rigs::zenoh_config::tls_json5(certs, who, true)?,
         )?;
     }
     zenoh::open(c)

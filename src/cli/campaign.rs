@@ -19,6 +19,9 @@ enum ScenarioCmd {
     Check {
         /// The scenario file.
         file: PathBuf,
+        /// Check it on this rig (a shipped rig's name or a rig file's path) instead of its own.
+        #[arg(long)]
+        rig: Option<String>,
     },
     /// Print the JSON schema of scenario files (for editors).
     Schema,
@@ -31,8 +34,8 @@ pub fn scenario(a: ScenarioArgs) -> anyhow::Result<()> {
             println!("{}", sailbench_scenarios::schema());
             Ok(())
         }
-        ScenarioCmd::Check { file } => {
-            let c = Campaign::load(&file)?;
+        ScenarioCmd::Check { file, rig } => {
+            let c = Campaign::load_on(&file, rig.as_deref())?;
             let s: &Scenario = &c.scenario;
             let faults: Vec<&str> = s.faults.iter().map(|f| f.kind()).collect();
             println!(
@@ -78,6 +81,32 @@ pub struct CampaignArgs {
     /// Also write the report (Table I, figures, fits) into <out>/report and print it.
     #[arg(long)]
     pub report: bool,
+    /// Sail on this rig (a shipped rig's name or a rig file's path) instead of the
+    /// scenario's `rig`.
+    #[arg(long)]
+    pub rig: Option<String>,
+    #[command(flatten)]
+    pub process: ProcessFlags,
+}
+
+/// How the processes of a process rig find each other (ignored in one process).
+#[derive(Args, Debug, Clone, Default)]
+pub struct ProcessFlags {
+    /// iceoryx2 file prefix of the runs (two benches on one machine need two).
+    #[arg(long)]
+    pub iox_prefix: Option<String>,
+    /// iceoryx2 root directory.
+    #[arg(long, value_name = "DIR")]
+    pub iox_root: Option<PathBuf>,
+    /// Where the PC listens for the Pi (overrides the rig's zenoh endpoint).
+    #[arg(long)]
+    pub endpoint: Option<String>,
+    /// The certificate directory (overrides the rig's).
+    #[arg(long, value_name = "DIR")]
+    pub certs: Option<PathBuf>,
+    /// Longest wait for a participant or the clock, s.
+    #[arg(long, default_value_t = 30.0)]
+    pub timeout_s: f64,
 }
 
 /// The machine's cores, for `--jobs`.
@@ -87,44 +116,97 @@ pub fn cores() -> usize {
 
 /// `sailbench campaign <file> --out <dir>`.
 pub fn campaign_cmd(a: CampaignArgs) -> anyhow::Result<()> {
-    let c = Campaign::load(&a.file)?;
+    let c = Campaign::load_on(&a.file, a.rig.as_deref())?;
+    let (summary, failed) = run_campaign(&c, &a.out, a.jobs, a.max_runs, a.quiet, a.process.clone())?;
+    let reference = a
+        .reference
+        .as_ref()
+        .map(|r| sailbench_scenarios::report::Reference::load(r))
+        .transpose()?;
+    if a.report {
+        let out = a.out.join("report");
+        let files = sailbench_scenarios::report::write(&a.out, &out, reference.as_ref(), 3600.0)
+            .with_context(|| format!("report of {}", a.out.display()))?;
+        print!("{}", files.markdown);
+        eprintln!("report: {} files in {}", files.written.len(), out.display());
+    } else if let Some(reference) = &reference {
+        print!(
+            "{}",
+            sailbench_scenarios::report::table_markdown(&summary, Some(reference))
+        );
+    }
+    failed.map_or(Ok(()), Err)
+}
+
+/// `rig up <rig> --scenario <file> --out <dir>`: the campaign on a rig already loaded
+/// (with the command line's overrides).
+pub fn campaign_on(
+    file: &std::path::Path,
+    out: &std::path::Path,
+    layout: &sailbench_rigs::Layout,
+    process: ProcessFlags,
+) -> anyhow::Result<()> {
+    let mut c = Campaign::load_on(file, Some(layout.rig.file.to_str().unwrap_or_default()))
+        .or_else(|_| Campaign::load_on(file, Some(layout.name())))?;
+    c.layout = layout.clone();
+    let (_, failed) = run_campaign(&c, out, Some(1), None, false, process)?;
+    failed.map_or(Ok(()), Err)
+}
+
+fn run_campaign(
+    c: &Campaign,
+    out: &std::path::Path,
+    jobs: Option<usize>,
+    max_runs: Option<usize>,
+    quiet: bool,
+    p: ProcessFlags,
+) -> anyhow::Result<(sailbench_scenarios::summary::Summary, Option<anyhow::Error>)> {
     let start = std::time::Instant::now();
+    let stop = super::rig::stop_on_signals("campaign");
     let o = campaign::run(
-        &c,
-        &a.out,
+        c,
+        out,
         campaign::Options {
-            jobs: a.jobs.unwrap_or_else(cores),
-            progress: !a.quiet,
-            max_runs: a.max_runs,
+            jobs: jobs.unwrap_or_else(cores),
+            progress: !quiet,
+            max_runs,
+            exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
+            iox_prefix: p.iox_prefix,
+            iox_root: p.iox_root,
+            endpoint: p.endpoint,
+            certs: p.certs,
+            timeout_s: p.timeout_s,
+            stop: Some(stop.clone()),
+            verbose: false,
         },
     )?;
     let wall = start.elapsed().as_secs_f64();
     eprintln!(
-        "campaign '{}': {} runs sailed now, {} kept from before, {} failed; {:.0} s sim in {:.2} s \
-         ({:.0}x real time); results in {}",
+        "campaign '{}' on rig '{}': {} runs sailed now, {} kept from before, {} failed; {:.0} s sim \
+         in {:.2} s ({:.0}x real time); results in {}",
         c.scenario.name,
+        c.layout.name(),
         o.ran,
         o.skipped,
         o.summary.failed.len(),
         o.sim_s,
         wall,
         if wall > 0.0 { o.sim_s / wall } else { 0.0 },
-        a.out.display()
+        out.display()
     );
     for f in &o.summary.failed {
         eprintln!("  failed: {}: {}", f.id, f.reason);
     }
-    if let Some(r) = &a.reference {
-        let reference = sailbench_scenarios::report::Reference::load(r)?;
-        print!(
-            "{}",
-            sailbench_scenarios::report::table_markdown(&o.summary, Some(&reference))
-        );
-    }
-    if !o.errors.is_empty() {
-        anyhow::bail!("{} runs failed (listed above)", o.errors.len());
-    }
-    Ok(())
+    let failed = if stop.load(std::sync::atomic::Ordering::SeqCst) {
+        Some(anyhow::anyhow!(
+            "stopped by a signal: the finished runs are kept, `campaign` again resumes"
+        ))
+    } else if !o.errors.is_empty() {
+        Some(anyhow::anyhow!("{} runs failed (listed above)", o.errors.len()))
+    } else {
+        None
+    };
+    Ok((o.summary, failed))
 }
 
 /// `sailbench report`.

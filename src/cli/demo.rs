@@ -1,14 +1,14 @@
 //! `demo`, `node`, `clock`: the scripted exchange in one process or as separate processes.
 
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::Args;
-use sailbench_bus::lockstep::{run_in_process, run_participant, Clock, ClockReport, RunSpec};
+use sailbench_bus::lockstep::{run_group, run_in_process, Clock, ClockReport, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
 use sailbench_demo::{transcript_digest, DemoOptions, SERVICES};
+use sailbench_rigs::supervisor::{ProcSpec, Supervisor};
 
 use super::bus_args::BusArgs;
 
@@ -40,10 +40,18 @@ pub struct DemoArgs {
 /// `sailbench node`.
 #[derive(Args, Debug)]
 pub struct NodeArgs {
-    /// Service to run: one of the bench (physics, actuators, compass, star, power-module,
-    /// course, rudder, sail, motor, power, report, recorder, live) or, with `--kind demo`, of the demo
-    /// exchange (plant, helm, servo, power, monitor, recorder).
+    /// Services to run in this process, comma separated: of the bench (physics, actuators,
+    /// compass, star, power-module, course, rudder, sail, motor, power, devices, report,
+    /// recorder, or `live`) or, with `--kind demo`, of the demo exchange (plant, helm,
+    /// servo, power, monitor, recorder).
     pub service: String,
+    /// The run to build the services for (written by the runner of a process rig); without
+    /// it, the run comes from --node-theta, --loops, --seed and the parameter files.
+    #[arg(long, value_name = "FILE")]
+    pub run_file: Option<PathBuf>,
+    /// Where the report writes the run record and its series.
+    #[arg(long, value_name = "DIR")]
+    pub report_dir: Option<PathBuf>,
     /// Which set the service belongs to.
     #[arg(long, default_value = "rig", value_parser = ["rig", "demo"])]
     pub kind: String,
@@ -57,9 +65,6 @@ pub struct NodeArgs {
     /// Where the demo recorder writes its transcript.
     #[arg(long, value_name = "FILE")]
     pub transcript: Option<PathBuf>,
-    /// Where the report service writes the run record (JSON).
-    #[arg(long, value_name = "FILE")]
-    pub record: Option<PathBuf>,
     /// Longest wait for the clock, s.
     #[arg(long, default_value_t = 20.0)]
     pub timeout_s: f64,
@@ -222,37 +227,32 @@ pub fn run_demo_processes(
     let bus = Bus::open(&clock_cfg, "clock")?;
     let mut clock = Clock::new(&bus, SERVICES.len(), Duration::from_secs(20))?;
     let exe = std::env::current_exe().context("cannot find the sailbench executable")?;
-    let mut children: Vec<(String, Child)> = Vec::new();
+    let mut sup = Supervisor::new(false);
     for name in SERVICES {
-        let mut cmd = Command::new(&exe);
-        cmd.arg("node")
-            .arg(name)
-            .args(["--kind", "demo"])
-            .args(&child_flags);
-        cmd.arg("--seed").arg(seed.to_string());
+        let mut args: Vec<String> = vec!["node".into(), name.to_string(), "--kind".into(), "demo".into()];
+        args.extend(child_flags.iter().cloned());
+        args.extend(["--seed".into(), seed.to_string()]);
         if *name == "recorder" {
-            cmd.arg("--transcript").arg(transcript);
+            args.extend(["--transcript".into(), transcript.display().to_string()]);
         }
-        cmd.stdin(Stdio::null());
-        let child = cmd
-            .spawn()
-            .with_context(|| format!("cannot start service process '{name}'"))?;
-        children.push((name.to_string(), child));
+        sup.add(ProcSpec {
+            args,
+            ..ProcSpec::new(*name, &exe)
+        })?;
     }
+    sup.start_all()?;
     let result = clock.run_lockstep(&RunSpec::new(dt_ns, steps));
-    let mut failed = Vec::new();
-    for (name, mut child) in children {
-        if result.is_err() {
-            let _ = child.kill();
-        }
-        let status = child
-            .wait()
-            .with_context(|| format!("waiting for '{name}'"))?;
-        if !status.success() {
-            failed.push(format!("{name} ({status})"));
-        }
-    }
+    let stopped = sup.stop_all(if result.is_ok() {
+        Duration::from_secs(10)
+    } else {
+        Duration::ZERO
+    });
     let report = result?;
+    let mut failed: Vec<String> = stopped.crashed.clone();
+    failed.extend(stopped.terminated.iter().chain(&stopped.killed).map(|n| format!("{n} (did not stop)")));
+    if let Some(f) = sup.failed() {
+        failed.push(f.to_string());
+    }
     if !failed.is_empty() {
         bail!("service processes failed: {}", failed.join(", "));
     }
@@ -313,53 +313,76 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `sailbench node`.
+/// `sailbench node`: the services of one process of a rig, as lockstep participants.
 pub fn node(a: NodeArgs) -> anyhow::Result<()> {
     let cfg = a.bus.config()?;
-    let bus = Bus::open(&cfg, &a.service)?;
-    let mut node = Node::new(&bus, &a.service)?;
-    let opts = DemoOptions {
-        seed: a.seed,
-        transcript: a.transcript.clone(),
+    let names: Vec<&str> = a.service.split(',').map(str::trim).collect();
+    let process = names.join("+");
+    let bus = Bus::open(&cfg, &process)?;
+    let timeout = Duration::from_secs_f64(a.timeout_s);
+    if a.kind == "demo" {
+        let opts = DemoOptions {
+            seed: a.seed,
+            transcript: a.transcript.clone(),
+        };
+        let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
+        for name in &names {
+            let node = Node::new(&bus, name)?;
+            let svc = sailbench_demo::build(name, &node, &opts)?;
+            members.push((node, svc));
+        }
+        run_group(&mut members, timeout)?;
+        return Ok(());
+    }
+    let (setup, plan) = match &a.run_file {
+        Some(f) => sailbench_rigs::RunFile::read(f)?,
+        None => (
+            a.rig.setup(a.seed)?,
+            sailbench_rigs::RunPlan::new(a.rig.loops, 900.0),
+        ),
+    };
+    for (i, (topic, loss)) in setup.faults.losses.iter().enumerate() {
+        if !bus.inject_loss(topic, *loss, setup.seed ^ (0x1055 + i as u64)) {
+            bail!("unknown topic '{topic}' in a message-loss fault");
+        }
+    }
+    let opts = sailbench_rigs::registry::BuildOptions {
+        failsafe_timeout_ns: Some(a.failsafe_timeout_ms.saturating_mul(1_000_000)),
+        report_dir: a.report_dir.clone(),
+        mcap: a.mcap.clone(),
     };
     // Kept alive while the `live` service runs.
     let mut _live_server = None;
-    let mut svc: Box<dyn Service> = if a.kind == "demo" {
-        sailbench_demo::build(&a.service, &node, &opts)?
-    } else if a.service == "recorder" {
-        let Some(path) = &a.mcap else {
-            bail!("node recorder: --mcap <FILE.mcap> is required");
+    let mut kinds: Vec<sailbench_rigs::ServiceKind> = Vec::new();
+    let mut live = false;
+    for name in &names {
+        match *name {
+            "live" => live = true,
+            n => kinds.push(n.parse()?),
+        }
+    }
+    if opts.mcap.is_some() && !kinds.contains(&sailbench_rigs::ServiceKind::Recorder) {
+        kinds.push(sailbench_rigs::ServiceKind::Recorder);
+    }
+    kinds.sort_by_key(|k| k.rank());
+    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
+    for kind in kinds {
+        let node = Node::new(&bus, kind.name())?;
+        let svc: Box<dyn Service> = if kind == sailbench_rigs::ServiceKind::Devices {
+            devices_service(&a, &node, &setup)?
+        } else {
+            sailbench_rigs::registry::build(kind, &node, &setup, &plan, &opts)?
         };
-        let opts = sailbench_recorder::RecorderOptions::default();
-        Box::new(sailbench_recorder::RecorderService::create(
-            &node, path, opts,
-        )?)
-    } else if a.service == "live" {
-        let setup = a.rig.setup(a.seed)?;
+        members.push((node, svc));
+    }
+    if live {
+        let node = Node::new(&bus, "live")?;
         let server = super::live::start(&a.live, &setup)?;
         let svc = super::live::paced_service(&server, &node, a.live_speed)?;
         _live_server = Some(server);
-        Box::new(svc)
-    } else {
-        let setup = a.rig.setup(a.seed)?;
-        if a.service == "devices" {
-            devices_service(&a, &node, &setup)?
-        } else if a.service == "report" {
-            Box::new(sailbench_rigs::report_service(
-                &node,
-                &setup,
-                a.rig.loops,
-                a.record.clone(),
-            )?)
-        } else {
-            sailbench_rigs::build_service(&a.service, &node, &setup)?
-        }
-    };
-    run_participant(
-        &mut node,
-        svc.as_mut(),
-        Duration::from_secs_f64(a.timeout_s),
-    )?;
+        members.push((node, Box::new(svc)));
+    }
+    run_group(&mut members, timeout)?;
     Ok(())
 }
 

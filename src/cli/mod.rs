@@ -17,7 +17,7 @@ pub mod log;
 pub mod put;
 pub mod replay;
 pub mod rig;
-pub mod rig_zenoh;
+
 pub mod rt;
 pub mod sail;
 pub mod schema;

@@ -5,14 +5,13 @@ use std::path::{Path, PathBuf};
 use anyhow::bail;
 use clap::Args;
 use sailbench_boat::BoatSetup;
-use sailbench_bus::lockstep::{Clock, RunSpec};
-use sailbench_bus::{BackendKind, Bus, BusConfig, Node, ZenohMode};
-use sailbench_bus_schema::{EventKind, EVENTS};
+use sailbench_bus::{BackendKind, Bus, BusConfig, Node};
 use sailbench_control::{ControllerConfig, SailChooser};
 use sailbench_physics::{force_map, Params};
 use sailbench_recorder::RecorderOptions;
 use sailbench_rigs::{
-    recorder_member, sail, sail_on, EmulationSetup, RunExtras, RunRecord, RIG_SERVICES,
+    recorder_member, sail, sail_on, sail_run, EmulationSetup, Layout, RunEnv, RunExtras, RunPlan,
+    RunRecord,
 };
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
@@ -134,100 +133,27 @@ pub fn generated_map(p: &Params) -> String {
 }
 
 /// One run with every service (and the report) its own `sailbench node` process, the clock
-/// here; stops after the step in which the report announced the end of the run.
+/// here, through the bench's one run entry point.
 fn sail_processes(
     cfg: &BusConfig,
     a: &SailArgs,
-    theta: f64,
-    seed: u64,
     setup: &EmulationSetup,
     mcap: Option<&Path>,
 ) -> anyhow::Result<RunRecord> {
-    use std::process::{Command, Stdio};
-    use std::time::Duration;
-    let mut clock_cfg = cfg.clone();
-    let mut flags = super::bus_args::BusArgs::child_flags(cfg);
-    if cfg.backend == BackendKind::Zenoh {
-        let ep = format!("tcp/127.0.0.1:{}", a.zenoh_port);
-        clock_cfg.zenoh.mode = ZenohMode::Router;
-        clock_cfg.zenoh.listen = vec![ep.clone()];
-        clock_cfg.zenoh.connect.clear();
-        flags.extend([
-            "--zenoh-mode".into(),
-            "client".into(),
-            "--connect".into(),
-            ep,
-        ]);
-    }
-    let dir = tempfile::tempdir()?;
-    let record = dir.path().join("record.json");
-    let bus = Bus::open(&clock_cfg, "clock")?;
-    let mut names: Vec<&str> = RIG_SERVICES.iter().copied().chain(["report"]).collect();
-    if mcap.is_some() {
-        names.push("recorder");
-    }
     if a.live.is_some() {
-        names.push("live");
+        bail!("--live streams a run in this process: use it with the in-process backend");
     }
-    let mut clock = Clock::new(&bus, names.len(), Duration::from_secs(30))?;
-    let watcher = Node::new(&bus, "clock-watch")?;
-    let mut events = watcher.subscriber(EVENTS)?;
-    let exe = std::env::current_exe()?;
-    let mut children = Vec::new();
-    for name in &names {
-        let mut cmd = Command::new(&exe);
-        cmd.arg("node").arg(name).args(&flags);
-        cmd.arg("--seed").arg(seed.to_string());
-        cmd.arg("--node-theta").arg(theta.to_string());
-        cmd.arg("--loops").arg(a.rig.loops.to_string());
-        cmd.arg("--controller").arg(&a.rig.controller);
-        cmd.arg("--force-map").arg(&a.rig.force_map);
-        if let Some(p) = &a.rig.physics {
-            cmd.arg("--physics").arg(p);
-        }
-        if *name == "report" {
-            cmd.arg("--record").arg(&record);
-        }
-        if let (true, Some(path)) = (*name == "recorder", mcap) {
-            cmd.arg("--mcap").arg(path);
-        }
-        if let (true, Some(addr)) = (*name == "live", &a.live) {
-            cmd.arg("--live").arg(addr);
-            cmd.arg("--live-speed").arg(a.live_speed.to_string());
-        }
-        cmd.stdin(Stdio::null());
-        children.push((
-            name.to_string(),
-            cmd.spawn()
-                .with_context(|| format!("cannot start '{name}'"))?,
-        ));
-    }
-    let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
-    let steps = (a.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
-    let result = clock.run_lockstep_until(&RunSpec::new(dt_ns, steps), |_| {
-        let mut done = false;
-        while let Some(e) = events.try_recv()? {
-            done |= e.kind == EventKind::RunDone.code();
-        }
-        Ok(done)
-    });
-    let mut failed = Vec::new();
-    for (name, mut child) in children {
-        if result.is_err() {
-            let _ = child.kill();
-        }
-        let status = child.wait()?;
-        if !status.success() {
-            failed.push(format!("{name} ({status})"));
-        }
-    }
-    result?;
-    if !failed.is_empty() {
-        bail!("service processes failed: {}", failed.join(", "));
-    }
-    let text = std::fs::read_to_string(&record)
-        .with_context(|| format!("no run record at {}", record.display()))?;
-    Ok(serde_json::from_str(&text)?)
+    let layout = Layout::per_service(cfg.backend, &format!("tcp/127.0.0.1:{}", a.zenoh_port))?;
+    let mut env = RunEnv {
+        exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
+        mcap: mcap.map(Path::to_path_buf),
+        iox_prefix: Some(cfg.iceoryx2.prefix.clone()),
+        iox_root: cfg.iceoryx2.root_path.clone(),
+        bus_rig: Some(cfg.rig.clone()),
+        ..RunEnv::default()
+    };
+    let plan = RunPlan::new(a.rig.loops, a.time_limit_s);
+    Ok(sail_run(&layout, setup, &plan, &mut env)?.record)
 }
 
 /// One run in this process with a recorder and/or a live view on its bus.
@@ -251,7 +177,8 @@ fn sail_watched(
         let mut pacer = super::live::Pacer::new(a.live_speed)?;
         extras.after_step = Some(Box::new(move |ctx| pacer.pace(ctx.now_ns)));
     }
-    Ok(sail_on(&bus, setup, a.rig.loops, a.time_limit_s, extras)?.record)
+    let plan = RunPlan::new(a.rig.loops, a.time_limit_s);
+    Ok(sail_on(&bus, setup, &plan, extras)?.record)
 }
 
 pub fn forcemap(a: ForceMapArgs) -> anyhow::Result<()> {
@@ -313,7 +240,7 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
                     sail(&setup, a.rig.loops, a.time_limit_s)?
                 }
                 BackendKind::InProcess => sail_watched(&setup, &a, mcap.as_deref(), live.as_ref())?,
-                _ => sail_processes(&cfg, &a, theta, seed, &setup, mcap.as_deref())?,
+                _ => sail_processes(&cfg, &a, &setup, mcap.as_deref())?,
             };
             if let Some(p) = &mcap {
                 eprintln!("recorded theta {theta} seed {seed} to {}", p.display());
