@@ -453,6 +453,74 @@ fn damaged_files_get_a_clear_report_not_a_panic() {
     assert!(!ok && text.contains("missing.mcap"), "{text}");
 }
 
+/// Issue 17: one flipped bit in a chunk of a one-loop recording (bit 4 of byte 527 956)
+/// made `log check`, `--recover`, `log export` and `replay` abort with "memory allocation of
+/// 3211689073470743162 bytes failed" (exit 134). Each now fails cleanly (exit 1, the file
+/// named) or reads what is whole, for that flip and damage elsewhere in the file.
+#[test]
+fn every_reader_of_the_command_fails_cleanly_on_damage() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("a.mcap");
+    // `sailbench sail --theta 40 --loops 1 --record a.mcap` (900 s is the default limit).
+    sail_recording("900", &path);
+    let bytes = std::fs::read(&path).unwrap();
+    let spec = mcap_spec::read(&bytes).unwrap();
+    let n = bytes.len();
+    let flip = |at: usize, bit: u8| {
+        let mut b = bytes.clone();
+        b[at] ^= 1 << bit;
+        b
+    };
+    let (second, _) = spec.chunks[1];
+    let cases: Vec<(&str, Vec<u8>)> = vec![
+        ("issue", flip(527_956, 4)),
+        ("chunk-length", flip(second + 6, 2)),
+        ("chunk-data", flip(second + 200, 0)),
+        ("summary", flip(n - 300, 5)),
+        ("footer", flip(n - 14, 1)),
+        ("magic", flip(n - 1, 7)),
+        ("cut", bytes[..n * 2 / 3].to_vec()),
+    ];
+    let code = |args: &[&str]| {
+        let out = run(&s(args), Duration::from_secs(60));
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(
+            !err.contains("panicked") && !err.contains("memory allocation"),
+            "{args:?}: {err}"
+        );
+        (out.status.code(), err)
+    };
+    for (name, data) in cases {
+        let file = dir.path().join(format!("{name}.mcap"));
+        std::fs::write(&file, data).unwrap();
+        let f = file.to_str().unwrap();
+        let (c, err) = code(&["log", "check", f]);
+        assert_eq!(c, Some(1), "{name}: {err}");
+        assert!(err.contains(f) && err.contains("damaged"), "{name}: {err}");
+        let fixed = dir.path().join(format!("{name}-fixed.mcap"));
+        let (c, err) = code(&["log", "check", f, "--recover", fixed.to_str().unwrap()]);
+        assert_eq!(c, Some(0), "{name}: {err}");
+        let rec = read_file(&fixed).unwrap();
+        assert!(rec.complete && !rec.messages.is_empty(), "{name}");
+        let csv = dir.path().join(format!("{name}.csv"));
+        let (c, err) = code(&[
+            "log",
+            "export",
+            f,
+            "--topic",
+            "rudder/cmd",
+            "--out",
+            csv.to_str().unwrap(),
+        ]);
+        assert_eq!(c, Some(0), "{name}: {err}");
+        assert!(err.contains(f) && err.contains("damaged"), "{name}: {err}");
+        // Refused before any bus is opened.
+        let (c, err) = code(&["replay", f, "--backend", "iceoryx2"]);
+        assert_eq!(c, Some(1), "{name}: {err}");
+        assert!(err.contains(f) && err.contains("damaged"), "{name}: {err}");
+    }
+}
+
 #[test]
 fn export_writes_one_csv_row_per_message() {
     let dir = tempfile::tempdir().unwrap();

@@ -9,34 +9,11 @@ use common::*;
 use sailbench_recorder::read_file;
 use serde_json::{json, Value};
 
-/// `sailbench sail` at theta 40 for one loop or `limit_s`, from the repository root.
-fn sail_cmd(limit_s: &str, extra: &[&str]) -> std::process::Command {
-    let mut args = s(&[
-        "sail",
-        "--theta",
-        "40",
-        "--loops",
-        "1",
-        "--time-limit-s",
-        limit_s,
-    ]);
-    args.extend(s(extra));
-    let mut cmd = sailbench(&args);
-    cmd.current_dir(repo_path("."));
-    cmd
-}
-
 #[test]
 fn lockstep_replay_drives_a_rudder_process_to_the_recorded_commands() {
     let dir = tempfile::tempdir().unwrap();
     let original = dir.path().join("original.mcap");
-    let cmd = sail_cmd("10", &["--record", original.to_str().unwrap()]);
-    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(60));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    sail_recording("10", &original);
 
     let space = IoxSpace::new("replay");
     let flags = space.flags("replay");
@@ -233,13 +210,7 @@ fn free_running_replay_publishes_the_recorded_messages_with_their_headers() {
     use sailbench_bus::{Bus, Node};
     let dir = tempfile::tempdir().unwrap();
     let original = dir.path().join("original.mcap");
-    let out = Guard::spawn(sail_cmd("4", &["--record", original.to_str().unwrap()]))
-        .wait_output(Duration::from_secs(60));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    sail_recording("4", &original);
     let space = IoxSpace::new("rtreplay");
     let bus = Bus::open(&space.config("rtreplay"), "probe").unwrap();
     let node = Node::new(&bus, "probe").unwrap();

@@ -83,6 +83,34 @@ pub fn sailbench(args: &[String]) -> Command {
     c
 }
 
+/// `sailbench sail` at theta 40 for one loop or `limit_s`, from the repository root.
+pub fn sail_cmd(limit_s: &str, extra: &[&str]) -> std::process::Command {
+    let mut args = s(&[
+        "sail",
+        "--theta",
+        "40",
+        "--loops",
+        "1",
+        "--time-limit-s",
+        limit_s,
+    ]);
+    args.extend(s(extra));
+    let mut cmd = sailbench(&args);
+    cmd.current_dir(repo_path("."));
+    cmd
+}
+
+/// Records one `sail_cmd` run of `limit_s` to `path`; panics with its error output if it fails.
+pub fn sail_recording(limit_s: &str, path: &Path) {
+    let cmd = sail_cmd(limit_s, &["--record", path.to_str().expect("UTF-8 path")]);
+    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(120));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Kills the child when dropped, so a failing test leaves no process behind.
 pub struct Guard(pub Option<Child>);
 

@@ -5,13 +5,16 @@
 //!   per topic, JSON-encoded with a JSON schema per channel (Foxglove decodes it without
 //!   plugins), sim time as log time, in small zstd chunks flushed every simulated second so a
 //!   killed recorder leaves every finished chunk readable.
-//! - [`read_recording`] walks a file chunk by chunk and stops cleanly at the first damage
-//!   ([`Recording::damage`]); [`write_recording`] writes what was read to a clean file.
+//! - [`read_recording`] walks a file chunk by chunk, checks every CRC, index and pointer,
+//!   keeps every chunk that reads whole and reports the first damage
+//!   ([`Recording::damage`]), never allocating from a length the file declares;
+//!   [`write_recording`] writes what was read to a clean file.
 //! - [`Replayer`] publishes recorded messages back on the bus with their original headers,
 //!   each in the lockstep step it was published in.
 //! - [`live`] streams pose, commands, power and energy to Foxglove over WebSocket.
 
 mod csv;
+mod frame;
 pub mod live;
 mod read;
 mod record;
