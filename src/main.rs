@@ -79,6 +79,46 @@ fn main() -> std::process::ExitCode {
             .with(cli::acl_watch::AclWatch.with_filter(acl))
             .init();
     }
+    // `sailbench … | head -1`: when the reader of standard output (or error) goes away, the
+    // command ends quietly with status 141, what a shell shows for a tool ended by SIGPIPE.
+    //
+    // Why not reset SIGPIPE to its default, as many Unix tools do: this process also runs
+    // zenoh links over TCP and TLS, and a vectored socket write (`writev`, which rustls
+    // uses) carries no MSG_NOSIGNAL, so a peer hanging up would kill the bench with SIGPIPE
+    // instead of being an error it reports; and a death by signal skips the unwinding that
+    // stops a supervisor's children. So SIGPIPE stays ignored (Rust's default), a write to
+    // the closed pipe fails with EPIPE, and the panic `print!` raises for it is told from
+    // every other panic here: it prints nothing and unwinds like any panic (children are
+    // stopped on the way) to the exit status below. Other panics print as before.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !broken_pipe_panic(info.payload()) {
+            default_hook(info);
+        }
+    }));
+    match std::panic::catch_unwind(run) {
+        Ok(code) => code,
+        Err(p) if broken_pipe_panic(&*p) => std::process::ExitCode::from(BROKEN_PIPE_EXIT),
+        Err(p) => std::panic::resume_unwind(p),
+    }
+}
+
+/// Exit status of a command whose output pipe was closed under it: 128 + SIGPIPE.
+const BROKEN_PIPE_EXIT: u8 = 141;
+
+/// Whether a panic is the one `print!` and `eprint!` raise when their pipe has no reader:
+/// "failed printing to stdout: Broken pipe (os error 32)".
+fn broken_pipe_panic(payload: &(dyn std::any::Any + Send)) -> bool {
+    let text = match payload.downcast_ref::<String>() {
+        Some(s) => s.as_str(),
+        None => payload.downcast_ref::<&str>().copied().unwrap_or(""),
+    };
+    let epipe = std::io::Error::from_raw_os_error(libc::EPIPE).to_string();
+    text.starts_with("failed printing to std") && text.ends_with(&epipe)
+}
+
+/// Parses the command line and runs the command.
+fn run() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Sail(a) => cli::sail::sail_cmd(a),

@@ -1,0 +1,70 @@
+//! How commands end: quietly when the reader of their output goes away (`| head -1`).
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use common::*;
+
+/// Runs sailbench with standard output into a pipe whose reader reads `lines` lines and
+/// goes away (with 0 it is gone before the command starts, so its first write meets the
+/// closed pipe); (exit code, standard error).
+fn into_closed_pipe(args: &[&str], lines: usize) -> (Option<i32>, String) {
+    let (reader, writer) = std::io::pipe().expect("pipe");
+    let reader = (lines > 0).then_some(reader);
+    let mut cmd = sailbench(&s(args));
+    cmd.current_dir(repo_path("."))
+        .stdout(writer)
+        .stderr(Stdio::piped());
+    let mut child = Guard(Some(cmd.spawn().expect("spawn sailbench")));
+    // The parent's copy of the write end goes with the command.
+    drop(cmd);
+    if let Some(r) = reader {
+        let mut r = BufReader::new(r);
+        for _ in 0..lines {
+            let mut line = String::new();
+            r.read_line(&mut line).expect("a line");
+        }
+    }
+    let c = child.0.as_mut().expect("child");
+    let start = Instant::now();
+    let status = loop {
+        if let Some(st) = c.try_wait().expect("try_wait") {
+            break st;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "{args:?} hangs");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(c.stderr.as_mut().expect("stderr"), &mut err).unwrap();
+    (status.code(), err)
+}
+
+#[test]
+fn a_closed_output_pipe_ends_the_command_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("run.mcap");
+    sail_recording("5", &file);
+    let file = file.to_str().unwrap();
+    for args in [
+        &["scenario", "schema"][..],
+        &["log", "check", file][..],
+        &["log", "check", file, "--json"][..],
+    ] {
+        // Closed before the first line: the write fails for sure; 141 is 128 + SIGPIPE,
+        // what a shell shows for a tool that SIGPIPE ended.
+        let (code, err) = into_closed_pipe(args, 0);
+        assert_eq!(code, Some(141), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        // `| head -1`: the rest may or may not meet the closed pipe.
+        let (code, err) = into_closed_pipe(args, 1);
+        assert!(matches!(code, Some(0 | 141)), "{args:?}: {code:?} {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    // Still an error where one is due.
+    let (code, err) = into_closed_pipe(&["log", "check", "/nonexistent/x.mcap"], 0);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("/nonexistent/x.mcap"), "{err}");
+}
