@@ -1,8 +1,10 @@
-//! How commands end: quietly when the reader of their output goes away (`| head -1`).
+//! How commands end: quietly when the reader of their output goes away (`| head -1`), and
+//! `certs` never replaces files without being told to.
 
 mod common;
 
 use std::io::{BufRead, BufReader};
+use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
@@ -67,4 +69,49 @@ fn a_closed_output_pipe_ends_the_command_quietly() {
     let (code, err) = into_closed_pipe(&["log", "check", "/nonexistent/x.mcap"], 0);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("/nonexistent/x.mcap"), "{err}");
+}
+
+#[test]
+fn certs_replaces_no_file_unless_forced() {
+    let dir = tempfile::tempdir().unwrap();
+    let certs = |out: &Path, extra: &[&str]| {
+        let out = out.display().to_string();
+        let mut args = vec!["certs", "--out", &out];
+        args.extend(extra);
+        run(&s(&args), Duration::from_secs(60))
+    };
+    let read = |p: &Path| std::fs::read(p).unwrap();
+    let out = dir.path().join("certs");
+    let first = certs(&out, &[]);
+    assert!(first.status.success(), "{first:?}");
+    let (ca, pi_key) = (read(&out.join("ca.pem")), read(&out.join("pi-key.pem")));
+
+    // Again into the same directory: refused, naming the file, nothing changed.
+    let again = certs(&out, &[]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(1), "{err}");
+    let ca_path = out.join("ca.pem").display().to_string();
+    assert!(err.contains(&ca_path) && err.contains("--force"), "{err}");
+    assert_eq!(read(&out.join("ca.pem")), ca);
+    assert_eq!(read(&out.join("pi-key.pem")), pi_key);
+
+    // Any one of the files is enough, and then none is written.
+    let other = dir.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::write(other.join("pi-key.pem"), "keep").unwrap();
+    let partial = certs(&other, &[]);
+    let err = String::from_utf8_lossy(&partial.stderr);
+    assert_eq!(partial.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&other.join("pi-key.pem").display().to_string()),
+        "{err}"
+    );
+    assert!(!other.join("ca.pem").exists());
+    assert_eq!(read(&other.join("pi-key.pem")), b"keep");
+
+    // --force replaces them all: a new CA and new keys.
+    let forced = certs(&out, &["--force"]);
+    assert!(forced.status.success(), "{forced:?}");
+    assert_ne!(read(&out.join("ca.pem")), ca);
+    assert_ne!(read(&out.join("pi-key.pem")), pi_key);
 }

@@ -280,6 +280,7 @@ pub fn links_bench(a: &LinksBench) -> anyhow::Result<()> {
         dir.path(),
         &["127.0.0.1".to_string()],
         &["a".to_string(), "b".to_string()],
+        false,
     )?;
     let mut rows = Vec::new();
     for (i, link) in a.links.iter().enumerate() {

@@ -2,7 +2,9 @@
 //!
 //! `<out>/ca.pem` (and `ca-key.pem`, keep it off the boat), then for pc, pi and router:
 //! `<name>.pem` and `<name>-key.pem`, common name `sailbench-<name>`, usable as TLS server
-//! and client (mutual TLS), valid for the `--host` names and addresses.
+//! and client (mutual TLS), valid for the `--host` names and addresses. Files already there
+//! are left alone unless `--force`: a new CA makes every certificate of the old one
+//! (say, the one on the Pi) untrusted, and the old keys are gone.
 
 use std::path::{Path, PathBuf};
 
@@ -26,15 +28,22 @@ pub struct CertsArgs {
     /// Identities to make (common name `sailbench-<name>`).
     #[arg(long = "name", default_values_t = ["pc".to_string(), "pi".to_string(), "router".to_string()])]
     pub names: Vec<String>,
+    /// Replace the files of an earlier run in `--out` (a new CA and new keys: copy them to
+    /// the Pi again).
+    #[arg(long)]
+    pub force: bool,
 }
 
-fn write(path: &Path, text: &str, secret: bool) -> anyhow::Result<()> {
+/// Writes `text` to `path`; unless `replace`, only if no file is there (checked by the open
+/// itself, so nothing is overwritten even if the file appeared after the check in `make`).
+fn write(path: &Path, text: &str, secret: bool, replace: bool) -> anyhow::Result<()> {
     use std::io::Write as _;
     use std::os::unix::fs::OpenOptionsExt as _;
     let mut f = std::fs::OpenOptions::new()
         .write(true)
-        .create(true)
-        .truncate(true)
+        .create(replace)
+        .create_new(!replace)
+        .truncate(replace)
         .mode(if secret { 0o600 } else { 0o644 })
         .open(path)
         .with_context(|| format!("cannot write {}", path.display()))?;
@@ -43,7 +52,7 @@ fn write(path: &Path, text: &str, secret: bool) -> anyhow::Result<()> {
 }
 
 pub fn certs(a: CertsArgs) -> anyhow::Result<()> {
-    for line in make(&a.out, &a.hosts, &a.names)? {
+    for line in make(&a.out, &a.hosts, &a.names, a.force)? {
         println!("{line}");
     }
     println!(
@@ -55,10 +64,38 @@ pub fn certs(a: CertsArgs) -> anyhow::Result<()> {
 }
 
 /// Writes the CA and one certificate per name to `out`; returns a line per certificate.
-pub fn make(out: &Path, hosts: &[String], names: &[String]) -> anyhow::Result<Vec<String>> {
-    for n in names {
+/// Unless `force`, refuses (writing nothing) when any of those files exists.
+pub fn make(
+    out: &Path,
+    hosts: &[String],
+    names: &[String],
+    force: bool,
+) -> anyhow::Result<Vec<String>> {
+    for (i, n) in names.iter().enumerate() {
         if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
             anyhow::bail!("--name {n:?}: expected letters, digits and '-'");
+        }
+        if names[..i].contains(n) {
+            anyhow::bail!("--name {n} is given twice");
+        }
+    }
+    let mut files = vec!["ca.pem".to_string(), "ca-key.pem".to_string()];
+    for n in names {
+        files.extend([format!("{n}.pem"), format!("{n}-key.pem")]);
+    }
+    if !force {
+        // symlink_metadata: a dangling link is a file that would be written through, too.
+        if let Some(f) = files
+            .iter()
+            .find(|f| out.join(f).symlink_metadata().is_ok())
+        {
+            anyhow::bail!(
+                "{} exists: `sailbench certs` would replace it (and a new CA makes the certificates of \
+                 the old one untrusted); pass --force to replace the files in {}, or choose \
+                 another --out",
+                out.join(f).display(),
+                out.display()
+            );
         }
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -73,8 +110,13 @@ pub fn make(out: &Path, hosts: &[String], names: &[String]) -> anyhow::Result<Ve
     ];
     let ca_key = KeyPair::generate()?;
     let ca_cert = ca.self_signed(&ca_key)?;
-    write(&out.join("ca.pem"), &ca_cert.pem(), false)?;
-    write(&out.join("ca-key.pem"), &ca_key.serialize_pem(), true)?;
+    write(&out.join("ca.pem"), &ca_cert.pem(), false, force)?;
+    write(
+        &out.join("ca-key.pem"),
+        &ca_key.serialize_pem(),
+        true,
+        force,
+    )?;
     let issuer = Issuer::new(ca, ca_key);
     let mut lines = Vec::new();
     for name in names {
@@ -93,11 +135,12 @@ pub fn make(out: &Path, hosts: &[String], names: &[String]) -> anyhow::Result<Ve
         ];
         let key = KeyPair::generate()?;
         let cert = p.signed_by(&key, &issuer)?;
-        write(&out.join(format!("{name}.pem")), &cert.pem(), false)?;
+        write(&out.join(format!("{name}.pem")), &cert.pem(), false, force)?;
         write(
             &out.join(format!("{name}-key.pem")),
             &key.serialize_pem(),
             true,
+            force,
         )?;
         lines.push(format!(
             "{name}: common name {cn}, valid for {}",
