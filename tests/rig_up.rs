@@ -114,8 +114,21 @@ fn a_killed_service_is_reported_restarted_and_sigterm_stops_the_side() {
     let rig = dir.path().join("rt.toml");
     // The emulated bench in real time, one process per service; physics restarts once.
     let mut text = String::from("name = \"rt\"\nclock = \"realtime\"\n[services.physics]\nside = \"pc\"\ntransport = \"iceoryx2\"\nrestart = \"on-failure\"\nmax_restarts = 1\n");
-    for n in ["actuators", "compass", "star", "power-module", "course", "rudder", "sail", "motor", "power", "report"] {
-        text.push_str(&format!("[services.{n}]\nside = \"pc\"\ntransport = \"iceoryx2\"\n"));
+    for n in [
+        "actuators",
+        "compass",
+        "star",
+        "power-module",
+        "course",
+        "rudder",
+        "sail",
+        "motor",
+        "power",
+        "report",
+    ] {
+        text.push_str(&format!(
+            "[services.{n}]\nside = \"pc\"\ntransport = \"iceoryx2\"\n"
+        ));
     }
     std::fs::write(&rig, text).expect("rig");
     let mut cmd = sailbench(&s(&[

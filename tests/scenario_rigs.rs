@@ -62,14 +62,29 @@ fn a_campaign_on_local_processes_equals_one_process_in_both_layouts() {
     let sc = write(dir.path(), "small.toml", SMALL);
     let one = dir.path().join("one");
     let out = campaign(&sc, &one, &[]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let reference = outputs(&one);
     assert_eq!(reference.len(), 16, "4 runs x 4 files");
     for rig in ["local-processes", "local-processes-per-service"] {
         let space = IoxSpace::new(&format!("sc{}", rig.len()));
         let d = dir.path().join(rig);
         let root = space.root.path().display().to_string();
-        let out = campaign(&sc, &d, &["--rig", rig, "--iox-prefix", &space.prefix, "--iox-root", &root]);
+        let out = campaign(
+            &sc,
+            &d,
+            &[
+                "--rig",
+                rig,
+                "--iox-prefix",
+                &space.prefix,
+                "--iox-root",
+                &root,
+            ],
+        );
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{rig}: {err}");
         assert!(err.contains(&format!("on rig '{rig}'")), "{err}");
@@ -138,14 +153,24 @@ fn assert_fault_effects(dir: &Path, label: &str) {
     let rec = sailbench_recorder::read_file(&run.join("run.mcap")).expect("recording");
     // kill_service: no sail command after 60 s, some before; the record names the fault.
     let sail = messages(&rec, "sail/cmd");
-    assert!(sail.iter().any(|(t, _)| *t < 60.0), "{label}: no sail command at all");
-    assert!(sail.iter().all(|(t, _)| *t < 60.0 + 1e-9), "{label}: sail commanded after its kill");
+    assert!(
+        sail.iter().any(|(t, _)| *t < 60.0),
+        "{label}: no sail command at all"
+    );
+    assert!(
+        sail.iter().all(|(t, _)| *t < 60.0 + 1e-9),
+        "{label}: sail commanded after its kill"
+    );
     let record: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(run.join("record.json")).expect("record")).expect("json");
+        serde_json::from_slice(&std::fs::read(run.join("record.json")).expect("record"))
+            .expect("json");
     let faults = record["faults"].to_string();
     assert!(faults.contains("sail killed at 60 s"), "{label}: {record}");
     let summary = std::fs::read_to_string(dir.join("summary.json")).expect("summary");
-    assert!(summary.contains("sail killed at 60 s"), "{label}: {summary}");
+    assert!(
+        summary.contains("sail killed at 60 s"),
+        "{label}: {summary}"
+    );
     // camera_blackout: no valid fix inside the window, valid ones around it.
     let fixes = messages(&rec, "star/fix");
     let valid = |from: f64, until: f64| {
@@ -155,7 +180,10 @@ fn assert_fault_effects(dir: &Path, label: &str) {
             .count()
     };
     assert_eq!(valid(30.0, 35.0), 0, "{label}: a fix in the blackout");
-    assert!(valid(25.0, 30.0) > 10 && valid(35.0, 40.0) > 10, "{label}: no fixes around the blackout");
+    assert!(
+        valid(25.0, 30.0) > 10 && valid(35.0, 40.0) > 10,
+        "{label}: no fixes around the blackout"
+    );
     // gust: the wind at the boat rises by about the gust's 1 m/s at its middle.
     let wind = messages(&rec, "env/wind");
     let speed = |from: f64, until: f64| {
@@ -167,7 +195,10 @@ fn assert_fault_effects(dir: &Path, label: &str) {
         v.iter().sum::<f64>() / v.len().max(1) as f64
     };
     let rise = speed(42.0, 43.0) - speed(36.0, 39.0);
-    assert!(rise > 0.6, "{label}: the gust raised the wind by {rise:.2} m/s only");
+    assert!(
+        rise > 0.6,
+        "{label}: the gust raised the wind by {rise:.2} m/s only"
+    );
     // compass_bias_step: compass minus true heading jumps by about 20 degrees at 50 s.
     let pose = messages(&rec, "env/pose");
     let compass = messages(&rec, "sensors/compass");
@@ -177,13 +208,18 @@ fn assert_fault_effects(dir: &Path, label: &str) {
             .filter(|(t, _)| *t >= from && *t < until)
             .filter_map(|(t, c)| {
                 let p = pose.iter().find(|(tp, _)| (tp - t).abs() < 1e-6)?;
-                Some(wrap(c["heading_deg"].as_f64()? - p.1["heading_deg"].as_f64()?))
+                Some(wrap(
+                    c["heading_deg"].as_f64()? - p.1["heading_deg"].as_f64()?,
+                ))
             })
             .collect();
         v.iter().sum::<f64>() / v.len().max(1) as f64
     };
     let step = err(51.0, 58.0) - err(42.0, 49.0);
-    assert!((step - 20.0).abs() < 4.0, "{label}: the heading error stepped by {step:.1} degrees");
+    assert!(
+        (step - 20.0).abs() < 4.0,
+        "{label}: the heading error stepped by {step:.1} degrees"
+    );
 }
 
 #[test]
@@ -194,7 +230,10 @@ fn every_fault_kind_acts_on_one_process_and_on_a_process_rig_alike() {
     let out = campaign(&sc, &one, &[]);
     // The killed sail leaves the loop unfinished: the campaign names the fault.
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("failed: theta40_s1: did not finish: sail killed at 60 s"), "{err}");
+    assert!(
+        err.contains("failed: theta40_s1: did not finish: sail killed at 60 s"),
+        "{err}"
+    );
     assert_fault_effects(&one, "one process");
 
     let space = IoxSpace::new("scfault");
@@ -203,32 +242,51 @@ fn every_fault_kind_acts_on_one_process_and_on_a_process_rig_alike() {
     let out = campaign(
         &sc,
         &per,
-        &["--rig", "local-processes-per-service", "--iox-prefix", &space.prefix, "--iox-root", &root],
+        &[
+            "--rig",
+            "local-processes-per-service",
+            "--iox-prefix",
+            &space.prefix,
+            "--iox-root",
+            &root,
+        ],
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("sail killed at 60 s"), "{err}");
     assert_fault_effects(&per, "process rig");
     // message_drop: the loss changes the run, and acts the same over iceoryx2 as in one
     // process (each subscriber's loss is seeded by its topic and node).
-    assert_eq!(outputs(&one), outputs(&per), "the faulted run differs between the rigs");
+    assert_eq!(
+        outputs(&one),
+        outputs(&per),
+        "the faulted run differs between the rigs"
+    );
     let clean = write(
         dir.path(),
         "drop-only.toml",
-        &FAULTS[..FAULTS.find("[[faults]]\nkind = \"camera_blackout\"").expect("cut")]
+        &FAULTS[..FAULTS
+            .find("[[faults]]\nkind = \"camera_blackout\"")
+            .expect("cut")]
             .replace("at_s = 60.0", "at_s = 69.0")
             .replace("rate = 0.5", "rate = 0.0"),
     );
     let lossy = write(
         dir.path(),
         "drop.toml",
-        &FAULTS[..FAULTS.find("[[faults]]\nkind = \"camera_blackout\"").expect("cut")]
+        &FAULTS[..FAULTS
+            .find("[[faults]]\nkind = \"camera_blackout\"")
+            .expect("cut")]
             .replace("at_s = 60.0", "at_s = 69.0"),
     );
     let (a, b) = (dir.path().join("clean"), dir.path().join("lossy"));
     campaign(&clean, &a, &[]);
     campaign(&lossy, &b, &[]);
     let heading = |d: &Path| std::fs::read(d.join("runs/theta40_s1/series.csv")).expect("series");
-    assert_ne!(heading(&a), heading(&b), "dropping half the compass readings changed nothing");
+    assert_ne!(
+        heading(&a),
+        heading(&b),
+        "dropping half the compass readings changed nothing"
+    );
 }
 
 #[test]
@@ -245,21 +303,45 @@ fn faults_that_cannot_act_on_a_rig_and_bad_rigs_are_refused_by_name() {
         String::from_utf8_lossy(&out.stderr).to_string()
     };
     let base = "name = \"t\"\n[runs]\ntheta_deg = [40]\n";
-    let bias = format!("{base}[[faults]]\nkind = \"compass_bias_step\"\nat_s = 1.0\nbias_deg = 5.0\n");
+    let bias =
+        format!("{base}[[faults]]\nkind = \"compass_bias_step\"\nat_s = 1.0\nbias_deg = 5.0\n");
     let e = check(&bias, Some("pi-hil"));
-    assert!(e.contains("s.toml") && e.contains("faults[0].kind") && e.contains("compass_bias_step") && e.contains("pi-hil") && e.contains("real BNO055"), "{e}");
+    assert!(
+        e.contains("s.toml")
+            && e.contains("faults[0].kind")
+            && e.contains("compass_bias_step")
+            && e.contains("pi-hil")
+            && e.contains("real BNO055"),
+        "{e}"
+    );
     let e = check(&bias, Some("hal-emulated"));
     assert!(e.contains("no compass emulator"), "{e}");
-    let blackout = format!("{base}[[faults]]\nkind = \"camera_blackout\"\nfrom_s = 1.0\nuntil_s = 2.0\n");
+    let blackout =
+        format!("{base}[[faults]]\nkind = \"camera_blackout\"\nfrom_s = 1.0\nuntil_s = 2.0\n");
     let e = check(&blackout, Some("camera-real"));
-    assert!(e.contains("faults[0].kind") && e.contains("real STAr PC"), "{e}");
-    let kill = format!("{base}[[faults]]\nkind = \"kill_service\"\nservice = \"compass\"\nat_s = 1.0\n");
+    assert!(
+        e.contains("faults[0].kind") && e.contains("real STAr PC"),
+        "{e}"
+    );
+    let kill =
+        format!("{base}[[faults]]\nkind = \"kill_service\"\nservice = \"compass\"\nat_s = 1.0\n");
     let e = check(&kill, Some("local-processes"));
-    assert!(e.contains("faults[0].service") && e.contains("\"compass\"") && e.contains("shares process 'boat'"), "{e}");
+    assert!(
+        e.contains("faults[0].service")
+            && e.contains("\"compass\"")
+            && e.contains("shares process 'boat'"),
+        "{e}"
+    );
     let e = check(&kill, Some("hal-emulated"));
-    assert!(e.contains("faults[0].service") && e.contains("one of the services of rig 'hal-emulated'"), "{e}");
+    assert!(
+        e.contains("faults[0].service") && e.contains("one of the services of rig 'hal-emulated'"),
+        "{e}"
+    );
     let e = check(&format!("rig = \"moon\"\n{base}"), None);
-    assert!(e.contains("`rig`") && e.contains("\"moon\"") && e.contains("unknown rig"), "{e}");
+    assert!(
+        e.contains("`rig`") && e.contains("\"moon\"") && e.contains("unknown rig"),
+        "{e}"
+    );
     let e = check(base, Some("moon"));
     assert!(e.contains("`--rig`") && e.contains("moon"), "{e}");
     let thin = write(
@@ -269,20 +351,55 @@ fn faults_that_cannot_act_on_a_rig_and_bad_rigs_are_refused_by_name() {
     );
     let e = check(base, Some(&thin.display().to_string()));
     assert!(e.contains("`--rig`") || e.contains("`rig`"), "{e}");
-    assert!(e.contains("lacks") && e.contains("course") && e.contains("thin.toml"), "{e}");
+    assert!(
+        e.contains("lacks") && e.contains("course") && e.contains("thin.toml"),
+        "{e}"
+    );
     // And they are fine where they can act.
     let p = write(dir.path(), "ok.toml", &bias);
-    let out = run(&s(&["scenario", "check", &p.display().to_string(), "--rig", "local-processes"]), Duration::from_secs(60));
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = run(
+        &s(&[
+            "scenario",
+            "check",
+            &p.display().to_string(),
+            "--rig",
+            "local-processes",
+        ]),
+        Duration::from_secs(60),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
 fn a_real_time_rig_campaign_of_one_short_run_writes_every_output() {
     let dir = tempfile::tempdir().expect("dir");
-    let mut rig = String::from("name = \"rt-short\"\nclock = \"realtime\"\nbus_rig = \"rtshort\"\n");
-    for n in ["physics", "actuators", "compass", "star", "power-module", "course", "rudder", "sail", "motor", "power", "report"] {
-        let process = if matches!(n, "actuators" | "compass" | "power-module") { "boat" } else { "pc" };
-        rig.push_str(&format!("[services.{n}]\nside = \"pc\"\ntransport = \"iceoryx2\"\nprocess = \"{process}\"\n"));
+    let mut rig =
+        String::from("name = \"rt-short\"\nclock = \"realtime\"\nbus_rig = \"rtshort\"\n");
+    for n in [
+        "physics",
+        "actuators",
+        "compass",
+        "star",
+        "power-module",
+        "course",
+        "rudder",
+        "sail",
+        "motor",
+        "power",
+        "report",
+    ] {
+        let process = if matches!(n, "actuators" | "compass" | "power-module") {
+            "boat"
+        } else {
+            "pc"
+        };
+        rig.push_str(&format!(
+            "[services.{n}]\nside = \"pc\"\ntransport = \"iceoryx2\"\nprocess = \"{process}\"\n"
+        ));
     }
     let rig = write(dir.path(), "rt-short.toml", &rig);
     let sc = write(
@@ -294,19 +411,45 @@ fn a_real_time_rig_campaign_of_one_short_run_writes_every_output() {
     let out_dir = dir.path().join("out");
     let root = space.root.path().display().to_string();
     let rig_arg = rig.display().to_string();
-    let out = campaign(&sc, &out_dir, &["--rig", &rig_arg, "--iox-prefix", &space.prefix, "--iox-root", &root]);
+    let out = campaign(
+        &sc,
+        &out_dir,
+        &[
+            "--rig",
+            &rig_arg,
+            "--iox-prefix",
+            &space.prefix,
+            "--iox-root",
+            &root,
+        ],
+    );
     // Three seconds cannot finish a loop: the run is reported as unfinished, with outputs.
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("did not finish") && err.contains("on rig 'rt-short'"), "{err}");
+    assert!(
+        err.contains("did not finish") && err.contains("on rig 'rt-short'"),
+        "{err}"
+    );
     let run = out_dir.join("runs/theta40_s1");
-    for f in ["record.json", "loops.csv", "tacks.csv", "series.csv", "run.mcap"] {
+    for f in [
+        "record.json",
+        "loops.csv",
+        "tacks.csv",
+        "series.csv",
+        "run.mcap",
+    ] {
         assert!(run.join(f).is_file(), "{f} missing: {err}");
     }
-    for f in ["results.csv", "results.json", "summary.json", "campaign.json"] {
+    for f in [
+        "results.csv",
+        "results.json",
+        "summary.json",
+        "campaign.json",
+    ] {
         assert!(out_dir.join(f).is_file(), "{f} missing");
     }
     let record: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(run.join("record.json")).expect("record")).expect("json");
+        serde_json::from_slice(&std::fs::read(run.join("record.json")).expect("record"))
+            .expect("json");
     let sim = record["sim_s"].as_f64().expect("sim_s");
     assert!((2.9..=3.1).contains(&sim), "{record}");
 }

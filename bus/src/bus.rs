@@ -116,7 +116,8 @@ impl Bus {
     pub(crate) fn loss_for(&self, index: usize, node_id: u32) -> Option<LossState> {
         let l = self.inner.losses.lock().unwrap_or_else(|p| p.into_inner());
         let e = l.iter().find(|e| e.0 == index)?;
-        let seed = e.2 ^ (index as u64) << 32 ^ u64::from(node_id).wrapping_mul(0x2545_f491_4f6c_dd1d);
+        let seed =
+            e.2 ^ (index as u64) << 32 ^ u64::from(node_id).wrapping_mul(0x2545_f491_4f6c_dd1d);
         Some(LossState::new(e.1, seed))
     }
 

@@ -101,18 +101,27 @@ impl Layout {
     /// `transport` (`sailbench sail --backend`); on zenoh the runner is the router at
     /// `endpoint` (plain TCP on loopback).
     pub fn per_service(transport: Transport, endpoint: &str) -> Result<Self, crate::rig::RigError> {
-        let mut text = format!("name = \"per-service-{}\"\nbus_rig = \"pool\"\n", transport.name());
+        let mut text = format!(
+            "name = \"per-service-{}\"\nbus_rig = \"pool\"\n",
+            transport.name()
+        );
         if transport == Transport::Zenoh {
             text.push_str(&format!("[zenoh]\nendpoint = {endpoint:?}\n"));
         }
-        for k in crate::registry::EMULATED_BENCH.iter().chain([&ServiceKind::Report]) {
+        for k in crate::registry::EMULATED_BENCH
+            .iter()
+            .chain([&ServiceKind::Report])
+        {
             text.push_str(&format!(
                 "[services.{}]\nside = \"pc\"\ntransport = \"{}\"\n",
                 k.name(),
                 transport.name()
             ));
         }
-        Ok(Self::of(Rig::parse(&text, std::path::Path::new("(--backend)"))?))
+        Ok(Self::of(Rig::parse(
+            &text,
+            std::path::Path::new("(--backend)"),
+        )?))
     }
 
     /// Loads a shipped rig by name, or a rig file by path, and lays it out.
@@ -171,7 +180,8 @@ impl Layout {
     /// Whether a real device drives the boat (servos, compass, power: the device service
     /// with the real drivers).
     pub fn real_devices(&self) -> bool {
-        self.service(ServiceKind::Devices).is_some_and(Placed::is_real)
+        self.service(ServiceKind::Devices)
+            .is_some_and(Placed::is_real)
     }
 
     /// Whether the positions come from the real STAr PC.
@@ -184,11 +194,20 @@ impl Layout {
     pub fn missing_for_a_run(&self) -> Option<String> {
         use ServiceKind as K;
         let has = |k: K| self.service(k).is_some();
-        let mut missing: Vec<&str> = [K::Physics, K::Star, K::Course, K::Rudder, K::Sail, K::Motor, K::Power, K::Report]
-            .into_iter()
-            .filter(|k| !has(*k))
-            .map(K::name)
-            .collect();
+        let mut missing: Vec<&str> = [
+            K::Physics,
+            K::Star,
+            K::Course,
+            K::Rudder,
+            K::Sail,
+            K::Motor,
+            K::Power,
+            K::Report,
+        ]
+        .into_iter()
+        .filter(|k| !has(*k))
+        .map(K::name)
+        .collect();
         if !has(K::Devices) {
             missing.extend(
                 [K::Actuators, K::Compass, K::PowerModule]
@@ -213,7 +232,11 @@ mod tests {
             assert_eq!(l.name(), *name);
             assert_eq!(l.missing_for_a_run(), None, "{name}");
             let n: usize = l.processes.iter().map(|p| p.services.len()).sum();
-            assert_eq!(n, l.rig.spec.services.len(), "{name}: every service placed once");
+            assert_eq!(
+                n,
+                l.rig.spec.services.len(),
+                "{name}: every service placed once"
+            );
         }
     }
 
@@ -222,24 +245,36 @@ mod tests {
         let l = Layout::resolve("local-processes").expect("shipped");
         let names: Vec<&str> = l.processes.iter().map(|p| p.name.as_str()).collect();
         assert_eq!(names, ["pc", "boat"]);
-        assert_eq!(l.processes[1].service_list(), "actuators,compass,power-module");
+        assert_eq!(
+            l.processes[1].service_list(),
+            "actuators,compass,power-module"
+        );
         assert!(l.processes[0].holds(ServiceKind::Report));
         let per = Layout::resolve("local-processes-per-service").expect("shipped");
         assert_eq!(per.processes.len(), 11);
-        assert!(per.processes.iter().all(|p| p.services.len() == 1 && p.name == p.services[0].kind.name()));
+        assert!(per
+            .processes
+            .iter()
+            .all(|p| p.services.len() == 1 && p.name == p.services[0].kind.name()));
         let one = Layout::resolve("emulated").expect("shipped");
         assert_eq!(one.processes.len(), 1);
         assert!(one.in_process());
         let pi = Layout::resolve("pi-hil").expect("shipped");
         assert!(pi.real_devices() && !pi.real_star());
         assert_eq!(pi.processes_of(Side::Pi).count(), 1);
-        assert!(!Layout::resolve("camera-real").expect("shipped").participants().contains(&"star"));
+        assert!(!Layout::resolve("camera-real")
+            .expect("shipped")
+            .participants()
+            .contains(&"star"));
     }
 
     #[test]
     fn unknown_rigs_and_uncovered_needs_are_named() {
         let e = Layout::resolve("moon").expect_err("unknown").to_string();
-        assert!(e.contains("unknown rig 'moon'") && e.contains("local-processes"), "{e}");
+        assert!(
+            e.contains("unknown rig 'moon'") && e.contains("local-processes"),
+            "{e}"
+        );
         let text = r#"
 name = "thin"
 [services.physics]
@@ -251,7 +286,10 @@ transport = "in-process"
 "#;
         let rig = Rig::parse(text, std::path::Path::new("thin.toml")).expect("valid file");
         let m = Layout::of(rig).missing_for_a_run().expect("lacks services");
-        assert!(m.starts_with("star, course") && m.ends_with("power-module"), "{m}");
+        assert!(
+            m.starts_with("star, course") && m.ends_with("power-module"),
+            "{m}"
+        );
     }
 
     #[test]
@@ -272,6 +310,9 @@ process = "one"
         let e = Rig::parse(text, std::path::Path::new("mixed.toml"))
             .expect_err("refused")
             .to_string();
-        assert!(e.contains("mixed.toml") && e.contains("process") && e.contains("side"), "{e}");
+        assert!(
+            e.contains("mixed.toml") && e.contains("process") && e.contains("side"),
+            "{e}"
+        );
     }
 }

@@ -253,11 +253,13 @@ mod tests {
         v.sort_by_key(|k| k.rank());
         assert_eq!(v, EMULATED_BENCH);
         assert!(!EMULATED_BENCH.contains(&ServiceKind::Devices));
-        assert!(EMULATED_BENCH
-            .iter()
-            .filter(|k| k.replaced_by_devices())
-            .count()
-            == 3);
+        assert!(
+            EMULATED_BENCH
+                .iter()
+                .filter(|k| k.replaced_by_devices())
+                .count()
+                == 3
+        );
         assert_eq!(ServiceKind::Devices.home(), Side::Pi);
         assert!(!ServiceKind::Star.participates(true));
         assert!(ServiceKind::Star.participates(false));

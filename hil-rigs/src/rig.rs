@@ -17,7 +17,10 @@ use crate::registry::ServiceKind;
 pub const SHIPPED: &[(&str, &str)] = &[
     ("emulated", include_str!("../rigs/emulated.toml")),
     ("hal-emulated", include_str!("../rigs/hal-emulated.toml")),
-    ("local-processes", include_str!("../rigs/local-processes.toml")),
+    (
+        "local-processes",
+        include_str!("../rigs/local-processes.toml"),
+    ),
     (
         "local-processes-per-service",
         include_str!("../rigs/local-processes-per-service.toml"),
@@ -322,10 +325,16 @@ impl Rig {
             return Self::load(p);
         }
         match SHIPPED.iter().find(|r| r.0 == name_or_path) {
-            Some((name, text)) => Self::parse(text, &Path::new("hil-rigs/rigs").join(format!("{name}.toml"))),
+            Some((name, text)) => Self::parse(
+                text,
+                &Path::new("hil-rigs/rigs").join(format!("{name}.toml")),
+            ),
             None => Err(RigError::Unknown {
                 name: name_or_path.to_string(),
-                expected: format!("a shipped rig ({}) or the path of a rig file", shipped_names()),
+                expected: format!(
+                    "a shipped rig ({}) or the path of a rig file",
+                    shipped_names()
+                ),
             }),
         }
     }
@@ -500,10 +509,9 @@ impl RigFile {
                     .iter()
                     .filter(|(_, o)| o.process.as_deref() == Some(p.as_str()))
                     .collect();
-                if let Some((other, o)) = mates
-                    .iter()
-                    .find(|(_, o)| o.side != s.side || o.restart != s.restart || o.max_restarts != s.max_restarts)
-                {
+                if let Some((other, o)) = mates.iter().find(|(_, o)| {
+                    o.side != s.side || o.restart != s.restart || o.max_restarts != s.max_restarts
+                }) {
                     return Err(bad(
                         &key("process"),
                         &format!("{p:?}"),
@@ -514,7 +522,9 @@ impl RigFile {
                         ),
                     ));
                 }
-                if self.services.contains_key(p) && self.services[p].process.as_deref() != Some(p.as_str()) {
+                if self.services.contains_key(p)
+                    && self.services[p].process.as_deref() != Some(p.as_str())
+                {
                     return Err(bad(
                         &key("process"),
                         &format!("{p:?}"),

@@ -93,30 +93,41 @@ impl RunFile {
     pub fn write(&self, path: &Path) -> Result<(), SailError> {
         let text = serde_json::to_string(self)
             .map_err(|e| SailError::Setup(format!("cannot encode the run file: {e}")))?;
-        std::fs::write(path, text)
-            .map_err(|e| SailError::Setup(format!("{}: cannot write the run file: {e}", path.display())))
+        std::fs::write(path, text).map_err(|e| {
+            SailError::Setup(format!(
+                "{}: cannot write the run file: {e}",
+                path.display()
+            ))
+        })
     }
 
     /// Reads a run file and checks every part by the rules of its own file.
     pub fn read(path: &Path) -> Result<(EmulationSetup, RunPlan), SailError> {
         let file = path.display().to_string();
         let bad = |what: String| SailError::Setup(format!("{file}: {what}"));
-        let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot read the run file: {e}")))?;
+        let meta =
+            std::fs::metadata(path).map_err(|e| bad(format!("cannot read the run file: {e}")))?;
         // A run file is a few hundred kB (the force map); refuse a device or a huge file.
         if !meta.is_file() || meta.len() > 64 << 20 {
             return Err(bad("expected a regular run file of at most 64 MiB".into()));
         }
-        let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read the run file: {e}")))?;
-        let f: RunFile = serde_json::from_str(&text).map_err(|e| bad(format!("not a run file: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| bad(format!("cannot read the run file: {e}")))?;
+        let f: RunFile =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not a run file: {e}")))?;
         let physics = Params {
             boat: f.boat,
             env: f.env,
         };
         physics.validate().map_err(|e| bad(e.to_string()))?;
-        f.controller.validate(path).map_err(|e| bad(e.to_string()))?;
+        f.controller
+            .validate(path)
+            .map_err(|e| bad(e.to_string()))?;
         f.sensors.validate(&file).map_err(|e| bad(e.to_string()))?;
         f.star.validate(&file).map_err(|e| bad(e.to_string()))?;
-        f.electrical.validate(&file).map_err(|e| bad(e.to_string()))?;
+        f.electrical
+            .validate(&file)
+            .map_err(|e| bad(e.to_string()))?;
         let map = ForceMap::from_csv_str(&f.force_map_csv, path).map_err(|e| bad(e.to_string()))?;
         Ok((
             EmulationSetup {
@@ -273,9 +284,22 @@ impl<'l> ProcessRun<'l> {
         let child = self.bus.child_file.display().to_string();
         let timeout = env.timeout.as_secs_f64().to_string();
         let mut args: Vec<String>;
-        if p.services.len() == 1 && p.services[0].kind == ServiceKind::Star && p.services[0].is_real() {
-            let bind = rig.spec.star_link.as_ref().map_or("127.0.0.1:5005".into(), |s| s.bind.clone());
-            args = vec!["star-link".into(), "--udp".into(), bind, "--bus-config".into(), child];
+        if p.services.len() == 1
+            && p.services[0].kind == ServiceKind::Star
+            && p.services[0].is_real()
+        {
+            let bind = rig
+                .spec
+                .star_link
+                .as_ref()
+                .map_or("127.0.0.1:5005".into(), |s| s.bind.clone());
+            args = vec![
+                "star-link".into(),
+                "--udp".into(),
+                bind,
+                "--bus-config".into(),
+                child,
+            ];
         } else {
             args = vec![
                 "node".into(),
@@ -325,7 +349,12 @@ impl<'l> ProcessRun<'l> {
         }
     }
 
-    fn supervisor(&self, run_file: &Path, env: &RunEnv<'_>, realtime: bool) -> Result<Supervisor, SailError> {
+    fn supervisor(
+        &self,
+        run_file: &Path,
+        env: &RunEnv<'_>,
+        realtime: bool,
+    ) -> Result<Supervisor, SailError> {
         let mut sup = Supervisor::new(realtime);
         for p in self.layout.processes_of(self.side) {
             sup.add(self.proc_spec(p, run_file, env))
@@ -364,7 +393,8 @@ impl<'l> ProcessRun<'l> {
             .iter()
             .map(|(n, at)| (n.clone(), *at, false))
             .collect();
-        sup.start_all().map_err(|e| SailError::Setup(e.to_string()))?;
+        sup.start_all()
+            .map_err(|e| SailError::Setup(e.to_string()))?;
         if env.verbose {
             for p in self.layout.processes_of(self.side) {
                 println!(
@@ -390,7 +420,11 @@ impl<'l> ProcessRun<'l> {
                 if e.kind == EventKind::Failsafe.code() && verbose {
                     println!(
                         "rig: boat reports failsafe engaged ({})",
-                        if e.value == 2.0 { "link-lost" } else { "command-timeout" }
+                        if e.value == 2.0 {
+                            "link-lost"
+                        } else {
+                            "command-timeout"
+                        }
                     );
                 }
             }
@@ -398,7 +432,8 @@ impl<'l> ProcessRun<'l> {
             for (name, at, fired) in kills.iter_mut().filter(|k| !k.2) {
                 if next_ns >= *at {
                     *fired = true;
-                    if let Some(p) = ServiceKind::from_name(name).and_then(|k| layout.process_of(k)) {
+                    if let Some(p) = ServiceKind::from_name(name).and_then(|k| layout.process_of(k))
+                    {
                         for s in &p.services {
                             retire.retire(s.kind.name());
                         }
@@ -417,10 +452,14 @@ impl<'l> ProcessRun<'l> {
                 if let Some(l) = &links {
                     while let Some(ev) = l.try_next() {
                         match ev {
-                            LinkEvent::Up { process, zid } if verbose && peers.contains(&process) => {
+                            LinkEvent::Up { process, zid }
+                                if verbose && peers.contains(&process) =>
+                            {
                                 println!("rig: peer '{process}' up ({zid})")
                             }
-                            LinkEvent::Down { process, zid } if verbose && peers.contains(&process) => {
+                            LinkEvent::Down { process, zid }
+                                if verbose && peers.contains(&process) =>
+                            {
                                 println!("rig: lost peer '{process}' ({zid})")
                             }
                             _ => {}
@@ -439,7 +478,9 @@ impl<'l> ProcessRun<'l> {
                                         }
                                     }
                                 }
-                                Event::Exited { name, .. } if verbose => println!("rig: '{name}' finished"),
+                                Event::Exited { name, .. } if verbose => {
+                                    println!("rig: '{name}' finished")
+                                }
                                 _ => {}
                             }
                         }
@@ -491,7 +532,10 @@ impl<'l> ProcessRun<'l> {
             )));
         }
         if !stopped.killed.is_empty() && env.verbose {
-            println!("rig: did not stop by themselves: {}", stopped.killed.join(", "));
+            println!(
+                "rig: did not stop by themselves: {}",
+                stopped.killed.join(", ")
+            );
         }
         if self.layout.service(ServiceKind::Report).is_none() {
             return Ok(None);
@@ -530,10 +574,18 @@ fn read_outputs(dir: &Path) -> Result<RunOutput, SailError> {
 }
 
 /// The side's bus configs: this process's (router or client) and the children's file.
-fn side_bus(layout: &Layout, side: Side, env: &RunEnv<'_>, dir: &Path) -> Result<SideBus, SailError> {
+fn side_bus(
+    layout: &Layout,
+    side: Side,
+    env: &RunEnv<'_>,
+    dir: &Path,
+) -> Result<SideBus, SailError> {
     let rig = &layout.rig;
     let mut own = BusConfig {
-        rig: env.bus_rig.clone().unwrap_or_else(|| rig.bus_rig().to_string()),
+        rig: env
+            .bus_rig
+            .clone()
+            .unwrap_or_else(|| rig.bus_rig().to_string()),
         backend: layout.transport(),
         ..BusConfig::default()
     };
@@ -549,11 +601,12 @@ fn side_bus(layout: &Layout, side: Side, env: &RunEnv<'_>, dir: &Path) -> Result
             child = own.clone();
         }
         BackendKind::Zenoh => {
-            let z = rig
-                .spec
-                .zenoh
-                .as_ref()
-                .ok_or_else(|| SailError::Setup(format!("{}: a zenoh rig without [zenoh]", rig.file.display())))?;
+            let z = rig.spec.zenoh.as_ref().ok_or_else(|| {
+                SailError::Setup(format!(
+                    "{}: a zenoh rig without [zenoh]",
+                    rig.file.display()
+                ))
+            })?;
             let mut z = z.clone();
             if let Some(ep) = &env.endpoint {
                 z.endpoint = ep.clone();
@@ -566,17 +619,40 @@ fn side_bus(layout: &Layout, side: Side, env: &RunEnv<'_>, dir: &Path) -> Result
             let connect_ms = env.timeout.as_millis() as u64;
             let ident = side.name();
             let child_z = dir.join(format!("{ident}-zenoh.json5"));
-            write(&child_z, &crate::zenoh_config::session_json5(&z, certs.as_deref(), ident, None, connect_ms)?)?;
+            write(
+                &child_z,
+                &crate::zenoh_config::session_json5(&z, certs.as_deref(), ident, None, connect_ms)?,
+            )?;
             child.zenoh.config_file = Some(child_z.clone());
-            child.zenoh.mode = if router { ZenohMode::Client } else { ZenohMode::Peer };
+            child.zenoh.mode = if router {
+                ZenohMode::Client
+            } else {
+                ZenohMode::Peer
+            };
             child.zenoh.connect = vec![z.endpoint.clone()];
             if side == Side::Pc {
                 let own_z = dir.join("router-zenoh.json5");
-                let acl = z.acl.as_ref().map(|acl| crate::zenoh_config::acl_json(acl, &own.rig));
+                let acl = z
+                    .acl
+                    .as_ref()
+                    .map(|acl| crate::zenoh_config::acl_json(acl, &own.rig));
                 let who = if router { "router" } else { "pc" };
-                write(&own_z, &crate::zenoh_config::session_json5(&z, certs.as_deref(), who, acl, connect_ms)?)?;
+                write(
+                    &own_z,
+                    &crate::zenoh_config::session_json5(
+                        &z,
+                        certs.as_deref(),
+                        who,
+                        acl,
+                        connect_ms,
+                    )?,
+                )?;
                 own.zenoh.config_file = Some(own_z);
-                own.zenoh.mode = if router { ZenohMode::Router } else { ZenohMode::Peer };
+                own.zenoh.mode = if router {
+                    ZenohMode::Router
+                } else {
+                    ZenohMode::Peer
+                };
                 own.zenoh.listen = vec![z.endpoint.clone()];
             } else {
                 own.zenoh.mode = ZenohMode::Client;
@@ -585,7 +661,9 @@ fn side_bus(layout: &Layout, side: Side, env: &RunEnv<'_>, dir: &Path) -> Result
             }
         }
         BackendKind::InProcess => {
-            return Err(SailError::Setup("an in-process rig has no processes".into()))
+            return Err(SailError::Setup(
+                "an in-process rig has no processes".into(),
+            ))
         }
     }
     own.validate()?;
@@ -598,7 +676,8 @@ fn side_bus(layout: &Layout, side: Side, env: &RunEnv<'_>, dir: &Path) -> Result
 }
 
 fn write(path: &Path, text: &str) -> Result<(), SailError> {
-    std::fs::write(path, text).map_err(|e| SailError::Setup(format!("cannot write {}: {e}", path.display())))
+    std::fs::write(path, text)
+        .map_err(|e| SailError::Setup(format!("cannot write {}: {e}", path.display())))
 }
 
 /// One side's processes of a process layout without the clock: what the Pi's `rig up`
@@ -617,13 +696,21 @@ pub fn serve_side(
     RunFile::new(setup, plan).write(&run_file)?;
     let realtime = layout.clock() == ClockKind::Realtime;
     let mut sup = run.supervisor(&run_file, env, realtime)?;
-    let bus = Bus::open(&run.bus.own, if side == Side::Pc { PC_PROCESS } else { PI_PROCESS })?;
+    let bus = Bus::open(
+        &run.bus.own,
+        if side == Side::Pc {
+            PC_PROCESS
+        } else {
+            PI_PROCESS
+        },
+    )?;
     let links = if bus.kind() == BackendKind::Zenoh {
         Some(bus.link_watch()?)
     } else {
         None
     };
-    sup.start_all().map_err(|e| SailError::Setup(e.to_string()))?;
+    sup.start_all()
+        .map_err(|e| SailError::Setup(e.to_string()))?;
     for p in layout.processes_of(side) {
         println!(
             "rig: started '{}' (pid {})",
@@ -652,10 +739,18 @@ pub fn serve_side(
         }
         for ev in sup.poll().map_err(|e| SailError::Setup(e.to_string()))? {
             match ev {
-                Event::Crashed { name, how, restart: Some((n, max)) } => {
+                Event::Crashed {
+                    name,
+                    how,
+                    restart: Some((n, max)),
+                } => {
                     println!("rig: service '{name}' crashed ({how}); restart {n} of {max}")
                 }
-                Event::Crashed { name, how, restart: None } => {
+                Event::Crashed {
+                    name,
+                    how,
+                    restart: None,
+                } => {
                     println!("rig: service '{name}' crashed ({how})")
                 }
                 Event::Exited { name, .. } => println!("rig: '{name}' finished"),
@@ -671,7 +766,11 @@ pub fn serve_side(
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    sup.stop_all(if failure.is_some() { Duration::ZERO } else { Duration::from_secs(2) });
+    sup.stop_all(if failure.is_some() {
+        Duration::ZERO
+    } else {
+        Duration::from_secs(2)
+    });
     match failure {
         Some(f) => Err(SailError::Setup(f)),
         None => Ok(()),
@@ -701,8 +800,14 @@ mod tests {
         assert_eq!(back.physics, setup.physics);
         assert_eq!(back.faults, setup.faults);
         assert_eq!(back.boat.controller, setup.boat.controller);
-        assert_eq!(back.boat.sail.map().grid(sailbench_control::Tack::Left), setup.boat.sail.map().grid(sailbench_control::Tack::Left));
-        assert_eq!(back.boat.sail.map().grid(sailbench_control::Tack::Right), setup.boat.sail.map().grid(sailbench_control::Tack::Right));
+        assert_eq!(
+            back.boat.sail.map().grid(sailbench_control::Tack::Left),
+            setup.boat.sail.map().grid(sailbench_control::Tack::Left)
+        );
+        assert_eq!(
+            back.boat.sail.map().grid(sailbench_control::Tack::Right),
+            setup.boat.sail.map().grid(sailbench_control::Tack::Right)
+        );
         assert_eq!(back.seed, 7);
     }
 
@@ -711,12 +816,19 @@ mod tests {
         let dir = tempfile::tempdir().expect("dir");
         let path = dir.path().join("run.json");
         let setup = EmulationSetup::generated(40.0, 1).expect("setup");
-        RunFile::new(&setup, &RunPlan::new(1, 10.0)).write(&path).expect("write");
+        RunFile::new(&setup, &RunPlan::new(1, 10.0))
+            .write(&path)
+            .expect("write");
         let text = std::fs::read_to_string(&path).expect("read");
         std::fs::write(&path, &text[..text.len() / 2]).expect("cut");
         let e = RunFile::read(&path).expect_err("cut").to_string();
-        assert!(e.contains("run.json") && e.contains("not a run file"), "{e}");
-        let e = RunFile::read(Path::new("/dev/zero")).expect_err("device").to_string();
+        assert!(
+            e.contains("run.json") && e.contains("not a run file"),
+            "{e}"
+        );
+        let e = RunFile::read(Path::new("/dev/zero"))
+            .expect_err("device")
+            .to_string();
         assert!(e.contains("regular run file"), "{e}");
         std::fs::write(&path, text.replace("\"seed\":1", "\"seed\":1,\"extra\":2")).expect("write");
         let e = RunFile::read(&path).expect_err("unknown key").to_string();
@@ -725,12 +837,18 @@ mod tests {
 
     #[test]
     fn a_rig_that_cannot_sail_a_run_is_refused_before_anything_starts() {
-        let text = "name = \"thin\"\n[services.physics]\nside = \"pc\"\ntransport = \"in-process\"\n";
+        let text =
+            "name = \"thin\"\n[services.physics]\nside = \"pc\"\ntransport = \"in-process\"\n";
         let rig = crate::rig::Rig::parse(text, Path::new("thin.toml")).expect("valid file");
         let setup = EmulationSetup::generated(40.0, 1).expect("setup");
-        let e = sail_run(&Layout::of(rig), &setup, &RunPlan::new(1, 1.0), &mut RunEnv::default())
-            .expect_err("refused")
-            .to_string();
+        let e = sail_run(
+            &Layout::of(rig),
+            &setup,
+            &RunPlan::new(1, 1.0),
+            &mut RunEnv::default(),
+        )
+        .expect_err("refused")
+        .to_string();
         assert!(e.contains("thin.toml") && e.contains("course"), "{e}");
     }
 }

@@ -247,7 +247,12 @@ pub fn sail_one_on(
 ) -> Result<(RunResult, Vec<sailbench_rigs::SeriesRow>), String> {
     let out = std::panic::catch_unwind(AssertUnwindSafe(|| match layout {
         Some(l) => sailbench_rigs::sail_run(l, &spec.setup, &spec.plan, env),
-        None => sailbench_rigs::run_services(&spec.services, &spec.setup, &spec.plan, env.mcap.as_deref()),
+        None => sailbench_rigs::run_services(
+            &spec.services,
+            &spec.setup,
+            &spec.plan,
+            env.mcap.as_deref(),
+        ),
     }));
     match out {
         Ok(Ok(o)) => Ok((
@@ -384,7 +389,10 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
             let bar = bar.clone();
             let id = spec.id.clone();
             env.on_poll = Some(Box::new(move |now_ns| {
-                bar.set_message(format!("{id}: t = {:.0} s of up to {loops} loops", now_ns as f64 * 1e-9));
+                bar.set_message(format!(
+                    "{id}: t = {:.0} s of up to {loops} loops",
+                    now_ns as f64 * 1e-9
+                ));
             }));
         }
         let res = match sail_one_on(spec, Some(layout), &mut env) {
@@ -462,7 +470,10 @@ fn between_runs(b: &crate::format::BetweenRuns, id: &str, bar: &indicatif::Progr
         });
     }
     if b.settle_s > 0.0 {
-        bar.println(format!("campaign: {:.0} s for the water to settle before run {id}", b.settle_s));
+        bar.println(format!(
+            "campaign: {:.0} s for the water to settle before run {id}",
+            b.settle_s
+        ));
         std::thread::sleep(std::time::Duration::from_secs_f64(b.settle_s));
     }
 }

@@ -111,7 +111,12 @@ impl Scenario {
             ));
         }
         if self.rig.is_empty() {
-            return Err(invalid(file, "rig", "\"\"", "a rig name or the path of a rig file"));
+            return Err(invalid(
+                file,
+                "rig",
+                "\"\"",
+                "a rig name or the path of a rig file",
+            ));
         }
         let b = &self.between_runs;
         c.closed("between_runs.settle_s", b.settle_s, 0.0, 3600.0)?;
@@ -298,9 +303,14 @@ impl Scenario {
                     } else {
                         "the device service reads the compass behind the hardware traits; the bias step acts in the compass emulator"
                     };
-                    return Err(refuse(i, "kind", "\"compass_bias_step\"".into(), format!(
+                    return Err(refuse(
+                        i,
+                        "kind",
+                        "\"compass_bias_step\"".into(),
+                        format!(
                         "a fault that can act on rig '{rig}': it has no compass emulator ({why})"
-                    )));
+                    ),
+                    ));
                 }
                 Fault::CameraBlackout { .. } if layout.real_star() => {
                     return Err(refuse(i, "kind", "\"camera_blackout\"".into(), format!(
@@ -311,10 +321,12 @@ impl Scenario {
                     let kind = ServiceKind::from_name(service);
                     let Some(p) = kind.and_then(|k| layout.process_of(k)) else {
                         let names: Vec<&str> = layout.services().map(|p| p.kind.name()).collect();
-                        return Err(refuse(i, "service", format!("{service:?}"), format!(
-                            "one of the services of rig '{rig}': {}",
-                            names.join(", ")
-                        )));
+                        return Err(refuse(
+                            i,
+                            "service",
+                            format!("{service:?}"),
+                            format!("one of the services of rig '{rig}': {}", names.join(", ")),
+                        ));
                     };
                     if !layout.in_process() && p.services.len() > 1 {
                         return Err(refuse(i, "service", format!("{service:?}"), format!(
@@ -379,7 +391,10 @@ impl Campaign {
                 &file,
                 "rig",
                 format!("{:?}", scenario.rig),
-                &format!("a rig with every service a run needs ({} lacks {m})", layout.rig.file.display()),
+                &format!(
+                    "a rig with every service a run needs ({} lacks {m})",
+                    layout.rig.file.display()
+                ),
             )
             .into());
         }

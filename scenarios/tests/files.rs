@@ -121,10 +121,19 @@ fn bad_scenarios_name_file_key_value_and_expectation() {
     );
     let dir = tempfile::tempdir().expect("dir");
     let moon = dir.path().join("moon.toml");
-    std::fs::write(&moon, "name = \"t\"\nrig = \"moon\"\n[runs]\ntheta_deg = [40]\n").expect("write");
-    let e = sailbench_scenarios::Campaign::load(&moon).expect_err("unknown rig").to_string();
+    std::fs::write(
+        &moon,
+        "name = \"t\"\nrig = \"moon\"\n[runs]\ntheta_deg = [40]\n",
+    )
+    .expect("write");
+    let e = sailbench_scenarios::Campaign::load(&moon)
+        .expect_err("unknown rig")
+        .to_string();
     assert!(
-        e.contains("moon.toml") && e.contains("`rig`") && e.contains("moon") && e.contains("local-processes"),
+        e.contains("moon.toml")
+            && e.contains("`rig`")
+            && e.contains("moon")
+            && e.contains("local-processes"),
         "{e}"
     );
     let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\n[stop]\ntime_limit_s = -1.0\n");
@@ -197,12 +206,18 @@ fn the_shipped_paper_table_equals_the_project_reference() {
     assert_eq!(shipped.heading_angle_deg, [35.0, 40.0, 45.0, 50.0, 55.0]);
     let project = dir.join("../../shared/reference/paper-table1.toml");
     if !project.is_file() {
-        eprintln!("no {} here: only the shipped table is checked", project.display());
+        eprintln!(
+            "no {} here: only the shipped table is checked",
+            project.display()
+        );
         return;
     }
     let reference = Reference::load(&project).expect("project table");
     assert_eq!(shipped.heading_angle_deg, reference.heading_angle_deg);
-    assert_eq!(shipped.total_energy_5_loops_j, reference.total_energy_5_loops_j);
+    assert_eq!(
+        shipped.total_energy_5_loops_j,
+        reference.total_energy_5_loops_j
+    );
     assert_eq!(shipped.energy_per_loop_j, reference.energy_per_loop_j);
     assert_eq!(shipped.tacking_energy_j, reference.tacking_energy_j);
     let text = |p: &std::path::Path| {
@@ -213,5 +228,9 @@ fn the_shipped_paper_table_equals_the_project_reference() {
             .collect::<Vec<_>>()
             .join("\n")
     };
-    assert_eq!(text(&dir.join("reference/paper-table1.toml")), text(&project), "the copies differ");
+    assert_eq!(
+        text(&dir.join("reference/paper-table1.toml")),
+        text(&project),
+        "the copies differ"
+    );
 }

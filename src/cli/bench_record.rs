@@ -38,7 +38,12 @@ fn one_run(
             .push(recorder_member(&bus, &path, RecorderOptions::default())?);
     }
     let start = Instant::now();
-    let outcome = sail_on(&bus, setup, &sailbench_rigs::RunPlan::new(loops, 900.0), extras)?;
+    let outcome = sail_on(
+        &bus,
+        setup,
+        &sailbench_rigs::RunPlan::new(loops, 900.0),
+        extras,
+    )?;
     let wall = start.elapsed().as_secs_f64();
     let (bytes, messages) = if record {
         let n = read_file(&path)?.messages.len();

@@ -117,7 +117,8 @@ pub fn cores() -> usize {
 /// `sailbench campaign <file> --out <dir>`.
 pub fn campaign_cmd(a: CampaignArgs) -> anyhow::Result<()> {
     let c = Campaign::load_on(&a.file, a.rig.as_deref())?;
-    let (summary, failed) = run_campaign(&c, &a.out, a.jobs, a.max_runs, a.quiet, a.process.clone())?;
+    let (summary, failed) =
+        run_campaign(&c, &a.out, a.jobs, a.max_runs, a.quiet, a.process.clone())?;
     let reference = a
         .reference
         .as_ref()
@@ -202,7 +203,10 @@ fn run_campaign(
             "stopped by a signal: the finished runs are kept, `campaign` again resumes"
         ))
     } else if !o.errors.is_empty() {
-        Some(anyhow::anyhow!("{} runs failed (listed above)", o.errors.len()))
+        Some(anyhow::anyhow!(
+            "{} runs failed (listed above)",
+            o.errors.len()
+        ))
     } else {
         None
     };

@@ -229,7 +229,12 @@ pub fn run_demo_processes(
     let exe = std::env::current_exe().context("cannot find the sailbench executable")?;
     let mut sup = Supervisor::new(false);
     for name in SERVICES {
-        let mut args: Vec<String> = vec!["node".into(), name.to_string(), "--kind".into(), "demo".into()];
+        let mut args: Vec<String> = vec![
+            "node".into(),
+            name.to_string(),
+            "--kind".into(),
+            "demo".into(),
+        ];
         args.extend(child_flags.iter().cloned());
         args.extend(["--seed".into(), seed.to_string()]);
         if *name == "recorder" {
@@ -249,7 +254,13 @@ pub fn run_demo_processes(
     });
     let report = result?;
     let mut failed: Vec<String> = stopped.crashed.clone();
-    failed.extend(stopped.terminated.iter().chain(&stopped.killed).map(|n| format!("{n} (did not stop)")));
+    failed.extend(
+        stopped
+            .terminated
+            .iter()
+            .chain(&stopped.killed)
+            .map(|n| format!("{n} (did not stop)")),
+    );
     if let Some(f) = sup.failed() {
         failed.push(f.to_string());
     }

@@ -114,7 +114,11 @@ fn check(a: CheckArgs) -> anyhow::Result<()> {
                     .services
                     .iter()
                     .map(|s| {
-                        let real = if s.implementation == Implementation::Real { " (real)" } else { "" };
+                        let real = if s.implementation == Implementation::Real {
+                            " (real)"
+                        } else {
+                            ""
+                        };
                         format!("{}{real}", s.kind)
                     })
                     .collect();
@@ -195,7 +199,12 @@ pub fn load_rig(
 
 fn up(a: UpArgs) -> anyhow::Result<()> {
     let side: Side = a.side.parse().map_err(anyhow::Error::msg)?;
-    let rig = load_rig(&a.rig, a.endpoint.as_deref(), a.bus_rig.as_deref(), a.certs.as_deref())?;
+    let rig = load_rig(
+        &a.rig,
+        a.endpoint.as_deref(),
+        a.bus_rig.as_deref(),
+        a.certs.as_deref(),
+    )?;
     let file = rig.file.display().to_string();
     let layout = Layout::of(rig);
     if layout.processes_of(side).next().is_none() && side == Side::Pi {
@@ -249,12 +258,12 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
     };
     if !layout.in_process() {
         println!(
-        "rig: '{}' side {} on {} ({:?} clock): {} local processes",
-        layout.name(),
-        side.name(),
-        layout.transport().name(),
-        layout.clock(),
-        layout.processes_of(side).count()
+            "rig: '{}' side {} on {} ({:?} clock): {} local processes",
+            layout.name(),
+            side.name(),
+            layout.transport().name(),
+            layout.clock(),
+            layout.processes_of(side).count()
         );
     }
     let result = if side == Side::Pc {

@@ -123,7 +123,11 @@ impl ForceMap {
             let g = self.grid(tack);
             for (i, theta) in g.thetas.iter().enumerate() {
                 for (j, phi) in g.phis.iter().enumerate() {
-                    let f = g.f.get(i).and_then(|row| row.get(j)).copied().unwrap_or(f64::NAN);
+                    let f =
+                        g.f.get(i)
+                            .and_then(|row| row.get(j))
+                            .copied()
+                            .unwrap_or(f64::NAN);
                     out.push_str(&format!("{},{theta:?},{phi:?},{f:?}\n", tack.as_str()));
                 }
             }
