@@ -49,6 +49,19 @@ pub struct Faults {
     pub kills: Vec<(String, u64)>,
 }
 
+impl Faults {
+    /// Loses messages on `bus` as the message-loss faults say, at every subscriber made on it
+    /// from now on (each process of a rig calls it on its own bus, with the run's seed).
+    pub fn inject_losses(&self, bus: &Bus, seed: u64) -> Result<(), SailError> {
+        for (i, (topic, loss)) in self.losses.iter().enumerate() {
+            if !bus.inject_loss(topic, *loss, seed ^ (0x1055 + i as u64)) {
+                return Err(SailError::UnknownTopic(topic.clone()));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// How one run goes: loops, limits, stop rules, series.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunPlan {

@@ -66,11 +66,7 @@ pub fn sail_on(
         mut after_step,
     } = extras;
     let (loops, time_limit_s) = (plan.loops, plan.time_limit_s);
-    for (i, (topic, loss)) in setup.faults.losses.iter().enumerate() {
-        if !bus.inject_loss(topic, *loss, setup.seed ^ (0x1055 + i as u64)) {
-            return Err(SailError::UnknownTopic(topic.clone()));
-        }
-    }
+    setup.faults.inject_losses(bus, setup.seed)?;
     let kinds = services.unwrap_or_else(|| EMULATED_BENCH.to_vec());
     let opts = BuildOptions::default();
     let mut members = build_members(bus, &kinds, setup, plan, &opts)?;

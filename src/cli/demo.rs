@@ -352,11 +352,7 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
             sailbench_rigs::RunPlan::new(a.rig.loops, 900.0),
         ),
     };
-    for (i, (topic, loss)) in setup.faults.losses.iter().enumerate() {
-        if !bus.inject_loss(topic, *loss, setup.seed ^ (0x1055 + i as u64)) {
-            bail!("unknown topic '{topic}' in a message-loss fault");
-        }
-    }
+    setup.faults.inject_losses(&bus, setup.seed)?;
     let opts = sailbench_rigs::registry::BuildOptions {
         failsafe_timeout_ns: Some(a.failsafe_timeout_ms.saturating_mul(1_000_000)),
         report_dir: a.report_dir.clone(),
