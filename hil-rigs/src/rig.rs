@@ -314,6 +314,8 @@ pub struct Rig {
     pub file: PathBuf,
     /// Its content.
     pub spec: RigFile,
+    /// The text it was parsed from (what a campaign's fingerprint covers).
+    pub text: String,
 }
 
 impl Rig {
@@ -360,6 +362,7 @@ impl Rig {
         Ok(Self {
             file: path.to_path_buf(),
             spec,
+            text: text.to_string(),
         })
     }
 

@@ -382,14 +382,33 @@ impl Campaign {
         if let Some(r) = rig {
             scenario.rig = r.to_string();
         }
-        let layout = Layout::resolve(&scenario.rig).map_err(|e| {
-            let key = if rig.is_some() { "--rig" } else { "rig" };
-            invalid(&file, key, format!("{:?}", scenario.rig), &e.to_string())
-        })?;
+        let key = if rig.is_some() { "--rig" } else { "rig" };
+        let layout = Layout::resolve(&scenario.rig)
+            .map_err(|e| invalid(&file, key, format!("{:?}", scenario.rig), &e.to_string()))?;
+        Self::expand(path, text, scenario, layout, key)
+    }
+
+    /// As [`Self::load`], on `layout` (a rig loaded with the command line's overrides).
+    pub fn load_for(path: &Path, layout: Layout) -> Result<Self, ScenarioError> {
+        let text = read(path)?;
+        let mut scenario = Scenario::from_toml_str(&text, &path.display().to_string())?;
+        scenario.rig = layout.rig.file.display().to_string();
+        Self::expand(path, text, scenario, layout, "rig")
+    }
+
+    /// Checks the scenario against its rig, reads every file it names and expands the runs.
+    fn expand(
+        path: &Path,
+        text: String,
+        scenario: Scenario,
+        layout: Layout,
+        rig_key: &str,
+    ) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
         if let Some(m) = layout.missing_for_a_run() {
             return Err(invalid(
                 &file,
-                "rig",
+                rig_key,
                 format!("{:?}", scenario.rig),
                 &format!(
                     "a rig with every service a run needs ({} lacks {m})",
@@ -402,13 +421,10 @@ impl Campaign {
         let base = path.parent().unwrap_or(Path::new("."));
         let resolve = |p: &Option<String>| p.as_ref().map(|p| base.join(p));
         let b = &scenario.boat;
-        let rig_text = std::fs::read(&layout.rig.file).unwrap_or_else(|_| {
-            sailbench_rigs::rig::SHIPPED
-                .iter()
-                .find(|r| r.0 == layout.name())
-                .map_or(Vec::new(), |r| r.1.as_bytes().to_vec())
-        });
-        let mut inputs: Vec<Vec<u8>> = vec![text.clone().into_bytes(), rig_text];
+        let mut inputs: Vec<Vec<u8>> = vec![
+            text.clone().into_bytes(),
+            layout.rig.text.clone().into_bytes(),
+        ];
         let mut physics = match resolve(&b.physics_dir) {
             Some(d) => {
                 for f in ["boat.toml", "pool.toml"] {

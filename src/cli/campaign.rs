@@ -147,9 +147,7 @@ pub fn campaign_on(
     layout: &sailbench_rigs::Layout,
     process: ProcessFlags,
 ) -> anyhow::Result<()> {
-    let mut c = Campaign::load_on(file, Some(layout.rig.file.to_str().unwrap_or_default()))
-        .or_else(|_| Campaign::load_on(file, Some(layout.name())))?;
-    c.layout = layout.clone();
+    let c = Campaign::load_for(file, layout.clone())?;
     let (_, failed) = run_campaign(&c, out, Some(1), None, false, process)?;
     failed.map_or(Ok(()), Err)
 }
