@@ -328,15 +328,25 @@ pub struct Clock {
 /// Participants the clock stops waiting for from the next tick on (a service killed by a
 /// fault): what they published before still counts in the watermarks.
 #[derive(Debug, Clone, Default)]
-pub struct Retire(std::sync::Arc<std::sync::Mutex<Vec<u32>>>);
+pub struct Retire(std::sync::Arc<RetireQueue>);
+
+#[derive(Debug, Default)]
+struct RetireQueue {
+    /// Set when `ids` holds something: the clock looks at it once a step, and takes the
+    /// lock only then.
+    pending: std::sync::atomic::AtomicBool,
+    ids: std::sync::Mutex<Vec<u32>>,
+}
 
 impl Retire {
     /// Stop waiting for the participant `name`.
     pub fn retire(&self, name: &str) {
         self.0
+            .ids
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .push(crate::node::node_id(name));
+        self.0.pending.store(true, Ordering::Release);
     }
 }
 
@@ -373,7 +383,10 @@ impl Clock {
     }
 
     fn take_retired(&mut self) {
-        let mut q = self.retire.0.lock().unwrap_or_else(|p| p.into_inner());
+        if !self.retire.0.pending.swap(false, Ordering::Acquire) {
+            return;
+        }
+        let mut q = self.retire.0.ids.lock().unwrap_or_else(|p| p.into_inner());
         self.retired.extend(q.drain(..));
     }
 
