@@ -147,13 +147,14 @@ impl RunFile {
     }
 }
 
-/// How a run is started besides its setup and layout.
-pub struct RunEnv<'a> {
-    /// The `sailbench` program the processes of a process layout run.
+/// Where the processes of a process rig come from and how they find each other (ignored
+/// in one process).
+#[derive(Debug, Clone)]
+pub struct ProcessSettings {
+    /// The `sailbench` program the processes run.
     pub exe: Option<PathBuf>,
-    /// Record every topic of the run to this MCAP file.
-    pub mcap: Option<PathBuf>,
-    /// iceoryx2 file prefix of the run's services (each run adds its own suffix).
+    /// iceoryx2 file prefix of the run's services (as given, so `sailbench echo` on the
+    /// same prefix sees the run).
     pub iox_prefix: Option<String>,
     /// iceoryx2 root directory.
     pub iox_root: Option<PathBuf>,
@@ -165,6 +166,32 @@ pub struct RunEnv<'a> {
     pub bus_rig: Option<String>,
     /// Longest wait for a participant or the clock.
     pub timeout: Duration,
+    /// Print the supervisor's events (started, crashed, restarted).
+    pub verbose: bool,
+}
+
+impl Default for ProcessSettings {
+    fn default() -> Self {
+        Self {
+            exe: None,
+            iox_prefix: None,
+            iox_root: None,
+            endpoint: None,
+            certs: None,
+            bus_rig: None,
+            timeout: Duration::from_secs(30),
+            verbose: false,
+        }
+    }
+}
+
+/// How a run is started besides its setup and layout.
+#[derive(Default)]
+pub struct RunEnv<'a> {
+    /// The processes of a process rig.
+    pub processes: ProcessSettings,
+    /// Record every topic of the run to this MCAP file.
+    pub mcap: Option<PathBuf>,
     /// Real-time rigs: wall-clock length of a run at most (the sim time limit counts too).
     pub duration: Option<Duration>,
     /// Set from outside (Ctrl-C) to stop the run between two steps.
@@ -172,35 +199,13 @@ pub struct RunEnv<'a> {
     /// Called between steps about every 50 ms with the sim time, ns (progress bars, the
     /// access-control watch).
     pub on_poll: Option<Box<dyn FnMut(u64) + 'a>>,
-    /// Print the supervisor's events (started, crashed, restarted).
-    pub verbose: bool,
-}
-
-impl Default for RunEnv<'_> {
-    fn default() -> Self {
-        Self {
-            exe: None,
-            mcap: None,
-            iox_prefix: None,
-            iox_root: None,
-            endpoint: None,
-            certs: None,
-            bus_rig: None,
-            timeout: Duration::from_secs(30),
-            duration: None,
-            stop: None,
-            on_poll: None,
-            verbose: false,
-        }
-    }
 }
 
 impl std::fmt::Debug for RunEnv<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RunEnv")
-            .field("exe", &self.exe)
+            .field("processes", &self.processes)
             .field("mcap", &self.mcap)
-            .field("iox_prefix", &self.iox_prefix)
             .finish_non_exhaustive()
     }
 }
@@ -262,10 +267,10 @@ struct ProcessRun<'l> {
 
 impl<'l> ProcessRun<'l> {
     fn new(layout: &'l Layout, side: Side, env: &RunEnv<'_>) -> Result<Self, SailError> {
-        let exe = env
-            .exe
-            .clone()
-            .ok_or_else(|| SailError::Setup("a process rig needs the sailbench program".into()))?;
+        let exe =
+            env.processes.exe.clone().ok_or_else(|| {
+                SailError::Setup("a process rig needs the sailbench program".into())
+            })?;
         let dir = tempfile::tempdir()
             .map_err(|e| SailError::Setup(format!("cannot make a run directory: {e}")))?;
         let bus = side_bus(layout, side, env, dir.path())?;
@@ -282,7 +287,7 @@ impl<'l> ProcessRun<'l> {
     fn proc_spec(&self, p: &Process, run_file: &Path, env: &RunEnv<'_>) -> ProcSpec {
         let rig = &self.layout.rig;
         let child = self.bus.child_file.display().to_string();
-        let timeout = env.timeout.as_secs_f64().to_string();
+        let timeout = env.processes.timeout.as_secs_f64().to_string();
         let mut args: Vec<String>;
         if p.services.len() == 1
             && p.services[0].kind == ServiceKind::Star
@@ -376,7 +381,7 @@ impl<'l> ProcessRun<'l> {
         let mut sup = self.supervisor(&run_file, env, realtime)?;
         let bus = Bus::open(&self.bus.own, PC_PROCESS)?;
         let participants = self.layout.participants();
-        let mut clock = Clock::new(&bus, participants.len(), env.timeout)?
+        let mut clock = Clock::new(&bus, participants.len(), env.processes.timeout)?
             .with_names(participants.iter().copied());
         let retire = clock.retire_handle();
         let watcher = Node::new(&bus, "rig-watch")?;
@@ -395,7 +400,7 @@ impl<'l> ProcessRun<'l> {
             .collect();
         sup.start_all()
             .map_err(|e| SailError::Setup(e.to_string()))?;
-        if env.verbose {
+        if env.processes.verbose {
             for p in self.layout.processes_of(self.side) {
                 println!(
                     "rig: started '{}' (pid {})",
@@ -409,7 +414,7 @@ impl<'l> ProcessRun<'l> {
         let mut last_poll = Instant::now();
         let started = Instant::now();
         let stop = env.stop.clone();
-        let verbose = env.verbose;
+        let verbose = env.processes.verbose;
         let layout = self.layout;
         let mut on_poll = env.on_poll.take();
         let duration = env.duration;
@@ -467,24 +472,7 @@ impl<'l> ProcessRun<'l> {
                     }
                 }
                 match sup.poll() {
-                    Ok(evs) => {
-                        for ev in evs {
-                            match ev {
-                                Event::Crashed { name, how, restart } => {
-                                    if verbose || restart.is_none() {
-                                        match restart {
-                                            Some((n, max)) => println!("rig: service '{name}' crashed ({how}); restart {n} of {max}"),
-                                            None => println!("rig: service '{name}' crashed ({how})"),
-                                        }
-                                    }
-                                }
-                                Event::Exited { name, .. } if verbose => {
-                                    println!("rig: '{name}' finished")
-                                }
-                                _ => {}
-                            }
-                        }
-                    }
+                    Ok(evs) => report_events(evs, verbose),
                     Err(e) => failure = Some(e.to_string()),
                 }
                 if let Some(f) = sup.failed() {
@@ -501,7 +489,7 @@ impl<'l> ProcessRun<'l> {
         };
         let steps = (plan.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
         let mut spec = RunSpec::new(dt_ns, steps);
-        spec.timeout = env.timeout;
+        spec.timeout = env.processes.timeout;
         let result = if realtime {
             clock.run_realtime_until(&spec, &mut check)
         } else {
@@ -531,7 +519,7 @@ impl<'l> ProcessRun<'l> {
                 (report.steps * dt_ns) as f64 * 1e-9
             )));
         }
-        if !stopped.killed.is_empty() && env.verbose {
+        if !stopped.killed.is_empty() && env.processes.verbose {
             println!(
                 "rig: did not stop by themselves: {}",
                 stopped.killed.join(", ")
@@ -543,6 +531,27 @@ impl<'l> ProcessRun<'l> {
         let mut out = read_outputs(self.dir.path())?;
         out.record.faults = crate::kill_notes(&setup.faults.kills, report.steps * dt_ns);
         Ok(Some(out))
+    }
+}
+
+/// Prints what the supervisor saw: a crash always (with its restart, if any), the rest
+/// with `verbose`.
+fn report_events(events: Vec<Event>, verbose: bool) {
+    for ev in events {
+        match ev {
+            Event::Crashed {
+                name,
+                how,
+                restart: Some((n, max)),
+            } if verbose => println!("rig: service '{name}' crashed ({how}); restart {n} of {max}"),
+            Event::Crashed {
+                name,
+                how,
+                restart: None,
+            } => println!("rig: service '{name}' crashed ({how})"),
+            Event::Exited { name, .. } if verbose => println!("rig: '{name}' finished"),
+            _ => {}
+        }
     }
 }
 
@@ -583,6 +592,7 @@ fn side_bus(
     let rig = &layout.rig;
     let mut own = BusConfig {
         rig: env
+            .processes
             .bus_rig
             .clone()
             .unwrap_or_else(|| rig.bus_rig().to_string()),
@@ -594,10 +604,10 @@ fn side_bus(
         BackendKind::Iceoryx2 => {
             // The prefix as given, so that `sailbench echo` or a STAr feed on the same
             // prefix sees the run.
-            if let Some(p) = &env.iox_prefix {
+            if let Some(p) = &env.processes.iox_prefix {
                 own.iceoryx2.prefix = p.clone();
             }
-            own.iceoryx2.root_path = env.iox_root.clone();
+            own.iceoryx2.root_path = env.processes.iox_root.clone();
             child = own.clone();
         }
         BackendKind::Zenoh => {
@@ -608,15 +618,16 @@ fn side_bus(
                 ))
             })?;
             let mut z = z.clone();
-            if let Some(ep) = &env.endpoint {
+            if let Some(ep) = &env.processes.endpoint {
                 z.endpoint = ep.clone();
             }
             let certs = env
+                .processes
                 .certs
                 .clone()
                 .or_else(|| z.tls.as_ref().map(|t| t.certs_dir.clone()));
             let router = z.topology == "router";
-            let connect_ms = env.timeout.as_millis() as u64;
+            let connect_ms = env.processes.timeout.as_millis() as u64;
             let ident = side.name();
             let child_z = dir.join(format!("{ident}-zenoh.json5"));
             write(
@@ -737,26 +748,10 @@ pub fn serve_side(
         if let Some(f) = env.on_poll.as_mut() {
             f(0);
         }
-        for ev in sup.poll().map_err(|e| SailError::Setup(e.to_string()))? {
-            match ev {
-                Event::Crashed {
-                    name,
-                    how,
-                    restart: Some((n, max)),
-                } => {
-                    println!("rig: service '{name}' crashed ({how}); restart {n} of {max}")
-                }
-                Event::Crashed {
-                    name,
-                    how,
-                    restart: None,
-                } => {
-                    println!("rig: service '{name}' crashed ({how})")
-                }
-                Event::Exited { name, .. } => println!("rig: '{name}' finished"),
-                _ => {}
-            }
-        }
+        report_events(
+            sup.poll().map_err(|e| SailError::Setup(e.to_string()))?,
+            true,
+        );
         if let Some(f) = sup.failed() {
             failure = Some(f.to_string());
             break;

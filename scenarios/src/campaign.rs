@@ -124,23 +124,11 @@ pub struct Options {
     pub progress: bool,
     /// Stop after this many new runs (the rest stay for a resume); None: all.
     pub max_runs: Option<usize>,
-    /// The `sailbench` program the processes of a process rig run.
-    pub exe: Option<PathBuf>,
-    /// iceoryx2 file prefix of the runs (process rigs).
-    pub iox_prefix: Option<String>,
-    /// iceoryx2 root directory (process rigs).
-    pub iox_root: Option<PathBuf>,
-    /// Where the PC listens for the Pi (overrides the rig's).
-    pub endpoint: Option<String>,
-    /// The certificate directory (overrides the rig's).
-    pub certs: Option<PathBuf>,
-    /// Longest wait for a participant, s (process rigs; 0: 30 s).
-    pub timeout_s: f64,
+    /// The processes of a process rig.
+    pub processes: sailbench_rigs::ProcessSettings,
     /// Set by Ctrl-C: the campaign stops between or inside runs (an interrupted run is
     /// reported, not kept).
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
-    /// Print the supervisor's events.
-    pub verbose: bool,
 }
 
 /// A run's directory.
@@ -371,19 +359,11 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
             between_runs(&campaign.scenario.between_runs, &spec.id, &bar);
         }
         let mut env = sailbench_rigs::RunEnv {
-            exe: opts.exe.clone(),
+            processes: opts.processes.clone(),
             mcap: record,
-            iox_prefix: opts.iox_prefix.clone(),
-            iox_root: opts.iox_root.clone(),
-            endpoint: opts.endpoint.clone(),
-            certs: opts.certs.clone(),
             stop: opts.stop.clone(),
-            verbose: opts.verbose,
             ..sailbench_rigs::RunEnv::default()
         };
-        if opts.timeout_s > 0.0 {
-            env.timeout = std::time::Duration::from_secs_f64(opts.timeout_s);
-        }
         let loops = spec.plan.loops;
         if !layout.in_process() {
             let bar = bar.clone();

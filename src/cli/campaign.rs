@@ -109,6 +109,25 @@ pub struct ProcessFlags {
     pub timeout_s: f64,
 }
 
+impl ProcessFlags {
+    /// The run assembler's settings: these flags and this program.
+    pub fn settings(
+        self,
+        bus_rig: Option<String>,
+    ) -> anyhow::Result<sailbench_rigs::ProcessSettings> {
+        Ok(sailbench_rigs::ProcessSettings {
+            exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
+            iox_prefix: self.iox_prefix,
+            iox_root: self.iox_root,
+            endpoint: self.endpoint,
+            certs: self.certs,
+            bus_rig,
+            timeout: std::time::Duration::from_secs_f64(self.timeout_s),
+            verbose: false,
+        })
+    }
+}
+
 /// The machine's cores, for `--jobs`.
 pub fn cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -117,8 +136,14 @@ pub fn cores() -> usize {
 /// `sailbench campaign <file> --out <dir>`.
 pub fn campaign_cmd(a: CampaignArgs) -> anyhow::Result<()> {
     let c = Campaign::load_on(&a.file, a.rig.as_deref())?;
-    let (summary, failed) =
-        run_campaign(&c, &a.out, a.jobs, a.max_runs, a.quiet, a.process.clone())?;
+    let (summary, failed) = run_campaign(
+        &c,
+        &a.out,
+        a.jobs,
+        a.max_runs,
+        a.quiet,
+        a.process.clone().settings(None)?,
+    )?;
     let reference = a
         .reference
         .as_ref()
@@ -145,7 +170,7 @@ pub fn campaign_on(
     file: &std::path::Path,
     out: &std::path::Path,
     layout: &sailbench_rigs::Layout,
-    process: ProcessFlags,
+    process: sailbench_rigs::ProcessSettings,
 ) -> anyhow::Result<()> {
     let c = Campaign::load_for(file, layout.clone())?;
     let (_, failed) = run_campaign(&c, out, Some(1), None, false, process)?;
@@ -158,7 +183,7 @@ fn run_campaign(
     jobs: Option<usize>,
     max_runs: Option<usize>,
     quiet: bool,
-    p: ProcessFlags,
+    processes: sailbench_rigs::ProcessSettings,
 ) -> anyhow::Result<(sailbench_scenarios::summary::Summary, Option<anyhow::Error>)> {
     let start = std::time::Instant::now();
     let stop = super::rig::stop_on_signals("campaign");
@@ -169,14 +194,8 @@ fn run_campaign(
             jobs: jobs.unwrap_or_else(cores),
             progress: !quiet,
             max_runs,
-            exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
-            iox_prefix: p.iox_prefix,
-            iox_root: p.iox_root,
-            endpoint: p.endpoint,
-            certs: p.certs,
-            timeout_s: p.timeout_s,
+            processes,
             stop: Some(stop.clone()),
-            verbose: false,
         },
     )?;
     let wall = start.elapsed().as_secs_f64();

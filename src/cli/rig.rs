@@ -57,21 +57,11 @@ pub struct UpArgs {
     /// The campaign directory of --scenario.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Override the rig's zenoh endpoint (where the PC listens), e.g. quic/10.1.2.1:7447.
-    #[arg(long)]
-    pub endpoint: Option<String>,
-    /// Override the rig's certificate directory.
-    #[arg(long, value_name = "DIR")]
-    pub certs: Option<PathBuf>,
+    #[command(flatten)]
+    pub process: super::campaign::ProcessFlags,
     /// Override the `<rig>` of the bus keys.
     #[arg(long)]
     pub bus_rig: Option<String>,
-    /// iceoryx2 file prefix (two benches on one machine need two).
-    #[arg(long)]
-    pub iox_prefix: Option<String>,
-    /// iceoryx2 root directory.
-    #[arg(long, value_name = "DIR")]
-    pub iox_root: Option<PathBuf>,
     #[command(flatten)]
     pub bench: super::sail::RigArgs,
     /// Seed of the noise.
@@ -83,9 +73,6 @@ pub struct UpArgs {
     /// Length of a real-time run, s (the PC side stops then).
     #[arg(long, default_value_t = 3600.0)]
     pub duration_s: f64,
-    /// Longest wait for a participant or for the clock, s.
-    #[arg(long, default_value_t = 30.0)]
-    pub timeout_s: f64,
     /// Write the run record (JSON) here; `--json` prints it.
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
@@ -201,9 +188,9 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
     let side: Side = a.side.parse().map_err(anyhow::Error::msg)?;
     let rig = load_rig(
         &a.rig,
-        a.endpoint.as_deref(),
+        a.process.endpoint.as_deref(),
         a.bus_rig.as_deref(),
-        a.certs.as_deref(),
+        a.process.certs.as_deref(),
     )?;
     let file = rig.file.display().to_string();
     let layout = Layout::of(rig);
@@ -218,13 +205,7 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
             scenario,
             out,
             &layout,
-            super::campaign::ProcessFlags {
-                iox_prefix: a.iox_prefix.clone(),
-                iox_root: a.iox_root.clone(),
-                endpoint: a.endpoint.clone(),
-                certs: a.certs.clone(),
-                timeout_s: a.timeout_s,
-            },
+            a.process.clone().settings(a.bus_rig.clone())?,
         );
     }
     let stop = stop_on_signals("rig");
@@ -232,14 +213,12 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
     let plan = RunPlan::new(a.bench.loops, a.time_limit_s);
     let realtime = layout.clock() == sailbench_rigs::rig::ClockKind::Realtime;
     let mut last_print = std::time::Instant::now();
+    let processes = sailbench_rigs::ProcessSettings {
+        verbose: true,
+        ..a.process.clone().settings(a.bus_rig.clone())?
+    };
     let mut env = RunEnv {
-        exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
-        iox_prefix: a.iox_prefix.clone(),
-        iox_root: a.iox_root.clone(),
-        endpoint: a.endpoint.clone(),
-        certs: a.certs.clone(),
-        bus_rig: a.bus_rig.clone(),
-        timeout: Duration::from_secs_f64(a.timeout_s),
+        processes,
         duration: Some(Duration::from_secs_f64(a.duration_s)),
         stop: Some(stop),
         on_poll: Some(Box::new(move |now_ns| {
@@ -253,7 +232,6 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
                 );
             }
         })),
-        verbose: true,
         ..RunEnv::default()
     };
     if !layout.in_process() {

@@ -145,11 +145,14 @@ fn sail_processes(
     }
     let layout = Layout::per_service(cfg.backend, &format!("tcp/127.0.0.1:{}", a.zenoh_port))?;
     let mut env = RunEnv {
-        exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
+        processes: sailbench_rigs::ProcessSettings {
+            exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
+            iox_prefix: Some(cfg.iceoryx2.prefix.clone()),
+            iox_root: cfg.iceoryx2.root_path.clone(),
+            bus_rig: Some(cfg.rig.clone()),
+            ..sailbench_rigs::ProcessSettings::default()
+        },
         mcap: mcap.map(Path::to_path_buf),
-        iox_prefix: Some(cfg.iceoryx2.prefix.clone()),
-        iox_root: cfg.iceoryx2.root_path.clone(),
-        bus_rig: Some(cfg.rig.clone()),
         ..RunEnv::default()
     };
     let plan = RunPlan::new(a.rig.loops, a.time_limit_s);
