@@ -456,7 +456,10 @@ impl Clock {
                 .done
                 .recv_timeout(left.min(Duration::from_millis(50)))?
             {
-                if d.step == READY_STEP {
+                // With the participants named, only they join: a stray node (one the runner
+                // did not count) must not take the place of one still starting.
+                let expected = self.names.is_empty() || self.names.contains_key(&d.node);
+                if d.step == READY_STEP && expected {
                     self.counts.insert(d.node, d.published);
                     masks.insert(d.node, (d.publishes, d.subscribes, d.matched));
                 }
