@@ -4,6 +4,8 @@
 //! - a short emulated scenario in lockstep over zenoh with mutual TLS (QUIC) and access
 //!   control gives the same run record over the two-host rig as in one process
 //!   (hal-emulated);
+//! - a scenario campaign of 2 theta x 2 seeds on `pi-emulated` across the two hosts (the
+//!   Pi's `rig up` serving each run the PC offers) gives the records of one process;
 //! - with mutual TLS and access control, a peer with the boat's certificate cannot move the
 //!   motors and its attempt is reported by the router, while the controller's certificate
 //!   can;
@@ -262,6 +264,99 @@ fn lockstep_over_two_hosts_gives_the_record_of_one_process() {
     let record: serde_json::Value = serde_json::from_str(one.trim()).expect("json");
     assert_eq!(record["finished"], true, "{record}");
     assert_eq!(two_hosts, one.trim(), "two hosts differ from one process");
+}
+
+/// The per-run files of a campaign directory, by name.
+fn run_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    for entry in std::fs::read_dir(dir.join("runs")).expect("runs") {
+        let run = entry.expect("entry").path();
+        for f in ["record.json", "loops.csv", "tacks.csv", "series.csv"] {
+            let name = format!("{}/{f}", run.file_name().unwrap().to_string_lossy());
+            v.push((name, std::fs::read(run.join(f)).expect("run file")));
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn a_scenario_campaign_on_pi_emulated_across_two_hosts_equals_one_process() {
+    let Some(hosts) = Hosts::new() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let certs = make_certs(dir.path(), &hosts.pc_ip);
+    let ep = format!("quic/{}:7447", hosts.pc_ip);
+    let scenario = dir.path().join("small.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"small\"\n[runs]\ntheta_deg = [40, 45]\nseeds = [1, 2]\nloops = 1\n[stop]\ntime_limit_s = 200\n",
+    )
+    .expect("scenario");
+    let sc = scenario.display().to_string();
+    let cert_dir = certs.display().to_string();
+    let pi = Live::spawn(hosts.sailbench(
+        &hosts.pi,
+        &s(&[
+            "rig",
+            "up",
+            "pi-emulated",
+            "--side",
+            "pi",
+            "--endpoint",
+            &ep,
+            "--certs",
+            &cert_dir,
+        ]),
+    ));
+    let two = dir.path().join("two");
+    let two_s = two.display().to_string();
+    let mut pc = Live::spawn(hosts.sailbench(
+        &hosts.pc,
+        &s(&[
+            "campaign",
+            &sc,
+            "--rig",
+            "pi-emulated",
+            "--out",
+            &two_s,
+            "--quiet",
+            "--endpoint",
+            &ep,
+            "--certs",
+            &cert_dir,
+        ]),
+    ));
+    let status = pc.wait(Duration::from_secs(300));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the campaign across two hosts failed ({status:?}):\n{}\n--- pi:\n{}",
+        pc.text(),
+        pi.text()
+    );
+    let one = dir.path().join("one");
+    let out = run(
+        &s(&[
+            "campaign",
+            &sc,
+            "--rig",
+            "hal-emulated",
+            "--out",
+            &one.display().to_string(),
+            "--quiet",
+        ]),
+        Duration::from_secs(120),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (a, b) = (run_files(&one), run_files(&two));
+    assert_eq!(a.len(), 16, "4 runs x 4 files");
+    assert_eq!(a.len(), b.len());
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x == y, "{name} differs between two hosts and one process");
+    }
 }
 
 /// A CA and the pc, pi and router certificates for `host`, in `dir/certs`.

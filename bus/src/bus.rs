@@ -208,6 +208,22 @@ impl Bus {
         }
     }
 
+    /// Offers a document (zenoh) to the rig's other processes while the offer is held.
+    pub fn offer(&self, name: &str, bytes: Vec<u8>) -> Result<crate::link::Offer, BusError> {
+        match &self.inner.backend {
+            Backend::Zenoh(z) => z.offer(name, bytes),
+            _ => Err(self.needs_zenoh("offers are zenoh queryables")),
+        }
+    }
+
+    /// The document another process offers under `name` (zenoh), if any within `timeout`.
+    pub fn fetch(&self, name: &str, timeout: Duration) -> Result<Option<Vec<u8>>, BusError> {
+        match &self.inner.backend {
+            Backend::Zenoh(z) => z.fetch(name, timeout),
+            _ => Err(self.needs_zenoh("offers are zenoh queryables")),
+        }
+    }
+
     fn needs_zenoh(&self, why: &str) -> BusError {
         BusError::Config {
             key: "backend".into(),

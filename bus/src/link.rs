@@ -189,3 +189,66 @@ pub(crate) fn ping_all(
     }
     Ok(out)
 }
+
+/// The most bytes a fetched offer may have: a run file is a few hundred kB.
+pub const OFFER_MAX_BYTES: usize = 64 << 20;
+
+/// A document this process offers to the rig's other processes while it is held: the
+/// PC's runner offers each run's setup, and the Pi's `rig up` fetches it (the Pi builds
+/// its services from the run the PC sails, not from its own command line).
+pub struct Offer {
+    _queryable: Queryable<()>,
+}
+
+impl std::fmt::Debug for Offer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Offer").finish_non_exhaustive()
+    }
+}
+
+pub(crate) fn offer(
+    session: &Session,
+    rig: &str,
+    name: &str,
+    bytes: Vec<u8>,
+) -> Result<Offer, BusError> {
+    let q = session
+        .declare_queryable(format!("sailbench/{rig}/_offer/{}", chunk(name)))
+        .callback(move |q| {
+            if let Err(e) = q.reply(q.key_expr().clone(), bytes.clone()).wait() {
+                tracing::debug!("offer reply failed: {e}");
+            }
+        })
+        .wait()
+        .map_err(|e| BusError::backend("zenoh", e))?;
+    Ok(Offer { _queryable: q })
+}
+
+/// The document offered under `name`, if a process offers it within `timeout`; a reply
+/// larger than [`OFFER_MAX_BYTES`] is an error.
+pub(crate) fn fetch(
+    session: &Session,
+    rig: &str,
+    name: &str,
+    timeout: Duration,
+) -> Result<Option<Vec<u8>>, BusError> {
+    let replies = session
+        .get(format!("sailbench/{rig}/_offer/{}", chunk(name)))
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| BusError::backend("zenoh", e))?;
+    while let Ok(reply) = replies.recv() {
+        if let Ok(sample) = reply.result() {
+            let n = sample.payload().len();
+            if n > OFFER_MAX_BYTES {
+                return Err(BusError::Config {
+                    key: format!("offer {name}"),
+                    value: format!("{n} bytes"),
+                    expected: format!("at most {OFFER_MAX_BYTES} bytes"),
+                });
+            }
+            return Ok(Some(sample.payload().to_bytes().into_owned()));
+        }
+    }
+    Ok(None)
+}

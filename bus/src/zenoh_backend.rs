@@ -50,6 +50,16 @@ impl ZenohBus {
         crate::link::LinkWatch::new(&self.session, &self.rig)
     }
 
+    /// Offers `bytes` under `name` while the offer is held.
+    pub(crate) fn offer(&self, name: &str, bytes: Vec<u8>) -> Result<crate::link::Offer, BusError> {
+        crate::link::offer(&self.session, &self.rig, name, bytes)
+    }
+
+    /// The document offered under `name`, if any within `timeout`.
+    pub(crate) fn fetch(&self, name: &str, timeout: Duration) -> Result<Option<Vec<u8>>, BusError> {
+        crate::link::fetch(&self.session, &self.rig, name, timeout)
+    }
+
     /// Pings every process of the rig.
     pub(crate) fn ping_all(
         &self,

@@ -168,6 +168,33 @@ pub struct ProcessSettings {
     pub timeout: Duration,
     /// Print the supervisor's events (started, crashed, restarted).
     pub verbose: bool,
+    /// The PC runner's zenoh bus, kept across the runs of a campaign (see [`RunnerBus`]).
+    pub runner_bus: RunnerBus,
+}
+
+/// The PC runner's zenoh bus (the router), opened by the first run and used by every later
+/// run made with the same settings: a QUIC listener's port is not free again at once after
+/// its session closes, so a router per run could not bind it, and the Pi's clients stay
+/// connected between runs.
+#[derive(Clone, Default)]
+pub struct RunnerBus(Arc<std::sync::Mutex<Option<Bus>>>);
+
+impl std::fmt::Debug for RunnerBus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunnerBus").finish_non_exhaustive()
+    }
+}
+
+impl RunnerBus {
+    fn get_or_open(&self, config: &BusConfig) -> Result<Bus, SailError> {
+        let mut slot = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(b) = slot.as_ref() {
+            return Ok(b.clone());
+        }
+        let b = Bus::open(config, PC_PROCESS)?;
+        *slot = Some(b.clone());
+        Ok(b)
+    }
 }
 
 impl Default for ProcessSettings {
@@ -181,6 +208,7 @@ impl Default for ProcessSettings {
             bus_rig: None,
             timeout: Duration::from_secs(30),
             verbose: false,
+            runner_bus: RunnerBus::default(),
         }
     }
 }
@@ -379,8 +407,23 @@ impl<'l> ProcessRun<'l> {
         RunFile::new(setup, plan).write(&run_file)?;
         let realtime = self.layout.clock() == ClockKind::Realtime;
         let mut sup = self.supervisor(&run_file, env, realtime)?;
-        let bus = Bus::open(&self.bus.own, PC_PROCESS)?;
-        let participants = self.layout.participants();
+        let bus = if self.layout.transport() == BackendKind::Zenoh {
+            env.processes.runner_bus.get_or_open(&self.bus.own)?
+        } else {
+            Bus::open(&self.bus.own, PC_PROCESS)?
+        };
+        // The Pi's `rig up` builds its processes from this run's file: offered for the run.
+        let remote = self.layout.processes.iter().any(|p| p.side != self.side);
+        let _offer = if remote && self.layout.transport() == BackendKind::Zenoh {
+            Some(bus.offer(RUN_OFFER, run_offer(&run_file)?)?)
+        } else {
+            None
+        };
+        let mut participants = self.layout.participants();
+        if env.mcap.is_some() {
+            // The report's process records the run too (`--mcap`).
+            participants.push(ServiceKind::Recorder.name());
+        }
         let mut clock = Clock::new(&bus, participants.len(), env.processes.timeout)?
             .with_names(participants.iter().copied());
         let retire = clock.retire_handle();
@@ -691,85 +734,124 @@ fn write(path: &Path, text: &str) -> Result<(), SailError> {
         .map_err(|e| SailError::Setup(format!("cannot write {}: {e}", path.display())))
 }
 
-/// One side's processes of a process layout without the clock: what the Pi's `rig up`
-/// runs. Starts the side's processes for the run `setup`/`plan`, supervises them (restart
-/// per policy on real-time rigs) and returns when they have all ended, on `env.stop`, or
-/// on a failure (the failure named).
-pub fn serve_side(
-    layout: &Layout,
-    side: Side,
-    setup: &EmulationSetup,
-    plan: &RunPlan,
-    env: &mut RunEnv<'_>,
-) -> Result<(), SailError> {
+/// The name under which the PC's runner offers each run's file to the Pi.
+pub const RUN_OFFER: &str = "run";
+
+/// The offer of a run: a line with a nonce unique to this run, then the run file.
+fn run_offer(run_file: &Path) -> Result<Vec<u8>, SailError> {
+    static RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = RUNS.fetch_add(1, Ordering::Relaxed);
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let mut bytes = format!("{}-{n}-{t}\n", std::process::id()).into_bytes();
+    bytes.extend(
+        std::fs::read(run_file)
+            .map_err(|e| SailError::Setup(format!("cannot read {}: {e}", run_file.display())))?,
+    );
+    Ok(bytes)
+}
+
+/// The other side of a two-machine rig, without the clock: what the Pi's `rig up` runs.
+/// It serves run after run: it fetches the run the PC's runner offers (its run file), starts
+/// the side's processes on it, supervises them (restart per policy on real-time rigs) until
+/// they end with the run, and waits for the next, until `env.stop` or a failure (named).
+pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(), SailError> {
+    if layout.transport() != BackendKind::Zenoh {
+        return Err(SailError::Setup(format!(
+            "{}: only a zenoh rig has a side of its own to serve",
+            layout.rig.file.display()
+        )));
+    }
     let run = ProcessRun::new(layout, side, env)?;
     let run_file = run.dir.path().join("run.json");
-    RunFile::new(setup, plan).write(&run_file)?;
-    let realtime = layout.clock() == ClockKind::Realtime;
-    let mut sup = run.supervisor(&run_file, env, realtime)?;
-    let bus = Bus::open(
-        &run.bus.own,
-        if side == Side::Pc {
-            PC_PROCESS
-        } else {
-            PI_PROCESS
-        },
-    )?;
-    let links = if bus.kind() == BackendKind::Zenoh {
-        Some(bus.link_watch()?)
-    } else {
-        None
-    };
-    sup.start_all()
-        .map_err(|e| SailError::Setup(e.to_string()))?;
-    for p in layout.processes_of(side) {
-        println!(
-            "rig: started '{}' (pid {})",
-            p.name,
-            sup.pid(&p.name).map_or("?".into(), |p| p.to_string())
-        );
-    }
+    let bus = Bus::open(&run.bus.own, PI_PROCESS)?;
+    let links = bus.link_watch()?;
     let peers = layout_peers(layout, side);
-    let mut failure = None;
-    loop {
-        if let Some(l) = &links {
-            while let Some(ev) = l.try_next() {
-                match ev {
-                    LinkEvent::Up { process, zid } if peers.contains(&process) => {
-                        println!("rig: peer '{process}' up ({zid})")
-                    }
-                    LinkEvent::Down { process, zid } if peers.contains(&process) => {
-                        println!("rig: lost peer '{process}' ({zid})")
-                    }
-                    _ => {}
+    let stopped = |env: &RunEnv<'_>| env.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+    let watch_links = || {
+        while let Some(ev) = links.try_next() {
+            match ev {
+                LinkEvent::Up { process, zid } if peers.contains(&process) => {
+                    println!("rig: peer '{process}' up ({zid})")
                 }
+                LinkEvent::Down { process, zid } if peers.contains(&process) => {
+                    println!("rig: lost peer '{process}' ({zid})")
+                }
+                _ => {}
             }
         }
+    };
+    let realtime = layout.clock() == ClockKind::Realtime;
+    let mut last: Option<Vec<u8>> = None;
+    let mut served = 0u32;
+    println!("rig: waiting for the PC's runs");
+    while !stopped(env) {
+        watch_links();
         if let Some(f) = env.on_poll.as_mut() {
             f(0);
         }
-        report_events(
-            sup.poll().map_err(|e| SailError::Setup(e.to_string()))?,
-            true,
-        );
-        if let Some(f) = sup.failed() {
-            failure = Some(f.to_string());
-            break;
+        let offered = bus.fetch(RUN_OFFER, Duration::from_millis(500))?;
+        let Some(bytes) = offered else {
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
+        };
+        let Some(cut) = bytes.iter().position(|b| *b == b'\n') else {
+            return Err(SailError::Setup(
+                "the PC's run offer has no nonce line".into(),
+            ));
+        };
+        let (nonce, body) = (bytes[..cut].to_vec(), &bytes[cut + 1..]);
+        if last.as_ref() == Some(&nonce) {
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
         }
-        if sup.running() == 0 || env.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
-            break;
+        std::fs::write(&run_file, body)
+            .map_err(|e| SailError::Setup(format!("cannot write {}: {e}", run_file.display())))?;
+        // The processes read it again; this names a damaged offer before anything starts.
+        RunFile::read(&run_file)?;
+        served += 1;
+        println!("rig: run {served} from the PC");
+        let mut sup = run.supervisor(&run_file, env, realtime)?;
+        sup.start_all()
+            .map_err(|e| SailError::Setup(e.to_string()))?;
+        for p in layout.processes_of(side) {
+            println!(
+                "rig: started '{}' (pid {})",
+                p.name,
+                sup.pid(&p.name).map_or("?".into(), |p| p.to_string())
+            );
         }
-        std::thread::sleep(Duration::from_millis(20));
+        let mut failure = None;
+        loop {
+            watch_links();
+            if let Some(f) = env.on_poll.as_mut() {
+                f(0);
+            }
+            report_events(
+                sup.poll().map_err(|e| SailError::Setup(e.to_string()))?,
+                true,
+            );
+            if let Some(f) = sup.failed() {
+                failure = Some(f.to_string());
+                break;
+            }
+            if sup.running() == 0 || stopped(env) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        sup.stop_all(if failure.is_some() {
+            Duration::ZERO
+        } else {
+            Duration::from_secs(2)
+        });
+        if let Some(f) = failure {
+            return Err(SailError::Setup(f));
+        }
+        last = Some(nonce);
     }
-    sup.stop_all(if failure.is_some() {
-        Duration::ZERO
-    } else {
-        Duration::from_secs(2)
-    });
-    match failure {
-        Some(f) => Err(SailError::Setup(f)),
-        None => Ok(()),
-    }
+    Ok(())
 }
 
 #[cfg(test)]

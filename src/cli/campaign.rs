@@ -124,6 +124,7 @@ impl ProcessFlags {
             bus_rig,
             timeout: std::time::Duration::from_secs_f64(self.timeout_s),
             verbose: false,
+            runner_bus: sailbench_rigs::RunnerBus::default(),
         })
     }
 }

@@ -209,8 +209,6 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
         );
     }
     let stop = stop_on_signals("rig");
-    let setup = a.bench.setup_at(a.bench.node_theta, a.seed)?;
-    let plan = RunPlan::new(a.bench.loops, a.time_limit_s);
     let realtime = layout.clock() == sailbench_rigs::rig::ClockKind::Realtime;
     let mut last_print = std::time::Instant::now();
     let processes = sailbench_rigs::ProcessSettings {
@@ -245,9 +243,12 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
         );
     }
     let result = if side == Side::Pc {
+        // The PC decides the run; the Pi builds its processes from the run the PC offers.
+        let setup = a.bench.setup_at(a.bench.node_theta, a.seed)?;
+        let plan = RunPlan::new(a.bench.loops, a.time_limit_s);
         sailbench_rigs::drive_pc_side(&layout, &setup, &plan, &mut env)
     } else {
-        sailbench_rigs::serve_side(&layout, side, &setup, &plan, &mut env).map(|()| None)
+        sailbench_rigs::serve_side(&layout, side, &mut env).map(|()| None)
     };
     super::acl_watch::report_new();
     super::acl_watch::summary();
