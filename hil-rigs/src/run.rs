@@ -224,9 +224,18 @@ pub struct RunEnv<'a> {
     pub duration: Option<Duration>,
     /// Set from outside (Ctrl-C) to stop the run between two steps.
     pub stop: Option<Arc<AtomicBool>>,
-    /// Called between steps about every 50 ms with the sim time, ns (progress bars, the
+    /// Called between steps about every 50 ms with the run's progress (progress bars, the
     /// access-control watch).
-    pub on_poll: Option<Box<dyn FnMut(u64) + 'a>>,
+    pub on_poll: Option<Box<dyn FnMut(Progress) + 'a>>,
+}
+
+/// How far a run is, for a progress bar.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Progress {
+    /// Sim time, ns.
+    pub now_ns: u64,
+    /// Loops finished (the course's `LoopDone` events).
+    pub loops_done: u32,
 }
 
 impl std::fmt::Debug for RunEnv<'_> {
@@ -460,11 +469,13 @@ impl<'l> ProcessRun<'l> {
         let verbose = env.processes.verbose;
         let layout = self.layout;
         let mut on_poll = env.on_poll.take();
+        let mut loops_done = 0u32;
         let duration = env.duration;
         let mut check = |step: u64| -> Result<bool, sailbench_bus::BusError> {
             let mut done = false;
             while let Some(e) = events.try_recv()? {
                 done |= e.kind == EventKind::RunDone.code();
+                loops_done += u32::from(e.kind == EventKind::LoopDone.code());
                 if e.kind == EventKind::Failsafe.code() && verbose {
                     println!(
                         "rig: boat reports failsafe engaged ({})",
@@ -495,7 +506,10 @@ impl<'l> ProcessRun<'l> {
             if last_poll.elapsed() > Duration::from_millis(50) {
                 last_poll = Instant::now();
                 if let Some(f) = on_poll.as_mut() {
-                    f(step * dt_ns);
+                    f(Progress {
+                        now_ns: step * dt_ns,
+                        loops_done,
+                    });
                 }
                 if let Some(l) = &links {
                     while let Some(ev) = l.try_next() {
@@ -789,7 +803,7 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
     while !stopped(env) {
         watch_links();
         if let Some(f) = env.on_poll.as_mut() {
-            f(0);
+            f(Progress::default());
         }
         let offered = bus.fetch(RUN_OFFER, Duration::from_millis(500))?;
         let Some(bytes) = offered else {
@@ -826,7 +840,7 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
         loop {
             watch_links();
             if let Some(f) = env.on_poll.as_mut() {
-                f(0);
+                f(Progress::default());
             }
             report_events(
                 sup.poll().map_err(|e| SailError::Setup(e.to_string()))?,

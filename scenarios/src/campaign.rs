@@ -368,10 +368,11 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         if !layout.in_process() {
             let bar = bar.clone();
             let id = spec.id.clone();
-            env.on_poll = Some(Box::new(move |now_ns| {
+            env.on_poll = Some(Box::new(move |p: sailbench_rigs::Progress| {
                 bar.set_message(format!(
-                    "{id}: t = {:.0} s of up to {loops} loops",
-                    now_ns as f64 * 1e-9
+                    "{id}: loop {} of {loops}, t = {:.0} s",
+                    (p.loops_done + 1).min(loops),
+                    p.now_ns as f64 * 1e-9
                 ));
             }));
         }

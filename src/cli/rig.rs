@@ -219,7 +219,8 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
         processes,
         duration: Some(Duration::from_secs_f64(a.duration_s)),
         stop: Some(stop),
-        on_poll: Some(Box::new(move |now_ns| {
+        on_poll: Some(Box::new(move |p: sailbench_rigs::Progress| {
+            let now_ns = p.now_ns;
             super::acl_watch::report_new();
             if realtime && last_print.elapsed() > Duration::from_secs(1) {
                 last_print = std::time::Instant::now();
