@@ -552,7 +552,6 @@ impl<'l> ProcessRun<'l> {
         } else {
             clock.run_lockstep_until(&spec, &mut check)
         };
-        drop(check);
         let interrupted = stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
         // After a clean end the children stop by themselves (the clock's stop tick); after a
         // crash or a signal they are told to at once; when the clock gave up, a short grace
