@@ -13,7 +13,7 @@ use common::*;
 use sailbench_bus::{node_id, Bus, Node, Service, StepCtx};
 use sailbench_bus_schema::{topic_by_name, TOPICS, TOPIC_COUNT};
 use sailbench_recorder::{read_file, RecorderOptions, RecorderService, ReplayFilter, Replayer};
-use sailbench_rigs::{sail_recorded, EmulationSetup};
+use sailbench_rigs::{registry, sail_recorded, EmulationSetup, RunPlan, BOAT};
 use serde_json::Value;
 
 fn setup(theta: f64, seed: u64) -> EmulationSetup {
@@ -281,17 +281,15 @@ fn replay_into_boat(recorded: &Path, out: &Path, setup: &EmulationSetup, shift_n
     let filter = ReplayFilter {
         topics: ENV_TOPICS.iter().map(|t| t.to_string()).collect(),
         // The course's own events come from the course under test.
-        exclude_sources: sailbench_boat::SERVICES
-            .iter()
-            .map(|n| node_id(n))
-            .collect(),
+        exclude_sources: BOAT.iter().map(|k| node_id(k.name())).collect(),
     };
     let mut replayer = Replayer::new(&replay_node, &rec, &filter).unwrap();
     assert!(replayer.len() > 1000);
     let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
-    for name in sailbench_boat::SERVICES {
-        let node = Node::new(&bus, name).unwrap();
-        let svc = sailbench_boat::build(name, &node, &setup.boat).unwrap();
+    let plan = RunPlan::new(1, 1.0);
+    for &kind in BOAT {
+        let node = Node::new(&bus, kind.name()).unwrap();
+        let svc = registry::build(kind, &node, setup, &plan, &Default::default()).unwrap();
         members.push((node, svc));
     }
     let rnode = Node::new(&bus, "recorder").unwrap();

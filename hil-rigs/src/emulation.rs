@@ -126,9 +126,6 @@ pub enum SailError {
     /// A service failed.
     #[error(transparent)]
     Run(#[from] RunError),
-    /// A boat service could not be built.
-    #[error(transparent)]
-    Build(#[from] sailbench_boat::BuildError),
     /// A fault names a topic the schema does not have.
     #[error("unknown topic '{0}' in a message-loss fault: expected a topic of `sailbench topics`")]
     UnknownTopic(String),

@@ -23,7 +23,7 @@ pub use recording::{
     kill_notes, recorder_member, recording_name, sail_on, sail_recorded, AfterStep, RunExtras,
     RunOutcome,
 };
-pub use registry::{ServiceKind, EMULATED_BENCH};
+pub use registry::{ServiceKind, BOAT, EMULATED_BENCH};
 pub use report::{LoopRecord, ReportOptions, ReportService, RunRecord, SeriesRow, StopReason};
 pub use run::{
     drive_pc_side, sail_run, serve_side, ProcessSettings, Progress, RunEnv, RunFile, RunnerBus,

@@ -71,6 +71,10 @@ pub const ALL: &[ServiceKind] = &[
 /// [`ALL`].
 pub const EMULATED_BENCH: &[ServiceKind] = ALL.split_at(10).0;
 
+/// The boat-side controllers (course, rudder, sail, motor, power): the last five of
+/// [`EMULATED_BENCH`], the services a replayed environment drives.
+pub const BOAT: &[ServiceKind] = EMULATED_BENCH.split_at(5).1;
+
 impl ServiceKind {
     /// Its name in rig files, scenarios, node names and the CLI.
     pub fn name(self) -> &'static str {
@@ -261,6 +265,8 @@ mod tests {
                 == 3
         );
         assert_eq!(ServiceKind::Devices.home(), Side::Pi);
+        let boat: Vec<&str> = BOAT.iter().map(|k| k.name()).collect();
+        assert_eq!(boat, ["course", "rudder", "sail", "motor", "power"]);
         assert!(!ServiceKind::Star.participates(true));
         assert!(ServiceKind::Star.participates(false));
     }

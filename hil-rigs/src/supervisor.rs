@@ -782,6 +782,15 @@ mod tests {
         events
     }
 
+    /// Starts `spec` alone and polls until it is no longer running.
+    fn run_alone(allow_restart: bool, spec: ProcSpec) -> (Vec<Event>, Supervisor) {
+        let mut sup = Supervisor::new(allow_restart);
+        sup.add(spec).unwrap();
+        sup.start_all().unwrap();
+        let events = poll_until(&mut sup, |s| s.running() == 0);
+        (events, sup)
+    }
+
     /// A file path of its own for each call, removed on drop.
     struct TempFile(PathBuf);
 
@@ -871,10 +880,7 @@ mod tests {
 
     #[test]
     fn a_signal_death_is_worded_with_the_signal() {
-        let mut sup = Supervisor::new(false);
-        sup.add(sh("victim", "kill -9 $$")).unwrap();
-        sup.start_all().unwrap();
-        let events = poll_until(&mut sup, |s| s.running() == 0);
+        let (events, sup) = run_alone(false, sh("victim", "kill -9 $$"));
         assert_eq!(
             events,
             [crashed("victim", "killed by signal 9 (SIGKILL)", None)]
@@ -887,13 +893,10 @@ mod tests {
 
     #[test]
     fn on_failure_restarts_up_to_the_limit_then_fails_the_side() {
-        let mut sup = Supervisor::new(true);
         let mut spec = sh("flaky", "exit 3");
         spec.restart = Restart::OnFailure;
         spec.max_restarts = 2;
-        sup.add(spec).unwrap();
-        sup.start_all().unwrap();
-        let events = poll_until(&mut sup, |s| s.running() == 0);
+        let (events, sup) = run_alone(true, spec);
         assert_eq!(
             events,
             [
@@ -910,13 +913,10 @@ mod tests {
 
     #[test]
     fn without_allow_restart_on_failure_is_not_restarted() {
-        let mut sup = Supervisor::new(false);
         let mut spec = sh("flaky", "exit 3");
         spec.restart = Restart::OnFailure;
         spec.max_restarts = 2;
-        sup.add(spec).unwrap();
-        sup.start_all().unwrap();
-        let events = poll_until(&mut sup, |s| s.running() == 0);
+        let (events, sup) = run_alone(false, spec);
         assert_eq!(events, [crashed("flaky", "exit status 3", None)]);
         assert_eq!(
             sup.failed(),
@@ -926,13 +926,10 @@ mod tests {
 
     #[test]
     fn success_is_not_restarted() {
-        let mut sup = Supervisor::new(true);
         let mut spec = sh("once", "exit 0");
         spec.restart = Restart::OnFailure;
         spec.max_restarts = 2;
-        sup.add(spec).unwrap();
-        sup.start_all().unwrap();
-        let events = poll_until(&mut sup, |s| s.running() == 0);
+        let (events, sup) = run_alone(true, spec);
         assert_eq!(events.len(), 1, "{events:?}");
         assert!(matches!(&events[0], Event::Exited { name, .. } if name == "once"));
         assert_eq!(sup.failed(), None);
@@ -1179,12 +1176,9 @@ mod tests {
 
     #[test]
     fn env_reaches_the_child() {
-        let mut sup = Supervisor::new(false);
         let mut spec = sh("env", "exit \"$CODE\"");
         spec.env = vec![("CODE".into(), "5".into())];
-        sup.add(spec).unwrap();
-        sup.start_all().unwrap();
-        let events = poll_until(&mut sup, |s| s.running() == 0);
+        let (events, _sup) = run_alone(false, spec);
         assert_eq!(events, [crashed("env", "exit status 5", None)]);
     }
 

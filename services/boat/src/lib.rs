@@ -25,22 +25,7 @@ pub use power::PowerService;
 pub use rudder::RudderService;
 pub use sail::SailService;
 
-use sailbench_bus::{BusError, Node, Service};
 use sailbench_control::{ControllerConfig, SailChooser};
-
-/// The boat-side services by name, in the order an in-process runner steps them.
-pub const SERVICES: &[&str] = &["course", "rudder", "sail", "motor", "power"];
-
-/// Why a boat service could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum BuildError {
-    /// The bus refused a port.
-    #[error(transparent)]
-    Bus(#[from] BusError),
-    /// The service name is unknown.
-    #[error("unknown boat service '{0}': expected one of course, rudder, sail, motor, power")]
-    Unknown(String),
-}
 
 /// What the boat services are configured with.
 #[derive(Debug, Clone)]
@@ -62,21 +47,4 @@ impl BoatSetup {
             sail: SailChooser::load(force_map)?,
         })
     }
-}
-
-/// Builds the named boat service on `node`.
-pub fn build(name: &str, node: &Node, setup: &BoatSetup) -> Result<Box<dyn Service>, BuildError> {
-    let c = &setup.controller;
-    Ok(match name {
-        "course" => Box::new(CourseService::new(node, c.course.clone())?),
-        "rudder" => Box::new(RudderService::new(node, c.pid.clone())?),
-        "sail" => Box::new(SailService::new(
-            node,
-            setup.sail.clone(),
-            c.course.wind_from_deg,
-        )?),
-        "motor" => Box::new(MotorService::new(node, c.motor.clone())?),
-        "power" => Box::new(PowerService::new(node, true)?),
-        other => return Err(BuildError::Unknown(other.to_string())),
-    })
 }
