@@ -67,6 +67,12 @@ pub enum BusError {
         /// What would be accepted.
         expected: String,
     },
+    /// A participant was retired (its process ended) before the run's first tick.
+    #[error("participant {name} ended before the run started")]
+    RetiredBeforeStart {
+        /// Its name (or node id).
+        name: String,
+    },
     /// The process got a termination signal.
     #[error("interrupted")]
     Interrupted,

@@ -325,8 +325,12 @@ pub struct Clock {
     retired: HashSet<u32>,
 }
 
-/// Participants the clock stops waiting for from the next tick on (a service killed by a
-/// fault): what they published before still counts in the watermarks.
+/// How often a lockstep step that waits for answers looks for participants retired meanwhile.
+const RETIRE_LOOK: Duration = Duration::from_millis(20);
+
+/// Participants the clock stops waiting for (a service killed by a fault, or whose process
+/// died): from the next tick on, or, in lockstep, within the step it waits for. What they
+/// published before still counts in the watermarks.
 #[derive(Debug, Clone, Default)]
 pub struct Retire(std::sync::Arc<RetireQueue>);
 
@@ -424,6 +428,12 @@ impl Clock {
         self.node.heartbeat(0, NodeStateCode::Starting, true)?;
         let mut masks: HashMap<u32, (u32, u32, u32)> = HashMap::new();
         loop {
+            self.take_retired();
+            if let Some(&id) = self.retired.iter().min() {
+                return Err(BusError::RetiredBeforeStart {
+                    name: self.name_of(id),
+                });
+            }
             let joined = self.counts.len() >= self.participants;
             let unmatched = if joined {
                 self.unmatched(&masks)
@@ -557,7 +567,9 @@ impl Clock {
             answered.clear();
             while answered.len() < self.expected() {
                 let left = spec.timeout.saturating_sub(sent.elapsed());
-                match self.done.recv_timeout(left)? {
+                // Waits in slices, so that a participant retired during the step (its
+                // process died) is not waited for until the timeout.
+                match self.done.recv_timeout(left.min(RETIRE_LOOK))? {
                     Some(d)
                         if d.step == step
                             && self.counts.contains_key(&d.node)
@@ -567,6 +579,10 @@ impl Clock {
                         self.counts.insert(d.node, d.published);
                     }
                     Some(_) => {}
+                    None if left > RETIRE_LOOK => {
+                        self.take_retired();
+                        answered.retain(|id| !self.retired.contains(id));
+                    }
                     None => {
                         return Err(BusError::Timeout {
                             what: format!(

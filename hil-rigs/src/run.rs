@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use sailbench_boat::BoatSetup;
 use sailbench_bus::link::LinkEvent;
-use sailbench_bus::lockstep::{Clock, RunSpec};
+use sailbench_bus::lockstep::{Clock, Retire, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, ZenohMode};
 use sailbench_bus_schema::{EventKind, EVENTS};
 use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
@@ -32,7 +32,7 @@ use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 use crate::layout::{Layout, Process};
 use crate::registry::ServiceKind;
 use crate::rig::{ClockKind, Side};
-use crate::supervisor::{Event, ProcSpec, Supervisor};
+use crate::supervisor::{Event, ExitWatch, ProcSpec, Supervisor};
 use crate::{EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow};
 
 /// The run record a report writes into its directory.
@@ -461,6 +461,7 @@ impl<'l> ProcessRun<'l> {
                 );
             }
         }
+        let watch = sup.exit_watch();
         let peers: Vec<String> = layout_peers(self.layout, self.side);
         let mut failure: Option<String> = None;
         let mut last_poll = Instant::now();
@@ -550,9 +551,35 @@ impl<'l> ProcessRun<'l> {
         let result = if realtime {
             clock.run_realtime_until(&spec, &mut check)
         } else {
-            clock.run_lockstep_until(&spec, &mut check)
+            // A child that dies unasked is seen at once: its services are retired, so the
+            // step ends without them and the next check reports the crash by name, instead
+            // of the clock waiting for them until its timeout.
+            let services: Vec<(String, Vec<&'static str>)> = self
+                .layout
+                .processes_of(self.side)
+                .map(|p| {
+                    let names = p.services.iter().map(|s| s.kind.name()).collect();
+                    (p.name.clone(), names)
+                })
+                .collect();
+            let ran = AtomicBool::new(true);
+            std::thread::scope(|scope| {
+                scope.spawn(|| retire_the_dead(&watch, &services, &retire, &ran));
+                let result = clock.run_lockstep_until(&spec, &mut check);
+                ran.store(false, Ordering::SeqCst);
+                result
+            })
         };
         let interrupted = stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+        // A child that died while the clock waited is reported by name, before the clock's
+        // own error.
+        match sup.poll() {
+            Ok(evs) => report_events(evs, verbose),
+            Err(e) => failure = failure.or(Some(e.to_string())),
+        }
+        if let Some(f) = sup.failed() {
+            failure.get_or_insert_with(|| f.to_string());
+        }
         // After a clean end the children stop by themselves (the clock's stop tick); after a
         // crash or a signal they are told to at once; when the clock gave up, a short grace
         // lets the participant it waited for say what it was waiting for.
@@ -587,6 +614,30 @@ impl<'l> ProcessRun<'l> {
         let mut out = read_outputs(self.dir.path())?;
         out.record.faults = crate::kill_notes(&setup.faults.kills, report.steps * dt_ns);
         Ok(Some(out))
+    }
+}
+
+/// Until `ran` goes false: retires the services of every watched process that has ended.
+fn retire_the_dead(
+    watch: &ExitWatch,
+    services: &[(String, Vec<&'static str>)],
+    retire: &Retire,
+    ran: &AtomicBool,
+) {
+    let mut retired: Vec<String> = Vec::new();
+    while ran.load(Ordering::SeqCst) {
+        for name in watch.ended() {
+            if retired.iter().any(|r| r == name) {
+                continue;
+            }
+            retired.push(name.to_string());
+            for (_, kinds) in services.iter().filter(|(p, _)| p == name) {
+                for k in kinds {
+                    retire.retire(k);
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
     }
 }
 

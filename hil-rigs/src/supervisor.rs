@@ -439,6 +439,18 @@ impl Supervisor {
             .map(Child::id)
     }
 
+    /// A watch, for another thread, on the children running now: which of them have ended,
+    /// seen without reaping them, so that [`Supervisor::poll`] still reports how each ended.
+    pub fn exit_watch(&self) -> ExitWatch {
+        ExitWatch {
+            children: self
+                .procs
+                .iter()
+                .filter_map(|p| Some((p.spec.name.clone(), p.child.as_ref()?.id())))
+                .collect(),
+        }
+    }
+
     /// Sends `signal` to the service's process group: a fault asked for, such as SIGKILL to
     /// kill the service. The end that follows is reported as [`Event::Killed`] (or
     /// [`Event::Exited`] if the child exits with success), is not restarted and is no
@@ -597,6 +609,25 @@ fn spawn(spec: &ProcSpec) -> Result<Child, SupervisorError> {
         program: spec.program.clone(),
         source,
     })
+}
+
+/// The children a [`Supervisor`] ran when [`Supervisor::exit_watch`] was called, by name and
+/// pid. It only looks (`waitid` with `WNOWAIT`): the supervisor reaps.
+#[derive(Debug, Clone)]
+pub struct ExitWatch {
+    children: Vec<(String, u32)>,
+}
+
+impl ExitWatch {
+    /// The names of the watched children that have ended (or been reaped already).
+    pub fn ended(&self) -> Vec<&str> {
+        self.children
+            .iter()
+            // An error (ECHILD: reaped already) also means it does not run for us.
+            .filter(|(_, pid)| has_ended(*pid).unwrap_or(true))
+            .map(|(n, _)| n.as_str())
+            .collect()
+    }
 }
 
 /// In a forked child before exec: asks the kernel for SIGKILL when the thread that forked it
@@ -876,6 +907,23 @@ mod tests {
         ));
         assert_eq!(events[1], crashed("bad", "exit status 3", None));
         assert_eq!(sup.failed(), Some("service 'bad' crashed (exit status 3)"));
+    }
+
+    #[test]
+    fn the_exit_watch_sees_an_end_and_poll_still_reports_it() {
+        let mut sup = Supervisor::new(false);
+        sup.add(sh("quick", "exit 4")).unwrap();
+        sup.add(sh("slow", "sleep 30")).unwrap();
+        sup.start_all().unwrap();
+        let watch = sup.exit_watch();
+        assert!(
+            wait_for(|| watch.ended() == ["quick"]),
+            "{:?}",
+            watch.ended()
+        );
+        let events = sup.poll().unwrap();
+        assert_eq!(events, [crashed("quick", "exit status 4", None)]);
+        assert!(sup.is_running("slow"));
     }
 
     #[test]
