@@ -61,6 +61,53 @@ fn find_value<'i>(
     })
 }
 
+/// The dotted key and raw value of `field` in the table `table`; when `table` is an item of
+/// an array of tables (`faults[0]`: the error's span may point at the array's first header
+/// whichever item it is about), in the first item of that array that has `field`.
+fn field_in(text: &str, table: &str, field: &str) -> Option<(String, String)> {
+    let Some((array, _)) = table.rsplit_once('[').filter(|_| table.ends_with(']')) else {
+        let key = format!("{table}.{field}");
+        return value_of(text, &key).map(|v| (key, v));
+    };
+    (0..)
+        .map_while(|i| {
+            let item = format!("{array}[{i}]");
+            value_of(text, &item).map(|_| item)
+        })
+        .find_map(|item| {
+            let key = format!("{item}.{field}");
+            value_of(text, &key).map(|v| (key, v))
+        })
+}
+
+/// The raw text of the value at the dotted `key` (array items as `key[i]`).
+fn value_of(text: &str, key: &str) -> Option<String> {
+    let doc = DeTable::parse(text).ok()?;
+    let mut table = doc.get_ref();
+    let mut parts = key.split('.').peekable();
+    while let Some(part) = parts.next() {
+        let (name, index) = match part.split_once('[') {
+            Some((n, i)) => (n, Some(i.strip_suffix(']')?.parse::<usize>().ok()?)),
+            None => (part, None),
+        };
+        let mut v = table.get(name)?;
+        if let Some(i) = index {
+            match v.get_ref() {
+                DeValue::Array(items) => v = items.get(i)?,
+                _ => return None,
+            }
+        }
+        if parts.peek().is_none() {
+            return Some(raw(text, v));
+        }
+        match v.get_ref() {
+            DeValue::Table(inner) => table = inner,
+            _ => return None,
+        }
+    }
+    None
+}
+
 fn raw(text: &str, v: &Spanned<DeValue<'_>>) -> String {
     match v.get_ref() {
         DeValue::Table(_) => "<table>".to_owned(),
@@ -109,10 +156,15 @@ pub fn deserialize_error(text: &str, file: &str, e: &toml::de::Error) -> ParamsE
         .split_once("expected ")
         .map_or_else(|| message.clone(), |(_, rest)| rest.to_owned());
     if message.starts_with("unknown field") {
-        let (key, value) = located.unwrap_or_else(|| {
-            let k = backticked(&message).unwrap_or("?").to_owned();
-            (k, "?".to_owned())
-        });
+        let field = backticked(&message).unwrap_or("?");
+        let (key, value) = match located {
+            // A tagged enum (`kind = ...` tables) reports the whole table: name the field
+            // inside it.
+            Some((table, v)) if v == "<table>" => field_in(text, &table, field)
+                .unwrap_or_else(|| (format!("{table}.{field}"), "?".to_owned())),
+            Some(found) => found,
+            None => (field.to_owned(), "?".to_owned()),
+        };
         return ParamsError::UnknownKey {
             file,
             key,
@@ -162,6 +214,32 @@ mod tests {
         let text = "[[c]]\nx = 1\n[[c]]\nx = 2\ny = true\n";
         let off = text.find("true").unwrap();
         assert_eq!(key_at(text, off), Some(("c[1].y".into(), "true".into())));
+    }
+
+    #[test]
+    fn an_unknown_field_of_a_tagged_table_is_named_inside_it() {
+        #[derive(Debug, serde::Deserialize)]
+        #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+        #[allow(dead_code)]
+        enum F {
+            Gust { start_s: f64 },
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct D {
+            faults: Vec<F>,
+        }
+        let text = "[[faults]]\nkind = \"gust\"\nstart_s = 1.0\n[[faults]]\nkind = \"gust\"\nstart_s = 2.0\nspeed_delta = 0.4\n";
+        let e = toml::from_str::<D>(text).expect_err("unknown key");
+        match deserialize_error(text, "f.toml", &e) {
+            ParamsError::UnknownKey { key, value, .. } => {
+                assert_eq!(
+                    (key.as_str(), value.as_str()),
+                    ("faults[1].speed_delta", "0.4")
+                );
+            }
+            other => panic!("{other}"),
+        }
     }
 
     #[test]
