@@ -344,7 +344,7 @@ impl Rig {
     /// Reads and checks `path`.
     pub fn load(path: &Path) -> Result<Self, RigError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| RigError::Read {
+        let text = sailbench_params::read_text(path).map_err(|source| RigError::Read {
             file: file.clone(),
             source,
         })?;

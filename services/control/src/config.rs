@@ -167,7 +167,7 @@ impl ControllerConfig {
     /// Reads, parses and validates a parameter file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let text = sailbench_params::read_text(path).map_err(|source| ConfigError::Io {
             file: path.to_path_buf(),
             source,
         })?;

@@ -33,7 +33,7 @@ impl ForceMap {
     /// Reads and validates a map file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, MapError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
+        let text = sailbench_params::read_text(path).map_err(|source| MapError::Io {
             file: path.to_path_buf(),
             source,
         })?;

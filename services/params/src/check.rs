@@ -4,9 +4,59 @@ use crate::{deserialize_error, ParamsError};
 use serde::de::DeserializeOwned;
 use std::path::Path;
 
-/// Reads a file into a string, naming it in the error.
+/// The most a parameter, scenario, rig or map file may hold, bytes. The largest shipped file
+/// (the forward-force map) is 0.6 MB; the cap keeps `/dev/zero` or a runaway file from
+/// filling memory.
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
+/// Reads a regular file of at most [`MAX_FILE_BYTES`] into a string. A FIFO, a device, a
+/// directory or a socket is refused before it is opened (reading one could block forever or
+/// never end); a file over the cap is refused by its size and, should it grow meanwhile, by
+/// what was read.
+pub fn read_text(path: &Path) -> std::io::Result<String> {
+    use std::io::{Error, ErrorKind, Read};
+    use std::os::unix::fs::FileTypeExt;
+    let meta = std::fs::metadata(path)?;
+    let t = meta.file_type();
+    if !t.is_file() {
+        let what = if t.is_dir() {
+            "a directory"
+        } else if t.is_fifo() {
+            "a FIFO"
+        } else if t.is_char_device() || t.is_block_device() {
+            "a device"
+        } else if t.is_socket() {
+            "a socket"
+        } else {
+            "not a regular file"
+        };
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!("{what}; expected a regular file"),
+        ));
+    }
+    let too_big = |n: u64| {
+        Error::new(
+            ErrorKind::InvalidData,
+            format!("{n} bytes or more; expected at most {MAX_FILE_BYTES} bytes"),
+        )
+    };
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(too_big(meta.len()));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(MAX_FILE_BYTES + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(too_big(text.len() as u64));
+    }
+    Ok(text)
+}
+
+/// Reads a file with [`read_text`], naming it in the error.
 pub fn read(path: &Path) -> Result<String, ParamsError> {
-    std::fs::read_to_string(path).map_err(|source| ParamsError::Read {
+    read_text(path).map_err(|source| ParamsError::Read {
         file: path.display().to_string(),
         source,
     })
@@ -90,5 +140,39 @@ impl Check<'_> {
         } else {
             Err(self.out(key, f64::from(v), format!("an integer in [{lo}, {hi}]")))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn devices_fifos_and_directories_are_refused_without_blocking() {
+        let dir = std::env::temp_dir().join(format!("params-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let fifo = dir.join("fifo");
+        let _ = std::fs::remove_file(&fifo);
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.unwrap().success(), "mkfifo");
+        for (path, what) in [
+            (Path::new("/dev/zero"), "a device"),
+            (fifo.as_path(), "a FIFO"),
+            (dir.as_path(), "a directory"),
+        ] {
+            let e = read(path).expect_err("refused").to_string();
+            assert!(
+                e.contains(&path.display().to_string()) && e.contains(what),
+                "{e}"
+            );
+        }
+        let big = dir.join("big.toml");
+        let f = std::fs::File::create(&big).unwrap();
+        f.set_len(MAX_FILE_BYTES + 1).unwrap();
+        let e = read(&big).expect_err("too big").to_string();
+        assert!(e.contains("expected at most"), "{e}");
+        std::fs::write(&big, "a = 1\n").unwrap();
+        assert_eq!(read(&big).unwrap(), "a = 1\n");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

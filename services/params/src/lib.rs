@@ -7,6 +7,6 @@ mod check;
 mod error;
 mod toml_keys;
 
-pub use check::{parse, read, Check};
+pub use check::{parse, read, read_text, Check, MAX_FILE_BYTES};
 pub use error::ParamsError;
 pub use toml_keys::deserialize_error;

@@ -123,7 +123,7 @@ impl PinTable {
     pub fn load(path: impl AsRef<Path>) -> Result<Self, RigTableError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| RigTableError::Read {
+        let text = sailbench_params::read_text(path).map_err(|source| RigTableError::Read {
             file: file.clone(),
             source,
         })?;
