@@ -9,6 +9,7 @@
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
 //!   parameters) to a measured table or a recorded run.
 
+pub mod build;
 pub mod calibrate;
 pub mod campaign;
 pub mod format;

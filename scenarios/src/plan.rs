@@ -6,7 +6,7 @@ use sailbench_boat::BoatSetup;
 use sailbench_bus::LinkLoss;
 use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
 use sailbench_env::Blackout;
-use sailbench_params::{parse, read, Check, ParamsError};
+use sailbench_params::{parse, read, read_text, Check, ParamsError};
 use sailbench_physics::{force_map, GustEvent, Params};
 use sailbench_rigs::{EmulationSetup, Faults, Layout, ReportOptions, RunPlan, ServiceKind};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
@@ -60,6 +60,23 @@ pub struct Campaign {
     pub fingerprint: String,
     /// Where its runs sail.
     pub layout: Layout,
+}
+
+/// Refuses a list whose entries name the same run (`names`: each entry as its run id has it).
+fn unique(file: &str, key: &str, names: impl Iterator<Item = String>) -> Result<(), ParamsError> {
+    let mut seen: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for (i, n) in names.enumerate() {
+        if let Some(j) = seen.get(&n) {
+            return Err(invalid(
+                file,
+                &format!("{key}[{i}]"),
+                &n,
+                &format!("a value not in the list already ({key}[{j}] is {n}: one run each)"),
+            ));
+        }
+        seen.insert(n, i);
+    }
+    Ok(())
 }
 
 fn invalid(file: &str, key: &str, value: impl std::fmt::Display, expected: &str) -> ParamsError {
@@ -131,6 +148,13 @@ impl Scenario {
                 return Err(c.out(&key, *t, "a number in (0, 90)".into()));
             }
         }
+        // Runs are named by theta (as written), wind (to 1/100 m/s) and seed: two equal
+        // entries would be one run sailed twice into one directory.
+        unique(
+            file,
+            "runs.theta_deg",
+            r.theta_deg.iter().map(|t| format!("{t}")),
+        )?;
         c.int("runs.loops", r.loops, 1, 1000)?;
         match (&r.seeds, r.repetitions) {
             (Some(_), Some(n)) => {
@@ -144,6 +168,7 @@ impl Scenario {
             (Some(s), None) if s.is_empty() => {
                 return Err(invalid(file, "runs.seeds", "[]", "at least one seed"))
             }
+            (Some(s), None) => unique(file, "runs.seeds", s.iter().map(u64::to_string))?,
             (None, Some(n)) => c.int("runs.repetitions", n, 1, 10_000)?,
             _ => {}
         }
@@ -159,6 +184,11 @@ impl Scenario {
             for (i, v) in w.iter().enumerate() {
                 c.closed(&format!("runs.wind_speed_m_s[{i}]"), *v, 0.0, 10.0)?;
             }
+            unique(
+                file,
+                "runs.wind_speed_m_s",
+                w.iter().map(|v| format!("{v:.2}")),
+            )?;
         }
         if let Some(v) = self.wind.mean_speed_m_s {
             c.closed("wind.mean_speed_m_s", v, 0.0, 10.0)?;
@@ -366,6 +396,18 @@ fn fnv(parts: &[&[u8]]) -> u64 {
     })
 }
 
+/// The fingerprint of a campaign: the texts of the files it names (scenario and rig
+/// included), the values every run reads (`values`, `map_csv`: the shipped defaults as much
+/// as the files) and the program's build.
+fn fingerprint(texts: &[Vec<u8>], values: &[u8], map_csv: &str, build: &str) -> String {
+    let refs: Vec<&[u8]> = texts
+        .iter()
+        .map(|v| v.as_slice())
+        .chain([values, map_csv.as_bytes(), build.as_bytes()])
+        .collect();
+    format!("{:016x}", fnv(&refs))
+}
+
 impl Campaign {
     /// Loads a scenario file and every parameter file it names (relative to it), and expands
     /// the runs on the scenario's rig.
@@ -419,45 +461,47 @@ impl Campaign {
         }
         scenario.check_faults_on(&layout, &file)?;
         let base = path.parent().unwrap_or(Path::new("."));
-        let resolve = |p: &Option<String>| p.as_ref().map(|p| base.join(p));
+        fn resolve<'a>(base: &Path, p: &'a Option<String>) -> Option<(&'a str, PathBuf)> {
+            p.as_ref().map(|p| (p.as_str(), base.join(p)))
+        }
         let b = &scenario.boat;
         let mut inputs: Vec<Vec<u8>> = vec![
             text.clone().into_bytes(),
             layout.rig.text.clone().into_bytes(),
         ];
-        let mut physics = match resolve(&b.physics_dir) {
-            Some(d) => {
+        let mut physics = match resolve(base, &b.physics_dir) {
+            Some((v, d)) => {
                 for f in ["boat.toml", "pool.toml"] {
-                    inputs.push(read(&d.join(f))?.into_bytes());
+                    inputs.push(read_ref(&file, "boat.physics_dir", v, &d.join(f))?);
                 }
                 Params::load_dir(&d)?
             }
             None => Params::paper_defaults(),
         };
-        let mut controller = match resolve(&b.controller) {
-            Some(p) => {
-                inputs.push(read(&p)?.into_bytes());
+        let mut controller = match resolve(base, &b.controller) {
+            Some((v, p)) => {
+                inputs.push(read_ref(&file, "boat.controller", v, &p)?);
                 ControllerConfig::load(&p)?
             }
             None => ControllerConfig::shipped(),
         };
-        let electrical = match resolve(&b.electrical) {
-            Some(p) => {
-                inputs.push(read(&p)?.into_bytes());
+        let electrical = match resolve(base, &b.electrical) {
+            Some((v, p)) => {
+                inputs.push(read_ref(&file, "boat.electrical", v, &p)?);
                 ElectricalParams::load(&p)?
             }
             None => ElectricalParams::paper_defaults(),
         };
-        let sensors = match resolve(&b.sensors) {
-            Some(p) => {
-                inputs.push(read(&p)?.into_bytes());
+        let sensors = match resolve(base, &b.sensors) {
+            Some((v, p)) => {
+                inputs.push(read_ref(&file, "boat.sensors", v, &p)?);
                 SensorsParams::load(&p)?
             }
             None => SensorsParams::paper_defaults(),
         };
-        let star = match resolve(&b.star) {
-            Some(p) => {
-                inputs.push(read(&p)?.into_bytes());
+        let star = match resolve(base, &b.star) {
+            Some((v, p)) => {
+                inputs.push(read_ref(&file, "boat.star", v, &p)?);
                 StarParams::load(&p)?
             }
             None => StarParams::paper_defaults(),
@@ -491,9 +535,9 @@ impl Campaign {
             pw.gust_direction_sigma_deg = v;
         }
         physics.validate()?;
-        let map = match resolve(&b.force_map) {
-            Some(p) => {
-                inputs.push(read(&p)?.into_bytes());
+        let map = match resolve(base, &b.force_map) {
+            Some((v, p)) => {
+                inputs.push(read_ref(&file, "boat.force_map", v, &p)?);
                 ForceMap::load(&p)?
             }
             None => {
@@ -504,13 +548,20 @@ impl Campaign {
                 ForceMap::from_csv_str(&csv, "generated force map")?
             }
         };
-        let version = env!("CARGO_PKG_VERSION");
-        let refs: Vec<&[u8]> = inputs
-            .iter()
-            .map(|v| v.as_slice())
-            .chain([version.as_bytes()])
-            .collect();
-        let fingerprint = format!("{:016x}", fnv(&refs));
+        // What every run reads, as values: a shipped default counts as much as a named file.
+        let values = serde_json::to_vec(&(
+            physics.boat,
+            physics.env,
+            &controller,
+            electrical,
+            sensors,
+            &star,
+        ))
+        .map_err(|e| ParamsError::Other {
+            file: file.clone(),
+            message: format!("cannot encode the parameters for the fingerprint: {e}"),
+        })?;
+        let fingerprint = fingerprint(&inputs, &values, &map.to_csv(), crate::build::id());
 
         let winds: Vec<Option<f64>> = match &scenario.runs.wind_speed_m_s {
             Some(w) => w.iter().copied().map(Some).collect(),
@@ -585,6 +636,19 @@ impl Campaign {
     }
 }
 
+/// Reads a file the scenario names under `key` (`value` as written, `path` resolved), naming
+/// the scenario, the key and the value in the error.
+fn read_ref(file: &str, key: &str, value: &str, path: &Path) -> Result<Vec<u8>, ParamsError> {
+    read_text(path).map(String::into_bytes).map_err(|e| {
+        invalid(
+            file,
+            key,
+            format!("{value:?}"),
+            &format!("a readable regular file ({}: {e})", path.display()),
+        )
+    })
+}
+
 fn secs(s: f64) -> u64 {
     (s * 1e9).round() as u64
 }
@@ -640,4 +704,30 @@ fn faults_for(list: &[Fault], theta: f64, seed: u64, sensors: &mut SensorsParams
         }
     }
     f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fingerprint;
+
+    #[test]
+    fn the_fingerprint_covers_texts_values_map_and_build() {
+        let texts = vec![b"name = \"t\"".to_vec()];
+        let base = fingerprint(&texts, b"{1}", "map", "0.1.0+aa");
+        assert_eq!(base, fingerprint(&texts, b"{1}", "map", "0.1.0+aa"));
+        assert_ne!(
+            base,
+            fingerprint(&[b"name = \"u\"".to_vec()], b"{1}", "map", "0.1.0+aa")
+        );
+        // A shipped default that changed, with every file the same.
+        assert_ne!(base, fingerprint(&texts, b"{2}", "map", "0.1.0+aa"));
+        assert_ne!(base, fingerprint(&texts, b"{1}", "map2", "0.1.0+aa"));
+        // Another build of the same version.
+        assert_ne!(base, fingerprint(&texts, b"{1}", "map", "0.1.0+bb"));
+        // Parts are separated: moving a byte from one to the next changes it.
+        assert_ne!(
+            fingerprint(&texts, b"{1}m", "ap", "0.1.0+aa"),
+            fingerprint(&texts, b"{1}", "map", "0.1.0+aa")
+        );
+    }
 }

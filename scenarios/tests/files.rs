@@ -136,6 +136,30 @@ fn bad_scenarios_name_file_key_value_and_expectation() {
             && e.contains("local-processes"),
         "{e}"
     );
+    // Two entries naming one run: it would be sailed twice into one directory.
+    let e = err("name = \"t\"\n[runs]\ntheta_deg = [35, 40, 40.0]\n");
+    assert!(
+        e.contains("runs.theta_deg[2]") && e.contains("runs.theta_deg[1] is 40"),
+        "{e}"
+    );
+    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\nseeds = [1, 2, 1]\n");
+    assert!(
+        e.contains("runs.seeds[2]") && e.contains("runs.seeds[0] is 1"),
+        "{e}"
+    );
+    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\nwind_speed_m_s = [1.3, 1.301]\n");
+    assert!(
+        e.contains("runs.wind_speed_m_s[1]") && e.contains("1.30"),
+        "{e}"
+    );
+    // An unknown key inside a fault names that key and its value, not the whole table.
+    let e = err(&format!(
+        "{GOOD}[[faults]]\nkind = \"gust\"\nstart_s = 1.0\nduration_s = 2.0\n[[faults]]\nkind = \"gust\"\nstart_s = 1.0\nduration_s = 2.0\nspeed_delta = 0.4\n"
+    ));
+    assert!(
+        e.contains("faults[1].speed_delta") && e.contains("0.4") && e.contains("speed_delta_m_s"),
+        "{e}"
+    );
     let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\n[stop]\ntime_limit_s = -1.0\n");
     assert!(e.contains("stop.time_limit_s") && e.contains("-1"), "{e}");
 }
@@ -151,9 +175,30 @@ fn a_missing_parameter_file_is_named_relative_to_the_scenario() {
     .unwrap();
     let e = Campaign::load(&f).expect_err("missing file").to_string();
     assert!(
-        e.contains("nope/electrical.toml") && e.contains("cannot read"),
+        e.contains("s.toml")
+            && e.contains("boat.electrical")
+            && e.contains("nope/electrical.toml")
+            && e.contains("No such file"),
         "{e}"
     );
+    // A FIFO or a device is refused before it is opened (reading it would hang or never
+    // end), naming the key.
+    let fifo = dir.path().join("fifo");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    assert!(made.expect("mkfifo").success());
+    for (key, value, what) in [
+        ("controller", "fifo", "a FIFO"),
+        ("force_map", "/dev/zero", "a device"),
+    ] {
+        std::fs::write(&f, format!("{GOOD}[boat]\n{key} = \"{value}\"\n")).unwrap();
+        let e = Campaign::load(&f)
+            .expect_err("not a regular file")
+            .to_string();
+        assert!(
+            e.contains(&format!("boat.{key}")) && e.contains(value) && e.contains(what),
+            "{e}"
+        );
+    }
     std::fs::write(&f, format!("{GOOD}[course]\nmiddle_bar_x_m = 9.5\n")).unwrap();
     let e = Campaign::load(&f)
         .expect_err("bar outside the pool")
