@@ -566,3 +566,32 @@ fn export_writes_one_csv_row_per_message() {
         "{err}"
     );
 }
+
+#[test]
+fn every_topic_runs_at_the_rate_the_schema_documents() {
+    // docs/wire-format.md is generated from the schema's rates: a run with the shipped
+    // parameter files must publish each periodic topic at that rate.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("rates.mcap");
+    sail_recording("40", &path);
+    let rec = read_file(&path).unwrap();
+    let (first, last) = rec.span_ns().unwrap();
+    let span_s = (last - first) as f64 * 1e-9;
+    assert!(span_s > 30.0, "{span_s}");
+    let counts = rec.counts();
+    for t in TOPICS
+        .iter()
+        .filter(|t| t.rate_hz > 0.0 && !t.name.starts_with("sys/"))
+    {
+        let n = counts.get(t.name).copied().unwrap_or(0);
+        let measured = n as f64 / span_s;
+        // The cameras drop a frame now and then (detection); the rest keep their period.
+        let tolerance = if t.name == "star/fix" { 0.1 } else { 0.02 };
+        let nominal = f64::from(t.rate_hz);
+        assert!(
+            (measured - nominal).abs() <= tolerance * nominal,
+            "{}: {measured:.2} Hz recorded ({n} in {span_s:.1} s), the schema says {nominal} Hz",
+            t.name
+        );
+    }
+}

@@ -340,9 +340,9 @@ topics! {
     /// Rudder servo feedback.
     RUDDER_STATE: RudderFeedback = "rudder/state" @ 50.0;
     /// Sail command.
-    SAIL_CMD: SailCommand = "sail/cmd" @ 10.0;
+    SAIL_CMD: SailCommand = "sail/cmd" @ 50.0;
     /// Sail servo feedback.
-    SAIL_STATE: SailFeedback = "sail/state" @ 10.0;
+    SAIL_STATE: SailFeedback = "sail/state" @ 50.0;
     /// Sail force sensor.
     SAIL_FORCE: SailForce = "sensors/sail_force" @ 50.0;
     /// Motor duty command.
@@ -350,7 +350,7 @@ topics! {
     /// Motor state.
     MOTOR_STATE: MotorFeedback = "motor/state" @ 50.0;
     /// Current-voltage module samples.
-    POWER: PowerSample = "power/sample" @ 100.0;
+    POWER: PowerSample = "power/sample" @ 10.0;
     /// Integrated energy.
     ENERGY: EnergyTotals = "power/energy" @ 10.0;
     /// Course controller state.

@@ -74,7 +74,8 @@ pub struct TopicInfo {
     pub name: &'static str,
     /// Message type name.
     pub type_name: &'static str,
-    /// Nominal publication rate in Hz (0 = on event).
+    /// Publication rate in Hz of a run with the shipped parameter files (0 = on event); a
+    /// test holds it to a recorded run.
     pub rate_hz: f32,
     /// What travels on this topic.
     pub doc: &'static str,

@@ -45,7 +45,7 @@ pub fn markdown() -> String {
     s.push_str("Decoding in Python, for example:\n\n```python\n");
     s.push_str("import struct\n\ndef varint(b, i):\n    v = s = 0\n    while True:\n        x = b[i]; i += 1\n        v |= (x & 0x7f) << s; s += 7\n        if x < 0x80:\n            return v, i\n\n");
     s.push_str("def compass(payload):\n    assert int.from_bytes(payload[:8], 'little') == FINGERPRINT\n    i = 8\n    time_ns, i = varint(payload, i)\n    seq, i = varint(payload, i)\n    source, i = varint(payload, i)\n    (heading_deg,) = struct.unpack_from('<f', payload, i)\n    return time_ns, seq, source, heading_deg\n```\n\n");
-    s.push_str("## Topics\n\n| topic | type | nominal Hz | what |\n|---|---|---|---|\n");
+    s.push_str("## Topics\n\nHz: the rate of a run with the shipped parameter files (0: on event); a test holds it to a recorded run.\n\n| topic | type | Hz | what |\n|---|---|---|---|\n");
     for t in TOPICS {
         s.push_str(&format!(
             "| `{}` | `{}` | {} | {} |\n",
