@@ -1,4 +1,5 @@
-//! Angle helpers in the conventions' frame: degrees, heading 0 = +y, clockwise positive.
+//! Angle helpers in the frame of the top-level `CONVENTIONS.md` (sections "Angles and wrap
+//! ranges", "Heading and yaw rate"): degrees, heading 0 = +y, clockwise positive.
 
 /// Wraps an angle in degrees to the half-open range (-180, 180].
 ///
@@ -59,7 +60,8 @@ pub fn relative_to_wind(heading_deg: f64, wind_from_deg: f64) -> f64 {
 }
 
 /// The paper's Phi (boom direction from the wind's FROM direction, clockwise) converted to the
-/// sail angle relative to the hull, per CONVENTIONS.md:
+/// sail angle relative to the hull, per the top-level `CONVENTIONS.md` (section "Sail angle
+/// and Phi"):
 /// `sail = -wrap180(Phi - theta_s - 180)`; + = boom out to starboard.
 ///
 /// ```

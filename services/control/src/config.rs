@@ -10,9 +10,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::ConfigError;
 use crate::validate::{parse_error, validate_course, validate_motor, validate_pid, Check};
 
-/// Pool extent from CONVENTIONS.md, metres: x in [0, 8].
+/// Pool extent (top-level `CONVENTIONS.md`, section "Pool and course"), metres: x in [0, 8].
 pub const POOL_X_M: f64 = 8.0;
-/// Pool extent from CONVENTIONS.md, metres: y in [0, 12].
+/// Pool extent (top-level `CONVENTIONS.md`, section "Pool and course"), metres: y in [0, 12].
 pub const POOL_Y_M: f64 = 12.0;
 /// Mechanical rudder limit, degrees.
 pub const RUDDER_LIMIT_DEG: f64 = 40.0;

@@ -1,5 +1,6 @@
 //! The forward-force map (paper Fig. 4): F_forward over (theta, Phi) for each tack, loaded from
-//! the CSV format of CONVENTIONS.md and checked to be a full rectangular grid per tack.
+//! the CSV format of the top-level `CONVENTIONS.md` (section "Forward-force map CSV") and
+//! checked to be a full rectangular grid per tack.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -12,8 +12,9 @@
 //! | energy per loop / tack | [`EnergyIntegrator`] | `push_sample(t_ns, watts)`, `mark(t_ns, Boundary)` |
 //! | course (section III) | [`CourseController`] | `step(&mut self, &CourseInput) -> CourseOutput` |
 //!
-//! Frames and signs follow the shared CONVENTIONS.md: heading 0 = +y (upwind), clockwise
-//! positive, rudder positive turns the bow to port, the right motor turns the bow to port.
+//! Frames and signs follow the top-level `CONVENTIONS.md` (sections "Heading and yaw rate",
+//! "Rudder", "Motors"): heading 0 = +y (upwind), clockwise positive, rudder positive turns
+//! the bow to port, the right motor turns the bow to port.
 //!
 //! ```
 //! use sailbench_control::{ControllerConfig, CourseController, CourseInput, Fix, PidInput, RudderPid};

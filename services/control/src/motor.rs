@@ -6,8 +6,9 @@ use serde::{Deserialize, Serialize};
 use crate::angle::wrap180;
 use crate::config::MotorConfig;
 
-/// A bow motor. Per CONVENTIONS.md the RIGHT motor alone turns the bow to PORT
-/// (counter-clockwise, heading decreasing) and the LEFT motor to starboard.
+/// A bow motor. Per the top-level `CONVENTIONS.md` (section "Motors") the RIGHT motor alone
+/// turns the bow to PORT (counter-clockwise, heading decreasing) and the LEFT motor to
+/// starboard.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MotorSide {

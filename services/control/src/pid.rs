@@ -7,9 +7,9 @@
 //! rudder = clamp(raw, -max_rudder_deg, +max_rudder_deg)
 //! ```
 //!
-//! With CONVENTIONS.md's rudder sign (positive turns the bow to port) a positive error (setpoint
-//! clockwise of the heading) gives a negative rudder, turning the bow clockwise, toward the
-//! setpoint.
+//! With the rudder sign of the top-level `CONVENTIONS.md` (section "Rudder": positive turns the
+//! bow to port) a positive error (setpoint clockwise of the heading) gives a negative rudder,
+//! turning the bow clockwise, toward the setpoint.
 
 use serde::{Deserialize, Serialize};
 

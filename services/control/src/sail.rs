@@ -1,5 +1,6 @@
 //! Sail chooser: the Phi of greatest forward force for the current tack and |theta|, converted
-//! to the sail angle relative to the hull (paper section II-C, CONVENTIONS.md).
+//! to the sail angle relative to the hull (paper section II-C; top-level `CONVENTIONS.md`,
+//! section "Sail angle and Phi").
 
 use std::path::Path;
 

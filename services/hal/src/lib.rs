@@ -5,7 +5,9 @@
 //! compass, all on one I2C bus. This crate offers:
 //!
 //! - one small trait per device kind ([`RudderServos`], [`SailServo`], [`Motors`],
-//!   [`PowerMonitor`], [`Compass`]), with the sign conventions of `CONVENTIONS.md`;
+//!   [`PowerMonitor`], [`Compass`]), with the sign conventions of the top-level
+//!   `CONVENTIONS.md` (sections "Heading and yaw rate", "Sail angle and Phi", "Rudder",
+//!   "Motors");
 //! - [`real`] drivers, generic over [`embedded_hal::i2c::I2c`], so they run over
 //!   `linux-embedded-hal`'s `I2cdev` on the Pi and over `embedded-hal-mock` in tests;
 //! - [`emulated`] twins that read and write a shared in-memory [`emulated::EmulatedDevices`],

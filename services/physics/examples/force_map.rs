@@ -1,6 +1,7 @@
 //! Writes the forward-force map of the default boat at the reference
-//! condition of `params/pool.toml` ([force_map]) in the conventions' CSV
-//! format, then reads it back and prints the best trim per heading.
+//! condition of `params/pool.toml` ([force_map]) in the CSV format of the
+//! top-level `CONVENTIONS.md`, then reads it back and prints the best trim per
+//! heading.
 //!
 //! `cargo run --example force_map -- [OUT.csv]`
 

@@ -1,6 +1,6 @@
 //! The paper's forward force (eq. 3-4) and the forward-force map over
-//! (theta, Phi) for right and left tacking, in the CSV format of the shared
-//! conventions.
+//! (theta, Phi) for right and left tacking, in the CSV format of the top-level
+//! `CONVENTIONS.md` (section "Forward-force map CSV").
 //!
 //! Eq. (4) is `tau = 5 pi/2 - theta - Phi - atan2(Fx, Fy)` and eq. (3) is
 //! `F_forward = |F_oxy| cos(tau)`. With the sail frame of [`crate::sail`]
@@ -206,7 +206,7 @@ impl ForceMap {
         }
     }
 
-    /// The map as CSV text (conventions format, with comment lines).
+    /// The map as CSV text (`CONVENTIONS.md` format, with comment lines).
     pub fn to_csv(&self, comment: &str) -> String {
         let mut out = String::new();
         for line in comment.lines() {
@@ -274,7 +274,7 @@ pub fn generate(params: &Params) -> ForceMap {
     }
 }
 
-/// Reads and validates a map in the conventions' CSV format.
+/// Reads and validates a map in the CSV format of `CONVENTIONS.md`.
 pub fn read_csv(text: &str) -> Result<ForceMap, MapError> {
     let mut header_seen = false;
     let mut cells: [Vec<(f64, f64, f64)>; 2] = [Vec::new(), Vec::new()];

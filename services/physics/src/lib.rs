@@ -3,7 +3,8 @@
 //! pool with the fans' wind, the paper's sail force sensor and its
 //! forward-force map (eq. 3-4).
 //!
-//! Frames and signs follow `CONVENTIONS.md`: world x across the pool, y
+//! Frames and signs follow the top-level `CONVENTIONS.md` (sections "Frames",
+//! "Heading and yaw rate", "Wind", "Rudder"): world x across the pool, y
 //! along it (the wind blows from +y), heading clockwise from +y, body u
 //! forward, v starboard, r clockwise; positive rudder turns the bow to port.
 //!
