@@ -202,7 +202,7 @@ messages! {
         tack_j: f64,
         /// Current loop, from 0.
         loop_index: u32,
-        /// Tacks completed since the run started.
+        /// Tacks ended (completed or cut short) since the run started.
         tacks: u32,
     }
 
@@ -220,7 +220,7 @@ messages! {
         rudder_base: u8,
         /// Motor side assisting the tack: -1 left, 0 none, 1 right.
         tack_side: i8,
-        /// True from a tack's start until the heading error drops under the motor bound.
+        /// True from a tack's start to its end (error under `tack_end_error_deg`, or cut short).
         tack_in_progress: bool,
         /// Current loop, from 0.
         loop_index: u32,
@@ -234,11 +234,11 @@ messages! {
         header: Header,
         /// What happened, an `EventKind` code.
         kind: u8,
-        /// Loop index when it happened.
+        /// Loop index when it happened, from 0; 0 from publishers that do not follow the loops.
         loop_index: u32,
-        /// Tack index when it happened.
+        /// Number (from 1) of the latest tack started; 0 from publishers that do not count tacks.
         tack_index: u32,
-        /// Extra value, meaning depends on `kind` (e.g. loop energy in J).
+        /// Extra value, meaning depends on `kind` (see `EventKind`); 0 when the kind carries none.
         value: f32,
     }
 

@@ -59,19 +59,21 @@ codes! {
 codes! {
     /// What a `RunEvent` reports.
     EventKind {
-        /// A loop was completed; value = loop energy, J.
+        /// A loop was completed; value 0 (the loop's energy is in `EnergyTotals`).
         LoopDone = 0,
         /// A tack started.
         TackStart = 1,
-        /// A tack ended (heading error under the motor bound); value = tack energy, J.
+        /// A tack ended: the heading error fell under the course's `tack_end_error_deg`, or the
+        /// next tack or the upper bar cut it short; value 0.
         TackEnd = 2,
-        /// The boat touched a pool wall.
+        /// The boat touched a pool wall; value = the speed into the wall, m/s.
         LeftPool = 3,
-        /// The boat stalled (speed under the stall threshold); value = speed, m/s.
+        /// The boat stalled (speed under the stall threshold) and the run stops; value 0.
         Stalled = 4,
         /// The run finished.
         RunDone = 5,
-        /// A failsafe engaged on the boat side.
+        /// A failsafe engaged on the boat side; value = the trip reason code (1 command timeout,
+        /// 2 link lost).
         Failsafe = 6,
     }
 }

@@ -164,8 +164,9 @@ struct Bars {
 ///   current leg are acted on, so a bar acts once per approach.
 /// - No fix: no transition, the last setpoint is held; tack ends are still detected from the
 ///   heading.
-/// - Setpoints are relative to `wind_from_deg` (`+theta` means `wind_from + theta`); the bars
-///   stay axis-aligned in the pool frame.
+/// - The beam-reach and close-hauled setpoints are relative to `wind_from_deg` (`+theta` means
+///   `wind_from + theta`); the return bearings and the bars are in the pool frame, whatever the
+///   wind.
 #[derive(Debug, Clone)]
 pub struct CourseController {
     cfg: CourseConfig,
