@@ -6,7 +6,8 @@
 //! - `runs/<id>/record.json`: the run (written last: its presence marks the run done),
 //!   with `loops.csv`, `tacks.csv`, `series.csv` and the MCAP recording `run.mcap` beside
 //!   it, or `error.txt` for a run that failed;
-//! - `results.csv`, `results.json`: one row per run; `summary.json`: per theta over seeds.
+//! - `results.csv`, `results.json`: one row per run; `summary.json`: per theta over seeds;
+//! - `shard.json` in a shard's directory ([`crate::shard`]): which share of the runs it sails.
 
 use std::io::Write as _;
 use std::panic::AssertUnwindSafe;
@@ -49,6 +50,15 @@ pub enum CampaignError {
         name: String,
         /// This scenario's fingerprint.
         expected: String,
+    },
+    /// The directory is another shard than the one asked for, or a shard asked for is
+    /// not one of this campaign's.
+    #[error("{path}: {message}")]
+    Shard {
+        /// `shard.json`, or the scenario file.
+        path: PathBuf,
+        /// What is wrong and what was expected.
+        message: String,
     },
     /// A file of the directory does not parse.
     #[error("{path}: {message}")]
@@ -129,6 +139,8 @@ pub struct Options {
     /// Set by Ctrl-C: the campaign stops between or inside runs (an interrupted run is
     /// reported, not kept).
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Sail only this shard's runs ([`crate::shard`]); `out` is then the shard's directory.
+    pub shard: Option<crate::shard::Shard>,
 }
 
 /// A run's directory.
@@ -285,6 +297,7 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         }),
     };
     let meta_path = out.join("campaign.json");
+    let selected = select_shard(campaign, out, opts.shard, meta_path.exists())?;
     match std::fs::read_to_string(&meta_path) {
         Ok(text) => {
             let found: CampaignFile =
@@ -313,12 +326,13 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
     }
 
     let mut done: Vec<Option<RunResult>> = Vec::with_capacity(campaign.runs.len());
-    for r in &campaign.runs {
-        done.push(read_result(out, &r.id)?);
+    for (i, r) in campaign.runs.iter().enumerate() {
+        let mine = selected.as_ref().is_none_or(|s| s.contains(&i));
+        done.push(if mine { read_result(out, &r.id)? } else { None });
     }
     let skipped = done.iter().filter(|d| d.is_some()).count();
     let mut todo: Vec<usize> = (0..campaign.runs.len())
-        .filter(|i| done[*i].is_none())
+        .filter(|i| done[*i].is_none() && selected.as_ref().is_none_or(|s| s.contains(i)))
         .collect();
     if let Some(max) = opts.max_runs {
         todo.truncate(max);
@@ -438,6 +452,91 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         sim_s,
         summary,
     })
+}
+
+/// The runs (campaign indices) of `shard`, after checking the directory is that shard (or
+/// new), writing its `shard.json`; None for a whole campaign, in a directory that is no
+/// shard. `had_campaign`: the directory held a campaign before.
+fn select_shard(
+    campaign: &Campaign,
+    out: &Path,
+    shard: Option<crate::shard::Shard>,
+    had_campaign: bool,
+) -> Result<Option<Vec<usize>>, CampaignError> {
+    use crate::shard::{Assignment, ShardFile, SHARD_FILE};
+    let path = out.join(SHARD_FILE);
+    let found = ShardFile::read(out).map_err(|e| CampaignError::Corrupt {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    let Some(shard) = shard else {
+        return match found {
+            Some(f) => Err(CampaignError::Shard {
+                path,
+                message: format!(
+                    "this directory is shard {} of campaign '{}': sail it with --shard {}, or \
+                     merge the shards with `campaign merge`",
+                    f.shard, f.scenario, f.shard
+                ),
+            }),
+            None => Ok(None),
+        };
+    };
+    let assignment =
+        Assignment::of(campaign, shard.count).map_err(|message| CampaignError::Shard {
+            path: campaign.file.clone(),
+            message: format!("--shard {shard}: {message}"),
+        })?;
+    let file = ShardFile {
+        scenario: campaign.scenario.name.clone(),
+        fingerprint: campaign.fingerprint.clone(),
+        shard,
+        assignment,
+    };
+    match found {
+        Some(f) if f.fingerprint != file.fingerprint => {} // campaign.json refuses it next
+        Some(f) if f.shard != shard => {
+            return Err(CampaignError::Shard {
+                path,
+                message: format!(
+                    "this directory is shard {} of the campaign, not {shard}; use --shard {} \
+                     or another --out",
+                    f.shard, f.shard
+                ),
+            })
+        }
+        Some(f) if f.assignment != file.assignment => {
+            return Err(CampaignError::Shard {
+                path,
+                message: "its assignment of runs to shards differs from the one this \
+                          sailbench computes (another version?); use another --out"
+                    .into(),
+            })
+        }
+        Some(_) => {}
+        None if had_campaign => {
+            return Err(CampaignError::Shard {
+                path: out.join("campaign.json"),
+                message: format!(
+                    "the directory holds a whole campaign (it has no {SHARD_FILE}), not a \
+                     shard; use another --out for shard {shard}"
+                ),
+            })
+        }
+        None => {
+            let json = serde_json::to_vec_pretty(&file).map_err(|e| CampaignError::Corrupt {
+                path: path.clone(),
+                message: e.to_string(),
+            })?;
+            write_atomic(&path, &json)?;
+        }
+    }
+    let mine = &file.assignment.shards[shard.index];
+    Ok(Some(
+        (0..campaign.runs.len())
+            .filter(|i| mine.contains(&campaign.runs[*i].id))
+            .collect(),
+    ))
 }
 
 /// Puts the boat back to its start before the run `id` on a rig with real hardware, as the

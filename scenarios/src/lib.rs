@@ -4,6 +4,8 @@
 //!   rules, faults, outputs), typed and validated; [`schema`] gives its JSON schema.
 //! - [`plan`]: a loaded scenario expanded into runs ([`Campaign`], [`RunSpec`]).
 //! - [`campaign`]: runs them in parallel, resumably, into a directory of results.
+//! - [`shard`]: a campaign split into shards (one per task of a job array), their status,
+//!   and their merge into the campaign one machine would have written.
 //! - [`summary`]: aggregates per theta over seeds.
 //! - [`report`]: the paper's Table I and figures, the energy-time fits.
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
@@ -14,6 +16,7 @@ pub mod campaign;
 pub mod format;
 pub mod plan;
 pub mod report;
+pub mod shard;
 pub mod summary;
 
 pub use format::Scenario;

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
+use sailbench_scenarios::shard::{self, Shard};
 use sailbench_scenarios::{campaign, Campaign, Scenario};
 
 /// `sailbench scenario`.
@@ -60,12 +61,21 @@ pub fn scenario(a: ScenarioArgs) -> anyhow::Result<()> {
 
 /// `sailbench campaign`.
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct CampaignArgs {
+    #[command(subcommand)]
+    pub cmd: Option<CampaignCmd>,
     /// The scenario file.
-    pub file: PathBuf,
+    #[arg(required = true)]
+    pub file: Option<PathBuf>,
     /// Output directory (created; a directory of the same campaign is resumed).
-    #[arg(long)]
-    pub out: PathBuf,
+    #[arg(long, required = true)]
+    pub out: Option<PathBuf>,
+    /// Sail only shard K of N (numbered from 0, like SLURM_ARRAY_TASK_ID and
+    /// JOB_COMPLETION_INDEX) into --out; `campaign merge` joins the shards. A failed run
+    /// is recorded for the merge and does not fail the shard.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
     /// Runs at once (default: the cores).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -87,6 +97,29 @@ pub struct CampaignArgs {
     pub rig: Option<String>,
     #[command(flatten)]
     pub process: ProcessFlags,
+}
+
+/// `sailbench campaign merge|status`.
+#[derive(Subcommand, Debug)]
+pub enum CampaignCmd {
+    /// Merge the shards of a campaign into the directory one machine would have written.
+    Merge {
+        /// Shard directories, or directories holding them (as <K>/ or shards/<K>/).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where the campaign goes (campaign.json, runs/, results.*, summary.json).
+        #[arg(long)]
+        out: PathBuf,
+        /// Wait up to this long for shards still sailing, s (default: no wait).
+        #[arg(long, default_value_t = 0)]
+        wait_s: u64,
+    },
+    /// Runs done, failed and missing per shard (also while the shards sail).
+    Status {
+        /// Shard directories, or directories holding them (as <K>/ or shards/<K>/).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+    },
 }
 
 /// How the processes of a process rig find each other (ignored in one process).
@@ -134,15 +167,29 @@ pub fn cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-/// `sailbench campaign <file> --out <dir>`.
+/// `sailbench campaign <file> --out <dir>`, `campaign merge`, `campaign status`.
 pub fn campaign_cmd(a: CampaignArgs) -> anyhow::Result<()> {
-    let c = Campaign::load_on(&a.file, a.rig.as_deref())?;
+    match a.cmd {
+        Some(CampaignCmd::Merge { dirs, out, wait_s }) => return merge_cmd(&dirs, &out, wait_s),
+        Some(CampaignCmd::Status { dirs }) => {
+            print!("{}", shard::status(&dirs)?);
+            return Ok(());
+        }
+        None => {}
+    }
+    let (Some(file), Some(out)) = (a.file, a.out) else {
+        anyhow::bail!("campaign: expected a scenario file and --out <dir>");
+    };
+    let c = Campaign::load_on(&file, a.rig.as_deref())?;
     let (summary, failed) = run_campaign(
         &c,
-        &a.out,
-        a.jobs,
-        a.max_runs,
-        a.quiet,
+        &out,
+        RunFlags {
+            jobs: a.jobs,
+            max_runs: a.max_runs,
+            quiet: a.quiet,
+            shard: a.shard,
+        },
         a.process.clone().settings(None)?,
     )?;
     let reference = a
@@ -151,11 +198,11 @@ pub fn campaign_cmd(a: CampaignArgs) -> anyhow::Result<()> {
         .map(|r| sailbench_scenarios::report::Reference::load(r))
         .transpose()?;
     if a.report {
-        let out = a.out.join("report");
-        let files = sailbench_scenarios::report::write(&a.out, &out, reference.as_ref(), 3600.0)
-            .with_context(|| format!("report of {}", a.out.display()))?;
+        let dir = out.join("report");
+        let files = sailbench_scenarios::report::write(&out, &dir, reference.as_ref(), 3600.0)
+            .with_context(|| format!("report of {}", out.display()))?;
         print!("{}", files.markdown);
-        eprintln!("report: {} files in {}", files.written.len(), out.display());
+        eprintln!("report: {} files in {}", files.written.len(), dir.display());
     } else if let Some(reference) = &reference {
         print!(
             "{}",
@@ -174,16 +221,53 @@ pub fn campaign_on(
     process: sailbench_rigs::ProcessSettings,
 ) -> anyhow::Result<()> {
     let c = Campaign::load_for(file, layout.clone())?;
-    let (_, failed) = run_campaign(&c, out, Some(1), None, false, process)?;
+    let flags = RunFlags {
+        jobs: Some(1),
+        ..RunFlags::default()
+    };
+    let (_, failed) = run_campaign(&c, out, flags, process)?;
     failed.map_or(Ok(()), Err)
+}
+
+/// `campaign merge <dir>... --out <dir>`.
+fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path, wait_s: u64) -> anyhow::Result<()> {
+    let m = shard::merge_when_done(
+        dirs,
+        out,
+        std::time::Duration::from_secs(wait_s),
+        std::time::Duration::from_secs(2),
+    )?;
+    eprintln!(
+        "campaign '{}': {} shards merged, {} runs with a record, {} failed; results in {}",
+        m.summary.scenario,
+        m.shards,
+        m.results,
+        m.summary.failed.len(),
+        out.display()
+    );
+    for f in &m.summary.failed {
+        eprintln!("  failed: {}: {}", f.id, f.reason);
+    }
+    if m.errors.is_empty() {
+        Ok(())
+    } else {
+        anyhow::bail!("{} runs failed (listed above)", m.errors.len())
+    }
+}
+
+/// How `run_campaign` sails.
+#[derive(Debug, Default)]
+struct RunFlags {
+    jobs: Option<usize>,
+    max_runs: Option<usize>,
+    quiet: bool,
+    shard: Option<Shard>,
 }
 
 fn run_campaign(
     c: &Campaign,
     out: &std::path::Path,
-    jobs: Option<usize>,
-    max_runs: Option<usize>,
-    quiet: bool,
+    flags: RunFlags,
     processes: sailbench_rigs::ProcessSettings,
 ) -> anyhow::Result<(sailbench_scenarios::summary::Summary, Option<anyhow::Error>)> {
     let start = std::time::Instant::now();
@@ -192,16 +276,18 @@ fn run_campaign(
         c,
         out,
         campaign::Options {
-            jobs: jobs.unwrap_or_else(cores),
-            progress: !quiet,
-            max_runs,
+            jobs: flags.jobs.unwrap_or_else(cores),
+            progress: !flags.quiet,
+            max_runs: flags.max_runs,
             processes,
             stop: Some(stop.clone()),
+            shard: flags.shard,
         },
     )?;
     let wall = start.elapsed().as_secs_f64();
+    let share = flags.shard.map_or(String::new(), |s| format!(" shard {s}"));
     eprintln!(
-        "campaign '{}' on rig '{}': {} runs sailed now, {} kept from before, {} failed; {:.0} s sim \
+        "campaign '{}'{share} on rig '{}': {} runs sailed now, {} kept from before, {} failed; {:.0} s sim \
          in {:.2} s ({:.0}x real time); results in {}",
         c.scenario.name,
         c.layout.name(),
@@ -220,6 +306,14 @@ fn run_campaign(
         Some(anyhow::anyhow!(
             "stopped by a signal: the finished runs are kept, `campaign` again resumes"
         ))
+    } else if !o.errors.is_empty() && flags.shard.is_some() {
+        // The shard's task succeeds: its failed runs are recorded and the merge reports
+        // them, as one machine's campaign would.
+        eprintln!(
+            "{} runs failed; recorded for `campaign merge`, which reports them",
+            o.errors.len()
+        );
+        None
     } else if !o.errors.is_empty() {
         Some(anyhow::anyhow!(
             "{} runs failed (listed above)",
