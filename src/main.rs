@@ -43,8 +43,11 @@ enum Command {
     Bench(cli::bench::BenchArgs),
     /// Check a scenario file, or print the scenario JSON schema.
     Scenario(cli::campaign::ScenarioArgs),
-    /// Run every run of a scenario file fully emulated, in parallel, resumably.
+    /// Run every run of a scenario file fully emulated, in parallel, resumably (or one
+    /// shard of them); merge shards; show their status.
     Campaign(cli::campaign::CampaignArgs),
+    /// A campaign's shards on a cluster: a Slurm job array.
+    Cluster(cli::cluster::ClusterArgs),
     /// The paper's Table I and figures from a campaign directory.
     Report(cli::campaign::ReportArgs),
     /// Fit the electrical model (and named boat parameters) to a measured table or run.
@@ -135,6 +138,7 @@ fn run() -> std::process::ExitCode {
         Command::Bench(a) => cli::bench::bench(a),
         Command::Scenario(a) => cli::campaign::scenario(a),
         Command::Campaign(a) => cli::campaign::campaign_cmd(a),
+        Command::Cluster(a) => cli::cluster::cluster(a),
         Command::Report(a) => cli::campaign::report_cmd(a),
         Command::Calibrate(a) => cli::calibrate::calibrate_cmd(a),
         Command::Log(a) => cli::log::log(a),

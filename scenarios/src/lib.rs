@@ -6,6 +6,7 @@
 //! - [`campaign`]: runs them in parallel, resumably, into a directory of results.
 //! - [`shard`]: a campaign split into shards (one per task of a job array), their status,
 //!   and their merge into the campaign one machine would have written.
+//! - [`cluster`]: the Slurm job-array scripts that sail the shards.
 //! - [`summary`]: aggregates per theta over seeds.
 //! - [`report`]: the paper's Table I and figures, the energy-time fits.
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
@@ -13,6 +14,7 @@
 
 pub mod calibrate;
 pub mod campaign;
+pub mod cluster;
 pub mod format;
 pub mod plan;
 pub mod report;

@@ -10,6 +10,7 @@ pub mod bus_args;
 pub mod calibrate;
 pub mod campaign;
 pub mod certs;
+pub mod cluster;
 pub mod demo;
 pub mod inspect;
 pub mod live;

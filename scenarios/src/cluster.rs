@@ -1,0 +1,318 @@
+//! Campaigns on a cluster: the Slurm job-array script that sails a campaign's shards ([`crate::shard`]), one shard per task, and the job that
+//! merges them.
+//!
+//! The shared directory `out`: `out/shards/<K>/` is shard `K/N`
+//! (a campaign directory that resumes, so a requeued or retried task carries on), and the
+//! merge writes the campaign into `out` itself, as `sailbench campaign --out out` on one
+//! machine would. `out/slurm/` holds the Slurm scripts and their logs.
+
+use std::path::{Path, PathBuf};
+
+use crate::plan::Campaign;
+use crate::shard::Assignment;
+
+/// Why the scripts or manifests could not be made or submitted.
+#[derive(Debug, thiserror::Error)]
+pub enum ClusterError {
+    /// An option's value cannot go into the script or manifest.
+    #[error("{option} {value:?}: expected {expected}")]
+    Option {
+        /// The option, e.g. `--tasks`.
+        option: String,
+        /// Its value.
+        value: String,
+        /// What it must be.
+        expected: String,
+    },
+    /// Writing a script failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// `sbatch` failed or said something else than a job id.
+    #[error("{command}: {message}")]
+    Submit {
+        /// The command line.
+        command: String,
+        /// What went wrong, with its output.
+        message: String,
+    },
+}
+
+fn option(option: &str, value: impl ToString, expected: impl Into<String>) -> ClusterError {
+    ClusterError::Option {
+        option: option.into(),
+        value: value.to_string(),
+        expected: expected.into(),
+    }
+}
+
+/// Quotes `s` for a POSIX shell.
+pub fn sh_quote(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,@".contains(c))
+    {
+        return s.to_string();
+    }
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+/// Checks the task count against the campaign: 1..=runs (each task sails a shard of at
+/// least one run; fewer tasks than runs keep the scheduler's overhead small).
+fn check_tasks(c: &Campaign, tasks: usize) -> Result<Assignment, ClusterError> {
+    Assignment::of(c, tasks).map_err(|e| {
+        option(
+            "--tasks",
+            tasks,
+            format!(
+                "1..={} tasks ({e}); a few runs per task keep the scheduler's overhead small",
+                c.runs.len().max(1)
+            ),
+        )
+    })
+}
+
+fn utf8<'a>(name: &str, p: &'a Path) -> Result<&'a str, ClusterError> {
+    p.to_str()
+        .ok_or_else(|| option(name, p.display(), "a path in UTF-8"))
+}
+
+fn absolute(name: &str, p: &Path) -> Result<(), ClusterError> {
+    if p.is_absolute() {
+        Ok(())
+    } else {
+        Err(option(name, p.display(), "an absolute path"))
+    }
+}
+
+/// What the Slurm scripts run.
+#[derive(Debug, Clone)]
+pub struct SlurmOptions {
+    /// The scenario file, absolute (the nodes read it from the shared file system).
+    pub scenario: PathBuf,
+    /// The shared directory, absolute.
+    pub out: PathBuf,
+    /// Array tasks: shards.
+    pub tasks: usize,
+    /// `--partition`, if any.
+    pub partition: Option<String>,
+    /// CPUs per task (`--cpus-per-task`; the shard sails this many runs at once).
+    pub cpus_per_task: u32,
+    /// `--time` of each task, if any (Slurm's format, e.g. `2:00:00`).
+    pub time: Option<String>,
+    /// The sailbench binary, absolute, as the nodes see it.
+    pub sailbench: PathBuf,
+}
+
+/// The two Slurm batch scripts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlurmScripts {
+    /// The job array: one shard per `SLURM_ARRAY_TASK_ID`.
+    pub shards: String,
+    /// The merge, submitted with `--dependency=afterok:<the array's job id>`.
+    pub merge: String,
+}
+
+/// Characters an `#SBATCH` line takes without quoting.
+fn sbatch_safe(option_name: &str, s: &str) -> Result<(), ClusterError> {
+    if s.is_empty()
+        || !s
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,@".contains(c))
+    {
+        return Err(option(
+            option_name,
+            s,
+            "letters, digits and / . _ - + = : , @ only (it goes into an #SBATCH line)",
+        ));
+    }
+    Ok(())
+}
+
+/// The job-array and merge scripts of `campaign` (see the module's documentation).
+pub fn slurm_scripts(c: &Campaign, o: &SlurmOptions) -> Result<SlurmScripts, ClusterError> {
+    check_tasks(c, o.tasks)?;
+    absolute("--out", &o.out)?;
+    absolute("scenario", &o.scenario)?;
+    absolute("--sailbench", &o.sailbench)?;
+    let out = utf8("--out", &o.out)?;
+    sbatch_safe("--out", out)?;
+    if let Some(p) = &o.partition {
+        sbatch_safe("--partition", p)?;
+    }
+    if let Some(t) = &o.time {
+        if t.is_empty()
+            || !t
+                .chars()
+                .all(|c| c.is_ascii_digit() || c == ':' || c == '-')
+        {
+            return Err(option(
+                "--time",
+                t,
+                "a Slurm time limit: minutes, or [days-]hours:minutes[:seconds]",
+            ));
+        }
+    }
+    if o.cpus_per_task == 0 || o.cpus_per_task > 4096 {
+        return Err(option("--cpus-per-task", o.cpus_per_task, "1..=4096"));
+    }
+    let exe = sh_quote(utf8("--sailbench", &o.sailbench)?);
+    let scenario = sh_quote(utf8("scenario", &o.scenario)?);
+    let name = format!("sailbench-{}", c.scenario.name);
+    let mut common = String::new();
+    if let Some(p) = &o.partition {
+        common.push_str(&format!("#SBATCH --partition={p}\n"));
+    }
+    let n = o.tasks;
+    let mut shards = format!(
+        "#!/bin/bash\n\
+         # Campaign '{scen}' ({runs} runs, fingerprint {fp}) as a Slurm job array: task K sails\n\
+         # shard K/{n} into {out}/shards/K. Written by `sailbench cluster slurm`.\n\
+         # Requeue-safe: a shard directory keeps every finished run, so a requeued task\n\
+         # resumes where it stopped. A failed run is recorded, not fatal: the merge reports it.\n\
+         #SBATCH --job-name={name}\n\
+         #SBATCH --array=0-{last}\n\
+         #SBATCH --requeue\n\
+         #SBATCH --open-mode=append\n\
+         #SBATCH --cpus-per-task={cpus}\n\
+         #SBATCH --output={out}/slurm/logs/shard-%a.out\n",
+        scen = c.scenario.name,
+        runs = c.runs.len(),
+        fp = c.fingerprint,
+        last = n - 1,
+        cpus = o.cpus_per_task,
+    );
+    shards.push_str(&common);
+    if let Some(t) = &o.time {
+        shards.push_str(&format!("#SBATCH --time={t}\n"));
+    }
+    shards.push_str(&format!(
+        "set -eu\n\
+         exec {exe} campaign {scenario} --out {out}/shards/\"$SLURM_ARRAY_TASK_ID\" \\\n  \
+         --shard \"$SLURM_ARRAY_TASK_ID/{n}\" --jobs \"${{SLURM_CPUS_PER_TASK:-{cpus}}}\" --quiet\n",
+        cpus = o.cpus_per_task
+    ));
+    let mut merge = format!(
+        "#!/bin/bash\n\
+         # Merges the {n} shards of campaign '{scen}' into {out}, as one machine would have\n\
+         # written it. Submitted with --dependency=afterok:<the array's job id> by\n\
+         # `sailbench cluster slurm --submit`; run by hand after `sailbench campaign status`.\n\
+         #SBATCH --job-name={name}-merge\n\
+         #SBATCH --kill-on-invalid-dep=yes\n\
+         #SBATCH --output={out}/slurm/logs/merge.out\n",
+        scen = c.scenario.name,
+    );
+    merge.push_str(&common);
+    merge.push_str(&format!(
+        "set -eu\nexec {exe} campaign merge {out}/shards --out {out}\n"
+    ));
+    Ok(SlurmScripts { shards, merge })
+}
+
+/// Where [`write_slurm`] put the scripts.
+#[derive(Debug, Clone)]
+pub struct SlurmFiles {
+    /// The job-array script.
+    pub shards: PathBuf,
+    /// The merge script.
+    pub merge: PathBuf,
+}
+
+/// Writes the scripts into `out/slurm/` (and makes `out/slurm/logs/`, which Slurm does not).
+pub fn write_slurm(out: &Path, s: &SlurmScripts) -> Result<SlurmFiles, ClusterError> {
+    let dir = out.join("slurm");
+    let logs = dir.join("logs");
+    std::fs::create_dir_all(&logs).map_err(|source| ClusterError::Io {
+        path: logs.clone(),
+        source,
+    })?;
+    let files = SlurmFiles {
+        shards: dir.join("shards.sbatch"),
+        merge: dir.join("merge.sbatch"),
+    };
+    for (p, text) in [(&files.shards, &s.shards), (&files.merge, &s.merge)] {
+        std::fs::write(p, text).map_err(|source| ClusterError::Io {
+            path: p.clone(),
+            source,
+        })?;
+    }
+    Ok(files)
+}
+
+/// The job id `sbatch --parsable` printed (`<id>` or `<id>;<cluster>`).
+pub fn parse_job_id(stdout: &str) -> Option<String> {
+    let line = stdout.lines().map(str::trim).find(|l| !l.is_empty())?;
+    let id = line.split(';').next()?.trim();
+    (!id.is_empty() && id.chars().all(|c| c.is_ascii_digit())).then(|| id.to_string())
+}
+
+fn sbatch(program: &str, args: &[String]) -> Result<String, ClusterError> {
+    let command = format!("{program} {}", args.join(" "));
+    let out = std::process::Command::new(program)
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| ClusterError::Submit {
+            command: command.clone(),
+            message: format!("cannot run it: {e} (is Slurm's client installed and on PATH?)"),
+        })?;
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        return Err(ClusterError::Submit {
+            command,
+            message: format!("{}: {}", out.status, stderr.trim()),
+        });
+    }
+    parse_job_id(&stdout).ok_or_else(|| ClusterError::Submit {
+        command,
+        message: format!(
+            "expected a job id on standard output, got {:?} ({})",
+            stdout.trim(),
+            stderr.trim()
+        ),
+    })
+}
+
+/// Submits the array, then the merge depending on it (`afterok`); returns both job ids.
+/// `program` is `sbatch` (or its path).
+pub fn submit_slurm(program: &str, files: &SlurmFiles) -> Result<(String, String), ClusterError> {
+    let path = |p: &Path| p.display().to_string();
+    let array = sbatch(program, &["--parsable".into(), path(&files.shards)])?;
+    let merge = sbatch(
+        program,
+        &[
+            "--parsable".into(),
+            format!("--dependency=afterok:{array}"),
+            path(&files.merge),
+        ],
+    )?;
+    Ok((array, merge))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shell_quoting_survives_spaces_and_quotes() {
+        assert_eq!(sh_quote("/a/b-c.toml"), "/a/b-c.toml");
+        assert_eq!(sh_quote("a b"), "'a b'");
+        assert_eq!(sh_quote("it's"), r"'it'\''s'");
+        assert_eq!(sh_quote(""), "''");
+        assert_eq!(sh_quote("$HOME"), "'$HOME'");
+    }
+
+    #[test]
+    fn sbatch_job_ids_are_read_or_refused() {
+        assert_eq!(parse_job_id("42\n"), Some("42".into()));
+        assert_eq!(parse_job_id("42;cluster\n"), Some("42".into()));
+        assert_eq!(parse_job_id("Submitted batch job 42\n"), None);
+        assert_eq!(parse_job_id(""), None);
+    }
+}
