@@ -46,7 +46,7 @@ enum Command {
     /// Run every run of a scenario file fully emulated, in parallel, resumably (or one
     /// shard of them); merge shards; show their status.
     Campaign(cli::campaign::CampaignArgs),
-    /// A campaign's shards on a cluster: a Slurm job array.
+    /// A campaign's shards on a cluster: a Slurm job array or a Kubernetes Indexed Job.
     Cluster(cli::cluster::ClusterArgs),
     /// The paper's Table I and figures from a campaign directory.
     Report(cli::campaign::ReportArgs),

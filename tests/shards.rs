@@ -1,9 +1,11 @@
 //! A campaign in shards as a cluster sails it: `campaign --shard`, `campaign status`,
-//! `campaign merge`.
+//! `campaign merge`, and the Kubernetes manifest's commands run here, one per index.
 
 mod common;
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::time::Duration;
 
 use common::*;
@@ -332,4 +334,258 @@ fn copy_dir(from: &Path, to: &Path) {
             std::fs::copy(e.path(), &dst).expect("copy");
         }
     }
+}
+
+/// The fields of the batch/v1 Job schema the manifest uses, with their types; any other
+/// key is refused, as the API server refuses unknown fields in strict validation. (Parsed
+/// for their names and types; not every field is looked at again.)
+#[allow(dead_code)]
+mod job_schema {
+    use std::collections::BTreeMap;
+
+    use serde::Deserialize;
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct Job {
+        pub api_version: String,
+        pub kind: String,
+        pub metadata: ObjectMeta,
+        pub spec: JobSpec,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct ObjectMeta {
+        pub name: Option<String>,
+        pub labels: Option<BTreeMap<String, String>>,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct JobSpec {
+        pub completion_mode: Option<String>,
+        pub completions: Option<i32>,
+        pub parallelism: Option<i32>,
+        pub backoff_limit: Option<i32>,
+        pub backoff_limit_per_index: Option<i32>,
+        pub max_failed_indexes: Option<i32>,
+        pub template: PodTemplateSpec,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct PodTemplateSpec {
+        pub metadata: Option<ObjectMeta>,
+        pub spec: PodSpec,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct PodSpec {
+        pub restart_policy: Option<String>,
+        pub containers: Vec<Container>,
+        pub volumes: Option<Vec<Volume>>,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct Container {
+        pub name: String,
+        pub image: Option<String>,
+        pub command: Option<Vec<String>>,
+        pub args: Option<Vec<String>>,
+        pub resources: Option<ResourceRequirements>,
+        pub volume_mounts: Option<Vec<VolumeMount>>,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct ResourceRequirements {
+        /// Quantities are strings ("1", "500m").
+        pub requests: Option<BTreeMap<String, String>>,
+        pub limits: Option<BTreeMap<String, String>>,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct VolumeMount {
+        pub name: String,
+        pub mount_path: String,
+        pub read_only: Option<bool>,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct Volume {
+        pub name: String,
+        pub persistent_volume_claim: Option<PvcSource>,
+    }
+
+    #[derive(Debug, Clone, Deserialize)]
+    #[serde(rename_all = "camelCase", deny_unknown_fields)]
+    pub struct PvcSource {
+        pub claim_name: String,
+        pub read_only: Option<bool>,
+    }
+}
+
+/// A DNS-1123 label: what Job and container names must be.
+fn dns_label(s: &str) -> bool {
+    !s.is_empty()
+        && s.len() <= 63
+        && s.bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-')
+        && !s.starts_with('-')
+        && !s.ends_with('-')
+}
+
+/// Runs a container's command here, with `env`, from `/` (no working directory to lean on).
+fn run_container(c: &job_schema::Container, env: &[(&str, String)]) -> std::process::Output {
+    let argv: Vec<String> = c
+        .command
+        .iter()
+        .flatten()
+        .chain(c.args.iter().flatten())
+        .cloned()
+        .collect();
+    let mut cmd = Command::new(&argv[0]);
+    cmd.args(&argv[1..]).current_dir("/");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    Guard::spawn(cmd).wait_output(T)
+}
+
+#[test]
+fn the_kubernetes_indexed_job_sails_the_shards_and_its_merge_joins_them() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let sc = scenario(tmp.path(), "tiny", TINY);
+    let one = tmp.path().join("one");
+    one_machine(&sc, &one);
+    let volume = tmp.path().join("volume");
+    let out = volume.join("tiny");
+    let manifest = tmp.path().join("campaign.yaml");
+    let tasks = 4;
+    ok(&s(&[
+        "cluster",
+        "k8s",
+        &sc,
+        "--out",
+        &p(&out),
+        "--mount",
+        &p(&volume),
+        "--tasks",
+        &tasks.to_string(),
+        "--image",
+        "sailbench:test",
+        "--sailbench",
+        BIN,
+        "--merge-wait-s",
+        "60",
+        "--manifest",
+        &p(&manifest),
+    ]));
+    let text = read(&manifest);
+    let docs: Vec<job_schema::Job> = serde_yaml::Deserializer::from_str(&text)
+        .map(|d| serde::Deserialize::deserialize(d).expect("a batch/v1 Job"))
+        .collect();
+    assert_eq!(docs.len(), 2, "{text}");
+    let (shards, merge) = (&docs[0], &docs[1]);
+    for j in &docs {
+        assert_eq!(
+            (j.api_version.as_str(), j.kind.as_str()),
+            ("batch/v1", "Job")
+        );
+        let name = j.metadata.name.as_deref().expect("name");
+        assert!(dns_label(name), "{name}");
+        let pod = &j.spec.template.spec;
+        let volumes: Vec<&str> = pod
+            .volumes
+            .iter()
+            .flatten()
+            .map(|v| v.name.as_str())
+            .collect();
+        for c in &pod.containers {
+            assert!(dns_label(&c.name), "{}", c.name);
+            assert_eq!(c.image.as_deref(), Some("sailbench:test"));
+            for m in c.volume_mounts.iter().flatten() {
+                assert!(
+                    volumes.contains(&m.name.as_str()),
+                    "{} mounts no volume",
+                    m.name
+                );
+                assert_eq!(m.mount_path, p(&volume));
+            }
+        }
+        assert!(pod
+            .volumes
+            .iter()
+            .flatten()
+            .all(|v| v.persistent_volume_claim.is_some()));
+    }
+    // The indexed completion: one pod per index, each index retried on its own, which
+    // the API requires restartPolicy Never for.
+    let spec = &shards.spec;
+    assert_eq!(spec.completion_mode.as_deref(), Some("Indexed"));
+    assert_eq!(spec.completions, Some(tasks));
+    assert!(spec.parallelism.is_some_and(|p| (1..=tasks).contains(&p)));
+    assert!(spec.backoff_limit_per_index.is_some_and(|b| b >= 0));
+    assert_eq!(
+        spec.max_failed_indexes, None,
+        "a failed index must not stop the others"
+    );
+    assert_eq!(spec.template.spec.restart_policy.as_deref(), Some("Never"));
+    assert_eq!(merge.spec.completion_mode, None);
+    assert_eq!(
+        merge.spec.template.spec.restart_policy.as_deref(),
+        Some("Never")
+    );
+
+    // The merge Job starts with the shards and waits for them.
+    let merge_c = merge.spec.template.spec.containers[0].clone();
+    let merging = std::thread::spawn(move || run_container(&merge_c, &[]));
+    let shard_c = &shards.spec.template.spec.containers[0];
+    let mut sizes = BTreeMap::new();
+    for index in 0..tasks {
+        let res = run_container(shard_c, &[("JOB_COMPLETION_INDEX", index.to_string())]);
+        assert!(
+            res.status.success(),
+            "index {index}: {}",
+            String::from_utf8_lossy(&res.stderr)
+        );
+        let sf: serde_json::Value =
+            serde_json::from_str(&read(&out.join(format!("shards/{index}/shard.json"))))
+                .expect("json");
+        assert_eq!(sf["shard"]["index"], index);
+        sizes.insert(
+            index,
+            sf["assignment"]["shards"][index as usize]
+                .as_array()
+                .map(Vec::len),
+        );
+    }
+    let res = merging.join().expect("merge thread");
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(err.contains("4 shards merged"), "{err}");
+    assert_eq!(sizes.values().flatten().sum::<usize>(), 6, "{sizes:?}");
+    assert_same_campaign(&out, &one);
+
+    // Bad values are refused, naming them.
+    let err = fails(&s(&[
+        "cluster",
+        "k8s",
+        &sc,
+        "--out",
+        &p(&out),
+        "--tasks",
+        "0",
+        "--image",
+        "x",
+    ]));
+    assert!(err.contains("--tasks") && err.contains("1..=6"), "{err}");
+    let err = fails(&s(&[
+        "cluster", "k8s", &sc, "--out", "rel/dir", "--mount", "/v", "--tasks", "2", "--image", "x",
+    ]));
+    assert!(err.contains("--out") && err.contains("rel/dir"), "{err}");
 }

@@ -1,12 +1,15 @@
-//! Campaigns on a cluster: the Slurm job-array script that sails a campaign's shards ([`crate::shard`]), one shard per task, and the job that
+//! Campaigns on a cluster: the Slurm job-array script and the Kubernetes Indexed Job that
+//! sail a campaign's shards ([`crate::shard`]), one shard per task, and the job that
 //! merges them.
 //!
-//! The shared directory `out`: `out/shards/<K>/` is shard `K/N`
+//! Both lay the shared directory `out` out the same way: `out/shards/<K>/` is shard `K/N`
 //! (a campaign directory that resumes, so a requeued or retried task carries on), and the
 //! merge writes the campaign into `out` itself, as `sailbench campaign --out out` on one
 //! machine would. `out/slurm/` holds the Slurm scripts and their logs.
 
 use std::path::{Path, PathBuf};
+
+use serde_json::json;
 
 use crate::plan::Campaign;
 use crate::shard::Assignment;
@@ -295,6 +298,226 @@ pub fn submit_slurm(program: &str, files: &SlurmFiles) -> Result<(String, String
     Ok((array, merge))
 }
 
+/// What the Kubernetes manifests run.
+#[derive(Debug, Clone)]
+pub struct K8sOptions {
+    /// The scenario file as the containers see it (in the image, or on the shared volume).
+    pub scenario: String,
+    /// The shared directory, absolute, on the volume mounted at `mount`.
+    pub out: PathBuf,
+    /// Indexes: shards.
+    pub tasks: usize,
+    /// The container image.
+    pub image: String,
+    /// The sailbench binary in the image.
+    pub sailbench: String,
+    /// The PersistentVolumeClaim of the shared volume.
+    pub claim: String,
+    /// Where the volume is mounted in the containers.
+    pub mount: PathBuf,
+    /// Pods at once (default: every index).
+    pub parallelism: Option<usize>,
+    /// Retries of each index before it counts as failed (the others go on).
+    pub backoff_limit_per_index: u32,
+    /// CPUs per pod (the shard sails this many runs at once).
+    pub cpus: u32,
+    /// How long the merge waits for the shards, s.
+    pub merge_wait_s: u64,
+    /// Name of the Jobs (default: from the scenario's name).
+    pub name: Option<String>,
+}
+
+/// A DNS-1123 label of at most `max` characters from `s`: lower case, `-` for the rest.
+fn dns_label(s: &str, max: usize) -> String {
+    let mut l: String = s
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    l.truncate(max);
+    l.trim_matches('-').to_string()
+}
+
+fn is_dns_label(s: &str) -> bool {
+    !s.is_empty()
+        && s.len() <= 63
+        && s.chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
+        && !s.starts_with('-')
+        && !s.ends_with('-')
+}
+
+/// The manifest: the Indexed Job of the shards and the merge Job, two YAML documents.
+pub fn k8s_manifest(c: &Campaign, o: &K8sOptions) -> Result<String, ClusterError> {
+    let assignment = check_tasks(c, o.tasks)?;
+    absolute("--out", &o.out)?;
+    absolute("--mount", &o.mount)?;
+    if o.mount.parent().is_none() {
+        return Err(option(
+            "--mount",
+            o.mount.display(),
+            "the volume's mount point, not /",
+        ));
+    }
+    if !o.out.starts_with(&o.mount) || o.out == o.mount {
+        return Err(option(
+            "--out",
+            o.out.display(),
+            format!(
+                "a directory inside the shared volume mounted at {} (--mount)",
+                o.mount.display()
+            ),
+        ));
+    }
+    let out = utf8("--out", &o.out)?;
+    if o.image.is_empty() || o.image.chars().any(|c| c.is_whitespace() || c.is_control()) {
+        return Err(option(
+            "--image",
+            &o.image,
+            "an image reference without spaces",
+        ));
+    }
+    if !o.sailbench.starts_with('/') {
+        return Err(option(
+            "--sailbench",
+            &o.sailbench,
+            "an absolute path in the image",
+        ));
+    }
+    if !is_dns_label(&o.claim) {
+        return Err(option(
+            "--claim",
+            &o.claim,
+            "a PersistentVolumeClaim name: lower-case letters, digits and '-'",
+        ));
+    }
+    if let Some(p) = o.parallelism {
+        if p == 0 || p > o.tasks {
+            return Err(option("--parallelism", p, format!("1..={}", o.tasks)));
+        }
+    }
+    if o.cpus == 0 || o.cpus > 4096 {
+        return Err(option("--cpus", o.cpus, "1..=4096"));
+    }
+    if o.backoff_limit_per_index > 1000 {
+        return Err(option(
+            "--backoff-limit-per-index",
+            o.backoff_limit_per_index,
+            "0..=1000",
+        ));
+    }
+    // Job names are labels of at most 63 characters; an Indexed Job's pods are named
+    // <job>-<index>-<5 random>, so the base leaves room for "-shards".
+    let base = match &o.name {
+        Some(n) if is_dns_label(n) && n.len() <= 50 => n.clone(),
+        Some(n) => {
+            return Err(option(
+                "--name",
+                n,
+                "1..=50 lower-case letters, digits and '-' (a DNS label), not starting or \
+                 ending with '-'",
+            ))
+        }
+        None => dns_label(&format!("sailbench-{}", c.scenario.name), 50),
+    };
+    let n = o.tasks;
+    let mount = utf8("--mount", &o.mount)?;
+    let exe = sh_quote(&o.sailbench);
+    let shard_cmd = format!(
+        "exec {exe} campaign {} --out {}/shards/\"$JOB_COMPLETION_INDEX\" --shard \
+         \"$JOB_COMPLETION_INDEX/{n}\" --jobs {} --quiet",
+        sh_quote(&o.scenario),
+        sh_quote(out),
+        o.cpus
+    );
+    let labels = json!({
+        "app.kubernetes.io/name": "sailbench",
+        "app.kubernetes.io/component": "campaign",
+        "sailbench/campaign": dns_label(&c.scenario.name, 63),
+    });
+    let volume = json!([{ "name": "campaign", "persistentVolumeClaim": { "claimName": o.claim } }]);
+    let mounts = json!([{ "name": "campaign", "mountPath": mount }]);
+    let cpu = json!({ "requests": { "cpu": o.cpus.to_string() } });
+    let shards = json!({
+        "apiVersion": "batch/v1",
+        "kind": "Job",
+        "metadata": { "name": format!("{base}-shards"), "labels": labels },
+        "spec": {
+            "completionMode": "Indexed",
+            "completions": n,
+            "parallelism": o.parallelism.unwrap_or(n),
+            "backoffLimitPerIndex": o.backoff_limit_per_index,
+            "template": {
+                "metadata": { "labels": labels },
+                "spec": {
+                    "restartPolicy": "Never",
+                    "containers": [{
+                        "name": "shard",
+                        "image": o.image,
+                        "command": ["/bin/sh", "-c", shard_cmd],
+                        "resources": cpu,
+                        "volumeMounts": mounts,
+                    }],
+                    "volumes": volume,
+                }
+            }
+        }
+    });
+    let merge = json!({
+        "apiVersion": "batch/v1",
+        "kind": "Job",
+        "metadata": { "name": format!("{base}-merge"), "labels": labels },
+        "spec": {
+            "backoffLimit": 0,
+            "template": {
+                "metadata": { "labels": labels },
+                "spec": {
+                    "restartPolicy": "Never",
+                    "containers": [{
+                        "name": "merge",
+                        "image": o.image,
+                        "command": [
+                            o.sailbench, "campaign", "merge", format!("{out}/shards"),
+                            "--out", out, "--wait-s", o.merge_wait_s.to_string()
+                        ],
+                        "volumeMounts": mounts,
+                    }],
+                    "volumes": volume,
+                }
+            }
+        }
+    });
+    let yaml =
+        |v: &serde_json::Value| serde_yaml::to_string(v).map_err(|e| option("manifest", e, "YAML"));
+    let per_shard: Vec<String> = assignment
+        .shards
+        .iter()
+        .enumerate()
+        .map(|(k, s)| format!("#   shard {k}/{n}: {} runs\n", s.len()))
+        .collect();
+    Ok(format!(
+        "# Campaign '{scen}' ({runs} runs, fingerprint {fp}) on Kubernetes, written by\n\
+         # `sailbench cluster k8s`. The Indexed Job sails shard JOB_COMPLETION_INDEX/{n} into\n\
+         # {out}/shards/<index> on the claim '{claim}'; a retried index resumes its shard and a\n\
+         # failed index does not stop the others. The merge Job waits for the shards\n\
+         # (at most {wait} s), then writes the campaign into {out} and reports failed or\n\
+         # missing runs. Apply both: kubectl apply -f <this file>\n{shares}---\n{a}---\n{b}",
+        scen = c.scenario.name,
+        runs = c.runs.len(),
+        fp = c.fingerprint,
+        claim = o.claim,
+        wait = o.merge_wait_s,
+        shares = per_shard.concat(),
+        a = yaml(&shards)?,
+        b = yaml(&merge)?,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -314,5 +537,16 @@ mod tests {
         assert_eq!(parse_job_id("42;cluster\n"), Some("42".into()));
         assert_eq!(parse_job_id("Submitted batch job 42\n"), None);
         assert_eq!(parse_job_id(""), None);
+    }
+
+    #[test]
+    fn job_names_are_dns_labels() {
+        assert_eq!(
+            dns_label("sailbench-Paper_Sweep", 63),
+            "sailbench-paper-sweep"
+        );
+        assert_eq!(dns_label(&"x".repeat(80), 50).len(), 50);
+        assert!(is_dns_label("sailbench-a1"));
+        assert!(!is_dns_label("-a") && !is_dns_label("A") && !is_dns_label(""));
     }
 }

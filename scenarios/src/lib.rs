@@ -6,7 +6,8 @@
 //! - [`campaign`]: runs them in parallel, resumably, into a directory of results.
 //! - [`shard`]: a campaign split into shards (one per task of a job array), their status,
 //!   and their merge into the campaign one machine would have written.
-//! - [`cluster`]: the Slurm job-array scripts that sail the shards.
+//! - [`cluster`]: the Slurm job-array scripts and Kubernetes Indexed Job manifests that
+//!   sail the shards.
 //! - [`summary`]: aggregates per theta over seeds.
 //! - [`report`]: the paper's Table I and figures, the energy-time fits.
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics

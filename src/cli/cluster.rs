@@ -1,5 +1,5 @@
-//! `cluster slurm`: a campaign's shards as a Slurm job array, with the job that merges
-//! them.
+//! `cluster slurm|k8s`: a campaign's shards as a Slurm job array or a Kubernetes Indexed
+//! Job, each with the job that merges them.
 
 use std::path::{Path, PathBuf};
 
@@ -20,6 +20,8 @@ enum ClusterCmd {
     /// Write the Slurm job array of a campaign's shards and its merge job (into
     /// <out>/slurm); with --submit, submit both and print their job ids.
     Slurm(SlurmArgs),
+    /// Write the Kubernetes Indexed Job of a campaign's shards and its merge Job.
+    K8s(K8sArgs),
 }
 
 #[derive(Args, Debug)]
@@ -49,6 +51,53 @@ struct SlurmArgs {
     submit: bool,
 }
 
+#[derive(Args, Debug)]
+struct K8sArgs {
+    /// The scenario file (read here to check it and split its runs).
+    file: PathBuf,
+    /// The scenario as the containers see it (default: FILE as given; a relative path is
+    /// relative to the image's working directory, which holds the repository's scenarios/).
+    #[arg(long)]
+    scenario_in_image: Option<String>,
+    /// The shared directory in the containers, on the volume: shards in <out>/shards/<K>,
+    /// the merged campaign in <out>.
+    #[arg(long)]
+    out: PathBuf,
+    /// Indexes, one shard each (1 up to the campaign's runs; a few runs per index).
+    #[arg(long)]
+    tasks: usize,
+    /// The container image (built from the repository's Containerfile).
+    #[arg(long)]
+    image: String,
+    /// The sailbench binary in the image.
+    #[arg(long, default_value = "/usr/local/bin/sailbench")]
+    sailbench: String,
+    /// The PersistentVolumeClaim of the shared volume.
+    #[arg(long, default_value = "sailbench-campaigns")]
+    claim: String,
+    /// Where the volume is mounted in the containers (default: the parent of --out).
+    #[arg(long)]
+    mount: Option<PathBuf>,
+    /// Pods at once (default: every index).
+    #[arg(long)]
+    parallelism: Option<usize>,
+    /// Retries of one index before it counts as failed; the other indexes go on.
+    #[arg(long, default_value_t = 2)]
+    backoff_limit_per_index: u32,
+    /// CPUs of each pod: its shard sails this many runs at once.
+    #[arg(long, default_value_t = 1)]
+    cpus: u32,
+    /// How long the merge Job waits for the shards, s.
+    #[arg(long, default_value_t = 86_400)]
+    merge_wait_s: u64,
+    /// Base name of the two Jobs (default: sailbench-<scenario name>).
+    #[arg(long)]
+    name: Option<String>,
+    /// Write the manifest here (default: standard output, e.g. for `kubectl apply -f -`).
+    #[arg(long)]
+    manifest: Option<PathBuf>,
+}
+
 fn absolute(p: &Path) -> anyhow::Result<PathBuf> {
     std::path::absolute(p).with_context(|| format!("{}: cannot make it absolute", p.display()))
 }
@@ -57,6 +106,7 @@ fn absolute(p: &Path) -> anyhow::Result<PathBuf> {
 pub fn cluster(a: ClusterArgs) -> anyhow::Result<()> {
     match a.cmd {
         ClusterCmd::Slurm(a) => slurm(a),
+        ClusterCmd::K8s(a) => k8s(a),
     }
 }
 
@@ -103,6 +153,58 @@ fn slurm(a: SlurmArgs) -> anyhow::Result<()> {
             files.shards.display(),
             files.merge.display()
         );
+    }
+    Ok(())
+}
+
+fn k8s(a: K8sArgs) -> anyhow::Result<()> {
+    let c = Campaign::load(&a.file)?;
+    let mount = match a.mount {
+        Some(m) => m,
+        None => a
+            .out
+            .parent()
+            .filter(|p| p.parent().is_some())
+            .map(Path::to_path_buf)
+            .with_context(|| {
+                format!(
+                    "--out {}: expected a directory inside the volume's mount point (or give --mount)",
+                    a.out.display()
+                )
+            })?,
+    };
+    let manifest = cluster::k8s_manifest(
+        &c,
+        &cluster::K8sOptions {
+            scenario: a
+                .scenario_in_image
+                .unwrap_or_else(|| a.file.display().to_string()),
+            out: a.out,
+            tasks: a.tasks,
+            image: a.image,
+            sailbench: a.sailbench,
+            claim: a.claim,
+            mount,
+            parallelism: a.parallelism,
+            backoff_limit_per_index: a.backoff_limit_per_index,
+            cpus: a.cpus,
+            merge_wait_s: a.merge_wait_s,
+            name: a.name,
+        },
+    )?;
+    match a.manifest {
+        Some(p) => {
+            std::fs::write(&p, &manifest).with_context(|| format!("{}", p.display()))?;
+            eprintln!(
+                "campaign '{}': {} runs in {} indexes: {} (kubectl apply -f {})",
+                c.scenario.name,
+                c.runs.len(),
+                a.tasks,
+                p.display(),
+                p.display()
+            );
+        }
+        None => print!("{manifest}"),
     }
     Ok(())
 }
