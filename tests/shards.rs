@@ -322,6 +322,19 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
         "0/7",
     ]));
     assert!(err.contains("7 shards") && err.contains("6 runs"), "{err}");
+    let err = fails(&s(&[
+        "cluster",
+        "slurm",
+        &sc,
+        "--out",
+        &p(&tmp.path().join("slurm")),
+        "--tasks",
+        "0",
+    ]));
+    assert!(
+        err.contains("--tasks \"0\"") && err.contains("1..=6"),
+        "{err}"
+    );
 }
 
 fn copy_dir(from: &Path, to: &Path) {

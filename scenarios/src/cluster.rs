@@ -549,4 +549,131 @@ mod tests {
         assert!(is_dns_label("sailbench-a1"));
         assert!(!is_dns_label("-a") && !is_dns_label("A") && !is_dns_label(""));
     }
+
+    fn campaign(dir: &Path) -> Campaign {
+        let p = dir.join("c.toml");
+        std::fs::write(
+            &p,
+            "name = \"Small_one\"\n[runs]\ntheta_deg = [40]\nloops = 1\nseeds = [1, 2, 3]\n",
+        )
+        .unwrap();
+        Campaign::load(&p).unwrap()
+    }
+
+    fn slurm_opts(dir: &Path) -> SlurmOptions {
+        SlurmOptions {
+            scenario: dir.join("c.toml"),
+            out: dir.join("shared"),
+            tasks: 3,
+            partition: Some("batch".into()),
+            cpus_per_task: 2,
+            time: Some("1:00:00".into()),
+            sailbench: PathBuf::from("/opt/sb/sailbench"),
+        }
+    }
+
+    #[test]
+    fn the_slurm_array_runs_one_shard_per_task_and_the_merge_after() {
+        let tmp = tempfile::tempdir().unwrap();
+        let c = campaign(tmp.path());
+        let s = slurm_scripts(&c, &slurm_opts(tmp.path())).unwrap();
+        for line in [
+            "#SBATCH --array=0-2\n",
+            "#SBATCH --requeue\n",
+            "#SBATCH --partition=batch\n",
+            "#SBATCH --cpus-per-task=2\n",
+            "#SBATCH --time=1:00:00\n",
+            "--shard \"$SLURM_ARRAY_TASK_ID/3\"",
+            "exec /opt/sb/sailbench campaign ",
+        ] {
+            assert!(s.shards.contains(line), "{line}: {}", s.shards);
+        }
+        assert!(
+            s.merge.contains("campaign merge ") && s.merge.contains("--kill-on-invalid-dep=yes")
+        );
+        assert!(s.merge.contains("#SBATCH --partition=batch\n"));
+    }
+
+    #[test]
+    fn bad_slurm_options_are_refused_naming_them() {
+        let tmp = tempfile::tempdir().unwrap();
+        let c = campaign(tmp.path());
+        let bad = |f: &dyn Fn(&mut SlurmOptions)| {
+            let mut o = slurm_opts(tmp.path());
+            f(&mut o);
+            slurm_scripts(&c, &o).unwrap_err().to_string()
+        };
+        let e = bad(&|o| o.tasks = 0);
+        assert!(e.contains("--tasks \"0\"") && e.contains("1..=3"), "{e}");
+        let e = bad(&|o| o.tasks = 4);
+        assert!(e.contains("--tasks \"4\"") && e.contains("3 runs"), "{e}");
+        assert!(bad(&|o| o.partition = Some("a b".into())).contains("--partition"));
+        assert!(bad(&|o| o.out = "rel".into()).contains("absolute"));
+        assert!(bad(&|o| o.out = "/a b".into()).contains("#SBATCH"));
+        assert!(bad(&|o| o.time = Some("1h".into())).contains("--time"));
+        assert!(bad(&|o| o.cpus_per_task = 0).contains("--cpus-per-task"));
+    }
+
+    fn k8s_opts() -> K8sOptions {
+        K8sOptions {
+            scenario: "scenarios/c.toml".into(),
+            out: "/campaigns/small".into(),
+            tasks: 3,
+            image: "sailbench:1".into(),
+            sailbench: "/usr/local/bin/sailbench".into(),
+            claim: "shared".into(),
+            mount: "/campaigns".into(),
+            parallelism: Some(2),
+            backoff_limit_per_index: 1,
+            cpus: 1,
+            merge_wait_s: 600,
+            name: None,
+        }
+    }
+
+    #[test]
+    fn the_indexed_job_and_the_merge_job_are_two_documents() {
+        let tmp = tempfile::tempdir().unwrap();
+        let m = k8s_manifest(&campaign(tmp.path()), &k8s_opts()).unwrap();
+        let docs: Vec<serde_json::Value> = serde_yaml::Deserializer::from_str(&m)
+            .map(|d| serde::Deserialize::deserialize(d).unwrap())
+            .collect();
+        assert_eq!(docs.len(), 2);
+        let (a, b) = (&docs[0], &docs[1]);
+        assert_eq!(a["metadata"]["name"], "sailbench-small-one-shards");
+        assert_eq!(a["spec"]["completionMode"], "Indexed");
+        assert_eq!(a["spec"]["completions"], 3);
+        assert_eq!(a["spec"]["parallelism"], 2);
+        assert_eq!(a["spec"]["backoffLimitPerIndex"], 1);
+        let cmd = a["spec"]["template"]["spec"]["containers"][0]["command"][2]
+            .as_str()
+            .unwrap();
+        assert!(cmd.contains("--shard \"$JOB_COMPLETION_INDEX/3\""), "{cmd}");
+        assert!(cmd.contains("campaign scenarios/c.toml --out /campaigns/small/shards/"));
+        assert_eq!(b["metadata"]["name"], "sailbench-small-one-merge");
+        assert_eq!(
+            b["spec"]["template"]["spec"]["containers"][0]["command"][3],
+            "/campaigns/small/shards"
+        );
+    }
+
+    #[test]
+    fn bad_k8s_options_are_refused_naming_them() {
+        let tmp = tempfile::tempdir().unwrap();
+        let c = campaign(tmp.path());
+        let bad = |f: &dyn Fn(&mut K8sOptions)| {
+            let mut o = k8s_opts();
+            f(&mut o);
+            k8s_manifest(&c, &o).unwrap_err().to_string()
+        };
+        assert!(bad(&|o| o.tasks = 0).contains("--tasks"));
+        assert!(bad(&|o| o.out = "/elsewhere/x".into()).contains("mounted at /campaigns"));
+        assert!(bad(&|o| o.out = "/campaigns".into()).contains("--out"));
+        assert!(bad(&|o| o.mount = "/".into()).contains("--mount"));
+        assert!(bad(&|o| o.image = "a b".into()).contains("--image"));
+        assert!(bad(&|o| o.claim = "Not_A_Label".into()).contains("--claim"));
+        assert!(bad(&|o| o.parallelism = Some(4)).contains("--parallelism"));
+        assert!(bad(&|o| o.name = Some("-x".into())).contains("--name"));
+        assert!(bad(&|o| o.sailbench = "sailbench".into()).contains("--sailbench"));
+    }
 }
