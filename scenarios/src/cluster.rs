@@ -501,12 +501,13 @@ pub fn k8s_manifest(c: &Campaign, o: &K8sOptions) -> Result<String, ClusterError
         .map(|(k, s)| format!("#   shard {k}/{n}: {} runs\n", s.len()))
         .collect();
     Ok(format!(
-        "# Campaign '{scen}' ({runs} runs, fingerprint {fp}) on Kubernetes, written by\n\
-         # `sailbench cluster k8s`. The Indexed Job sails shard JOB_COMPLETION_INDEX/{n} into\n\
-         # {out}/shards/<index> on the claim '{claim}'; a retried index resumes its shard and a\n\
-         # failed index does not stop the others. The merge Job waits for the shards\n\
-         # (at most {wait} s), then writes the campaign into {out} and reports failed or\n\
-         # missing runs. Apply both: kubectl apply -f <this file>\n{shares}---\n{a}---\n{b}",
+        "# Campaign '{scen}' ({runs} runs, fingerprint {fp}) on Kubernetes,\n\
+         # written by `sailbench cluster k8s`. Apply both Jobs: kubectl apply -f <this file>\n\
+         # The Indexed Job sails shard JOB_COMPLETION_INDEX/{n} into <out>/shards/<index>,\n\
+         # where <out> = {out} on the claim '{claim}'. A retried index\n\
+         # resumes its shard; a failed index does not stop the others. The merge Job waits\n\
+         # for the shards (at most {wait} s), then writes the campaign into <out> and\n\
+         # reports failed or missing runs.\n{shares}---\n{a}---\n{b}",
         scen = c.scenario.name,
         runs = c.runs.len(),
         fp = c.fingerprint,
