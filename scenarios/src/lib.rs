@@ -4,6 +4,10 @@
 //!   rules, faults, outputs), typed and validated; [`schema`] gives its JSON schema.
 //! - [`plan`]: a loaded scenario expanded into runs ([`Campaign`], [`RunSpec`]).
 //! - [`campaign`]: runs them in parallel, resumably, into a directory of results.
+//! - [`shard`]: a campaign split into shards (one per task of a job array), their status,
+//!   and their merge into the campaign one machine would have written.
+//! - [`cluster`]: the Slurm job-array scripts and Kubernetes Indexed Job manifests that
+//!   sail the shards.
 //! - [`summary`]: aggregates per theta over seeds.
 //! - [`report`]: the paper's Table I and figures, the energy-time fits.
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
@@ -12,9 +16,11 @@
 pub mod build;
 pub mod calibrate;
 pub mod campaign;
+pub mod cluster;
 pub mod format;
 pub mod plan;
 pub mod report;
+pub mod shard;
 pub mod summary;
 
 pub use format::Scenario;
