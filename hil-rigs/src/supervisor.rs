@@ -491,7 +491,10 @@ impl Supervisor {
     /// failures do not become [`Supervisor::failed`]; nothing is restarted.
     pub fn stop_all(&mut self, grace: Duration) -> StopReport {
         let mut report = StopReport::default();
-        for r in self.reap_until(grace) {
+        // Each list in the order the services were added, whatever order they ended in.
+        let mut ended = self.reap_until(grace);
+        ended.sort_by_key(|r| self.index_of(&r.name));
+        for r in ended {
             if let Some(status) = r.status {
                 if !status.success() && !r.killed_on_purpose {
                     report
@@ -502,17 +505,11 @@ impl Supervisor {
             report.ended_by_themselves.push(r.name);
         }
         self.signal_all(libc::SIGTERM);
-        report.terminated = self
-            .reap_until(self.term_wait)
-            .into_iter()
-            .map(|r| r.name)
-            .collect();
+        let reaped = self.reap_until(self.term_wait);
+        report.terminated = self.in_added_order(reaped);
         self.signal_all(libc::SIGKILL);
-        report.killed = self
-            .reap_until(KILL_WAIT)
-            .into_iter()
-            .map(|r| r.name)
-            .collect();
+        let reaped = self.reap_until(KILL_WAIT);
+        report.killed = self.in_added_order(reaped);
         report.still_running = self
             .procs
             .iter()
@@ -520,6 +517,20 @@ impl Supervisor {
             .map(|p| p.spec.name.clone())
             .collect();
         report
+    }
+
+    fn index_of(&self, name: &str) -> usize {
+        self.procs
+            .iter()
+            .position(|p| p.spec.name == name)
+            .unwrap_or(usize::MAX)
+    }
+
+    /// The names of `reaped`, in the order their services were added.
+    fn in_added_order(&self, reaped: Vec<Reaped>) -> Vec<String> {
+        let mut names: Vec<String> = reaped.into_iter().map(|r| r.name).collect();
+        names.sort_by_key(|n| self.index_of(n));
+        names
     }
 
     fn proc_mut(&mut self, name: &str) -> Result<&mut Proc, SupervisorError> {
