@@ -289,3 +289,39 @@ fn calibrate_from_a_series_writes_a_valid_electrical_file() {
     );
     assert!(read(&out_file).starts_with("# calibrated: `sailbench calibrate --series"));
 }
+
+#[test]
+fn a_check_of_fifty_thousand_runs_fits_in_a_hundred_megabytes() {
+    // 5 angles x 10 000 repetitions, within the documented limits. Planned compactly, the
+    // check needs some 20 MB; a run's built setup is ~220 kB, so building them all would
+    // need 11 GB. The child's data segment is capped at 100 MiB: over it, allocation fails
+    // and the check aborts.
+    let dir = tempfile::tempdir().expect("tmp");
+    let f = scenario(
+        dir.path(),
+        "many",
+        "[runs]\ntheta_deg = [35, 40, 45, 50, 55]\nloops = 5\nrepetitions = 10000\n",
+    );
+    let mut cmd = sailbench(&s(&["scenario", "check", &f]));
+    // SAFETY: the closure runs in the forked child before exec and only calls setrlimit,
+    // which is async-signal-safe.
+    unsafe {
+        std::os::unix::process::CommandExt::pre_exec(&mut cmd, || {
+            let cap = libc::rlimit {
+                rlim_cur: 100 << 20,
+                rlim_max: 100 << 20,
+            };
+            if libc::setrlimit(libc::RLIMIT_DATA, &cap) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let out = Guard::spawn(cmd).wait_output(T);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.contains("50000 runs"),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -270,7 +270,7 @@ pub fn fit_table(
     jobs: usize,
     progress: &dyn Fn(&str),
 ) -> Result<Fit, CalibrateError> {
-    let mut runs = campaign.runs.clone();
+    let mut runs = campaign.runs.to_vec();
     let score = |f: &Fit| (f.rms_loop.powi(2) + f.rms_tack.powi(2)).sqrt();
     let mut values: Vec<f64> = free.iter().map(|p| 0.5 * (p.lo + p.hi)).collect();
     // Bounded golden-section search on each free parameter in turn (two sweeps); the

@@ -278,18 +278,18 @@ pub fn sail_one_on(
 pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, CampaignError> {
     std::fs::create_dir_all(out.join("runs")).map_err(io(out))?;
     let sweeps_wind = campaign.scenario.runs.wind_speed_m_s.is_some();
+    let first = campaign.runs.get(0);
     let meta = CampaignFile {
         scenario: campaign.scenario.name.clone(),
         file: campaign.file.display().to_string(),
         fingerprint: campaign.fingerprint.clone(),
         sweeps_wind,
-        runs: campaign.runs.iter().map(|r| r.id.clone()).collect(),
-        course: campaign
-            .runs
-            .first()
+        runs: campaign.runs.keys().iter().map(|k| k.id.clone()).collect(),
+        course: first
+            .as_ref()
             .map(|r| r.setup.boat.controller.course.clone())
             .unwrap_or_default(),
-        pool_m: campaign.runs.first().map_or((8.0, 12.0), |r| {
+        pool_m: first.as_ref().map_or((8.0, 12.0), |r| {
             (
                 r.setup.physics.env.pool.width_m,
                 r.setup.physics.env.pool.length_m,
@@ -326,7 +326,7 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
     }
 
     let mut done: Vec<Option<RunResult>> = Vec::with_capacity(campaign.runs.len());
-    for (i, r) in campaign.runs.iter().enumerate() {
+    for (i, r) in campaign.runs.keys().iter().enumerate() {
         let mine = selected.as_ref().is_none_or(|s| s.contains(&i));
         done.push(if mine { read_result(out, &r.id)? } else { None });
     }
@@ -359,7 +359,7 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
     let first_new = std::sync::atomic::AtomicBool::new(true);
     let stopped = |o: &Options| o.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
     let sail_at = |i: &usize| -> Result<RunResult, String> {
-        let spec = &campaign.runs[*i];
+        let spec = &campaign.runs.get(*i).ok_or("no such run")?;
         if stopped(&opts) {
             return Err("not sailed: the campaign was stopped".into());
         }
@@ -436,7 +436,7 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         match res {
             Ok(r) => done[i] = Some(r),
             Err(reason) => errors.push(Failure {
-                id: campaign.runs[i].id.clone(),
+                id: campaign.runs.keys()[i].id.clone(),
                 reason,
             }),
         }
@@ -534,7 +534,7 @@ fn select_shard(
     let mine = &file.assignment.shards[shard.index];
     Ok(Some(
         (0..campaign.runs.len())
-            .filter(|i| mine.contains(&campaign.runs[*i].id))
+            .filter(|i| mine.contains(&campaign.runs.keys()[*i].id))
             .collect(),
     ))
 }

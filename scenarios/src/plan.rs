@@ -46,6 +46,134 @@ pub struct RunSpec {
     pub services: Vec<ServiceKind>,
 }
 
+/// What identifies one run of a campaign: everything else is shared by all its runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunKey {
+    /// The run's id (see [`RunSpec::id`]).
+    pub id: String,
+    /// Heading angle, degrees.
+    pub theta_deg: f64,
+    /// The wind of `runs.wind_speed_m_s`, if the scenario sweeps it.
+    pub wind_m_s: Option<f64>,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// What every run of a campaign shares, read once.
+#[derive(Debug)]
+struct Shared {
+    physics: Params,
+    controller: ControllerConfig,
+    sensors: SensorsParams,
+    star: StarParams,
+    electrical: ElectricalParams,
+    sail: SailChooser,
+    plan: RunPlan,
+    services: Vec<ServiceKind>,
+    faults: Vec<Fault>,
+}
+
+/// A change made to every run as it is built (see [`Runs::edit`]).
+type Edit = std::sync::Arc<dyn Fn(&mut RunSpec) + Send + Sync>;
+
+/// The runs of a campaign, planned compactly: one [`RunKey`] per run and one shared setup;
+/// a run's [`RunSpec`] is built when it is asked for. A campaign of 50 000 runs thus holds
+/// some 80 bytes per run, not the ~220 kB of a built run's setup (its force map above all).
+#[derive(Clone)]
+pub struct Runs {
+    shared: std::sync::Arc<Shared>,
+    keys: Vec<RunKey>,
+    edits: Vec<Edit>,
+}
+
+impl std::fmt::Debug for Runs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Runs")
+            .field("runs", &self.keys.len())
+            .field("edits", &self.edits.len())
+            .finish()
+    }
+}
+
+impl Runs {
+    /// How many.
+    pub fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.keys.is_empty()
+    }
+
+    /// The keys, in campaign order (cheap: nothing is built).
+    pub fn keys(&self) -> &[RunKey] {
+        &self.keys
+    }
+
+    /// The id of run `i`.
+    pub fn id(&self, i: usize) -> Option<&str> {
+        self.keys.get(i).map(|k| k.id.as_str())
+    }
+
+    /// Run `i`, built.
+    pub fn get(&self, i: usize) -> Option<RunSpec> {
+        self.keys.get(i).map(|k| self.build(k))
+    }
+
+    /// Every run, built one at a time, in campaign order.
+    pub fn iter(&self) -> impl Iterator<Item = RunSpec> + '_ {
+        self.keys.iter().map(|k| self.build(k))
+    }
+
+    /// Every run, built (for small campaigns: calibration, tests).
+    pub fn to_vec(&self) -> Vec<RunSpec> {
+        self.iter().collect()
+    }
+
+    /// Applies `f` to every run from now on, as it is built (after the scenario's own
+    /// settings), e.g. to switch the series off for a benchmark.
+    pub fn edit(&mut self, f: impl Fn(&mut RunSpec) + Send + Sync + 'static) {
+        self.edits.push(std::sync::Arc::new(f));
+    }
+
+    fn build(&self, k: &RunKey) -> RunSpec {
+        let sh = &*self.shared;
+        let mut physics = sh.physics;
+        if let Some(v) = k.wind_m_s {
+            physics.env.wind.mean_speed_m_s = v;
+        }
+        let mut controller = sh.controller.clone();
+        controller.course.theta_deg = k.theta_deg;
+        let mut sensors = sh.sensors;
+        let faults = faults_for(&sh.faults, k.theta_deg, k.seed, &mut sensors);
+        let mut spec = RunSpec {
+            id: k.id.clone(),
+            theta_deg: k.theta_deg,
+            wind_m_s: physics.env.wind.mean_speed_m_s,
+            seed: k.seed,
+            setup: EmulationSetup {
+                physics,
+                sensors,
+                star: sh.star.clone(),
+                electrical: sh.electrical,
+                boat: BoatSetup {
+                    controller,
+                    sail: sh.sail.clone(),
+                },
+                seed: k.seed,
+                faults,
+            },
+            plan: sh.plan,
+            services: sh.services.clone(),
+        };
+        for e in &self.edits {
+            e(&mut spec);
+        }
+        spec
+    }
+}
+
 /// A loaded, validated scenario and its runs.
 #[derive(Debug, Clone)]
 pub struct Campaign {
@@ -53,8 +181,8 @@ pub struct Campaign {
     pub file: PathBuf,
     /// What the file says.
     pub scenario: Scenario,
-    /// Every run, in campaign order (theta, then wind, then seed).
-    pub runs: Vec<RunSpec>,
+    /// Every run, in campaign order (theta, then wind, then seed), built when asked for.
+    pub runs: Runs,
     /// Fingerprint of the scenario and every file it reads: a campaign directory made from
     /// another fingerprint is not resumed.
     pub fingerprint: String,
@@ -587,45 +715,38 @@ impl Campaign {
             .map(|p| p.kind)
             .filter(|k| !matches!(k, ServiceKind::Report | ServiceKind::Recorder))
             .collect();
-        let mut runs = Vec::new();
+        let mut keys = Vec::new();
         for &theta in &scenario.runs.theta_deg {
             for wind in &winds {
                 for seed in scenario.seeds() {
-                    let mut physics = physics;
-                    if let Some(v) = wind {
-                        physics.env.wind.mean_speed_m_s = *v;
-                    }
-                    let mut controller = controller.clone();
-                    controller.course.theta_deg = theta;
-                    let mut sensors = sensors;
-                    let faults = faults_for(&scenario.faults, theta, seed, &mut sensors);
                     let id = match wind {
                         Some(w) => format!("theta{theta}_w{w:.2}_s{seed}"),
                         None => format!("theta{theta}_s{seed}"),
                     };
-                    runs.push(RunSpec {
+                    keys.push(RunKey {
                         id,
                         theta_deg: theta,
-                        wind_m_s: physics.env.wind.mean_speed_m_s,
+                        wind_m_s: *wind,
                         seed,
-                        setup: EmulationSetup {
-                            physics,
-                            sensors,
-                            star: star.clone(),
-                            electrical,
-                            boat: BoatSetup {
-                                controller,
-                                sail: sail.clone(),
-                            },
-                            seed,
-                            faults,
-                        },
-                        plan,
-                        services: services.clone(),
                     });
                 }
             }
         }
+        let runs = Runs {
+            shared: std::sync::Arc::new(Shared {
+                physics,
+                controller,
+                sensors,
+                star,
+                electrical,
+                sail,
+                plan,
+                services,
+                faults: scenario.faults.clone(),
+            }),
+            keys,
+            edits: Vec::new(),
+        };
         Ok(Self {
             file: path.to_path_buf(),
             scenario,

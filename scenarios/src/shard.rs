@@ -119,7 +119,7 @@ impl Assignment {
         let weights: Vec<(String, f64)> = campaign
             .runs
             .iter()
-            .map(|r| (r.id.clone(), expected_sim_s(r)))
+            .map(|r| (r.id.clone(), expected_sim_s(&r)))
             .collect();
         Self::balance(&campaign.scenario.name, &weights, count)
     }

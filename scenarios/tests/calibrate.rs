@@ -17,7 +17,7 @@ fn the_table_fit_recovers_the_powers_a_campaign_was_sailed_with() {
     let mut c = Campaign::load(&f).expect("scenario");
     // The "measurement": the same runs with powers the fit is not told.
     let (base, motor) = (2.75, 11.5);
-    let mut truth = c.runs.clone();
+    let mut truth = c.runs.to_vec();
     for r in &mut truth {
         r.setup.electrical.load.electronics_w = base;
         r.setup.electrical.load.motor_full_duty_w = motor;
@@ -38,10 +38,10 @@ fn the_table_fit_recovers_the_powers_a_campaign_was_sailed_with() {
     std::fs::write(&tf, text).unwrap();
     let table = Reference::load(&tf).expect("table");
     // Start from other powers: the fit must not depend on them.
-    for r in &mut c.runs {
+    c.runs.edit(|r| {
         r.setup.electrical.load.electronics_w = 9.0;
         r.setup.electrical.load.motor_full_duty_w = 1.0;
-    }
+    });
     let fit = fit_table(&c, &table, &[], 2, &|_| {}).expect("fit");
     assert!(
         (fit.electronics_w - base).abs() < 0.02 * base,

@@ -20,10 +20,8 @@ fn the_emulated_theta_sweep_reproduces_table_one() {
         .expect("the paper's table shipped in scenarios/reference");
     let mut c = Campaign::load(&root().join("scenarios/paper-theta-sweep.toml")).expect("scenario");
     assert!(c.scenario.seeds().len() >= 8, "at least 8 seeds");
-    for r in &mut c.runs {
-        r.plan.report.series_every_steps = None;
-    }
-    let results: Vec<_> = parallel_map(&c.runs, 2, sail_one)
+    c.runs.edit(|r| r.plan.report.series_every_steps = None);
+    let results: Vec<_> = parallel_map(&c.runs.to_vec(), 2, sail_one)
         .into_iter()
         .map(|r| r.expect("run").0)
         .collect();

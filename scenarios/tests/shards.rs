@@ -33,7 +33,7 @@ fn the_expected_time_of_a_paper_run_is_near_what_it_sails() {
     let one = tmp.path().join("one");
     let o = campaign::run(&c, &one, opts(None)).expect("campaign");
     for (spec, r) in c.runs.iter().zip(&o.results) {
-        let (e, sailed) = (expected_sim_s(spec), r.record.sim_s);
+        let (e, sailed) = (expected_sim_s(&spec), r.record.sim_s);
         assert!(
             (e - sailed).abs() < 0.25 * sailed,
             "{}: expected {e:.1} s, sailed {sailed:.1} s",
@@ -72,7 +72,7 @@ fn a_merge_reports_a_run_without_a_record_as_one_machine_does() {
 
     // What one machine writes with the same failure: its results without that run.
     let results: Vec<_> = (0..c.runs.len())
-        .filter_map(|i| campaign::read_result(&one, &c.runs[i].id).expect("read"))
+        .filter_map(|i| campaign::read_result(&one, &c.runs.keys()[i].id).expect("read"))
         .filter(|r| r.id != failed)
         .collect();
     let alone = tmp.path().join("alone");

@@ -35,9 +35,7 @@ pub struct CampaignBench {
 pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
     let mut c = Campaign::load(&a.scenario)?;
     if !a.series {
-        for r in &mut c.runs {
-            r.plan.report.series_every_steps = None;
-        }
+        c.runs.edit(|r| r.plan.report.series_every_steps = None);
     }
     c.scenario.outputs.record = a.record;
     let jobs = a.jobs.unwrap_or_else(super::campaign::cores);
@@ -69,6 +67,7 @@ pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
         .iter()
         .find(|r| r.theta_deg == theta)
         .context("no run")?;
+    let spec = &spec;
     let t1 = Instant::now();
     let single = campaign::sail_one(spec).map_err(|e| anyhow::anyhow!(e))?.0;
     let single_wall = t1.elapsed().as_secs_f64();

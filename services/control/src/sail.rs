@@ -34,13 +34,16 @@ pub struct SailChoice {
 /// map there is no chooser (a missing or bad map is a [`MapError`]).
 #[derive(Debug, Clone)]
 pub struct SailChooser {
-    map: ForceMap,
+    /// Shared: every run of a campaign sails with one map, and a copy is 0.2 MB.
+    map: std::sync::Arc<ForceMap>,
 }
 
 impl SailChooser {
     /// A chooser over an already loaded map.
     pub fn new(map: ForceMap) -> Self {
-        Self { map }
+        Self {
+            map: std::sync::Arc::new(map),
+        }
     }
 
     /// Loads the map file and builds the chooser.
