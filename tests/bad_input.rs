@@ -124,3 +124,52 @@ fn foreign_schema_on_iceoryx2_is_refused_with_both_fingerprints() {
     // Other topics still work.
     assert!(ours.subscriber(sailbench_bus_schema::RUDDER_CMD).is_ok());
 }
+
+#[test]
+fn a_put_on_a_wildcard_key_is_dropped_and_counted_by_the_topic_subscriber() {
+    use sailbench_bus_schema::{MotorCommand, MOTOR_CMD};
+    let port = free_port();
+    let rx_bus = Bus::open(&zenoh_config("wild", Some(port), None), "rx").expect("rx");
+    let tx_bus = Bus::open(&zenoh_config("wild", None, Some(port)), "tx").expect("tx");
+    let rx = Node::new(&rx_bus, "rx").expect("node");
+    let tx = Node::new(&tx_bus, "motor").expect("node");
+    let mut sub = rx.subscriber(MOTOR_CMD).expect("sub");
+    let mut publisher = tx.publisher(MOTOR_CMD).expect("pub");
+    let cmd = |duty: f32| MotorCommand {
+        header: Header::at(7),
+        left_duty: duty,
+        right_duty: 0.0,
+    };
+    // Wait until the link carries data.
+    let first = wait_for(Duration::from_secs(10), || {
+        publisher.publish(1, cmd(0.0)).ok()?;
+        std::thread::sleep(Duration::from_millis(30));
+        sub.try_recv().ok().flatten()
+    });
+    assert!(first.is_some());
+    while sub.try_recv().expect("recv").is_some() {}
+
+    // A well-formed command (right fingerprint, the controller's node id) on keys that
+    // match the subscriber's without being its topic.
+    let mut forged = cmd(0.777);
+    forged.header.source = tx.id();
+    let bytes = wire::encode(&forged);
+    let wild = ["motor/*", "*/cmd", "**", "motor/**", "mo$*/cmd"];
+    for key in wild {
+        tx_bus.put_raw(key, bytes.clone()).expect("wildcard put");
+    }
+    publisher.publish(99, cmd(0.25)).expect("good");
+    let got = wait_for(Duration::from_secs(10), || sub.try_recv().expect("recv"))
+        .expect("the good command after the forged ones");
+    assert_eq!(
+        got.left_duty, 0.25,
+        "a forged command was delivered: {got:?}"
+    );
+    assert!(sub.try_recv().expect("recv").is_none(), "forged delivered");
+    assert_eq!(
+        rx_bus.stats().count(DropReason::KeyMismatch, "motor/cmd"),
+        wild.len() as u64,
+        "{:?}",
+        rx_bus.stats().snapshot()
+    );
+}

@@ -12,6 +12,9 @@ pub enum DropReason {
     SchemaMismatch,
     /// Arrived on a key that names no topic of the schema.
     UnknownTopic,
+    /// Delivered to a topic's subscriber on another key than the topic's own (a put on a
+    /// wildcard key such as `sailbench/<rig>/motor/*` reaches every subscriber it matches).
+    KeyMismatch,
 }
 
 impl DropReason {
@@ -21,6 +24,7 @@ impl DropReason {
             Self::Undecodable => "undecodable",
             Self::SchemaMismatch => "schema-mismatch",
             Self::UnknownTopic => "unknown-topic",
+            Self::KeyMismatch => "key-mismatch",
         }
     }
 }

@@ -119,7 +119,11 @@ impl ZenohBus {
                 backend: NAME,
                 reason: e.to_string(),
             })?;
-        Ok(SubPort { subscriber, topic })
+        Ok(SubPort {
+            subscriber,
+            topic,
+            key: self.key(topic.name),
+        })
     }
 
     /// A subscriber on every key of this rig, for tools that look at all topics.
@@ -207,10 +211,22 @@ impl PubPort {
 pub(crate) struct SubPort {
     subscriber: Subscriber<FifoChannelHandler<Sample>>,
     topic: &'static TopicInfo,
+    /// The topic's own key: a sample on any other key (a wildcard put matching it) is
+    /// dropped and counted.
+    key: String,
 }
 
 impl SubPort {
     fn decode<M: Message>(&self, sample: &Sample, stats: &BusStats) -> Option<M> {
+        if sample.key_expr().as_str() != self.key {
+            stats.record(
+                DropReason::KeyMismatch,
+                self.topic.name,
+                &format!("zenoh key {}", sample.key_expr()),
+                &format!("expected exactly the key {}", self.key),
+            );
+            return None;
+        }
         let bytes = sample.payload().to_bytes();
         match wire::decode::<M>(&bytes) {
             Ok(m) => Some(m),
