@@ -3,7 +3,7 @@
 
 use sailbench_bus::link::{LinkEvent, LinkWatch};
 use sailbench_bus::{BusError, Node, Service, ServiceError, StepCtx};
-use sailbench_devices::{DeviceService, Devices, EmulatedFeed, TripReason};
+use sailbench_devices::{CommandSources, DeviceService, Devices, EmulatedFeed, TripReason};
 use sailbench_hal::{Compass, Motors, PowerMonitor, RudderServos, SailServo};
 
 use crate::EmulationSetup;
@@ -13,6 +13,19 @@ pub struct BoatDevices<R, S, M, P, C> {
     feed: Option<EmulatedFeed>,
     dev: DeviceService<R, S, M, P, C>,
     link: Option<(LinkWatch, String)>,
+    /// Foreign (topic, source) pairs already reported.
+    reported: std::collections::BTreeSet<(&'static str, u32, u64)>,
+}
+
+/// The sources the boat's devices obey: the rig's rudder, sail and motor controllers (the
+/// registry's services of those names, on the PC).
+pub fn controller_sources() -> CommandSources {
+    use crate::registry::ServiceKind;
+    CommandSources::named(
+        ServiceKind::Rudder.name(),
+        ServiceKind::Sail.name(),
+        ServiceKind::Motor.name(),
+    )
 }
 
 impl<R, S, M, P, C> std::fmt::Debug for BoatDevices<R, S, M, P, C> {
@@ -57,6 +70,29 @@ where
     }
 }
 
+impl<R, S, M, P, C> BoatDevices<R, S, M, P, C>
+where
+    R: RudderServos + Send,
+    S: SailServo + Send,
+    M: Motors + Send,
+    P: PowerMonitor + Send,
+    C: Compass + Send,
+{
+    /// Prints each (topic, source) whose commands were ignored: at the first, and as the
+    /// count passes each power of ten.
+    fn report_foreign(&mut self) {
+        for (&(topic, source), &n) in self.dev.foreign_commands() {
+            // The first one, then at 10, 100, ... so the count shows while it goes on.
+            let step = 10u64.pow(n.max(1).ilog10());
+            if self.reported.insert((topic, source, step)) {
+                println!(
+                    "devices: ignored {n} {topic} command(s) from source {source:08x} so far: not the rig's controller"
+                );
+            }
+        }
+    }
+}
+
 fn report(trip: Option<(TripReason, u64)>) {
     if let Some((reason, stale_ns)) = trip {
         println!(
@@ -85,12 +121,22 @@ where
         if self.dev.failsafe().trips() > before {
             report(self.dev.last_trip());
         }
+        self.report_foreign();
         Ok(())
     }
 
     fn idle(&mut self, now_ns: u64) -> Result<(), ServiceError> {
         self.check_link(now_ns)?;
         report(self.dev.idle(now_ns)?);
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<(), ServiceError> {
+        for ((topic, source), n) in self.dev.foreign_commands() {
+            println!(
+                "devices: ignored {n} {topic} commands from source {source:08x} (not the rig's controller)"
+            );
+        }
         Ok(())
     }
 }
@@ -118,9 +164,11 @@ pub fn emulated_devices(
             node,
             Devices::from(rig),
             crate::emulation::power_read_every(setup),
+            controller_sources(),
         )?
         .with_failsafe_timeout(timeout_ns),
         link: None,
+        reported: Default::default(),
     })
 }
 
@@ -154,8 +202,14 @@ pub fn real_devices(
     };
     Ok(BoatDevices {
         feed: None,
-        dev: DeviceService::new(node, devices, crate::emulation::power_read_every(setup))?
-            .with_failsafe_timeout(timeout_ns),
+        dev: DeviceService::new(
+            node,
+            devices,
+            crate::emulation::power_read_every(setup),
+            controller_sources(),
+        )?
+        .with_failsafe_timeout(timeout_ns),
         link: None,
+        reported: Default::default(),
     })
 }

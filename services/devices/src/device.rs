@@ -46,6 +46,31 @@ impl From<sailbench_hal::emulated::EmulatedRig> for EmulatedDevices {
     }
 }
 
+/// The node ids ([`sailbench_bus::node_id`]) whose commands the devices obey: the PC's
+/// rudder, sail and motor controllers. A command stamped with any other source is ignored
+/// (it neither moves a device nor feeds the failsafe), counted per topic and source, and
+/// reported the first time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CommandSources {
+    /// Source of `rudder/cmd`.
+    pub rudder: u32,
+    /// Source of `sail/cmd`.
+    pub sail: u32,
+    /// Source of `motor/cmd`.
+    pub motor: u32,
+}
+
+impl CommandSources {
+    /// The controllers named `rudder`, `sail` and `motor` (their node ids).
+    pub fn named(rudder: &str, sail: &str, motor: &str) -> Self {
+        Self {
+            rudder: sailbench_bus::node_id(rudder),
+            sail: sailbench_bus::node_id(sail),
+            motor: sailbench_bus::node_id(motor),
+        }
+    }
+}
+
 /// Commands in, hardware out; hardware readings back onto the bus.
 ///
 /// A device error is counted and reported once per device, and the step goes on: a broken
@@ -67,6 +92,9 @@ pub struct DeviceService<R, S, M, P, C> {
     events: Publisher<RunEvent>,
     last_now_ns: u64,
     last_trip: Option<(TripReason, u64)>,
+    sources: CommandSources,
+    /// Ignored commands per (topic, source node id).
+    foreign: std::collections::BTreeMap<(&'static str, u32), u64>,
 }
 
 impl<R, S, M, P, C> std::fmt::Debug for DeviceService<R, S, M, P, C> {
@@ -90,12 +118,14 @@ where
     P: PowerMonitor,
     C: Compass,
 {
-    /// The device service on `node`; the power module is read every `power_every` steps;
-    /// the failsafe engages after 200 ms without a command ([`Self::with_failsafe_timeout`]).
+    /// The device service on `node`, obeying only the commands of `sources`; the power
+    /// module is read every `power_every` steps; the failsafe engages after 200 ms without a
+    /// command ([`Self::with_failsafe_timeout`]).
     pub fn new(
         node: &Node,
         devices: Devices<R, S, M, P, C>,
         power_every: u64,
+        sources: CommandSources,
     ) -> Result<Self, BusError> {
         Ok(Self {
             devices,
@@ -113,6 +143,8 @@ where
             events: node.publisher(EVENTS)?,
             last_now_ns: 0,
             last_trip: None,
+            sources,
+            foreign: std::collections::BTreeMap::new(),
         })
     }
 
@@ -194,6 +226,12 @@ where
         }
     }
 
+    /// Commands ignored so far because their source is not the rig's controller of that
+    /// topic: (topic, source node id) -> count.
+    pub fn foreign_commands(&self) -> &std::collections::BTreeMap<(&'static str, u32), u64> {
+        &self.foreign
+    }
+
     /// Device errors so far, per device (rudders, sail, motors, power, compass).
     pub fn errors(&self) -> [u64; 5] {
         self.errors
@@ -215,6 +253,36 @@ where
     }
 }
 
+/// The latest command of this step from `source`; the others are counted in `foreign` (and
+/// reported the first time per topic and source).
+fn obeyed<M: sailbench_bus_schema::Message>(
+    sub: &mut Subscriber<M>,
+    now_ns: u64,
+    source: u32,
+    foreign: &mut std::collections::BTreeMap<(&'static str, u32), u64>,
+) -> Result<Option<M>, BusError> {
+    let topic = sub.topic().name();
+    let mut last = None;
+    for m in sub.drain(now_ns)? {
+        let from = m.header().source;
+        if from == source {
+            last = Some(*m);
+            continue;
+        }
+        let n = foreign.entry((topic, from)).or_insert(0);
+        if *n == 0 {
+            tracing::warn!(
+                topic,
+                source = format_args!("{from:08x}"),
+                "ignored a command from a source that is not the rig's controller \
+                 (further ones from it are only counted)"
+            );
+        }
+        *n += 1;
+    }
+    Ok(last)
+}
+
 impl<R, S, M, P, C> Service for DeviceService<R, S, M, P, C>
 where
     R: RudderServos + Send,
@@ -226,9 +294,24 @@ where
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
         let now = ctx.now_ns;
         self.last_now_ns = now;
-        let rudder = self.rudder_cmd.latest(now)?;
-        let sail = self.sail_cmd.latest(now)?;
-        let motor = self.motor_cmd.latest(now)?;
+        let rudder = obeyed(
+            &mut self.rudder_cmd,
+            now,
+            self.sources.rudder,
+            &mut self.foreign,
+        )?;
+        let sail = obeyed(
+            &mut self.sail_cmd,
+            now,
+            self.sources.sail,
+            &mut self.foreign,
+        )?;
+        let motor = obeyed(
+            &mut self.motor_cmd,
+            now,
+            self.sources.motor,
+            &mut self.foreign,
+        )?;
         let fresh = [
             rudder.map(|c| c.header.time_ns),
             sail.map(|c| c.header.time_ns),

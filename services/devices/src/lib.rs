@@ -9,7 +9,8 @@ pub mod failsafe;
 mod feed;
 
 pub use device::{
-    DeviceService, Devices, EmulatedDevices, DEFAULT_COMMAND_TIMEOUT_NS, SAIL_EASED_DEG,
+    CommandSources, DeviceService, Devices, EmulatedDevices, DEFAULT_COMMAND_TIMEOUT_NS,
+    SAIL_EASED_DEG,
 };
 pub use failsafe::{Failsafe, FailsafeAction, FailsafeState, TripReason};
 pub use feed::EmulatedFeed;

@@ -3,7 +3,7 @@
 
 use sailbench_bus::{Bus, Node, Service, StepCtx};
 use sailbench_bus_schema::*;
-use sailbench_devices::{DeviceService, Devices};
+use sailbench_devices::{CommandSources, DeviceService, Devices};
 use sailbench_hal::emulated::EmulatedRig;
 
 fn ctx(step: u64) -> StepCtx {
@@ -21,7 +21,8 @@ fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
     let shared = rig.shared.clone();
     let node = Node::new(&bus, "devices").expect("node");
     let devices = Devices::from(rig);
-    let mut svc = DeviceService::new(&node, devices, 5).expect("service");
+    let sources = CommandSources::named("pc", "pc", "pc");
+    let mut svc = DeviceService::new(&node, devices, 5, sources).expect("service");
     let pc = Node::new(&bus, "pc").expect("node");
     let mut rudder = pc.publisher(RUDDER_CMD).expect("pub");
     let mut motor = pc.publisher(MOTOR_CMD).expect("pub");
@@ -112,4 +113,71 @@ fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
     let d = shared.lock().expect("lock").clone();
     assert_eq!((d.motors.duty.left, d.motors.duty.right), (0.0, 0.0));
     assert_eq!(svc.errors()[2], 1);
+}
+
+#[test]
+fn commands_from_a_source_that_is_not_the_controller_are_ignored_and_counted() {
+    let bus = Bus::in_process();
+    let rig = EmulatedRig::new();
+    let shared = rig.shared.clone();
+    let node = Node::new(&bus, "devices").expect("node");
+    let sources = CommandSources::named("rudder", "sail", "motor");
+    let mut svc = DeviceService::new(&node, Devices::from(rig), 5, sources).expect("service");
+    let motor_ctl = Node::new(&bus, "motor").expect("node");
+    let intruder = Node::new(&bus, "sailbench-put").expect("node");
+    let mut good = motor_ctl.publisher(MOTOR_CMD).expect("pub");
+    let mut bad = intruder.publisher(MOTOR_CMD).expect("pub");
+    let mut bad_rudder = intruder.publisher(RUDDER_CMD).expect("pub");
+    let cmd = |duty: f32| MotorCommand {
+        header: Header::default(),
+        left_duty: duty,
+        right_duty: 0.0,
+    };
+    for _ in 0..3 {
+        bad.publish(0, cmd(0.777)).expect("pub");
+    }
+    bad_rudder
+        .publish(
+            0,
+            RudderCommand {
+                header: Header::default(),
+                left_deg: 30.0,
+                right_deg: 30.0,
+            },
+        )
+        .expect("pub");
+    svc.step(&ctx(1)).expect("step");
+    let d = shared.lock().expect("lock").clone();
+    assert!(!d.motors.armed, "a foreign command armed the motors");
+    assert_eq!(d.motors.duty.left, 0.0);
+    assert_eq!(d.rudders.commanded.left_deg, 0.0);
+    let foreign = svc.foreign_commands();
+    assert_eq!(
+        foreign.get(&("motor/cmd", intruder.id())),
+        Some(&3),
+        "{foreign:?}"
+    );
+    assert_eq!(
+        foreign.get(&("rudder/cmd", intruder.id())),
+        Some(&1),
+        "{foreign:?}"
+    );
+    assert_eq!(
+        svc.failsafe().state(),
+        sailbench_devices::FailsafeState::Waiting,
+        "a foreign command fed the failsafe"
+    );
+
+    // The controller's command is obeyed, the intruder's of the same step is not.
+    bad.publish(ctx(1).now_ns, cmd(0.777)).expect("pub");
+    good.publish(ctx(1).now_ns, cmd(0.25)).expect("pub");
+    bad.publish(ctx(1).now_ns, cmd(0.777)).expect("pub");
+    svc.step(&ctx(2)).expect("step");
+    let d = shared.lock().expect("lock").clone();
+    assert!(d.motors.armed);
+    assert_eq!(d.motors.duty.left, 0.25);
+    assert_eq!(
+        svc.foreign_commands().get(&("motor/cmd", intruder.id())),
+        Some(&5)
+    );
 }
