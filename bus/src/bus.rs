@@ -191,8 +191,14 @@ impl Bus {
 
     /// Watches the liveliness of the rig's processes (zenoh): who is up, whose link is lost.
     pub fn link_watch(&self) -> Result<crate::link::LinkWatch, BusError> {
+        self.link_watch_of(&[])
+    }
+
+    /// Watches the liveliness tokens of the processes named only (zenoh): what a process
+    /// that follows its peers asks for, and all its access rules need allow.
+    pub fn link_watch_of(&self, processes: &[&str]) -> Result<crate::link::LinkWatch, BusError> {
         match &self.inner.backend {
-            Backend::Zenoh(z) => z.link_watch(),
+            Backend::Zenoh(z) => z.link_watch(processes),
             _ => Err(self.needs_zenoh("link state travels with zenoh's liveliness tokens")),
         }
     }

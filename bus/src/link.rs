@@ -53,8 +53,9 @@ fn host_name() -> String {
         .unwrap_or_else(|_| "?".into())
 }
 
-/// A process name as one key chunk: '/', '*', '$', '#', '?', '@' would change the key's meaning.
-fn chunk(name: &str) -> String {
+/// A process name as one key chunk: '/', '*', '$', '#', '?', '@' would change the key's
+/// meaning (the chunk of `_link/<process>/<zid>` and `_ping/<process>/<zid>`).
+pub fn chunk(name: &str) -> String {
     name.chars()
         .map(|c| if "/*$#?@ ".contains(c) { '_' } else { c })
         .collect()
@@ -117,7 +118,7 @@ pub enum LinkEvent {
 
 /// Watches the liveliness tokens of a rig's processes.
 pub struct LinkWatch {
-    sub: Subscriber<FifoChannelHandler<Sample>>,
+    subs: Vec<Subscriber<FifoChannelHandler<Sample>>>,
     prefix: String,
 }
 
@@ -130,22 +131,38 @@ impl std::fmt::Debug for LinkWatch {
 }
 
 impl LinkWatch {
-    pub(crate) fn new(session: &Session, rig: &str) -> Result<Self, BusError> {
+    /// Every process of the rig (`processes` empty), or only those named: one liveliness
+    /// subscriber on `sailbench/<rig>/_link/<process>/*` each, so a process watching its
+    /// peers asks for no more than their tokens.
+    pub(crate) fn new(session: &Session, rig: &str, processes: &[&str]) -> Result<Self, BusError> {
         let prefix = format!("sailbench/{rig}/_link/");
-        let sub = session
-            .liveliness()
-            .declare_subscriber(format!("{prefix}**"))
-            .history(true)
-            .with(FifoChannel::new(256))
-            .wait()
-            .map_err(|e| BusError::backend("zenoh", e))?;
-        Ok(Self { sub, prefix })
+        let keys: Vec<String> = if processes.is_empty() {
+            vec![format!("{prefix}**")]
+        } else {
+            processes
+                .iter()
+                .map(|p| format!("{prefix}{}/*", chunk(p)))
+                .collect()
+        };
+        let mut subs = Vec::with_capacity(keys.len());
+        for key in keys {
+            subs.push(
+                session
+                    .liveliness()
+                    .declare_subscriber(key)
+                    .history(true)
+                    .with(FifoChannel::new(256))
+                    .wait()
+                    .map_err(|e| BusError::backend("zenoh", e))?,
+            );
+        }
+        Ok(Self { subs, prefix })
     }
 
     /// The next event, if one is pending.
     pub fn try_next(&self) -> Option<LinkEvent> {
         loop {
-            let sample = self.sub.try_recv().ok().flatten()?;
+            let sample = self.subs.iter().find_map(|s| s.try_recv().ok().flatten())?;
             let key = sample.key_expr().as_str();
             let Some((process, zid)) = key
                 .strip_prefix(&self.prefix)
@@ -162,28 +179,52 @@ impl LinkWatch {
     }
 }
 
-/// Pings every process of the rig; returns each reply with its round trip.
+/// Pings every process of the rig; returns each reply with its round trip. The processes
+/// are found by their liveliness tokens, then each is asked on its own exact ping key
+/// `_ping/<process>/<zid>` (a query on a wildcard key would need every process to accept
+/// wildcard queries).
 pub(crate) fn ping_all(
     session: &Session,
     rig: &str,
     timeout: Duration,
 ) -> Result<Vec<(PingReply, Duration)>, BusError> {
-    let start = Instant::now();
-    let replies = session
-        .get(format!("sailbench/{rig}/_ping/**"))
-        // Every process answers, not only the nearest one.
-        .target(zenoh::query::QueryTarget::All)
-        .consolidation(zenoh::query::ConsolidationMode::None)
+    let err = |e: zenoh::Error| BusError::backend("zenoh", e);
+    let prefix = format!("sailbench/{rig}/_link/");
+    let tokens = session
+        .liveliness()
+        .get(format!("{prefix}**"))
         .timeout(timeout)
         .wait()
-        .map_err(|e| BusError::backend("zenoh", e))?;
-    let mut out = Vec::new();
-    while let Ok(reply) = replies.recv() {
-        let rtt = start.elapsed();
+        .map_err(err)?;
+    let mut keys = Vec::new();
+    while let Ok(reply) = tokens.recv() {
         if let Ok(sample) = reply.result() {
-            let bytes = sample.payload().to_bytes();
-            if let Ok(r) = serde_json::from_slice::<PingReply>(&bytes) {
-                out.push((r, rtt));
+            if let Some(rest) = sample.key_expr().as_str().strip_prefix(&prefix) {
+                keys.push(format!("sailbench/{rig}/_ping/{rest}"));
+            }
+        }
+    }
+    let start = Instant::now();
+    let mut asked = Vec::with_capacity(keys.len());
+    for key in keys {
+        asked.push(
+            session
+                .get(key)
+                .consolidation(zenoh::query::ConsolidationMode::None)
+                .timeout(timeout)
+                .wait()
+                .map_err(err)?,
+        );
+    }
+    let mut out = Vec::new();
+    for replies in asked {
+        while let Ok(reply) = replies.recv() {
+            let rtt = start.elapsed();
+            if let Ok(sample) = reply.result() {
+                let bytes = sample.payload().to_bytes();
+                if let Ok(r) = serde_json::from_slice::<PingReply>(&bytes) {
+                    out.push((r, rtt));
+                }
             }
         }
     }

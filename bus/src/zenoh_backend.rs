@@ -45,9 +45,12 @@ impl ZenohBus {
         })
     }
 
-    /// Watches the rig's processes' liveliness tokens.
-    pub(crate) fn link_watch(&self) -> Result<crate::link::LinkWatch, BusError> {
-        crate::link::LinkWatch::new(&self.session, &self.rig)
+    /// Watches the liveliness tokens of the rig's processes (all when `processes` is empty).
+    pub(crate) fn link_watch(
+        &self,
+        processes: &[&str],
+    ) -> Result<crate::link::LinkWatch, BusError> {
+        crate::link::LinkWatch::new(&self.session, &self.rig, processes)
     }
 
     /// Offers `bytes` under `name` while the offer is held.

@@ -612,7 +612,7 @@ fn report_events(events: Vec<Event>, verbose: bool) {
 }
 
 /// The bus process names of the other side's processes (and the PC's runner).
-fn layout_peers(layout: &Layout, side: Side) -> Vec<String> {
+pub(crate) fn layout_peers(layout: &Layout, side: Side) -> Vec<String> {
     layout
         .processes
         .iter()
@@ -779,8 +779,8 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
     let run = ProcessRun::new(layout, side, env)?;
     let run_file = run.dir.path().join("run.json");
     let bus = Bus::open(&run.bus.own, PI_PROCESS)?;
-    let links = bus.link_watch()?;
     let peers = layout_peers(layout, side);
+    let links = bus.link_watch_of(&peers.iter().map(String::as_str).collect::<Vec<_>>())?;
     let stopped = |env: &RunEnv<'_>| env.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
     let watch_links = || {
         while let Some(ev) = links.try_next() {

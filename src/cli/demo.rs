@@ -102,7 +102,7 @@ fn devices_service(
 ) -> anyhow::Result<Box<dyn Service>> {
     let timeout_ns = a.failsafe_timeout_ms.saturating_mul(1_000_000);
     let watch = match &a.link_peer {
-        Some(peer) => Some((node.bus().link_watch()?, peer.clone())),
+        Some(peer) => Some((node.bus().link_watch_of(&[peer])?, peer.clone())),
         None => None,
     };
     if a.hal == "real" {
