@@ -3,6 +3,7 @@
 //! layout ([`sail_run`]): every service in this process, or processes over iceoryx2 on one
 //! machine and zenoh across two, started and stopped by the [`supervisor`].
 
+pub mod acl;
 pub mod devices;
 mod emulation;
 pub mod layout;

@@ -269,6 +269,15 @@ pub struct AclSpec {
     pub boat_cns: Vec<String>,
 }
 
+impl AclSpec {
+    /// Every common name the rules name: the controller's, then the boat's.
+    pub fn common_names(&self) -> Vec<String> {
+        std::iter::once(self.controller_cn.clone())
+            .chain(self.boat_cns.iter().cloned())
+            .collect()
+    }
+}
+
 fn default_controller() -> String {
     "sailbench-pc".into()
 }

@@ -699,10 +699,10 @@ fn side_bus(
             child.zenoh.connect = vec![z.endpoint.clone()];
             if side == Side::Pc {
                 let own_z = dir.join("router-zenoh.json5");
-                let acl = z
-                    .acl
-                    .as_ref()
-                    .map(|acl| crate::zenoh_config::acl_json(acl, &own.rig));
+                let acl = match &z.acl {
+                    Some(acl) => Some(crate::acl::AccessRules::of(layout, acl, &own.rig)?.json5()),
+                    None => None,
+                };
                 let who = if router { "router" } else { "pc" };
                 write(
                     &own_z,

@@ -1,14 +1,10 @@
 //! The zenoh settings a rig's processes run with: TLS identity, lease, and on the PC's
-//! router the access rules that let only the controller's certificate put actuator
-//! commands.
+//! router the access rules of [`crate::acl`].
 
 use std::path::Path;
 
-use crate::rig::{AclSpec, ZenohSpec};
+use crate::rig::ZenohSpec;
 use crate::SailError;
-
-/// The actuator command topics only the controller may put.
-pub const ACTUATOR_TOPICS: [&str; 3] = ["rudder/cmd", "sail/cmd", "motor/cmd"];
 
 fn path_json(p: &Path) -> Result<String, SailError> {
     let abs = std::path::absolute(p)
@@ -59,41 +55,4 @@ pub fn session_json5(
     Ok(format!(
         "{{ {connect}, transport: {{ link: {{ tx: {{ lease: {lease}, keep_alive: 4 }}{tls} }} }}{acl} }}\n"
     ))
-}
-
-/// The access_control section: default deny; the controller may do everything on the
-/// rig's keys; the boat's identities everything but put (or delete) actuator commands.
-pub fn acl_json(acl: &AclSpec, rig: &str) -> String {
-    let q = |v: &[String]| {
-        v.iter()
-            .map(|s| format!("\"{s}\""))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let actuators: Vec<String> = ACTUATOR_TOPICS
-        .iter()
-        .map(|t| format!("sailbench/{rig}/{t}"))
-        .collect();
-    format!(
-        r#"{{ enabled: true, default_permission: "deny",
-  rules: [
-    {{ id: "bench", permission: "allow", flows: ["ingress", "egress"],
-      messages: ["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
-                 "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"],
-      key_exprs: ["sailbench/{rig}/**"] }},
-    {{ id: "no-actuators", permission: "deny", flows: ["ingress"],
-      messages: ["put", "delete"], key_exprs: [{act}] }}
-  ],
-  subjects: [
-    {{ id: "controller", cert_common_names: ["{ctl}"] }},
-    {{ id: "boat", cert_common_names: [{boat}] }}
-  ],
-  policies: [
-    {{ id: "controller", rules: ["bench"], subjects: ["controller"] }},
-    {{ id: "boat", rules: ["bench", "no-actuators"], subjects: ["boat"] }}
-  ] }}"#,
-        act = q(&actuators),
-        ctl = acl.controller_cn,
-        boat = q(&acl.boat_cns),
-    )
 }

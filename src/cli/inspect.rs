@@ -145,7 +145,7 @@ fn listen_heartbeats(
 
 pub fn nodes(a: NodesArgs) -> anyhow::Result<()> {
     let cfg = a.bus.config()?;
-    let bus = Bus::open(&cfg, "sailbench-nodes")?;
+    let bus = Bus::open(&cfg, sailbench_rigs::acl::TOOL_NODES)?;
     let node = Node::new(&bus, "sailbench-nodes")?;
     let mut sub = node.subscriber(HEARTBEAT)?;
     let watch = bus.link_watch().ok();
@@ -266,7 +266,7 @@ struct TopicRow {
 
 pub fn topics(a: TopicsArgs) -> anyhow::Result<()> {
     let cfg = a.bus.config()?;
-    let bus = Bus::open(&cfg, "sailbench-topics")?;
+    let bus = Bus::open(&cfg, sailbench_rigs::acl::TOOL_TOPICS)?;
     let node = Node::new(&bus, "sailbench-topics")?;
     let mut counters = Vec::new();
     for t in TOPICS {
@@ -349,7 +349,7 @@ fn echo_topic<M: Message>(node: &Node, topic: Topic<M>, a: &EchoArgs) -> anyhow:
 pub fn echo(a: EchoArgs) -> anyhow::Result<()> {
     let info = super::bus_args::named_topic(&a.topic)?;
     let cfg = a.bus.config()?;
-    let bus = Bus::open(&cfg, "sailbench-echo")?;
+    let bus = Bus::open(&cfg, sailbench_rigs::acl::TOOL_ECHO)?;
     let node = Node::new(&bus, "sailbench-echo")?;
     dispatch_topic!(info.index, |topic| echo_topic(&node, topic, &a)).unwrap_or(Ok(()))
 }

@@ -34,6 +34,10 @@ pub struct PutArgs {
     /// Wait this long for the subscribers (and a tick) before the first message, ms.
     #[arg(long, default_value_t = 500)]
     pub settle_ms: u64,
+    /// Publish as the node of this name (the source id in the header): the boat's devices
+    /// obey only the rig's controllers, e.g. `--as motor` for motor/cmd.
+    #[arg(long = "as", value_name = "NODE", default_value = sailbench_rigs::acl::TOOL_PUT)]
+    pub as_node: String,
 }
 
 fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::Result<()> {
@@ -80,7 +84,7 @@ fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::R
 pub fn put(a: PutArgs) -> anyhow::Result<()> {
     let info = super::bus_args::named_topic(&a.topic)?;
     let cfg = a.bus.config()?;
-    let bus = Bus::open(&cfg, "sailbench-put")?;
-    let node = Node::new(&bus, "sailbench-put")?;
+    let bus = Bus::open(&cfg, sailbench_rigs::acl::TOOL_PUT)?;
+    let node = Node::new(&bus, &a.as_node)?;
     dispatch_topic!(info.index, |topic| put_topic(&node, topic, &a)).unwrap_or(Ok(()))
 }

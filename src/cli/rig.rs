@@ -193,6 +193,9 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
         a.process.certs.as_deref(),
     )?;
     let file = rig.file.display().to_string();
+    if let Some(acl) = rig.spec.zenoh.as_ref().and_then(|z| z.acl.as_ref()) {
+        super::acl_watch::set_known(&acl.common_names());
+    }
     let layout = Layout::of(rig);
     if layout.processes_of(side).next().is_none() && side == Side::Pi {
         bail!("{file}: no service of the rig runs on the pi");
