@@ -5,6 +5,7 @@
 mod common;
 
 use std::io::{BufRead, BufReader};
+use std::path::Path;
 use std::process::Stdio;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -225,4 +226,118 @@ fn local_processes_rig_gives_the_record_of_sail() {
     let sail = Guard::spawn(cmd).wait_output(Duration::from_secs(60));
     assert!(sail.status.success());
     assert_eq!(rig, String::from_utf8(sail.stdout).expect("utf-8").trim());
+}
+
+#[test]
+fn rig_check_names_the_certificate_file_that_cannot_serve() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let make = |name: &str| {
+        let out = dir.path().join(name);
+        let o = run(
+            &s(&["certs", "--out", &out.display().to_string()]),
+            Duration::from_secs(30),
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let good = make("good");
+    let other = make("other");
+    let check = |certs: &Path, side: Option<&str>| {
+        let c = certs.display().to_string();
+        let args = match side {
+            None => s(&["rig", "check", "pi-emulated", "--certs", &c]),
+            Some(side) => s(&[
+                "rig",
+                "up",
+                "pi-emulated",
+                "--side",
+                side,
+                "--certs",
+                &c,
+                "--timeout-s",
+                "5",
+            ]),
+        };
+        let out = run(&args, Duration::from_secs(60));
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (ok, err) = check(&good, None);
+    assert!(
+        ok,
+        "a whole directory of `sailbench certs` is refused: {err}"
+    );
+
+    // A variant of the good directory: `f` changes its files.
+    let mut n = 0;
+    let mut variant = |f: &dyn Fn(&Path)| {
+        n += 1;
+        let d = dir.path().join(format!("v{n}"));
+        std::fs::create_dir(&d).expect("dir");
+        for e in std::fs::read_dir(&good).expect("good") {
+            let p = e.expect("entry").path();
+            std::fs::copy(&p, d.join(p.file_name().expect("name"))).expect("copy");
+        }
+        f(&d);
+        d
+    };
+    let only_ca = variant(&|d| {
+        for f in ["pc", "pi", "router"] {
+            std::fs::remove_file(d.join(format!("{f}.pem"))).expect("rm");
+            std::fs::remove_file(d.join(format!("{f}-key.pem"))).expect("rm");
+        }
+    });
+    let empty = variant(&|d| std::fs::write(d.join("pc.pem"), "").expect("write"));
+    let garbage = variant(&|d| std::fs::write(d.join("pi-key.pem"), "not a key\n").expect("write"));
+    let swapped = variant(&|d| {
+        std::fs::copy(d.join("pi-key.pem"), d.join("pc-key.pem")).expect("copy");
+    });
+    let foreign_ca = variant(&|d| {
+        std::fs::copy(other.join("pi.pem"), d.join("pi.pem")).expect("copy");
+        std::fs::copy(other.join("pi-key.pem"), d.join("pi-key.pem")).expect("copy");
+    });
+    let wrong_cn = variant(&|d| {
+        std::fs::copy(d.join("router.pem"), d.join("pi.pem")).expect("copy");
+        std::fs::copy(d.join("router-key.pem"), d.join("pi-key.pem")).expect("copy");
+    });
+    let ca_garbage = variant(&|d| {
+        std::fs::write(
+            d.join("ca.pem"),
+            "-----BEGIN CERTIFICATE-----\nAAAA\n-----END CERTIFICATE-----\n",
+        )
+        .expect("write")
+    });
+    let p = |d: &Path, f: &str| d.join(f).display().to_string();
+    for (d, file, what) in [
+        (
+            &only_ca,
+            only_ca.display().to_string(),
+            "pc.pem and pc-key.pem",
+        ),
+        (&empty, p(&empty, "pc.pem"), "a PEM certificate"),
+        (&garbage, p(&garbage, "pi-key.pem"), "a PEM private key"),
+        (&swapped, p(&swapped, "pc-key.pem"), "the private key of"),
+        (&foreign_ca, p(&foreign_ca, "pi.pem"), "signed by the CA"),
+        (
+            &wrong_cn,
+            p(&wrong_cn, "pi.pem"),
+            "the common name sailbench-pi",
+        ),
+        (&ca_garbage, p(&ca_garbage, "ca.pem"), "certificate"),
+    ] {
+        let (ok, err) = check(d, None);
+        assert!(!ok, "rig check accepted {file}");
+        assert!(
+            err.contains(&format!("{file}: expected")) && err.contains(what),
+            "rig check on {file}: {err}"
+        );
+    }
+    // `rig up` refuses before zenoh reads a file: the Pi side needs pi.pem, the PC side
+    // router.pem and pc.pem.
+    let (ok, err) = check(&only_ca, Some("pi"));
+    assert!(!ok && err.contains(&p(&only_ca, "pi.pem")), "{err}");
+    let (ok, err) = check(&empty, Some("pc"));
+    assert!(!ok && err.contains(&p(&empty, "pc.pem")), "{err}");
 }

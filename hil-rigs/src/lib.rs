@@ -4,6 +4,7 @@
 //! machine and zenoh across two, started and stopped by the [`supervisor`].
 
 pub mod acl;
+pub mod certs;
 pub mod devices;
 mod emulation;
 pub mod layout;

@@ -63,6 +63,9 @@ pub enum RigError {
         /// What there is.
         expected: String,
     },
+    /// A certificate file of `[zenoh.tls]` cannot serve (names the file).
+    #[error(transparent)]
+    Certificate(#[from] crate::certs::CertError),
     /// A value serde accepted but the rig cannot run with.
     #[error("{file}: key `{key}` = {value}: expected {expected}")]
     Invalid {
@@ -376,8 +379,10 @@ impl Rig {
     }
 
     /// The files the rig names must be there (relative paths: from the working directory);
-    /// `certs` checks that certificate directory instead of the rig's.
-    pub fn check_files(&self, certs: Option<&Path>) -> Result<(), RigError> {
+    /// `certs` checks that certificate directory instead of the rig's: the CA, and the
+    /// certificates and keys `side` presents (the PC's router and processes, or the Pi's),
+    /// or without a side those that are there (at least the PC's or the Pi's).
+    pub fn check_files(&self, certs: Option<&Path>, side: Option<Side>) -> Result<(), RigError> {
         let file = self.file.display().to_string();
         if let Some(h) = &self.spec.hardware {
             if !h.pin_table.is_file() {
@@ -402,6 +407,27 @@ impl Rig {
                     ),
                 });
             }
+            let z = self.spec.zenoh.as_ref();
+            let acl = z.and_then(|z| z.acl.as_ref());
+            let id = |name: &str, cns: Vec<String>| crate::certs::Identity {
+                name: name.to_string(),
+                common_names: cns,
+            };
+            let pc = id(
+                "pc",
+                acl.map(|a| vec![a.controller_cn.clone()])
+                    .unwrap_or_default(),
+            );
+            let pi = id("pi", acl.map(|a| a.boat_cns.clone()).unwrap_or_default());
+            let router = id("router", Vec::new());
+            let routed = z.is_some_and(|z| z.topology == "router");
+            let (required, optional) = match side {
+                Some(Side::Pc) if routed => (vec![router, pc], vec![]),
+                Some(Side::Pc) => (vec![pc], vec![]),
+                Some(Side::Pi) => (vec![pi], vec![]),
+                None => (vec![], vec![pc, pi, router]),
+            };
+            crate::certs::check_dir(dir, &required, &optional)?;
         }
         Ok(())
     }

@@ -91,7 +91,7 @@ pub fn rig(a: RigCmdArgs) -> anyhow::Result<()> {
 
 fn check(a: CheckArgs) -> anyhow::Result<()> {
     let rig = Rig::resolve(&a.rig)?;
-    rig.check_files(a.certs.as_deref())?;
+    rig.check_files(a.certs.as_deref(), None)?;
     let layout = Layout::of(rig);
     for side in [Side::Pc, Side::Pi] {
         let procs: Vec<String> = layout
@@ -170,6 +170,7 @@ pub fn load_rig(
     endpoint: Option<&str>,
     bus_rig: Option<&str>,
     certs: Option<&std::path::Path>,
+    side: Side,
 ) -> anyhow::Result<Rig> {
     let mut rig = Rig::resolve(name)?;
     if let (Some(ep), Some(z)) = (endpoint, rig.spec.zenoh.as_mut()) {
@@ -180,7 +181,7 @@ pub fn load_rig(
     }
     let file = rig.file.display().to_string();
     rig.spec.validate(&file)?;
-    rig.check_files(certs)?;
+    rig.check_files(certs, Some(side))?;
     Ok(rig)
 }
 
@@ -191,6 +192,7 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
         a.process.endpoint.as_deref(),
         a.bus_rig.as_deref(),
         a.process.certs.as_deref(),
+        side,
     )?;
     let file = rig.file.display().to_string();
     if let Some(acl) = rig.spec.zenoh.as_ref().and_then(|z| z.acl.as_ref()) {
