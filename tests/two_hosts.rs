@@ -396,6 +396,9 @@ certs_dir = "{certs}"
 [zenoh.acl]
 controller_cn = "sailbench-pc"
 boat_cns = ["sailbench-pi"]
+[services.motor]
+side = "pc"
+transport = "zenoh"
 [services.devices]
 side = "pi"
 transport = "zenoh"
@@ -450,27 +453,55 @@ fn motor_duties(hosts: &Hosts, flags: &[String]) -> Vec<f64> {
         .collect()
 }
 
+/// The secured real-time rig of [`write_rig`] up on both hosts, the boat joined.
+struct Secured {
+    certs: std::path::PathBuf,
+    ep: String,
+    rig: String,
+    pc: Live,
+    pi: Live,
+}
+
+impl Secured {
+    fn up(hosts: &Hosts, dir: &Path, tag: &str) -> Self {
+        let certs = make_certs(dir, &hosts.pc_ip);
+        let ep = format!("quic/{}:7447", hosts.pc_ip);
+        let rig = format!("{tag}{}", NEXT.fetch_add(1, Ordering::Relaxed));
+        let file = write_rig(dir, &certs, &ep, &rig);
+        let f = file.display().to_string();
+        let pc = Live::spawn(hosts.sailbench(
+            &hosts.pc,
+            &s(&["rig", "up", &f, "--side", "pc", "--duration-s", "120"]),
+        ));
+        let pi = Live::spawn(hosts.sailbench(&hosts.pi, &s(&["rig", "up", &f, "--side", "pi"])));
+        assert!(
+            pc.wait_line(&["peer 'devices' up"], Duration::from_secs(60))
+                .is_some(),
+            "the boat never joined over QUIC:\n{}\n---\n{}",
+            pc.text(),
+            pi.text()
+        );
+        Self {
+            certs,
+            ep,
+            rig,
+            pc,
+            pi,
+        }
+    }
+}
+
 #[test]
 fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
     let Some(hosts) = Hosts::new() else { return };
     let dir = tempfile::tempdir().expect("tempdir");
-    let certs = make_certs(dir.path(), &hosts.pc_ip);
-    let ep = format!("quic/{}:7447", hosts.pc_ip);
-    let rig = format!("sec{}", NEXT.fetch_add(1, Ordering::Relaxed));
-    let file = write_rig(dir.path(), &certs, &ep, &rig);
-    let f = file.display().to_string();
-    let pc = Live::spawn(hosts.sailbench(
-        &hosts.pc,
-        &s(&["rig", "up", &f, "--side", "pc", "--duration-s", "120"]),
-    ));
-    let pi = Live::spawn(hosts.sailbench(&hosts.pi, &s(&["rig", "up", &f, "--side", "pi"])));
-    assert!(
-        pc.wait_line(&["peer 'devices' up"], Duration::from_secs(60))
-            .is_some(),
-        "the boat never joined over QUIC:\n{}\n---\n{}",
-        pc.text(),
-        pi.text()
-    );
+    let Secured {
+        certs,
+        ep,
+        rig,
+        pc,
+        pi,
+    } = Secured::up(&hosts, dir.path(), "sec");
 
     // The boat's own identity may not command the motors: the router drops and reports it.
     let boat_id = identity(dir.path(), &certs, "pi");
@@ -480,7 +511,10 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
     let mut c = hosts.sailbench(&hosts.pi, &attack);
     c.stdout(Stdio::piped()).stderr(Stdio::piped());
     let attacker = Guard(Some(c.spawn().expect("put")));
-    let during = motor_duties(&hosts, &client(&rig, &ep, &boat_id));
+    // The operator watches with the PC's identity: the boat's may not subscribe to what it
+    // does not need (motor/state is the boat's own output).
+    let pc_id = identity(dir.path(), &certs, "pc");
+    let during = motor_duties(&hosts, &client(&rig, &ep, &pc_id));
     let out = attacker.wait_output(Duration::from_secs(30));
     assert!(
         out.status.success(),
@@ -491,37 +525,34 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
     );
     assert!(!during.is_empty(), "no motor state seen:\n{}", pi.text());
     assert!(
-        during.iter().all(|&d| d == 0.0),
+        during.iter().all(|&d| (d - 0.37).abs() > 1e-6),
         "an unauthorised peer moved the motors: {during:?}"
     );
-    let denied = pc.wait_line(
-        &["access denied", "sailbench-pi", "Put", "motor/cmd"],
-        Duration::from_secs(10),
-    );
-    assert!(
-        denied.is_some(),
-        "the attempt was not reported:\n{}",
-        pc.text()
-    );
+    let denied = refused(&pc, "sailbench-pi", &format!("sailbench/{rig}/motor/cmd"));
+    assert!(denied, "the attempt was not reported:\n{}", pc.text());
 
-    // The controller's identity may; keep commanding while the link is cut.
-    let pc_id = identity(dir.path(), &certs, "pc");
-    let mut ok = s(&["put", "motor/cmd", r#"{"left_duty":0.37,"right_duty":0.0}"#]);
-    ok.extend(s(&["--count", "1500", "--interval-ms", "20"]));
-    ok.extend(client(&rig, &ep, &pc_id));
-    let mut c = hosts.sailbench(&hosts.pc, &ok);
-    c.stdout(Stdio::null()).stderr(Stdio::null());
-    let _controller = Guard(Some(c.spawn().expect("put")));
-    let moved = motor_duties(&hosts, &client(&rig, &ep, &boat_id));
+    // The controller's identity may: the rig's motor controller (on the PC, with the PC's
+    // certificate) commands the motors, and its commands arm them; it keeps commanding
+    // while the link is cut.
+    let mut args = s(&["echo", "motor/state", "--json", "--duration-s", "1.5"]);
+    args.extend(client(&rig, &ep, &pc_id));
+    let mut c = hosts.sailbench(&hosts.pc, &args);
+    c.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let out = Guard(Some(c.spawn().expect("echo"))).wait_output(Duration::from_secs(30));
+    let armed: Vec<bool> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|v| v["armed"].as_bool())
+        .collect();
     assert!(
-        moved.iter().any(|&d| (d - 0.37).abs() < 1e-6),
-        "the controller could not move the motors: {moved:?}\n{}",
+        !armed.is_empty() && armed.iter().all(|&a| a),
+        "the controller's commands did not reach the motors: {armed:?}\n{}",
         pi.text()
     );
 
     // `nodes` shows the boat's device service with its link and the ping round trip.
     let mut args = s(&["nodes", "--json", "--window-s", "2.5"]);
-    args.extend(client(&rig, &ep, &boat_id));
+    args.extend(client(&rig, &ep, &pc_id));
     let mut c = hosts.sailbench(&hosts.pi, &args);
     c.stdout(Stdio::piped()).stderr(Stdio::piped());
     let out = Guard(Some(c.spawn().expect("nodes"))).wait_output(Duration::from_secs(30));
@@ -569,5 +600,206 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
             .is_some(),
         "the PC did not report the lost peer:\n{}",
         pc.text()
+    );
+}
+
+/// Whether the router reported refusing `who` a put on `key`: the put itself, or (for a
+/// publisher on the exact key) the subscriber declaration it would need to send at all (a
+/// zenoh client sends a publisher's puts only once the router names a subscriber).
+fn refused(pc: &Live, who: &str, key: &str) -> bool {
+    let put = format!("Put (ingress) on {key} ");
+    let sub = format!("Declare Subscriber (egress) on {key} ");
+    wait_for(Duration::from_secs(10), || {
+        pc.lines
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|(_, l)| {
+                l.contains("access denied")
+                    && l.contains(who)
+                    && (l.contains(&put) || l.contains(&sub))
+            })
+            .then_some(())
+    })
+    .is_some()
+}
+
+/// One `sailbench put` of a motor command with duty `duty` as `args` say, from the Pi's
+/// host with the identity `id`; waits for it.
+fn attack(hosts: &Hosts, rig: &str, ep: &str, id: &Path, duty: f64, args: &[&str]) -> String {
+    let mut a = s(&[
+        "put",
+        "motor/cmd",
+        &format!(r#"{{"left_duty":{duty},"right_duty":{duty}}}"#),
+        "--count",
+        "40",
+        "--interval-ms",
+        "20",
+    ]);
+    a.extend(s(args));
+    a.extend(client(rig, ep, id));
+    let mut c = hosts.sailbench(&hosts.pi, &a);
+    c.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let out = Guard(Some(c.spawn().expect("put"))).wait_output(Duration::from_secs(30));
+    assert!(
+        out.status.success(),
+        "put {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn wildcard_keys_the_routers_certificate_and_forged_sources_move_no_motor_and_are_reported() {
+    let Some(hosts) = Hosts::new() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let Secured {
+        certs,
+        ep,
+        rig,
+        pc,
+        pi,
+    } = Secured::up(&hosts, dir.path(), "atk");
+    let pi_id = identity(dir.path(), &certs, "pi");
+    let router_id = identity(dir.path(), &certs, "router");
+    let pc_id = identity(dir.path(), &certs, "pc");
+
+    // The operator watches the motors (and what reaches a motor/state subscriber) with the
+    // PC's identity for the whole attack, into files (no pipe to fill).
+    let echo_out = dir.path().join("echo.out");
+    let echo_err = dir.path().join("echo.err");
+    let mut args = s(&["echo", "motor/state", "--json", "--duration-s", "25"]);
+    args.extend(client(&rig, &ep, &pc_id));
+    let mut c = hosts.sailbench(&hosts.pc, &args);
+    c.stdout(std::fs::File::create(&echo_out).expect("file"))
+        .stderr(std::fs::File::create(&echo_err).expect("file"));
+    let echo = Guard(Some(c.spawn().expect("echo")));
+
+    // 1. The Pi's certificate on wildcard keys that match motor/cmd, stamped with the
+    //    motor controller's source id.
+    let wild = ["motor/*", "*/cmd", "**", "motor/cmd/**"];
+    for key in wild {
+        attack(
+            &hosts,
+            &rig,
+            &ep,
+            &pi_id,
+            0.777,
+            &["--as", "motor", "--key", key],
+        );
+    }
+    // 2. The router's certificate (signed by the CA, named in no rule).
+    attack(&hosts, &rig, &ep, &router_id, 0.777, &["--as", "motor"]);
+    attack(
+        &hosts,
+        &rig,
+        &ep,
+        &router_id,
+        0.777,
+        &["--as", "motor", "--key", "motor/*"],
+    );
+    // 3. The controller's source id forged by the Pi: on motor/cmd, and on a key the Pi
+    //    may put (its own motor/state).
+    attack(&hosts, &rig, &ep, &pi_id, 0.777, &["--as", "motor"]);
+    attack(
+        &hosts,
+        &rig,
+        &ep,
+        &pi_id,
+        0.777,
+        &["--as", "motor", "--key", "motor/state"],
+    );
+    // 4. A well-formed command from a source that is not the rig's controller, through
+    //    the PC's own identity.
+    attack(&hosts, &rig, &ep, &pc_id, 0.555, &[]);
+
+    let out = echo.wait_output(Duration::from_secs(60));
+    let states = std::fs::read_to_string(&echo_out).expect("echo output");
+    let echo_log = std::fs::read_to_string(&echo_err).expect("echo log");
+    let duties: Vec<f64> = states
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|v| v["left_duty"].as_f64())
+        .collect();
+    let moved = duties
+        .iter()
+        .filter(|d| (**d - 0.777).abs() < 1e-3 || (**d - 0.555).abs() < 1e-3)
+        .count();
+    eprintln!(
+        "attacks: {} forged commands sent, motor states seen {}, with a forged duty {moved}",
+        (wild.len() + 5) * 40,
+        duties.len()
+    );
+    assert!(
+        !duties.is_empty(),
+        "no motor state seen ({:?}):\n{echo_log}\n{}",
+        out.status,
+        pi.text()
+    );
+    assert_eq!(moved, 0, "forged commands moved the motors: {duties:?}");
+
+    // Every denial is reported by the router with the identity's name.
+    let prefix = format!("Put (ingress) on sailbench/{rig}/");
+    for key in wild {
+        let on = format!("{prefix}{key}");
+        assert!(
+            pc.wait_line(
+                &["access denied", "sailbench-pi", &on],
+                Duration::from_secs(10)
+            )
+            .is_some(),
+            "the wildcard put on {key} was not reported:\n{}",
+            pc.text()
+        );
+    }
+    for (who, key) in [
+        ("sailbench-router", "motor/cmd"),
+        ("sailbench-router", "motor/*"),
+        ("sailbench-pi", "motor/cmd"),
+    ] {
+        assert!(
+            refused(&pc, who, &format!("sailbench/{rig}/{key}")),
+            "{who}'s put on {key} was not reported:\n{}",
+            pc.text()
+        );
+    }
+    // The forgery on the Pi's own key passes the router and is dropped by the subscriber,
+    // which names the key.
+    assert!(
+        echo_log.contains("dropped a payload") && echo_log.contains("motor/state"),
+        "the forged motor/state was not reported:\n{echo_log}"
+    );
+    // The boat names the foreign source, and its count as it passes ten.
+    let put_source = format!("{:08x}", sailbench_bus::node_id("sailbench-put"));
+    assert!(
+        pi.wait_line(
+            &["devices: ignored 1 motor/cmd", &put_source],
+            Duration::from_secs(10)
+        )
+        .is_some(),
+        "the boat did not report source {put_source}:\n{}",
+        pi.text()
+    );
+    let counted = pi
+        .wait_line(
+            &["devices: ignored", "so far", &put_source],
+            Duration::from_secs(5),
+        )
+        .into_iter()
+        .chain(pi.lines.lock().unwrap().iter().cloned())
+        .filter(|(_, l)| l.contains(&put_source))
+        .filter_map(|(_, l)| {
+            l.split("ignored ")
+                .nth(1)?
+                .split(' ')
+                .next()?
+                .parse::<u64>()
+                .ok()
+        })
+        .max();
+    assert!(
+        counted.is_some_and(|n| n >= 10),
+        "the count of the foreign source's commands did not show ({counted:?}):\n{}",
+        pi.text()
     );
 }

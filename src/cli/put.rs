@@ -38,6 +38,10 @@ pub struct PutArgs {
     /// obey only the rig's controllers, e.g. `--as motor` for motor/cmd.
     #[arg(long = "as", value_name = "NODE", default_value = sailbench_rigs::acl::TOOL_PUT)]
     pub as_node: String,
+    /// Put the encoded message on this key below `sailbench/<rig>/` instead of the
+    /// topic's own (zenoh; wildcards allowed): what a foreign or hostile peer could send.
+    #[arg(long, value_name = "KEY")]
+    pub key: Option<String>,
 }
 
 fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::Result<()> {
@@ -70,14 +74,29 @@ fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::R
     }
     for i in 0..a.count {
         take_ticks(&mut stamp)?;
-        publisher.publish(stamp, msg)?;
+        match &a.key {
+            Some(key) => {
+                let mut m = msg;
+                let h = m.header_mut();
+                h.time_ns = stamp;
+                h.seq = i;
+                h.source = node.id();
+                node.bus()
+                    .put_raw(key, sailbench_bus_schema::wire::encode(&m))?;
+            }
+            None => publisher.publish(stamp, msg)?,
+        }
         if i + 1 < a.count {
             std::thread::sleep(Duration::from_millis(a.interval_ms));
         }
     }
     // Let zenoh flush before the session closes.
     std::thread::sleep(Duration::from_millis(100));
-    println!("put {} x {} (last stamp {} ns)", a.count, a.topic, stamp);
+    let on = a.key.as_deref().unwrap_or(&a.topic);
+    println!(
+        "put {} x {} on {on} (last stamp {} ns)",
+        a.count, a.topic, stamp
+    );
     Ok(())
 }
 
