@@ -45,9 +45,12 @@ impl ZenohBus {
         })
     }
 
-    /// Watches the rig's processes' liveliness tokens.
-    pub(crate) fn link_watch(&self) -> Result<crate::link::LinkWatch, BusError> {
-        crate::link::LinkWatch::new(&self.session, &self.rig)
+    /// Watches the liveliness tokens of the rig's processes (all when `processes` is empty).
+    pub(crate) fn link_watch(
+        &self,
+        processes: &[&str],
+    ) -> Result<crate::link::LinkWatch, BusError> {
+        crate::link::LinkWatch::new(&self.session, &self.rig, processes)
     }
 
     /// Offers `bytes` under `name` while the offer is held.
@@ -119,7 +122,11 @@ impl ZenohBus {
                 backend: NAME,
                 reason: e.to_string(),
             })?;
-        Ok(SubPort { subscriber, topic })
+        Ok(SubPort {
+            subscriber,
+            topic,
+            key: self.key(topic.name),
+        })
     }
 
     /// A subscriber on every key of this rig, for tools that look at all topics.
@@ -207,10 +214,22 @@ impl PubPort {
 pub(crate) struct SubPort {
     subscriber: Subscriber<FifoChannelHandler<Sample>>,
     topic: &'static TopicInfo,
+    /// The topic's own key: a sample on any other key (a wildcard put matching it) is
+    /// dropped and counted.
+    key: String,
 }
 
 impl SubPort {
     fn decode<M: Message>(&self, sample: &Sample, stats: &BusStats) -> Option<M> {
+        if sample.key_expr().as_str() != self.key {
+            stats.record(
+                DropReason::KeyMismatch,
+                self.topic.name,
+                &format!("zenoh key {}", sample.key_expr()),
+                &format!("expected exactly the key {}", self.key),
+            );
+            return None;
+        }
         let bytes = sample.payload().to_bytes();
         match wire::decode::<M>(&bytes) {
             Ok(m) => Some(m),

@@ -34,6 +34,14 @@ pub struct PutArgs {
     /// Wait this long for the subscribers (and a tick) before the first message, ms.
     #[arg(long, default_value_t = 500)]
     pub settle_ms: u64,
+    /// Publish as the node of this name (the source id in the header): the boat's devices
+    /// obey only the rig's controllers, e.g. `--as motor` for motor/cmd.
+    #[arg(long = "as", value_name = "NODE", default_value = sailbench_rigs::acl::TOOL_PUT)]
+    pub as_node: String,
+    /// Put the encoded message on this key below `sailbench/<rig>/` instead of the
+    /// topic's own (zenoh; wildcards allowed): what a foreign or hostile peer could send.
+    #[arg(long, value_name = "KEY")]
+    pub key: Option<String>,
 }
 
 fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::Result<()> {
@@ -66,21 +74,36 @@ fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::R
     }
     for i in 0..a.count {
         take_ticks(&mut stamp)?;
-        publisher.publish(stamp, msg)?;
+        match &a.key {
+            Some(key) => {
+                let mut m = msg;
+                let h = m.header_mut();
+                h.time_ns = stamp;
+                h.seq = i;
+                h.source = node.id();
+                node.bus()
+                    .put_raw(key, sailbench_bus_schema::wire::encode(&m))?;
+            }
+            None => publisher.publish(stamp, msg)?,
+        }
         if i + 1 < a.count {
             std::thread::sleep(Duration::from_millis(a.interval_ms));
         }
     }
     // Let zenoh flush before the session closes.
     std::thread::sleep(Duration::from_millis(100));
-    println!("put {} x {} (last stamp {} ns)", a.count, a.topic, stamp);
+    let on = a.key.as_deref().unwrap_or(&a.topic);
+    println!(
+        "put {} x {} on {on} (last stamp {} ns)",
+        a.count, a.topic, stamp
+    );
     Ok(())
 }
 
 pub fn put(a: PutArgs) -> anyhow::Result<()> {
     let info = super::bus_args::named_topic(&a.topic)?;
     let cfg = a.bus.config()?;
-    let bus = Bus::open(&cfg, "sailbench-put")?;
-    let node = Node::new(&bus, "sailbench-put")?;
+    let bus = Bus::open(&cfg, sailbench_rigs::acl::TOOL_PUT)?;
+    let node = Node::new(&bus, &a.as_node)?;
     dispatch_topic!(info.index, |topic| put_topic(&node, topic, &a)).unwrap_or(Ok(()))
 }
