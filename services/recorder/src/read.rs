@@ -217,7 +217,10 @@ fn read_chunk(b: &[u8], at: usize, end: Option<usize>) -> Result<ChunkRead, Stri
 }
 
 /// Records outside chunks: nothing vouches for them but the data section's CRC, checked
-/// only at its end, so they are kept apart (with their offsets) until then.
+/// only at its end, so they are kept apart (with their offsets) until then, and dropped
+/// when that check cannot be made or fails (see `Walk::drop_unvouched`). A file cut short
+/// never reaches the check: a message index after a chunk whose opcode was damaged into
+/// that of a message (0x07 to 0x05) used to be kept as a message the file does not hold.
 #[derive(Default)]
 struct Loose {
     schemas: Vec<(usize, u16, SchemaRec)>,
@@ -234,11 +237,25 @@ struct Summary {
     stats: Option<frame::Statistics>,
 }
 
+/// What the data-end record says of the data section's CRC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum DataCrc {
+    /// No data-end record was read (a file cut short, say): nothing was checked.
+    Unread,
+    /// The data-end record holds no CRC (0).
+    Absent,
+    /// The CRC matches the bytes before the data-end record.
+    Matches,
+    /// The CRC does not match.
+    Differs,
+}
+
 /// One pass over a file, start to end.
 struct Walk<'a> {
     b: &'a [u8],
     out: Recording,
-    /// For each message of `out`, the offset of its record when it came from outside a chunk.
+    /// For each message of `out`, the offset of its record when it came from outside a chunk
+    /// (or from a chunk without a CRC): a message that only the data section's CRC vouches for.
     loose_msgs: Vec<Option<usize>>,
     schemas: BTreeMap<u16, SchemaRec>,
     channels: BTreeMap<u16, RawChannel>,
@@ -256,6 +273,8 @@ struct Walk<'a> {
     summary: Option<Summary>,
     /// The footer and the closing magic were read.
     footer: bool,
+    /// The data section's CRC, once the data-end record is read.
+    data_crc: DataCrc,
 }
 
 impl<'a> Walk<'a> {
@@ -273,6 +292,7 @@ impl<'a> Walk<'a> {
             scan_from: MAGIC.len(),
             summary: None,
             footer: false,
+            data_crc: DataCrc::Unread,
         }
     }
 
@@ -307,11 +327,44 @@ impl<'a> Walk<'a> {
         self.loose.metadata.retain(|m| m.0 < from);
     }
 
-    fn take_chunk(&mut self, c: ChunkRead) -> usize {
+    /// Drops what only the data section's CRC vouches for (records outside chunks, and the
+    /// records of chunks without a CRC) unless that CRC matched, or the file has none and no
+    /// check found damage. Metadata is kept: it has no CRC of its own and is all a recorder
+    /// killed mid-run leaves of the run's step length; see `drop_loose` for when it goes.
+    fn drop_unvouched(&mut self) {
+        let vouched = match self.data_crc {
+            DataCrc::Matches => true,
+            DataCrc::Absent => self.out.damage.is_none(),
+            DataCrc::Unread | DataCrc::Differs => false,
+        };
+        if vouched {
+            return;
+        }
+        let mut flags = self.loose_msgs.iter().map(Option::is_none);
+        self.out.messages.retain(|_| flags.next().unwrap_or(true));
+        self.loose_msgs.retain(Option::is_none);
+        self.loose.schemas.clear();
+        self.loose.channels.clear();
+    }
+
+    /// Takes a chunk read whole into the recording; returns where its data ends.
+    fn take_chunk(&mut self, at: usize, c: ChunkRead) -> usize {
         self.out.chunks += 1;
-        self.schemas.extend(c.schemas);
-        self.channels.extend(c.channels);
-        self.loose_msgs.extend(c.messages.iter().map(|_| None));
+        if c.checked {
+            self.schemas.extend(c.schemas);
+            self.channels.extend(c.channels);
+            self.loose_msgs.extend(c.messages.iter().map(|_| None));
+        } else {
+            // No CRC vouches for its records: they are kept as if they stood outside chunks.
+            let loose = &mut self.loose;
+            loose
+                .schemas
+                .extend(c.schemas.into_iter().map(|(id, s)| (at, id, s)));
+            loose
+                .channels
+                .extend(c.channels.into_iter().map(|(id, ch)| (at, id, ch)));
+            self.loose_msgs.extend(c.messages.iter().map(|_| Some(at)));
+        }
         self.out.messages.extend(c.messages);
         self.last_index = Some(c.index);
         self.scan_from = c.data_end;
@@ -332,7 +385,7 @@ impl<'a> Walk<'a> {
         self.chunk_at.insert(at as u64, (end - at) as u64);
         match read_chunk(self.b, at, Some(end)) {
             Ok(c) => {
-                self.take_chunk(c);
+                self.take_chunk(at, c);
                 end
             }
             Err(e) => match self.chunk_by_header(at) {
@@ -343,7 +396,7 @@ impl<'a> Walk<'a> {
                         self.chunk_no() + 1,
                         c.data_end
                     ));
-                    self.take_chunk(c)
+                    self.take_chunk(at, c)
                 }
                 None => {
                     self.out.bad_chunks += 1;
@@ -451,7 +504,7 @@ impl<'a> Walk<'a> {
                                 self.chunk_no() + 1
                             ));
                             self.chunk_at.insert(at as u64, (c.data_end - at) as u64);
-                            at = self.take_chunk(c);
+                            at = self.take_chunk(at, c);
                             continue;
                         }
                     }
@@ -499,6 +552,11 @@ impl<'a> Walk<'a> {
             Err(e) => return self.hurt(format!("the data-end record is damaged: {e}")),
         };
         let crc = crc32fast::hash(&self.b[..at]);
+        self.data_crc = match saved {
+            0 => DataCrc::Absent,
+            s if s == crc => DataCrc::Matches,
+            _ => DataCrc::Differs,
+        };
         if saved != 0 && crc != saved && self.out.damage.is_none() {
             // Every chunk and message index in it read whole and matched, so the damage is
             // in what only this CRC covers.
@@ -634,6 +692,7 @@ impl<'a> Walk<'a> {
     }
 
     fn finish(mut self) -> Recording {
+        self.drop_unvouched();
         // Later sources win: what the summary repeats, what stood outside chunks, what the
         // chunks hold (where the summary vouches for schemas and channels the data lost,
         // with its first chunk, say, they are taken from it).

@@ -347,10 +347,10 @@ fn the_first_chunk_lost_the_summary_still_names_the_channels() {
 }
 
 /// The case the property test below found (on a random seed): one byte set to 5, then a
-/// cut, reads a message or channel the file does not hold. A reader bug, open in issue 17;
-/// ignored until the reader is fixed (run it with `--ignored`).
+/// cut. The byte is the opcode of a message index after a chunk, which then reads as a
+/// message outside the chunks; the cut leaves no data-end record, so no CRC vouches for
+/// it, and it must not be read (issue 17).
 #[test]
-#[ignore = "found by random_damage_never_reads_false; the reader still reads it falsely"]
 fn one_byte_set_to_five_then_a_cut_reads_nothing_false() {
     let (bytes, whole) = shared();
     // proptest's `Index::index`: a fixed-point fraction of the length.
@@ -365,6 +365,26 @@ fn one_byte_set_to_five_then_a_cut_reads_nothing_false() {
     if let Some(rec) = rec {
         assert!(checked_part(&rec, whole), "{:?}", rec.damage);
     }
+}
+
+/// The same damage to a whole file, with a chunk damaged before it: the data section's CRC
+/// cannot tell the two apart, so the misread message is not read either.
+#[test]
+fn a_message_index_read_as_a_message_is_not_read_beside_a_bad_chunk() {
+    let (bytes, whole) = shared();
+    let spans = chunk_spans(bytes);
+    let mut bad = bytes.clone();
+    let (start, end) = spans[3];
+    bad[(start + end) / 2] ^= 0x01;
+    let index_at = spans[5].1;
+    assert_eq!(bad[index_at], 0x07, "a message index after the chunk");
+    bad[index_at] = 0x05;
+    let (o, rec) = classify(&bad, whole);
+    assert_eq!(o, Outcome::PartialRead);
+    let rec = rec.unwrap();
+    assert!(checked_part(&rec, whole), "{:?}", rec.damage);
+    assert!(rec.damage.unwrap().reason.contains("chunk 4 skipped"));
+    assert_eq!(rec.chunks + 1, whole.chunks);
 }
 
 proptest! {
