@@ -462,7 +462,7 @@ fn select_shard(
     out: &Path,
     shard: Option<crate::shard::Shard>,
     had_campaign: bool,
-) -> Result<Option<Vec<usize>>, CampaignError> {
+) -> Result<Option<std::collections::HashSet<usize>>, CampaignError> {
     use crate::shard::{Assignment, ShardFile, SHARD_FILE};
     let path = out.join(SHARD_FILE);
     let found = ShardFile::read(out).map_err(|e| CampaignError::Corrupt {
@@ -531,10 +531,13 @@ fn select_shard(
             write_atomic(&path, &json)?;
         }
     }
-    let mine = &file.assignment.shards[shard.index];
+    let mine: std::collections::HashSet<&str> = file.assignment.shards[shard.index]
+        .iter()
+        .map(String::as_str)
+        .collect();
     Ok(Some(
         (0..campaign.runs.len())
-            .filter(|i| mine.contains(&campaign.runs.keys()[*i].id))
+            .filter(|i| mine.contains(campaign.runs.keys()[*i].id.as_str()))
             .collect(),
     ))
 }
