@@ -68,16 +68,7 @@ where
         }
         Ok(())
     }
-}
 
-impl<R, S, M, P, C> BoatDevices<R, S, M, P, C>
-where
-    R: RudderServos + Send,
-    S: SailServo + Send,
-    M: Motors + Send,
-    P: PowerMonitor + Send,
-    C: Compass + Send,
-{
     /// Prints each (topic, source) whose commands were ignored: at the first, and as the
     /// count passes each power of ten.
     fn report_foreign(&mut self) {
