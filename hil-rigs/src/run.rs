@@ -105,14 +105,9 @@ impl RunFile {
     pub fn read(path: &Path) -> Result<(EmulationSetup, RunPlan), SailError> {
         let file = path.display().to_string();
         let bad = |what: String| SailError::Setup(format!("{file}: {what}"));
-        let meta =
-            std::fs::metadata(path).map_err(|e| bad(format!("cannot read the run file: {e}")))?;
-        // A run file is a few hundred kB (the force map); refuse a device or a huge file.
-        if !meta.is_file() || meta.len() > 64 << 20 {
-            return Err(bad("expected a regular run file of at most 64 MiB".into()));
-        }
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| bad(format!("cannot read the run file: {e}")))?;
+        // A run file is a few hundred kB (the force map): a device or a huge file is refused.
+        let text = sailbench_params::read_text(path)
+            .map_err(|e| bad(format!("cannot read a regular run file here: {e}")))?;
         let f: RunFile =
             serde_json::from_str(&text).map_err(|e| bad(format!("not a run file: {e}")))?;
         let physics = Params {
