@@ -2,15 +2,22 @@
 //! goes: every bus topic of interest as JSON on its own channel, the boat's pose as a frame
 //! transform, its trajectory, and the pool with the course's bars as a scene.
 //!
+//! Clients may speak the protocol under either of its names, `foxglove.sdk.v1` (the Foxglove
+//! app, the SDK) or `foxglove.websocket.v1` (`@foxglove/ws-protocol`, Lichtblick): see
+//! `front.rs`. The server announces the `time` capability and sends the run's sim time after
+//! every step, the time source of every message's log time, so the app's clock and plots
+//! follow the run at whatever pace it goes.
+//!
 //! The service only forwards; pacing a lockstep run to real time is the runner's job (the
 //! service never reads a clock).
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use foxglove::messages::{
     line_primitive, Color, CubePrimitive, FrameTransform, LinePrimitive, Point3, Pose,
     PosesInFrame, Quaternion, SceneEntity, SceneUpdate, Timestamp, Vector3,
 };
+use foxglove::websocket::Capability;
 use foxglove::{Channel, ChannelBuilder, Context, PartialMetadata, RawChannel, Schema};
 use foxglove::{WebSocketServer, WebSocketServerHandle};
 use sailbench_bus::{BusError, Node, Service, ServiceError, StepCtx, Subscriber};
@@ -20,6 +27,10 @@ use sailbench_bus_schema::{
 };
 
 use crate::schema::{json_schema, MESSAGE_ENCODING, SCHEMA_ENCODING};
+
+mod front;
+
+pub use front::{SDK_V1, WEBSOCKET_V1};
 
 /// Topics streamed as JSON, on channels named like the bus topics.
 pub const LIVE_TOPICS: &[usize] = &[
@@ -169,10 +180,15 @@ fn stamp(ns: u64) -> Timestamp {
     Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
 }
 
-/// The running server.
+/// The SDK's server, shared with the services that send it the run's time; `None` once
+/// stopped.
+type SharedHandle = Arc<Mutex<Option<WebSocketServerHandle>>>;
+
+/// The running server: the SDK's on loopback, behind the front that clients connect to.
 pub struct LiveServer {
     ctx: Arc<Context>,
-    handle: Option<WebSocketServerHandle>,
+    handle: SharedHandle,
+    front: Option<front::Front>,
     scene: PoolScene,
 }
 
@@ -193,31 +209,44 @@ impl LiveServer {
         let (host, port) = addr.rsplit_once(':').ok_or_else(bad)?;
         let port: u16 = port.parse().map_err(|_| bad())?;
         let host = host.trim_start_matches('[').trim_end_matches(']');
+        let server_err = |reason: String| LiveError::Server {
+            addr: addr.to_string(),
+            reason,
+        };
         let ctx = Context::new();
         let handle = WebSocketServer::new()
             .name("sailbench")
-            .bind(host, port)
+            .capabilities([Capability::Time])
+            .bind("127.0.0.1", 0)
             .context(&ctx)
             .start_blocking()
-            .map_err(|e| LiveError::Server {
-                addr: addr.to_string(),
-                reason: e.to_string(),
-            })?;
+            .map_err(|e| server_err(e.to_string()))?;
+        let sdk = std::net::SocketAddr::from(([127, 0, 0, 1], handle.port()));
+        let front = front::Front::start(host, port, sdk);
+        let front = match front {
+            Ok(f) => f,
+            Err(e) => {
+                drop(handle.stop());
+                return Err(server_err(e.to_string()));
+            }
+        };
         Ok(Self {
             ctx,
-            handle: Some(handle),
+            handle: Arc::new(Mutex::new(Some(handle))),
+            front: Some(front),
             scene,
         })
     }
 
     /// The port the server listens on.
     pub fn port(&self) -> u16 {
-        self.handle.as_ref().map_or(0, |h| h.port())
+        self.front.as_ref().map_or(0, |f| f.port())
     }
 
     /// Clients connected now.
     pub fn client_count(&self) -> usize {
-        self.handle.as_ref().map_or(0, |h| h.client_count())
+        let h = self.handle.lock().unwrap_or_else(|p| p.into_inner());
+        h.as_ref().map_or(0, |h| h.client_count())
     }
 
     /// The service that streams a run on `node`'s bus to this server.
@@ -243,6 +272,7 @@ impl LiveServer {
             taps.extend(tap);
         }
         Ok(LiveService {
+            server: self.handle.clone(),
             taps,
             pose: node.subscriber(POSE)?,
             transform: ChannelBuilder::new("/tf").context(&self.ctx).build(),
@@ -261,7 +291,10 @@ impl LiveServer {
 
 impl Drop for LiveServer {
     fn drop(&mut self) {
-        if let Some(h) = self.handle.take() {
+        // No new clients, then the SDK's server closes the ones connected (their relays end).
+        self.front.take();
+        let h = self.handle.lock().unwrap_or_else(|p| p.into_inner()).take();
+        if let Some(h) = h {
             // The returned handle only waits for the shutdown; nothing to wait for here.
             drop(h.stop());
         }
@@ -295,6 +328,7 @@ impl<M: Message> LiveTap for JsonTap<M> {
 
 /// Streams the run to the live server each step.
 pub struct LiveService {
+    server: SharedHandle,
     taps: Vec<Box<dyn LiveTap>>,
     pose: Subscriber<TruePose>,
     transform: Channel<FrameTransform>,
@@ -366,6 +400,11 @@ impl Service for LiveService {
                 },
                 meta(self.last_track_ns),
             );
+        }
+        // The run's clock: everything above is stamped at or before it.
+        let h = self.server.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(h) = h.as_ref() {
+            h.broadcast_time(now);
         }
         Ok(())
     }
