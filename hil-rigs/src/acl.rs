@@ -128,6 +128,7 @@ pub fn service_topics(kind: ServiceKind, real: bool) -> Result<(u32, u32), SailE
         failsafe_timeout_ns: None,
         report_dir: None,
         mcap: Some(dir.path().join("probe.mcap")),
+        wall_clock_start_unix_ns: None,
     };
     if kind == ServiceKind::Devices && real {
         // The real drivers behind the same service: its topics without the emulated

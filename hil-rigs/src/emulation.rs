@@ -202,23 +202,27 @@ pub fn run_recorded(
     plan: &RunPlan,
     record: Option<&std::path::Path>,
 ) -> Result<RunOutput, SailError> {
-    run_services(EMULATED_BENCH, setup, plan, record)
+    run_services(EMULATED_BENCH, setup, plan, record.map(|p| (p, None)))
 }
 
-/// As [`run_recorded`] with the services `kinds` in this process.
+/// As [`run_recorded`] with the services `kinds` in this process; `record` is the recording's
+/// file and the run's wall-clock start (Unix ns) for its metadata.
 pub fn run_services(
     kinds: &[ServiceKind],
     setup: &EmulationSetup,
     plan: &RunPlan,
-    record: Option<&std::path::Path>,
+    record: Option<(&std::path::Path, Option<u64>)>,
 ) -> Result<RunOutput, SailError> {
     let bus = Bus::in_process();
     let mut members = Vec::new();
-    if let Some(path) = record {
+    if let Some((path, wall_clock_start_unix_ns)) = record {
         members.push(crate::recorder_member(
             &bus,
             path,
-            sailbench_recorder::RecorderOptions::default(),
+            sailbench_recorder::RecorderOptions {
+                wall_clock_start_unix_ns,
+                ..sailbench_recorder::RecorderOptions::default()
+            },
         )?);
     }
     let extras = crate::RunExtras {

@@ -158,6 +158,8 @@ pub struct BuildOptions {
     pub report_dir: Option<std::path::PathBuf>,
     /// The recorder writes the MCAP file here.
     pub mcap: Option<std::path::PathBuf>,
+    /// The recorder notes this wall-clock start of the run (Unix ns, read by the command).
+    pub wall_clock_start_unix_ns: Option<u64>,
 }
 
 /// Builds the emulated (or, for `report`/`recorder`, the only) implementation of `kind`
@@ -227,7 +229,10 @@ pub fn build(
             Box::new(sailbench_recorder::RecorderService::create(
                 node,
                 path,
-                sailbench_recorder::RecorderOptions::default(),
+                sailbench_recorder::RecorderOptions {
+                    wall_clock_start_unix_ns: opts.wall_clock_start_unix_ns,
+                    ..sailbench_recorder::RecorderOptions::default()
+                },
             )?)
         }
     })

@@ -215,6 +215,9 @@ pub struct RunEnv<'a> {
     pub processes: ProcessSettings,
     /// Record every topic of the run to this MCAP file.
     pub mcap: Option<PathBuf>,
+    /// When the run started by the wall clock (Unix ns), read by the command that starts it;
+    /// the recording notes it in its metadata.
+    pub wall_clock_start_unix_ns: Option<u64>,
     /// Real-time rigs: wall-clock length of a run at most (the sim time limit counts too).
     pub duration: Option<Duration>,
     /// Set from outside (Ctrl-C) to stop the run between two steps.
@@ -261,7 +264,11 @@ pub fn sail_run(
             .map(|p| p.kind)
             .filter(|k| !matches!(k, ServiceKind::Report | ServiceKind::Recorder))
             .collect();
-        return crate::run_services(&kinds, setup, plan, env.mcap.as_deref());
+        let record = env
+            .mcap
+            .as_deref()
+            .map(|p| (p, env.wall_clock_start_unix_ns));
+        return crate::run_services(&kinds, setup, plan, record);
     }
     ProcessRun::new(layout, Side::Pc, env)?
         .sail(setup, plan, env)?
@@ -352,6 +359,9 @@ impl<'l> ProcessRun<'l> {
                 args.extend(["--report-dir".into(), self.dir.path().display().to_string()]);
                 if let Some(m) = &env.mcap {
                     args.extend(["--mcap".into(), m.display().to_string()]);
+                    if let Some(t) = env.wall_clock_start_unix_ns {
+                        args.extend(["--wall-clock-start-unix-ns".into(), t.to_string()]);
+                    }
                 }
             }
             if p.holds(ServiceKind::Devices) {

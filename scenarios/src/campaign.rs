@@ -141,6 +141,9 @@ pub struct Options {
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Sail only this shard's runs ([`crate::shard`]); `out` is then the shard's directory.
     pub shard: Option<crate::shard::Shard>,
+    /// The wall clock (Unix ns), read at each recorded run's start for its recording's
+    /// metadata; None: recordings note no wall-clock start.
+    pub wall_clock: Option<fn() -> u64>,
 }
 
 /// A run's directory.
@@ -251,7 +254,9 @@ pub fn sail_one_on(
             &spec.services,
             &spec.setup,
             &spec.plan,
-            env.mcap.as_deref(),
+            env.mcap
+                .as_deref()
+                .map(|p| (p, env.wall_clock_start_unix_ns)),
         ),
     }));
     match out {
@@ -374,6 +379,8 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         }
         let mut env = sailbench_rigs::RunEnv {
             processes: opts.processes.clone(),
+            // For the recording's metadata only: nothing the run computes reads it.
+            wall_clock_start_unix_ns: record.as_ref().and(opts.wall_clock).map(|now| now()),
             mcap: record,
             stop: opts.stop.clone(),
             ..sailbench_rigs::RunEnv::default()

@@ -282,6 +282,7 @@ fn run_campaign(
             processes,
             stop: Some(stop.clone()),
             shard: flags.shard,
+            wall_clock: Some(super::wall_clock_unix_ns),
         },
     )?;
     let wall = start.elapsed().as_secs_f64();

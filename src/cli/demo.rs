@@ -71,6 +71,11 @@ pub struct NodeArgs {
     /// Where the `recorder` service writes the run (MCAP).
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap: Option<PathBuf>,
+    /// With --mcap: the run's wall-clock start for the recording's metadata, ns since the
+    /// Unix epoch (given by the runner that started the run; default: when this process
+    /// started).
+    #[arg(long, value_name = "NS", requires = "mcap")]
+    pub wall_clock_start_unix_ns: Option<u64>,
     /// Address of the `live` service's Foxglove WebSocket server.
     #[arg(long, value_name = "ADDR", default_value = super::live::LIVE_ADDR)]
     pub live: String,
@@ -357,6 +362,10 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
         failsafe_timeout_ns: Some(a.failsafe_timeout_ms.saturating_mul(1_000_000)),
         report_dir: a.report_dir.clone(),
         mcap: a.mcap.clone(),
+        wall_clock_start_unix_ns: a.mcap.as_ref().map(|_| {
+            a.wall_clock_start_unix_ns
+                .unwrap_or_else(super::wall_clock_unix_ns)
+        }),
     };
     // Kept alive while the `live` service runs.
     let mut _live_server = None;

@@ -23,3 +23,11 @@ pub mod rt;
 pub mod sail;
 pub mod schema;
 pub mod star_link;
+
+/// The wall clock now, ns since the Unix epoch: the one place a command reads it for a run's
+/// start (recordings note it in their metadata; runs themselves go by sim time).
+pub fn wall_clock_unix_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}

@@ -153,6 +153,7 @@ fn sail_processes(
             ..sailbench_rigs::ProcessSettings::default()
         },
         mcap: mcap.map(Path::to_path_buf),
+        wall_clock_start_unix_ns: mcap.map(|_| super::wall_clock_unix_ns()),
         ..RunEnv::default()
     };
     let plan = RunPlan::new(a.rig.loops, a.time_limit_s);
@@ -169,9 +170,11 @@ fn sail_watched(
     let bus = Bus::in_process();
     let mut extras = RunExtras::default();
     if let Some(path) = mcap {
-        extras
-            .members
-            .push(recorder_member(&bus, path, RecorderOptions::default())?);
+        let opts = RecorderOptions {
+            wall_clock_start_unix_ns: Some(super::wall_clock_unix_ns()),
+            ..RecorderOptions::default()
+        };
+        extras.members.push(recorder_member(&bus, path, opts)?);
     }
     if let Some(server) = live {
         let node = Node::new(&bus, "live")?;

@@ -140,6 +140,17 @@ impl Recording {
             .filter(move |m| Some(m.channel_id) == id)
     }
 
+    /// When the recorded run started by the wall clock, ns since the Unix epoch (from the run
+    /// metadata; None for recordings made without it). The wall time of a message is this
+    /// plus its log time (sim time).
+    pub fn wall_clock_start_unix_ns(&self) -> Option<u64> {
+        self.metadata
+            .get(crate::RUN_METADATA)?
+            .get(crate::WALL_CLOCK_START_UNIX_NS)?
+            .parse()
+            .ok()
+    }
+
     /// Step length of the recorded run, ns (from the run metadata).
     pub fn dt_ns(&self) -> Option<u64> {
         self.metadata

@@ -58,6 +58,10 @@ pub struct RecorderOptions {
     pub chunk_bytes: u64,
     /// Topic indices to record; `None` records every topic of the schema.
     pub topics: Option<Vec<usize>>,
+    /// When the run started by the wall clock, ns since the Unix epoch, read by the command
+    /// that started it (the recorder reads no clock). Written to the run metadata; messages
+    /// keep sim time.
+    pub wall_clock_start_unix_ns: Option<u64>,
 }
 
 impl Default for RecorderOptions {
@@ -66,6 +70,7 @@ impl Default for RecorderOptions {
             flush_every_ns: 1_000_000_000,
             chunk_bytes: 256 * 1024,
             topics: None,
+            wall_clock_start_unix_ns: None,
         }
     }
 }
@@ -289,6 +294,9 @@ impl RecorderService {
             "schema_fingerprint".to_string(),
             format!("{SCHEMA_FINGERPRINT:016x}"),
         );
+        if let Some(ns) = self.opts.wall_clock_start_unix_ns {
+            m.extend(crate::wall_clock_entries(ns));
+        }
         let meta = Metadata {
             name: RUN_METADATA.to_string(),
             metadata: m,
