@@ -17,7 +17,8 @@ pub struct LogArgs {
 /// What to do with a recording.
 #[derive(Subcommand, Debug)]
 pub enum LogCommand {
-    /// Channels, message counts per topic and the time span; recovers damaged files.
+    /// Channels, message counts per topic, the time span and the metadata (the run's
+    /// wall-clock start among it); recovers damaged files.
     Check(CheckArgs),
     /// One topic as CSV (a header of field names, one row per message).
     Export(ExportArgs),
@@ -94,6 +95,9 @@ fn check(a: CheckArgs) -> anyhow::Result<()> {
             "messages": total,
             "span_ns": rec.span_ns(),
             "damage": rec.damage.as_ref().map(|d| d.reason.clone()),
+            "metadata": rec.metadata,
+            "wall_clock_start_unix_ns": rec.wall_clock_start_unix_ns(),
+            "wall_clock_start": rec.wall_clock_start_unix_ns().map(sailbench_recorder::rfc3339),
         });
         println!("{report}");
     } else {
@@ -112,6 +116,18 @@ fn check(a: CheckArgs) -> anyhow::Result<()> {
             rec.dt_ns()
                 .map_or(String::new(), |d| format!(", step {} ms", d as f64 * 1e-6)),
         );
+        for (name, entries) in &rec.metadata {
+            let kv: Vec<String> = entries.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            println!("  metadata {name}: {}", kv.join(", "));
+        }
+        match rec.wall_clock_start_unix_ns() {
+            Some(t) => println!(
+                "  wall-clock start {} (log times are sim time from 0: a message's wall time \
+                 is this plus its log time)",
+                sailbench_recorder::rfc3339(t)
+            ),
+            None => println!("  wall-clock start not recorded (log times are sim time from 0)"),
+        }
         println!("  {:<20} {:<28} {:>9}", "topic", "type", "messages");
         for c in rec.channels.values() {
             println!(
