@@ -82,6 +82,14 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         "{text}{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // ... noting when the run started by the wall clock (its messages keep sim time).
+    let rec = sailbench_recorder::read_file(&run_dir.join("run.mcap")).expect("recording");
+    assert!(
+        rec.wall_clock_start_unix_ns().is_some(),
+        "{:?}",
+        rec.metadata
+    );
+    assert!(text.contains("wall-clock start 20"), "{text}");
 
     // Interrupted: one job, killed once the first run is on disk, then run again.
     let resumed = tmp.path().join("resumed");

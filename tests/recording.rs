@@ -166,6 +166,80 @@ fn seqs_contiguous(rec: &sailbench_recorder::Recording) -> BTreeMap<String, u64>
     per_topic
 }
 
+fn unix_now_ns() -> u64 {
+    let d = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap();
+    u64::try_from(d.as_nanos()).unwrap()
+}
+
+#[test]
+fn a_recording_notes_its_wall_clock_start_and_nothing_else_changes_with_it() {
+    use sailbench_recorder::WALL_CLOCK_START_UNIX_NS;
+    use sailbench_recorder::{rfc3339, RUN_METADATA, WALL_CLOCK_START_RFC3339};
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    let before = unix_now_ns();
+    sail_recording("5", &a);
+    sail_recording("5", &b);
+    let after = unix_now_ns();
+    let (ra, rb) = (read_file(&a).unwrap(), read_file(&b).unwrap());
+    let ta = ra
+        .wall_clock_start_unix_ns()
+        .expect("wall-clock start of a");
+    let tb = rb
+        .wall_clock_start_unix_ns()
+        .expect("wall-clock start of b");
+    assert!(
+        before <= ta && ta < tb && tb <= after,
+        "{before} {ta} {tb} {after}"
+    );
+    let meta = &ra.metadata[RUN_METADATA];
+    assert_eq!(meta[WALL_CLOCK_START_RFC3339], rfc3339(ta));
+    assert!(
+        rfc3339(ta).starts_with("20") && rfc3339(ta).ends_with('Z'),
+        "{meta:?}"
+    );
+    assert_eq!(
+        rfc3339(1_500_000_000_250_000_000),
+        "2017-07-14T02:40:00.25Z"
+    );
+    // Messages keep sim time from 0.
+    let (first, last) = ra.span_ns().unwrap();
+    assert!(
+        first < 1_000_000_000 && last <= 5_000_000_000,
+        "{first} {last}"
+    );
+    // The wall clock is all that differs between two recordings of one run: the same
+    // messages byte for byte, the same channels, the same metadata besides it.
+    assert!(ra.messages == rb.messages, "the messages differ");
+    assert_eq!(ra.channels, rb.channels);
+    let strip = |r: &sailbench_recorder::Recording| {
+        let mut m = r.metadata.clone();
+        for k in [WALL_CLOCK_START_UNIX_NS, WALL_CLOCK_START_RFC3339] {
+            m.get_mut(RUN_METADATA).unwrap().remove(k);
+        }
+        m
+    };
+    assert_eq!(strip(&ra), strip(&rb));
+    assert_ne!(ra.metadata, rb.metadata);
+    // `log check` says it, in words and in JSON.
+    let (ok, text) = log_check(&a, None);
+    assert!(
+        ok && text.contains(&format!("wall-clock start {}", rfc3339(ta))),
+        "{text}"
+    );
+    let (ok, text) = sb(&["log", "check", a.to_str().unwrap(), "--json"]);
+    assert!(ok, "{text}");
+    let v: Value = serde_json::from_str(text.trim()).expect("JSON");
+    assert_eq!(v["wall_clock_start_unix_ns"].as_u64(), Some(ta), "{v}");
+    assert_eq!(v["wall_clock_start"].as_str(), Some(rfc3339(ta).as_str()));
+    assert_eq!(
+        v["metadata"][RUN_METADATA][WALL_CLOCK_START_UNIX_NS],
+        ta.to_string()
+    );
+}
+
 #[test]
 fn recorder_killed_mid_run_leaves_every_complete_chunk() {
     let dir = tempfile::tempdir().unwrap();
