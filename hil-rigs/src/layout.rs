@@ -124,6 +124,25 @@ impl Layout {
         )?))
     }
 
+    /// The same placement over `transport` between its processes (a benchmark's like-for-like
+    /// comparison of transports); on zenoh the runner is the router at `endpoint` (plain TCP
+    /// on loopback).
+    pub fn over(&self, transport: Transport, endpoint: &str) -> Result<Self, crate::rig::RigError> {
+        let mut rig = self.rig.clone();
+        for s in rig.spec.services.values_mut() {
+            s.transport = transport;
+        }
+        rig.spec.zenoh = (transport == Transport::Zenoh).then(|| crate::rig::ZenohSpec {
+            topology: "router".into(),
+            endpoint: endpoint.to_string(),
+            lease_ms: 1000,
+            tls: None,
+            acl: None,
+        });
+        rig.spec.validate(&rig.file.display().to_string())?;
+        Ok(Self::of(rig))
+    }
+
     /// Loads a shipped rig by name, or a rig file by path, and lays it out.
     pub fn resolve(name_or_path: &str) -> Result<Self, crate::rig::RigError> {
         Ok(Self::of(Rig::resolve(name_or_path)?))

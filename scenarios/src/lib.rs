@@ -4,6 +4,8 @@
 //!   rules, faults, outputs), typed and validated; [`schema`] gives its JSON schema.
 //! - [`plan`]: a loaded scenario expanded into runs ([`Campaign`], [`RunSpec`]).
 //! - [`campaign`]: runs them in parallel, resumably, into a directory of results.
+//! - [`bench`]: the real-time factors of a campaign in one process, recorded and on the
+//!   process layouts (`sailbench bench campaign`).
 //! - [`shard`]: a campaign split into shards (one per task of a job array), their status,
 //!   and their merge into the campaign one machine would have written.
 //! - [`cluster`]: the Slurm job-array scripts and Kubernetes Indexed Job manifests that
@@ -13,6 +15,7 @@
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
 //!   parameters) to a measured table or a recorded run.
 
+pub mod bench;
 pub mod build;
 pub mod calibrate;
 pub mod campaign;

@@ -1,15 +1,12 @@
-//! `sailbench bench campaign`: real-time factors of the paper campaign with every service in
-//! one process (all cores), and of one run with every service its own process over iceoryx2
-//! in lockstep; the baseline of the same run is the bare physics and sensors for the same
-//! sim time, measured here too.
+//! `sailbench bench campaign`: real-time factors of a campaign in one process and recorded,
+//! and of one of its runs on the process layouts, each against its baseline measured in the
+//! same invocation (the work is in [`sailbench_scenarios::bench`]).
 
 use std::path::PathBuf;
-use std::time::Instant;
 
-use anyhow::{bail, Context as _};
+use anyhow::Context as _;
 use clap::Args;
-use sailbench_scenarios::{campaign, Campaign};
-use serde_json::json;
+use sailbench_scenarios::bench::{campaign_bench as run_bench, BenchOptions, Figure};
 
 /// `sailbench bench campaign`.
 #[derive(Args, Debug)]
@@ -20,122 +17,61 @@ pub struct CampaignBench {
     /// Runs at once (default: the cores).
     #[arg(long)]
     pub jobs: Option<usize>,
-    /// Keep the time series (as `sailbench campaign` does by default).
+    /// Keep the time series in the unrecorded campaign too (the recorded one always has them,
+    /// as `sailbench campaign` runs by default).
     #[arg(long)]
     pub series: bool,
-    /// Record every run to MCAP (as `sailbench campaign` does by default).
-    #[arg(long)]
-    pub record: bool,
+    /// Longest wait for a process of a process layout, s.
+    #[arg(long, default_value_t = 60.0)]
+    pub timeout_s: f64,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
 }
 
+fn line(name: &str, f: &Figure) {
+    print!(
+        "{name:<22} {:>2} runs {:>2} proc {:>8.0} s sim in {:>7.3} s: {:>7.0}x real time",
+        f.runs, f.processes, f.sim_s, f.wall_s, f.real_time_factor
+    );
+    if let (Some(s), Some(same)) = (f.slowdown_vs_in_process, f.same_record) {
+        print!(
+            "; {s:.2}x the baseline's wall; same record: {}",
+            if same { "yes" } else { "NO" }
+        );
+    }
+    println!();
+}
+
 /// `sailbench bench campaign`.
 pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
-    let mut c = Campaign::load(&a.scenario)?;
-    if !a.series {
-        c.runs.edit(|r| r.plan.report.series_every_steps = None);
+    if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
+        anyhow::bail!(
+            "--timeout-s {}: expected a positive number of seconds",
+            a.timeout_s
+        );
     }
-    c.scenario.outputs.record = a.record;
-    let jobs = a.jobs.unwrap_or_else(super::campaign::cores);
-    let dir = tempfile::tempdir()?;
-    let start = Instant::now();
-    let o = campaign::run(
-        &c,
-        dir.path(),
-        campaign::Options {
-            jobs,
-            progress: false,
-            ..campaign::Options::default()
-        },
-    )?;
-    let wall = start.elapsed().as_secs_f64();
-    if !o.errors.is_empty() {
-        bail!("{} runs failed: {}", o.errors.len(), o.errors[0].reason);
-    }
-    let rtf = o.sim_s / wall;
-
-    // One run (theta 40 or the first, seed 1) over iceoryx2: each service its own process.
-    let theta = if c.scenario.runs.theta_deg.contains(&40.0) {
-        40.0
-    } else {
-        c.scenario.runs.theta_deg[0]
+    let opts = BenchOptions {
+        jobs: a.jobs.unwrap_or_else(super::campaign::cores),
+        series: a.series,
+        exe: std::env::current_exe().context("cannot find the sailbench executable")?,
+        timeout: std::time::Duration::from_secs_f64(a.timeout_s),
     };
-    let spec = c
-        .runs
-        .iter()
-        .find(|r| r.theta_deg == theta)
-        .context("no run")?;
-    let spec = &spec;
-    let t1 = Instant::now();
-    let single = campaign::sail_one(spec).map_err(|e| anyhow::anyhow!(e))?.0;
-    let single_wall = t1.elapsed().as_secs_f64();
-    let root = tempfile::tempdir()?;
-    let prefix = format!("bc{}_", std::process::id());
-    let exe = std::env::current_exe()?;
-    let t2 = Instant::now();
-    let out = std::process::Command::new(exe)
-        .args([
-            "sail",
-            "--backend",
-            "iceoryx2",
-            "--rig",
-            "bench-campaign",
-            "--iox-prefix",
-            &prefix,
-        ])
-        .arg("--iox-root")
-        .arg(root.path())
-        .args([
-            "--theta",
-            &theta.to_string(),
-            "--seeds",
-            &spec.seed.to_string(),
-            "--json",
-        ])
-        .args(["--loops", &c.scenario.runs.loops.to_string()])
-        .output()?;
-    let iox_wall = t2.elapsed().as_secs_f64();
-    if !out.status.success() {
-        bail!(
-            "the iceoryx2 run failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    let rec: serde_json::Value =
-        serde_json::from_slice(&out.stdout).context("the iceoryx2 run's record")?;
-    let iox_sim = rec["sim_s"].as_f64().unwrap_or(0.0);
-    let iox_rtf = iox_sim / iox_wall;
-    // Both sail the same run; a differing record means the two set-ups differ.
-    let same = (rec["total_energy_j"].as_f64() == Some(single.record.total_energy_j))
-        && iox_sim == single.record.sim_s;
-
+    let b = run_bench(&a.scenario, &opts)?;
     if a.json {
-        println!(
-            "{}",
-            json!({
-                "in_process": {"runs": o.ran, "jobs": jobs, "sim_s": o.sim_s, "wall_s": wall, "real_time_factor": rtf.round()},
-                "iceoryx2_lockstep": {"processes": 11, "sim_s": iox_sim, "wall_s": iox_wall, "real_time_factor": iox_rtf.round(),
-                                      "same_run_in_process_wall_s": single_wall, "same_record": same,
-                                      "slowdown_vs_in_process": iox_wall / single_wall},
-            })
-        );
+        println!("{}", serde_json::to_string(&b)?);
         return Ok(());
     }
     println!(
-        "in one process: {} runs, {:.0} s sim in {:.2} s on {jobs} threads: {:.0}x real time",
-        o.ran, o.sim_s, wall, rtf
+        "campaign {} on {} threads; the process layouts sail {} (baseline: the same run in one process)",
+        a.scenario.display(),
+        b.jobs,
+        b.run
     );
-    println!(
-        "over iceoryx2 in lockstep (11 processes): {:.0} s sim in {:.2} s: {:.0}x real time; \
-         the same run in one process (baseline, same run) {:.3} s: {:.1}x slower; same record: {}",
-        iox_sim,
-        iox_wall,
-        iox_rtf,
-        single_wall,
-        iox_wall / single_wall,
-        if same { "yes" } else { "NO" }
-    );
+    line("in one process", &b.in_process);
+    line("recorded (series+MCAP)", &b.recorded);
+    line("iceoryx2, 2 processes", &b.iceoryx2_two_process);
+    line("zenoh, 2 processes", &b.zenoh_two_process);
+    line("iceoryx2, per service", &b.iceoryx2_per_service);
     Ok(())
 }
