@@ -154,12 +154,9 @@ pub struct BusBench {
     /// Messages per throughput burst.
     #[arg(long, default_value_t = 50_000)]
     pub burst: usize,
-    /// First of the loopback TCP ports the zenoh measurements use (9 consecutive ports).
+    /// First of the loopback TCP ports the zenoh measurements use (6 consecutive ports).
     #[arg(long, default_value_t = 17450)]
     pub port: u16,
-    /// Rounds of the interleaved zenoh comparison (raw zenoh and our zenoh path in turns).
-    #[arg(long, default_value_t = 9)]
-    pub zenoh_rounds: usize,
     /// Lockstep steps measured.
     #[arg(long, default_value_t = 3000)]
     pub steps: u64,
@@ -395,17 +392,6 @@ fn raw_iceoryx2<S: iceoryx2::service::Service>(
     })
 }
 
-type RawZenohSub =
-    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
-
-/// The time stamp of the answer that has arrived on the raw zenoh baseline, if any.
-fn raw_answer(sub: &RawZenohSub) -> Option<u64> {
-    let s = sub.try_recv().ok()??;
-    wire::decode::<PowerSample>(&s.payload().to_bytes())
-        .ok()
-        .map(|m| m.header.time_ns)
-}
-
 fn raw_zenoh(port: u16, rounds: usize) -> anyhow::Result<Figures> {
     use zenoh::qos::CongestionControl;
     use zenoh::Wait;
@@ -459,7 +445,12 @@ fn raw_zenoh(port: u16, rounds: usize) -> anyhow::Result<Figures> {
                 .wait()
                 .map_err(|e| anyhow::anyhow!("{e}"))
         },
-        || Ok(raw_answer(&sub)),
+        || match sub.try_recv() {
+            Ok(Some(s)) => Ok(wire::decode::<PowerSample>(&s.payload().to_bytes())
+                .ok()
+                .map(|m| m.header.time_ns)),
+            _ => Ok(None),
+        },
         rounds,
     );
     stop.store(true, Ordering::Relaxed);
@@ -471,185 +462,6 @@ fn raw_zenoh(port: u16, rounds: usize) -> anyhow::Result<Figures> {
         p99_ns: p99,
         msgs_per_s: f64::NAN,
     })
-}
-
-/// An echo thread that answers only while `active` (sleeping otherwise), so two set-ups can
-/// stay open side by side and be measured in turns. `make` builds, inside the thread, one
-/// echo step: it answers what has arrived and says whether anything had.
-fn echo_in_turns(
-    active: &Arc<AtomicBool>,
-    stop: &Arc<AtomicBool>,
-    make: impl FnOnce() -> anyhow::Result<Box<dyn FnMut() -> anyhow::Result<bool>>> + Send + 'static,
-) -> std::thread::JoinHandle<anyhow::Result<()>> {
-    let (active, stop) = (Arc::clone(active), Arc::clone(stop));
-    std::thread::spawn(move || -> anyhow::Result<()> {
-        let mut step = make()?;
-        while !stop.load(Ordering::Relaxed) {
-            if !active.load(Ordering::Relaxed) {
-                std::thread::sleep(Duration::from_millis(1));
-            } else if !step()? {
-                std::thread::yield_now();
-            }
-        }
-        Ok(())
-    })
-}
-
-/// The per-round ratios of the interleaved zenoh comparison and their summary.
-#[derive(Debug, Clone, PartialEq)]
-struct Interleaved {
-    ours_p50_ns: Vec<f64>,
-    raw_p50_ns: Vec<f64>,
-    ratios: Vec<f64>,
-}
-
-impl Interleaved {
-    /// Median of the per-round ratios, and the lowest and highest of them.
-    fn median_spread(&self) -> (f64, f64, f64) {
-        let mut v = self.ratios.clone();
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n == 0 {
-            return (f64::NAN, f64::NAN, f64::NAN);
-        }
-        let median = if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            (v[n / 2 - 1] + v[n / 2]) / 2.0
-        };
-        (median, v[0], v[n - 1])
-    }
-}
-
-/// Raw zenoh and our zenoh path, both open at once, measured in `rounds` short rounds that
-/// alternate which goes first; each round gives a ratio of the two p50s, so a scheduling
-/// mode of this machine that lasts longer than a round touches both alike.
-fn zenoh_interleaved(port: u16, trips: usize, rounds: usize) -> anyhow::Result<Interleaved> {
-    use zenoh::qos::CongestionControl;
-    use zenoh::Wait;
-    let zerr = |e: zenoh::Error| anyhow::anyhow!("{e}");
-    let stop = Arc::new(AtomicBool::new(false));
-    let raw_on = Arc::new(AtomicBool::new(false));
-    let ours_on = Arc::new(AtomicBool::new(false));
-
-    // Raw zenoh: two peer sessions, express puts (as `raw_zenoh`).
-    let open = |listen: bool| -> anyhow::Result<zenoh::Session> {
-        let c = zcfg("raw", listen.then_some(port), (!listen).then_some(port));
-        zenoh::open(c.zenoh.to_zenoh_config()?).wait().map_err(zerr)
-    };
-    let raw_main = open(true)?;
-    let raw_other = open(false)?;
-    let raw_echo = echo_in_turns(&raw_on, &stop, move || {
-        let sub = raw_other
-            .declare_subscriber("raw/ping")
-            .wait()
-            .map_err(zerr)?;
-        let publ = raw_other
-            .declare_publisher("raw/pong")
-            .congestion_control(CongestionControl::Block)
-            .express(true)
-            .wait()
-            .map_err(zerr)?;
-        Ok(Box::new(move || match sub.try_recv() {
-            Ok(Some(s)) => {
-                publ.put(s.payload().to_bytes().into_owned())
-                    .wait()
-                    .map_err(zerr)?;
-                Ok(true)
-            }
-            _ => Ok(false),
-        }) as Box<dyn FnMut() -> anyhow::Result<bool>>)
-    });
-    let raw_publ = raw_main
-        .declare_publisher("raw/ping")
-        .congestion_control(CongestionControl::Block)
-        .express(true)
-        .wait()
-        .map_err(zerr)?;
-    let raw_sub = raw_main
-        .declare_subscriber("raw/pong")
-        .wait()
-        .map_err(zerr)?;
-
-    // Our path: the ping and pong rigs on their own ports (as `ours`).
-    let (a, b) = (
-        Bus::open(&zcfg("ping", Some(port + 1), None), "bench-a")?,
-        Bus::open(&zcfg("pong", Some(port + 2), None), "bench-b")?,
-    );
-    let (a2, b2) = (
-        Bus::open(&zcfg("ping", None, Some(port + 1)), "bench-c")?,
-        Bus::open(&zcfg("pong", None, Some(port + 2)), "bench-d")?,
-    );
-    let ours_echo = echo_in_turns(&ours_on, &stop, move || {
-        let node = Node::new(&a2, "bench-echo")?;
-        let node_b = Node::new(&b2, "bench-echo")?;
-        let mut sub = node.subscriber(POWER)?;
-        let mut publ = node_b.publisher(POWER)?;
-        Ok(Box::new(move || match sub.try_recv()? {
-            Some(m) => {
-                publ.publish(m.header.time_ns, m)?;
-                Ok(true)
-            }
-            None => Ok(false),
-        }) as Box<dyn FnMut() -> anyhow::Result<bool>>)
-    });
-    let node = Node::new(&a, "bench-main")?;
-    let node_b = Node::new(&b, "bench-main")?;
-    let mut publ = node.publisher(POWER)?;
-    let mut sub = node_b.subscriber(POWER)?;
-    std::thread::sleep(Duration::from_millis(500));
-
-    let mut buf = Vec::new();
-    let mut raw_round = || -> anyhow::Result<f64> {
-        raw_on.store(true, Ordering::Relaxed);
-        let lat = pingpong(
-            |i| {
-                wire::encode_into(&sample(i), &mut buf);
-                raw_publ.put(buf.clone()).wait().map_err(zerr)
-            },
-            || Ok(raw_answer(&raw_sub)),
-            trips,
-        );
-        raw_on.store(false, Ordering::Relaxed);
-        Ok(percentiles(lat?).0)
-    };
-    let mut ours_round = || -> anyhow::Result<f64> {
-        ours_on.store(true, Ordering::Relaxed);
-        let lat = pingpong(
-            |i| Ok(publ.publish(i, sample(i))?),
-            || Ok(sub.try_recv()?.map(|m| m.header.time_ns)),
-            trips,
-        );
-        ours_on.store(false, Ordering::Relaxed);
-        Ok(percentiles(lat?).0)
-    };
-    let mut out = Interleaved {
-        ours_p50_ns: Vec::new(),
-        raw_p50_ns: Vec::new(),
-        ratios: Vec::new(),
-    };
-    let measured = (|| -> anyhow::Result<()> {
-        for round in 0..rounds.max(1) {
-            let (o, r) = if round % 2 == 0 {
-                let r = raw_round()?;
-                (ours_round()?, r)
-            } else {
-                let o = ours_round()?;
-                (o, raw_round()?)
-            };
-            out.ours_p50_ns.push(o);
-            out.raw_p50_ns.push(r);
-            out.ratios.push(o / r);
-        }
-        Ok(())
-    })();
-    stop.store(true, Ordering::Relaxed);
-    for h in [raw_echo, ours_echo] {
-        h.join()
-            .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
-    }
-    measured?;
-    Ok(out)
 }
 
 /// iceoryx2 -> bridge -> zenoh -> echo -> zenoh -> bridge -> iceoryx2; one-way = half.
@@ -760,8 +572,6 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
     )?;
     let raw_zen = best(raw_zenoh(p + 2, r / 4)?, raw_zen);
     let bridge = bridge_path(&prefix, root, p + 3, r / 4)?;
-    let inter = zenoh_interleaved(p + 6, (r / 20).max(200), a.zenoh_rounds)?;
-    let (z_median, z_low, z_high) = inter.median_spread();
 
     let tick_in_process = {
         let t = tempfile::NamedTempFile::new()?;
@@ -801,16 +611,6 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
             "iceoryx2": (tick_iox * 100.0).round() / 100.0,
         },
         "iceoryx2_ratio_to_raw_threadsafe_p50": (iox_vs_threadsafe * 1000.0).round() / 1000.0,
-        "zenoh_interleaved": {
-            "rounds": inter.ratios.len(),
-            "trips_per_round": (r / 20).max(200),
-            "ratio_to_raw_p50_median": (z_median * 1000.0).round() / 1000.0,
-            "ratio_min": (z_low * 1000.0).round() / 1000.0,
-            "ratio_max": (z_high * 1000.0).round() / 1000.0,
-            "ratios": inter.ratios.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>(),
-            "ours_p50_ns": inter.ours_p50_ns.iter().map(|x| x.round()).collect::<Vec<_>>(),
-            "raw_p50_ns": inter.raw_p50_ns.iter().map(|x| x.round()).collect::<Vec<_>>(),
-        },
         "lockstep_services": sailbench_demo::SERVICES.len(),
         "payload": "PowerSample",
         "payload_bytes_shm": std::mem::size_of::<PowerSample>(),
@@ -850,10 +650,6 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
     }
     println!("our iceoryx2 path against raw ipc_threadsafe (the service type it uses): {iox_vs_threadsafe:.2}x");
     println!(
-        "our zenoh path against raw zenoh, {} interleaved rounds: median {z_median:.2}x (lowest {z_low:.2}x, highest {z_high:.2}x)",
-        inter.ratios.len()
-    );
-    println!(
         "lockstep tick, {} services: in-process {:.2} us/step, iceoryx2 processes p50 {:.2} us/step",
         sailbench_demo::SERVICES.len(),
         tick_in_process,
@@ -870,26 +666,5 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         BenchWhat::Record(b) => super::bench_record::record_bench(&b),
         BenchWhat::Rt(b) => super::rt::rt_bench(&b),
         BenchWhat::Links(b) => super::bench_links::links_bench(&b),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Interleaved;
-
-    fn of(ratios: &[f64]) -> (f64, f64, f64) {
-        Interleaved {
-            ours_p50_ns: Vec::new(),
-            raw_p50_ns: Vec::new(),
-            ratios: ratios.to_vec(),
-        }
-        .median_spread()
-    }
-
-    #[test]
-    fn the_median_of_the_rounds_ignores_one_odd_round() {
-        assert_eq!(of(&[1.1, 2.9, 1.0]), (1.1, 1.0, 2.9));
-        assert_eq!(of(&[1.0, 1.25, 3.0, 1.75]), (1.5, 1.0, 3.0));
-        assert!(of(&[]).0.is_nan());
     }
 }
