@@ -1,10 +1,12 @@
 //! Shared by every crate that loads a parameter file: [`ParamsError`], whose every variant
 //! names the file and, for one value, the dotted key, the value as written and what was
-//! expected; [`deserialize_error`], which finds that key and value for a `toml` error; and
-//! [`read`], [`parse`] and [`Check`], the loading and range checks every file goes through.
+//! expected; [`deserialize_error`], which finds that key and value for a `toml` error;
+//! [`read`], [`parse`] and [`Check`], the loading and range checks every file goes through;
+//! and [`provenance`], each value's unit, source and plausible range.
 
 mod check;
 mod error;
+pub mod provenance;
 mod toml_keys;
 
 pub use check::{parse, read, read_text, Check, MAX_FILE_BYTES};
