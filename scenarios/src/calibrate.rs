@@ -73,6 +73,17 @@ pub struct Fit {
     pub rms_loop: f64,
     /// RMS of the relative residuals of energy per tack.
     pub rms_tack: f64,
+    /// The campaign sailed with the fitted values, against the table (in sample): energies,
+    /// tacks, loop times.
+    pub in_sample: Vec<crate::fidelity::Row>,
+    /// Leave one angle out: per angle, the energies predicted with the powers fitted on the
+    /// table's other angles only (out of sample for that angle). Predicted from the three
+    /// campaigns of the fit by the energies' linearity in the powers, which
+    /// [`Fit::linearity_error`] measures.
+    pub leave_one_out: Vec<Residual>,
+    /// Largest relative difference, over angles and both energies, between the energies the
+    /// linearity predicts for the fitted powers and those the campaign sailed with them gave.
+    pub linearity_error: f64,
 }
 
 fn sail_all(runs: &[RunSpec], jobs: usize) -> Result<Vec<RunResult>, CalibrateError> {
@@ -163,7 +174,47 @@ fn fit_powers(runs: &[RunSpec], table: &Reference, jobs: usize) -> Result<Fit, C
     let (base, motor) = solve(&e0, &e1, &e2, table).ok_or_else(|| {
         CalibrateError::Input("the fit is degenerate: no motor use in any run?".into())
     })?;
-    let check = per_theta(&sail_all(&with_powers(runs, base, motor), jobs)?, table);
+    let sailed = sail_all(&with_powers(runs, base, motor), jobs)?;
+    let in_sample = crate::fidelity::rows(&sailed, table);
+    let check = per_theta(&sailed, table);
+    let linear = |i: usize, base: f64, motor: f64| {
+        let (z, one, two) = (e0[i], e1[i], e2[i]);
+        (
+            z.1 + base * (one.1 - z.1) + motor * (two.1 - z.1),
+            z.2 + base * (one.2 - z.2) + motor * (two.2 - z.2),
+        )
+    };
+    let mut linearity_error: f64 = 0.0;
+    for (i, (_, l, k)) in check.iter().enumerate() {
+        let (pl, pk) = linear(i, base, motor);
+        linearity_error = linearity_error
+            .max(((pl - l) / l).abs())
+            .max(((pk - k) / k).abs());
+    }
+    let mut leave_one_out = Vec::new();
+    for (i, z) in e0.iter().enumerate() {
+        let others = |e: &[(f64, f64, f64)]| -> Vec<(f64, f64, f64)> {
+            e.iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, v)| *v)
+                .collect()
+        };
+        let (Some((b, m)), Some(t)) = (
+            solve(&others(&e0), &others(&e1), &others(&e2), table),
+            table.index_of(z.0),
+        ) else {
+            continue;
+        };
+        let (l, k) = linear(i, b, m);
+        leave_one_out.push(Residual {
+            theta_deg: z.0,
+            loop_j: table.energy_per_loop_j[t],
+            model_loop_j: l,
+            tack_j: table.tacking_energy_j[t],
+            model_tack_j: k,
+        });
+    }
     let mut residuals = Vec::new();
     for (t, l, k) in check {
         let Some(i) = table.index_of(t) else { continue };
@@ -185,7 +236,140 @@ fn fit_powers(runs: &[RunSpec], table: &Reference, jobs: usize) -> Result<Fit, C
         rms_loop: rms(&|r| (r.model_loop_j - r.loop_j) / r.loop_j),
         rms_tack: rms(&|r| (r.model_tack_j - r.tack_j) / r.tack_j),
         residuals,
+        in_sample,
+        leave_one_out,
+        linearity_error,
     })
+}
+
+/// Sails `campaign` (runs the fit never saw: other seeds, other winds) with the fitted
+/// powers and compares it with `table`, per wind speed of the campaign: `(wind, rows)`.
+pub fn check_on(
+    campaign: &Campaign,
+    fit: &Fit,
+    table: &Reference,
+    jobs: usize,
+) -> Result<Vec<(f64, Vec<crate::fidelity::Row>)>, CalibrateError> {
+    let mut runs = with_powers(
+        &campaign.runs.to_vec(),
+        fit.electronics_w,
+        fit.motor_full_duty_w,
+    );
+    for (key, v) in &fit.physics {
+        set_param(&mut runs, key, *v)?;
+    }
+    let results = sail_all(&runs, jobs)?;
+    Ok(crate::fidelity::by_wind(&results, table))
+}
+
+/// In-sample and out-of-sample residuals side by side, as a Markdown table: per angle the
+/// table's energy per loop, the fit's own campaign (in sample), the leave-one-angle-out
+/// prediction, and each of `checks` (`(label, rows)`, campaigns the fit never saw); then per
+/// column the RMS and largest residual, the cheapest angle, the paper's order claims
+/// ([`crate::fidelity::order_failures`]) and the tacks per loop.
+pub fn side_by_side(fit: &Fit, checks: &[(String, Vec<crate::fidelity::Row>)]) -> String {
+    use crate::fidelity::{argmin, order_failures, Row};
+    let best = fit
+        .residuals
+        .iter()
+        .min_by(|a, b| a.loop_j.total_cmp(&b.loop_j))
+        .map_or(f64::NAN, |r| r.theta_deg);
+    // Per column: (theta, model J, table J, tacks per loop if sailed).
+    type Col = Vec<(f64, f64, f64, Option<u32>)>;
+    let of_rows = |rows: &[Row]| -> Col {
+        rows.iter()
+            .map(|r| {
+                (
+                    r.theta_deg,
+                    r.loop_j,
+                    r.table_loop_j,
+                    Some(r.tacks_per_loop),
+                )
+            })
+            .collect()
+    };
+    let mut cols: Vec<(String, Col)> = vec![
+        ("in sample".into(), of_rows(&fit.in_sample)),
+        (
+            "leave one theta out".into(),
+            fit.leave_one_out
+                .iter()
+                .map(|r| (r.theta_deg, r.model_loop_j, r.loop_j, None))
+                .collect(),
+        ),
+    ];
+    for (label, rows) in checks {
+        cols.push((format!("{label} (out of sample)"), of_rows(rows)));
+    }
+    let mut s = String::from("| theta | paper J/loop |");
+    for c in &cols {
+        s.push_str(&format!(" {} |", c.0));
+    }
+    s.push_str("\n|---|---|");
+    for _ in &cols {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    for r in &fit.residuals {
+        s.push_str(&format!("| {} | {:.0} |", r.theta_deg, r.loop_j));
+        for c in &cols {
+            let cell = c.1.iter().find(|x| x.0 == r.theta_deg).map_or_else(
+                || "-".to_owned(),
+                |x| format!("{:.1} ({:+.1} %)", x.1, 100.0 * (x.1 - x.2) / x.2),
+            );
+            s.push_str(&format!(" {cell} |"));
+        }
+        s.push('\n');
+    }
+    let mut line = |name: &str, f: &dyn Fn(&Col) -> String| {
+        s.push_str(&format!("| {name} | |"));
+        for c in &cols {
+            s.push_str(&format!(" {} |", f(&c.1)));
+        }
+        s.push('\n');
+    };
+    let rel = |x: &(f64, f64, f64, Option<u32>)| (x.1 - x.2) / x.2;
+    line("rms", &|c| {
+        let n = c.len().max(1) as f64;
+        let r = (c.iter().map(|x| rel(x).powi(2)).sum::<f64>() / n).sqrt();
+        format!("{:.2} %", 100.0 * r)
+    });
+    line("max \\|resid\\|", &|c| {
+        let m = c.iter().map(|x| rel(x).abs()).fold(0.0, f64::max);
+        format!("{:.2} %", 100.0 * m)
+    });
+    let energies = |c: &Col| c.iter().map(|x| (x.0, x.1)).collect::<Vec<_>>();
+    line("argmin", &|c| {
+        argmin(&energies(c)).map_or("-".into(), |a| format!("{a}"))
+    });
+    line("paper order", &|c| {
+        let f = order_failures(&energies(c), best);
+        if f.is_empty() {
+            "kept".into()
+        } else {
+            format!("{} broken", f.len())
+        }
+    });
+    line("tacks/loop", &|c| {
+        if c.iter().any(|x| x.3.is_none()) {
+            return "-".into();
+        }
+        c.iter()
+            .map(|x| x.3.map_or("-".into(), |t| t.to_string()))
+            .collect::<Vec<_>>()
+            .join("/")
+    });
+    for (label, rows) in checks {
+        for f in order_failures(&crate::fidelity::energies(rows), best) {
+            s.push_str(&format!("\n{label}: {f}"));
+        }
+    }
+    s.push_str(&format!(
+        "\nLeave one theta out: the powers fitted on the other four angles, the energies \
+         predicted by their linearity in the powers (exact to {:.2} % at the fitted powers).\n",
+        100.0 * fit.linearity_error
+    ));
+    s
 }
 
 /// A physics parameter to fit: dotted key of `boat.toml` (`boat.<section>.<key>`) or
@@ -387,8 +571,47 @@ pub fn fit_series(path: &Path, exponent: f64) -> Result<SeriesFit, CalibrateErro
     })
 }
 
-/// Sets `path` of `doc` to the number written as `repr`, keeping the comments around it.
-fn set_number(doc: &mut toml_edit::DocumentMut, path: &[&str], repr: &str) -> Result<(), String> {
+/// What a table fit was fitted on, as the source of the values it writes: the command, and
+/// the campaign's name, angles, seeds, wind speeds and loops, and the table's energies.
+pub fn table_provenance(command: &str, campaign: &Campaign) -> String {
+    let keys = campaign.runs.keys();
+    let mut thetas: Vec<f64> = keys.iter().map(|k| k.theta_deg).collect();
+    thetas.sort_by(f64::total_cmp);
+    thetas.dedup();
+    let mut seeds: Vec<u64> = keys.iter().map(|k| k.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let mut winds: Vec<f64> = match campaign.runs.get(0) {
+        Some(first) if keys.iter().all(|k| k.wind_m_s.is_none()) => vec![first.wind_m_s],
+        _ => keys.iter().filter_map(|k| k.wind_m_s).collect(),
+    };
+    winds.sort_by(f64::total_cmp);
+    winds.dedup();
+    let list = |v: &[String]| v.join(", ");
+    let seeds = match (seeds.first(), seeds.last()) {
+        (Some(a), Some(b)) if seeds.len() as u64 == b - a + 1 && seeds.len() > 2 => {
+            format!("{a}-{b}")
+        }
+        _ => list(&seeds.iter().map(u64::to_string).collect::<Vec<_>>()),
+    };
+    format!(
+        "`{command}` on {} (theta {} deg; seeds {seeds}; wind {} m/s; {} loops) against the table's energy per loop and per tack",
+        campaign.scenario.name,
+        list(&thetas.iter().map(f64::to_string).collect::<Vec<_>>()),
+        list(&winds.iter().map(f64::to_string).collect::<Vec<_>>()),
+        campaign.scenario.runs.loops
+    )
+}
+
+/// Sets `path` of `doc` to the number written as `repr`, keeping the comments around it; with
+/// `fitted`, the value's annotation (unit | source | range | note, see
+/// [`sailbench_params::provenance`]) then names that as its source.
+fn set_number(
+    doc: &mut toml_edit::DocumentMut,
+    path: &[&str],
+    repr: &str,
+    fitted: &str,
+) -> Result<(), String> {
     let (last, tables) = path.split_last().ok_or("empty key")?;
     let mut table = doc.as_table_mut();
     for t in tables {
@@ -401,7 +624,23 @@ fn set_number(doc: &mut toml_edit::DocumentMut, path: &[&str], repr: &str) -> Re
         .get_mut(last)
         .and_then(|i| i.as_value_mut())
         .ok_or_else(|| format!("no key {}", path.join(".")))?;
-    let decor = value.decor().clone();
+    let mut decor = value.decor().clone();
+    let suffix = decor
+        .suffix()
+        .and_then(|s| s.as_str())
+        .unwrap_or("")
+        .to_owned();
+    let (space, comment) = suffix.split_at(suffix.find('#').unwrap_or(suffix.len()));
+    let mut note = sailbench_params::provenance::Annotation::parse(comment).map_err(|e| {
+        format!(
+            "key {} has no annotation ({e}); expected {}",
+            path.join("."),
+            sailbench_params::provenance::FORMAT
+        )
+    })?;
+    note.kind = sailbench_params::provenance::SourceKind::Fitted;
+    note.detail = fitted.replace('|', "/");
+    decor.set_suffix(format!("{space}{}", note.render()));
     let mut new: toml_edit::Value = repr.parse().map_err(|e| format!("{repr}: {e}"))?;
     *new.decor_mut() = decor;
     *value = new;
@@ -409,8 +648,15 @@ fn set_number(doc: &mut toml_edit::DocumentMut, path: &[&str], repr: &str) -> Re
 }
 
 /// `text` of an electrical file with the two powers replaced (comments and every other line
-/// kept), headed by a note of where they came from.
-pub fn rewrite_electrical(text: &str, base: f64, motor: f64, note: &str) -> Result<String, String> {
+/// kept), headed by a note of where they came from; each power's annotation names `fitted` as
+/// its source.
+pub fn rewrite_electrical(
+    text: &str,
+    base: f64,
+    motor: f64,
+    note: &str,
+    fitted: &str,
+) -> Result<String, String> {
     let body: String = text
         .lines()
         .skip_while(|l| l.starts_with("# calibrated:"))
@@ -419,23 +665,36 @@ pub fn rewrite_electrical(text: &str, base: f64, motor: f64, note: &str) -> Resu
     let mut doc: toml_edit::DocumentMut = body.parse().map_err(|e| format!("{e}"))?;
     let expected =
         |e: String| format!("{e}: expected the keys load.electronics_w and load.motor_full_duty_w");
-    set_number(&mut doc, &["load", "electronics_w"], &format!("{base:.4}")).map_err(expected)?;
+    set_number(
+        &mut doc,
+        &["load", "electronics_w"],
+        &format!("{base:.4}"),
+        fitted,
+    )
+    .map_err(expected)?;
     set_number(
         &mut doc,
         &["load", "motor_full_duty_w"],
         &format!("{motor:.4}"),
+        fitted,
     )
     .map_err(expected)?;
     Ok(format!("# calibrated: {note}\n{doc}"))
 }
 
-/// A physics file's text with fitted keys (`<file>.<section>.<key>`) replaced, comments kept.
-pub fn rewrite_physics(text: &str, file: &str, fitted: &[(String, f64)]) -> Result<String, String> {
+/// A physics file's text with fitted keys (`<file>.<section>.<key>`) replaced, comments kept,
+/// each one's annotation naming `fitted` as its source.
+pub fn rewrite_physics(
+    text: &str,
+    file: &str,
+    values: &[(String, f64)],
+    fitted: &str,
+) -> Result<String, String> {
     let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e| format!("{e}"))?;
-    for (key, v) in fitted {
+    for (key, v) in values {
         if let Some(rest) = key.strip_prefix(&format!("{file}.")) {
             let path: Vec<&str> = rest.split('.').collect();
-            set_number(&mut doc, &path, &format!("{v:.6}"))?;
+            set_number(&mut doc, &path, &format!("{v:.6}"), fitted)?;
         }
     }
     Ok(doc.to_string())
@@ -447,14 +706,22 @@ mod tests {
 
     #[test]
     fn electrical_rewrite_keeps_comments_and_other_keys() {
-        let text = "[load]\nelectronics_w = 3.6   # Pi\nrudder_idle_w = 0.1\nmotor_full_duty_w = 8.0 # k\n";
-        let out = rewrite_electrical(text, 3.25, 12.5, "test").expect("rewrite");
+        let text = "[load]\nelectronics_w = 3.6   # W | estimate: a Pi | [0.5, 5] | Pi\n\
+            rudder_idle_w = 0.1\nmotor_full_duty_w = 8.0 # W | estimate: k | [1, 50]\n";
+        let out = rewrite_electrical(text, 3.25, 12.5, "test", "`cmd` on data").expect("rewrite");
         assert!(out.starts_with("# calibrated: test\n"));
-        assert!(out.contains("electronics_w = 3.2500") && out.contains("# Pi"));
-        assert!(out.contains("motor_full_duty_w = 12.5000") && out.contains("rudder_idle_w = 0.1"));
-        assert!(rewrite_electrical("[load]\n", 1.0, 1.0, "x").is_err());
-        let again = rewrite_electrical(&out, 1.0, 2.0, "second").expect("rewrite");
+        assert!(
+            out.contains("electronics_w = 3.2500   # W | fitted: `cmd` on data | [0.5, 5] | Pi\n")
+        );
+        assert!(out.contains("motor_full_duty_w = 12.5000 # W | fitted: `cmd` on data | [1, 50]"));
+        assert!(out.contains("rudder_idle_w = 0.1"));
+        assert!(rewrite_electrical("[load]\n", 1.0, 1.0, "x", "y").is_err());
+        let bare = "[load]\nelectronics_w = 1.0\nmotor_full_duty_w = 8.0\n";
+        let e = rewrite_electrical(bare, 1.0, 1.0, "x", "y").expect_err("no annotation");
+        assert!(e.contains("load.electronics_w has no annotation"), "{e}");
+        let again = rewrite_electrical(&out, 1.0, 2.0, "second", "again").expect("rewrite");
         assert_eq!(again.matches("# calibrated:").count(), 1);
+        assert!(again.contains("electronics_w = 1.0000   # W | fitted: again | [0.5, 5] | Pi"));
     }
 
     #[test]

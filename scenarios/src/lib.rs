@@ -10,6 +10,9 @@
 //!   sail the shards.
 //! - [`summary`]: aggregates per theta over seeds.
 //! - [`report`]: the paper's Table I and figures, the energy-time fits.
+//! - [`fidelity`]: a campaign against a measured table: residuals, tacks, the paper's claims
+//!   on the order of the energies.
+//! - [`sensitivity`]: how the energies and the cheapest angle move with the bars and wind.
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
 //!   parameters) to a measured table or a recorded run.
 
@@ -17,9 +20,11 @@ pub mod build;
 pub mod calibrate;
 pub mod campaign;
 pub mod cluster;
+pub mod fidelity;
 pub mod format;
 pub mod plan;
 pub mod report;
+pub mod sensitivity;
 pub mod shard;
 pub mod summary;
 

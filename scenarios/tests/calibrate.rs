@@ -114,8 +114,26 @@ fn the_shipped_electrical_file_is_the_calibrations_output() {
         "{first}"
     );
     let p = sailbench_sensors::ElectricalParams::paper_defaults();
-    let again =
-        rewrite_electrical(&text, p.load.electronics_w, p.load.motor_full_duty_w, "x").unwrap();
+    let entries = sailbench_params::provenance::entries(&text, "electrical.toml").unwrap();
+    let source = |key: &str| {
+        let a = &entries.iter().find(|e| e.key == key).expect(key).annotation;
+        assert_eq!(
+            a.kind,
+            sailbench_params::provenance::SourceKind::Fitted,
+            "{a:?}"
+        );
+        a.detail.clone()
+    };
+    let detail = source("load.electronics_w");
+    assert_eq!(source("load.motor_full_duty_w"), detail);
+    let again = rewrite_electrical(
+        &text,
+        p.load.electronics_w,
+        p.load.motor_full_duty_w,
+        "x",
+        &detail,
+    )
+    .unwrap();
     let strip = |t: &str| {
         t.lines()
             .skip(1)
@@ -154,6 +172,29 @@ fn a_named_physics_parameter_is_fitted_within_its_bounds() {
     let (key, v) = &fit.physics[0];
     assert_eq!(key, "boat.hull.yaw_linear_n_m_s");
     assert!((0.015..=0.03).contains(v), "{v}");
+    // The boat file written with the fitted value says where the value came from.
+    let source = sailbench_scenarios::calibrate::table_provenance("sailbench calibrate ...", &c);
+    assert_eq!(
+        source,
+        "`sailbench calibrate ...` on fit (theta 40, 50 deg; seeds 2; wind 1.3 m/s; 1 loops) \
+         against the table's energy per loop and per tack"
+    );
+    let boat = sailbench_scenarios::calibrate::rewrite_physics(
+        sailbench_physics::params::BOAT_TOML,
+        "boat",
+        &fit.physics,
+        &source,
+    )
+    .unwrap();
+    let e = sailbench_params::provenance::entries(&boat, "boat.toml").unwrap();
+    let yaw = e.iter().find(|e| e.key == "hull.yaw_linear_n_m_s").unwrap();
+    assert_eq!(yaw.number, Some((v * 1e6).round() / 1e6));
+    assert_eq!(
+        yaw.annotation.kind,
+        sailbench_params::provenance::SourceKind::Fitted
+    );
+    assert_eq!(yaw.annotation.detail, source);
+    assert_eq!(yaw.annotation.unit, "N*m/(rad/s)");
     assert!(
         evals.into_inner() >= 10,
         "the search evaluates the objective"

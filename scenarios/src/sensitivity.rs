@@ -1,0 +1,233 @@
+//! `sailbench sensitivity`: how the campaign's energies and its cheapest angle move when the
+//! course's bars move by a few decimetres (the paper gives no coordinates) and the wind over
+//! the fans' band (the paper gives 1.2-1.4 m/s). Every variant sails the same runs with one
+//! change; the table shows per variant the energy per loop and the tacks per loop at every
+//! angle, the cheapest angle and whether the paper's order claims hold.
+
+use serde::Serialize;
+
+use crate::campaign::{parallel_map, sail_one};
+use crate::fidelity::{argmin, order_failures};
+use crate::plan::{Campaign, RunSpec};
+use crate::summary::{theta_key, Summary};
+
+/// One change to every run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Change {
+    /// The campaign as it is.
+    None,
+    /// A course bar moved by metres (`left`, `middle`, `right`, `upper`, `lower`).
+    Bar(&'static str, f64),
+    /// The mean wind set to m/s.
+    Wind(f64),
+}
+
+impl Change {
+    /// A short label.
+    pub fn label(&self) -> String {
+        match self {
+            Self::None => "as shipped".into(),
+            Self::Bar(b, d) => format!("{b} bar {d:+} m"),
+            Self::Wind(w) => format!("wind {w} m/s"),
+        }
+    }
+
+    fn apply(&self, r: &mut RunSpec) {
+        let c = &mut r.setup.boat.controller.course;
+        match *self {
+            Self::None => {}
+            Self::Bar(b, d) => {
+                let slot = match b {
+                    "left" => &mut c.left_bar_x_m,
+                    "middle" => &mut c.middle_bar_x_m,
+                    "right" => &mut c.right_bar_x_m,
+                    "upper" => &mut c.upper_bar_y_m,
+                    _ => &mut c.lower_bar_y_m,
+                };
+                *slot += d;
+            }
+            Self::Wind(w) => {
+                r.setup.physics.env.wind.mean_speed_m_s = w;
+                r.wind_m_s = w;
+            }
+        }
+    }
+}
+
+/// The bars.
+pub const BARS: [&str; 5] = ["left", "middle", "right", "upper", "lower"];
+
+/// The shipped campaign, each bar by -delta and +delta, and each wind of `winds`.
+pub fn changes(delta: f64, winds: &[f64]) -> Vec<Change> {
+    let mut v = vec![Change::None];
+    for b in BARS {
+        v.push(Change::Bar(b, -delta));
+        v.push(Change::Bar(b, delta));
+    }
+    v.extend(winds.iter().map(|w| Change::Wind(*w)));
+    v
+}
+
+/// What one variant gave.
+#[derive(Debug, Clone, Serialize)]
+pub struct Outcome {
+    /// The change.
+    pub label: String,
+    /// Per angle: (theta, mean energy per loop J, most frequent tacks per loop, mean loop
+    /// time s, wall contacts, runs that did not finish).
+    pub per_theta: Vec<(f64, f64, u32, f64, u32, usize)>,
+    /// The cheapest angle.
+    pub argmin: Option<f64>,
+    /// The paper's order claims this variant breaks (see [`order_failures`]).
+    pub broken: Vec<String>,
+}
+
+/// Sails every change on the runs of `campaign` whose seed is in `seeds` (all when empty),
+/// `jobs` at once; `best` is the angle the claims are checked against.
+pub fn sweep(
+    campaign: &Campaign,
+    changes: &[Change],
+    seeds: &[u64],
+    best: f64,
+    jobs: usize,
+    progress: &dyn Fn(&str),
+) -> Result<Vec<Outcome>, String> {
+    let base: Vec<RunSpec> = campaign
+        .runs
+        .iter()
+        .filter(|r| seeds.is_empty() || seeds.contains(&r.seed))
+        .map(|mut r| {
+            r.plan.report.series_every_steps = None;
+            r
+        })
+        .collect();
+    let mut out = Vec::new();
+    for ch in changes {
+        let runs: Vec<RunSpec> = base
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                ch.apply(&mut r);
+                r
+            })
+            .collect();
+        if let Some(r) = runs.first() {
+            r.setup
+                .boat
+                .controller
+                .course
+                .validate(ch.label())
+                .map_err(|e| e.to_string())?;
+        }
+        let results: Vec<_> = parallel_map(&runs, jobs, sail_one)
+            .into_iter()
+            .zip(&runs)
+            .map(|(r, spec)| r.map(|x| x.0).map_err(|e| format!("run {}: {e}", spec.id)))
+            .collect::<Result<_, _>>()?;
+        let s = Summary::of("sensitivity", &results, &[], false);
+        let mut thetas: Vec<f64> = campaign.scenario.runs.theta_deg.clone();
+        thetas.sort_by(f64::total_cmp);
+        let per_theta: Vec<_> = thetas
+            .iter()
+            .filter_map(|t| {
+                s.by_theta.get(&theta_key(*t)).map(|th| {
+                    (
+                        *t,
+                        th.energy_per_loop_j.mean,
+                        th.tacks_per_loop_mode,
+                        th.loop_time_s.mean,
+                        th.left_pool,
+                        th.runs - th.finished,
+                    )
+                })
+            })
+            .collect();
+        let e: Vec<(f64, f64)> = per_theta.iter().map(|p| (p.0, p.1)).collect();
+        let o = Outcome {
+            label: ch.label(),
+            argmin: argmin(&e),
+            broken: order_failures(&e, best),
+            per_theta,
+        };
+        progress(&format!(
+            "{}: argmin {:?}, {} claims broken",
+            o.label,
+            o.argmin,
+            o.broken.len()
+        ));
+        out.push(o);
+    }
+    Ok(out)
+}
+
+/// The outcomes as a Markdown table: energies per loop (J) and tacks per loop per angle, the
+/// cheapest angle and the claims broken; then, for a variant that breaks any, which.
+pub fn markdown(outcomes: &[Outcome]) -> String {
+    let thetas: Vec<f64> = outcomes
+        .first()
+        .map(|o| o.per_theta.iter().map(|p| p.0).collect())
+        .unwrap_or_default();
+    let mut s = String::from("| variant |");
+    for t in &thetas {
+        s.push_str(&format!(" E{t} |"));
+    }
+    s.push_str(" argmin | paper order | tacks/loop | loop s |\n|---|");
+    for _ in &thetas {
+        s.push_str("---|");
+    }
+    s.push_str("---|---|---|---|\n");
+    for o in outcomes {
+        s.push_str(&format!("| {} |", o.label));
+        for p in &o.per_theta {
+            s.push_str(&format!(" {:.1} |", p.1));
+        }
+        let join = |f: &dyn Fn(&(f64, f64, u32, f64, u32, usize)) -> String| {
+            o.per_theta.iter().map(f).collect::<Vec<_>>().join("/")
+        };
+        s.push_str(&format!(
+            " {} | {} | {} | {} |\n",
+            o.argmin.map_or("-".into(), |a| format!("{a}")),
+            if o.broken.is_empty() {
+                "kept".to_owned()
+            } else {
+                format!("{} broken", o.broken.len())
+            },
+            join(&|p| p.2.to_string()),
+            join(&|p| format!("{:.0}", p.3)),
+        ));
+    }
+    for o in outcomes.iter().filter(|o| !o.broken.is_empty()) {
+        s.push_str(&format!("\n{}: {}", o.label, o.broken.join("; ")));
+        let trouble: Vec<String> = o
+            .per_theta
+            .iter()
+            .filter(|p| p.4 > 0 || p.5 > 0)
+            .map(|p| {
+                format!(
+                    "{} deg: {} wall contacts, {} runs unfinished",
+                    p.0, p.4, p.5
+                )
+            })
+            .collect();
+        if !trouble.is_empty() {
+            s.push_str(&format!(" ({})", trouble.join(", ")));
+        }
+    }
+    if outcomes.iter().any(|o| !o.broken.is_empty()) {
+        s.push('\n');
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn changes_cover_every_bar_both_ways_and_each_wind() {
+        let c = changes(0.2, &[1.2, 1.4]);
+        assert_eq!(c.len(), 1 + 10 + 2);
+        assert_eq!(c[1].label(), "left bar -0.2 m");
+        assert_eq!(c[12].label(), "wind 1.4 m/s");
+    }
+}
