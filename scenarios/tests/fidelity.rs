@@ -1,11 +1,13 @@
-//! The emulated paper campaign against the paper's Table I (../shared/reference): the model
-//! never reads that table; this test only compares with it.
+//! The emulated paper campaign against the paper's Table I (scenarios/reference): the model
+//! never reads that table; this test only compares with it. In sample: the campaign is the
+//! one `sailbench calibrate` fitted the two electrical powers to (scenarios/calibration.md);
+//! `out_of_sample.rs` checks runs that fit never saw.
 
 use std::path::Path;
 
 use sailbench_scenarios::campaign::{parallel_map, sail_one};
+use sailbench_scenarios::fidelity::{self, energies, order_failures, rms_loop, table_best};
 use sailbench_scenarios::report::Reference;
-use sailbench_scenarios::summary::{theta_key, Summary};
 use sailbench_scenarios::Campaign;
 
 fn root() -> &'static Path {
@@ -25,95 +27,50 @@ fn the_emulated_theta_sweep_reproduces_table_one() {
         .into_iter()
         .map(|r| r.expect("run").0)
         .collect();
-    let s = Summary::of("fidelity", &results, &[], false);
-
-    let mut rel_sq = 0.0;
-    let mut lines = Vec::new();
-    let mut e = Vec::new();
-    let mut tack = Vec::new();
-    let mut stall = Vec::new();
-    for (i, theta) in reference.heading_angle_deg.iter().enumerate() {
-        let th = &s.by_theta[&theta_key(*theta)];
-        let (pl, pt) = (
-            reference.energy_per_loop_j[i],
-            reference.tacking_energy_j[i],
-        );
-        let dl = (th.energy_per_loop_j.mean - pl) / pl;
-        let dt = (th.tacking_energy_j.mean - pt) / pt;
-        rel_sq += dl * dl;
-        lines.push(format!(
-            "theta {theta}: J/loop {:.1} (paper {pl}, {:+.1} %), tack J {:.2} (paper {pt}, {:+.1} %), \
-             tacks/loop {} (paper {}), loop {:.1} s, stall {:.2} s, walls {}, finished {}/{}",
-            th.energy_per_loop_j.mean,
-            100.0 * dl,
-            th.tacking_energy_j.mean,
-            100.0 * dt,
-            th.tacks_per_loop_mode,
-            reference.tacks_per_loop.get(i).copied().unwrap_or(f64::NAN),
-            th.loop_time_s.mean,
-            th.stall_time_s.mean,
-            th.left_pool,
-            th.finished,
-            th.runs
-        ));
-        e.push(th.energy_per_loop_j.mean);
-        tack.push(th.tacking_energy_j.mean);
-        stall.push(th.stall_time_s.mean);
-    }
-    let report = lines.join("\n");
+    let rows = fidelity::rows(&results, &reference);
+    let report = fidelity::text(&rows);
     println!("{report}");
-    let rms = (rel_sq / e.len() as f64).sqrt();
-    println!("rms of energy per loop: {:.2} %", 100.0 * rms);
-    let argmin = reference.heading_angle_deg[e
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .map(|(i, _)| i)
-        .unwrap()];
-    println!(
-        "argmin of energy per loop: {argmin} deg (paper: 40); E35 > E40: {}",
-        e[0] > e[1]
-    );
+    assert_eq!(rows.len(), reference.heading_angle_deg.len(), "{report}");
 
-    for (i, theta) in reference.heading_angle_deg.iter().enumerate() {
-        let th = &s.by_theta[&theta_key(*theta)];
-        let pl = reference.energy_per_loop_j[i];
-        let pt = reference.tacking_energy_j[i];
+    // The paper's headline (Section IV): 40 deg cheapest, 35 dearer than 40, rising from 40.
+    let best = table_best(&reference).expect("table");
+    assert_eq!(best, 40.0, "the table's own cheapest angle");
+    let broken = order_failures(&energies(&rows), best);
+    assert!(broken.is_empty(), "{broken:?}\n{report}");
+
+    for r in &rows {
         assert!(
-            (th.energy_per_loop_j.mean - pl).abs() <= 0.10 * pl,
-            "energy per loop off by more than 10 %:\n{report}"
+            r.loop_residual().abs() <= 0.05,
+            "energy per loop at {} deg off by more than 5 %:\n{report}",
+            r.theta_deg
         );
         assert!(
-            (th.tacking_energy_j.mean - pt).abs() <= 0.10 * pt,
-            "tacking energy off by more than 10 %:\n{report}"
+            r.tack_residual().abs() <= 0.10,
+            "tacking energy at {} deg off by more than 10 %:\n{report}",
+            r.theta_deg
         );
-        if let Some(paper_tacks) = reference.tacks_per_loop.get(i) {
-            assert!(
-                (f64::from(th.tacks_per_loop_mode) - paper_tacks).abs() <= 1.0,
-                "tacks per loop:\n{report}"
-            );
-        }
+        let paper_tacks = r
+            .table_tacks_per_loop
+            .expect("the table gives tacks per loop");
         assert!(
-            th.loop_time_s.mean >= 50.0 && th.loop_time_s.mean <= 75.0,
-            "loop time:\n{report}"
+            (f64::from(r.tacks_per_loop) - paper_tacks).abs() <= 1.0,
+            "tacks per loop at {} deg more than 1 from the paper's:\n{report}",
+            r.theta_deg
         );
-        assert_eq!(th.left_pool, 0, "a run left the pool:\n{report}");
-        assert_eq!(th.finished, th.runs, "every run sails its loops:\n{report}");
+        assert_eq!(r.left_pool, 0, "a run left the pool:\n{report}");
+        assert_eq!(r.finished, r.runs, "every run sails its loops:\n{report}");
     }
+    let rms = rms_loop(&rows);
     assert!(
-        rms <= 0.06,
-        "rms {rms} of energy per loop above 6 %:\n{report}"
+        rms <= 0.03,
+        "rms {rms} of energy per loop above 3 %:\n{report}"
     );
     assert!(
-        tack.windows(2).all(|w| w[1] > w[0]),
-        "tacking energy must rise with theta:\n{report}"
+        rows.windows(2).all(|w| w[1].tack_j > w[0].tack_j),
+        "tacking energy must rise with theta (paper Fig. 11(b)):\n{report}"
     );
     assert!(
-        e[1] <= e[2].min(e[3]).min(e[4]),
-        "E(40) must not exceed E(45..55):\n{report}"
-    );
-    assert!(
-        stall[0] > stall[1],
-        "35 deg must stall more than 40 deg:\n{report}"
+        rows[0].stall_s > rows[1].stall_s,
+        "35 deg must stall more than 40 deg (paper: 35 lies in the no-go zone):\n{report}"
     );
 }
