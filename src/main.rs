@@ -52,6 +52,10 @@ enum Command {
     Report(cli::campaign::ReportArgs),
     /// Fit the electrical model (and named boat parameters) to a measured table or run.
     Calibrate(cli::calibrate::CalibrateArgs),
+    /// Every parameter's unit, source and plausible range (docs/parameters.md), or a check.
+    Params(cli::params::ParamsArgs),
+    /// How the energies and the cheapest angle move with the course bars and the wind.
+    Sensitivity(cli::sensitivity::SensitivityArgs),
     /// Check, recover and export MCAP recordings of runs.
     Log(cli::log::LogArgs),
     /// Publish a recording back onto the bus (real time, n x, or lockstep).
@@ -141,6 +145,8 @@ fn run() -> std::process::ExitCode {
         Command::Cluster(a) => cli::cluster::cluster(a),
         Command::Report(a) => cli::campaign::report_cmd(a),
         Command::Calibrate(a) => cli::calibrate::calibrate_cmd(a),
+        Command::Params(a) => cli::params::params(a),
+        Command::Sensitivity(a) => cli::sensitivity::sensitivity_cmd(a),
         Command::Log(a) => cli::log::log(a),
         Command::Replay(a) => cli::replay::replay(a),
         Command::Rig(a) => cli::rig::rig(a),

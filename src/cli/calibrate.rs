@@ -36,6 +36,11 @@ pub struct CalibrateArgs {
     /// Directory for the rewritten boat.toml / pool.toml when --fit is given.
     #[arg(long)]
     pub out_physics: Option<PathBuf>,
+    /// After a table fit, also sail this campaign (runs the fit never saw: other seeds, other
+    /// winds) with the fitted values and print its residuals next to the in-sample ones
+    /// (repeatable; needs --table).
+    #[arg(long = "check-on")]
+    pub check_on: Vec<PathBuf>,
     /// Runs at once.
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -56,13 +61,23 @@ pub fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
         &text,
         &a.electrical.display().to_string(),
     )?;
-    let (base, motor, note, report) = match (&a.table, &a.series) {
+    let (base, motor, note, fitted, report) = match (&a.table, &a.series) {
         (Some(table), None) => {
             let Some(scenario) = &a.scenario else {
                 bail!("--table needs --scenario: the campaign whose runs are fitted");
             };
             let reference = Reference::load(table)?;
             let campaign = Campaign::load(scenario)?;
+            let command = format!(
+                "sailbench calibrate --table {} --scenario {}{}",
+                table.display(),
+                scenario.display(),
+                a.fit
+                    .iter()
+                    .map(|p| format!(" --fit {}={}:{}", p.key, p.lo, p.hi))
+                    .collect::<String>()
+            );
+            let fitted = calibrate::table_provenance(&command, &campaign);
             let jobs = a.jobs.unwrap_or_else(super::campaign::cores);
             let fit = calibrate::fit_table(&campaign, &reference, &a.fit, jobs, &|m| {
                 eprintln!("calibrate: {m}")
@@ -85,7 +100,7 @@ pub fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
                         None => shipped.to_string(),
                     };
                     let out = dir.join(format!("{file}.toml"));
-                    let new = calibrate::rewrite_physics(&text, file, &fit.physics)
+                    let new = calibrate::rewrite_physics(&text, file, &fit.physics, &fitted)
                         .map_err(|e| anyhow::anyhow!("{file}.toml: {e}"))?;
                     std::fs::write(&out, new).with_context(|| out.display().to_string())?;
                 }
@@ -121,16 +136,38 @@ pub fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
                     100.0 * fit.rms_loop,
                     100.0 * fit.rms_tack
                 ));
+                let mut checks = Vec::new();
+                for path in &a.check_on {
+                    let c = Campaign::load(path)?;
+                    eprintln!(
+                        "calibrate: checking on {} ({} runs)",
+                        path.display(),
+                        c.runs.len()
+                    );
+                    for (wind, rows) in calibrate::check_on(&c, &fit, &reference, jobs)? {
+                        checks.push((format!("{} @{wind} m/s", c.scenario.name), rows));
+                    }
+                }
+                r.push_str("\nin sample:\n");
+                r.push_str(&sailbench_scenarios::fidelity::text(&fit.in_sample));
+                r.push('\n');
+                r.push_str(&calibrate::side_by_side(&fit, &checks));
+                for (label, rows) in &checks {
+                    r.push_str(&format!("\n{label} (out of sample):\n"));
+                    r.push_str(&sailbench_scenarios::fidelity::text(rows));
+                }
             }
             let note = format!(
-                "`sailbench calibrate --table {} --scenario {}` fitted electronics_w and motor_full_duty_w \
-                 (rms residual: {:.2} % per loop, {:.2} % per tack)",
-                table.display(),
-                scenario.display(),
+                "`{command}` fitted electronics_w and motor_full_duty_w{} \
+                 (in-sample rms residual: {:.2} % per loop, {:.2} % per tack)",
+                fit.physics
+                    .iter()
+                    .map(|(k, _)| format!(", {k}"))
+                    .collect::<String>(),
                 100.0 * fit.rms_loop,
                 100.0 * fit.rms_tack
             );
-            (fit.electronics_w, fit.motor_full_duty_w, note, r)
+            (fit.electronics_w, fit.motor_full_duty_w, note, fitted, r)
         }
         (None, Some(series)) => {
             let fit = calibrate::fit_series(series, electrical.load.motor_exponent)?;
@@ -147,16 +184,24 @@ pub fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
                 series.display(),
                 fit.rms_w
             );
-            (fit.electronics_w, fit.motor_full_duty_w, note, r)
+            let fitted = format!(
+                "`sailbench calibrate --series {}` on the {} samples of that recorded run (power against motor duty)",
+                series.display(),
+                fit.samples
+            );
+            (fit.electronics_w, fit.motor_full_duty_w, note, fitted, r)
         }
         _ => bail!("give --table <file> --scenario <file>, or --series <file>"),
     };
     if !(base.is_finite() && motor.is_finite() && base >= 0.0 && motor >= 0.0) {
         bail!("the fit gives unphysical powers: electronics_w = {base}, motor_full_duty_w = {motor} (expected both >= 0)");
     }
-    let new = calibrate::rewrite_electrical(&text, base, motor, &note)
+    let new = calibrate::rewrite_electrical(&text, base, motor, &note, &fitted)
         .map_err(|e| anyhow::anyhow!("{}: {e}", a.electrical.display()))?;
     sailbench_sensors::ElectricalParams::from_toml_str(&new, "calibrated electrical file")?;
+    if let Err(e) = sailbench_params::provenance::check(&new, "calibrated electrical file") {
+        eprintln!("calibrate: WARNING: {e}");
+    }
     match &a.out {
         Some(out) => {
             std::fs::write(out, &new).with_context(|| out.display().to_string())?;

@@ -1,0 +1,83 @@
+//! `sailbench params`: every value of the shipped parameter files with its unit, source and
+//! plausible range (`doc`: docs/parameters.md), or a check of given files.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::{Args, Subcommand};
+use sailbench_params::provenance;
+
+/// `sailbench params`.
+#[derive(Args, Debug)]
+pub struct ParamsArgs {
+    #[command(subcommand)]
+    pub cmd: ParamsCmd,
+}
+
+/// What to do.
+#[derive(Subcommand, Debug)]
+pub enum ParamsCmd {
+    /// Print docs/parameters.md from the shipped files (fails when a value has no source or
+    /// lies outside its plausible range).
+    Doc,
+    /// Check parameter files (default: the shipped ones): every value annotated, each inside
+    /// its plausible range unless marked tuned.
+    Check {
+        /// Files to check.
+        files: Vec<PathBuf>,
+    },
+}
+
+/// The shipped parameter files, as built into the binary, with their paths in the repository.
+pub fn shipped() -> [(&'static str, &'static str); 6] {
+    [
+        (
+            "services/physics/params/boat.toml",
+            sailbench_physics::params::BOAT_TOML,
+        ),
+        (
+            "services/physics/params/pool.toml",
+            sailbench_physics::params::POOL_TOML,
+        ),
+        (
+            "services/control/params/controller.toml",
+            sailbench_control::config::CONTROLLER_TOML,
+        ),
+        (
+            "services/sensors/params/electrical.toml",
+            sailbench_sensors::electrical_params::ELECTRICAL_TOML,
+        ),
+        (
+            "services/sensors/params/sensors.toml",
+            sailbench_sensors::sensors_params::SENSORS_TOML,
+        ),
+        (
+            "services/sensors/params/star.toml",
+            sailbench_sensors::star_params::STAR_TOML,
+        ),
+    ]
+}
+
+/// `sailbench params ...`.
+pub fn params(a: ParamsArgs) -> anyhow::Result<()> {
+    match a.cmd {
+        ParamsCmd::Doc => print!("{}", provenance::markdown(&shipped())?),
+        ParamsCmd::Check { files } if files.is_empty() => {
+            for (name, text) in shipped() {
+                let n = provenance::check(text, name)?.len();
+                println!("{name}: {n} values, each with unit, source and a plausible value");
+            }
+        }
+        ParamsCmd::Check { files } => {
+            for f in files {
+                let text = sailbench_params::read(&f)?;
+                let name = f.display().to_string();
+                let n = provenance::check(&text, &name)
+                    .with_context(|| name.clone())?
+                    .len();
+                println!("{name}: {n} values, each with unit, source and a plausible value");
+            }
+        }
+    }
+    Ok(())
+}
