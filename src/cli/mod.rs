@@ -15,6 +15,7 @@ pub mod demo;
 pub mod inspect;
 pub mod live;
 pub mod log;
+pub mod params;
 pub mod put;
 pub mod replay;
 pub mod rig;
@@ -22,6 +23,7 @@ pub mod rig;
 pub mod rt;
 pub mod sail;
 pub mod schema;
+pub mod sensitivity;
 pub mod star_link;
 
 /// The wall clock now, ns since the Unix epoch: the one place a command reads it for a run's
