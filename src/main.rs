@@ -50,6 +50,9 @@ enum Command {
     Cluster(cli::cluster::ClusterArgs),
     /// The paper's Table I and figures from a campaign directory.
     Report(cli::campaign::ReportArgs),
+    /// Search theta (and the motor duty) for the lowest energy per loop with few runs,
+    /// through the campaign's runs (any rig, resumable).
+    Optimize(cli::optimize::OptimizeArgs),
     /// Fit the electrical model (and named boat parameters) to a measured table or run.
     Calibrate(cli::calibrate::CalibrateArgs),
     /// Check, recover and export MCAP recordings of runs.
@@ -140,6 +143,7 @@ fn run() -> std::process::ExitCode {
         Command::Campaign(a) => cli::campaign::campaign_cmd(a),
         Command::Cluster(a) => cli::cluster::cluster(a),
         Command::Report(a) => cli::campaign::report_cmd(a),
+        Command::Optimize(a) => cli::optimize::optimize_cmd(a),
         Command::Calibrate(a) => cli::calibrate::calibrate_cmd(a),
         Command::Log(a) => cli::log::log(a),
         Command::Replay(a) => cli::replay::replay(a),

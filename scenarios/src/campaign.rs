@@ -259,6 +259,8 @@ pub fn sail_one_on(
             RunResult {
                 id: spec.id.clone(),
                 wind_m_s: spec.wind_m_s,
+                motor_duty: Some(spec.motor_duty),
+                motor_bound_deg: Some(spec.motor_bound_deg),
                 record: o.record,
             },
             o.series,
@@ -313,6 +315,16 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
                     name: meta.scenario,
                     expected: meta.fingerprint,
                 });
+            }
+            if found.runs != meta.runs {
+                // The same inputs with other runs: `sailbench optimize` adds the points it
+                // chooses to its directory as it goes. The runs kept stay valid.
+                let json =
+                    serde_json::to_vec_pretty(&meta).map_err(|e| CampaignError::Corrupt {
+                        path: meta_path.clone(),
+                        message: e.to_string(),
+                    })?;
+                write_atomic(&meta_path, &json)?;
             }
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -566,6 +578,8 @@ struct ResultRow<'a> {
     id: &'a str,
     theta_deg: f64,
     wind_m_s: f64,
+    motor_duty: Option<f64>,
+    motor_bound_deg: Option<f64>,
     seed: u64,
     finished: bool,
     stop: String,
@@ -599,6 +613,8 @@ pub fn write_outputs(
                 id: &r.id,
                 theta_deg: rec.theta_deg,
                 wind_m_s: r.wind_m_s,
+                motor_duty: r.motor_duty,
+                motor_bound_deg: r.motor_bound_deg,
                 seed: rec.seed,
                 finished: rec.finished,
                 stop: format!("{:?}", rec.stop),

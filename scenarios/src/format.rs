@@ -129,6 +129,14 @@ pub struct Runs {
     pub repetitions: Option<u32>,
     /// Wind speeds to sweep, m/s (absent: the one of `[wind]` or the pool file).
     pub wind_speed_m_s: Option<Vec<f64>>,
+    /// Duties of the tack-assist motor to sweep, each in (0, 1] (absent: the controller
+    /// file's `[motor] assist_duty`). `sailbench optimize` searches between the smallest and
+    /// the largest when the list has more than one.
+    pub motor_duty: Option<Vec<f64>>,
+    /// Switch-off bounds of the tack-assist motor to sweep, degrees, each in (0, 180): the
+    /// motor runs while |heading error| > bound (absent: the controller file's
+    /// `[motor] bound_deg`).
+    pub motor_bound_deg: Option<Vec<f64>>,
 }
 
 fn default_loops() -> u32 {

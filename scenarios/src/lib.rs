@@ -8,6 +8,7 @@
 //!   and their merge into the campaign one machine would have written.
 //! - [`cluster`]: the Slurm job-array scripts and Kubernetes Indexed Job manifests that
 //!   sail the shards.
+//! - [`optimize`]: the theta (and motor duty) of the lowest energy per loop, from few runs.
 //! - [`summary`]: aggregates per theta over seeds.
 //! - [`report`]: the paper's Table I and figures, the energy-time fits.
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
@@ -18,8 +19,11 @@ pub mod calibrate;
 pub mod campaign;
 pub mod cluster;
 pub mod format;
+pub mod optimize;
+mod optimize_report;
 pub mod plan;
 pub mod report;
+mod report_motor;
 pub mod shard;
 pub mod summary;
 

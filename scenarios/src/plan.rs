@@ -36,6 +36,10 @@ pub struct RunSpec {
     pub theta_deg: f64,
     /// Mean wind speed, m/s.
     pub wind_m_s: f64,
+    /// Duty of the tack-assist motor (the controller's `[motor] assist_duty`).
+    pub motor_duty: f64,
+    /// Switch-off bound of the tack-assist motor, degrees (`[motor] bound_deg`).
+    pub motor_bound_deg: f64,
     /// Seed.
     pub seed: u64,
     /// What it is built from (faults included).
@@ -55,8 +59,45 @@ pub struct RunKey {
     pub theta_deg: f64,
     /// The wind of `runs.wind_speed_m_s`, if the scenario sweeps it.
     pub wind_m_s: Option<f64>,
+    /// The duty of `runs.motor_duty`, if the scenario sweeps it.
+    pub motor_duty: Option<f64>,
+    /// The bound of `runs.motor_bound_deg`, if the scenario sweeps it.
+    pub motor_bound_deg: Option<f64>,
     /// Seed.
     pub seed: u64,
+}
+
+impl RunKey {
+    /// The key of a run at these settings, with its id: `theta40_s3`, and with each swept
+    /// setting before the seed, `theta40_w1.30_d0.60_b30_s3` (wind and duty to 1/100).
+    pub fn new(
+        theta_deg: f64,
+        wind_m_s: Option<f64>,
+        motor_duty: Option<f64>,
+        motor_bound_deg: Option<f64>,
+        seed: u64,
+    ) -> Self {
+        use std::fmt::Write as _;
+        let mut id = format!("theta{theta_deg}");
+        if let Some(w) = wind_m_s {
+            let _ = write!(id, "_w{w:.2}");
+        }
+        if let Some(d) = motor_duty {
+            let _ = write!(id, "_d{d:.2}");
+        }
+        if let Some(b) = motor_bound_deg {
+            let _ = write!(id, "_b{b}");
+        }
+        let _ = write!(id, "_s{seed}");
+        Self {
+            id,
+            theta_deg,
+            wind_m_s,
+            motor_duty,
+            motor_bound_deg,
+            seed,
+        }
+    }
 }
 
 /// What every run of a campaign shares, read once.
@@ -131,6 +172,16 @@ impl Runs {
         self.iter().collect()
     }
 
+    /// The same campaign's setup with other runs: `keys` instead of the scenario's grid (the
+    /// edits are kept). `sailbench optimize` asks for the points it chooses this way.
+    pub fn with_keys(&self, keys: Vec<RunKey>) -> Self {
+        Self {
+            shared: self.shared.clone(),
+            keys,
+            edits: self.edits.clone(),
+        }
+    }
+
     /// Applies `f` to every run from now on, as it is built (after the scenario's own
     /// settings), e.g. to switch the series off for a benchmark.
     pub fn edit(&mut self, f: impl Fn(&mut RunSpec) + Send + Sync + 'static) {
@@ -145,12 +196,24 @@ impl Runs {
         }
         let mut controller = sh.controller.clone();
         controller.course.theta_deg = k.theta_deg;
+        // The motor settings travel in the controller's config, as theta does: in process
+        // to the boat's services, and through the run file to every process of a rig.
+        if let Some(d) = k.motor_duty {
+            controller.motor.assist_duty = d;
+        }
+        if let Some(b) = k.motor_bound_deg {
+            controller.motor.bound_deg = b;
+        }
+        let (motor_duty, motor_bound_deg) =
+            (controller.motor.assist_duty, controller.motor.bound_deg);
         let mut sensors = sh.sensors;
         let faults = faults_for(&sh.faults, k.theta_deg, k.seed, &mut sensors);
         let mut spec = RunSpec {
             id: k.id.clone(),
             theta_deg: k.theta_deg,
             wind_m_s: physics.env.wind.mean_speed_m_s,
+            motor_duty,
+            motor_bound_deg,
             seed: k.seed,
             setup: EmulationSetup {
                 physics,
@@ -181,7 +244,7 @@ pub struct Campaign {
     pub file: PathBuf,
     /// What the file says.
     pub scenario: Scenario,
-    /// Every run, in campaign order (theta, then wind, then seed), built when asked for.
+    /// Every run, in campaign order (theta, then wind, duty, bound, then seed), built when asked for.
     pub runs: Runs,
     /// Fingerprint of the scenario and every file it reads: a campaign directory made from
     /// another fingerprint is not resumed.
@@ -316,6 +379,38 @@ impl Scenario {
                 file,
                 "runs.wind_speed_m_s",
                 w.iter().map(|v| format!("{v:.2}")),
+            )?;
+        }
+        if let Some(d) = &r.motor_duty {
+            if d.is_empty() {
+                return Err(invalid(file, "runs.motor_duty", "[]", "at least one duty"));
+            }
+            for (i, v) in d.iter().enumerate() {
+                // The controller file's own rule for `[motor] assist_duty`.
+                c.open(&format!("runs.motor_duty[{i}]"), *v, 0.0, 1.0)?;
+            }
+            unique(file, "runs.motor_duty", d.iter().map(|v| format!("{v:.2}")))?;
+        }
+        if let Some(b) = &r.motor_bound_deg {
+            if b.is_empty() {
+                return Err(invalid(
+                    file,
+                    "runs.motor_bound_deg",
+                    "[]",
+                    "at least one bound",
+                ));
+            }
+            for (i, v) in b.iter().enumerate() {
+                let key = format!("runs.motor_bound_deg[{i}]");
+                c.finite(&key, *v, "a number in (0, 180)")?;
+                if !(*v > 0.0 && *v < 180.0) {
+                    return Err(c.out(&key, *v, "a number in (0, 180)".into()));
+                }
+            }
+            unique(
+                file,
+                "runs.motor_bound_deg",
+                b.iter().map(|v| format!("{v}")),
             )?;
         }
         if let Some(v) = self.wind.mean_speed_m_s {
@@ -546,9 +641,22 @@ impl Campaign {
     /// As [`Self::load`], on the rig `rig` (a shipped rig's name or a rig file's path)
     /// instead of the scenario's.
     pub fn load_on(path: &Path, rig: Option<&str>) -> Result<Self, ScenarioError> {
+        Self::load_edited(path, rig, |_| {})
+    }
+
+    /// As [`Self::load_on`], with the scenario changed by `edit` after reading (and checked
+    /// again after it): `sailbench optimize` sets the gust strengths this way. The change is
+    /// in the fingerprint as far as it changes what the runs read.
+    pub fn load_edited(
+        path: &Path,
+        rig: Option<&str>,
+        edit: impl FnOnce(&mut Scenario),
+    ) -> Result<Self, ScenarioError> {
         let text = read(path)?;
         let file = path.display().to_string();
         let mut scenario = Scenario::from_toml_str(&text, &file)?;
+        edit(&mut scenario);
+        scenario.validate(&file)?;
         if let Some(r) = rig {
             scenario.rig = r.to_string();
         }
@@ -691,10 +799,6 @@ impl Campaign {
         })?;
         let fingerprint = fingerprint(&inputs, &values, &map.to_csv(), crate::build::id());
 
-        let winds: Vec<Option<f64>> = match &scenario.runs.wind_speed_m_s {
-            Some(w) => w.iter().copied().map(Some).collect(),
-            None => vec![None],
-        };
         let report = ReportOptions {
             stall_speed_m_s: scenario.stop.stall_speed_m_s,
             stall_timeout_s: scenario.stop.stall_timeout_s,
@@ -715,20 +819,25 @@ impl Campaign {
             .map(|p| p.kind)
             .filter(|k| !matches!(k, ServiceKind::Report | ServiceKind::Recorder))
             .collect();
+        let axis = |v: &Option<Vec<f64>>| -> Vec<Option<f64>> {
+            match v {
+                Some(v) => v.iter().copied().map(Some).collect(),
+                None => vec![None],
+            }
+        };
+        let winds = axis(&scenario.runs.wind_speed_m_s);
+        let duties = axis(&scenario.runs.motor_duty);
+        let bounds = axis(&scenario.runs.motor_bound_deg);
+        let seeds = scenario.seeds();
         let mut keys = Vec::new();
         for &theta in &scenario.runs.theta_deg {
-            for wind in &winds {
-                for seed in scenario.seeds() {
-                    let id = match wind {
-                        Some(w) => format!("theta{theta}_w{w:.2}_s{seed}"),
-                        None => format!("theta{theta}_s{seed}"),
-                    };
-                    keys.push(RunKey {
-                        id,
-                        theta_deg: theta,
-                        wind_m_s: *wind,
-                        seed,
-                    });
+            for &wind in &winds {
+                for &duty in &duties {
+                    for &bound in &bounds {
+                        for &seed in &seeds {
+                            keys.push(RunKey::new(theta, wind, duty, bound, seed));
+                        }
+                    }
                 }
             }
         }
@@ -830,6 +939,60 @@ fn faults_for(list: &[Fault], theta: f64, seed: u64, sensors: &mut SensorsParams
 #[cfg(test)]
 mod tests {
     use super::fingerprint;
+    use super::{Campaign, Scenario};
+
+    const RUNS: &str = "name = \"m\"\n[runs]\ntheta_deg = [40, 45]\nloops = 1\nseeds = [1, 2]\n";
+
+    #[test]
+    fn motor_axes_are_checked_naming_key_and_value() {
+        for (extra, want) in [
+            ("motor_duty = [0.5, 0.5]", "key `runs.motor_duty[1]` = 0.50; expected a value not in the list already (runs.motor_duty[0] is 0.50"),
+            ("motor_duty = [0.5, 1.2]", "key `runs.motor_duty[1]` = 1.2 is out of range; expected a number in (0, 1]"),
+            ("motor_duty = [0.0]", "key `runs.motor_duty[0]` = 0 is out of range; expected a number in (0, 1]"),
+            ("motor_duty = []", "key `runs.motor_duty` = []; expected at least one duty"),
+            ("motor_bound_deg = [30, 180]", "key `runs.motor_bound_deg[1]` = 180 is out of range; expected a number in (0, 180)"),
+            ("motor_bound_deg = [30, 30]", "key `runs.motor_bound_deg[1]` = 30; expected a value not in the list already"),
+        ] {
+            let e = Scenario::from_toml_str(&format!("{RUNS}{extra}\n"), "m.toml")
+                .expect_err(extra)
+                .to_string();
+            assert!(e.starts_with("m.toml: ") && e.contains(want), "{extra}: {e}");
+        }
+        let s = Scenario::from_toml_str(&format!("{RUNS}motor_duty = [0.4, 0.8]\n"), "m.toml")
+            .expect("valid");
+        assert_eq!(s.runs.motor_duty, Some(vec![0.4, 0.8]));
+    }
+
+    #[test]
+    fn each_duty_and_bound_is_a_run_of_its_own_with_that_controller() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let p = tmp.path().join("m.toml");
+        std::fs::write(
+            &p,
+            format!("{RUNS}motor_duty = [0.4, 0.8]\nmotor_bound_deg = [20, 30]\n"),
+        )
+        .expect("write");
+        let c = Campaign::load(&p).expect("load");
+        assert_eq!(c.runs.len(), 2 * 2 * 2 * 2);
+        assert_eq!(c.runs.id(0), Some("theta40_d0.40_b20_s1"));
+        let r = c
+            .runs
+            .iter()
+            .find(|r| r.id == "theta45_d0.80_b30_s2")
+            .expect("run");
+        assert_eq!((r.motor_duty, r.motor_bound_deg), (0.8, 30.0));
+        let m = &r.setup.boat.controller.motor;
+        assert_eq!((m.assist_duty, m.bound_deg), (0.8, 30.0));
+        assert_eq!(r.setup.boat.controller.course.theta_deg, 45.0);
+        // Without the axes, the ids are as before and the controller file's values hold.
+        std::fs::write(&p, RUNS).expect("write");
+        let plain = Campaign::load(&p).expect("load");
+        assert_eq!(plain.runs.id(0), Some("theta40_s1"));
+        let r = plain.runs.get(0).expect("run");
+        assert_eq!(r.motor_duty, r.setup.boat.controller.motor.assist_duty);
+        // Another duty list is another campaign.
+        assert_ne!(plain.fingerprint, c.fingerprint);
+    }
 
     #[test]
     fn the_fingerprint_covers_texts_values_map_and_build() {

@@ -39,7 +39,7 @@ pub enum ReportError {
     Campaign(#[from] crate::campaign::CampaignError),
 }
 
-fn file_err(path: &Path) -> impl Fn(String) -> ReportError + '_ {
+pub(crate) fn file_err(path: &Path) -> impl Fn(String) -> ReportError + '_ {
     move |message| ReportError::File {
         path: path.to_path_buf(),
         message,
@@ -273,11 +273,11 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(120, 120, 120),
 ];
 
-fn color(i: usize) -> RGBColor {
+pub(crate) fn color(i: usize) -> RGBColor {
     COLORS[i % COLORS.len()]
 }
 
-fn ensure_font() -> Result<(), String> {
+pub(crate) fn ensure_font() -> Result<(), String> {
     use std::sync::OnceLock;
     static FONT: OnceLock<Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
@@ -344,13 +344,14 @@ macro_rules! plot_both {
         $written.push(png);
     }};
 }
+pub(crate) use plot_both;
 
-fn e2s<E: std::fmt::Display>(e: E) -> String {
+pub(crate) fn e2s<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
 /// The figures' legend: white, framed, at `at` (plotters' default is `MiddleRight`).
-fn legend<'a, DB, CT>(
+pub(crate) fn legend<'a, DB, CT>(
     ch: &mut ChartContext<'a, DB, CT>,
     at: SeriesLabelPosition,
 ) -> Result<(), String>
@@ -783,6 +784,12 @@ pub fn write(
         }
         Ok::<(), String>(())?;
     });
+
+    // With a motor sweep: the energy per loop over theta and duty, and Fig. 12 per duty.
+    crate::report_motor::figures(out, &summary, &mut written)?;
+    md.push_str(&crate::report_motor::table_markdown(&summary));
+    let p = out.join("report.md");
+    std::fs::write(&p, &md).map_err(|e| file_err(&p)(e.to_string()))?;
 
     let p = out.join("predictions.json");
     let json = serde_json::to_vec_pretty(&preds).map_err(|e| file_err(&p)(e.to_string()))?;

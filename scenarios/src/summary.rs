@@ -85,8 +85,52 @@ pub struct Summary {
     /// Per theta and wind speed, when the campaign sweeps the wind (keys "40@1.30").
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub by_condition: BTreeMap<String, ThetaSummary>,
+    /// Per theta, motor duty and switch-off bound, when the runs have more than one
+    /// (duty, bound) pair (keys from [`motor_key`], e.g. "40@d0.60@b30").
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub by_motor: BTreeMap<String, ThetaSummary>,
     /// Runs that failed or did not finish.
     pub failed: Vec<Failure>,
+}
+
+/// The key of a theta, duty and bound in `by_motor`: "40@d0.60@b30".
+pub fn motor_key(theta: f64, duty: f64, bound_deg: f64) -> String {
+    format!("{}@d{duty:.2}@b{bound_deg}", theta_key(theta))
+}
+
+/// A `by_motor` key read back: (theta, duty, bound); None for another key.
+pub fn parse_motor_key(key: &str) -> Option<(f64, f64, f64)> {
+    let mut it = key.split('@');
+    let t = it.next()?.parse().ok()?;
+    let d = it.next()?.strip_prefix('d')?.parse().ok()?;
+    let b = it.next()?.strip_prefix('b')?.parse().ok()?;
+    it.next().is_none().then_some((t, d, b))
+}
+
+/// Per theta, duty and bound (see [`Summary::by_motor`]); empty unless the results hold
+/// more than one (duty, bound) pair.
+fn by_motor(results: &[RunResult]) -> BTreeMap<String, ThetaSummary> {
+    let mut groups: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+    let mut pairs: Vec<(f64, f64)> = Vec::new();
+    for r in results {
+        let (Some(d), Some(b)) = (r.motor_duty, r.motor_bound_deg) else {
+            continue;
+        };
+        if !pairs.contains(&(d, b)) {
+            pairs.push((d, b));
+        }
+        groups
+            .entry(motor_key(r.record.theta_deg, d, b))
+            .or_default()
+            .push(&r.record);
+    }
+    if pairs.len() < 2 {
+        return BTreeMap::new();
+    }
+    groups
+        .into_iter()
+        .map(|(k, v)| (k, aggregate(&v)))
+        .collect()
 }
 
 /// The key of an angle in `by_theta`.
@@ -145,6 +189,12 @@ pub struct RunResult {
     pub id: String,
     /// Mean wind speed of the run, m/s.
     pub wind_m_s: f64,
+    /// Duty of the tack-assist motor (None in a record written before it was kept).
+    #[serde(default)]
+    pub motor_duty: Option<f64>,
+    /// Switch-off bound of the tack-assist motor, degrees (None as `motor_duty`).
+    #[serde(default)]
+    pub motor_bound_deg: Option<f64>,
     /// The record.
     #[serde(flatten)]
     pub record: RunRecord,
@@ -212,6 +262,7 @@ impl Summary {
             runs: results.len() + errors.len(),
             by_theta,
             by_condition,
+            by_motor: by_motor(results),
             failed,
         }
     }

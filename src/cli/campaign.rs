@@ -40,14 +40,16 @@ pub fn scenario(a: ScenarioArgs) -> anyhow::Result<()> {
             let s: &Scenario = &c.scenario;
             let faults: Vec<&str> = s.faults.iter().map(|f| f.kind()).collect();
             println!(
-                "{}: ok: scenario '{}' on {}, {} runs ({} theta x {} wind x {} seeds), {} loops each, \
-                 time limit {} s, faults: {}; fingerprint {}",
+                "{}: ok: scenario '{}' on {}, {} runs ({} theta x {} wind x {} duty x {} bound x {} seeds), \
+                 {} loops each, time limit {} s, faults: {}; fingerprint {}",
                 file.display(),
                 s.name,
                 s.rig,
                 c.runs.len(),
                 s.runs.theta_deg.len(),
                 s.runs.wind_speed_m_s.as_ref().map_or(1, Vec::len),
+                s.runs.motor_duty.as_ref().map_or(1, Vec::len),
+                s.runs.motor_bound_deg.as_ref().map_or(1, Vec::len),
                 s.seeds().len(),
                 s.runs.loops,
                 s.stop.time_limit_s,

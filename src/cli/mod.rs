@@ -15,6 +15,7 @@ pub mod demo;
 pub mod inspect;
 pub mod live;
 pub mod log;
+pub mod optimize;
 pub mod put;
 pub mod replay;
 pub mod rig;

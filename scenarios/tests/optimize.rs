@@ -1,0 +1,153 @@
+//! `optimize` on the emulated bench against the grid `campaign` sails on the same seeds, in
+//! the same test (no energy value is written here: a change of a model parameter moves
+//! both alike).
+
+use std::path::{Path, PathBuf};
+
+use sailbench_scenarios::campaign::{self, Options};
+use sailbench_scenarios::optimize::{optimize, Request, StopReason};
+use sailbench_scenarios::summary::Summary;
+use sailbench_scenarios::Campaign;
+
+/// A small campaign: few seeds and one loop, no series or recording (they change nothing
+/// the search reads).
+fn scenario(dir: &Path, name: &str, runs: &str) -> PathBuf {
+    let p = dir.join(format!("{name}.toml"));
+    let body = format!(
+        "name = \"{name}\"\n[runs]\n{runs}\nloops = 1\nseeds = [1, 2, 3]\n\
+         [outputs]\nseries = false\nrecord = false\n"
+    );
+    std::fs::write(&p, body).expect("write scenario");
+    p
+}
+
+fn request(file: PathBuf, out: PathBuf) -> Request {
+    Request {
+        file,
+        rig: None,
+        out,
+        campaign: Options {
+            jobs: 2,
+            ..Options::default()
+        },
+        theta_step: 1.0,
+        duty_step: 0.05,
+        first_seeds: 2,
+        max_runs: None,
+        tolerance_deg: None,
+        duty_tolerance: None,
+    }
+}
+
+fn grid(file: &Path, out: &Path) -> (Summary, usize) {
+    let c = Campaign::load(file).expect("grid scenario");
+    let o = campaign::run(
+        &c,
+        out,
+        Options {
+            jobs: 2,
+            ..Options::default()
+        },
+    )
+    .expect("grid campaign");
+    assert!(o.errors.is_empty(), "{:?}", o.errors);
+    (o.summary, c.runs.len())
+}
+
+/// The key of `by` with the lowest mean energy per loop.
+fn lowest<'a>(
+    by: impl Iterator<Item = (&'a String, &'a sailbench_scenarios::summary::ThetaSummary)>,
+) -> (String, f64) {
+    by.filter(|(_, s)| s.energy_per_loop_j.n > 0)
+        .map(|(k, s)| (k.clone(), s.energy_per_loop_j.mean))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("a point with energy")
+}
+
+#[test]
+fn optimize_finds_the_grids_theta_minimum_in_a_third_of_its_runs_and_resumes() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let thetas: Vec<String> = (32..=52).map(|t| t.to_string()).collect();
+    let g = scenario(
+        tmp.path(),
+        "grid",
+        &format!("theta_deg = [{}]", thetas.join(", ")),
+    );
+    let (summary, grid_runs) = grid(&g, &tmp.path().join("grid"));
+    let (want, want_e) = lowest(summary.by_theta.iter());
+
+    let s = scenario(tmp.path(), "search", "theta_deg = [32, 52]");
+    let out = tmp.path().join("search");
+    let mut lines = Vec::new();
+    let r = optimize(&request(s.clone(), out.clone()), &[], &mut |l| {
+        lines.push(l.to_string())
+    })
+    .expect("optimize")
+    .remove(0);
+    let o = &r.outcome;
+    let best = o.best.expect("an optimum");
+    assert_eq!(o.grid_runs, grid_runs);
+    assert_eq!(
+        best.theta_deg.to_string(),
+        want,
+        "grid minimum {want} ({want_e:.1} J); search: {lines:#?}\n{o:#?}"
+    );
+    // The same seeds give the same runs: the optimum's energy is the grid's.
+    assert!((best.energy_j - want_e).abs() < 1e-9 * want_e);
+    assert!(
+        o.runs * 3 <= grid_runs,
+        "{} runs, grid {grid_runs}: {lines:#?}",
+        o.runs
+    );
+    assert_eq!(o.stop, StopReason::Converged, "{lines:#?}");
+    assert!(o.theta_interval.0 <= best.theta_deg && best.theta_deg <= o.theta_interval.1);
+    assert!(best.energy_ci_j.0 <= best.energy_j && best.energy_j <= best.energy_ci_j.1);
+    for f in [
+        "optimize.json",
+        "optimize.md",
+        "optimize.svg",
+        "optimize.png",
+        "summary.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    // The directory is a campaign's: the report reads it.
+    let (meta, results, _) = sailbench_scenarios::report::load_dir(&out).expect("campaign dir");
+    assert_eq!((meta.runs.len(), results.len()), (o.runs, o.runs));
+
+    // Again into the same directory: every run is read back, none sailed, same answer.
+    let again = optimize(&request(s, out), &[], &mut |_| {})
+        .expect("resume")
+        .remove(0);
+    assert_eq!((again.sailed, again.kept), (0, o.runs));
+    assert_eq!(again.outcome.best, o.best);
+}
+
+#[test]
+fn a_search_over_theta_and_duty_does_no_worse_than_the_papers_best_point() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    // The paper's best point, theta 40 at the controller's duty, on the same seeds.
+    let paper = scenario(tmp.path(), "paper", "theta_deg = [40]");
+    let (summary, _) = grid(&paper, &tmp.path().join("paper"));
+    let (_, paper_e) = lowest(summary.by_theta.iter());
+
+    let s = scenario(
+        tmp.path(),
+        "search2d",
+        "theta_deg = [34, 50]\nmotor_duty = [0.3, 1.0]",
+    );
+    let mut req = request(s, tmp.path().join("search2d"));
+    req.duty_step = 0.1;
+    let mut lines = Vec::new();
+    let r = optimize(&req, &[], &mut |l| lines.push(l.to_string()))
+        .expect("optimize")
+        .remove(0);
+    let o = &r.outcome;
+    let best = o.best.expect("an optimum");
+    assert!(best.motor_duty.is_some());
+    assert!(
+        best.energy_j <= paper_e,
+        "search optimum {best:?} above the paper's point {paper_e:.1} J: {lines:#?}"
+    );
+    assert!(o.runs < o.grid_runs / 3, "{} of {}", o.runs, o.grid_runs);
+}
