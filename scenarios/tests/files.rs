@@ -37,9 +37,11 @@ fn every_shipped_scenario_loads_with_its_runs() {
         let c = Campaign::load(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         let s = &c.scenario;
         let winds = s.runs.wind_speed_m_s.as_ref().map_or(1, Vec::len);
+        let duties = s.runs.motor_duty.as_ref().map_or(1, Vec::len);
+        let bounds = s.runs.motor_bound_deg.as_ref().map_or(1, Vec::len);
         assert_eq!(
             c.runs.len(),
-            s.runs.theta_deg.len() * winds * s.seeds().len(),
+            s.runs.theta_deg.len() * winds * duties * bounds * s.seeds().len(),
             "{}",
             f.display()
         );
