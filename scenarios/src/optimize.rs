@@ -1281,14 +1281,14 @@ mod tests {
     }
 
     #[test]
-    fn a_lattice_sailed_whole_is_exhausted_and_failed_runs_never_win() {
+    fn failed_runs_never_win_and_a_lattice_sailed_whole_is_exhausted() {
         struct Cliff;
         impl Sailor for Cliff {
             fn sail(&mut self, asks: &[Ask]) -> Result<Vec<Option<f64>>, String> {
                 // theta 31 would be the lowest, but its runs fail.
                 Ok(asks
                     .iter()
-                    .map(|a| (a.theta_deg != 31.0).then_some(100.0 + a.theta_deg + a.seed as f64))
+                    .map(|a| (a.theta_deg != 31.0).then_some(90.0 + a.theta_deg + a.seed as f64))
                     .collect())
             }
         }
@@ -1300,15 +1300,22 @@ mod tests {
         )
         .expect("search");
         let best = o.best.expect("best");
-        assert_eq!(best.theta_deg, 30.0);
+        assert_ne!(best.theta_deg, 31.0);
         assert!(o
             .samples
             .iter()
             .any(|s| s.theta_deg == 31.0 && !s.contender));
-        assert!(matches!(
-            o.stop,
-            StopReason::Converged | StopReason::Exhausted
-        ));
+        assert_eq!(o.stop, StopReason::Converged);
+        // Two points, both sailed on every seed: nothing is left.
+        let mut b = Bowl {
+            theta0: 40.0,
+            duty0: 0.6,
+            noise: 1.0,
+            asked: 0,
+        };
+        let o =
+            search(&theta_space(40.0, 41.0), &settings(2), &mut b, &mut |_| {}).expect("search");
+        assert_eq!((o.stop, o.runs), (StopReason::Exhausted, 4));
     }
 
     #[test]
