@@ -79,7 +79,7 @@ fn optimize_finds_the_grids_theta_minimum_in_a_third_of_its_runs_and_resumes() {
     let s = scenario(tmp.path(), "search", "theta_deg = [32, 52]");
     let out = tmp.path().join("search");
     let mut lines = Vec::new();
-    let r = optimize(&request(s.clone(), out.clone()), &[], &mut |l| {
+    let r = optimize(&request(s.clone(), out.clone()), &[], &mut |l: &str| {
         lines.push(l.to_string())
     })
     .expect("optimize")
@@ -139,7 +139,7 @@ fn a_search_over_theta_and_duty_does_no_worse_than_the_papers_best_point() {
     let mut req = request(s, tmp.path().join("search2d"));
     req.duty_step = 0.1;
     let mut lines = Vec::new();
-    let r = optimize(&req, &[], &mut |l| lines.push(l.to_string()))
+    let r = optimize(&req, &[], &mut |l: &str| lines.push(l.to_string()))
         .expect("optimize")
         .remove(0);
     let o = &r.outcome;

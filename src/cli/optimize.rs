@@ -73,7 +73,7 @@ pub fn optimize_cmd(a: OptimizeArgs) -> anyhow::Result<()> {
         duty_tolerance: a.duty_tolerance,
     };
     let start = std::time::Instant::now();
-    let reports = optimize::optimize(&req, &a.gust_scales, &mut |line| {
+    let reports = optimize::optimize(&req, &a.gust_scales, &mut |line: &str| {
         eprintln!("optimize: {line}")
     })?;
     let wall = start.elapsed().as_secs_f64();
