@@ -73,7 +73,9 @@ fn optimize_finds_the_grids_theta_minimum_in_a_third_of_its_runs_and_resumes() {
         "grid",
         &format!("theta_deg = [{}]", thetas.join(", ")),
     );
+    let t0 = std::time::Instant::now();
     let (summary, grid_runs) = grid(&g, &tmp.path().join("grid"));
+    let grid_wall = t0.elapsed().as_secs_f64();
     let (want, want_e) = lowest(summary.by_theta.iter());
 
     let s = scenario(tmp.path(), "search", "theta_deg = [32, 52]");
@@ -85,6 +87,13 @@ fn optimize_finds_the_grids_theta_minimum_in_a_third_of_its_runs_and_resumes() {
     .expect("optimize")
     .remove(0);
     let o = &r.outcome;
+    // For BENCHMARKS.md (printed, never asserted).
+    eprintln!(
+        "grid: {grid_runs} runs in {grid_wall:.2} s; search: {} runs in {:.2} s, stop {:?}",
+        o.runs,
+        t0.elapsed().as_secs_f64() - grid_wall,
+        o.stop
+    );
     let best = o.best.expect("an optimum");
     assert_eq!(o.grid_runs, grid_runs);
     assert_eq!(
