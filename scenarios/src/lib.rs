@@ -10,6 +10,7 @@
 //!   and their merge into the campaign one machine would have written.
 //! - [`cluster`]: the Slurm job-array scripts and Kubernetes Indexed Job manifests that
 //!   sail the shards.
+//! - [`optimize`]: the theta (and motor duty) of the lowest energy per loop, from few runs.
 //! - [`summary`]: aggregates per theta over seeds.
 //! - [`report`]: the paper's Table I and figures, the energy-time fits.
 //! - [`fidelity`]: a campaign against a measured table: residuals, tacks, the paper's claims
@@ -25,9 +26,12 @@ pub mod campaign;
 pub mod cluster;
 pub mod fidelity;
 pub mod format;
+pub mod optimize;
+mod optimize_report;
 pub mod plan;
 pub mod report;
 pub mod sensitivity;
+mod report_motor;
 pub mod shard;
 pub mod summary;
 

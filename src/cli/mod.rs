@@ -16,6 +16,7 @@ pub mod inspect;
 pub mod live;
 pub mod log;
 pub mod params;
+pub mod optimize;
 pub mod put;
 pub mod replay;
 pub mod rig;
