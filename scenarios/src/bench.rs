@@ -295,6 +295,8 @@ mod tests {
             RunResult {
                 id: "theta40_s1".into(),
                 wind_m_s: 1.0,
+                motor_duty: None,
+                motor_bound_deg: None,
                 record,
             },
             Vec::new(),
