@@ -30,8 +30,8 @@ pub mod optimize;
 mod optimize_report;
 pub mod plan;
 pub mod report;
-pub mod sensitivity;
 mod report_motor;
+pub mod sensitivity;
 pub mod shard;
 pub mod summary;
 
