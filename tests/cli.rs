@@ -141,6 +141,41 @@ fn wire_format_doc_is_current() {
 }
 
 #[test]
+fn parameters_doc_is_current_and_names_every_parameter_file() {
+    let out = run(&s(&["params", "doc"]), Duration::from_secs(20));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let generated = String::from_utf8_lossy(&out.stdout);
+    let doc = std::fs::read_to_string(repo_path("docs/parameters.md")).expect("docs/parameters.md");
+    assert!(
+        doc == generated,
+        "docs/parameters.md is stale: run `sailbench params doc > docs/parameters.md`"
+    );
+    // The binary documents the files it was built with; every file on disk is among them.
+    for service in std::fs::read_dir(repo_path("services")).expect("services") {
+        let dir = service.expect("entry").path().join("params");
+        for f in std::fs::read_dir(&dir).into_iter().flatten() {
+            let path = f.expect("entry").path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let rel = path
+                    .strip_prefix(repo_path("."))
+                    .unwrap_or(&path)
+                    .display()
+                    .to_string();
+                let rel = rel.trim_start_matches("./");
+                assert!(
+                    doc.contains(&format!("## `{rel}`")),
+                    "{rel} missing from docs/parameters.md"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn every_shipped_bus_config_parses() {
     let dir = repo_path("hil-rigs/bus");
     let mut seen = 0;
