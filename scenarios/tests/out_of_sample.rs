@@ -66,7 +66,6 @@ fn fitted_on() -> (Vec<u64>, String) {
 }
 
 #[test]
-#[ignore = "written, not yet run: its gates have not been measured on this model; run with --ignored"]
 fn the_calibrated_model_holds_on_runs_the_fit_never_saw() {
     let reference = Reference::load(&root().join("scenarios/reference/paper-table1.toml"))
         .expect("the paper's table");
