@@ -142,7 +142,8 @@ fn schema_errors_name_line_key_and_value() {
     let s = err(&with_line("kd =", "kd = \"fast\""));
     assert!(s.contains("value `\"fast\"`"), "{s}");
     // Missing key.
-    let e = ControllerConfig::from_toml_str(&shipped().replace("kd = 0.01\n", ""), "p.toml");
+    // (The shipped line carries its unit and source as a trailing comment.)
+    let e = ControllerConfig::from_toml_str(&with_line("kd =", ""), "p.toml");
     let s = e.unwrap_err().to_string();
     assert!(
         s.contains("key `pid.kd`") && s.contains("missing field `kd`"),
