@@ -9,13 +9,19 @@
 //!    mean energy per loop) is sailed on every seed ("repeats at promising points");
 //! 2. a quadratic surface is fitted by weighted least squares to the points near the best
 //!    (each point's mean, corrected for the seeds it has by pairing with the best point on
-//!    the same seeds, weighted by its number of seeds); its lattice minimum is sailed next;
+//!    the same seeds, weighted by its number of seeds); when it is a bowl, its lattice
+//!    minimum is sailed next;
 //! 3. the best point's lattice neighbours are sailed, so the answer is a verified lattice
 //!    minimum whatever the surface's shape;
-//! 4. a point is a *contender* while its paired difference to the best on their common seeds
-//!    is not significantly above zero (one-sided Student t at 97.5 %); contenders are sailed
-//!    on every seed and their neighbours are sailed, so the interval of possible optima is
-//!    bracketed by points that are significantly worse (or by the lattice's ends).
+//! 4. a point is a *contender* while it can still be the minimum of the mean over the
+//!    search's seeds, the point a grid on the same seeds would find: two points sailed on
+//!    every seed are compared by their means; otherwise the paired differences to the best
+//!    on their common seeds predict the difference over all seeds (one-sided Student t at
+//!    97.5 % on the spread pooled over every point, with the finite-population factor of
+//!    the seeds not sailed yet). Contenders are sailed on every seed and their neighbours are
+//!    sailed, so the interval of possible optima is bracketed by points that are worse (or by
+//!    the lattice's ends). Points within the seeds' noise (the same test without the
+//!    finite-population factor: what more seeds could still change) are reported apart.
 //!
 //! It stops when nothing is left to sail (converged), when the interval is at most the
 //! tolerance wide, when the run budget is spent, or when the whole lattice is sailed.
@@ -212,8 +218,13 @@ pub struct Sample {
     pub mean_j: f64,
     /// Sample standard deviation over them, J.
     pub sd_j: f64,
-    /// Whether it was a contender when the search stopped.
+    /// Whether it was a contender when the search stopped: it could still be the minimum of
+    /// the mean over the search's seeds.
     pub contender: bool,
+    /// Whether its mean is within the seeds' noise of the optimum's (its paired difference is
+    /// not significantly above zero, as a sample of all seeds there could be): more seeds
+    /// could still rank it first.
+    pub within_noise: bool,
 }
 
 /// The best point and the confidence interval of its energy.
@@ -245,6 +256,18 @@ pub struct Fit {
 }
 
 impl Fit {
+    /// Whether the surface is a bowl (positive curvature along theta, and a positive definite
+    /// Hessian with a free duty): only a bowl has a minimum inside the points it was fitted
+    /// to; a saddle's or a ridge's lowest lattice point is at the edge of the box for no
+    /// reason of the data.
+    pub fn convex(&self) -> bool {
+        match self.coef[..] {
+            [_, _, a] => a > 0.0,
+            [_, _, a, _, b, c] => a > 0.0 && c > 0.0 && 4.0 * a * c - b * b > 0.0,
+            _ => false,
+        }
+    }
+
     /// The surface at (theta, duty), J.
     pub fn at(&self, theta: f64, duty: Option<f64>) -> f64 {
         let b = basis(self, theta, duty);
@@ -272,9 +295,13 @@ pub struct Outcome {
     pub seeds: Vec<u64>,
     /// The lowest mean sailed (None when no run gave a value).
     pub best: Option<Best>,
-    /// The theta interval the optimum lies in: the contenders, widened to any of their
+    /// The theta interval the minimum of the mean over the search's seeds lies in (where a
+    /// grid on the same seeds would find it): the contenders, widened to any of their
     /// neighbours not yet sailed, degrees.
     pub theta_interval: (f64, f64),
+    /// The theta range of the points within the seeds' noise of the optimum (see
+    /// [`Sample::within_noise`]): where more seeds could still move the optimum, degrees.
+    pub noise_theta_interval: (f64, f64),
     /// The same for the duty.
     pub duty_interval: Option<(f64, f64)>,
     /// The surface fitted last, and its continuous minimum within the lattice's range.
@@ -383,21 +410,70 @@ impl State<'_> {
         pick(true).or_else(|| pick(false))
     }
 
-    /// Whether `p` can still be the minimum: its paired difference to `best` is not
-    /// significantly above zero.
-    fn contender(&self, p: Point, best: Point) -> bool {
+    /// The spread of the paired differences to `best`, pooled over every point with at least
+    /// two common seeds (each point's differences about their own mean): its standard
+    /// deviation and degrees of freedom. Pooling assumes one spread for every point's
+    /// difference, as the same seeds give the same waves everywhere; it gives the test degrees
+    /// of freedom that two or three seeds per point cannot.
+    fn pooled_spread(&self, best: Point) -> Option<(f64, usize)> {
+        let (mut ss, mut df) = (0.0, 0usize);
+        for p in self.samples.keys().copied().filter(|p| *p != best) {
+            let d = self.diffs(p, best);
+            if d.len() >= 2 {
+                let (m, _) = mean_sd(&d);
+                ss += d.iter().map(|x| (x - m).powi(2)).sum::<f64>();
+                df += d.len() - 1;
+            }
+        }
+        (df > 0).then(|| ((ss / df as f64).sqrt(), df))
+    }
+
+    /// Whether `p` can still be the minimum of the mean over the search's seeds (the point a
+    /// grid on the same seeds would find). With every seed sailed at both points the two means
+    /// are known and compared as they are. Otherwise the paired differences `p - best` on
+    /// their `k` common seeds predict the difference over all `n`: the seeds not sailed yet
+    /// are the rest of a finite population, so the prediction's standard error is
+    /// `s / sqrt(k)` times the finite-population factor `sqrt(1 - k / n)`, with `s` the pooled
+    /// spread ([`Self::pooled_spread`]); `p` is a contender unless the one-sided Student t
+    /// bound at 97.5 % is above zero. With no spread yet, nothing is excluded.
+    fn contender(&self, p: Point, best: Point, spread: Option<(f64, usize)>) -> bool {
         if p == best {
             return true;
         }
         if !self.feasible(p) {
             return false;
         }
-        let d = self.diffs(p, best);
-        let (m, sd) = mean_sd(&d);
-        if d.len() < 2 {
-            return d.first().is_none_or(|d| *d <= 0.0);
+        let n = self.n_seeds;
+        if self.have(p) == n && self.have(best) == n {
+            return self.mean(p) <= self.mean(best);
         }
-        m - t975(d.len() - 1) * sd / (d.len() as f64).sqrt() <= 0.0
+        let d = self.diffs(p, best);
+        let k = d.len();
+        let Some((s, df)) = spread.filter(|_| k > 0) else {
+            return true;
+        };
+        let (m, _) = mean_sd(&d);
+        let fpc = (1.0 - k as f64 / n as f64).max(0.0).sqrt();
+        m - t975(df) * s * fpc / (k as f64).sqrt() <= 0.0
+    }
+
+    /// Whether the population's mean at `p` (seeds beyond the search's) is not significantly
+    /// above the best's: the same test as [`Self::contender`] without the finite-population
+    /// factor, on the seeds `p` has. A point with no seed in common with the best is not
+    /// judged (false).
+    fn within_noise(&self, p: Point, best: Point, spread: Option<(f64, usize)>) -> bool {
+        if p == best {
+            return true;
+        }
+        let d = self.diffs(p, best);
+        if !self.feasible(p) || d.is_empty() {
+            return false;
+        }
+        let Some((s, df)) = spread else {
+            return true;
+        };
+        let (m, _) = mean_sd(&d);
+        m - t975(df) * s / (d.len() as f64).sqrt() <= 0.0
     }
 
     /// The mean of `p` on the best point's seeds: best's mean plus the paired difference.
@@ -505,11 +581,12 @@ impl State<'_> {
                 fit: None,
             };
         };
+        let spread = self.pooled_spread(best);
         let contenders = self
             .samples
             .keys()
             .copied()
-            .filter(|p| self.contender(*p, best))
+            .filter(|p| self.contender(*p, best, spread))
             .collect();
         Analysis {
             best: Some(best),
@@ -556,7 +633,12 @@ impl State<'_> {
         if self.have(best) < all {
             return (vec![(best, all)], "the best point on every seed");
         }
-        if let Some(c) = a.fit.as_ref().and_then(|f| self.fit_candidate(f)) {
+        if let Some(c) = a
+            .fit
+            .as_ref()
+            .filter(|f| f.convex())
+            .and_then(|f| self.fit_candidate(f))
+        {
             if self.have(c) == 0 {
                 return (vec![(c, first)], "the fitted surface's minimum");
             }
@@ -742,6 +824,7 @@ fn outcome(
             .min_by(|x, y| f.at(x.0, x.1).total_cmp(&f.at(y.0, y.1)))
             .unwrap_or((space.theta.lo, None))
     });
+    let spread = a.best.and_then(|b| st.pooled_spread(b));
     let samples = st
         .samples
         .iter()
@@ -760,14 +843,24 @@ fn outcome(
                 mean_j,
                 sd_j,
                 contender: a.contenders.contains(p),
+                within_noise: a.best.is_some_and(|b| st.within_noise(*p, b, spread)),
             }
         })
-        .collect();
+        .collect::<Vec<Sample>>();
+    let noise_theta_interval = samples
+        .iter()
+        .filter(|s| s.within_noise)
+        .map(|s| s.theta_deg)
+        .fold(None, |acc: Option<(f64, f64)>, t| {
+            Some(acc.map_or((t, t), |(a, b)| (a.min(t), b.max(t))))
+        });
     Outcome {
         space,
         seeds: settings.seeds.clone(),
         best,
         theta_interval: (space.theta.value(ti.0), space.theta.value(ti.1)),
+        noise_theta_interval: noise_theta_interval
+            .unwrap_or((space.theta.value(ti.0), space.theta.value(ti.1))),
         duty_interval: space.duty.map(|d| (d.value(di.0), d.value(di.1))),
         fit: a.fit,
         fitted_minimum,
@@ -1316,6 +1409,22 @@ mod tests {
         let o =
             search(&theta_space(40.0, 41.0), &settings(2), &mut b, &mut |_| {}).expect("search");
         assert_eq!((o.stop, o.runs), (StopReason::Exhausted, 4));
+    }
+
+    #[test]
+    fn only_a_bowl_sends_the_search_to_its_minimum() {
+        let f = |coef: Vec<f64>| Fit {
+            center: (40.0, 0.6),
+            scale: (10.0, 0.4),
+            coef,
+            points: Vec::new(),
+        };
+        assert!(f(vec![250.0, 1.0, 3.0]).convex());
+        // Concave along theta: its lowest lattice point is an end of the box.
+        assert!(!f(vec![250.0, 1.0, -3.0]).convex());
+        assert!(f(vec![250.0, 1.0, 3.0, 0.5, 1.0, 2.0]).convex());
+        // A saddle: both curvatures positive, the cross term larger.
+        assert!(!f(vec![250.0, 1.0, 3.0, 0.5, 6.0, 2.0]).convex());
     }
 
     #[test]

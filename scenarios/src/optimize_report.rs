@@ -39,13 +39,20 @@ pub fn markdown(r: &Report) -> String {
     }
     let _ = writeln!(
         md,
-        "- θ interval of the optimum: {}° to {}°{}",
+        "- θ interval of the optimum on these seeds (where a grid on them can find it): \
+         {}° to {}°{}",
         o.theta_interval.0,
         o.theta_interval.1,
         o.duty_interval.map_or(String::new(), |d| format!(
             "; duty interval {} to {}",
             d.0, d.1
         ))
+    );
+    let _ = writeln!(
+        md,
+        "- θ within the seeds' noise of the optimum (paired t, 95 %; more seeds could rank \
+         them first): {}° to {}°",
+        o.noise_theta_interval.0, o.noise_theta_interval.1
     );
     if let Some((t, d)) = o.fitted_minimum {
         let _ = writeln!(
@@ -68,19 +75,20 @@ pub fn markdown(r: &Report) -> String {
     let _ = writeln!(md, "- stopped: {}\n", o.stop);
     let _ = writeln!(
         md,
-        "| θ (deg) | duty | seeds | mean (J) | sd (J) | contender |"
+        "| θ (deg) | duty | seeds | mean (J) | sd (J) | contender | within noise |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for s in &o.samples {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} | {:.1} | {} |",
+            "| {} | {} | {} | {:.1} | {:.1} | {} | {} |",
             s.theta_deg,
             s.motor_duty.map_or("–".into(), |d| d.to_string()),
             s.energies_j.iter().filter(|e| e.1.is_some()).count(),
             s.mean_j,
             s.sd_j,
-            if s.contender { "yes" } else { "" }
+            if s.contender { "yes" } else { "" },
+            if s.within_noise { "yes" } else { "" }
         );
     }
     md
@@ -141,19 +149,28 @@ fn plot_1d(
             .y_desc("energy per loop (J)")
             .draw()
             .map_err(e2s)?;
-        let (a, b) = o.theta_interval;
-        ch.draw_series([Rectangle::new(
-            [(a - t.step / 2.0, lo), (b + t.step / 2.0, hi)],
-            RGBColor(255, 220, 120).mix(0.5).filled(),
-        )])
-        .map_err(e2s)?
-        .label("θ interval of the optimum")
-        .legend(|(x, y)| {
-            Rectangle::new(
-                [(x, y - 5), (x + 20, y + 5)],
-                RGBColor(255, 220, 120).filled(),
-            )
-        });
+        for ((a, b), rgb, alpha, label) in [
+            (
+                o.noise_theta_interval,
+                RGBColor(170, 200, 240),
+                0.4,
+                "θ within the seeds' noise",
+            ),
+            (
+                o.theta_interval,
+                RGBColor(255, 220, 120),
+                0.5,
+                "θ interval of the optimum on these seeds",
+            ),
+        ] {
+            ch.draw_series([Rectangle::new(
+                [(a - t.step / 2.0, lo), (b + t.step / 2.0, hi)],
+                rgb.mix(alpha).filled(),
+            )])
+            .map_err(e2s)?
+            .label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], rgb.filled()));
+        }
         ch.draw_series(o.samples.iter().flat_map(|s| {
             s.energies_j.iter().filter_map(move |e| {
                 e.1.map(|v| Circle::new((s.theta_deg, v), 2, RGBColor(150, 150, 150).filled()))
@@ -319,8 +336,8 @@ fn plot_2d(
     Ok(())
 }
 
-/// Writes `robustness.md` and `robustness.svg`/`.png` into `out`: the optimum (with its
-/// theta interval) at each gust strength.
+/// Writes `robustness.md` and `robustness.svg`/`.png` into `out`: the optimum (with the
+/// theta range within the seeds' noise of it) at each gust strength.
 pub fn write_robustness(out: &Path, reports: &[Report]) -> Result<Vec<PathBuf>, ReportError> {
     std::fs::create_dir_all(out).map_err(|e| file_err(out)(e.to_string()))?;
     let mut written = Vec::new();
@@ -334,8 +351,8 @@ pub fn write_robustness(out: &Path, reports: &[Report]) -> Result<Vec<PathBuf>, 
             Some((
                 r.gust_scale,
                 b.theta_deg,
-                r.outcome.theta_interval.0,
-                r.outcome.theta_interval.1,
+                r.outcome.noise_theta_interval.0,
+                r.outcome.noise_theta_interval.1,
             ))
         })
         .collect();
@@ -364,7 +381,7 @@ pub fn write_robustness(out: &Path, reports: &[Report]) -> Result<Vec<PathBuf>, 
                 .map(|p| ErrorBar::new_vertical(p.0, p.2, p.1, p.3, color(4).filled(), 8)),
         )
         .map_err(e2s)?
-        .label("optimum and its θ interval")
+        .label("optimum; bar: θ within the seeds' noise")
         .legend(|(x, y)| Circle::new((x + 10, y), 3, color(4).filled()));
         legend(&mut ch, SeriesLabelPosition::UpperRight)?;
         Ok::<(), String>(())?;
@@ -378,9 +395,9 @@ pub fn robustness_markdown(reports: &[Report]) -> String {
     let _ = writeln!(md, "# Optimum against the gust strength\n");
     let _ = writeln!(
         md,
-        "| gusts | σ speed (m/s) | σ direction (deg) | optimum θ (deg) | duty | θ interval | energy per loop (J, 95 %) | runs | stop |"
+        "| gusts | σ speed (m/s) | σ direction (deg) | optimum θ (deg) | duty | θ interval | θ within noise | energy per loop (J, 95 %) | runs | stop |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for r in reports {
         let o = &r.outcome;
         let (t, d, e) = o.best.map_or(("–".into(), "–".into(), "–".into()), |b| {
@@ -395,12 +412,14 @@ pub fn robustness_markdown(reports: &[Report]) -> String {
         });
         let _ = writeln!(
             md,
-            "| x{} | {:.3} | {:.1} | {t} | {d} | {} to {} | {e} | {} | {:?} |",
+            "| x{} | {:.3} | {:.1} | {t} | {d} | {} to {} | {} to {} | {e} | {} | {:?} |",
             r.gust_scale,
             r.gust_sigma.0,
             r.gust_sigma.1,
             o.theta_interval.0,
             o.theta_interval.1,
+            o.noise_theta_interval.0,
+            o.noise_theta_interval.1,
             o.runs,
             o.stop
         );

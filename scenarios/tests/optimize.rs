@@ -65,7 +65,7 @@ fn lowest<'a>(
 }
 
 #[test]
-fn optimize_finds_the_grids_theta_minimum_in_fewer_runs_and_resumes() {
+fn optimize_finds_the_grids_theta_minimum_in_a_third_of_its_runs_and_resumes() {
     let tmp = tempfile::tempdir().expect("tmp");
     let thetas: Vec<String> = (32..=52).map(|t| t.to_string()).collect();
     let g = scenario(
@@ -104,8 +104,8 @@ fn optimize_finds_the_grids_theta_minimum_in_fewer_runs_and_resumes() {
     // The same seeds give the same runs: the optimum's energy is the grid's.
     assert!((best.energy_j - want_e).abs() < 1e-9 * want_e);
     assert!(
-        o.runs < grid_runs, // a third is the aim, not met yet (27 of 63 here)
-        "{} runs, grid {grid_runs}: {lines:#?}",
+        o.runs * 3 <= grid_runs,
+        "{} runs, more than a third of the grid's {grid_runs}: {lines:#?}",
         o.runs
     );
     assert_eq!(o.stop, StopReason::Converged, "{lines:#?}");
@@ -159,4 +159,45 @@ fn a_search_over_theta_and_duty_does_no_worse_than_the_papers_best_point() {
         "search optimum {best:?} above the paper's point {paper_e:.1} J: {lines:#?}"
     );
     assert!(o.runs < o.grid_runs / 2, "{} of {}", o.runs, o.grid_runs);
+}
+
+#[test]
+fn searches_at_several_gust_strengths_sail_different_winds_and_report_how_the_optimum_moves() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let s = scenario(tmp.path(), "gusts", "theta_deg = [34, 46]");
+    let out = tmp.path().join("gusts");
+    let mut req = request(s, out.clone());
+    req.max_runs = Some(12);
+    let reports = optimize(&req, &[0.0, 3.0], &mut |_| {}).expect("optimize");
+    assert_eq!(reports.len(), 2);
+    let (calm, gusty) = (&reports[0], &reports[1]);
+    assert_eq!((calm.gust_scale, gusty.gust_scale), (0.0, 3.0));
+    assert_eq!(calm.gust_sigma, (0.0, 0.0));
+    assert!(gusty.gust_sigma.0 > 0.0 && gusty.gust_sigma.1 > 0.0);
+    for r in &reports {
+        assert_eq!(r.dir, out.join(format!("gusts-x{}", r.gust_scale)));
+        assert!(r.dir.join("optimize.json").is_file());
+        assert!(r.outcome.best.is_some());
+    }
+    // The same point on the same seed sails another wind under other gusts.
+    let energy = |r: &sailbench_scenarios::optimize::Report, theta: f64| {
+        r.outcome
+            .samples
+            .iter()
+            .find(|s| s.theta_deg == theta)
+            .and_then(|s| s.energies_j.first().and_then(|e| e.1))
+    };
+    // theta 40 is a first point of both searches (the middle of 34-46).
+    let (a, b) = (energy(calm, 40.0), energy(gusty, 40.0));
+    assert!(a.is_some() && b.is_some() && a != b, "{a:?} {b:?}");
+    let md = std::fs::read_to_string(out.join("robustness.md")).expect("robustness.md");
+    for r in &reports {
+        let best = r.outcome.best.expect("best");
+        let row = format!("| x{} | {:.3} |", r.gust_scale, r.gust_sigma.0);
+        let line = md.lines().find(|l| l.starts_with(&row)).expect(&row);
+        assert!(line.contains(&format!("| {} |", best.theta_deg)), "{line}");
+    }
+    for f in ["robustness.svg", "robustness.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
 }
