@@ -453,3 +453,50 @@ fn a_real_time_rig_campaign_of_one_short_run_writes_every_output() {
     let sim = record["sim_s"].as_f64().expect("sim_s");
     assert!((2.9..=3.1).contains(&sim), "{record}");
 }
+
+/// `optimize` sails its runs through the campaign's run entry point: on a process rig it
+/// asks for, and gets, what it gets in one process.
+#[test]
+fn optimize_on_a_process_rig_searches_as_in_one_process() {
+    let dir = tempfile::tempdir().expect("dir");
+    let sc = write(
+        dir.path(),
+        "search.toml",
+        "name = \"search\"\n[runs]\ntheta_deg = [38, 42]\nseeds = [1, 2]\nloops = 1\n\
+         [stop]\ntime_limit_s = 200\n[outputs]\nseries = false\nrecord = false\n",
+    );
+    let search = |out: &Path, extra: &[&str]| {
+        let mut args = s(&["optimize", &sc.display().to_string(), "--out"]);
+        args.push(out.display().to_string());
+        args.extend(s(&["--max-runs", "6"]));
+        args.extend(s(extra));
+        let mut cmd = sailbench(&args);
+        cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
+        let o = Guard::spawn(cmd).wait_output(T);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{err}");
+        let json: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(out.join("optimize.json")).expect("optimize.json"),
+        )
+        .expect("json");
+        (json, err)
+    };
+    let (one, _) = search(&dir.path().join("one"), &[]);
+    let space = IoxSpace::new("opt");
+    let root = space.root.path().display().to_string();
+    let (procs, err) = search(
+        &dir.path().join("procs"),
+        &[
+            "--rig",
+            "local-processes",
+            "--iox-prefix",
+            &space.prefix,
+            "--iox-root",
+            &root,
+        ],
+    );
+    assert_eq!(procs["rig"], "local-processes", "{err}");
+    assert_eq!(one["rig"], "emulated");
+    assert_eq!(procs["outcome"]["runs"], 6);
+    assert_eq!(one["outcome"], procs["outcome"]);
+}
