@@ -36,13 +36,56 @@ pub struct SailChoice {
 pub struct SailChooser {
     /// Shared: every run of a campaign sails with one map, and a copy is 0.2 MB.
     map: std::sync::Arc<ForceMap>,
+    /// Per tack (right, left), per theta row interval: the map's columns by an upper bound of
+    /// their interpolated force, greatest first (see [`ScanOrder`]). Shared like the map.
+    order: std::sync::Arc<[ScanOrder; 2]>,
+}
+
+/// The columns of one tack's grid in the order [`SailChooser::choose`] tries them: for row
+/// interval `i` (rows `i` and `i + 1`, or the last row alone), `(bound, k)` with `bound =
+/// max(f[i][k], f[i + 1][k])`, greatest bound first, then the smaller column. A force
+/// interpolated between the two rows never exceeds its bound, so once the best force found
+/// is above the next bound (by more than the rounding of the interpolation) no later column
+/// can win or tie: the scan of every Phi on every step, a quarter of a run's time, ends after
+/// a few columns with the same answer.
+#[derive(Debug)]
+struct ScanOrder {
+    by_interval: Vec<Vec<(f64, usize)>>,
+    /// Allowance for the interpolation's rounding: 1e-9 of the largest |force| of the grid.
+    margin: f64,
+}
+
+impl ScanOrder {
+    fn new(g: &crate::force_map::TackGrid) -> Self {
+        let n = g.thetas.len();
+        let by_interval = (0..n)
+            .map(|i| {
+                let j = (i + 1).min(n - 1);
+                let mut v: Vec<(f64, usize)> = (0..g.phis.len())
+                    .map(|k| (g.f[i][k].max(g.f[j][k]), k))
+                    .collect();
+                v.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                v
+            })
+            .collect();
+        let max_abs = g.f.iter().flatten().fold(0.0f64, |m, f| m.max(f.abs()));
+        Self {
+            by_interval,
+            margin: 1e-9 * max_abs + f64::MIN_POSITIVE,
+        }
+    }
 }
 
 impl SailChooser {
     /// A chooser over an already loaded map.
     pub fn new(map: ForceMap) -> Self {
+        let order = [
+            ScanOrder::new(map.grid(Tack::Right)),
+            ScanOrder::new(map.grid(Tack::Left)),
+        ];
         Self {
             map: std::sync::Arc::new(map),
+            order: std::sync::Arc::new(order),
         }
     }
 
@@ -86,6 +129,52 @@ impl SailChooser {
             (theta_deg - g.thetas[i]) / (g.thetas[j] - g.thetas[i])
         };
         let theta_s = tack.sign() * theta_deg;
+        let order = &self.order[match tack {
+            Tack::Right => 0,
+            Tack::Left => 1,
+        }];
+        // (column, force) of the best so far: the greatest force, ties to the smaller column,
+        // as a scan of every column in order finds it.
+        let mut best: Option<(usize, f64)> = None;
+        for &(bound, k) in &order.by_interval[i] {
+            if best.is_some_and(|(_, f)| bound + order.margin < f) {
+                break;
+            }
+            if sail_angle_in_range(g.phis[k], theta_s).abs() > SAIL_LIMIT_DEG {
+                continue;
+            }
+            let f = g.f[i][k] + w * (g.f[j][k] - g.f[i][k]);
+            if best.is_none_or(|(bk, bf)| f > bf || (f == bf && k < bk)) {
+                best = Some((k, f));
+            }
+        }
+        let (k, f) = best.ok_or(SailError::NoReachableCell { tack, theta_deg })?;
+        Ok(SailChoice {
+            tack,
+            theta_deg,
+            theta_s_deg: theta_s,
+            phi_deg: g.phis[k],
+            sail_angle_deg: sail_angle_in_range(g.phis[k], theta_s),
+            f_forward_n: f,
+        })
+    }
+
+    /// [`Self::choose`] by a scan of every column, as it was written first: the reference the
+    /// ordered scan is tested against.
+    #[cfg(test)]
+    fn choose_by_full_scan(&self, tack: Tack, theta_deg: f64) -> Option<SailChoice> {
+        let g = self.map.grid(tack);
+        let i = g
+            .thetas
+            .partition_point(|&t| t <= theta_deg)
+            .saturating_sub(1);
+        let j = (i + 1).min(g.thetas.len() - 1);
+        let w = if j == i {
+            0.0
+        } else {
+            (theta_deg - g.thetas[i]) / (g.thetas[j] - g.thetas[i])
+        };
+        let theta_s = tack.sign() * theta_deg;
         let mut best: Option<SailChoice> = None;
         for (k, &phi) in g.phis.iter().enumerate() {
             let sail = sail_angle_in_range(phi, theta_s);
@@ -104,9 +193,8 @@ impl SailChooser {
                 });
             }
         }
-        best.ok_or(SailError::NoReachableCell { tack, theta_deg })
+        best
     }
-
     /// Same as [`choose`](Self::choose) with the tack taken from the sign of the signed heading
     /// relative to the wind (`theta_s >= 0` is the right tack) and `|theta_s|`. Use this with
     /// the measured heading so the map side always matches the side the wind is on, also in the
@@ -138,8 +226,43 @@ mod fast_angle_tests {
     use super::*;
     use proptest::prelude::*;
 
+    fn shipped() -> SailChooser {
+        let map = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../hil-rigs/maps/forward-force.csv"
+        );
+        SailChooser::load(map).expect("the shipped map")
+    }
+
+    /// A map with ties and flat stretches, where a bound and a force are often equal.
+    fn plateaus() -> SailChooser {
+        let mut csv = String::from("tack,theta_deg,phi_deg,f_forward_n\n");
+        for tack in ["right", "left"] {
+            for t in (0..=180).step_by(30) {
+                for p in (0..360).step_by(10) {
+                    let f = ((p / 40 + t / 30) % 3) as f64 * 0.25 - 0.1;
+                    csv.push_str(&format!("{tack},{t},{p},{f}\n"));
+                }
+            }
+        }
+        SailChooser::new(ForceMap::from_csv_str(&csv, "plateaus").expect("map"))
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(20_000))]
+        #[test]
+        fn the_ordered_scan_chooses_what_a_full_scan_chooses(theta in 0.0f64..=180.0, left in any::<bool>(), on_row in 0u32..37) {
+            let tack = if left { Tack::Left } else { Tack::Right };
+            static MAPS: std::sync::OnceLock<[SailChooser; 2]> = std::sync::OnceLock::new();
+            for c in MAPS.get_or_init(|| [shipped(), plateaus()]) {
+                // Every other case sits on a row of the grid, where w is 0.
+                let theta = if on_row % 2 == 0 { f64::from(on_row * 5).min(180.0) } else { theta };
+                let fast = c.choose(tack, theta).ok();
+                let full = c.choose_by_full_scan(tack, theta);
+                prop_assert_eq!(format!("{fast:?}"), format!("{full:?}"));
+            }
+        }
+
         #[test]
         fn the_fast_sail_angle_is_the_exact_one(phi in 0.0f64..360.0, theta_s in -180.0f64..=180.0) {
             prop_assert_eq!(sail_angle_in_range(phi, theta_s).to_bits(), phi_to_sail_angle(phi, theta_s).to_bits());
