@@ -117,17 +117,7 @@ impl SailChooser {
                 max,
             });
         }
-        // Row interval [i, i + 1] holding theta (i + 1 == i when on the last row).
-        let i = g
-            .thetas
-            .partition_point(|&t| t <= theta_deg)
-            .saturating_sub(1);
-        let j = (i + 1).min(g.thetas.len() - 1);
-        let w = if j == i {
-            0.0
-        } else {
-            (theta_deg - g.thetas[i]) / (g.thetas[j] - g.thetas[i])
-        };
+        let (i, j, w) = rows(g, theta_deg);
         let theta_s = tack.sign() * theta_deg;
         let order = &self.order[match tack {
             Tack::Right => 0,
@@ -164,16 +154,7 @@ impl SailChooser {
     #[cfg(test)]
     fn choose_by_full_scan(&self, tack: Tack, theta_deg: f64) -> Option<SailChoice> {
         let g = self.map.grid(tack);
-        let i = g
-            .thetas
-            .partition_point(|&t| t <= theta_deg)
-            .saturating_sub(1);
-        let j = (i + 1).min(g.thetas.len() - 1);
-        let w = if j == i {
-            0.0
-        } else {
-            (theta_deg - g.thetas[i]) / (g.thetas[j] - g.thetas[i])
-        };
+        let (i, j, w) = rows(g, theta_deg);
         let theta_s = tack.sign() * theta_deg;
         let mut best: Option<SailChoice> = None;
         for (k, &phi) in g.phis.iter().enumerate() {
@@ -202,6 +183,22 @@ impl SailChooser {
     pub fn choose_for_heading(&self, theta_s_deg: f64) -> Result<SailChoice, SailError> {
         self.choose(Tack::of_theta_s(theta_s_deg), theta_s_deg.abs())
     }
+}
+
+/// The row interval `[i, j]` holding theta (`j == i` on the last row) and theta's weight
+/// `w` in it, for the linear interpolation `f[i] + w * (f[j] - f[i])`.
+fn rows(g: &crate::force_map::TackGrid, theta_deg: f64) -> (usize, usize, f64) {
+    let i = g
+        .thetas
+        .partition_point(|&t| t <= theta_deg)
+        .saturating_sub(1);
+    let j = (i + 1).min(g.thetas.len() - 1);
+    let w = if j == i {
+        0.0
+    } else {
+        (theta_deg - g.thetas[i]) / (g.thetas[j] - g.thetas[i])
+    };
+    (i, j, w)
 }
 
 /// [`phi_to_sail_angle`] bit for bit, without the floating remainder for the arguments the
