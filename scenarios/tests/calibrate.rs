@@ -143,6 +143,20 @@ fn the_shipped_electrical_file_is_the_calibrations_output() {
     };
     let norm = |t: &str| strip(t).split_whitespace().collect::<Vec<_>>().join(" ");
     assert_eq!(norm(&again), norm(&text));
+    // The command the values name reads the table shipped in the repository, so anyone with
+    // a clone can run it again.
+    for (what, line) in [("note", first), ("source", detail.as_str())] {
+        let table = line
+            .split("--table ")
+            .nth(1)
+            .and_then(|rest| rest.split([' ', '`']).next())
+            .unwrap_or_else(|| panic!("the {what} names no --table: {line}"));
+        assert_eq!(
+            table, "scenarios/reference/paper-table1.toml",
+            "the {what} names a table outside the repository: {line}"
+        );
+        assert!(root.join(table).is_file(), "{table}");
+    }
 }
 
 #[test]
