@@ -44,6 +44,8 @@ pub struct PidConfig {
     pub setpoint_reset_deg: f64,
     /// The integral accumulates only while the error is not closing faster than this (deg/s).
     pub integral_rate_deg_s: f64,
+    /// Time constant of the first-order low-pass on the derivative, seconds (0 = unfiltered).
+    pub derivative_filter_s: f64,
 }
 
 impl Default for PidConfig {
@@ -60,6 +62,7 @@ impl Default for PidConfig {
             right_base_deg: 5.0,
             setpoint_reset_deg: 20.0,
             integral_rate_deg_s: 2.0,
+            derivative_filter_s: 0.0,
         }
     }
 }

@@ -64,6 +64,12 @@ pub struct PidOutput {
 ///   avoids the derivative kick that de/dt would give. The wrapped difference makes a crossing of
 ///   +-180 a small step, not a 360 deg spike. The first step after construction or
 ///   [`reset`](Self::reset) has `D = 0`.
+/// - **Filtered derivative**: as real PIDs do, `D` is low-passed by a first order filter of
+///   time constant `derivative_filter_s` (backward Euler: `D += dt/(Tf+dt) * (D_raw - D)`;
+///   `Tf = 0` leaves it raw). A raw difference of a compass sampled every control step turns
+///   its white noise into a derivative noise of `noise*sqrt(2)/dt` (1.5 deg at 50 Hz: 106
+///   deg/s), which would move the rudders on noise alone. The filtered `D` also feeds the
+///   anti-windup closing rate below.
 /// - **Amplification and clipping**: `u` is multiplied by `pid_proportion * amplification` and
 ///   the rudder is clipped to `+-max_rudder_deg` (40 by default). With the defaults
 ///   (`Kp = 0.2`, amplification 4, proportion 1) the P term alone saturates for
@@ -90,6 +96,7 @@ pub struct RudderPid {
     integral: f64,
     prev_heading: Option<f64>,
     prev_setpoint: Option<f64>,
+    derivative: f64,
 }
 
 impl RudderPid {
@@ -100,6 +107,7 @@ impl RudderPid {
             integral: 0.0,
             prev_heading: None,
             prev_setpoint: None,
+            derivative: 0.0,
         }
     }
 
@@ -113,6 +121,7 @@ impl RudderPid {
         self.integral = 0.0;
         self.prev_heading = None;
         self.prev_setpoint = None;
+        self.derivative = 0.0;
     }
 
     /// The base angle for a selection, degrees.
@@ -148,8 +157,21 @@ impl RudderPid {
         let e = wrap180(setpoint - heading);
         let dt_ok = dt_s.is_finite() && dt_s > 0.0;
         let d = match (self.prev_heading, dt_ok) {
-            (Some(prev), true) => -wrap180(heading - prev) / dt_s,
-            _ => 0.0,
+            (Some(prev), true) => {
+                let raw = -wrap180(heading - prev) / dt_s;
+                let tf = self.cfg.derivative_filter_s;
+                self.derivative = if tf > 0.0 {
+                    self.derivative + dt_s / (tf + dt_s) * (raw - self.derivative)
+                } else {
+                    raw
+                };
+                self.derivative
+            }
+            (None, _) => {
+                self.derivative = 0.0;
+                0.0
+            }
+            (Some(_), false) => 0.0,
         };
         let gain = self.cfg.pid_proportion * self.cfg.amplification;
         let raw_of =
@@ -248,6 +270,7 @@ mod tests {
             kp: 0.0,
             ki: 0.0,
             kd: 1.0,
+            derivative_filter_s: 0.0,
             ..PidConfig::default()
         };
         let mut pid = RudderPid::new(cfg);
@@ -255,6 +278,38 @@ mod tests {
         // Heading moved +2 deg clockwise through 180 in 0.1 s: D = -20 deg/s.
         let o = pid.step(&input(180.0, -179.0, RudderBase::Middle), 0.1);
         assert!((o.u + 20.0).abs() < 1e-9, "{o:?}");
+    }
+
+    #[test]
+    fn filtered_derivative_follows_a_steady_turn_and_damps_noise() {
+        let cfg = PidConfig {
+            kp: 0.0,
+            ki: 0.0,
+            kd: 1.0,
+            derivative_filter_s: 0.1,
+            ..PidConfig::default()
+        };
+        // A steady turn at 10 deg/s: the filtered derivative settles on -10 deg/s.
+        let mut pid = RudderPid::new(cfg.clone());
+        let mut u = 0.0;
+        for k in 0..100 {
+            u = pid
+                .step(&input(0.0, 0.2 * k as f64, RudderBase::Middle), 0.02)
+                .u;
+        }
+        assert!((u + 10.0).abs() < 1e-6, "{u}");
+        // Alternating +-1.5 deg (noise at the sampling rate): raw D would swing by 150 deg/s;
+        // filtered, far less.
+        let mut pid = RudderPid::new(cfg);
+        let mut worst: f64 = 0.0;
+        for k in 0..200 {
+            let h = if k % 2 == 0 { 1.5 } else { -1.5 };
+            let o = pid.step(&input(0.0, h, RudderBase::Middle), 0.02);
+            if k > 50 {
+                worst = worst.max(o.u.abs());
+            }
+        }
+        assert!(worst < 150.0 / 4.0, "{worst}");
     }
 
     #[test]

@@ -47,6 +47,12 @@ pub(crate) fn validate_pid(c: &Check, p: &PidConfig) -> Result<(), ConfigError> 
         p.integral_rate_deg_s,
         Bound::Incl(0.0),
         Bound::Incl(1000.0),
+    )?;
+    c.range(
+        "pid.derivative_filter_s",
+        p.derivative_filter_s,
+        Bound::Incl(0.0),
+        Bound::Incl(10.0),
     )
 }
 
