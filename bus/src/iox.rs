@@ -9,6 +9,7 @@
 //!
 //! `ipc_threadsafe` is used so that ports can move between threads (the bridge, the CLI).
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use iceoryx2::config::Config;
@@ -44,8 +45,10 @@ fn capacity(topic: &TopicInfo) -> (usize, usize) {
     }
 }
 const SCHEMA_KEY: &str = "sailbench.schema";
-/// How long a waiting subscriber yields before it blocks on the wake event.
-const SPIN: Duration = Duration::from_micros(40);
+/// The longest a waiting subscriber yields the core before it blocks on the wake event.
+const SPIN_MAX: Duration = Duration::from_micros(40);
+/// The shortest: a wait that usually outlasts [`SPIN_MAX`] still looks this long first.
+const SPIN_MIN: Duration = Duration::from_micros(2);
 
 /// The iceoryx2 config for these settings (own prefix and root path for isolation).
 pub fn iceoryx_config(settings: &IceoryxSettings) -> Result<Config, BusError> {
@@ -243,6 +246,7 @@ impl IoxBus {
             listener,
             ignore: Vec::new(),
             topic,
+            waited_ns: AtomicU64::new(0),
         })
     }
 
@@ -266,7 +270,8 @@ pub(crate) struct PubPort<M: Message> {
 }
 
 impl<M: Message> PubPort<M> {
-    pub(crate) fn send(&self, msg: &M) -> Result<(), BusError> {
+    /// Sends `msg`; with `wake`, also notifies the topic's wake event (if it has one).
+    pub(crate) fn send(&self, msg: &M, wake: bool) -> Result<(), BusError> {
         let err = |e: &dyn std::fmt::Debug| BusError::Send {
             topic: self.topic.name,
             reason: format!("{e:?}"),
@@ -274,8 +279,20 @@ impl<M: Message> PubPort<M> {
         let sample = self.publisher.loan_uninit().map_err(|e| err(&e))?;
         let sample = sample.write_payload(*msg);
         sample.send().map_err(|e| err(&e))?;
+        if wake {
+            self.wake()?;
+        }
+        Ok(())
+    }
+
+    /// Notifies the topic's wake event, if it has one: a socket send per listening process,
+    /// so several samples sent together are worth one notification.
+    pub(crate) fn wake(&self) -> Result<(), BusError> {
         if let Some(n) = &self.notifier {
-            n.notify().map_err(|e| err(&e))?;
+            n.notify().map_err(|e| BusError::Send {
+                topic: self.topic.name,
+                reason: format!("wake event: {e:?}"),
+            })?;
         }
         Ok(())
     }
@@ -292,6 +309,8 @@ pub(crate) struct SubPort<M: Message> {
     listener: Option<Listener<Svc>>,
     ignore: Vec<iceoryx2::identifiers::UniquePublisherId>,
     topic: &'static TopicInfo,
+    /// Moving average of how long this port's waits lasted, ns (see [`SubPort::wait`]).
+    waited_ns: AtomicU64,
 }
 
 impl<M: Message> SubPort<M> {
@@ -310,40 +329,54 @@ impl<M: Message> SubPort<M> {
     }
 
     /// Blocks on the wake event (if the topic has one) for at most `timeout`, after yielding
-    /// the core for a short while: the answer to a tick usually comes within microseconds,
-    /// sooner than a sleep on the event and the wake-up that follows.
+    /// the core for a while. The spin adapts: it lasts twice the usual wait of this port
+    /// (a moving average), at most [`SPIN_MAX`]; a port whose waits usually outlast that
+    /// (its peer computes for long, or the core is taken) spins only [`SPIN_MIN`] and
+    /// blocks, so that it does not take the core from the process it waits for.
     pub(crate) fn wait(&self, timeout: Duration) -> Result<(), BusError> {
-        let spin_until = std::time::Instant::now() + SPIN.min(timeout);
-        while std::time::Instant::now() < spin_until {
+        let start = std::time::Instant::now();
+        let usual = Duration::from_nanos(self.waited_ns.load(Ordering::Relaxed));
+        let spin = if usual < SPIN_MAX {
+            (usual * 2).clamp(SPIN_MIN, SPIN_MAX)
+        } else {
+            SPIN_MIN
+        }
+        .min(timeout);
+        loop {
             if self.subscriber.has_samples().unwrap_or(true) {
+                self.note_wait(start.elapsed());
                 return Ok(());
+            }
+            if start.elapsed() >= spin {
+                break;
             }
             std::thread::yield_now();
         }
-        let left = timeout.saturating_sub(SPIN);
-        match &self.listener {
+        let left = timeout.saturating_sub(start.elapsed());
+        let waited = match &self.listener {
             // A socket receive timeout of zero means "wait forever": a wait whose time is
             // (nearly) up must not block at all.
-            Some(l) if left < Duration::from_micros(50) => {
-                l.try_wait(|_| {})
-                    .map(|_| ())
-                    .map_err(|e| BusError::Receive {
-                        topic: self.topic.name,
-                        reason: format!("wake event: {e:?}"),
-                    })
-            }
-            Some(l) => l
-                .timed_wait(|_| {}, left)
-                .map(|_| ())
-                .map_err(|e| BusError::Receive {
-                    topic: self.topic.name,
-                    reason: format!("wake event: {e:?}"),
-                }),
+            Some(l) if left < Duration::from_micros(50) => l.try_wait(|_| {}).map(|_| ()),
+            Some(l) => l.timed_wait(|_| {}, left).map(|_| ()),
             None => {
                 std::thread::yield_now();
                 Ok(())
             }
-        }
+        };
+        waited.map_err(|e| BusError::Receive {
+            topic: self.topic.name,
+            reason: format!("wake event: {e:?}"),
+        })?;
+        self.note_wait(start.elapsed());
+        Ok(())
+    }
+
+    /// Folds one wait's length into the moving average (weight 1/8).
+    fn note_wait(&self, took: Duration) {
+        let took = u64::try_from(took.as_nanos()).unwrap_or(u64::MAX);
+        let old = self.waited_ns.load(Ordering::Relaxed);
+        let new = old - old / 8 + took / 8;
+        self.waited_ns.store(new, Ordering::Relaxed);
     }
 
     /// Drops samples sent by this publisher (the bridge's own).

@@ -130,8 +130,9 @@ pub fn run_participant(
 }
 
 /// Runs several services of one process as lockstep participants: one wake per tick for
-/// the process, every service stepped in order, one step-done per service (each with its
-/// own node's counts, so the clock sees the same participants as one process each).
+/// the process, every service stepped in order, then one step-done per service (each with
+/// its own node's counts, so the clock sees the same participants as one process each)
+/// sent together with one wake of the clock for the whole process.
 pub fn run_group(
     members: &mut [(Node, Box<dyn Service>)],
     timeout: Duration,
@@ -165,7 +166,7 @@ fn run_members(
     let joined = Instant::now();
     let mut tick = loop {
         for ((node, _), done) in members.iter().zip(dones.iter_mut()) {
-            send_done(node, done, 0, READY_STEP)?;
+            send_done(node, done, 0, READY_STEP, true)?;
         }
         if let Some(t) = ticks.recv_timeout(Duration::from_millis(20))? {
             break t;
@@ -203,17 +204,24 @@ fn run_members(
                 now_ns: tick.header.time_ns,
                 dt_ns: tick.dt_ns,
             };
-            for ((node, svc), done) in members.iter_mut().zip(dones.iter_mut()) {
+            for (node, svc) in members.iter_mut() {
                 node.set_watermarks(&tick.watermarks);
                 svc.step(&ctx).map_err(|source| RunError::Service {
                     service: node.name().to_string(),
                     step: tick.step,
                     source,
                 })?;
-                send_done(node, done, ctx.now_ns, tick.step)?;
+            }
+            // The process answers once: every member's step-done, then one wake for the
+            // clock (one notification per process and step, not per service).
+            for ((node, _), done) in members.iter_mut().zip(dones.iter_mut()) {
+                send_done(node, done, ctx.now_ns, tick.step, false)?;
                 if tick.step % heartbeat_every == 0 {
                     node.heartbeat(ctx.now_ns, NodeStateCode::Running, lockstep)?;
                 }
+            }
+            if let Some(done) = dones.last() {
+                done.wake()?;
             }
             report.steps += 1;
         }
@@ -237,14 +245,26 @@ struct Waited {
 /// How often a waiting participant's service gets [`Service::idle`].
 const IDLE_EVERY: Duration = Duration::from_millis(10);
 
+/// Publishes `node`'s step-done; without `wake` the clock is not woken (the caller wakes
+/// it once for the whole process).
 fn send_done(
     node: &Node,
     done: &mut Publisher<StepDone>,
     time_ns: u64,
     step: u64,
+    wake: bool,
 ) -> Result<(), BusError> {
+    let msg = step_done(node, time_ns, step);
+    if wake {
+        done.publish(time_ns, msg)
+    } else {
+        done.publish_quiet(time_ns, msg)
+    }
+}
+
+fn step_done(node: &Node, time_ns: u64, step: u64) -> StepDone {
     let (publishes, subscribes, matched) = node.masks();
-    let msg = StepDone {
+    StepDone {
         header: Header::at(time_ns),
         step,
         node: node.id(),
@@ -252,8 +272,7 @@ fn send_done(
         publishes,
         subscribes,
         matched,
-    };
-    done.publish(time_ns, msg)
+    }
 }
 
 fn next_tick(

@@ -75,15 +75,8 @@ impl<M: Message> Publisher<M> {
     }
 
     /// Stamps `msg` with `time_ns`, the sequence number and the node id, and sends it.
-    pub fn publish(&mut self, time_ns: u64, mut msg: M) -> Result<(), BusError> {
-        let h = msg.header_mut();
-        h.time_ns = time_ns;
-        h.seq = self.seq;
-        h.source = self.source;
-        self.send(&msg)?;
-        self.seq += 1;
-        self.node.count_published(self.topic.index);
-        Ok(())
+    pub fn publish(&mut self, time_ns: u64, msg: M) -> Result<(), BusError> {
+        self.stamp_and_send(time_ns, msg, true)
     }
 
     /// Sends `msg` with its header untouched (the bridge forwards what others stamped).
@@ -100,13 +93,43 @@ impl<M: Message> Publisher<M> {
         Ok(())
     }
 
+    /// As [`Publisher::publish`], but blocked subscribers are not woken (iceoryx2's wake
+    /// event is not notified): the caller sends several messages, then [`Publisher::wake`]
+    /// once. The lockstep participants of one process answer a tick this way.
+    pub(crate) fn publish_quiet(&mut self, time_ns: u64, msg: M) -> Result<(), BusError> {
+        self.stamp_and_send(time_ns, msg, false)
+    }
+
+    fn stamp_and_send(&mut self, time_ns: u64, mut msg: M, wake: bool) -> Result<(), BusError> {
+        let h = msg.header_mut();
+        h.time_ns = time_ns;
+        h.seq = self.seq;
+        h.source = self.source;
+        self.send_as(&msg, wake)?;
+        self.seq += 1;
+        self.node.count_published(self.topic.index);
+        Ok(())
+    }
+
+    /// Wakes the subscribers blocked on this topic (a no-op but on iceoryx2's wake topics).
+    pub(crate) fn wake(&self) -> Result<(), BusError> {
+        match &self.inner {
+            PubInner::Iceoryx2(p) => p.wake(),
+            _ => Ok(()),
+        }
+    }
+
     fn send(&mut self, msg: &M) -> Result<(), BusError> {
+        self.send_as(msg, true)
+    }
+
+    fn send_as(&mut self, msg: &M, wake: bool) -> Result<(), BusError> {
         match &mut self.inner {
             PubInner::InProcess(p) => {
                 p.send(msg);
                 Ok(())
             }
-            PubInner::Iceoryx2(p) => p.send(msg),
+            PubInner::Iceoryx2(p) => p.send(msg, wake),
             PubInner::Zenoh(p) => p.send(msg),
         }
     }
