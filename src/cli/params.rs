@@ -62,17 +62,20 @@ pub fn shipped() -> [(&'static str, &'static str); 6] {
 pub fn params(a: ParamsArgs) -> anyhow::Result<()> {
     match a.cmd {
         ParamsCmd::Doc => print!("{}", provenance::markdown(&shipped())?),
-        ParamsCmd::Check { files } if files.is_empty() => {
-            for (name, text) in shipped() {
-                let n = provenance::check(text, name)?.len();
-                println!("{name}: {n} values, each with unit, source and a plausible value");
-            }
-        }
         ParamsCmd::Check { files } => {
-            for f in files {
-                let text = sailbench_params::read(&f)?;
-                let name = f.display().to_string();
-                let n = provenance::check(&text, &name)
+            let given: Vec<(String, String)> = if files.is_empty() {
+                shipped()
+                    .iter()
+                    .map(|(name, text)| (name.to_string(), text.to_string()))
+                    .collect()
+            } else {
+                files
+                    .iter()
+                    .map(|f| Ok((f.display().to_string(), sailbench_params::read(f)?)))
+                    .collect::<anyhow::Result<_>>()?
+            };
+            for (name, text) in &given {
+                let n = provenance::check(text, name)
                     .with_context(|| name.clone())?
                     .len();
                 println!("{name}: {n} values, each with unit, source and a plausible value");
