@@ -335,6 +335,19 @@ pub fn t975(df: usize) -> f64 {
     }
 }
 
+/// Whether the paired differences `d` (at least one) are not significantly above zero: the
+/// one-sided Student t bound at 97.5 % on the pooled `spread` (sd, degrees of freedom), with
+/// the finite-population factor `sqrt(1 - k / n)` when `d` samples a population of `n` seeds.
+/// With no spread yet nothing is significant.
+fn not_above_zero(d: &[f64], spread: Option<(f64, usize)>, population: Option<usize>) -> bool {
+    let Some((s, df)) = spread else {
+        return true;
+    };
+    let k = d.len() as f64;
+    let fpc = population.map_or(1.0, |n| (1.0 - k / n as f64).max(0.0).sqrt());
+    mean_sd(d).0 - t975(df) * s * fpc / k.sqrt() <= 0.0
+}
+
 fn mean_sd(v: &[f64]) -> (f64, f64) {
     let n = v.len();
     if n == 0 {
@@ -448,13 +461,7 @@ impl State<'_> {
             return self.mean(p) <= self.mean(best);
         }
         let d = self.diffs(p, best);
-        let k = d.len();
-        let Some((s, df)) = spread.filter(|_| k > 0) else {
-            return true;
-        };
-        let (m, _) = mean_sd(&d);
-        let fpc = (1.0 - k as f64 / n as f64).max(0.0).sqrt();
-        m - t975(df) * s * fpc / (k as f64).sqrt() <= 0.0
+        d.is_empty() || not_above_zero(&d, spread, Some(n))
     }
 
     /// Whether the population's mean at `p` (seeds beyond the search's) is not significantly
@@ -469,11 +476,7 @@ impl State<'_> {
         if !self.feasible(p) || d.is_empty() {
             return false;
         }
-        let Some((s, df)) = spread else {
-            return true;
-        };
-        let (m, _) = mean_sd(&d);
-        m - t975(df) * s / (d.len() as f64).sqrt() <= 0.0
+        not_above_zero(&d, spread, None)
     }
 
     /// The mean of `p` on the best point's seeds: best's mean plus the paired difference.
