@@ -769,11 +769,16 @@ fn wildcard_keys_the_routers_certificate_and_forged_sources_move_no_motor_and_ar
         echo_log.contains("dropped a payload") && echo_log.contains("motor/state"),
         "the forged motor/state was not reported:\n{echo_log}"
     );
-    // The boat names the foreign source, and its count as it passes ten.
+    // The boat names the foreign source, and its count as it passes ten. The first report
+    // may count more than one: commands that arrive in the same step are counted together.
     let put_source = format!("{:08x}", sailbench_bus::node_id("sailbench-put"));
     assert!(
         pi.wait_line(
-            &["devices: ignored 1 motor/cmd", &put_source],
+            &[
+                "devices: ignored",
+                "motor/cmd command(s) from source",
+                &put_source
+            ],
             Duration::from_secs(10)
         )
         .is_some(),
