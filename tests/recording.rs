@@ -4,6 +4,8 @@
 mod common;
 #[path = "support/mcap_spec.rs"]
 mod mcap_spec;
+#[path = "support/ros2_cdr.rs"]
+mod ros2_cdr;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -129,11 +131,20 @@ fn recorded_run_reads_back_with_an_independent_reader() {
         last = m.log_time;
         let ch = &file.channels[&m.channel_id];
         let schema = &file.schemas[&ch.schema_id];
-        assert_eq!(ch.encoding, "json");
-        assert_eq!(schema.encoding, "jsonschema");
-        let schema: Value = serde_json::from_slice(&schema.data).expect("schema is JSON");
-        let v: Value = serde_json::from_slice(&m.data).expect("payload is JSON");
-        matches_schema(&schema, &v).unwrap_or_else(|e| panic!("{}: {e}", ch.topic));
+        // Decoded by the file's own ros2msg schema text, with a CDR decoder of the tests'
+        // and checked against the topic's field types (the JSON schema the live view sends).
+        assert_eq!(ch.encoding, "cdr");
+        assert_eq!(schema.encoding, "ros2msg");
+        let topic = topic_by_name(&ch.topic).expect("a schema topic");
+        assert_eq!(schema.name, sailbench_recorder::schema_name(topic));
+        let text = std::str::from_utf8(&schema.data).expect("schema is text");
+        let parsed = ros2_cdr::parse(text).unwrap_or_else(|e| panic!("{}: {e}", ch.topic));
+        let v = ros2_cdr::decode(&parsed, &m.data).unwrap_or_else(|e| panic!("{}: {e}", ch.topic));
+        let types = sailbench_recorder::json_schema(topic);
+        matches_schema(&types, &v).unwrap_or_else(|e| panic!("{}: {e}", ch.topic));
+        // The crate's own decoding agrees field for field.
+        let own = sailbench_recorder::payload_json(&ch.topic, &ch.encoding, &m.data).unwrap();
+        assert_eq!(v, own, "{}", ch.topic);
         assert_eq!(v["header"]["time_ns"].as_u64(), Some(m.log_time));
         assert_eq!(v["header"]["seq"].as_u64(), Some(u64::from(m.sequence)));
     }
@@ -144,12 +155,89 @@ fn recorded_run_reads_back_with_an_independent_reader() {
     assert_eq!(rec.dt_ns(), Some(20_000_000));
 }
 
+/// A recorded run read by the official TypeScript MCAP reader (`@mcap/core`, chunks
+/// decompressed by `@mcap/support`) with every message decoded by Foxglove's own `.msg`
+/// parser and CDR reader, as Foxglove opens a file: no plugin.
+#[test]
+fn a_recording_opens_in_the_official_mcap_reader_and_foxgloves_decoder() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    sail_recorded(&setup(40.0, 1), 1, 15.0, &path).expect("run");
+    let client = repo_path("tests/foxglove-client");
+    assert!(
+        client.join("node_modules/@mcap/core").is_dir(),
+        "the MCAP reader is not installed: run `npm ci` in {} (.ci/setup does)",
+        client.display()
+    );
+    let mut node = std::process::Command::new("node");
+    node.arg("check-mcap.js")
+        .arg(&path)
+        .current_dir(&client)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    let out = Guard::spawn(node).wait_output(Duration::from_secs(120));
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "check-mcap.js: {stderr}{stdout}");
+    let seen: Value = serde_json::from_str(stdout.trim()).expect("one JSON line");
+    assert_eq!(seen["footer"], true, "{seen}");
+    let rec = read_file(&path).unwrap();
+    assert_eq!(seen["messages"].as_u64(), Some(rec.messages.len() as u64));
+    // Read again through the summary's chunk indexes and the message indexes, as Foxglove
+    // reads a large file.
+    assert_eq!(
+        seen["indexed_messages"].as_u64(),
+        Some(rec.messages.len() as u64)
+    );
+    assert_eq!(seen["chunk_indexes"].as_u64(), Some(rec.chunks as u64));
+    assert_eq!(
+        seen["statistics_messages"].as_str(),
+        Some(rec.messages.len().to_string().as_str())
+    );
+    for (topic, n) in rec.counts() {
+        let t = &seen["topics"][&topic];
+        assert_eq!(t["count"].as_u64(), Some(n), "{topic}: {t}");
+        let Some(first) = rec.topic_messages(&topic).next() else {
+            continue;
+        };
+        // Field for field what the crate decodes (u64 fields come as decimal strings).
+        let own = json_of(&rec, first);
+        let theirs = &t["first"];
+        for f in topic_by_name(&topic).unwrap().fields {
+            let (a, b) = (&own[f.name], &theirs[f.name]);
+            let same = match (a, b) {
+                (Value::Number(x), Value::String(y)) => x.to_string() == *y,
+                (Value::Object(x), Value::Object(y)) => x.iter().all(|(k, v)| {
+                    v.to_string().trim_matches('"') == y[k].to_string().trim_matches('"')
+                }),
+                (Value::Array(x), Value::Array(y)) => {
+                    x.len() == y.len()
+                        && x.iter().zip(y).all(|(p, q)| {
+                            p.to_string().trim_matches('"') == q.to_string().trim_matches('"')
+                        })
+                }
+                (Value::Number(x), Value::Number(y)) => x.as_f64() == y.as_f64(),
+                _ => a == b,
+            };
+            assert!(same, "{topic}.{}: crate {a}, Foxglove's reader {b}", f.name);
+        }
+    }
+    assert!(
+        seen["topics"]["env/pose"]["count"].as_u64() >= Some(700),
+        "{seen}"
+    );
+}
+
 /// Per (topic, source): the header seqs of `rec`'s messages run 0, 1, 2, ... without gap.
 fn seqs_contiguous(rec: &sailbench_recorder::Recording) -> BTreeMap<String, u64> {
     let mut next: BTreeMap<(String, u64), u64> = BTreeMap::new();
     for m in &rec.messages {
         let topic = rec.channels[&m.channel_id].topic.clone();
-        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        let c = &rec.channels[&m.channel_id];
+        let v = sailbench_recorder::payload_json(&topic, &c.message_encoding, &m.data).unwrap();
         let source = v["header"]["source"].as_u64().unwrap();
         let seq = v["header"]["seq"].as_u64().unwrap();
         let want = next.entry((topic.clone(), source)).or_insert(0);
@@ -401,6 +489,12 @@ fn replay_into_boat(recorded: &Path, out: &Path, setup: &EmulationSetup, shift_n
     }
 }
 
+/// A recorded message's fields, decoded by the crate by its channel's encoding.
+fn json_of(rec: &sailbench_recorder::Recording, m: &sailbench_recorder::RecordedMessage) -> Value {
+    let c = &rec.channels[&m.channel_id];
+    sailbench_recorder::payload_json(&c.topic, &c.message_encoding, &m.data).unwrap()
+}
+
 fn payloads(rec: &sailbench_recorder::Recording, topic: &str) -> Vec<Vec<u8>> {
     rec.topic_messages(topic).map(|m| m.data.clone()).collect()
 }
@@ -424,18 +518,14 @@ fn replayed_environment_reproduces_the_commands_bit_for_bit() {
         );
         assert_eq!(pa.len(), pb.len(), "{topic}");
         for (i, (x, y)) in pa.iter().zip(&pb).enumerate() {
-            // JSON with shortest round-trip floats: equal text is equal bits.
-            assert_eq!(
-                String::from_utf8_lossy(x),
-                String::from_utf8_lossy(y),
-                "{topic} message {i}"
-            );
+            // CDR holds each float's bits: equal bytes are equal bits.
+            assert_eq!(x, y, "{topic} message {i}");
         }
     }
     // The commands vary (a replay of a constant would prove little).
     let distinct: std::collections::BTreeSet<String> = a
         .topic_messages("rudder/cmd")
-        .map(|m| serde_json::from_slice::<Value>(&m.data).unwrap()["left_deg"].to_string())
+        .map(|m| json_of(&a, m)["left_deg"].to_string())
         .collect();
     assert!(
         distinct.len() > 20,
@@ -620,7 +710,7 @@ fn export_writes_one_csv_row_per_message() {
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), msgs.len());
     for (row, m) in rows.iter().zip(&msgs) {
-        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        let v = json_of(&rec, m);
         let cells: Vec<&str> = row.split(',').collect();
         assert_eq!(cells[0], m.log_time.to_string());
         assert_eq!(

@@ -1,4 +1,4 @@
-//! A minimal MCAP reader written from the MCAP specification (records, chunks, zstd), for
+//! A minimal MCAP reader written from the MCAP specification (records, chunks, zstd, lz4), for
 //! the tests: it shares no code with the `mcap` crate the recorder writes with, so a file
 //! it reads is MCAP by the spec and not just by that crate's reading of it.
 #![allow(dead_code)]
@@ -181,6 +181,18 @@ pub fn read(bytes: &[u8]) -> Result<File, String> {
                     "" => data.to_vec(),
                     "zstd" => zstd::bulk::decompress(data, size)
                         .map_err(|e| format!("chunk at {off}: zstd: {e}"))?,
+                    "lz4" => {
+                        let mut out = Vec::new();
+                        std::io::Read::read_to_end(
+                            &mut std::io::Read::take(
+                                lz4_flex::frame::FrameDecoder::new(data),
+                                size as u64 + 1,
+                            ),
+                            &mut out,
+                        )
+                        .map_err(|e| format!("chunk at {off}: lz4: {e}"))?;
+                        out
+                    }
                     other => return Err(format!("compression {other}")),
                 };
                 if plain.len() != size {

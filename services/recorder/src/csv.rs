@@ -74,6 +74,9 @@ pub fn export_csv(rec: &Recording, topic: &str, out: &mut dyn Write) -> Result<u
                 .join(", "),
         });
     }
+    let encoding = rec
+        .channel(topic)
+        .map_or("", |c| c.message_encoding.as_str());
     let mut header: Option<Vec<String>> = None;
     let mut rows = 0;
     for (index, m) in rec.topic_messages(topic).enumerate() {
@@ -84,7 +87,7 @@ pub fn export_csv(rec: &Recording, topic: &str, out: &mut dyn Write) -> Result<u
         };
         // serde_json keeps object keys in insertion order only with `preserve_order`; the
         // schema order is taken from the bus-schema field table instead.
-        let v: Value = serde_json::from_slice(&m.data).map_err(|e| bad(e.to_string()))?;
+        let v: Value = crate::cdr::payload_json(topic, encoding, &m.data).map_err(bad)?;
         if !v.is_object() {
             return Err(bad("not an object".into()));
         }

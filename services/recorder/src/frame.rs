@@ -250,6 +250,7 @@ impl Chunk<'_> {
         let records = match h.compression.as_str() {
             "" => Cow::Borrowed(self.data),
             "zstd" => Cow::Owned(unzstd(self.data, h.uncompressed_size)?),
+            "lz4" => Cow::Owned(unlz4(self.data, h.uncompressed_size)?),
             other => return Err(format!("compression '{other}' is not supported")),
         };
         if records.len() as u64 != h.uncompressed_size {
@@ -282,6 +283,25 @@ fn unzstd(data: &[u8], declared: u64) -> Result<Vec<u8>, String> {
     dec.take(declared.saturating_add(1))
         .read_to_end(&mut out)
         .map_err(|e| format!("zstd: {e}"))?;
+    Ok(out)
+}
+
+/// Decompresses an lz4 frame, at most one byte more than `declared` (as [`unzstd`]). The
+/// frame must fill `data`: a compressed size damaged into a larger one would otherwise read
+/// as the same chunk with the bytes after it taken for its own.
+fn unlz4(data: &[u8], declared: u64) -> Result<Vec<u8>, String> {
+    let mut out = Vec::new();
+    let mut rest = data;
+    lz4_flex::frame::FrameDecoder::new(&mut rest)
+        .take(declared.saturating_add(1))
+        .read_to_end(&mut out)
+        .map_err(|e| format!("lz4: {e}"))?;
+    if out.len() as u64 <= declared && !rest.is_empty() {
+        return Err(format!(
+            "lz4: {} bytes after the frame's end, inside the chunk",
+            rest.len()
+        ));
+    }
     Ok(out)
 }
 
@@ -451,5 +471,20 @@ mod tests {
         let data = zstd::encode_all(&b"abc"[..], 1).unwrap();
         assert_eq!(unzstd(&data, u64::MAX).unwrap(), b"abc");
         assert_eq!(unzstd(&data, 1).unwrap(), b"ab");
+        // The same for lz4; and a damaged lz4 frame is an error, not a panic.
+        let mut enc = lz4_flex::frame::FrameEncoder::new(Vec::new());
+        std::io::Write::write_all(&mut enc, b"abcabcabcabc").unwrap();
+        let data = enc.finish().unwrap();
+        assert_eq!(unlz4(&data, u64::MAX).unwrap(), b"abcabcabcabc");
+        assert_eq!(unlz4(&data, 1).unwrap(), b"ab");
+        for i in 0..data.len() {
+            let mut bad = data.clone();
+            bad[i] ^= 0x5a;
+            let _ = unlz4(&bad, 12);
+        }
+        assert!(unlz4(&data[..data.len() / 2], 12).is_err());
+        let mut longer = data.clone();
+        longer.extend_from_slice(&[0x07, 0, 0]);
+        assert!(unlz4(&longer, 12).unwrap_err().contains("after the frame"));
     }
 }

@@ -2,8 +2,8 @@
 //! and recovering such files, putting them back on the bus, and a live Foxglove view.
 //!
 //! - [`RecorderService`] subscribes to every topic of the schema and writes one MCAP channel
-//!   per topic, JSON-encoded with a JSON schema per channel (Foxglove decodes it without
-//!   plugins), sim time as log time, in small zstd chunks flushed every simulated second so a
+//!   per topic, CDR-encoded with a ros2msg schema per channel ([`cdr`]; Foxglove decodes it
+//!   without plugins), sim time as log time, in small lz4 chunks flushed every simulated second so a
 //!   killed recorder leaves every finished chunk readable. The run's wall-clock start, when
 //!   the command that started the run passes it in, goes to the run metadata
 //!   ([`RUN_METADATA`], [`WALL_CLOCK_START_UNIX_NS`]); nothing else depends on it.
@@ -16,6 +16,7 @@
 //! - [`live`] streams pose, commands, power and energy to Foxglove over WebSocket, with the
 //!   run's sim time as the server's time.
 
+pub mod cdr;
 mod csv;
 mod frame;
 pub mod live;
@@ -23,7 +24,12 @@ mod read;
 mod record;
 mod replay;
 mod schema;
+mod write;
 
+pub use cdr::{
+    payload_json, ros2msg_schema, schema_name, JSON_MESSAGE_ENCODING, MESSAGE_ENCODING,
+    SCHEMA_ENCODING,
+};
 pub use csv::{export_csv, ExportError};
 pub use read::{
     read_file, read_recording, write_recording, Channel, Damage, ReadError, RecordedMessage,
@@ -31,7 +37,7 @@ pub use read::{
 };
 pub use record::{RecordError, RecorderOptions, RecorderService, RecordingStats};
 pub use replay::{ReplayError, ReplayFilter, Replayer};
-pub use schema::{json_schema, MESSAGE_ENCODING, SCHEMA_ENCODING};
+pub use schema::{json_schema, JSON_SCHEMA_ENCODING};
 
 /// Name of the metadata record that describes the run (step length, schema fingerprint, the
 /// wall-clock start).

@@ -26,7 +26,8 @@ use sailbench_bus_schema::{
     RUDDER_STATE, SAIL_CMD, SAIL_STATE, TOPICS,
 };
 
-use crate::schema::{json_schema, MESSAGE_ENCODING, SCHEMA_ENCODING};
+use crate::cdr::JSON_MESSAGE_ENCODING;
+use crate::schema::{json_schema, JSON_SCHEMA_ENCODING};
 
 mod front;
 
@@ -256,8 +257,8 @@ impl LiveServer {
             let t = &TOPICS[i];
             let schema = serde_json::to_vec(&json_schema(t)).unwrap_or_default();
             let channel = ChannelBuilder::new(t.name)
-                .schema(Schema::new(t.type_name, SCHEMA_ENCODING, schema))
-                .message_encoding(MESSAGE_ENCODING)
+                .schema(Schema::new(t.type_name, JSON_SCHEMA_ENCODING, schema))
+                .message_encoding(JSON_MESSAGE_ENCODING)
                 .context(&self.ctx)
                 .build_raw()
                 .map_err(|e| LiveError::Server {

@@ -47,11 +47,11 @@ pub struct Channel {
     pub id: u16,
     /// Topic name.
     pub topic: String,
-    /// Message encoding (`json` for sailbench recordings).
+    /// Message encoding (`cdr` for sailbench recordings, `json` for older ones).
     pub message_encoding: String,
     /// Schema name (the message type).
     pub schema_name: String,
-    /// Schema encoding (`jsonschema`).
+    /// Schema encoding (`ros2msg`; `jsonschema` in older recordings).
     pub schema_encoding: String,
     /// Schema text.
     pub schema: Vec<u8>,
@@ -68,7 +68,7 @@ pub struct RecordedMessage {
     pub log_time: u64,
     /// Publish time, ns (equal to the log time).
     pub publish_time: u64,
-    /// The payload (JSON).
+    /// The payload (CDR; see [`crate::payload_json`] for its fields).
     pub data: Vec<u8>,
 }
 
@@ -792,8 +792,15 @@ pub fn write_recording(rec: &Recording, path: &Path) -> Result<(), ReadError> {
         let schema = w
             .add_schema(&c.schema_name, &c.schema_encoding, &c.schema)
             .map_err(werr)?;
+        // The same channel ids: what is recovered reads as what was read.
         let id = w
-            .add_channel(schema, &c.topic, &c.message_encoding, &BTreeMap::new())
+            .add_channel_with_id(
+                c.id,
+                schema,
+                &c.topic,
+                &c.message_encoding,
+                &BTreeMap::new(),
+            )
             .map_err(werr)?;
         ids.insert(c.id, id);
     }

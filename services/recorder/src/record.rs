@@ -5,12 +5,11 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Compression, WriteOptions, Writer};
+use crate::write::McapWriter;
 use sailbench_bus::{BusError, Node, Service, ServiceError, StepCtx, Subscriber};
 use sailbench_bus_schema::{dispatch_topic, Message, SCHEMA_FINGERPRINT, TOPICS, TOPIC_COUNT};
 
-use crate::schema::{json_schema, MESSAGE_ENCODING, SCHEMA_ENCODING};
+use crate::cdr::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
 use crate::RUN_METADATA;
 
 /// Why recording failed.
@@ -24,23 +23,23 @@ pub enum RecordError {
         /// The cause.
         source: std::io::Error,
     },
-    /// The MCAP writer failed.
+    /// Writing the file failed.
     #[error("recording {path}: {source}")]
-    Mcap {
+    Write {
         /// The file.
         path: PathBuf,
         /// The cause.
-        source: mcap::McapError,
+        source: std::io::Error,
     },
-    /// A message did not encode as JSON (a NaN or infinity in a field).
-    #[error("recording {path}: topic '{topic}' message does not encode as JSON: {source}")]
+    /// A message or its schema did not encode as CDR / ros2msg.
+    #[error("recording {path}: topic '{topic}' does not encode as CDR: {reason}")]
     Encode {
         /// The file.
         path: PathBuf,
         /// The topic.
         topic: &'static str,
         /// The cause.
-        source: serde_json::Error,
+        reason: String,
     },
     /// The bus failed.
     #[error(transparent)]
@@ -51,7 +50,8 @@ pub enum RecordError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecorderOptions {
     /// Finish the open chunk and flush the file at least this often, sim ns. What a killed
-    /// recorder loses is at most this much of the run.
+    /// recorder loses is at most this much of the run, and the few steps on their way to the
+    /// writer thread (`BLOCK_STEPS`).
     pub flush_every_ns: u64,
     /// Finish the open chunk, at the end of a step, once it holds this many uncompressed
     /// bytes.
@@ -93,27 +93,23 @@ impl RecordingStats {
 
 /// One topic's subscriber, its message type erased.
 trait Tap: Send {
-    /// Copies every message stamped before `now_ns`, still typed, into a batch for the writer
-    /// thread; counts them in `stats`.
+    /// Encodes every message stamped before `now_ns` into `block` and counts them in
+    /// `stats`.
     fn drain(
         &mut self,
         now_ns: u64,
         stats: &mut RecordingStats,
-    ) -> Result<Option<Box<dyn Batch>>, BusError>;
-}
-
-/// One step's messages of one topic, still typed: the writer thread encodes them.
-trait Batch: Send {
-    /// Appends each message's JSON to `bytes` and its place to `out`.
-    fn encode(&self, out: &mut Vec<Pending>, bytes: &mut Vec<u8>) -> Result<(), TapError>;
+        block: &mut Block,
+    ) -> Result<(), TapError>;
 }
 
 enum TapError {
-    Encode(&'static str, serde_json::Error),
+    Bus(BusError),
+    Encode(&'static str, String),
 }
 
-/// One encoded message: its sort key and where its JSON is in the step's byte buffer (one
-/// buffer per step instead of one allocation per message).
+/// One encoded message: its sort key and where its encoding is in the block's byte buffer
+/// (one buffer per block instead of one allocation per message).
 struct Pending {
     time_ns: u64,
     topic: usize,
@@ -123,13 +119,26 @@ struct Pending {
     end: usize,
 }
 
-struct TypedTap<M: Message> {
-    sub: Subscriber<M>,
+/// Some steps' messages, encoded, for the writer thread: the buffers go back and forth
+/// between the two threads (`spare`), so a recording in its stride allocates nothing.
+#[derive(Default)]
+struct Block {
+    pending: Vec<Pending>,
+    bytes: Vec<u8>,
+    /// Per step: its time and the end of its messages in `pending`.
+    steps: Vec<(u64, usize)>,
 }
 
-struct TypedBatch<M: Message> {
-    topic: sailbench_bus_schema::Topic<M>,
-    messages: Vec<M>,
+impl Block {
+    fn clear(&mut self) {
+        self.pending.clear();
+        self.bytes.clear();
+        self.steps.clear();
+    }
+}
+
+struct TypedTap<M: Message> {
+    sub: Subscriber<M>,
 }
 
 impl<M: Message> Tap for TypedTap<M> {
@@ -137,41 +146,27 @@ impl<M: Message> Tap for TypedTap<M> {
         &mut self,
         now_ns: u64,
         stats: &mut RecordingStats,
-    ) -> Result<Option<Box<dyn Batch>>, BusError> {
+        block: &mut Block,
+    ) -> Result<(), TapError> {
         let topic = self.sub.topic();
-        let messages = self.sub.drain(now_ns)?;
-        if messages.is_empty() {
-            return Ok(None);
-        }
+        let messages = self.sub.drain(now_ns).map_err(TapError::Bus)?;
         for m in messages {
-            let t = m.header().time_ns;
+            let h = m.header();
+            let t = h.time_ns;
             stats.messages[topic.index] += 1;
             stats.span_ns = Some(match stats.span_ns {
                 None => (t, t),
                 Some((a, b)) => (a.min(t), b.max(t)),
             });
-        }
-        Ok(Some(Box::new(TypedBatch {
-            topic,
-            messages: messages.to_vec(),
-        })))
-    }
-}
-
-impl<M: Message> Batch for TypedBatch<M> {
-    fn encode(&self, out: &mut Vec<Pending>, bytes: &mut Vec<u8>) -> Result<(), TapError> {
-        for m in &self.messages {
-            let h = m.header();
-            let start = bytes.len();
-            serde_json::to_writer(&mut *bytes, m)
-                .map_err(|e| TapError::Encode(self.topic.name(), e))?;
-            out.push(Pending {
-                time_ns: h.time_ns,
-                topic: self.topic.index,
+            let start = block.bytes.len();
+            cdr::encode(m, &mut block.bytes).map_err(|e| TapError::Encode(topic.name(), e))?;
+            block.pending.push(Pending {
+                time_ns: t,
+                topic: topic.index,
                 source: h.source,
                 seq: h.seq,
                 start,
-                end: bytes.len(),
+                end: block.bytes.len(),
             });
         }
         Ok(())
@@ -179,39 +174,37 @@ impl<M: Message> Batch for TypedBatch<M> {
 }
 
 /// What the stepping thread hands the writer thread.
-///
-/// The messages stay JSON with a JSON schema per channel: Foxglove and the official MCAP
-/// readers decode it without plugins, and this crate's reader, replayer and CSV export (and
-/// their bit-flip tests) read it. A binary encoding Foxglove decodes natively (ros2msg/CDR
-/// from the bus-schema field tables) would cost less to write, but needs a decoder here with
-/// the same distrust of lengths; the writer thread takes the JSON cost off the stepping thread
-/// meanwhile.
 enum Job {
-    /// The messages drained in one step (at `now_ns`, of a run stepping every `dt_ns`).
-    Step {
-        now_ns: u64,
-        dt_ns: u64,
-        batches: Vec<Box<dyn Batch>>,
-    },
+    /// Whole steps' messages, of a run stepping every `dt_ns`.
+    Steps { dt_ns: u64, block: Block },
     /// The last messages; then the summary.
-    Close(Vec<Box<dyn Batch>>),
+    Close { dt_ns: u64, block: Block },
 }
 
-/// Steps the writer thread may lag behind the run before the run waits for it (bounds the
+/// Steps gathered into one block before it goes to the writer thread: one hand-over (and
+/// one wake-up of the writer) per this many steps instead of per step. What a killed
+/// recorder loses grows by at most these steps (0.16 s of sim at 20 ms steps).
+const BLOCK_STEPS: usize = 8;
+
+/// Blocks the writer thread may lag behind the run before the run waits for it (bounds the
 /// memory the recording holds).
-const QUEUE_STEPS: usize = 256;
+const QUEUE_BLOCKS: usize = 32;
 
 /// Records every topic (or the chosen ones) of the bus its node is on into one MCAP file.
 ///
-/// Each step it drains what was published in earlier steps and hands it, still typed, to
-/// its writer thread, which encodes it as JSON and writes it in (time, topic, source, seq)
-/// order, so log times never go back. Encoding, sorting, compressing and writing are off the
-/// stepping thread: the run only copies its messages. The file is valid MCAP with a summary
-/// once [`Service::finish`] ran; before that, every chunk finished so far is readable.
+/// Each step it drains what was published in earlier steps, encodes it as CDR (a copy per
+/// field: [`crate::cdr`] says why CDR) and sorts it by (time, topic, source, seq), so log
+/// times never go back; every few steps it hands what it has to its writer thread, which
+/// builds the chunks, compresses and writes them. The file is valid MCAP with a summary once
+/// [`Service::finish`] ran; before that, every chunk finished so far is readable.
 pub struct RecorderService {
     path: PathBuf,
     taps: Vec<Box<dyn Tap>>,
     jobs: Option<std::sync::mpsc::SyncSender<Job>>,
+    /// Emptied blocks coming back from the writer thread.
+    spare: std::sync::mpsc::Receiver<Block>,
+    block: Block,
+    dt_ns: u64,
     thread: Option<std::thread::JoinHandle<Result<(), RecordError>>>,
     stats: RecordingStats,
 }
@@ -220,12 +213,10 @@ pub struct RecorderService {
 struct Sink {
     path: PathBuf,
     channels: [u16; TOPIC_COUNT],
-    writer: Option<Writer<BufWriter<File>>>,
+    writer: Option<McapWriter<BufWriter<File>>>,
     opts: RecorderOptions,
-    pending: Vec<Pending>,
-    bytes: Vec<u8>,
+    spare: std::sync::mpsc::SyncSender<Block>,
     last_flush_ns: u64,
-    chunk_fill: u64,
     wrote_metadata: bool,
 }
 
@@ -241,7 +232,7 @@ impl std::fmt::Debug for RecorderService {
 impl RecorderService {
     /// A recorder on `node` writing to `path` (created or truncated).
     pub fn create(node: &Node, path: &Path, opts: RecorderOptions) -> Result<Self, RecordError> {
-        let mcap_err = |source| RecordError::Mcap {
+        let write_err = |source| RecordError::Write {
             path: path.to_path_buf(),
             source,
         };
@@ -249,19 +240,14 @@ impl RecorderService {
             path: path.to_path_buf(),
             source,
         })?;
-        let mut writer = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            .compression_threads(0)
-            // zstd level 1: as fast as the default level here and the files came out ~6%
-            // smaller (`sailbench bench record`); JSON encoding dominates the cost.
-            .compression_level(1)
-            // Chunks end only where this service says (`flush` after a whole step), so every
-            // chunk on disk holds whole steps.
-            .chunk_size(None)
-            .profile("")
-            .library(concat!("sailbench-recorder ", env!("CARGO_PKG_VERSION")))
-            .create(BufWriter::new(file))
-            .map_err(mcap_err)?;
+        // Chunks end only where this service says (`flush` after a whole step), so every
+        // chunk on disk holds whole steps.
+        let mut writer = McapWriter::new(
+            BufWriter::new(file),
+            "",
+            concat!("sailbench-recorder ", env!("CARGO_PKG_VERSION")),
+        )
+        .map_err(write_err)?;
         let mut channels = [0u16; TOPIC_COUNT];
         let mut taps: Vec<Box<dyn Tap>> = Vec::new();
         for t in TOPICS {
@@ -270,31 +256,34 @@ impl RecorderService {
                     continue;
                 }
             }
-            let schema = serde_json::to_vec(&json_schema(t)).unwrap_or_default();
+            let schema = cdr::ros2msg_schema(t).map_err(|reason| RecordError::Encode {
+                path: path.to_path_buf(),
+                topic: t.name,
+                reason,
+            })?;
             let schema_id = writer
-                .add_schema(t.type_name, SCHEMA_ENCODING, &schema)
-                .map_err(mcap_err)?;
+                .add_schema(&cdr::schema_name(t), SCHEMA_ENCODING, schema.as_bytes())
+                .map_err(write_err)?;
             channels[t.index] = writer
-                .add_channel(schema_id, t.name, MESSAGE_ENCODING, &BTreeMap::new())
-                .map_err(mcap_err)?;
+                .add_channel(schema_id, t.name, MESSAGE_ENCODING)
+                .map_err(write_err)?;
             let tap: Option<Box<dyn Tap>> = dispatch_topic!(t.index, |topic| Box::new(TypedTap {
                 sub: node.subscriber(topic)?
             })
                 as Box<dyn Tap>);
             taps.extend(tap);
         }
+        let (give_back, spare) = std::sync::mpsc::sync_channel(QUEUE_BLOCKS + 2);
         let mut sink = Sink {
             path: path.to_path_buf(),
             channels,
             writer: Some(writer),
             opts,
-            pending: Vec::new(),
-            bytes: Vec::new(),
+            spare: give_back,
             last_flush_ns: 0,
-            chunk_fill: 0,
             wrote_metadata: false,
         };
-        let (jobs, rx) = std::sync::mpsc::sync_channel(QUEUE_STEPS);
+        let (jobs, rx) = std::sync::mpsc::sync_channel(QUEUE_BLOCKS);
         let thread = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || sink.run(&rx))
@@ -306,6 +295,9 @@ impl RecorderService {
             path: path.to_path_buf(),
             taps,
             jobs: Some(jobs),
+            spare,
+            block: Block::default(),
+            dt_ns: 0,
             thread: Some(thread),
             stats: RecordingStats {
                 messages: vec![0; TOPIC_COUNT],
@@ -324,12 +316,29 @@ impl RecorderService {
         &self.stats
     }
 
-    fn drain(&mut self, now_ns: u64) -> Result<Vec<Box<dyn Batch>>, RecordError> {
-        let mut batches = Vec::new();
+    /// Adds the messages stamped before `now_ns` to the open block as one step, sorted.
+    fn drain(&mut self, now_ns: u64) -> Result<(), RecordError> {
+        let first = self.block.pending.len();
         for tap in &mut self.taps {
-            batches.extend(tap.drain(now_ns, &mut self.stats)?);
+            tap.drain(now_ns, &mut self.stats, &mut self.block)
+                .map_err(|e| match e {
+                    TapError::Bus(b) => RecordError::Bus(b),
+                    TapError::Encode(topic, reason) => RecordError::Encode {
+                        path: self.path.clone(),
+                        topic,
+                        reason,
+                    },
+                })?;
         }
-        Ok(batches)
+        self.block.pending[first..].sort_unstable_by_key(|p| (p.time_ns, p.topic, p.source, p.seq));
+        self.block.steps.push((now_ns, self.block.pending.len()));
+        Ok(())
+    }
+
+    /// The open block, handed over; an emptied one (or a new one) takes its place.
+    fn take_block(&mut self) -> Block {
+        let next = self.spare.try_recv().unwrap_or_default();
+        std::mem::replace(&mut self.block, next)
     }
 
     /// Hands `job` to the writer thread; when the thread has stopped, its error.
@@ -358,8 +367,12 @@ impl RecorderService {
     /// Called by [`Service::finish`]; later calls do nothing.
     pub fn close(&mut self) -> Result<RecordingStats, RecordError> {
         if self.jobs.is_some() {
-            let last = self.drain(u64::MAX)?;
-            self.send(Job::Close(last))?;
+            self.drain(u64::MAX)?;
+            let block = self.take_block();
+            self.send(Job::Close {
+                dt_ns: self.dt_ns,
+                block,
+            })?;
             self.jobs = None;
         }
         self.join()?;
@@ -368,8 +381,8 @@ impl RecorderService {
 }
 
 impl Sink {
-    fn mcap_err(&self, source: mcap::McapError) -> RecordError {
-        RecordError::Mcap {
+    fn write_err(&self, source: std::io::Error) -> RecordError {
+        RecordError::Write {
             path: self.path.clone(),
             source,
         }
@@ -380,23 +393,23 @@ impl Sink {
     fn run(&mut self, jobs: &std::sync::mpsc::Receiver<Job>) -> Result<(), RecordError> {
         while let Ok(job) = jobs.recv() {
             match job {
-                Job::Step {
-                    now_ns,
-                    dt_ns,
-                    batches,
-                } => {
+                Job::Steps { dt_ns, block } => {
                     if !self.wrote_metadata {
                         self.write_metadata(dt_ns)?;
                         self.wrote_metadata = true;
                     }
-                    self.write_pending(&batches)?;
-                    self.end_step(now_ns)?;
+                    self.write_block(block)?;
                 }
-                Job::Close(batches) => {
-                    self.write_pending(&batches)?;
-                    if let Some(mut w) = self.writer.take() {
+                Job::Close { dt_ns, block } => {
+                    // A run shorter than a block: its metadata too.
+                    if !self.wrote_metadata && dt_ns > 0 {
+                        self.write_metadata(dt_ns)?;
+                        self.wrote_metadata = true;
+                    }
+                    self.write_block(block)?;
+                    if let Some(w) = self.writer.take() {
                         let r = w.finish().map(|_| ());
-                        r.map_err(|e| self.mcap_err(e))?;
+                        r.map_err(|e| self.write_err(e))?;
                     }
                     return Ok(());
                 }
@@ -406,46 +419,26 @@ impl Sink {
         Ok(())
     }
 
-    fn write_pending(&mut self, batches: &[Box<dyn Batch>]) -> Result<(), RecordError> {
-        let mut pending = std::mem::take(&mut self.pending);
-        let mut bytes = std::mem::take(&mut self.bytes);
-        pending.clear();
-        bytes.clear();
-        for b in batches {
-            b.encode(&mut pending, &mut bytes).map_err(|e| match e {
-                TapError::Encode(topic, source) => RecordError::Encode {
-                    path: self.path.clone(),
-                    topic,
-                    source,
-                },
-            })?;
-        }
-        pending.sort_unstable_by_key(|p| (p.time_ns, p.topic, p.source, p.seq));
-        let result = self.write_messages(&pending, &bytes);
-        self.pending = pending;
-        self.bytes = bytes;
-        result
-    }
-
-    fn write_messages(&mut self, pending: &[Pending], bytes: &[u8]) -> Result<(), RecordError> {
-        let Some(writer) = self.writer.as_mut() else {
-            return Ok(());
-        };
-        for p in pending {
-            let header = MessageHeader {
-                channel_id: self.channels[p.topic],
-                // MCAP sequence numbers are 32-bit; the exact seq is in the JSON header.
-                sequence: p.seq as u32,
-                log_time: p.time_ns,
-                publish_time: p.time_ns,
-            };
-            let json = &bytes[p.start..p.end];
-            if let Err(e) = writer.write_to_known_channel(&header, json) {
-                return Err(self.mcap_err(e));
+    /// Writes a block's steps, each followed by the chunk check, and gives its buffers back.
+    fn write_block(&mut self, mut block: Block) -> Result<(), RecordError> {
+        let mut from = 0;
+        for &(now_ns, end) in &block.steps {
+            if let Some(writer) = self.writer.as_mut() {
+                for p in &block.pending[from..end] {
+                    // MCAP sequence numbers are 32-bit; the exact seq is in the message's
+                    // header.
+                    let data = &block.bytes[p.start..p.end];
+                    writer.message(self.channels[p.topic], p.seq as u32, p.time_ns, data);
+                }
             }
-            // A message record: opcode, length, channel, sequence, two times, then the data.
-            self.chunk_fill += json.len() as u64 + 31;
+            from = end;
+            if now_ns != u64::MAX {
+                self.end_step(now_ns)?;
+            }
         }
+        block.clear();
+        // The run may have stopped taking them: then the block is simply dropped.
+        let _ = self.spare.try_send(block);
         Ok(())
     }
 
@@ -462,23 +455,19 @@ impl Sink {
         if let Some(ns) = self.opts.wall_clock_start_unix_ns {
             m.extend(crate::wall_clock_entries(ns));
         }
-        let meta = Metadata {
-            name: RUN_METADATA.to_string(),
-            metadata: m,
-        };
-        let r = writer.write_metadata(&meta);
-        r.map_err(|e| self.mcap_err(e))
+        let r = writer.metadata(RUN_METADATA, &m);
+        r.map_err(|e| self.write_err(e))
     }
 
     /// Finishes the open chunk when it is due (by sim time or size).
     fn end_step(&mut self, now_ns: u64) -> Result<(), RecordError> {
         let due = now_ns.saturating_sub(self.last_flush_ns) >= self.opts.flush_every_ns;
-        if due || self.chunk_fill >= self.opts.chunk_bytes {
+        let fill = self.writer.as_ref().map_or(0, McapWriter::chunk_bytes);
+        if due || fill >= self.opts.chunk_bytes {
             self.last_flush_ns = now_ns;
-            self.chunk_fill = 0;
             if let Some(w) = self.writer.as_mut() {
                 let r = w.flush();
-                r.map_err(|e| self.mcap_err(e))?;
+                r.map_err(|e| self.write_err(e))?;
             }
         }
         Ok(())
@@ -487,12 +476,15 @@ impl Sink {
 
 impl Service for RecorderService {
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
-        let batches = self.drain(ctx.now_ns)?;
-        self.send(Job::Step {
-            now_ns: ctx.now_ns,
-            dt_ns: ctx.dt_ns,
-            batches,
-        })?;
+        self.dt_ns = ctx.dt_ns;
+        self.drain(ctx.now_ns)?;
+        if self.block.steps.len() >= BLOCK_STEPS {
+            let block = self.take_block();
+            self.send(Job::Steps {
+                dt_ns: self.dt_ns,
+                block,
+            })?;
+        }
         Ok(())
     }
 

@@ -98,10 +98,11 @@ impl<M: Message> Ready for M {
     }
 }
 
-type Decoder = fn(&[u8]) -> Result<Box<dyn Ready>, String>;
+/// Decodes a payload of the given message encoding.
+type Decoder = fn(&str, &[u8]) -> Result<Box<dyn Ready>, String>;
 
-fn decode_as<M: Message>(data: &[u8]) -> Result<Box<dyn Ready>, String> {
-    let m: M = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+fn decode_as<M: Message>(encoding: &str, data: &[u8]) -> Result<Box<dyn Ready>, String> {
+    let m: M = crate::cdr::decode(encoding, data)?;
     Ok(Box::new(m))
 }
 
@@ -152,17 +153,17 @@ impl Replayer {
                     decoders[t.index] = Some(decoder);
                 }
             }
-            by_channel.insert(c.id, t.index);
+            by_channel.insert(c.id, (t.index, c.message_encoding.as_str()));
         }
         let mut queue = Vec::new();
         for (index, m) in rec.messages.iter().enumerate() {
-            let Some(&topic) = by_channel.get(&m.channel_id) else {
+            let Some(&(topic, encoding)) = by_channel.get(&m.channel_id) else {
                 continue;
             };
             let Some(decode) = decoders[topic] else {
                 continue;
             };
-            let ready = decode(&m.data).map_err(|reason| ReplayError::Decode {
+            let ready = decode(encoding, &m.data).map_err(|reason| ReplayError::Decode {
                 topic: TOPICS[topic].name.to_string(),
                 index,
                 log_time: m.log_time,

@@ -1,13 +1,12 @@
 //! JSON schemas of the bus messages, generated from the bus-schema field tables (the same
-//! tables that feed the schema fingerprint, so a schema cannot drift from its struct).
+//! tables that feed the schema fingerprint, so a schema cannot drift from its struct). The
+//! live view sends JSON with these; recordings use CDR ([`crate::cdr`]).
 
 use sailbench_bus_schema::{FieldInfo, TopicInfo, TOPIC_SLOTS};
 use serde_json::{json, Map, Value};
 
-/// MCAP schema encoding of the channels.
-pub const SCHEMA_ENCODING: &str = "jsonschema";
-/// MCAP message encoding of the channels.
-pub const MESSAGE_ENCODING: &str = "json";
+/// Schema encoding of the live view's channels (their messages are JSON).
+pub const JSON_SCHEMA_ENCODING: &str = "jsonschema";
 
 fn number(ty: &str, doc: &str) -> Value {
     let kind = match ty {
