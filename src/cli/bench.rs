@@ -154,9 +154,14 @@ pub struct BusBench {
     /// Messages per throughput burst.
     #[arg(long, default_value_t = 50_000)]
     pub burst: usize,
-    /// First of the loopback TCP ports the zenoh measurements use (6 consecutive ports).
+    /// First of the loopback TCP ports the zenoh measurements use (6 + 3 x
+    /// `--zenoh-rounds` consecutive ports).
     #[arg(long, default_value_t = 17450)]
     pub port: u16,
+    /// Rounds of raw zenoh and our zenoh backend measured one after the other, each pair on
+    /// fresh sessions, for the median of the per-round ratios.
+    #[arg(long, default_value_t = 5)]
+    pub zenoh_rounds: usize,
     /// Lockstep steps measured.
     #[arg(long, default_value_t = 3000)]
     pub steps: u64,
@@ -192,7 +197,9 @@ pub(super) fn percentiles(mut one_way: Vec<u64>) -> (f64, f64) {
     (at(0.5), at(0.99))
 }
 
-/// Round trips through an echo thread; one-way = half the round trip.
+/// Round trips through an echo thread; one-way = half the round trip. A warm-up round
+/// unanswered within 200 ms is given up (the echo's subscription may still be on its way
+/// to the publisher), for up to 10 s of warm-up; a measured one within 5 s is an error.
 fn pingpong(
     mut send: impl FnMut(u64) -> anyhow::Result<()>,
     mut recv: impl FnMut() -> anyhow::Result<Option<u64>>,
@@ -200,21 +207,29 @@ fn pingpong(
 ) -> anyhow::Result<Vec<u64>> {
     let warmup = rounds / 10 + 100;
     let mut out = Vec::with_capacity(rounds);
+    let start = Instant::now();
     for i in 0..(warmup + rounds) as u64 {
+        let warming = i < warmup as u64;
         let t0 = Instant::now();
         send(i)?;
-        loop {
+        let answered = loop {
             if let Some(got) = recv()? {
                 if got == i {
-                    break;
+                    break true;
                 }
+            }
+            if warming
+                && t0.elapsed() > Duration::from_millis(200)
+                && start.elapsed() < Duration::from_secs(10)
+            {
+                break false;
             }
             if t0.elapsed() > Duration::from_secs(5) {
                 bail!("round trip {i} lost (no answer within 5 s)");
             }
             std::thread::yield_now();
-        }
-        if i >= warmup as u64 {
+        };
+        if answered && !warming {
             out.push(t0.elapsed().as_nanos() as u64 / 2);
         }
     }
@@ -572,6 +587,7 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
     )?;
     let raw_zen = best(raw_zenoh(p + 2, r / 4)?, raw_zen);
     let bridge = bridge_path(&prefix, root, p + 3, r / 4)?;
+    let rounds = zenoh_interleaved(p + 6, a.zenoh_rounds, r / 4)?;
 
     let tick_in_process = {
         let t = tempfile::NamedTempFile::new()?;
@@ -611,6 +627,7 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
             "iceoryx2": (tick_iox * 100.0).round() / 100.0,
         },
         "iceoryx2_ratio_to_raw_threadsafe_p50": (iox_vs_threadsafe * 1000.0).round() / 1000.0,
+        "zenoh_interleaved": rounds.json(),
         "lockstep_services": sailbench_demo::SERVICES.len(),
         "payload": "PowerSample",
         "payload_bytes_shm": std::mem::size_of::<PowerSample>(),
@@ -649,6 +666,7 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
         );
     }
     println!("our iceoryx2 path against raw ipc_threadsafe (the service type it uses): {iox_vs_threadsafe:.2}x");
+    println!("{}", rounds.line());
     println!(
         "lockstep tick, {} services: in-process {:.2} us/step, iceoryx2 processes p50 {:.2} us/step",
         sailbench_demo::SERVICES.len(),
@@ -656,6 +674,83 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
         tick_iox
     );
     Ok(())
+}
+
+/// Raw zenoh against our zenoh backend, round by round.
+struct Interleaved {
+    /// Per round: raw p50, ours p50 (ns).
+    p50s: Vec<(f64, f64)>,
+}
+
+impl Interleaved {
+    /// Per-round ratios, sorted.
+    fn ratios(&self) -> Vec<f64> {
+        let mut r: Vec<f64> = self.p50s.iter().map(|(raw, ours)| ours / raw).collect();
+        r.sort_by(f64::total_cmp);
+        r
+    }
+
+    fn median(&self) -> f64 {
+        let r = self.ratios();
+        match r.len() {
+            0 => f64::NAN,
+            n if n % 2 == 1 => r[n / 2],
+            n => (r[n / 2 - 1] + r[n / 2]) / 2.0,
+        }
+    }
+
+    fn json(&self) -> serde_json::Value {
+        let r = self.ratios();
+        let round3 = |x: f64| (x * 1000.0).round() / 1000.0;
+        json!({
+            "rounds": self.p50s.len(),
+            "raw_p50_ns": self.p50s.iter().map(|p| p.0.round()).collect::<Vec<_>>(),
+            "ours_p50_ns": self.p50s.iter().map(|p| p.1.round()).collect::<Vec<_>>(),
+            "ratio_median": round3(self.median()),
+            "ratio_min": r.first().copied().map(round3),
+            "ratio_max": r.last().copied().map(round3),
+        })
+    }
+
+    fn line(&self) -> String {
+        let r = self.ratios();
+        format!(
+            "zenoh backend against raw zenoh, {} interleaved rounds: median ratio of p50 {:.2}x (range {:.2}-{:.2}x)",
+            self.p50s.len(),
+            self.median(),
+            r.first().copied().unwrap_or(f64::NAN),
+            r.last().copied().unwrap_or(f64::NAN)
+        )
+    }
+}
+
+/// `n` rounds, each of raw zenoh and our zenoh backend on fresh sessions and ports (three
+/// per round from `port`), the one measured first alternating, so that neither gains from
+/// the machine's state: a shared machine's load moves both figures of a round together.
+fn zenoh_interleaved(port: u16, n: usize, rounds: usize) -> anyhow::Result<Interleaved> {
+    let mut p50s = Vec::new();
+    for k in 0..n {
+        let p = port + 3 * k as u16;
+        let ours_once = || {
+            ours(
+                Bus::open(&zcfg("ping", Some(p), None), "bench-a")?,
+                Bus::open(&zcfg("pong", Some(p + 1), None), "bench-b")?,
+                Bus::open(&zcfg("ping", None, Some(p)), "bench-c")?,
+                Bus::open(&zcfg("pong", None, Some(p + 1)), "bench-d")?,
+                rounds,
+                0,
+            )
+        };
+        let (raw, us) = if k % 2 == 0 {
+            let raw = raw_zenoh(p + 2, rounds)?;
+            (raw, ours_once()?)
+        } else {
+            let us = ours_once()?;
+            (raw_zenoh(p + 2, rounds)?, us)
+        };
+        p50s.push((raw.p50_ns, us.p50_ns));
+    }
+    Ok(Interleaved { p50s })
 }
 
 pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
