@@ -399,7 +399,15 @@ fn free_running_replay_publishes_the_recorded_messages_with_their_headers() {
         err.contains(&format!("replayed {n} of {n} messages", n = want.len())),
         "{err}"
     );
-    let seen: Vec<Vec<u8>> = got.iter().map(|m| serde_json::to_vec(m).unwrap()).collect();
+    // Encoded as the recorder encodes: equal bytes are equal fields, bit for bit.
+    let seen: Vec<Vec<u8>> = got
+        .iter()
+        .map(|m| {
+            let mut b = Vec::new();
+            sailbench_recorder::cdr::encode(m, &mut b).unwrap();
+            b
+        })
+        .collect();
     assert_eq!(seen.len(), want.len());
     assert!(seen == want, "replayed messages differ from the recording");
 }

@@ -131,14 +131,15 @@ at_s = 50.0
 bias_deg = 20.0
 "#;
 
-/// JSON messages of `topic` in a recording, with their sim time in s.
+/// The messages of `topic` in a recording as JSON values, with their sim time in s.
 fn messages(rec: &sailbench_recorder::Recording, topic: &str) -> Vec<(f64, serde_json::Value)> {
     rec.topic_messages(topic)
         .map(|m| {
-            (
-                m.log_time as f64 * 1e-9,
-                serde_json::from_slice(&m.data).expect("json message"),
-            )
+            (m.log_time as f64 * 1e-9, {
+                let c = &rec.channels[&m.channel_id];
+                sailbench_recorder::payload_json(topic, &c.message_encoding, &m.data)
+                    .expect("a message of the topic")
+            })
         })
         .collect()
 }
