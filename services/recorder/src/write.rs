@@ -238,6 +238,10 @@ impl<W: Write> McapWriter<W> {
         let index_at = self.out.pos;
         let mut offsets = BTreeMap::new();
         for (channel, entries) in &self.chunk.index {
+            // Channels of earlier chunks keep their (emptied) lists: no index for them here.
+            if entries.is_empty() {
+                continue;
+            }
             offsets.insert(*channel, self.out.pos);
             let mut b = Vec::with_capacity(6 + entries.len() * 16);
             b.extend_from_slice(&channel.to_le_bytes());
