@@ -9,7 +9,7 @@
 //! before, with JSON payloads, still read: [`decode`] goes by the channel's encoding.
 
 use byteorder::LittleEndian;
-use sailbench_bus_schema::{dispatch_topic, FieldInfo, Message, Topic, TopicInfo, TOPIC_SLOTS};
+use sailbench_bus_schema::{dispatch_topic, FieldInfo, Message, Topic, TopicInfo};
 
 /// Message encoding of recorded channels.
 pub const MESSAGE_ENCODING: &str = "cdr";
@@ -62,16 +62,9 @@ fn field_line(f: &FieldInfo) -> Result<String, String> {
     if ty == "Header" {
         return Ok(format!("{PACKAGE}/Header {}", f.name));
     }
-    if let Some(inner) = ty.strip_prefix('[').and_then(|t| t.strip_suffix(']')) {
-        if let Some((elem, len)) = inner.split_once(';') {
-            let n = if len == "TOPIC_SLOTS" {
-                Some(TOPIC_SLOTS)
-            } else {
-                len.parse().ok()
-            };
-            if let (Some(p), Some(n)) = (primitive(elem), n) {
-                return Ok(format!("{p}[{n}] {}", f.name));
-            }
+    if let Some((elem, n)) = crate::schema::fixed_array(&ty) {
+        if let (Some(p), true) = (primitive(elem), n > 0) {
+            return Ok(format!("{p}[{n}] {}", f.name));
         }
     }
     primitive(&ty)

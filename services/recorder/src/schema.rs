@@ -17,6 +17,19 @@ fn number(ty: &str, doc: &str) -> Value {
     json!({ "type": kind, "description": doc })
 }
 
+/// A fixed array type as the field tables write it, `[f32;3]` or `[u64;TOPIC_SLOTS]` (spaces
+/// removed): its element type and length (0 when the length does not parse).
+pub(crate) fn fixed_array(ty: &str) -> Option<(&str, usize)> {
+    let inner = ty.strip_prefix('[')?.strip_suffix(']')?;
+    let (elem, len) = inner.split_once(';')?;
+    let n = if len == "TOPIC_SLOTS" {
+        TOPIC_SLOTS
+    } else {
+        len.parse().unwrap_or(0)
+    };
+    Some((elem, n))
+}
+
 fn field_schema(f: &FieldInfo) -> Value {
     let ty = f.ty.replace(' ', "");
     if ty == "Header" {
@@ -31,21 +44,14 @@ fn field_schema(f: &FieldInfo) -> Value {
             "required": ["time_ns", "seq", "source"],
         });
     }
-    if let Some(inner) = ty.strip_prefix('[').and_then(|t| t.strip_suffix(']')) {
-        if let Some((elem, len)) = inner.split_once(';') {
-            let n = if len == "TOPIC_SLOTS" {
-                TOPIC_SLOTS
-            } else {
-                len.parse().unwrap_or(0)
-            };
-            return json!({
-                "type": "array",
-                "description": f.doc,
-                "items": number(elem, ""),
-                "minItems": n,
-                "maxItems": n,
-            });
-        }
+    if let Some((elem, n)) = fixed_array(&ty) {
+        return json!({
+            "type": "array",
+            "description": f.doc,
+            "items": number(elem, ""),
+            "minItems": n,
+            "maxItems": n,
+        });
     }
     number(&ty, f.doc)
 }
