@@ -911,12 +911,20 @@ mod tests {
         sup.add(sh("bad", "exit 3")).unwrap();
         sup.start_all().unwrap();
         let events = poll_until(&mut sup, |s| s.running() == 0);
+        // The two end at about the same time; which poll sees which first
+        // is up to the scheduler, so the events are looked up by name.
         assert_eq!(events.len(), 2, "{events:?}");
-        assert!(matches!(
-            &events[0],
-            Event::Exited { name, status } if name == "ok" && status.success()
-        ));
-        assert_eq!(events[1], crashed("bad", "exit status 3", None));
+        assert!(
+            events.iter().any(|e| matches!(
+                e,
+                Event::Exited { name, status } if name == "ok" && status.success()
+            )),
+            "{events:?}"
+        );
+        assert!(
+            events.contains(&crashed("bad", "exit status 3", None)),
+            "{events:?}"
+        );
         assert_eq!(sup.failed(), Some("service 'bad' crashed (exit status 3)"));
     }
 
