@@ -307,7 +307,22 @@ impl<M: Message> Subscriber<M> {
             i if i == TICK.index || i == STEP_DONE.index || i == HEARTBEAT.index => 0,
             i => self.node.watermark(i),
         };
-        self.poll_all()?;
+        // Under the lockstep clock the watermark says how many messages of earlier steps
+        // there are: when they are all here already (most topics, most steps), the port is
+        // not read at all, since each receive walks the topic's publisher slots. Messages
+        // faster peers sent during this step then wait in the port for the next drain,
+        // which hands them out in the same order. Always read: without the clock, in one
+        // process (taking everything is one swap), topics without watermarks (the
+        // clock's own, and any no participant has published on yet: what only a
+        // non-participant sends must not pile up in a zenoh queue), and a last drain of
+        // everything (`u64::MAX`, a recorder closing).
+        let settled = want > 0
+            && now_ns != u64::MAX
+            && !matches!(self.inner, SubInner::InProcess(_))
+            && self.delivered + self.early(now_ns) >= want;
+        if !settled {
+            self.poll_all()?;
+        }
         if want > self.delivered {
             let mut have = self.delivered + self.early(now_ns);
             let timeout = self.node.lockstep_timeout();
