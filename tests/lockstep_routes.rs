@@ -5,6 +5,7 @@
 
 mod common;
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use common::*;
@@ -134,4 +135,72 @@ fn the_clock_waits_for_routes_and_names_a_publisher_without_one() {
         "{err}"
     );
     assert!(got.is_empty(), "{got:?}");
+}
+
+/// A listener whose messages stay readable once the service has moved into the clock.
+struct SharedListener(Subscriber<CompassHeading>, Arc<Mutex<Vec<f32>>>);
+impl Service for SharedListener {
+    fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+        let got = self.0.drain(ctx.now_ns)?.iter().map(|m| m.heading_deg);
+        self.1.lock().expect("lock").extend(got);
+        Ok(())
+    }
+}
+
+/// A talker and a listener over iceoryx2, one stepped on the clock's own thread
+/// (`run_lockstep_hosting`), the other a participant on a thread of its own.
+fn hosted_run(host_talker: bool, tag: &str) -> (Result<u64, String>, Vec<f32>) {
+    let space = IoxSpace::new(tag);
+    let cfg = space.config("hosted");
+    let clock_bus = Bus::open(&cfg, "clock").expect("clock bus");
+    let host_bus = Bus::open(&cfg, "host").expect("host bus");
+    let heard = Arc::new(Mutex::new(Vec::new()));
+    let (other_cfg, other_heard) = (cfg.clone(), Arc::clone(&heard));
+    let other = std::thread::spawn(move || {
+        let bus = Bus::open(&other_cfg, "other").expect("other bus");
+        if host_talker {
+            let mut node = Node::new(&bus, "q").expect("node");
+            let sub = node.subscriber(COMPASS).expect("sub");
+            let mut svc = SharedListener(sub, other_heard);
+            run_participant(&mut node, &mut svc, Duration::from_secs(6)).map(|_| ())
+        } else {
+            let mut node = Node::new(&bus, "p").expect("node");
+            let mut svc = Talker(node.publisher(COMPASS).expect("pub"));
+            run_participant(&mut node, &mut svc, Duration::from_secs(6)).map(|_| ())
+        }
+    });
+    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
+    if host_talker {
+        let node = Node::new(&host_bus, "p").expect("node");
+        let svc = Talker(node.publisher(COMPASS).expect("pub"));
+        members.push((node, Box::new(svc)));
+    } else {
+        let node = Node::new(&host_bus, "q").expect("node");
+        let svc = SharedListener(node.subscriber(COMPASS).expect("sub"), Arc::clone(&heard));
+        members.push((node, Box::new(svc)));
+    }
+    let mut clock = Clock::new(&clock_bus, 2, Duration::from_secs(4))
+        .expect("clock")
+        .with_names(["p", "q"]);
+    let result = clock
+        .run_lockstep_hosting(&RunSpec::new(20_000_000, 50), &mut members, |_| Ok(false))
+        .map(|r| r.steps)
+        .map_err(|e| e.to_string());
+    other
+        .join()
+        .expect("participant thread")
+        .expect("participant");
+    let got = heard.lock().expect("lock").clone();
+    (result, got)
+}
+
+#[test]
+fn services_stepped_on_the_clocks_thread_see_and_are_seen_as_in_one_process() {
+    // Step k hears what was published in steps 0..k-1: 49 messages over 50 steps, in order.
+    let want: Vec<f32> = (0..49).map(|k| k as f32).collect();
+    for host_talker in [true, false] {
+        let (result, got) = hosted_run(host_talker, if host_talker { "ht" } else { "hl" });
+        assert_eq!(result, Ok(50), "host_talker {host_talker}");
+        assert_eq!(got, want, "host_talker {host_talker}");
+    }
 }

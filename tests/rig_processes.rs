@@ -146,12 +146,13 @@ fn the_children_die_with_a_killed_parent() {
     let space = IoxSpace::new("orphan");
     let mut guard = long_run_per_service(&space);
     let parent = guard.0.as_ref().expect("child").id();
-    // The ten services and the report, each in its own process.
+    // The ten services, each in its own process (the report runs in the runner, with
+    // the clock).
     let children: Vec<u32> = wait_for(Duration::from_secs(60), || {
         let c: Vec<u32> = children_of(parent).into_iter().map(|(p, _)| p).collect();
-        (c.len() >= 11).then_some(c)
+        (c.len() >= 10).then_some(c)
     })
-    .expect("eleven children within 60 s");
+    .expect("ten children within 60 s");
     let mut c = guard.0.take().expect("child");
     c.kill().expect("SIGKILL the parent");
     c.wait().expect("reap the parent");

@@ -199,27 +199,11 @@ fn run_members(
             return Ok(report);
         }
         if tick.step != READY_STEP {
-            let ctx = StepCtx {
-                step: tick.step,
-                now_ns: tick.header.time_ns,
-                dt_ns: tick.dt_ns,
-            };
-            for (node, svc) in members.iter_mut() {
-                node.set_watermarks(&tick.watermarks);
-                svc.step(&ctx).map_err(|source| RunError::Service {
-                    service: node.name().to_string(),
-                    step: tick.step,
-                    source,
-                })?;
-            }
-            // The process answers once: every member's step-done, then one wake for the
-            // clock (one notification per process and step, not per service).
-            for ((node, _), done) in members.iter_mut().zip(dones.iter_mut()) {
-                send_done(node, done, ctx.now_ns, tick.step, false)?;
-                if tick.step % heartbeat_every == 0 {
-                    node.heartbeat(ctx.now_ns, NodeStateCode::Running, lockstep)?;
-                }
-            }
+            // Each member's step-done without a wake, then one wake for the clock for all
+            // of them (one notification per process and step, not per service).
+            step_members(members, &tick, heartbeat_every, lockstep, |i, node| {
+                send_done(node, &mut dones[i], tick.header.time_ns, tick.step, false)
+            })?;
             if let Some(done) = dones.last() {
                 done.wake()?;
             }
@@ -232,6 +216,37 @@ fn run_members(
         };
         tick = next_tick(&mut ticks, last, timeout, &names, members)?;
     }
+}
+
+/// Steps every member for `tick`, in order, then gives each member's answer to `answer`
+/// (with the member's index).
+fn step_members(
+    members: &mut [(&mut Node, &mut dyn Service)],
+    tick: &ClockTick,
+    heartbeat_every: u64,
+    lockstep: bool,
+    mut answer: impl FnMut(usize, &Node) -> Result<(), BusError>,
+) -> Result<(), RunError> {
+    let ctx = StepCtx {
+        step: tick.step,
+        now_ns: tick.header.time_ns,
+        dt_ns: tick.dt_ns,
+    };
+    for (node, svc) in members.iter_mut() {
+        node.set_watermarks(&tick.watermarks);
+        svc.step(&ctx).map_err(|source| RunError::Service {
+            service: node.name().to_string(),
+            step: tick.step,
+            source,
+        })?;
+    }
+    for (i, (node, _)) in members.iter_mut().enumerate() {
+        answer(i, node)?;
+        if tick.step % heartbeat_every == 0 {
+            node.heartbeat(ctx.now_ns, NodeStateCode::Running, lockstep)?;
+        }
+    }
+    Ok(())
 }
 
 /// The tick a participant last saw.
@@ -443,6 +458,16 @@ impl Clock {
     /// a subscriber on each topic another participant subscribes to: a message sent before
     /// its route exists would be lost, and its subscriber would wait for it forever.
     pub fn wait_ready(&mut self) -> Result<(), BusError> {
+        self.wait_ready_with(&mut || Ok(()))
+    }
+
+    /// [`Clock::wait_ready`], calling `join` before each look at the answers (the clock's
+    /// own thread sends the join of the services it hosts this way, again and again, as a
+    /// participant in another process does, so that their route masks stay current).
+    fn wait_ready_with(
+        &mut self,
+        join: &mut dyn FnMut() -> Result<(), BusError>,
+    ) -> Result<(), BusError> {
         let start = Instant::now();
         self.node.heartbeat(0, NodeStateCode::Starting, true)?;
         let mut masks: HashMap<u32, (u32, u32, u32)> = HashMap::new();
@@ -481,9 +506,10 @@ impl Clock {
                     waited_ms: self.timeout.as_millis() as u64,
                 });
             }
+            join()?;
             if let Some(d) = self
                 .done
-                .recv_timeout(left.min(Duration::from_millis(50)))?
+                .recv_timeout(left.min(Duration::from_millis(20)))?
             {
                 // With the participants named, only they join: a stray node (one the runner
                 // did not count) must not take the place of one still starting.
@@ -548,7 +574,7 @@ impl Clock {
         now_ns: u64,
         dt_ns: u64,
         mode: ClockMode,
-    ) -> Result<(), BusError> {
+    ) -> Result<ClockTick, BusError> {
         let tick = ClockTick {
             header: Header::at(now_ns),
             step,
@@ -556,7 +582,8 @@ impl Clock {
             mode: mode.code(),
             watermarks: self.watermarks(),
         };
-        self.ticks.publish(now_ns, tick)
+        self.ticks.publish(now_ns, tick)?;
+        Ok(tick)
     }
 
     /// Runs `spec.steps` lockstep steps, then stops the participants.
@@ -569,9 +596,83 @@ impl Clock {
     pub fn run_lockstep_until(
         &mut self,
         spec: &RunSpec,
-        mut done: impl FnMut(u64) -> Result<bool, BusError>,
+        done: impl FnMut(u64) -> Result<bool, BusError>,
     ) -> Result<ClockReport, BusError> {
         self.wait_ready()?;
+        self.lockstep_steps(spec, done, |_, _| Ok(()))
+    }
+
+    /// As [`Clock::run_lockstep_until`], with `members` stepped on the clock's own thread:
+    /// each step, after the tick is sent and before the answers are collected, as one more
+    /// process would, but without a wake of its own in either direction. A layout whose
+    /// runner hosts one of its processes this way has one process fewer to schedule per
+    /// step; on two cores that decides whether the others can wait by spinning. The
+    /// members are full participants: they join, answer every step and count in the
+    /// watermarks, so the run is the same.
+    pub fn run_lockstep_hosting(
+        &mut self,
+        spec: &RunSpec,
+        members: &mut [(Node, Box<dyn Service>)],
+        done: impl FnMut(u64) -> Result<bool, BusError>,
+    ) -> Result<ClockReport, RunError> {
+        let mut refs: Vec<(&mut Node, &mut dyn Service)> = members
+            .iter_mut()
+            .map(|(n, s)| (n, s.as_mut() as &mut dyn Service))
+            .collect();
+        let mut dones = Vec::with_capacity(refs.len());
+        for (node, _) in refs.iter_mut() {
+            dones.push(node.publisher(STEP_DONE)?);
+            node.heartbeat(0, NodeStateCode::Starting, true)?;
+        }
+        let mut last_join: Option<Instant> = None;
+        {
+            let refs = &refs;
+            let dones = &mut dones;
+            self.wait_ready_with(&mut || {
+                if last_join.is_some_and(|t| t.elapsed() < Duration::from_millis(20)) {
+                    return Ok(());
+                }
+                last_join = Some(Instant::now());
+                for ((node, _), done) in refs.iter().zip(dones.iter_mut()) {
+                    send_done(node, done, 0, READY_STEP, false)?;
+                }
+                Ok(())
+            })?;
+        }
+        for (node, _) in refs.iter_mut() {
+            node.set_lockstep(true, spec.timeout);
+        }
+        let heartbeat_every = (1_000_000_000 / spec.dt_ns.max(1)).max(1);
+        // Their step-dones need not cross the bus: the clock takes each member's counts
+        // straight from its node, as it would take them from its message.
+        let report = self.lockstep_steps(spec, done, |tick, answers| {
+            step_members(&mut refs, tick, heartbeat_every, true, |_, node| {
+                answers.push((node.id(), node.published_counts()));
+                Ok(())
+            })
+        })?;
+        let end = report.steps * spec.dt_ns;
+        for (node, svc) in refs.iter_mut() {
+            svc.finish().map_err(|source| RunError::Service {
+                service: node.name().to_string(),
+                step: report.steps,
+                source,
+            })?;
+            node.heartbeat(end, NodeStateCode::Stopping, true)?;
+        }
+        Ok(report)
+    }
+
+    /// The steps of a lockstep run (after the join) and the stop tick; `local` runs on
+    /// each tick right after it is sent, and pushes the answers (node id, published
+    /// counts) of the participants it stepped.
+    fn lockstep_steps<E: From<BusError>>(
+        &mut self,
+        spec: &RunSpec,
+        mut done: impl FnMut(u64) -> Result<bool, BusError>,
+        mut local: impl FnMut(&ClockTick, &mut Vec<(u32, [u64; TOPIC_SLOTS])>) -> Result<(), E>,
+    ) -> Result<ClockReport, E> {
+        let mut local_answers = Vec::new();
         let mut report = ClockReport {
             step_ns: Vec::with_capacity(spec.steps as usize),
             ..ClockReport::default()
@@ -582,8 +683,16 @@ impl Clock {
             let now_ns = step * spec.dt_ns;
             let sent = Instant::now();
             self.take_retired();
-            self.send_tick(step, now_ns, spec.dt_ns, ClockMode::Lockstep)?;
+            let tick = self.send_tick(step, now_ns, spec.dt_ns, ClockMode::Lockstep)?;
             answered.clear();
+            local_answers.clear();
+            local(&tick, &mut local_answers)?;
+            for (id, counts) in local_answers.drain(..) {
+                if self.counts.contains_key(&id) && !self.retired.contains(&id) {
+                    answered.insert(id);
+                    self.counts.insert(id, counts);
+                }
+            }
             while answered.len() < self.expected() {
                 let left = spec.timeout.saturating_sub(sent.elapsed());
                 // Waits in slices, so that a participant retired during the step (its
@@ -611,7 +720,8 @@ impl Clock {
                                 self.missing(&answered)
                             ),
                             waited_ms: spec.timeout.as_millis() as u64,
-                        })
+                        }
+                        .into())
                     }
                 }
             }

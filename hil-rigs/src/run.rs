@@ -22,8 +22,8 @@ use serde::{Deserialize, Serialize};
 
 use sailbench_boat::BoatSetup;
 use sailbench_bus::link::LinkEvent;
-use sailbench_bus::lockstep::{Clock, Retire, RunSpec};
-use sailbench_bus::{BackendKind, Bus, BusConfig, Node, ZenohMode};
+use sailbench_bus::lockstep::{Clock, Retire, RunError, RunSpec};
+use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
 use sailbench_bus_schema::{EventKind, EVENTS};
 use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
@@ -32,7 +32,7 @@ use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 use crate::layout::{Layout, Process};
 use crate::registry::ServiceKind;
 use crate::rig::{ClockKind, Side};
-use crate::supervisor::{Event, ExitWatch, ProcSpec, Supervisor};
+use crate::supervisor::{Event, ExitWatch, ProcSpec, Restart, Supervisor};
 use crate::{EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow};
 
 /// The run record a report writes into its directory.
@@ -396,14 +396,78 @@ impl<'l> ProcessRun<'l> {
         }
     }
 
+    /// The process of this side that the runner steps itself, on the clock's thread
+    /// ([`Clock::run_lockstep_hosting`]), instead of starting it: the report's, when the
+    /// layout is in lockstep over iceoryx2, the process holds only emulated services the
+    /// registry builds, nothing is to restart it, and no `kill_service` fault is aimed at
+    /// it (the runner cannot kill itself). Its services are built as `sailbench node`
+    /// builds them, so the run is the same; there is one process fewer to schedule per
+    /// step.
+    fn hosted(&self, setup: &EmulationSetup) -> Option<&'l Process> {
+        if self.layout.transport() != BackendKind::Iceoryx2
+            || self.layout.clock() != ClockKind::Lockstep
+        {
+            return None;
+        }
+        let layout: &'l Layout = self.layout;
+        layout.processes_of(self.side).find(|p| {
+            p.holds(ServiceKind::Report)
+                && p.restart == Restart::Never
+                && p.services
+                    .iter()
+                    .all(|s| !s.is_real() && s.kind != ServiceKind::Devices)
+                && !setup
+                    .faults
+                    .kills
+                    .iter()
+                    .any(|(n, _)| p.services.iter().any(|s| s.kind.name() == n))
+        })
+    }
+
+    /// The services of the hosted process, on a bus handle of their own, built and ordered
+    /// as `sailbench node` builds a process's services (with the recorder when the run is
+    /// recorded).
+    fn host(
+        &self,
+        p: &Process,
+        setup: &EmulationSetup,
+        plan: &RunPlan,
+        env: &RunEnv<'_>,
+    ) -> Result<(Bus, Vec<(Node, Box<dyn Service>)>), SailError> {
+        let bus = Bus::open(&self.bus.own, &p.service_list().replace(',', "+"))?;
+        setup.faults.inject_losses(&bus, setup.seed)?;
+        let opts = crate::registry::BuildOptions {
+            failsafe_timeout_ns: None,
+            report_dir: Some(self.dir.path().to_path_buf()),
+            mcap: env.mcap.clone(),
+            wall_clock_start_unix_ns: env.mcap.as_ref().and(env.wall_clock_start_unix_ns),
+        };
+        let mut kinds: Vec<ServiceKind> = p.services.iter().map(|s| s.kind).collect();
+        if opts.mcap.is_some() && !kinds.contains(&ServiceKind::Recorder) {
+            kinds.push(ServiceKind::Recorder);
+        }
+        kinds.sort_by_key(|k| k.rank());
+        let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
+        for kind in kinds {
+            let node = Node::new(&bus, kind.name())?;
+            let svc = crate::registry::build(kind, &node, setup, plan, &opts)?;
+            members.push((node, svc));
+        }
+        Ok((bus, members))
+    }
+
     fn supervisor(
         &self,
         run_file: &Path,
         env: &RunEnv<'_>,
         realtime: bool,
+        hosted: Option<&Process>,
     ) -> Result<Supervisor, SailError> {
         let mut sup = Supervisor::new(realtime);
         for p in self.layout.processes_of(self.side) {
+            if hosted.is_some_and(|h| h.name == p.name) {
+                continue;
+            }
             sup.add(self.proc_spec(p, run_file, env))
                 .map_err(|e| SailError::Setup(e.to_string()))?;
         }
@@ -420,7 +484,8 @@ impl<'l> ProcessRun<'l> {
         let run_file = self.dir.path().join("run.json");
         RunFile::new(setup, plan).write(&run_file)?;
         let realtime = self.layout.clock() == ClockKind::Realtime;
-        let mut sup = self.supervisor(&run_file, env, realtime)?;
+        let hosted = self.hosted(setup);
+        let mut sup = self.supervisor(&run_file, env, realtime, hosted)?;
         let bus = if self.layout.transport() == BackendKind::Zenoh {
             env.processes.runner_bus.get_or_open(&self.bus.own)?
         } else {
@@ -457,8 +522,19 @@ impl<'l> ProcessRun<'l> {
             .collect();
         sup.start_all()
             .map_err(|e| SailError::Setup(e.to_string()))?;
+        let mut local = match hosted {
+            Some(p) => Some(self.host(p, setup, plan, env)?),
+            None => None,
+        };
         if env.processes.verbose {
-            for p in self.layout.processes_of(self.side) {
+            if let Some(p) = hosted {
+                println!("rig: '{}' runs in this process, with the clock", p.name);
+            }
+            for p in self
+                .layout
+                .processes_of(self.side)
+                .filter(|p| hosted.is_none_or(|h| h.name != p.name))
+            {
                 println!(
                     "rig: started '{}' (pid {})",
                     p.name,
@@ -554,7 +630,9 @@ impl<'l> ProcessRun<'l> {
         let mut spec = RunSpec::new(dt_ns, steps);
         spec.timeout = env.processes.timeout;
         let result = if realtime {
-            clock.run_realtime_until(&spec, &mut check)
+            clock
+                .run_realtime_until(&spec, &mut check)
+                .map_err(RunError::from)
         } else {
             // A child that dies unasked is seen at once: its services are retired, so the
             // step ends without them and the next check reports the crash by name, instead
@@ -562,6 +640,7 @@ impl<'l> ProcessRun<'l> {
             let services: Vec<(String, Vec<&'static str>)> = self
                 .layout
                 .processes_of(self.side)
+                .filter(|p| hosted.is_none_or(|h| h.name != p.name))
                 .map(|p| {
                     let names = p.services.iter().map(|s| s.kind.name()).collect();
                     (p.name.clone(), names)
@@ -570,7 +649,12 @@ impl<'l> ProcessRun<'l> {
             let ran = AtomicBool::new(true);
             std::thread::scope(|scope| {
                 scope.spawn(|| retire_the_dead(&watch, &services, &retire, &ran));
-                let result = clock.run_lockstep_until(&spec, &mut check);
+                let result = match local.as_mut() {
+                    Some((_, members)) => clock.run_lockstep_hosting(&spec, members, &mut check),
+                    None => clock
+                        .run_lockstep_until(&spec, &mut check)
+                        .map_err(RunError::from),
+                };
                 ran.store(false, Ordering::SeqCst);
                 result
             })
@@ -881,7 +965,7 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
         RunFile::read(&run_file)?;
         served += 1;
         println!("rig: run {served} from the PC");
-        let mut sup = run.supervisor(&run_file, env, realtime)?;
+        let mut sup = run.supervisor(&run_file, env, realtime, None)?;
         sup.start_all()
             .map_err(|e| SailError::Setup(e.to_string()))?;
         for p in layout.processes_of(side) {
