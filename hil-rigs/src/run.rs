@@ -4,7 +4,8 @@
 //!
 //! On a process layout this process is the PC's: it writes the run's setup to a run file
 //! ([`RunFile`]), starts the PC's processes (`sailbench node --run-file … <services>`) under
-//! the [`Supervisor`], runs the clock (and, on zenoh, is the router), kills a service's
+//! the [`Supervisor`] (in lockstep over iceoryx2 the report's process runs here instead, on
+//! the clock's thread: `ProcessRun::hosted`), runs the clock (and, on zenoh, is the router), kills a service's
 //! process when a `kill_service` fault is due, and reads the record and series back from
 //! the report's directory. The Pi's processes are started by the Pi's own `rig up --side
 //! pi` ([`serve_side`]).
