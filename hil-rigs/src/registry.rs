@@ -162,6 +162,37 @@ pub struct BuildOptions {
     pub wall_clock_start_unix_ns: Option<u64>,
 }
 
+/// The services of one process, as a process runs them: ordered by rank, with the
+/// recorder added when the run is recorded (`opts.mcap`), each on a node of its own on
+/// `bus`. `devices` builds the device service (real or emulated: its caller knows which);
+/// every other kind comes from [`build`]. `sailbench node` and the runner, for the process
+/// it hosts, both build through here.
+pub fn build_process<E: From<SailError> + From<sailbench_bus::BusError>>(
+    bus: &sailbench_bus::Bus,
+    kinds: &[ServiceKind],
+    setup: &EmulationSetup,
+    plan: &crate::RunPlan,
+    opts: &BuildOptions,
+    mut devices: impl FnMut(&Node) -> Result<Box<dyn Service>, E>,
+) -> Result<Vec<(Node, Box<dyn Service>)>, E> {
+    let mut kinds = kinds.to_vec();
+    if opts.mcap.is_some() && !kinds.contains(&ServiceKind::Recorder) {
+        kinds.push(ServiceKind::Recorder);
+    }
+    kinds.sort_by_key(|k| k.rank());
+    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::with_capacity(kinds.len());
+    for kind in kinds {
+        let node = Node::new(bus, kind.name())?;
+        let svc = if kind == ServiceKind::Devices {
+            devices(&node)?
+        } else {
+            build(kind, &node, setup, plan, opts)?
+        };
+        members.push((node, svc));
+    }
+    Ok(members)
+}
+
 /// Builds the emulated (or, for `report`/`recorder`, the only) implementation of `kind`
 /// on `node` for the run `setup`. The real device service and the real STAr link are built
 /// by their own entry points (`devices::real_devices`, `sailbench star-link`).

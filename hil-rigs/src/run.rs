@@ -443,17 +443,14 @@ impl<'l> ProcessRun<'l> {
             mcap: env.mcap.clone(),
             wall_clock_start_unix_ns: env.mcap.as_ref().and(env.wall_clock_start_unix_ns),
         };
-        let mut kinds: Vec<ServiceKind> = p.services.iter().map(|s| s.kind).collect();
-        if opts.mcap.is_some() && !kinds.contains(&ServiceKind::Recorder) {
-            kinds.push(ServiceKind::Recorder);
-        }
-        kinds.sort_by_key(|k| k.rank());
-        let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
-        for kind in kinds {
-            let node = Node::new(&bus, kind.name())?;
-            let svc = crate::registry::build(kind, &node, setup, plan, &opts)?;
-            members.push((node, svc));
-        }
+        let kinds: Vec<ServiceKind> = p.services.iter().map(|s| s.kind).collect();
+        // `hosted` admits no device service.
+        let members = crate::registry::build_process(&bus, &kinds, setup, plan, &opts, |_| {
+            Err(SailError::Setup(format!(
+                "process '{}': the runner does not host the device service",
+                p.name
+            )))
+        })?;
         Ok((bus, members))
     }
 

@@ -377,20 +377,14 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
             n => kinds.push(n.parse()?),
         }
     }
-    if opts.mcap.is_some() && !kinds.contains(&sailbench_rigs::ServiceKind::Recorder) {
-        kinds.push(sailbench_rigs::ServiceKind::Recorder);
-    }
-    kinds.sort_by_key(|k| k.rank());
-    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
-    for kind in kinds {
-        let node = Node::new(&bus, kind.name())?;
-        let svc: Box<dyn Service> = if kind == sailbench_rigs::ServiceKind::Devices {
-            devices_service(&a, &node, &setup)?
-        } else {
-            sailbench_rigs::registry::build(kind, &node, &setup, &plan, &opts)?
-        };
-        members.push((node, svc));
-    }
+    let mut members = sailbench_rigs::registry::build_process::<anyhow::Error>(
+        &bus,
+        &kinds,
+        &setup,
+        &plan,
+        &opts,
+        |node| devices_service(&a, node, &setup),
+    )?;
     if live {
         let node = Node::new(&bus, "live")?;
         let server = super::live::start(&a.live, &setup)?;
