@@ -188,14 +188,7 @@ fn run_members(
     let mut report = ParticipantReport::default();
     loop {
         if tick.step == STOP_STEP {
-            for (node, svc) in members.iter_mut() {
-                svc.finish().map_err(|source| RunError::Service {
-                    service: node.name().to_string(),
-                    step: report.steps,
-                    source,
-                })?;
-                node.heartbeat(tick.header.time_ns, NodeStateCode::Stopping, lockstep)?;
-            }
+            finish_members(members, report.steps, tick.header.time_ns, lockstep)?;
             return Ok(report);
         }
         if tick.step != READY_STEP {
@@ -245,6 +238,24 @@ fn step_members(
         if tick.step % heartbeat_every == 0 {
             node.heartbeat(ctx.now_ns, NodeStateCode::Running, lockstep)?;
         }
+    }
+    Ok(())
+}
+
+/// Ends every member after `steps` steps and says so in its heartbeat at `time_ns`.
+fn finish_members(
+    members: &mut [(&mut Node, &mut dyn Service)],
+    steps: u64,
+    time_ns: u64,
+    lockstep: bool,
+) -> Result<(), RunError> {
+    for (node, svc) in members.iter_mut() {
+        svc.finish().map_err(|source| RunError::Service {
+            service: node.name().to_string(),
+            step: steps,
+            source,
+        })?;
+        node.heartbeat(time_ns, NodeStateCode::Stopping, lockstep)?;
     }
     Ok(())
 }
@@ -651,15 +662,7 @@ impl Clock {
                 Ok(())
             })
         })?;
-        let end = report.steps * spec.dt_ns;
-        for (node, svc) in refs.iter_mut() {
-            svc.finish().map_err(|source| RunError::Service {
-                service: node.name().to_string(),
-                step: report.steps,
-                source,
-            })?;
-            node.heartbeat(end, NodeStateCode::Stopping, true)?;
-        }
+        finish_members(&mut refs, report.steps, report.steps * spec.dt_ns, true)?;
         Ok(report)
     }
 
@@ -685,7 +688,6 @@ impl Clock {
             self.take_retired();
             let tick = self.send_tick(step, now_ns, spec.dt_ns, ClockMode::Lockstep)?;
             answered.clear();
-            local_answers.clear();
             local(&tick, &mut local_answers)?;
             for (id, counts) in local_answers.drain(..) {
                 if self.counts.contains_key(&id) && !self.retired.contains(&id) {
