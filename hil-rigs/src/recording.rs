@@ -99,13 +99,11 @@ pub fn sail_on(
 
     let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
     let max_steps = (time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
-    let fail = |node: &Node, step: u64| {
-        let service = node.name().to_string();
-        move |source| RunError::Service {
-            service,
-            step,
-            source,
-        }
+    // Called only on an error: the service's name is copied then, not on every step.
+    let fail = |node: &Node, step: u64, source| RunError::Service {
+        service: node.name().to_string(),
+        step,
+        source,
     };
     let mut step = 0;
     while step < max_steps {
@@ -116,7 +114,7 @@ pub fn sail_on(
         };
         for ((node, svc), kill) in members.iter_mut().zip(&kill_at) {
             if ctx.now_ns < *kill {
-                svc.step(&ctx).map_err(fail(node, step))?;
+                svc.step(&ctx).map_err(|e| fail(node, step, e))?;
             }
         }
         if let Some(f) = after_step.as_mut() {
@@ -128,7 +126,7 @@ pub fn sail_on(
         }
     }
     for (node, svc) in members.iter_mut() {
-        svc.finish().map_err(fail(node, step))?;
+        svc.finish().map_err(|e| fail(node, step, e))?;
     }
     let mut published = [0u64; TOPIC_COUNT];
     for (node, _) in &members {
