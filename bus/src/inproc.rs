@@ -1,20 +1,82 @@
 //! In-process backend: per-subscriber queues in one process, no shared memory, deterministic.
+//!
+//! Each (publisher, subscriber) pair has its own single-producer single-consumer ring
+//! (`rtrb`): a send is one push per subscriber and a receive one pop per message, with
+//! acquire/release loads and stores only. An in-process run sends and receives about fifty
+//! times per step, and the locked instructions a mutex per queue took for each of them were
+//! most of what the bus cost a run (BENCHMARKS.md, "In one process: the bus").
+//!
+//! A publisher keeps its links and refreshes them only when the topic's generation moves (a
+//! subscriber joined or left). A ring starts small and, when full, the publisher hands its
+//! subscriber a bigger one and abandons the old: the subscriber reads the old one to its end
+//! first, so each publisher's messages arrive in the order sent. Messages of different
+//! publishers arrive grouped by publisher; `Subscriber::drain` orders them by (time, source,
+//! seq) as on every backend.
 
 use std::any::Any;
 use std::collections::VecDeque;
-use std::sync::{Arc, Mutex, Weak};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
 
+use rtrb::{Consumer, Producer, PushError, RingBuffer};
 use sailbench_bus_schema::{Message, TOPIC_SLOTS};
 
-/// A subscriber queue holds at most this many messages; older ones are dropped first.
+/// A ring grows up to this many messages. A subscriber that does not read that many falls
+/// behind by up to twice this: then its oldest ring is dropped, oldest messages first.
 const QUEUE_LIMIT: usize = 1 << 16;
 
-type Queue<M> = Arc<Mutex<VecDeque<M>>>;
+/// The first ring of a link; most hold one or two messages at a time.
+const FIRST_RING: usize = 64;
 
-/// The in-process switchboard: for each topic, the queues of its subscribers.
+/// Publisher ids, for telling one publisher's rings from another's.
+static NEXT_PUBLISHER: AtomicU64 = AtomicU64::new(0);
+
+/// A ring a publisher made for a subscriber, not yet taken by it.
+struct Incoming<M> {
+    publisher: u64,
+    /// The publisher's older rings to this subscriber are to be dropped (it fell behind by
+    /// more than [`QUEUE_LIMIT`]).
+    reset: bool,
+    ring: Consumer<M>,
+}
+
+/// One subscriber's mailbox for new rings; `open` is cleared when the subscriber is dropped.
+struct Mailbox<M> {
+    open: AtomicBool,
+    incoming: Mutex<Vec<Incoming<M>>>,
+    /// Rings put into `incoming` so far (changed under its lock).
+    arrivals: AtomicU64,
+}
+
+impl<M> Mailbox<M> {
+    fn lock(&self) -> MutexGuard<'_, Vec<Incoming<M>>> {
+        self.incoming.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn deliver(&self, ring: Incoming<M>) {
+        let mut incoming = self.lock();
+        incoming.push(ring);
+        self.arrivals.fetch_add(1, Ordering::Release);
+    }
+}
+
+/// One topic's subscribers (each an `Arc<Mailbox<M>>` of the topic's type) and a generation
+/// bumped on every join and leave.
 #[derive(Default)]
+struct TopicSubs {
+    generation: AtomicU64,
+    mailboxes: Mutex<Vec<Box<dyn Any + Send + Sync>>>,
+}
+
+impl TopicSubs {
+    fn lock(&self) -> MutexGuard<'_, Vec<Box<dyn Any + Send + Sync>>> {
+        self.mailboxes.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// The in-process switchboard: for each topic, the mailboxes of its subscribers.
 pub(crate) struct Hub {
-    topics: Mutex<Vec<Vec<Box<dyn Any + Send>>>>,
+    topics: Vec<TopicSubs>,
 }
 
 impl std::fmt::Debug for Hub {
@@ -26,84 +88,347 @@ impl std::fmt::Debug for Hub {
 impl Hub {
     pub(crate) fn new() -> Self {
         Self {
-            topics: Mutex::new((0..TOPIC_SLOTS).map(|_| Vec::new()).collect()),
+            topics: (0..TOPIC_SLOTS).map(|_| TopicSubs::default()).collect(),
         }
     }
+}
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<Vec<Box<dyn Any + Send>>>> {
-        self.topics.lock().unwrap_or_else(|p| p.into_inner())
-    }
+/// A publisher's ring to one subscriber.
+struct Link<M> {
+    mailbox: Arc<Mailbox<M>>,
+    ring: Producer<M>,
 }
 
 /// Publishing end on one topic.
-#[derive(Debug)]
-pub(crate) struct PubPort {
+pub(crate) struct PubPort<M> {
     hub: Arc<Hub>,
     topic: usize,
+    id: u64,
+    /// Links to the topic's open subscribers as of `generation`.
+    links: Vec<Link<M>>,
+    generation: u64,
 }
 
-impl PubPort {
+impl<M> std::fmt::Debug for PubPort<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PubPort")
+            .field("topic", &self.topic)
+            .field("subscribers", &self.links.len())
+            .finish()
+    }
+}
+
+impl<M: Message> PubPort<M> {
     pub(crate) fn new(hub: &Arc<Hub>, topic: usize) -> Self {
-        Self {
+        let mut port = Self {
             hub: Arc::clone(hub),
             topic,
-        }
+            id: NEXT_PUBLISHER.fetch_add(1, Ordering::Relaxed),
+            links: Vec::new(),
+            generation: u64::MAX,
+        };
+        port.refresh();
+        port
     }
 
-    pub(crate) fn send<M: Message>(&self, msg: &M) {
-        let mut topics = self.hub.lock();
-        let subs = &mut topics[self.topic];
-        let mut dead = false;
-        for q in subs.iter() {
-            match q
-                .downcast_ref::<Weak<Mutex<VecDeque<M>>>>()
-                .and_then(Weak::upgrade)
+    /// Links to subscribers that joined since the last look; lets go of those that left.
+    fn refresh(&mut self) {
+        let subs = &self.hub.topics[self.topic];
+        let list = subs.lock();
+        // Read under the lock: a join or leave bumps it under the same lock.
+        self.generation = subs.generation.load(Ordering::Acquire);
+        let mut links = Vec::with_capacity(list.len());
+        for mailbox in list
+            .iter()
+            .filter_map(|m| m.downcast_ref::<Arc<Mailbox<M>>>())
+        {
+            if !mailbox.open.load(Ordering::Acquire) {
+                continue;
+            }
+            match self
+                .links
+                .iter()
+                .position(|l| Arc::ptr_eq(&l.mailbox, mailbox))
             {
-                Some(q) => {
-                    let mut q = q.lock().unwrap_or_else(|p| p.into_inner());
-                    if q.len() >= QUEUE_LIMIT {
-                        q.pop_front();
-                    }
-                    q.push_back(*msg);
+                Some(i) => links.push(self.links.swap_remove(i)),
+                None => {
+                    let (ring, consumer) = RingBuffer::new(FIRST_RING);
+                    mailbox.deliver(Incoming {
+                        publisher: self.id,
+                        reset: false,
+                        ring: consumer,
+                    });
+                    links.push(Link {
+                        mailbox: Arc::clone(mailbox),
+                        ring,
+                    });
                 }
-                None => dead = true,
             }
         }
-        // Dropped subscribers are swept only when one is found gone, not on every send.
-        if dead {
-            subs.retain(|q| {
-                q.downcast_ref::<Weak<Mutex<VecDeque<M>>>>()
-                    .is_some_and(|w| w.strong_count() > 0)
-            });
+        self.links = links;
+    }
+
+    pub(crate) fn send(&mut self, msg: &M) {
+        if self.hub.topics[self.topic]
+            .generation
+            .load(Ordering::Acquire)
+            != self.generation
+        {
+            self.refresh();
+        }
+        for link in &mut self.links {
+            if let Err(PushError::Full(m)) = link.ring.push(*msg) {
+                let cap = link.ring.buffer().capacity();
+                let reset = cap >= QUEUE_LIMIT;
+                let (mut ring, consumer) = RingBuffer::new((cap * 4).min(QUEUE_LIMIT));
+                // A fresh ring has room for one.
+                let _ = ring.push(m);
+                link.mailbox.deliver(Incoming {
+                    publisher: self.id,
+                    reset,
+                    ring: consumer,
+                });
+                // The old producer is dropped here: its ring is abandoned, read to its end.
+                link.ring = ring;
+            }
         }
     }
 }
 
 /// Receiving end on one topic.
-#[derive(Debug)]
-pub(crate) struct SubPort<M> {
-    queue: Queue<M>,
+pub(crate) struct SubPort<M: Message> {
+    hub: Arc<Hub>,
+    topic: usize,
+    mailbox: Arc<Mailbox<M>>,
+    /// (publisher, ring), oldest first.
+    rings: Vec<(u64, Consumer<M>)>,
+    arrivals: u64,
+}
+
+impl<M: Message> std::fmt::Debug for SubPort<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SubPort")
+            .field("topic", &self.topic)
+            .field("rings", &self.rings.len())
+            .finish()
+    }
 }
 
 impl<M: Message> SubPort<M> {
     pub(crate) fn new(hub: &Arc<Hub>, topic: usize) -> Self {
-        let queue: Queue<M> = Arc::new(Mutex::new(VecDeque::new()));
-        hub.lock()[topic].push(Box::new(Arc::downgrade(&queue)));
-        Self { queue }
+        let mailbox = Arc::new(Mailbox {
+            open: AtomicBool::new(true),
+            incoming: Mutex::new(Vec::new()),
+            arrivals: AtomicU64::new(0),
+        });
+        let subs = &hub.topics[topic];
+        let mut list = subs.lock();
+        list.push(Box::new(Arc::clone(&mailbox)));
+        subs.generation.fetch_add(1, Ordering::AcqRel);
+        drop(list);
+        Self {
+            hub: Arc::clone(hub),
+            topic,
+            mailbox,
+            rings: Vec::new(),
+            arrivals: 0,
+        }
     }
 
-    /// Moves every queued message to the end of `into` under one lock.
-    pub(crate) fn take_all(&self, into: &mut VecDeque<M>) -> usize {
-        let mut q = self.queue.lock().unwrap_or_else(|p| p.into_inner());
-        let n = q.len();
-        into.extend(q.drain(..));
+    /// Takes the rings publishers made since the last look, after the ones it holds.
+    fn take_new_rings(&mut self) {
+        if self.mailbox.arrivals.load(Ordering::Acquire) == self.arrivals {
+            return;
+        }
+        let mut incoming = self.mailbox.lock();
+        self.arrivals = self.mailbox.arrivals.load(Ordering::Acquire);
+        for new in incoming.drain(..) {
+            if new.reset {
+                self.rings.retain(|(p, _)| *p != new.publisher);
+            }
+            self.rings.push((new.publisher, new.ring));
+        }
+    }
+
+    /// Moves every queued message to the end of `into`.
+    pub(crate) fn take_all(&mut self, into: &mut VecDeque<M>) -> usize {
+        self.take_with(|m| into.push_back(m))
+    }
+
+    /// Hands every queued message to `f`, each publisher's in the order sent; returns how
+    /// many.
+    pub(crate) fn take_with(&mut self, mut f: impl FnMut(M)) -> usize {
+        self.take_new_rings();
+        let mut n = 0;
+        self.rings.retain_mut(|(_, ring)| {
+            while let Ok(m) = ring.pop() {
+                f(m);
+                n += 1;
+            }
+            if !ring.is_abandoned() {
+                return true;
+            }
+            // Its publisher moved on (or is gone): everything it pushed is visible now.
+            std::sync::atomic::fence(Ordering::Acquire);
+            while let Ok(m) = ring.pop() {
+                f(m);
+                n += 1;
+            }
+            false
+        });
         n
     }
 
-    pub(crate) fn try_recv(&self) -> Option<M> {
-        self.queue
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .pop_front()
+    pub(crate) fn try_recv(&mut self) -> Option<M> {
+        self.take_new_rings();
+        let mut i = 0;
+        while i < self.rings.len() {
+            let ring = &mut self.rings[i].1;
+            if let Ok(m) = ring.pop() {
+                return Some(m);
+            }
+            if ring.is_abandoned() {
+                std::sync::atomic::fence(Ordering::Acquire);
+                if let Ok(m) = ring.pop() {
+                    return Some(m);
+                }
+                self.rings.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+        None
+    }
+}
+
+impl<M: Message> Drop for SubPort<M> {
+    fn drop(&mut self) {
+        self.mailbox.open.store(false, Ordering::Release);
+        let subs = &self.hub.topics[self.topic];
+        let mut list = subs.lock();
+        list.retain(|m| {
+            m.downcast_ref::<Arc<Mailbox<M>>>()
+                .is_none_or(|m| !Arc::ptr_eq(m, &self.mailbox))
+        });
+        subs.generation.fetch_add(1, Ordering::AcqRel);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sailbench_bus_schema::{Header, TrueWind, WIND};
+
+    fn wind(t: u64) -> TrueWind {
+        TrueWind {
+            header: Header::at(t),
+            speed_m_s: 1.3,
+            from_deg: 0.0,
+        }
+    }
+
+    fn times(s: &mut SubPort<TrueWind>) -> Vec<u64> {
+        let mut got = VecDeque::new();
+        s.take_all(&mut got);
+        got.iter().map(|m| m.header.time_ns).collect()
+    }
+
+    #[test]
+    fn subscribers_joining_and_leaving_are_seen_by_an_existing_publisher() {
+        let hub = Arc::new(Hub::new());
+        let mut p = PubPort::<TrueWind>::new(&hub, WIND.index);
+        p.send(&wind(0)); // no subscriber yet: goes nowhere
+        let mut a = SubPort::<TrueWind>::new(&hub, WIND.index);
+        p.send(&wind(1));
+        let mut b = SubPort::<TrueWind>::new(&hub, WIND.index);
+        p.send(&wind(2));
+        assert_eq!(times(&mut a), [1, 2]);
+        assert_eq!(b.try_recv().map(|m| m.header.time_ns), Some(2));
+        assert_eq!(b.try_recv(), None);
+        drop(a);
+        p.send(&wind(3));
+        assert_eq!(p.links.len(), 1, "the dropped subscriber's ring is let go");
+        assert_eq!(times(&mut b), [3]);
+        assert_eq!(hub.topics[WIND.index].lock().len(), 1);
+    }
+
+    #[test]
+    fn a_backlog_grows_the_ring_and_keeps_its_order() {
+        let hub = Arc::new(Hub::new());
+        let mut s = SubPort::<TrueWind>::new(&hub, WIND.index);
+        let mut p = PubPort::<TrueWind>::new(&hub, WIND.index);
+        for t in 0..1000 {
+            p.send(&wind(t));
+        }
+        // try_recv reads across the abandoned small rings in order too.
+        assert_eq!(s.try_recv().map(|m| m.header.time_ns), Some(0));
+        assert_eq!(times(&mut s), (1..1000).collect::<Vec<_>>());
+        assert_eq!(s.rings.len(), 1, "the outgrown rings are let go");
+        p.send(&wind(1000));
+        assert_eq!(times(&mut s), [1000]);
+    }
+
+    #[test]
+    fn each_publishers_messages_arrive_in_order_and_a_gone_publishers_rest_is_read() {
+        let hub = Arc::new(Hub::new());
+        let mut s = SubPort::<TrueWind>::new(&hub, WIND.index);
+        let mut p = PubPort::<TrueWind>::new(&hub, WIND.index);
+        let mut q = PubPort::<TrueWind>::new(&hub, WIND.index);
+        for t in 0..100 {
+            p.send(&wind(t));
+            q.send(&wind(1000 + t));
+        }
+        drop(q);
+        let got = times(&mut s);
+        assert_eq!(got.len(), 200);
+        let from_p: Vec<u64> = got.iter().copied().filter(|t| *t < 1000).collect();
+        let from_q: Vec<u64> = got.iter().copied().filter(|t| *t >= 1000).collect();
+        assert_eq!(from_p, (0..100).collect::<Vec<_>>());
+        assert_eq!(from_q, (1000..1100).collect::<Vec<_>>());
+        assert_eq!(s.rings.len(), 1, "the dropped publisher's ring is let go");
+    }
+
+    #[test]
+    fn a_subscriber_far_behind_loses_its_oldest_messages() {
+        let hub = Arc::new(Hub::new());
+        let mut s = SubPort::<TrueWind>::new(&hub, WIND.index);
+        let mut p = PubPort::<TrueWind>::new(&hub, WIND.index);
+        let n = 2 * QUEUE_LIMIT as u64 + 10;
+        for t in 0..n {
+            p.send(&wind(t));
+        }
+        let got = times(&mut s);
+        assert!(
+            !got.is_empty() && got.len() <= 2 * QUEUE_LIMIT,
+            "{}",
+            got.len()
+        );
+        assert_eq!(*got.last().unwrap(), n - 1, "the newest is kept");
+        assert!(
+            got.windows(2).all(|w| w[1] == w[0] + 1),
+            "what is kept is contiguous"
+        );
+    }
+
+    #[test]
+    fn subscribers_on_other_threads_get_everything_in_order() {
+        let hub = Arc::new(Hub::new());
+        let mut s = SubPort::<TrueWind>::new(&hub, WIND.index);
+        let mut p = PubPort::<TrueWind>::new(&hub, WIND.index);
+        let n = 20_000u64;
+        let sender = std::thread::spawn(move || {
+            for t in 0..n {
+                p.send(&wind(t));
+            }
+        });
+        let mut got = Vec::new();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+        while (got.len() as u64) < n && std::time::Instant::now() < deadline {
+            got.extend(times(&mut s));
+            std::thread::yield_now();
+        }
+        sender.join().unwrap();
+        got.extend(times(&mut s));
+        assert_eq!(got, (0..n).collect::<Vec<_>>());
     }
 }

@@ -15,7 +15,7 @@ use crate::{inproc, iox, zenoh_backend, BusError};
 // to every send for no gain.
 #[allow(clippy::large_enum_variant)]
 pub(crate) enum PubInner<M: Message> {
-    InProcess(inproc::PubPort),
+    InProcess(inproc::PubPort<M>),
     Iceoryx2(iox::PubPort<M>),
     Zenoh(zenoh_backend::PubPort),
 }
@@ -159,8 +159,6 @@ pub struct Subscriber<M: Message> {
     delivered: u64,
     /// Received, not yet handed out.
     pending: VecDeque<M>,
-    /// Scratch for `drain`'s partition of `pending`.
-    keep: VecDeque<M>,
     out: Vec<M>,
     /// Injected loss, for fault scenarios.
     loss: Option<LossState>,
@@ -190,7 +188,6 @@ impl<M: Message> Subscriber<M> {
             received: 0,
             delivered: 0,
             pending: VecDeque::new(),
-            keep: VecDeque::new(),
             out: Vec::new(),
             loss: None,
         }
@@ -216,7 +213,7 @@ impl<M: Message> Subscriber<M> {
     }
 
     fn poll(&mut self) -> Result<Option<M>, BusError> {
-        let m = match &self.inner {
+        let m = match &mut self.inner {
             SubInner::InProcess(s) => s.try_recv(),
             SubInner::Iceoryx2(s) => s.try_recv()?,
             SubInner::Zenoh(s) => s.try_recv(&self.stats)?,
@@ -229,7 +226,7 @@ impl<M: Message> Subscriber<M> {
 
     /// Moves everything the backend holds into `pending`.
     fn poll_all(&mut self) -> Result<(), BusError> {
-        if let SubInner::InProcess(s) = &self.inner {
+        if let SubInner::InProcess(s) = &mut self.inner {
             self.received += s.take_all(&mut self.pending) as u64;
             return Ok(());
         }
@@ -320,7 +317,10 @@ impl<M: Message> Subscriber<M> {
             && now_ns != u64::MAX
             && !matches!(self.inner, SubInner::InProcess(_))
             && self.delivered + self.early(now_ns) >= want;
-        if !settled {
+        // In process without watermarks the rings are read straight into the step's
+        // messages and the kept ones, after what was received before (one copy each).
+        let direct = want == 0 && matches!(self.inner, SubInner::InProcess(_));
+        if !settled && !direct {
             self.poll_all()?;
         }
         if want > self.delivered {
@@ -348,17 +348,30 @@ impl<M: Message> Subscriber<M> {
             }
         }
         self.out.clear();
-        // One pass: messages of earlier steps out, later ones kept in their order.
-        let keep = &mut self.keep;
-        keep.clear();
-        for m in self.pending.drain(..) {
+        // One pass: messages of earlier steps out, later ones kept in their order (rotated
+        // to the back of `pending`).
+        for _ in 0..self.pending.len() {
+            let Some(m) = self.pending.pop_front() else {
+                break;
+            };
             if m.header().time_ns < now_ns {
                 self.out.push(m);
             } else {
-                keep.push_back(m);
+                self.pending.push_back(m);
             }
         }
-        std::mem::swap(&mut self.pending, keep);
+        if direct {
+            if let SubInner::InProcess(s) = &mut self.inner {
+                let (out, pending) = (&mut self.out, &mut self.pending);
+                self.received += s.take_with(|m| {
+                    if m.header().time_ns < now_ns {
+                        out.push(m);
+                    } else {
+                        pending.push_back(m);
+                    }
+                }) as u64;
+            }
+        }
         self.delivered += self.out.len() as u64;
         if self.out.len() > 1 {
             self.out
