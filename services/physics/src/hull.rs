@@ -22,8 +22,14 @@ pub struct HullParams {
     pub sway_lift_n_s2_m2: f64,
     /// Body x (m, forward +) where the leeway side force acts.
     pub lateral_centre_x_m: f64,
-    /// Linear yaw damping, N*m per (rad/s).
+    /// Linear yaw damping at rest (speed-independent part), N*m per (rad/s).
     pub yaw_linear_n_m_s: f64,
+    /// Linear yaw damping that grows with the surge speed, `N = -c * |u| * r`, N*m per
+    /// ((rad/s)*(m/s)): the leeway side force of the hulls' strips, `-(sway_lift / L) * |u| *
+    /// r * x` per unit length at body x, times its arm x, integrated over a hull of length L
+    /// (strip theory: `c = sway_lift * L^2 / 12`). 0 leaves the yaw damping independent of
+    /// speed.
+    pub yaw_lift_n_s2: f64,
     /// Quadratic yaw damping, N*m per (rad/s)^2.
     pub yaw_quadratic_n_m_s2: f64,
     /// Above-water area (hulls, mast, electronics) exposed to the wind, m^2.
@@ -42,10 +48,11 @@ pub fn hull_force(p: &HullParams, nu: &Vector3<f64>) -> Vector3<f64> {
     let x = -(p.surge_linear_n_s_m * u
         + p.surge_quadratic_n_s2_m2 * u * u_abs
         + p.surge_wave_n_s4_m4 * u * u * u * u_abs);
-    let lift = -p.sway_lift_n_s2_m2 * u.abs() * v;
+    let lift = -p.sway_lift_n_s2_m2 * u_abs * v;
     let y = lift - (p.sway_linear_n_s_m * v + p.sway_quadratic_n_s2_m2 * v * v.abs());
     let n = p.lateral_centre_x_m * lift
-        - (p.yaw_linear_n_m_s * r + p.yaw_quadratic_n_m_s2 * r * r.abs());
+        - ((p.yaw_linear_n_m_s + p.yaw_lift_n_s2 * u_abs) * r
+            + p.yaw_quadratic_n_m_s2 * r * r.abs());
     Vector3::new(x, y, n)
 }
 
@@ -69,6 +76,7 @@ mod tests {
             sway_lift_n_s2_m2: 4.0,
             lateral_centre_x_m: 0.0,
             yaw_linear_n_m_s: 0.005,
+            yaw_lift_n_s2: 0.27,
             yaw_quadratic_n_m_s2: 0.01,
             windage_area_m2: 0.02,
             windage_cd: 1.0,
@@ -82,6 +90,22 @@ mod tests {
         let surge = hull_force(&p, &Vector3::new(0.5, 0.0, 0.0)).x.abs();
         let sway = hull_force(&p, &Vector3::new(0.0, 0.5, 0.0)).y.abs();
         assert!(sway > 10.0 * surge);
+    }
+
+    #[test]
+    fn yaw_damping_grows_with_surge_speed() {
+        let p = params();
+        let r = 0.5;
+        let still = hull_force(&p, &Vector3::new(0.0, 0.0, r)).z;
+        let sailing = hull_force(&p, &Vector3::new(0.45, 0.0, r)).z;
+        let expected = p.yaw_linear_n_m_s * r + p.yaw_quadratic_n_m_s2 * r * r;
+        assert!((still + expected).abs() < 1e-12, "{still}");
+        assert!((sailing - still + p.yaw_lift_n_s2 * 0.45 * r).abs() < 1e-12);
+        let astern = hull_force(&p, &Vector3::new(-0.45, 0.0, r)).z;
+        assert!(
+            (astern - sailing).abs() < 1e-12,
+            "damps whichever way the water flows"
+        );
     }
 
     #[test]

@@ -199,6 +199,7 @@ impl BoatParams {
         c.closed("hull.sway_lift_n_s2_m2", h.sway_lift_n_s2_m2, 0.0, 1000.0)?;
         c.closed("hull.lateral_centre_x_m", h.lateral_centre_x_m, -1.0, 1.0)?;
         c.closed("hull.yaw_linear_n_m_s", h.yaw_linear_n_m_s, 0.0, 10.0)?;
+        c.closed("hull.yaw_lift_n_s2", h.yaw_lift_n_s2, 0.0, 10.0)?;
         c.closed(
             "hull.yaw_quadratic_n_m_s2",
             h.yaw_quadratic_n_m_s2,
