@@ -93,47 +93,84 @@ impl RecordingStats {
 
 /// One topic's subscriber, its message type erased.
 trait Tap: Send {
-    /// Encodes every message stamped before `now_ns` into `block` and counts them in
-    /// `stats`.
+    /// Moves every message stamped before `now_ns` into `buf` (made by this tap's
+    /// [`Tap::buffer`]) and counts them in `stats`.
     fn drain(
         &mut self,
         now_ns: u64,
         stats: &mut RecordingStats,
-        block: &mut Block,
-    ) -> Result<(), TapError>;
+        buf: &mut dyn TopicBuf,
+    ) -> Result<(), BusError>;
+
+    /// An empty buffer of this tap's message type.
+    fn buffer(&self) -> Box<dyn TopicBuf>;
 }
 
-enum TapError {
-    Bus(BusError),
-    Encode(&'static str, String),
+/// One topic's messages of a block, as the bus delivered them (typed, not yet encoded): the
+/// writer thread encodes them, so the stepping thread only copies (the messages are small
+/// `Copy` structs; encoding them was a fifth of the recorder's time on the stepping thread).
+trait TopicBuf: Send {
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any;
+    fn len(&self) -> usize;
+    /// The sort key of message `i` besides its topic: (time, source, seq).
+    fn key(&self, i: usize) -> (u64, u32, u64);
+    /// Appends message `i`, encoded as CDR, to `out`.
+    fn encode(&self, i: usize, out: &mut Vec<u8>) -> Result<(), String>;
+    fn clear(&mut self);
 }
 
-/// One encoded message: its sort key and where its encoding is in the block's byte buffer
-/// (one buffer per block instead of one allocation per message).
-struct Pending {
-    time_ns: u64,
-    topic: usize,
-    source: u32,
-    seq: u64,
-    start: usize,
-    end: usize,
+impl<M: Message> TopicBuf for Vec<M> {
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
+    }
+
+    fn len(&self) -> usize {
+        Vec::len(self)
+    }
+
+    fn key(&self, i: usize) -> (u64, u32, u64) {
+        self.get(i).map_or((u64::MAX, 0, 0), |m| {
+            let h = m.header();
+            (h.time_ns, h.source, h.seq)
+        })
+    }
+
+    fn encode(&self, i: usize, out: &mut Vec<u8>) -> Result<(), String> {
+        let m = self.get(i).ok_or("message index out of range")?;
+        cdr::encode(m, out)
+    }
+
+    fn clear(&mut self) {
+        Vec::clear(self);
+    }
 }
 
-/// Some steps' messages, encoded, for the writer thread: the buffers go back and forth
-/// between the two threads (`spare`), so a recording in its stride allocates nothing.
-#[derive(Default)]
+/// Some steps' messages for the writer thread: the buffers go back and forth between the
+/// two threads (`spare`), so a recording in its stride allocates nothing.
 struct Block {
-    pending: Vec<Pending>,
-    bytes: Vec<u8>,
-    /// Per step: its time and the end of its messages in `pending`.
-    steps: Vec<(u64, usize)>,
+    /// Per tap (in the taps' order): its topic index and its messages.
+    bufs: Vec<(usize, Box<dyn TopicBuf>)>,
+    /// Per step: its time.
+    steps: Vec<u64>,
+    /// Per step and tap (step-major): the end of the step's messages in the tap's buffer.
+    ends: Vec<usize>,
 }
 
 impl Block {
+    fn new(taps: &[(usize, Box<dyn Tap>)]) -> Self {
+        Self {
+            bufs: taps.iter().map(|(t, tap)| (*t, tap.buffer())).collect(),
+            steps: Vec::new(),
+            ends: Vec::new(),
+        }
+    }
+
     fn clear(&mut self) {
-        self.pending.clear();
-        self.bytes.clear();
+        for (_, b) in &mut self.bufs {
+            b.clear();
+        }
         self.steps.clear();
+        self.ends.clear();
     }
 }
 
@@ -146,30 +183,28 @@ impl<M: Message> Tap for TypedTap<M> {
         &mut self,
         now_ns: u64,
         stats: &mut RecordingStats,
-        block: &mut Block,
-    ) -> Result<(), TapError> {
-        let topic = self.sub.topic();
-        let messages = self.sub.drain(now_ns).map_err(TapError::Bus)?;
+        buf: &mut dyn TopicBuf,
+    ) -> Result<(), BusError> {
+        let index = self.sub.topic().index;
+        let messages = self.sub.drain(now_ns)?;
+        // Made by `buffer` of this tap: always `Vec<M>`.
+        let Some(buf) = buf.as_any_mut().downcast_mut::<Vec<M>>() else {
+            return Ok(());
+        };
+        stats.messages[index] += messages.len() as u64;
         for m in messages {
-            let h = m.header();
-            let t = h.time_ns;
-            stats.messages[topic.index] += 1;
+            let t = m.header().time_ns;
             stats.span_ns = Some(match stats.span_ns {
                 None => (t, t),
                 Some((a, b)) => (a.min(t), b.max(t)),
             });
-            let start = block.bytes.len();
-            cdr::encode(m, &mut block.bytes).map_err(|e| TapError::Encode(topic.name(), e))?;
-            block.pending.push(Pending {
-                time_ns: t,
-                topic: topic.index,
-                source: h.source,
-                seq: h.seq,
-                start,
-                end: block.bytes.len(),
-            });
         }
+        buf.extend_from_slice(messages);
         Ok(())
+    }
+
+    fn buffer(&self) -> Box<dyn TopicBuf> {
+        Box::new(Vec::<M>::new())
     }
 }
 
@@ -182,13 +217,16 @@ enum Job {
 }
 
 /// Steps gathered into one block before it goes to the writer thread: one hand-over (and
-/// one wake-up of the writer) per this many steps instead of per step. What a killed
-/// recorder loses grows by at most these steps (0.16 s of sim at 20 ms steps).
-const BLOCK_STEPS: usize = 8;
+/// one wake-up of the writer) per this many steps instead of per step. Waking the writer
+/// is a futex wake of another core, which on this VM cost more than the copying: at 8
+/// steps a block the wake-ups were 5 % of the profile of `bench record` (BENCHMARKS.md).
+/// What a killed recorder loses grows by at most these steps (1.28 s of sim at 20 ms
+/// steps).
+const BLOCK_STEPS: usize = 64;
 
 /// Blocks the writer thread may lag behind the run before the run waits for it (bounds the
-/// memory the recording holds).
-const QUEUE_BLOCKS: usize = 32;
+/// memory the recording holds: 256 steps, as with 32 blocks of 8 steps before).
+const QUEUE_BLOCKS: usize = 4;
 
 /// Records every topic (or the chosen ones) of the bus its node is on into one MCAP file.
 ///
@@ -199,7 +237,8 @@ const QUEUE_BLOCKS: usize = 32;
 /// [`Service::finish`] ran; before that, every chunk finished so far is readable.
 pub struct RecorderService {
     path: PathBuf,
-    taps: Vec<Box<dyn Tap>>,
+    /// Per recorded topic: its index and its subscriber.
+    taps: Vec<(usize, Box<dyn Tap>)>,
     jobs: Option<std::sync::mpsc::SyncSender<Job>>,
     /// Emptied blocks coming back from the writer thread.
     spare: std::sync::mpsc::Receiver<Block>,
@@ -218,6 +257,11 @@ struct Sink {
     spare: std::sync::mpsc::SyncSender<Block>,
     last_flush_ns: u64,
     wrote_metadata: bool,
+    /// One step's messages in the order they are written: (time, topic, source, seq, tap,
+    /// index in the tap's buffer).
+    order: Vec<(u64, usize, u32, u64, usize, usize)>,
+    /// One message's encoding.
+    data: Vec<u8>,
 }
 
 impl std::fmt::Debug for RecorderService {
@@ -249,7 +293,7 @@ impl RecorderService {
         )
         .map_err(write_err)?;
         let mut channels = [0u16; TOPIC_COUNT];
-        let mut taps: Vec<Box<dyn Tap>> = Vec::new();
+        let mut taps: Vec<(usize, Box<dyn Tap>)> = Vec::new();
         for t in TOPICS {
             if let Some(list) = &opts.topics {
                 if !list.contains(&t.index) {
@@ -271,7 +315,7 @@ impl RecorderService {
                 sub: node.subscriber(topic)?
             })
                 as Box<dyn Tap>);
-            taps.extend(tap);
+            taps.extend(tap.map(|tap| (t.index, tap)));
         }
         let (give_back, spare) = std::sync::mpsc::sync_channel(QUEUE_BLOCKS + 2);
         let mut sink = Sink {
@@ -282,6 +326,8 @@ impl RecorderService {
             spare: give_back,
             last_flush_ns: 0,
             wrote_metadata: false,
+            order: Vec::new(),
+            data: Vec::new(),
         };
         let (jobs, rx) = std::sync::mpsc::sync_channel(QUEUE_BLOCKS);
         let thread = std::thread::Builder::new()
@@ -293,10 +339,10 @@ impl RecorderService {
             })?;
         Ok(Self {
             path: path.to_path_buf(),
+            block: Block::new(&taps),
             taps,
             jobs: Some(jobs),
             spare,
-            block: Block::default(),
             dt_ns: 0,
             thread: Some(thread),
             stats: RecordingStats {
@@ -316,28 +362,23 @@ impl RecorderService {
         &self.stats
     }
 
-    /// Adds the messages stamped before `now_ns` to the open block as one step, sorted.
+    /// Adds the messages stamped before `now_ns` to the open block as one step (the writer
+    /// thread sorts and encodes them).
     fn drain(&mut self, now_ns: u64) -> Result<(), RecordError> {
-        let first = self.block.pending.len();
-        for tap in &mut self.taps {
-            tap.drain(now_ns, &mut self.stats, &mut self.block)
-                .map_err(|e| match e {
-                    TapError::Bus(b) => RecordError::Bus(b),
-                    TapError::Encode(topic, reason) => RecordError::Encode {
-                        path: self.path.clone(),
-                        topic,
-                        reason,
-                    },
-                })?;
+        for ((_, tap), (_, buf)) in self.taps.iter_mut().zip(self.block.bufs.iter_mut()) {
+            tap.drain(now_ns, &mut self.stats, buf.as_mut())?;
+            self.block.ends.push(buf.len());
         }
-        self.block.pending[first..].sort_unstable_by_key(|p| (p.time_ns, p.topic, p.source, p.seq));
-        self.block.steps.push((now_ns, self.block.pending.len()));
+        self.block.steps.push(now_ns);
         Ok(())
     }
 
     /// The open block, handed over; an emptied one (or a new one) takes its place.
     fn take_block(&mut self) -> Block {
-        let next = self.spare.try_recv().unwrap_or_default();
+        let next = match self.spare.try_recv() {
+            Ok(b) => b,
+            Err(_) => Block::new(&self.taps),
+        };
         std::mem::replace(&mut self.block, next)
     }
 
@@ -419,19 +460,38 @@ impl Sink {
         Ok(())
     }
 
-    /// Writes a block's steps, each followed by the chunk check, and gives its buffers back.
+    /// Writes a block's steps, each sorted by (time, topic, source, seq) so that log times
+    /// never go back and followed by the chunk check, and gives its buffers back.
     fn write_block(&mut self, mut block: Block) -> Result<(), RecordError> {
-        let mut from = 0;
-        for &(now_ns, end) in &block.steps {
+        let taps = block.bufs.len();
+        let mut from = vec![0usize; taps];
+        for (s, &now_ns) in block.steps.iter().enumerate() {
+            let ends = block.ends.get(s * taps..(s + 1) * taps).unwrap_or(&[]);
+            self.order.clear();
+            for (t, ((topic, buf), &end)) in block.bufs.iter().zip(ends).enumerate() {
+                for i in from[t]..end {
+                    let (time, source, seq) = buf.key(i);
+                    self.order.push((time, *topic, source, seq, t, i));
+                }
+                from[t] = end;
+            }
+            self.order.sort_unstable();
             if let Some(writer) = self.writer.as_mut() {
-                for p in &block.pending[from..end] {
+                for &(time, topic, _, seq, t, i) in &self.order {
+                    self.data.clear();
+                    block.bufs[t]
+                        .1
+                        .encode(i, &mut self.data)
+                        .map_err(|reason| RecordError::Encode {
+                            path: self.path.clone(),
+                            topic: TOPICS.get(topic).map_or("?", |i| i.name),
+                            reason,
+                        })?;
                     // MCAP sequence numbers are 32-bit; the exact seq is in the message's
                     // header.
-                    let data = &block.bytes[p.start..p.end];
-                    writer.message(self.channels[p.topic], p.seq as u32, p.time_ns, data);
+                    writer.message(self.channels[topic], seq as u32, time, &self.data);
                 }
             }
-            from = end;
             if now_ns != u64::MAX {
                 self.end_step(now_ns)?;
             }
