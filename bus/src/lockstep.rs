@@ -168,7 +168,7 @@ fn run_members(
         for ((node, _), done) in members.iter().zip(dones.iter_mut()) {
             send_done(node, done, 0, READY_STEP, true)?;
         }
-        if let Some(t) = ticks.recv_timeout(Duration::from_millis(20))? {
+        if let Some(t) = ticks.recv_timeout(join_every(joined.elapsed()))? {
             break t;
         }
         if joined.elapsed() > timeout {
@@ -266,6 +266,18 @@ struct Waited {
     step: u64,
     time_ns: u64,
     realtime: bool,
+}
+
+/// How often a participant that has waited `waited` for the first tick says again that it is
+/// ready (with its routes as they are now): every 2 ms for the first 200 ms, since the clock
+/// starts once the last participant's routes are there and the run should not wait a whole
+/// period more for the news; every 20 ms after that (a peer still starting).
+fn join_every(waited: Duration) -> Duration {
+    if waited < Duration::from_millis(200) {
+        Duration::from_millis(2)
+    } else {
+        Duration::from_millis(20)
+    }
 }
 
 /// How often a waiting participant's service gets [`Service::idle`].
@@ -469,19 +481,21 @@ impl Clock {
     /// a subscriber on each topic another participant subscribes to: a message sent before
     /// its route exists would be lost, and its subscriber would wait for it forever.
     pub fn wait_ready(&mut self) -> Result<(), BusError> {
-        self.wait_ready_with(&mut || Ok(()))
+        self.wait_ready_with(&mut |_| {})
     }
 
-    /// [`Clock::wait_ready`], calling `join` before each look at the answers (the clock's
-    /// own thread sends the join of the services it hosts this way, again and again, as a
-    /// participant in another process does, so that their route masks stay current).
+    /// [`Clock::wait_ready`], taking the joins `join` pushes before each look at the
+    /// answers as if they had come over the bus (the services the clock's own thread hosts
+    /// join this way, again and again, as a participant in another process does, so that
+    /// their route masks stay current).
     fn wait_ready_with(
         &mut self,
-        join: &mut dyn FnMut() -> Result<(), BusError>,
+        join: &mut dyn FnMut(&mut Vec<StepDone>),
     ) -> Result<(), BusError> {
         let start = Instant::now();
         self.node.heartbeat(0, NodeStateCode::Starting, true)?;
         let mut masks: HashMap<u32, (u32, u32, u32)> = HashMap::new();
+        let mut local = Vec::new();
         loop {
             self.take_retired();
             if let Some(&id) = self.retired.iter().min() {
@@ -517,11 +531,11 @@ impl Clock {
                     waited_ms: self.timeout.as_millis() as u64,
                 });
             }
-            join()?;
-            if let Some(d) = self
+            join(&mut local);
+            let received = self
                 .done
-                .recv_timeout(left.min(Duration::from_millis(20)))?
-            {
+                .recv_timeout(left.min(join_every(start.elapsed())))?;
+            for d in local.drain(..).chain(received) {
                 // With the participants named, only they join: a stray node (one the runner
                 // did not count) must not take the place of one still starting.
                 let expected = self.names.is_empty() || self.names.contains_key(&d.node);
@@ -630,32 +644,23 @@ impl Clock {
             .iter_mut()
             .map(|(n, s)| (n, s.as_mut() as &mut dyn Service))
             .collect();
-        let mut dones = Vec::with_capacity(refs.len());
         for (node, _) in refs.iter_mut() {
-            dones.push(node.publisher(STEP_DONE)?);
             node.heartbeat(0, NodeStateCode::Starting, true)?;
         }
-        let mut last_join: Option<Instant> = None;
+        // Their joins and step-dones need not cross the bus (nor their step-done
+        // publishers be made: on iceoryx2 that was a third of a two-process run's
+        // start-up): the clock takes each member's counts and masks straight from its
+        // node, as it would take them from its message.
         {
             let refs = &refs;
-            let dones = &mut dones;
-            self.wait_ready_with(&mut || {
-                if last_join.is_some_and(|t| t.elapsed() < Duration::from_millis(20)) {
-                    return Ok(());
-                }
-                last_join = Some(Instant::now());
-                for ((node, _), done) in refs.iter().zip(dones.iter_mut()) {
-                    send_done(node, done, 0, READY_STEP, false)?;
-                }
-                Ok(())
+            self.wait_ready_with(&mut |joins| {
+                joins.extend(refs.iter().map(|(node, _)| step_done(node, 0, READY_STEP)));
             })?;
         }
         for (node, _) in refs.iter_mut() {
             node.set_lockstep(true, spec.timeout);
         }
         let heartbeat_every = (1_000_000_000 / spec.dt_ns.max(1)).max(1);
-        // Their step-dones need not cross the bus: the clock takes each member's counts
-        // straight from its node, as it would take them from its message.
         let report = self.lockstep_steps(spec, done, |tick, answers| {
             step_members(&mut refs, tick, heartbeat_every, true, |_, node| {
                 answers.push((node.id(), node.published_counts()));
