@@ -187,6 +187,23 @@ fn free_port() -> std::io::Result<u16> {
         .port())
 }
 
+/// A fresh iceoryx2 root directory: on tmpfs (`/dev/shm`) where there is one. iceoryx2
+/// writes a file per service, port and node there and syncs it; on a disk file system that
+/// was a third of a two-process run's start-up (BENCHMARKS.md). Elsewhere the system's
+/// temporary directory.
+fn iox_root() -> std::io::Result<tempfile::TempDir> {
+    let shm = Path::new("/dev/shm");
+    if shm.is_dir() {
+        if let Ok(d) = tempfile::Builder::new()
+            .prefix("sailbench-iox")
+            .tempdir_in(shm)
+        {
+            return Ok(d);
+        }
+    }
+    tempfile::tempdir()
+}
+
 /// One run of `spec` on `layout`, its own iceoryx2 prefix and root.
 fn on_layout(
     spec: &RunSpec,
@@ -194,7 +211,7 @@ fn on_layout(
     opts: &BenchOptions,
     tag: &str,
 ) -> Result<(f64, (RunResult, Vec<SeriesRow>)), BenchError> {
-    let root = tempfile::tempdir()?;
+    let root = iox_root()?;
     let mut env = RunEnv {
         processes: sailbench_rigs::ProcessSettings {
             exe: Some(opts.exe.clone()),
