@@ -260,21 +260,15 @@ impl<M: Message> SubPort<M> {
     pub(crate) fn take_with(&mut self, mut f: impl FnMut(M)) -> usize {
         self.take_new_rings();
         let mut n = 0;
-        self.rings.retain_mut(|(_, ring)| {
-            while let Ok(m) = ring.pop() {
-                f(m);
-                n += 1;
+        self.rings.retain_mut(|(_, ring)| loop {
+            match next(ring) {
+                Next::Message(m) => {
+                    f(m);
+                    n += 1;
+                }
+                Next::Empty => return true,
+                Next::Done => return false,
             }
-            if !ring.is_abandoned() {
-                return true;
-            }
-            // Its publisher moved on (or is gone): everything it pushed is visible now.
-            std::sync::atomic::fence(Ordering::Acquire);
-            while let Ok(m) = ring.pop() {
-                f(m);
-                n += 1;
-            }
-            false
         });
         n
     }
@@ -282,22 +276,42 @@ impl<M: Message> SubPort<M> {
     pub(crate) fn try_recv(&mut self) -> Option<M> {
         self.take_new_rings();
         let mut i = 0;
-        while i < self.rings.len() {
-            let ring = &mut self.rings[i].1;
-            if let Ok(m) = ring.pop() {
-                return Some(m);
-            }
-            if ring.is_abandoned() {
-                std::sync::atomic::fence(Ordering::Acquire);
-                if let Ok(m) = ring.pop() {
-                    return Some(m);
+        while let Some((_, ring)) = self.rings.get_mut(i) {
+            match next(ring) {
+                Next::Message(m) => return Some(m),
+                Next::Empty => i += 1,
+                Next::Done => {
+                    self.rings.remove(i);
                 }
-                self.rings.remove(i);
-            } else {
-                i += 1;
             }
         }
         None
+    }
+}
+
+/// What a subscriber's ring has next.
+enum Next<M> {
+    Message(M),
+    /// Nothing now; its publisher may push more.
+    Empty,
+    /// Read to its end and abandoned: it can be dropped.
+    Done,
+}
+
+/// The next message of `ring`. An abandoned ring (its publisher moved on to a bigger one, or
+/// is gone) is read to its end before it counts as done.
+fn next<M: Message>(ring: &mut Consumer<M>) -> Next<M> {
+    if let Ok(m) = ring.pop() {
+        return Next::Message(m);
+    }
+    if !ring.is_abandoned() {
+        return Next::Empty;
+    }
+    // Everything the publisher pushed before abandoning the ring is visible now.
+    std::sync::atomic::fence(Ordering::Acquire);
+    match ring.pop() {
+        Ok(m) => Next::Message(m),
+        Err(_) => Next::Done,
     }
 }
 
