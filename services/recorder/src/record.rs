@@ -102,8 +102,8 @@ trait Tap: Send {
         buf: &mut dyn TopicBuf,
     ) -> Result<(), BusError>;
 
-    /// An empty buffer of this tap's message type.
-    fn buffer(&self) -> Box<dyn TopicBuf>;
+    /// An empty buffer of this tap's message type, with the tap's topic index.
+    fn buffer(&self) -> (usize, Box<dyn TopicBuf>);
 }
 
 /// One topic's messages of a block, as the bus delivered them (typed, not yet encoded): the
@@ -157,9 +157,9 @@ struct Block {
 }
 
 impl Block {
-    fn new(taps: &[(usize, Box<dyn Tap>)]) -> Self {
+    fn new(taps: &[Box<dyn Tap>]) -> Self {
         Self {
-            bufs: taps.iter().map(|(t, tap)| (*t, tap.buffer())).collect(),
+            bufs: taps.iter().map(|tap| tap.buffer()).collect(),
             steps: Vec::new(),
             ends: Vec::new(),
         }
@@ -187,7 +187,7 @@ impl<M: Message> Tap for TypedTap<M> {
     ) -> Result<(), BusError> {
         let index = self.sub.topic().index;
         let messages = self.sub.drain(now_ns)?;
-        // Made by `buffer` of this tap: always `Vec<M>`.
+        // Made by `buffer` of this tap (`Block::new` pairs them in order): always `Vec<M>`.
         let Some(buf) = buf.as_any_mut().downcast_mut::<Vec<M>>() else {
             return Ok(());
         };
@@ -203,8 +203,8 @@ impl<M: Message> Tap for TypedTap<M> {
         Ok(())
     }
 
-    fn buffer(&self) -> Box<dyn TopicBuf> {
-        Box::new(Vec::<M>::new())
+    fn buffer(&self) -> (usize, Box<dyn TopicBuf>) {
+        (self.sub.topic().index, Box::new(Vec::<M>::new()))
     }
 }
 
@@ -237,8 +237,7 @@ const QUEUE_BLOCKS: usize = 4;
 /// [`Service::finish`] ran; before that, every chunk finished so far is readable.
 pub struct RecorderService {
     path: PathBuf,
-    /// Per recorded topic: its index and its subscriber.
-    taps: Vec<(usize, Box<dyn Tap>)>,
+    taps: Vec<Box<dyn Tap>>,
     jobs: Option<std::sync::mpsc::SyncSender<Job>>,
     /// Emptied blocks coming back from the writer thread.
     spare: std::sync::mpsc::Receiver<Block>,
@@ -293,7 +292,7 @@ impl RecorderService {
         )
         .map_err(write_err)?;
         let mut channels = [0u16; TOPIC_COUNT];
-        let mut taps: Vec<(usize, Box<dyn Tap>)> = Vec::new();
+        let mut taps: Vec<Box<dyn Tap>> = Vec::new();
         for t in TOPICS {
             if let Some(list) = &opts.topics {
                 if !list.contains(&t.index) {
@@ -315,7 +314,7 @@ impl RecorderService {
                 sub: node.subscriber(topic)?
             })
                 as Box<dyn Tap>);
-            taps.extend(tap.map(|tap| (t.index, tap)));
+            taps.extend(tap);
         }
         let (give_back, spare) = std::sync::mpsc::sync_channel(QUEUE_BLOCKS + 2);
         let mut sink = Sink {
@@ -365,7 +364,7 @@ impl RecorderService {
     /// Adds the messages stamped before `now_ns` to the open block as one step (the writer
     /// thread sorts and encodes them).
     fn drain(&mut self, now_ns: u64) -> Result<(), RecordError> {
-        for ((_, tap), (_, buf)) in self.taps.iter_mut().zip(self.block.bufs.iter_mut()) {
+        for (tap, (_, buf)) in self.taps.iter_mut().zip(self.block.bufs.iter_mut()) {
             tap.drain(now_ns, &mut self.stats, buf.as_mut())?;
             self.block.ends.push(buf.len());
         }
