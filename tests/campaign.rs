@@ -208,7 +208,7 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
 fn a_failed_run_is_reported_while_the_others_finish() {
     let tmp = tempfile::tempdir().expect("tmp");
     let body = "[runs]\ntheta_deg = [40]\nloops = 1\nseeds = [1, 2]\n[stop]\ntime_limit_s = 200.0\n\
-                [[faults]]\nkind = \"kill_service\"\nservice = \"rudder\"\nat_s = 5.0\nonly = { seeds = [2] }\n";
+                [[faults]]\nkind = \"kill_service\"\nservice = \"course\"\nat_s = 5.0\nonly = { seeds = [2] }\n";
     let sc = scenario(tmp.path(), "killed", body);
     let dir = tmp.path().join("out");
     let out = run(

@@ -12,11 +12,11 @@ use common::*;
 
 const T: Duration = Duration::from_secs(300);
 
-/// Six runs of one loop; seed 2 at theta 40 loses its rudder and does not finish (a failed
-/// run, reported by the merge as by one machine).
+/// Six runs of one loop; seed 2 at theta 40 loses its course controller at 5 s and does not
+/// finish (a failed run, reported by the merge as by one machine).
 const TINY: &str = "name = \"tiny\"\n[runs]\ntheta_deg = [40, 50]\nloops = 1\nseeds = [1, 2, 3]\n\
                     [stop]\ntime_limit_s = 150.0\n[outputs]\nseries_rate_hz = 1.0\n\
-                    [[faults]]\nkind = \"kill_service\"\nservice = \"rudder\"\nat_s = 5.0\n\
+                    [[faults]]\nkind = \"kill_service\"\nservice = \"course\"\nat_s = 5.0\n\
                     only = { theta_deg = [40], seeds = [2] }\n";
 
 fn scenario(dir: &Path, name: &str, body: &str) -> String {

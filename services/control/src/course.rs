@@ -77,7 +77,8 @@ pub enum CourseEvent {
         to: Leg,
     },
     /// A tack began: the setpoint switched onto `+theta` or `-theta` from the other one, or
-    /// from the beam reach onto `-theta` at the right bar (tack number 1 of a loop).
+    /// from the beam reach onto `-theta` at the right bar (tack number 1 of a loop), or onto
+    /// the return bearing at the upper bar through the wind's eye.
     TackStart {
         /// 1-based running tack count over all loops.
         tack_number: u32,
@@ -91,7 +92,7 @@ pub enum CourseEvent {
         /// Same number as its start.
         tack_number: u32,
         /// True when |error| fell below `tack_end_error_deg`; false when the tack was cut short
-        /// by the next tack or by leaving the close-hauled legs at the upper bar.
+        /// by the next tack.
         completed: bool,
     },
     /// A loop ended.
@@ -128,6 +129,15 @@ pub struct CourseOutput {
     pub events: Vec<CourseEvent>,
 }
 
+/// The motor that turns the bow onto a tack: onto `-theta` (left) the RIGHT motor turns the bow
+/// to port, onto `+theta` the LEFT one.
+fn assist_side(to: Tack) -> MotorSide {
+    match to {
+        Tack::Right => MotorSide::Left,
+        Tack::Left => MotorSide::Right,
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct ActiveTack {
     number: u32,
@@ -156,7 +166,16 @@ struct Bars {
 /// - The return bearings are computed once, at the crossing that enters the leg, from that fix
 ///   (the paper: "calculated by the current position"); the setpoint is then constant for the leg.
 /// - Tacks: every switch between `+theta` and `-theta` counts, and so does the first turn from
-///   the beam reach onto `-theta` at the right bar. The turn at the upper bar is not a tack.
+///   the beam reach onto `-theta` at the right bar. At the upper bar:
+///   - a tack in progress carries on onto `-alpha1` under its own number: the paper turns the
+///     motor off only "when the angle difference is reduced to a boundary angle", and the
+///     difference is now to `-alpha1`; the motor becomes the one turning the bow toward it on
+///     the PID's short way (cutting the tack short instead leaves a boat caught head to wind
+///     mid-turn with neither way nor motor);
+///   - with no tack in progress, a turn whose short way passes through the wind's eye
+///     (reaching the bar on `+theta` with `-alpha1` more than `180 - theta` away) is a tack,
+///     counted and assisted as one;
+///   - a turn that bears away from the wind is not a tack and is not assisted.
 /// - A tack is in progress from its start until `|wrap180(setpoint - heading)| <
 ///   tack_end_error_deg`; with no heading it stays in progress. Turning onto `-theta` is
 ///   assisted by the RIGHT motor (bow to port), onto `+theta` by the LEFT motor.
@@ -226,11 +245,12 @@ impl CourseController {
             });
         }
         let fix = input.fix.filter(|f| f.x_m.is_finite() && f.y_m.is_finite());
+        let heading = input.heading_deg.filter(|h| h.is_finite());
         if let Some(f) = fix {
             self.update_bars(f);
-            self.transition(f, &mut events);
+            self.transition(f, heading, &mut events);
         }
-        if let (Some(t), Some(h)) = (self.tack, input.heading_deg.filter(|h| h.is_finite())) {
+        if let (Some(t), Some(h)) = (self.tack, heading) {
             if wrap180(self.setpoint_deg - h).abs() < self.cfg.tack_end_error_deg {
                 self.tack = None;
                 events.push(CourseEvent::TackEnd {
@@ -268,7 +288,7 @@ impl CourseController {
         b.start.update(c.start_radius_m - dist);
     }
 
-    fn transition(&mut self, f: Fix, events: &mut Vec<CourseEvent>) {
+    fn transition(&mut self, f: Fix, heading: Option<f64>, events: &mut Vec<CourseEvent>) {
         let here = (f.x_m, f.y_m);
         match self.leg {
             Leg::BeamReach => {
@@ -278,12 +298,22 @@ impl CourseController {
             }
             Leg::CloseHauledRight | Leg::CloseHauledLeft => {
                 if self.bars.upper.take() {
-                    self.end_tack_cut_short(events);
                     let mid = (
                         self.cfg.left_bar_x_m,
                         0.5 * (self.cfg.upper_bar_y_m + self.cfg.lower_bar_y_m),
                     );
-                    self.enter(Leg::ReturnToLeftBar, bearing_deg(here, mid), events);
+                    let alpha = bearing_deg(here, mid);
+                    // No heading: the boat is taken to be on the leg's setpoint.
+                    let from = heading.unwrap_or(self.setpoint_deg);
+                    let through = self.through_the_wind(from, alpha);
+                    self.enter(Leg::ReturnToLeftBar, alpha, events);
+                    if let Some(t) = self.tack.as_mut() {
+                        // A tack in progress carries on onto the return bearing under its
+                        // own number, its motor now the one turning the bow toward it.
+                        t.side = MotorSide::toward(wrap180(alpha - from)).unwrap_or(t.side);
+                    } else if let Some(to) = through {
+                        self.begin_tack(to, events);
+                    }
                 } else if self.leg == Leg::CloseHauledRight && self.bars.right.take() {
                     self.start_tack(Tack::Left, events);
                 } else if self.leg == Leg::CloseHauledLeft && self.bars.middle.take() {
@@ -327,14 +357,34 @@ impl CourseController {
         self.setpoint_deg = setpoint_deg;
     }
 
+    /// The tack a turn from `from_deg` onto `to_deg` makes when the PID takes it the short
+    /// way (as it does, `wrap180(setpoint - heading)`) through the wind's eye; `None` when
+    /// the short way does not cross the wind's FROM direction.
+    fn through_the_wind(&self, from_deg: f64, to_deg: f64) -> Option<Tack> {
+        let turn = wrap180(to_deg - from_deg);
+        let to_wind = wrap180(self.cfg.wind_from_deg - from_deg);
+        if turn != 0.0 && to_wind * turn >= 0.0 && to_wind.abs() < turn.abs() {
+            // Clockwise (turn > 0) through the wind ends right of it.
+            Some(if turn > 0.0 { Tack::Right } else { Tack::Left })
+        } else {
+            None
+        }
+    }
+
     fn start_tack(&mut self, to: Tack, events: &mut Vec<CourseEvent>) {
         self.end_tack_cut_short(events);
-        let (leg, side) = match to {
-            Tack::Right => (Leg::CloseHauledRight, MotorSide::Left),
-            Tack::Left => (Leg::CloseHauledLeft, MotorSide::Right),
+        let leg = match to {
+            Tack::Right => Leg::CloseHauledRight,
+            Tack::Left => Leg::CloseHauledLeft,
         };
         let setpoint = wrap180(self.cfg.wind_from_deg + to.sign() * self.cfg.theta_deg);
         self.enter(leg, setpoint, events);
+        self.begin_tack(to, events);
+    }
+
+    /// Counts a tack onto `to` and starts its motor assist (the setpoint is already set).
+    fn begin_tack(&mut self, to: Tack, events: &mut Vec<CourseEvent>) {
+        let side = assist_side(to);
         self.tack_count += 1;
         self.tack = Some(ActiveTack {
             number: self.tack_count,

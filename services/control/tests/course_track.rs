@@ -59,6 +59,8 @@ struct Script {
     expect: Vec<CourseEvent>,
     tacks: u32,
     loops: u32,
+    /// The return bearing of a turn at the upper bar through the wind, until it is turned.
+    upper_tack: Option<f64>,
 }
 
 impl Script {
@@ -68,6 +70,7 @@ impl Script {
             expect: vec![CourseEvent::LoopStart { loop_index: 0 }],
             tacks: 0,
             loops: 0,
+            upper_tack: None,
         }
     }
 
@@ -155,8 +158,34 @@ fn one_loop(c: &CourseConfig, s: &mut Script, noisy: bool) {
         };
         let (_, y, _) = *s.track.last().unwrap();
         if y >= top {
+            // The fix the controller acts on: the first one on or past the upper bar.
+            let at = s.track.len()
+                - s.track
+                    .iter()
+                    .rev()
+                    .take_while(|p| p.1 >= c.upper_bar_y_m)
+                    .count();
+            let (x, y, _) = s.track[at];
+            let mid = (c.left_bar_x_m, 0.5 * (c.lower_bar_y_m + c.upper_bar_y_m));
+            let a1 = bearing_deg((x, y), mid);
             jitter(&mut s.track, yj);
             s.leg(here, Leg::ReturnToLeftBar);
+            // The short way onto a1 through the wind (from 0): clockwise from a negative
+            // heading or counter-clockwise from a positive one, by more than the heading.
+            let d = wrap180(a1 - heading);
+            if d * heading < 0.0 && d.abs() > heading.abs() {
+                s.tacks += 1;
+                s.expect.push(CourseEvent::TackStart {
+                    tack_number: s.tacks,
+                    to: Tack::of_theta_s(a1),
+                    side: if a1 < 0.0 {
+                        MotorSide::Right
+                    } else {
+                        MotorSide::Left
+                    },
+                });
+                s.upper_tack = Some(a1);
+            }
             break;
         }
         jitter(&mut s.track, xj);
@@ -167,7 +196,10 @@ fn one_loop(c: &CourseConfig, s: &mut Script, noisy: bool) {
     let (x, y, _) = *s.track.last().unwrap();
     let mid = (c.left_bar_x_m, 0.5 * (c.lower_bar_y_m + c.upper_bar_y_m));
     let a1 = bearing_deg((x, y), mid);
-    turn(&mut s.track, a1);
+    turn(&mut s.track, s.upper_tack.unwrap_or(a1));
+    if s.upper_tack.take().is_some() {
+        s.tack_done();
+    }
     run(&mut s.track, a1, |x, _| x <= c.left_bar_x_m - OVER);
     jitter(&mut s.track, xj);
     s.leg(Leg::ReturnToLeftBar, Leg::ReturnToStart);
@@ -238,14 +270,16 @@ fn check_outputs(c: &CourseConfig, o: &sailbench_control::CourseOutput) {
             assert_eq!(o.setpoint_deg, -th);
             assert_eq!(o.rudder_base, RudderBase::Right);
         }
-        Leg::ReturnToLeftBar | Leg::ReturnToStart => {
+        Leg::ReturnToLeftBar => assert_eq!(o.rudder_base, RudderBase::Middle),
+        Leg::ReturnToStart => {
             assert_eq!(o.rudder_base, RudderBase::Middle);
             assert!(!o.tack_in_progress);
         }
     }
     assert_eq!(o.tack_in_progress, o.assist_side.is_some());
     if let Some(side) = o.assist_side {
-        let want = if o.leg == Leg::CloseHauledLeft {
+        // Onto a setpoint left of the wind the right motor turns the bow.
+        let want = if o.setpoint_deg < 0.0 {
             MotorSide::Right
         } else {
             MotorSide::Left
@@ -295,6 +329,7 @@ fn other_thetas_walk_the_course_too() {
     // The upper bar is met in the left or in the right tack depending on theta (the paper's
     // green and pink tracks); both must occur over these thetas.
     let mut upper_from = std::collections::HashSet::new();
+    let mut through_the_wind = 0;
     for theta in [35.0, 45.0, 50.0, 55.0] {
         let c = CourseConfig {
             theta_deg: theta,
@@ -303,18 +338,24 @@ fn other_thetas_walk_the_course_too() {
         let s = script(&c, 2, false);
         let d = drive(&c, &s.track);
         assert_eq!(d.events, s.expect, "theta {theta}");
-        for e in &s.expect {
+        for (e, next) in s.expect.iter().zip(s.expect.iter().skip(1)) {
             if let CourseEvent::LegChange {
                 from,
                 to: Leg::ReturnToLeftBar,
             } = e
             {
                 upper_from.insert(*from);
+                if matches!(next, CourseEvent::TackStart { .. }) {
+                    through_the_wind += 1;
+                }
             }
         }
     }
     assert!(upper_from.contains(&Leg::CloseHauledLeft));
     assert!(upper_from.contains(&Leg::CloseHauledRight));
+    // Reaching the upper bar on +theta near the right bar, the short way onto alpha1 is
+    // through the wind: a tack.
+    assert!(through_the_wind > 0);
 }
 
 fn step(ctl: &mut CourseController, x: f64, y: f64, h: f64) -> sailbench_control::CourseOutput {
@@ -385,33 +426,132 @@ fn lost_fix_holds_the_setpoint_and_heading_still_ends_the_tack() {
 }
 
 #[test]
-fn upper_bar_during_a_tack_cuts_it_short() {
+fn upper_bar_during_a_tack_turns_its_motor_toward_the_return_bearing() {
     let mut ctl = CourseController::new(track_course());
     step(&mut ctl, 2.0, 2.0, 90.0);
     step(&mut ctl, 7.05, 2.0, 90.0);
     step(&mut ctl, 7.0, 2.0, -40.0);
+    // Tack 2 onto +40 at the middle bar, assisted by the left motor (bow to starboard).
     let o = step(&mut ctl, 3.95, 10.9, -40.0);
-    assert_eq!(o.leg, Leg::CloseHauledRight);
+    assert_eq!(
+        (o.leg, o.assist_side),
+        (Leg::CloseHauledRight, Some(MotorSide::Left))
+    );
+    // The upper bar with the heading still left of the wind: alpha1 is on the other side of
+    // the bow, away from the wind, so the same tack goes on with the right motor.
     let o = step(&mut ctl, 3.95, 11.0, -30.0);
     assert_eq!(o.leg, Leg::ReturnToLeftBar);
     assert_eq!(
         o.events,
-        vec![
-            CourseEvent::TackEnd {
-                tack_number: 2,
-                completed: false
-            },
-            CourseEvent::LegChange {
-                from: Leg::CloseHauledRight,
-                to: Leg::ReturnToLeftBar
-            }
-        ]
+        vec![CourseEvent::LegChange {
+            from: Leg::CloseHauledRight,
+            to: Leg::ReturnToLeftBar
+        }]
     );
     // alpha1: from (3.95, 11) toward (1, 6).
     let want = bearing_deg((3.95, 11.0), (1.0, 6.0));
     assert!((o.setpoint_deg - want).abs() < 1e-12);
     assert!(want < -90.0 && want > -180.0);
-    assert!(!o.tack_in_progress);
+    assert_eq!((o.tack_count, o.assist_side), (2, Some(MotorSide::Right)));
+    // It ends, completed, once within 30 deg of alpha1.
+    let o = step(&mut ctl, 3.9, 11.0, want + 20.0);
+    assert_eq!(
+        o.events,
+        vec![CourseEvent::TackEnd {
+            tack_number: 2,
+            completed: true
+        }]
+    );
+}
+
+#[test]
+fn upper_bar_on_the_right_tack_turns_through_the_wind_as_a_tack() {
+    let mut ctl = CourseController::new(track_course());
+    step(&mut ctl, 2.0, 2.0, 90.0);
+    step(&mut ctl, 7.05, 2.0, 90.0);
+    step(&mut ctl, 7.0, 2.0, -40.0);
+    step(&mut ctl, 3.95, 5.0, -40.0);
+    let o = step(&mut ctl, 6.5, 10.9, 40.0);
+    assert_eq!(
+        (o.leg, o.tack_count, o.tack_in_progress),
+        (Leg::CloseHauledRight, 2, false)
+    );
+    // alpha1 from (6.5, 11) toward (1, 6) is about -132: the short way from +40 is 172 deg
+    // counter-clockwise, through the wind.
+    let o = step(&mut ctl, 6.5, 11.0, 40.0);
+    let want = bearing_deg((6.5, 11.0), (1.0, 6.0));
+    assert!(wrap180(want - 40.0) < -140.0, "{want}");
+    assert_eq!(o.setpoint_deg, want);
+    assert_eq!(
+        o.events,
+        vec![
+            CourseEvent::LegChange {
+                from: Leg::CloseHauledRight,
+                to: Leg::ReturnToLeftBar
+            },
+            CourseEvent::TackStart {
+                tack_number: 3,
+                to: Tack::Left,
+                side: MotorSide::Right
+            }
+        ]
+    );
+    assert_eq!(o.assist_side, Some(MotorSide::Right));
+    // Assisted until within 30 deg of alpha1, like any tack.
+    let o = step(&mut ctl, 6.45, 11.0, -90.0);
+    assert!(o.tack_in_progress);
+    let o = step(&mut ctl, 6.4, 10.95, want + 25.0);
+    assert_eq!(
+        o.events,
+        vec![CourseEvent::TackEnd {
+            tack_number: 3,
+            completed: true
+        }]
+    );
+    assert_eq!((o.tack_count, o.assist_side), (3, None));
+    // Without a heading the boat counts as on +theta: the same tack.
+    let mut ctl = CourseController::new(track_course());
+    step(&mut ctl, 2.0, 2.0, 90.0);
+    step(&mut ctl, 7.05, 2.0, 90.0);
+    step(&mut ctl, 3.95, 5.0, -40.0);
+    step(&mut ctl, 6.5, 10.9, 40.0);
+    let o = ctl.step(&CourseInput {
+        fix: Some(Fix {
+            x_m: 6.5,
+            y_m: 11.0,
+        }),
+        heading_deg: None,
+    });
+    assert_eq!((o.tack_count, o.assist_side), (3, Some(MotorSide::Right)));
+}
+
+#[test]
+fn upper_bar_mid_tack_through_the_wind_carries_the_tack_on() {
+    let mut ctl = CourseController::new(track_course());
+    step(&mut ctl, 2.0, 2.0, 90.0);
+    step(&mut ctl, 7.05, 2.0, 90.0);
+    step(&mut ctl, 3.95, 5.0, -40.0);
+    // Tack 3, onto -40 at the right bar, assisted by the right motor; the heading is still
+    // right of the wind when the upper bar comes.
+    let o = step(&mut ctl, 7.05, 10.9, 40.0);
+    assert_eq!((o.tack_count, o.assist_side), (3, Some(MotorSide::Right)));
+    let o = step(&mut ctl, 7.0, 11.0, 15.0);
+    assert_eq!(
+        o.events,
+        vec![CourseEvent::LegChange {
+            from: Leg::CloseHauledLeft,
+            to: Leg::ReturnToLeftBar
+        }]
+    );
+    assert_eq!((o.tack_count, o.assist_side), (3, Some(MotorSide::Right)));
+    let o = step(&mut ctl, 7.0, 11.0, o.setpoint_deg + 29.0);
+    assert_eq!(
+        o.events,
+        vec![CourseEvent::TackEnd {
+            tack_number: 3,
+            completed: true
+        }]
+    );
 }
 
 #[test]
