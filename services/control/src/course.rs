@@ -77,8 +77,7 @@ pub enum CourseEvent {
         to: Leg,
     },
     /// A tack began: the setpoint switched onto `+theta` or `-theta` from the other one, or
-    /// from the beam reach onto `-theta` at the right bar (tack number 1 of a loop), or onto
-    /// the return bearing at the upper bar through the wind's eye.
+    /// from the beam reach onto `-theta` at the right bar (tack number 1 of a loop).
     TackStart {
         /// 1-based running tack count over all loops.
         tack_number: u32,
@@ -92,7 +91,7 @@ pub enum CourseEvent {
         /// Same number as its start.
         tack_number: u32,
         /// True when |error| fell below `tack_end_error_deg`; false when the tack was cut short
-        /// by the next tack.
+        /// by the next tack, or by the left bar before the return bearing was reached.
         completed: bool,
     },
     /// A loop ended.
@@ -114,7 +113,8 @@ pub struct CourseOutput {
     /// Rudder base for the PID: `Left` on `CloseHauledRight`, `Right` on `CloseHauledLeft`,
     /// `Middle` otherwise.
     pub rudder_base: RudderBase,
-    /// True from a tack's start until |setpoint - heading| < `tack_end_error_deg`.
+    /// True from a tack's start until |setpoint - heading| < `tack_end_error_deg`, and so
+    /// while the upper-bar turn through the wind is assisted.
     pub tack_in_progress: bool,
     /// The assisting motor side while a tack is in progress (feed to
     /// [`crate::motor::MotorInput::tack`]).
@@ -138,9 +138,10 @@ fn assist_side(to: Tack) -> MotorSide {
     }
 }
 
+/// A motor-assisted turn: a tack (`number`), or the upper-bar turn through the wind (`None`).
 #[derive(Debug, Clone, Copy)]
 struct ActiveTack {
-    number: u32,
+    number: Option<u32>,
     side: MotorSide,
 }
 
@@ -173,9 +174,13 @@ struct Bars {
 ///     the PID's short way (cutting the tack short instead leaves a boat caught head to wind
 ///     mid-turn with neither way nor motor);
 ///   - with no tack in progress, a turn whose short way passes through the wind's eye
-///     (reaching the bar on `+theta` with `-alpha1` more than `180 - theta` away) is a tack,
-///     counted and assisted as one;
-///   - a turn that bears away from the wind is not a tack and is not assisted.
+///     (reaching the bar on `+theta` with `-alpha1` more than `180 - theta` away) is
+///     assisted as a tack is, by the motor turning the bow that way until the bound, but not
+///     counted: the paper's tacks are those of the tacking region, and this turn is its
+///     "setting angle changed to `-alpha1`";
+///   - a turn that bears away from the wind is not assisted.
+///
+///   An assist still on at the left bar ends there (a tack's as cut short).
 /// - A tack is in progress from its start until `|wrap180(setpoint - heading)| <
 ///   tack_end_error_deg`; with no heading it stays in progress. Turning onto `-theta` is
 ///   assisted by the RIGHT motor (bow to port), onto `+theta` by the LEFT motor.
@@ -253,10 +258,12 @@ impl CourseController {
         if let (Some(t), Some(h)) = (self.tack, heading) {
             if wrap180(self.setpoint_deg - h).abs() < self.cfg.tack_end_error_deg {
                 self.tack = None;
-                events.push(CourseEvent::TackEnd {
-                    tack_number: t.number,
-                    completed: true,
-                });
+                if let Some(tack_number) = t.number {
+                    events.push(CourseEvent::TackEnd {
+                        tack_number,
+                        completed: true,
+                    });
+                }
             }
         }
         CourseOutput {
@@ -312,7 +319,12 @@ impl CourseController {
                         // own number, its motor now the one turning the bow toward it.
                         t.side = MotorSide::toward(wrap180(alpha - from)).unwrap_or(t.side);
                     } else if let Some(to) = through {
-                        self.begin_tack(to, events);
+                        // Assisted as a tack is, not counted as one of the paper's tacks
+                        // (those of the tacking region).
+                        self.tack = Some(ActiveTack {
+                            number: None,
+                            side: assist_side(to),
+                        });
                     }
                 } else if self.leg == Leg::CloseHauledRight && self.bars.right.take() {
                     self.start_tack(Tack::Left, events);
@@ -322,6 +334,7 @@ impl CourseController {
             }
             Leg::ReturnToLeftBar => {
                 if self.bars.left.take() {
+                    self.end_tack_cut_short(events);
                     let start = (self.cfg.start_x_m, self.cfg.start_y_m);
                     self.enter(Leg::ReturnToStart, bearing_deg(here, start), events);
                 }
@@ -387,7 +400,7 @@ impl CourseController {
         let side = assist_side(to);
         self.tack_count += 1;
         self.tack = Some(ActiveTack {
-            number: self.tack_count,
+            number: Some(self.tack_count),
             side,
         });
         events.push(CourseEvent::TackStart {
@@ -398,9 +411,9 @@ impl CourseController {
     }
 
     fn end_tack_cut_short(&mut self, events: &mut Vec<CourseEvent>) {
-        if let Some(t) = self.tack.take() {
+        if let Some(tack_number) = self.tack.take().and_then(|t| t.number) {
             events.push(CourseEvent::TackEnd {
-                tack_number: t.number,
+                tack_number,
                 completed: false,
             });
         }

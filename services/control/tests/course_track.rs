@@ -61,6 +61,8 @@ struct Script {
     loops: u32,
     /// The return bearing of a turn at the upper bar through the wind, until it is turned.
     upper_tack: Option<f64>,
+    /// Turns at the upper bar through the wind (assisted, not counted as tacks).
+    through_the_wind: u32,
 }
 
 impl Script {
@@ -71,6 +73,7 @@ impl Script {
             tacks: 0,
             loops: 0,
             upper_tack: None,
+            through_the_wind: 0,
         }
     }
 
@@ -174,17 +177,8 @@ fn one_loop(c: &CourseConfig, s: &mut Script, noisy: bool) {
             // heading or counter-clockwise from a positive one, by more than the heading.
             let d = wrap180(a1 - heading);
             if d * heading < 0.0 && d.abs() > heading.abs() {
-                s.tacks += 1;
-                s.expect.push(CourseEvent::TackStart {
-                    tack_number: s.tacks,
-                    to: Tack::of_theta_s(a1),
-                    side: if a1 < 0.0 {
-                        MotorSide::Right
-                    } else {
-                        MotorSide::Left
-                    },
-                });
                 s.upper_tack = Some(a1);
+                s.through_the_wind += 1;
             }
             break;
         }
@@ -196,10 +190,7 @@ fn one_loop(c: &CourseConfig, s: &mut Script, noisy: bool) {
     let (x, y, _) = *s.track.last().unwrap();
     let mid = (c.left_bar_x_m, 0.5 * (c.lower_bar_y_m + c.upper_bar_y_m));
     let a1 = bearing_deg((x, y), mid);
-    turn(&mut s.track, s.upper_tack.unwrap_or(a1));
-    if s.upper_tack.take().is_some() {
-        s.tack_done();
-    }
+    turn(&mut s.track, s.upper_tack.take().unwrap_or(a1));
     run(&mut s.track, a1, |x, _| x <= c.left_bar_x_m - OVER);
     jitter(&mut s.track, xj);
     s.leg(Leg::ReturnToLeftBar, Leg::ReturnToStart);
@@ -229,6 +220,8 @@ fn script(c: &CourseConfig, loops: usize, noisy: bool) -> Script {
 
 struct Drive {
     events: Vec<CourseEvent>,
+    /// Steps on the way to the left bar with a motor assisting.
+    assisted_return_steps: usize,
     last_loop_index: u32,
     last_tack_count: u32,
 }
@@ -236,6 +229,7 @@ struct Drive {
 fn drive(c: &CourseConfig, track: &[Pt]) -> Drive {
     let mut ctl = CourseController::new(c.clone());
     let mut events = vec![];
+    let mut assisted_return_steps = 0;
     let mut out = None;
     for &(x, y, h) in track {
         let o = ctl.step(&CourseInput {
@@ -243,12 +237,16 @@ fn drive(c: &CourseConfig, track: &[Pt]) -> Drive {
             heading_deg: Some(h),
         });
         check_outputs(c, &o);
+        if o.leg == Leg::ReturnToLeftBar && o.tack_in_progress {
+            assisted_return_steps += 1;
+        }
         events.extend(o.events.iter().copied());
         out = Some(o);
     }
     let o = out.unwrap();
     Drive {
         events,
+        assisted_return_steps,
         last_loop_index: o.loop_index,
         last_tack_count: o.tack_count,
     }
@@ -338,23 +336,28 @@ fn other_thetas_walk_the_course_too() {
         let s = script(&c, 2, false);
         let d = drive(&c, &s.track);
         assert_eq!(d.events, s.expect, "theta {theta}");
-        for (e, next) in s.expect.iter().zip(s.expect.iter().skip(1)) {
+        // A motor turns the boat through the wind at the upper bar exactly when the
+        // geometry says the short way onto alpha1 goes through it.
+        assert_eq!(
+            d.assisted_return_steps > 0,
+            s.through_the_wind > 0,
+            "theta {theta}"
+        );
+        through_the_wind += s.through_the_wind;
+        for e in &s.expect {
             if let CourseEvent::LegChange {
                 from,
                 to: Leg::ReturnToLeftBar,
             } = e
             {
                 upper_from.insert(*from);
-                if matches!(next, CourseEvent::TackStart { .. }) {
-                    through_the_wind += 1;
-                }
             }
         }
     }
     assert!(upper_from.contains(&Leg::CloseHauledLeft));
     assert!(upper_from.contains(&Leg::CloseHauledRight));
     // Reaching the upper bar on +theta near the right bar, the short way onto alpha1 is
-    // through the wind: a tack.
+    // through the wind.
     assert!(through_the_wind > 0);
 }
 
@@ -465,7 +468,7 @@ fn upper_bar_during_a_tack_turns_its_motor_toward_the_return_bearing() {
 }
 
 #[test]
-fn upper_bar_on_the_right_tack_turns_through_the_wind_as_a_tack() {
+fn upper_bar_on_the_right_tack_turns_through_the_wind_assisted_not_counted() {
     let mut ctl = CourseController::new(track_course());
     step(&mut ctl, 2.0, 2.0, 90.0);
     step(&mut ctl, 7.05, 2.0, 90.0);
@@ -484,32 +487,19 @@ fn upper_bar_on_the_right_tack_turns_through_the_wind_as_a_tack() {
     assert_eq!(o.setpoint_deg, want);
     assert_eq!(
         o.events,
-        vec![
-            CourseEvent::LegChange {
-                from: Leg::CloseHauledRight,
-                to: Leg::ReturnToLeftBar
-            },
-            CourseEvent::TackStart {
-                tack_number: 3,
-                to: Tack::Left,
-                side: MotorSide::Right
-            }
-        ]
+        vec![CourseEvent::LegChange {
+            from: Leg::CloseHauledRight,
+            to: Leg::ReturnToLeftBar
+        }]
     );
-    assert_eq!(o.assist_side, Some(MotorSide::Right));
-    // Assisted until within 30 deg of alpha1, like any tack.
+    assert_eq!((o.tack_count, o.assist_side), (2, Some(MotorSide::Right)));
+    // Assisted until within 30 deg of alpha1, like a tack, and no tack event.
     let o = step(&mut ctl, 6.45, 11.0, -90.0);
     assert!(o.tack_in_progress);
     let o = step(&mut ctl, 6.4, 10.95, want + 25.0);
-    assert_eq!(
-        o.events,
-        vec![CourseEvent::TackEnd {
-            tack_number: 3,
-            completed: true
-        }]
-    );
-    assert_eq!((o.tack_count, o.assist_side), (3, None));
-    // Without a heading the boat counts as on +theta: the same tack.
+    assert_eq!(o.events, vec![]);
+    assert_eq!((o.tack_count, o.assist_side), (2, None));
+    // Without a heading the boat counts as on +theta: the same turn.
     let mut ctl = CourseController::new(track_course());
     step(&mut ctl, 2.0, 2.0, 90.0);
     step(&mut ctl, 7.05, 2.0, 90.0);
@@ -522,7 +512,11 @@ fn upper_bar_on_the_right_tack_turns_through_the_wind_as_a_tack() {
         }),
         heading_deg: None,
     });
-    assert_eq!((o.tack_count, o.assist_side), (3, Some(MotorSide::Right)));
+    assert_eq!((o.tack_count, o.assist_side), (2, Some(MotorSide::Right)));
+    // An assist still on at the left bar ends there.
+    let o = step(&mut ctl, 0.95, 8.0, 40.0);
+    assert_eq!(o.leg, Leg::ReturnToStart);
+    assert_eq!((o.tack_count, o.assist_side), (2, None));
 }
 
 #[test]
