@@ -85,7 +85,7 @@ impl ZenohBus {
             .session
             .declare_publisher(self.key(topic.name))
             .congestion_control(CongestionControl::Block)
-            .express(true)
+            .express(express(topic))
             .wait()
             .map_err(|e| BusError::Port {
                 port: "publisher",
@@ -161,6 +161,17 @@ impl ZenohBus {
                 reason: format!("{key}: {e}"),
             })
     }
+}
+
+/// Whether a topic's messages leave at once (zenoh's express) or may wait in the link's
+/// batch. The clock's tick and the participants' step-done end every lockstep step and are
+/// express; each pushes out the batch of its priority with it, so the step's data, queued
+/// before them on the same link, go out in the same write instead of one write and one
+/// wake of the peer per message. Everything else may batch: the lockstep watermarks make a
+/// step wait for its data however the link delivers it.
+fn express(topic: &TopicInfo) -> bool {
+    topic.name == sailbench_bus_schema::TICK.name()
+        || topic.name == sailbench_bus_schema::STEP_DONE.name()
 }
 
 /// Publishing end.
