@@ -164,14 +164,16 @@ impl ZenohBus {
 }
 
 /// Whether a topic's messages leave at once (zenoh's express) or may wait in the link's
-/// batch. The clock's tick and the participants' step-done end every lockstep step and are
-/// express; each pushes out the batch of its priority with it, so the step's data, queued
-/// before them on the same link, go out in the same write instead of one write and one
-/// wake of the peer per message. Everything else may batch: the lockstep watermarks make a
-/// step wait for its data however the link delivers it.
+/// batch. Only the clock's tick is express: every participant waits for it, and it pushes
+/// out the batch of its priority with it, so the data of the clock's process go in the same
+/// write. Everything else batches, step-done included: a process with several members
+/// sends their step-dones and its data in one write when the link's sender wakes, not one
+/// write and one wake of the peer per message. (With the step-done express too, a
+/// two-process run over zenoh sailed at 52-55x real time; with it batched, 90-100x; with
+/// nothing express, 81-92x.) The lockstep watermarks make a step wait for its data however
+/// the link delivers them, so this moves no record.
 fn express(topic: &TopicInfo) -> bool {
     topic.name == sailbench_bus_schema::TICK.name()
-        || topic.name == sailbench_bus_schema::STEP_DONE.name()
 }
 
 /// Publishing end.
