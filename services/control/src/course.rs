@@ -129,15 +129,6 @@ pub struct CourseOutput {
     pub events: Vec<CourseEvent>,
 }
 
-/// The motor that turns the bow onto a tack: onto `-theta` (left) the RIGHT motor turns the bow
-/// to port, onto `+theta` the LEFT one.
-fn assist_side(to: Tack) -> MotorSide {
-    match to {
-        Tack::Right => MotorSide::Left,
-        Tack::Left => MotorSide::Right,
-    }
-}
-
 /// A motor-assisted turn: a tack (`number`), or the upper-bar turn through the wind (`None`).
 #[derive(Debug, Clone, Copy)]
 struct ActiveTack {
@@ -174,7 +165,7 @@ struct Bars {
 ///     the PID's short way (cutting the tack short instead leaves a boat caught head to wind
 ///     mid-turn with neither way nor motor);
 ///   - with no tack in progress, a turn whose short way passes through the wind's eye
-///     (reaching the bar on `+theta` with `-alpha1` more than `180 - theta` away) is
+///     (reaching the bar on `+theta` with `alpha1 < 180 - theta`) is
 ///     assisted as a tack is, by the motor turning the bow that way until the bound, but not
 ///     counted: the paper's tacks are those of the tacking region, and this turn is its
 ///     "setting angle changed to `-alpha1`";
@@ -312,19 +303,17 @@ impl CourseController {
                     let alpha = bearing_deg(here, mid);
                     // No heading: the boat is taken to be on the leg's setpoint.
                     let from = heading.unwrap_or(self.setpoint_deg);
-                    let through = self.through_the_wind(from, alpha);
+                    // The motor turning the bow onto alpha the PID's short way.
+                    let toward = MotorSide::toward(wrap180(alpha - from));
                     self.enter(Leg::ReturnToLeftBar, alpha, events);
                     if let Some(t) = self.tack.as_mut() {
                         // A tack in progress carries on onto the return bearing under its
                         // own number, its motor now the one turning the bow toward it.
-                        t.side = MotorSide::toward(wrap180(alpha - from)).unwrap_or(t.side);
-                    } else if let Some(to) = through {
+                        t.side = toward.unwrap_or(t.side);
+                    } else if self.through_the_wind(from, alpha) {
                         // Assisted as a tack is, not counted as one of the paper's tacks
                         // (those of the tacking region).
-                        self.tack = Some(ActiveTack {
-                            number: None,
-                            side: assist_side(to),
-                        });
+                        self.tack = toward.map(|side| ActiveTack { number: None, side });
                     }
                 } else if self.leg == Leg::CloseHauledRight && self.bars.right.take() {
                     self.start_tack(Tack::Left, events);
@@ -370,34 +359,22 @@ impl CourseController {
         self.setpoint_deg = setpoint_deg;
     }
 
-    /// The tack a turn from `from_deg` onto `to_deg` makes when the PID takes it the short
-    /// way (as it does, `wrap180(setpoint - heading)`) through the wind's eye; `None` when
-    /// the short way does not cross the wind's FROM direction.
-    fn through_the_wind(&self, from_deg: f64, to_deg: f64) -> Option<Tack> {
+    /// Whether a turn from `from_deg` onto `to_deg`, the short way as the PID takes it
+    /// (`wrap180(setpoint - heading)`), crosses the wind's FROM direction.
+    fn through_the_wind(&self, from_deg: f64, to_deg: f64) -> bool {
         let turn = wrap180(to_deg - from_deg);
         let to_wind = wrap180(self.cfg.wind_from_deg - from_deg);
-        if turn != 0.0 && to_wind * turn >= 0.0 && to_wind.abs() < turn.abs() {
-            // Clockwise (turn > 0) through the wind ends right of it.
-            Some(if turn > 0.0 { Tack::Right } else { Tack::Left })
-        } else {
-            None
-        }
+        turn != 0.0 && to_wind * turn >= 0.0 && to_wind.abs() < turn.abs()
     }
 
     fn start_tack(&mut self, to: Tack, events: &mut Vec<CourseEvent>) {
         self.end_tack_cut_short(events);
-        let leg = match to {
-            Tack::Right => Leg::CloseHauledRight,
-            Tack::Left => Leg::CloseHauledLeft,
+        let (leg, side) = match to {
+            Tack::Right => (Leg::CloseHauledRight, MotorSide::Left),
+            Tack::Left => (Leg::CloseHauledLeft, MotorSide::Right),
         };
         let setpoint = wrap180(self.cfg.wind_from_deg + to.sign() * self.cfg.theta_deg);
         self.enter(leg, setpoint, events);
-        self.begin_tack(to, events);
-    }
-
-    /// Counts a tack onto `to` and starts its motor assist (the setpoint is already set).
-    fn begin_tack(&mut self, to: Tack, events: &mut Vec<CourseEvent>) {
-        let side = assist_side(to);
         self.tack_count += 1;
         self.tack = Some(ActiveTack {
             number: Some(self.tack_count),

@@ -467,18 +467,23 @@ fn upper_bar_during_a_tack_turns_its_motor_toward_the_return_bearing() {
     );
 }
 
-#[test]
-fn upper_bar_on_the_right_tack_turns_through_the_wind_assisted_not_counted() {
+/// Two tacks in, on +40 just below the upper bar at x 6.5, the second tack completed.
+fn on_the_right_tack_below_the_upper_bar() -> CourseController {
     let mut ctl = CourseController::new(track_course());
     step(&mut ctl, 2.0, 2.0, 90.0);
     step(&mut ctl, 7.05, 2.0, 90.0);
-    step(&mut ctl, 7.0, 2.0, -40.0);
     step(&mut ctl, 3.95, 5.0, -40.0);
     let o = step(&mut ctl, 6.5, 10.9, 40.0);
     assert_eq!(
         (o.leg, o.tack_count, o.tack_in_progress),
         (Leg::CloseHauledRight, 2, false)
     );
+    ctl
+}
+
+#[test]
+fn upper_bar_on_the_right_tack_turns_through_the_wind_assisted_not_counted() {
+    let mut ctl = on_the_right_tack_below_the_upper_bar();
     // alpha1 from (6.5, 11) toward (1, 6) is about -132: the short way from +40 is 172 deg
     // counter-clockwise, through the wind.
     let o = step(&mut ctl, 6.5, 11.0, 40.0);
@@ -500,11 +505,7 @@ fn upper_bar_on_the_right_tack_turns_through_the_wind_assisted_not_counted() {
     assert_eq!(o.events, vec![]);
     assert_eq!((o.tack_count, o.assist_side), (2, None));
     // Without a heading the boat counts as on +theta: the same turn.
-    let mut ctl = CourseController::new(track_course());
-    step(&mut ctl, 2.0, 2.0, 90.0);
-    step(&mut ctl, 7.05, 2.0, 90.0);
-    step(&mut ctl, 3.95, 5.0, -40.0);
-    step(&mut ctl, 6.5, 10.9, 40.0);
+    let mut ctl = on_the_right_tack_below_the_upper_bar();
     let o = ctl.step(&CourseInput {
         fix: Some(Fix {
             x_m: 6.5,
