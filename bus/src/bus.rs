@@ -16,7 +16,14 @@ use crate::BusError;
 
 enum Backend {
     InProcess(Arc<Hub>),
-    Iceoryx2(Mutex<IoxBus>),
+    Iceoryx2 {
+        iox: Mutex<IoxBus>,
+        /// Topics (bits by index) no other process publishes: this handle's ports on them
+        /// meet in `hub`, and iceoryx2 carries them only to subscribers of other processes
+        /// (see [`Bus::open_keeping_local`]).
+        local: u32,
+        hub: Arc<Hub>,
+    },
     Zenoh(ZenohBus),
 }
 
@@ -43,6 +50,14 @@ impl std::fmt::Debug for Bus {
     }
 }
 
+/// The lockstep and liveness topics (`sys/`), which are never kept in a process.
+fn sys_topics() -> u32 {
+    sailbench_bus_schema::TOPICS
+        .iter()
+        .filter(|t| t.name.starts_with("sys/"))
+        .fold(0, |m, t| m | 1 << t.index)
+}
+
 /// Topics whose subscribers block on a wake event instead of polling (the lockstep pair).
 pub(crate) fn wakes(topic: usize) -> bool {
     topic == TICK.index || topic == STEP_DONE.index
@@ -52,14 +67,33 @@ impl Bus {
     /// Opens the backend `config` names. `process` names this process on the backend
     /// (the iceoryx2 node name).
     pub fn open(config: &BusConfig, process: &str) -> Result<Self, BusError> {
+        Self::open_keeping_local(config, process, 0)
+    }
+
+    /// As [`Bus::open`], with the topics of `local` (bits by topic index) kept in this
+    /// handle, on iceoryx2: the caller knows that no other process publishes them (a layout
+    /// knows what each of its processes publishes). Its subscribers on them read only what
+    /// its own publishers send, through in-process queues; its publishers send to those
+    /// queues and, only while some other process subscribes (a peer of the layout, or a
+    /// tool looking on), on iceoryx2 as well. Between the services of one process a
+    /// message then costs what it costs in one process, not a shared-memory loan, send and
+    /// receive (BENCHMARKS.md, "iceoryx2: a process's own topics stay in the process").
+    /// The lockstep topics (`sys/`) always travel on iceoryx2. Ignored on the other
+    /// backends: in one process every topic is local already, and a zenoh session
+    /// delivers its own messages without the network.
+    pub fn open_keeping_local(
+        config: &BusConfig,
+        process: &str,
+        local: u32,
+    ) -> Result<Self, BusError> {
         config.validate()?;
         let backend = match config.backend {
             BackendKind::InProcess => Backend::InProcess(Arc::new(Hub::new())),
-            BackendKind::Iceoryx2 => Backend::Iceoryx2(Mutex::new(IoxBus::open(
-                &config.iceoryx2,
-                &config.rig,
-                process,
-            )?)),
+            BackendKind::Iceoryx2 => Backend::Iceoryx2 {
+                iox: Mutex::new(IoxBus::open(&config.iceoryx2, &config.rig, process)?),
+                local: local & !sys_topics(),
+                hub: Arc::new(Hub::new()),
+            },
             BackendKind::Zenoh => Backend::Zenoh(ZenohBus::open(config, process)?),
         };
         Ok(Self {
@@ -88,7 +122,7 @@ impl Bus {
     pub fn kind(&self) -> BackendKind {
         match self.inner.backend {
             Backend::InProcess(_) => BackendKind::InProcess,
-            Backend::Iceoryx2(_) => BackendKind::Iceoryx2,
+            Backend::Iceoryx2 { .. } => BackendKind::Iceoryx2,
             Backend::Zenoh(_) => BackendKind::Zenoh,
         }
     }
@@ -138,7 +172,15 @@ impl Bus {
         let info = topic.info();
         Ok(match &self.inner.backend {
             Backend::InProcess(hub) => PubInner::InProcess(inproc::PubPort::new(hub, info.index)),
-            Backend::Iceoryx2(iox) => PubInner::Iceoryx2(
+            Backend::Iceoryx2 { iox, local, hub } if local & (1 << info.index) != 0 => {
+                PubInner::Local(
+                    inproc::PubPort::new(hub, info.index),
+                    iox.lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .publisher::<M>(info, false)?,
+                )
+            }
+            Backend::Iceoryx2 { iox, .. } => PubInner::Iceoryx2(
                 iox.lock()
                     .unwrap_or_else(|p| p.into_inner())
                     .publisher::<M>(info, wakes(info.index))?,
@@ -155,7 +197,10 @@ impl Bus {
         let info = topic.info();
         Ok(match &self.inner.backend {
             Backend::InProcess(hub) => SubInner::InProcess(inproc::SubPort::new(hub, info.index)),
-            Backend::Iceoryx2(iox) => SubInner::Iceoryx2(
+            Backend::Iceoryx2 { local, hub, .. } if local & (1 << info.index) != 0 => {
+                SubInner::InProcess(inproc::SubPort::new(hub, info.index))
+            }
+            Backend::Iceoryx2 { iox, .. } => SubInner::Iceoryx2(
                 iox.lock()
                     .unwrap_or_else(|p| p.into_inner())
                     .subscriber::<M>(info, wakes(info.index))?,
@@ -167,7 +212,7 @@ impl Bus {
     /// Publishers and subscribers on a topic, where the backend can tell (iceoryx2).
     pub fn port_counts<M: Message>(&self, topic: Topic<M>) -> Option<(usize, usize)> {
         match &self.inner.backend {
-            Backend::Iceoryx2(iox) => iox
+            Backend::Iceoryx2 { iox, .. } => iox
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
                 .port_counts::<M>(topic.info()),
@@ -262,5 +307,92 @@ impl AnySubscriber {
     /// The next message on a known topic within `timeout`; unknown keys are counted and dropped.
     pub fn recv_timeout(&self, timeout: Duration) -> Result<Option<RawMessage>, BusError> {
         self.port.recv_timeout(timeout)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Node;
+    use sailbench_bus_schema::{NavState, COMPASS, NAV};
+
+    fn iox_config(root: &std::path::Path) -> BusConfig {
+        let mut c = BusConfig {
+            backend: BackendKind::Iceoryx2,
+            rig: "keep".into(),
+            ..BusConfig::default()
+        };
+        c.iceoryx2.prefix = format!("kl{}_", std::process::id());
+        c.iceoryx2.root_path = Some(root.to_path_buf());
+        c
+    }
+
+    fn nav(heading_error_deg: f32) -> NavState {
+        NavState {
+            heading_error_deg,
+            ..NavState::default()
+        }
+    }
+
+    fn errors(sub: &mut crate::Subscriber<NavState>) -> Vec<f32> {
+        let mut out = Vec::new();
+        while let Some(m) = sub.try_recv().expect("receive") {
+            out.push(m.heading_error_deg);
+        }
+        out
+    }
+
+    #[test]
+    fn a_kept_topic_reaches_its_process_once_and_other_processes_only_when_they_listen() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let config = iox_config(root.path());
+        let kept = Bus::open_keeping_local(&config, "pc", 1 << NAV.index).expect("open pc");
+        let other = Bus::open(&config, "boat").expect("open boat");
+        let course = Node::new(&kept, "course").expect("node");
+        let report = Node::new(&kept, "report").expect("node");
+        let mut nav_pub = course.publisher(NAV).expect("publisher");
+        let mut here = report.subscriber(NAV).expect("subscriber");
+
+        // With no other process listening, nothing of it is on iceoryx2.
+        nav_pub.publish(0, nav(1.0)).expect("publish");
+        assert_eq!(kept.port_counts(NAV), Some((1, 0)));
+        assert_eq!(errors(&mut here), vec![1.0]);
+
+        // A subscriber of another process gets it from then on; the process's own
+        // subscriber still gets each message once.
+        let boat = Node::new(&other, "compass").expect("node");
+        let mut there = boat.subscriber(NAV).expect("subscriber");
+        nav_pub.publish(1, nav(2.0)).expect("publish");
+        nav_pub.publish(2, nav(3.0)).expect("publish");
+        assert_eq!(errors(&mut here), vec![2.0, 3.0]);
+        assert_eq!(errors(&mut there), vec![2.0, 3.0]);
+
+        // A topic not kept travels on iceoryx2 both ways, as before.
+        let mut compass_pub = boat.publisher(COMPASS).expect("publisher");
+        let mut compass_here = report.subscriber(COMPASS).expect("subscriber");
+        compass_pub
+            .publish(3, sailbench_bus_schema::CompassHeading::default())
+            .expect("publish");
+        assert!(compass_here.try_recv().expect("receive").is_some());
+    }
+
+    #[test]
+    fn the_lockstep_topics_are_never_kept() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let config = iox_config(root.path());
+        let kept = Bus::open_keeping_local(&config, "pc", u32::MAX).expect("open pc");
+        let other = Bus::open(&config, "boat").expect("open boat");
+        let clock = Node::new(&kept, "clock").expect("node");
+        let boat = Node::new(&other, "actuators").expect("node");
+        let mut ticks = boat.subscriber(TICK).expect("subscriber");
+        let mut dones = clock.subscriber(STEP_DONE).expect("subscriber");
+        let mut tick = clock.publisher(TICK).expect("publisher");
+        let mut done = boat.publisher(STEP_DONE).expect("publisher");
+        tick.publish(0, sailbench_bus_schema::ClockTick::default())
+            .expect("publish");
+        done.publish(0, sailbench_bus_schema::StepDone::default())
+            .expect("publish");
+        assert!(ticks.try_recv().expect("receive").is_some());
+        assert!(dones.try_recv().expect("receive").is_some());
     }
 }

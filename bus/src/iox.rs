@@ -210,6 +210,7 @@ impl IoxBus {
         Ok(PubPort {
             publisher,
             notifier,
+            service,
             topic,
         })
     }
@@ -266,6 +267,7 @@ impl IoxBus {
 pub(crate) struct PubPort<M: Message> {
     publisher: Publisher<Svc, M, ()>,
     notifier: Option<Notifier<Svc>>,
+    service: PortFactory<Svc, M, ()>,
     topic: &'static TopicInfo,
 }
 
@@ -299,6 +301,12 @@ impl<M: Message> PubPort<M> {
 
     pub(crate) fn id(&self) -> iceoryx2::identifiers::UniquePublisherId {
         self.publisher.id()
+    }
+
+    /// Subscribers of the topic's service right now, in every process (a read of its
+    /// shared dynamic config).
+    pub(crate) fn subscribers(&self) -> usize {
+        self.service.dynamic_config().number_of_subscribers()
     }
 }
 

@@ -510,6 +510,10 @@ impl Clock {
                 Vec::new()
             };
             if joined && unmatched.is_empty() {
+                tracing::debug!(
+                    joined_s = start.elapsed().as_secs_f64(),
+                    "lockstep participants joined"
+                );
                 return Ok(());
             }
             let left = self.timeout.saturating_sub(start.elapsed());
@@ -742,6 +746,11 @@ impl Clock {
             }
         }
         report.wall_s = run_start.elapsed().as_secs_f64();
+        tracing::debug!(
+            steps = report.steps,
+            wall_s = report.wall_s,
+            "lockstep steps done"
+        );
         let end = report.steps * spec.dt_ns;
         self.send_tick(STOP_STEP, end, spec.dt_ns, ClockMode::Lockstep)?;
         Ok(report)

@@ -17,6 +17,9 @@ use crate::{inproc, iox, zenoh_backend, BusError};
 pub(crate) enum PubInner<M: Message> {
     InProcess(inproc::PubPort<M>),
     Iceoryx2(iox::PubPort<M>),
+    /// A topic kept in its process on iceoryx2 (`Bus::open_keeping_local`): in-process
+    /// queues for the process's own subscribers, iceoryx2 for any other process's.
+    Local(inproc::PubPort<M>, iox::PubPort<M>),
     Zenoh(zenoh_backend::PubPort),
 }
 
@@ -130,6 +133,13 @@ impl<M: Message> Publisher<M> {
                 Ok(())
             }
             PubInner::Iceoryx2(p) => p.send(msg, wake),
+            PubInner::Local(p, others) => {
+                p.send(msg);
+                if others.subscribers() > 0 {
+                    others.send(msg, false)?;
+                }
+                Ok(())
+            }
             PubInner::Zenoh(p) => p.send(msg),
         }
     }

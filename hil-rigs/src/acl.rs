@@ -118,10 +118,36 @@ fn mask_topics(mask: u32) -> impl Iterator<Item = &'static TopicInfo> {
 /// topic index, read off the service built on an in-process bus; with the lockstep
 /// participant's tick and step-done when it steps with the clock.
 pub fn service_topics(kind: ServiceKind, real: bool) -> Result<(u32, u32), SailError> {
-    let bus = Bus::in_process();
-    let node = Node::new(&bus, kind.name())?;
+    // What a service touches follows from its code alone: probed once per process.
+    static PROBED: std::sync::Mutex<BTreeMap<(ServiceKind, bool), (u32, u32)>> =
+        std::sync::Mutex::new(BTreeMap::new());
+    let known = PROBED
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .get(&(kind, real))
+        .copied();
+    if let Some(masks) = known {
+        return Ok(masks);
+    }
     let setup = EmulationSetup::generated(45.0, 0)
         .map_err(|e| SailError::Setup(format!("the access rules' probe setup: {e}")))?;
+    let masks = service_topics_in(kind, real, &setup)?;
+    PROBED
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .insert((kind, real), masks);
+    Ok(masks)
+}
+
+/// [`service_topics`] of the service as `setup` builds it (a run's own setup: no force map
+/// to generate for the probe).
+pub fn service_topics_in(
+    kind: ServiceKind,
+    real: bool,
+    setup: &EmulationSetup,
+) -> Result<(u32, u32), SailError> {
+    let bus = Bus::in_process();
+    let node = Node::new(&bus, kind.name())?;
     let dir = tempfile::tempdir()
         .map_err(|e| SailError::Setup(format!("the access rules' probe directory: {e}")))?;
     let opts = BuildOptions {
@@ -141,7 +167,7 @@ pub fn service_topics(kind: ServiceKind, real: bool) -> Result<(u32, u32), SailE
             crate::devices::controller_sources(),
         )?;
     } else {
-        let _svc = crate::registry::build(kind, &node, &setup, &RunPlan::new(1, 1.0), &opts)?;
+        let _svc = crate::registry::build(kind, &node, setup, &RunPlan::new(1, 1.0), &opts)?;
     }
     let (mut publishes, mut subscribes, _) = node.masks();
     if kind.participates(real) {

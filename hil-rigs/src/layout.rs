@@ -188,6 +188,24 @@ impl Layout {
         self.processes.iter().filter(move |p| p.side == side)
     }
 
+    /// The topics (bits by index) that no process of the layout but `process` publishes:
+    /// what its bus may keep in the process ([`sailbench_bus::Bus::open_keeping_local`]).
+    /// Each service's topics are read off the service itself as `setup` builds it, as the
+    /// access rules read them.
+    pub fn kept_local(
+        &self,
+        process: &Process,
+        setup: &crate::EmulationSetup,
+    ) -> Result<u32, crate::SailError> {
+        let mut elsewhere = 0u32;
+        for q in self.processes.iter().filter(|q| q.name != process.name) {
+            for s in &q.services {
+                elsewhere |= crate::acl::service_topics_in(s.kind, s.is_real(), setup)?.0;
+            }
+        }
+        Ok(!elsewhere)
+    }
+
     /// The lockstep participants (node names), over both sides.
     pub fn participants(&self) -> Vec<&'static str> {
         self.services()
@@ -243,6 +261,30 @@ impl Layout {
 mod tests {
     use super::*;
     use crate::rig::SHIPPED;
+    use sailbench_bus_schema::{COMPASS, ENERGY, HEARTBEAT, NAV, POSE, POWER, RUDDER_CMD};
+
+    #[test]
+    fn a_process_keeps_what_no_other_process_publishes() {
+        let l = Layout::resolve("local-processes").expect("shipped rig");
+        let setup = crate::EmulationSetup::generated(40.0, 1).expect("setup");
+        let pc = l.process_of(ServiceKind::Report).expect("pc process");
+        let boat = l.process_of(ServiceKind::Compass).expect("boat process");
+        let bit = |t: &sailbench_bus_schema::TopicInfo| 1u32 << t.index;
+        let kept = l.kept_local(pc, &setup).expect("pc");
+        // The PC's own topics, the boat's subscriptions among them.
+        for t in [NAV.info(), RUDDER_CMD.info(), POSE.info(), ENERGY.info()] {
+            assert!(kept & bit(t) != 0, "pc keeps {}", t.name);
+        }
+        // What the boat publishes, and what every node publishes.
+        for t in [COMPASS.info(), POWER.info(), HEARTBEAT.info()] {
+            assert!(kept & bit(t) == 0, "pc does not keep {}", t.name);
+        }
+        let kept = l.kept_local(boat, &setup).expect("boat");
+        for t in [NAV.info(), RUDDER_CMD.info(), HEARTBEAT.info()] {
+            assert!(kept & bit(t) == 0, "boat does not keep {}", t.name);
+        }
+        assert!(kept & bit(COMPASS.info()) != 0);
+    }
 
     #[test]
     fn every_shipped_rig_loads_and_can_sail_a_run() {

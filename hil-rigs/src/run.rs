@@ -435,7 +435,11 @@ impl<'l> ProcessRun<'l> {
         plan: &RunPlan,
         env: &RunEnv<'_>,
     ) -> Result<(Bus, Vec<(Node, Box<dyn Service>)>), SailError> {
-        let bus = Bus::open(&self.bus.own, &p.service_list().replace(',', "+"))?;
+        let bus = Bus::open_keeping_local(
+            &self.bus.own,
+            &p.service_list().replace(',', "+"),
+            self.layout.kept_local(p, setup)?,
+        )?;
         setup.faults.inject_losses(&bus, setup.seed)?;
         let opts = crate::registry::BuildOptions {
             failsafe_timeout_ns: None,
