@@ -173,3 +173,17 @@ fn a_put_on_a_wildcard_key_is_dropped_and_counted_by_the_topic_subscriber() {
         rx_bus.stats().snapshot()
     );
 }
+
+#[test]
+fn a_process_asked_to_keep_an_unknown_topic_names_it_and_does_not_start() {
+    let out = run(
+        &s(&["node", "course", "--keep-local", "nav/state,nav/nope"]),
+        Duration::from_secs(30),
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--keep-local \"nav/nope\"") && err.contains("not a topic of the schema"),
+        "{err}"
+    );
+}

@@ -9,27 +9,25 @@ use crate::config::{BackendKind, BusConfig};
 use crate::fault::{LinkLoss, LossState};
 use crate::inproc::{self, Hub};
 use crate::iox::IoxBus;
-use crate::port::{PubInner, SubInner};
+use crate::port::{Others, PubInner, SubInner};
 use crate::stats::BusStats;
 use crate::zenoh_backend::{AnySubPort, RawMessage, ZenohBus};
 use crate::BusError;
 
 enum Backend {
     InProcess(Arc<Hub>),
-    Iceoryx2 {
-        iox: Mutex<IoxBus>,
-        /// Topics (bits by index) no other process publishes: this handle's ports on them
-        /// meet in `hub`, and iceoryx2 carries them only to subscribers of other processes
-        /// (see [`Bus::open_keeping_local`]).
-        local: u32,
-        hub: Arc<Hub>,
-    },
+    Iceoryx2(Mutex<IoxBus>),
     Zenoh(ZenohBus),
 }
 
 struct Inner {
     config: BusConfig,
     backend: Backend,
+    /// Topics (bits by index) kept in this handle (see [`Bus::open_keeping_local`]): its
+    /// ports on them meet in `hub`, and the backend carries them only to other processes'
+    /// subscribers.
+    local: u32,
+    hub: Arc<Hub>,
     stats: Arc<BusStats>,
     /// Injected loss per topic index, with its seed and the subscribers made so far.
     losses: Mutex<Vec<(usize, LinkLoss, u64)>>,
@@ -71,16 +69,18 @@ impl Bus {
     }
 
     /// As [`Bus::open`], with the topics of `local` (bits by topic index) kept in this
-    /// handle, on iceoryx2: the caller knows that no other process publishes them (a layout
-    /// knows what each of its processes publishes). Its subscribers on them read only what
-    /// its own publishers send, through in-process queues; its publishers send to those
-    /// queues and, only while some other process subscribes (a peer of the layout, or a
-    /// tool looking on), on iceoryx2 as well. Between the services of one process a
-    /// message then costs what it costs in one process, not a shared-memory loan, send and
-    /// receive (BENCHMARKS.md, "iceoryx2: a process's own topics stay in the process").
-    /// The lockstep topics (`sys/`) always travel on iceoryx2. Ignored on the other
-    /// backends: in one process every topic is local already, and a zenoh session
-    /// delivers its own messages without the network.
+    /// handle. The caller knows that no other process publishes them and, on zenoh, that
+    /// no lockstep participant of another process subscribes to them (a layout knows what
+    /// each of its processes publishes and subscribes to). Its subscribers on them read
+    /// only what its own publishers send, through in-process queues; its publishers send
+    /// to those queues and, only while another process listens (a peer of the layout on
+    /// iceoryx2, a tool looking on), on the backend as well. Between the services of one
+    /// process a message then costs what it costs in one process, not a shared-memory
+    /// loan, send and receive, or a zenoh put through the session's routing
+    /// (BENCHMARKS.md, "A process's own topics stay in the process"). The lockstep topics
+    /// (`sys/`) always travel on the backend. On zenoh a kept topic's publisher counts as
+    /// routed at once for the clock: no participant elsewhere waits for it. Ignored in
+    /// one process, where every topic is local already.
     pub fn open_keeping_local(
         config: &BusConfig,
         process: &str,
@@ -89,17 +89,23 @@ impl Bus {
         config.validate()?;
         let backend = match config.backend {
             BackendKind::InProcess => Backend::InProcess(Arc::new(Hub::new())),
-            BackendKind::Iceoryx2 => Backend::Iceoryx2 {
-                iox: Mutex::new(IoxBus::open(&config.iceoryx2, &config.rig, process)?),
-                local: local & !sys_topics(),
-                hub: Arc::new(Hub::new()),
-            },
+            BackendKind::Iceoryx2 => Backend::Iceoryx2(Mutex::new(IoxBus::open(
+                &config.iceoryx2,
+                &config.rig,
+                process,
+            )?)),
             BackendKind::Zenoh => Backend::Zenoh(ZenohBus::open(config, process)?),
+        };
+        let local = match backend {
+            Backend::InProcess(_) => 0,
+            _ => local & !sys_topics(),
         };
         Ok(Self {
             inner: Arc::new(Inner {
                 config: config.clone(),
                 backend,
+                local,
+                hub: Arc::new(Hub::new()),
                 stats: Arc::new(BusStats::default()),
                 losses: Mutex::new(Vec::new()),
             }),
@@ -112,6 +118,8 @@ impl Bus {
             inner: Arc::new(Inner {
                 config: BusConfig::default(),
                 backend: Backend::InProcess(Arc::new(Hub::new())),
+                local: 0,
+                hub: Arc::new(Hub::new()),
                 stats: Arc::new(BusStats::default()),
                 losses: Mutex::new(Vec::new()),
             }),
@@ -122,7 +130,7 @@ impl Bus {
     pub fn kind(&self) -> BackendKind {
         match self.inner.backend {
             Backend::InProcess(_) => BackendKind::InProcess,
-            Backend::Iceoryx2 { .. } => BackendKind::Iceoryx2,
+            Backend::Iceoryx2(_) => BackendKind::Iceoryx2,
             Backend::Zenoh(_) => BackendKind::Zenoh,
         }
     }
@@ -168,23 +176,37 @@ impl Bus {
         }
     }
 
+    /// Whether this handle keeps topic `index` (see [`Bus::open_keeping_local`]).
+    fn keeps(&self, index: usize) -> bool {
+        self.inner.local & (1 << index) != 0
+    }
+
     pub(crate) fn pub_port<M: Message>(&self, topic: Topic<M>) -> Result<PubInner<M>, BusError> {
         let info = topic.info();
+        let hub = &self.inner.hub;
         Ok(match &self.inner.backend {
             Backend::InProcess(hub) => PubInner::InProcess(inproc::PubPort::new(hub, info.index)),
-            Backend::Iceoryx2 { iox, local, hub } if local & (1 << info.index) != 0 => {
-                PubInner::Local(
-                    inproc::PubPort::new(hub, info.index),
+            Backend::Iceoryx2(iox) if self.keeps(info.index) => PubInner::Local(
+                inproc::PubPort::new(hub, info.index),
+                Others::Iceoryx2(
                     iox.lock()
                         .unwrap_or_else(|p| p.into_inner())
                         .publisher::<M>(info, false)?,
-                )
-            }
-            Backend::Iceoryx2 { iox, .. } => PubInner::Iceoryx2(
+                ),
+            ),
+            Backend::Iceoryx2(iox) => PubInner::Iceoryx2(
                 iox.lock()
                     .unwrap_or_else(|p| p.into_inner())
                     .publisher::<M>(info, wakes(info.index))?,
             ),
+            Backend::Zenoh(z) if self.keeps(info.index) => {
+                let mut port = z.publisher(info)?;
+                let listened = port.watch_listeners()?;
+                PubInner::Local(
+                    inproc::PubPort::new(hub, info.index),
+                    Others::Zenoh(port, listened),
+                )
+            }
             Backend::Zenoh(z) => PubInner::Zenoh(z.publisher(info)?),
         })
     }
@@ -195,12 +217,15 @@ impl Bus {
         remote_only: bool,
     ) -> Result<SubInner<M>, BusError> {
         let info = topic.info();
+        if self.keeps(info.index) {
+            return Ok(SubInner::InProcess(inproc::SubPort::new(
+                &self.inner.hub,
+                info.index,
+            )));
+        }
         Ok(match &self.inner.backend {
             Backend::InProcess(hub) => SubInner::InProcess(inproc::SubPort::new(hub, info.index)),
-            Backend::Iceoryx2 { local, hub, .. } if local & (1 << info.index) != 0 => {
-                SubInner::InProcess(inproc::SubPort::new(hub, info.index))
-            }
-            Backend::Iceoryx2 { iox, .. } => SubInner::Iceoryx2(
+            Backend::Iceoryx2(iox) => SubInner::Iceoryx2(
                 iox.lock()
                     .unwrap_or_else(|p| p.into_inner())
                     .subscriber::<M>(info, wakes(info.index))?,
@@ -212,7 +237,7 @@ impl Bus {
     /// Publishers and subscribers on a topic, where the backend can tell (iceoryx2).
     pub fn port_counts<M: Message>(&self, topic: Topic<M>) -> Option<(usize, usize)> {
         match &self.inner.backend {
-            Backend::Iceoryx2 { iox, .. } => iox
+            Backend::Iceoryx2(iox) => iox
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
                 .port_counts::<M>(topic.info()),
@@ -374,6 +399,59 @@ mod tests {
             .publish(3, sailbench_bus_schema::CompassHeading::default())
             .expect("publish");
         assert!(compass_here.try_recv().expect("receive").is_some());
+    }
+
+    #[test]
+    fn over_zenoh_a_kept_topic_is_put_only_once_another_process_subscribes() {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .expect("free port")
+            .port();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let mut pc_cfg = BusConfig {
+            backend: BackendKind::Zenoh,
+            rig: format!("keep{port}"),
+            ..BusConfig::default()
+        };
+        let mut boat_cfg = pc_cfg.clone();
+        pc_cfg.zenoh.listen = vec![endpoint.clone()];
+        boat_cfg.zenoh.connect = vec![endpoint];
+        let kept = Bus::open_keeping_local(&pc_cfg, "pc", 1 << NAV.index).expect("open pc");
+        let other = Bus::open(&boat_cfg, "boat").expect("open boat");
+        let course = Node::new(&kept, "course").expect("node");
+        let report = Node::new(&kept, "report").expect("node");
+        let mut nav_pub = course.publisher(NAV).expect("publisher");
+        // Routed for the clock at once: no participant elsewhere waits for it.
+        assert!(course.masks().2 & (1 << NAV.index) != 0);
+        let mut here = report.subscriber(NAV).expect("subscriber");
+        nav_pub.publish(0, nav(1.0)).expect("publish");
+        assert_eq!(errors(&mut here), vec![1.0]);
+
+        let boat = Node::new(&other, "compass").expect("node");
+        let mut there = boat.subscriber(NAV).expect("subscriber");
+        // Put from when the route is known; the process's own subscriber gets each
+        // message once, whatever zenoh does.
+        let start = std::time::Instant::now();
+        let mut got = Vec::new();
+        let mut sent = 0u32;
+        while got.is_empty() && start.elapsed() < Duration::from_secs(10) {
+            sent += 1;
+            nav_pub
+                .publish(u64::from(sent), nav(10.0))
+                .expect("publish");
+            if let Some(m) = there
+                .recv_timeout(Duration::from_millis(20))
+                .expect("receive")
+            {
+                got.push(m.heading_error_deg);
+            }
+        }
+        assert_eq!(
+            got,
+            vec![10.0],
+            "the other process never got the kept topic"
+        );
+        assert_eq!(errors(&mut here), vec![10.0; sent as usize]);
     }
 
     #[test]

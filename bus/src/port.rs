@@ -17,10 +17,31 @@ use crate::{inproc, iox, zenoh_backend, BusError};
 pub(crate) enum PubInner<M: Message> {
     InProcess(inproc::PubPort<M>),
     Iceoryx2(iox::PubPort<M>),
-    /// A topic kept in its process on iceoryx2 (`Bus::open_keeping_local`): in-process
-    /// queues for the process's own subscribers, iceoryx2 for any other process's.
-    Local(inproc::PubPort<M>, iox::PubPort<M>),
+    /// A topic kept in its process (`Bus::open_keeping_local`): in-process queues for the
+    /// process's own subscribers, the backend for any other process's.
+    Local(inproc::PubPort<M>, Others<M>),
     Zenoh(zenoh_backend::PubPort),
+}
+
+/// How a kept topic reaches other processes.
+#[allow(clippy::large_enum_variant)]
+pub(crate) enum Others<M: Message> {
+    /// Sent while the topic's service has a subscriber (none is of this process).
+    Iceoryx2(iox::PubPort<M>),
+    /// Put while zenoh knows a matching subscriber (none is of this process).
+    Zenoh(zenoh_backend::PubPort, Arc<std::sync::atomic::AtomicBool>),
+}
+
+impl<M: Message> Others<M> {
+    fn send(&mut self, msg: &M) -> Result<(), BusError> {
+        match self {
+            Self::Iceoryx2(p) if p.subscribers() > 0 => p.send(msg, false),
+            Self::Zenoh(p, listened) if listened.load(std::sync::atomic::Ordering::Relaxed) => {
+                p.send(msg)
+            }
+            _ => Ok(()),
+        }
+    }
 }
 
 #[allow(clippy::large_enum_variant)]
@@ -135,10 +156,7 @@ impl<M: Message> Publisher<M> {
             PubInner::Iceoryx2(p) => p.send(msg, wake),
             PubInner::Local(p, others) => {
                 p.send(msg);
-                if others.subscribers() > 0 {
-                    others.send(msg, false)?;
-                }
-                Ok(())
+                others.send(msg)
             }
             PubInner::Zenoh(p) => p.send(msg),
         }

@@ -5,6 +5,7 @@
 //! The sync API (`Wait`) is used: zenoh runs its own tokio runtime inside, service code stays
 //! plain and single-threaded.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -208,6 +209,26 @@ impl PubPort {
             })?;
         self.matching = Some(listener);
         Ok(())
+    }
+
+    /// A flag that follows whether this publisher knows a matching subscriber, for a
+    /// kept topic's publisher (`Bus::open_keeping_local`), which puts only then.
+    pub(crate) fn watch_listeners(&mut self) -> Result<Arc<AtomicBool>, BusError> {
+        let listened = Arc::new(AtomicBool::new(false));
+        let flag = Arc::clone(&listened);
+        let listener = self
+            .publisher
+            .matching_listener()
+            .callback(move |status| flag.store(status.matching(), Ordering::Relaxed))
+            .wait()
+            .map_err(|e| BusError::Port {
+                port: "matching listener",
+                topic: self.topic.name,
+                backend: NAME,
+                reason: e.to_string(),
+            })?;
+        self.matching = Some(listener);
+        Ok(listened)
     }
 
     pub(crate) fn send<M: Message>(&mut self, msg: &M) -> Result<(), BusError> {

@@ -188,19 +188,24 @@ impl Layout {
         self.processes.iter().filter(move |p| p.side == side)
     }
 
-    /// The topics (bits by index) that no process of the layout but `process` publishes:
-    /// what its bus may keep in the process ([`sailbench_bus::Bus::open_keeping_local`]).
-    /// Each service's topics are read off the service itself as `setup` builds it, as the
-    /// access rules read them.
+    /// The topics (bits by index) that `process`'s bus may keep in the process
+    /// ([`sailbench_bus::Bus::open_keeping_local`]): those no other process of the layout
+    /// publishes and, over zenoh, subscribes to (a participant elsewhere would wait for
+    /// its route, which a kept topic's publisher does not report). Each service's topics
+    /// are read off the service itself as `setup` builds it, as the access rules read
+    /// them.
     pub fn kept_local(
         &self,
         process: &Process,
         setup: &crate::EmulationSetup,
     ) -> Result<u32, crate::SailError> {
+        let zenoh = self.transport() == Transport::Zenoh;
         let mut elsewhere = 0u32;
         for q in self.processes.iter().filter(|q| q.name != process.name) {
             for s in &q.services {
-                elsewhere |= crate::acl::service_topics_in(s.kind, s.is_real(), setup)?.0;
+                let (publishes, subscribes) =
+                    crate::acl::service_topics_in(s.kind, s.is_real(), setup)?;
+                elsewhere |= publishes | if zenoh { subscribes } else { 0 };
             }
         }
         Ok(!elsewhere)

@@ -25,7 +25,7 @@ use sailbench_boat::BoatSetup;
 use sailbench_bus::link::LinkEvent;
 use sailbench_bus::lockstep::{Clock, Retire, RunError, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
-use sailbench_bus_schema::{EventKind, EVENTS};
+use sailbench_bus_schema::{EventKind, EVENTS, TOPICS};
 use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
@@ -324,7 +324,7 @@ impl<'l> ProcessRun<'l> {
     }
 
     /// The supervisor entry of one process.
-    fn proc_spec(&self, p: &Process, run_file: &Path, env: &RunEnv<'_>) -> ProcSpec {
+    fn proc_spec(&self, p: &Process, run_file: &Path, env: &RunEnv<'_>, kept: u32) -> ProcSpec {
         let rig = &self.layout.rig;
         let child = self.bus.child_file.display().to_string();
         let timeout = env.processes.timeout.as_secs_f64().to_string();
@@ -356,6 +356,14 @@ impl<'l> ProcessRun<'l> {
                 "--timeout-s".into(),
                 timeout,
             ];
+            let kept: Vec<&str> = TOPICS
+                .iter()
+                .filter(|t| kept & (1 << t.index) != 0 && !t.name.starts_with("sys/"))
+                .map(|t| t.name)
+                .collect();
+            if !kept.is_empty() {
+                args.extend(["--keep-local".into(), kept.join(",")]);
+            }
             if p.holds(ServiceKind::Report) {
                 args.extend(["--report-dir".into(), self.dir.path().display().to_string()]);
                 if let Some(m) = &env.mcap {
@@ -461,6 +469,7 @@ impl<'l> ProcessRun<'l> {
     fn supervisor(
         &self,
         run_file: &Path,
+        setup: &EmulationSetup,
         env: &RunEnv<'_>,
         realtime: bool,
         hosted: Option<&Process>,
@@ -470,7 +479,8 @@ impl<'l> ProcessRun<'l> {
             if hosted.is_some_and(|h| h.name == p.name) {
                 continue;
             }
-            sup.add(self.proc_spec(p, run_file, env))
+            let kept = self.layout.kept_local(p, setup)?;
+            sup.add(self.proc_spec(p, run_file, env, kept))
                 .map_err(|e| SailError::Setup(e.to_string()))?;
         }
         Ok(sup)
@@ -487,7 +497,7 @@ impl<'l> ProcessRun<'l> {
         RunFile::new(setup, plan).write(&run_file)?;
         let realtime = self.layout.clock() == ClockKind::Realtime;
         let hosted = self.hosted(setup);
-        let mut sup = self.supervisor(&run_file, env, realtime, hosted)?;
+        let mut sup = self.supervisor(&run_file, setup, env, realtime, hosted)?;
         let bus = if self.layout.transport() == BackendKind::Zenoh {
             env.processes.runner_bus.get_or_open(&self.bus.own)?
         } else {
@@ -964,10 +974,10 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
         std::fs::write(&run_file, body)
             .map_err(|e| SailError::Setup(format!("cannot write {}: {e}", run_file.display())))?;
         // The processes read it again; this names a damaged offer before anything starts.
-        RunFile::read(&run_file)?;
+        let (setup, _) = RunFile::read(&run_file)?;
         served += 1;
         println!("rig: run {served} from the PC");
-        let mut sup = run.supervisor(&run_file, env, realtime, None)?;
+        let mut sup = run.supervisor(&run_file, &setup, env, realtime, None)?;
         sup.start_all()
             .map_err(|e| SailError::Setup(e.to_string()))?;
         for p in layout.processes_of(side) {

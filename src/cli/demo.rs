@@ -68,6 +68,12 @@ pub struct NodeArgs {
     /// Longest wait for the clock, s.
     #[arg(long, default_value_t = 20.0)]
     pub timeout_s: f64,
+    /// Topics to keep in this process, comma separated (the runner of a process rig
+    /// names those no other process of its layout publishes, or on zenoh touches): the
+    /// services here exchange them through in-process queues, and they go on the bus only
+    /// while another process listens.
+    #[arg(long, value_name = "TOPICS", value_delimiter = ',')]
+    pub keep_local: Vec<String>,
     /// Where the `recorder` service writes the run (MCAP).
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap: Option<PathBuf>,
@@ -329,12 +335,31 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The topics named in `--keep-local`, as bits by index.
+fn topic_mask(names: &[String]) -> anyhow::Result<u32> {
+    let mut mask = 0u32;
+    for n in names.iter().map(|n| n.trim()).filter(|n| !n.is_empty()) {
+        let Some(t) = sailbench_bus_schema::topic_by_name(n) else {
+            bail!(
+                "--keep-local {n:?}: not a topic of the schema (expected one of {})",
+                sailbench_bus_schema::TOPICS
+                    .iter()
+                    .map(|t| t.name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        };
+        mask |= 1 << t.index;
+    }
+    Ok(mask)
+}
+
 /// `sailbench node`: the services of one process of a rig, as lockstep participants.
 pub fn node(a: NodeArgs) -> anyhow::Result<()> {
     let cfg = a.bus.config()?;
     let names: Vec<&str> = a.service.split(',').map(str::trim).collect();
     let process = names.join("+");
-    let bus = Bus::open(&cfg, &process)?;
+    let bus = Bus::open_keeping_local(&cfg, &process, topic_mask(&a.keep_local)?)?;
     let timeout = Duration::from_secs_f64(a.timeout_s);
     if a.kind == "demo" {
         let opts = DemoOptions {
