@@ -3,6 +3,7 @@
 //! checked to be a full rectangular grid per tack.
 
 use std::collections::HashMap;
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::MapError;
@@ -49,7 +50,9 @@ impl ForceMap {
         let file = file.as_ref();
         let mut header_seen = false;
         // (tack, theta bits, phi bits) -> (value, line)
-        let mut cells: HashMap<(Tack, u64, u64), (f64, usize)> = HashMap::new();
+        // Sized for the text's lines at once, not grown by rehashing.
+        let lines = text.bytes().filter(|b| *b == b'\n').count() + 1;
+        let mut cells: HashMap<(Tack, u64, u64), (f64, usize)> = HashMap::with_capacity(lines);
         for (idx, raw) in text.lines().enumerate() {
             let line = idx + 1;
             let l = raw.trim();
@@ -129,7 +132,9 @@ impl ForceMap {
                             .and_then(|row| row.get(j))
                             .copied()
                             .unwrap_or(f64::NAN);
-                    out.push_str(&format!("{},{theta:?},{phi:?},{f:?}\n", tack.as_str()));
+                    // Into the string itself: a `format!` per row was an allocation
+                    // each for the 26 000 rows of the shipped map.
+                    let _ = writeln!(out, "{},{theta:?},{phi:?},{f:?}", tack.as_str());
                 }
             }
         }
@@ -149,12 +154,20 @@ fn canon(v: f64) -> f64 {
 type Row = (Tack, f64, f64, f64);
 
 fn parse_row(file: &Path, line: usize, l: &str) -> Result<Row, MapError> {
-    let fields: Vec<&str> = l.split(',').map(str::trim).collect();
-    if fields.len() != 4 {
+    // Four fields into an array, not a vector: one allocation less per row.
+    let mut fields = [""; 4];
+    let mut found = 0;
+    for (slot, field) in l.split(',').enumerate() {
+        if let Some(f) = fields.get_mut(slot) {
+            *f = field.trim();
+        }
+        found += 1;
+    }
+    if found != 4 {
         return Err(MapError::FieldCount {
             file: file.to_path_buf(),
             line,
-            found: fields.len(),
+            found,
             text: l.to_owned(),
         });
     }
