@@ -9,6 +9,8 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use sailbench_bus_schema::TOPICS;
+
 use common::*;
 
 const T: Duration = Duration::from_secs(300);
@@ -95,6 +97,25 @@ fn a_campaign_on_local_processes_equals_one_process_in_both_layouts() {
             assert!(a == b, "{rig}: {name} differs from one process");
         }
         assert!(d.join("summary.json").is_file() && d.join("runs/theta40_s1/run.mcap").is_file());
+        // The recording too: every data topic holds the messages of one process, whether
+        // a process kept the topic to itself or it crossed to another.
+        let read = |dir: &Path| {
+            sailbench_recorder::read_file(&dir.join("runs/theta40_s1/run.mcap")).expect("mcap")
+        };
+        let (a, b) = (read(&one), read(&d));
+        for t in TOPICS.iter().filter(|t| !t.name.starts_with("sys/")) {
+            let (ma, mb) = (messages(&a, t.name), messages(&b, t.name));
+            assert!(
+                !ma.is_empty() || t.name == "run/event",
+                "{rig}: {} empty",
+                t.name
+            );
+            assert!(
+                ma == mb,
+                "{rig}: the recording's {} differs from one process",
+                t.name
+            );
+        }
     }
 }
 
