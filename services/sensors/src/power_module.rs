@@ -34,6 +34,9 @@ pub struct PowerModule {
     last_ns: u64,
     breakdown: PowerBreakdown,
     operating: Operating,
+    /// The demanded power `operating` was solved for (NaN before the first solve): while
+    /// the demand and the battery stay as they were, the operating point is the same.
+    operating_w: f64,
     load_energy_j: f64,
 }
 
@@ -53,6 +56,7 @@ impl PowerModule {
             sample_rate_hz: p.ina219.sample_rate_hz,
             next_sample: 0,
             last_ns: 0,
+            operating_w: f64::NAN,
             breakdown: PowerBreakdown::default(),
             load_energy_j: 0.0,
         }
@@ -94,18 +98,23 @@ impl PowerModule {
     /// Integrates the battery from `last_ns` to `t_ns` with the current
     /// breakdown, then solves the operating point at `t_ns`.
     fn advance_to(&mut self, t_ns: u64) {
-        let op = self
-            .battery
-            .operating(self.breakdown.total_w, self.shunt_ohm);
+        let demand = self.breakdown.total_w;
+        // The battery has not changed since `operating` was solved (only `draw` below
+        // changes it, and the point is solved again after it): with the same demand it is
+        // the same point, bit for bit, without a second solve each step.
+        let op = if demand.to_bits() == self.operating_w.to_bits() {
+            self.operating
+        } else {
+            self.battery.operating(demand, self.shunt_ohm)
+        };
         if t_ns > self.last_ns {
             let dt = (t_ns - self.last_ns) as f64 * 1e-9;
             self.battery.draw(op.current_a, dt);
             self.load_energy_j += op.power_w() * dt;
             self.last_ns = t_ns;
         }
-        self.operating = self
-            .battery
-            .operating(self.breakdown.total_w, self.shunt_ohm);
+        self.operating = self.battery.operating(demand, self.shunt_ohm);
+        self.operating_w = demand;
     }
 
     /// True power delivered to the consumers now, W.
