@@ -171,3 +171,41 @@ fn power_reading_is_within_quantisation_of_true_power() {
     }
     println!("worst power error {worst:.5} W");
 }
+
+/// The module's energy and operating point, step by step, against the battery solved
+/// before each step's draw and after it, with nothing reused: held and changing demands.
+#[test]
+fn the_energy_follows_the_battery_solved_before_every_draw() {
+    use sailbench_sensors::{Battery, LoadModel};
+    let p = ElectricalParams::paper_defaults();
+    let mut m = PowerModule::new(&p, 0);
+    let loads = LoadModel::new(p.load);
+    let mut battery = Battery::new(p.battery);
+    let mut energy = 0.0;
+    // 20 ms steps; the sample times (every 100 ms at 10 Hz) fall on step ends.
+    let dt_ns = 20_000_000u64;
+    for i in 1..=5000u64 {
+        let load = ElectricalLoad {
+            // Held for 250 steps, then changing every step for 250.
+            motor_left_duty: if (i / 250) % 2 == 0 {
+                0.5
+            } else {
+                (i % 7) as f64 / 7.0
+            },
+            ..IDLE
+        };
+        m.step(i * dt_ns, &load);
+        let demand = loads.power(&load).total_w;
+        let op = battery.operating(demand, p.ina219.shunt_ohm);
+        battery.draw(op.current_a, dt_ns as f64 * 1e-9);
+        energy += op.power_w() * (dt_ns as f64 * 1e-9);
+        let after = battery.operating(demand, p.ina219.shunt_ohm);
+        assert_eq!(m.load_energy_j().to_bits(), energy.to_bits(), "step {i}");
+        assert_eq!(
+            m.true_current_a().to_bits(),
+            after.current_a.to_bits(),
+            "step {i}"
+        );
+    }
+    assert!(energy > 0.0);
+}
