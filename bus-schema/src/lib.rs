@@ -22,7 +22,10 @@ pub mod wire;
 pub use fingerprint::{fnv1a64, SCHEMA_FINGERPRINT};
 pub use header::Header;
 pub use messages::*;
-pub use topic::{topic_by_name, FieldInfo, Message, Topic, TopicInfo, TOPICS};
+pub use topic::{
+    sys_mask, topic_by_name, topic_mask, topic_names, topics_in, FieldInfo, Message, Topic,
+    TopicInfo, TOPICS,
+};
 
 /// How many topics the schema defines; topic indices run from 0 to `TOPIC_COUNT - 1`.
 pub const TOPIC_COUNT: usize = TOPICS.len();

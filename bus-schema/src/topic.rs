@@ -91,3 +91,45 @@ pub use crate::messages::TOPICS;
 pub fn topic_by_name(name: &str) -> Option<&'static TopicInfo> {
     TOPICS.iter().find(|t| t.name == name)
 }
+
+/// Every topic's name, comma separated (what an error about an unknown topic lists).
+pub fn topic_names() -> String {
+    TOPICS.iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
+}
+
+/// The lockstep and liveness topics (`sys/`), as bits by index.
+pub fn sys_mask() -> u32 {
+    TOPICS
+        .iter()
+        .filter(|t| t.name.starts_with("sys/"))
+        .fold(0, |m, t| m | 1 << t.index)
+}
+
+/// The topics of a bit mask (bits by index), in index order.
+pub fn topics_in(mask: u32) -> impl Iterator<Item = &'static TopicInfo> {
+    TOPICS.iter().filter(move |t| mask & (1 << t.index) != 0)
+}
+
+/// The mask (bits by index) of the topics named; the first name that is no topic is the
+/// error.
+pub fn topic_mask<'a>(names: impl IntoIterator<Item = &'a str>) -> Result<u32, &'a str> {
+    names.into_iter().try_fold(0, |m, n| {
+        topic_by_name(n).map(|t| m | 1 << t.index).ok_or(n)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_mask_and_its_topics_round_trip_and_an_unknown_name_is_the_error() {
+        let mask = topic_mask(["nav/state", "sys/tick", "env/wind"]).expect("known topics");
+        let names: Vec<&str> = topics_in(mask).map(|t| t.name).collect();
+        assert_eq!(names, vec!["env/wind", "nav/state", "sys/tick"]);
+        assert_eq!(topic_mask(["nav/state", "nav/nope"]), Err("nav/nope"));
+        assert!(topics_in(sys_mask()).all(|t| t.name.starts_with("sys/")));
+        assert_eq!(topics_in(sys_mask()).count(), 3);
+        assert!(topic_names().contains("rudder/cmd, "));
+    }
+}

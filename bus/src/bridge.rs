@@ -125,11 +125,7 @@ impl Bridge {
                 value: name.into(),
                 expected: format!(
                     "a topic of the schema ({})",
-                    sailbench_bus_schema::TOPICS
-                        .iter()
-                        .map(|t| t.name)
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    sailbench_bus_schema::topic_names()
                 ),
             })?;
             let made = dispatch_topic!(info.index, |topic| link(topic, &iox_node, &zenoh_node));

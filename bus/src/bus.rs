@@ -15,7 +15,8 @@ use crate::zenoh_backend::{AnySubPort, RawMessage, ZenohBus};
 use crate::BusError;
 
 enum Backend {
-    InProcess(Arc<Hub>),
+    /// Every topic in `Inner::hub`.
+    InProcess,
     Iceoryx2(Mutex<IoxBus>),
     Zenoh(ZenohBus),
 }
@@ -25,7 +26,7 @@ struct Inner {
     backend: Backend,
     /// Topics (bits by index) kept in this handle (see [`Bus::open_keeping_local`]): its
     /// ports on them meet in `hub`, and the backend carries them only to other processes'
-    /// subscribers.
+    /// subscribers. In one process, all: the hub is the backend.
     local: u32,
     hub: Arc<Hub>,
     stats: Arc<BusStats>,
@@ -46,14 +47,6 @@ impl std::fmt::Debug for Bus {
             .field("rig", &self.inner.config.rig)
             .finish()
     }
-}
-
-/// The lockstep and liveness topics (`sys/`), which are never kept in a process.
-fn sys_topics() -> u32 {
-    sailbench_bus_schema::TOPICS
-        .iter()
-        .filter(|t| t.name.starts_with("sys/"))
-        .fold(0, |m, t| m | 1 << t.index)
 }
 
 /// Topics whose subscribers block on a wake event instead of polling (the lockstep pair).
@@ -88,7 +81,7 @@ impl Bus {
     ) -> Result<Self, BusError> {
         config.validate()?;
         let backend = match config.backend {
-            BackendKind::InProcess => Backend::InProcess(Arc::new(Hub::new())),
+            BackendKind::InProcess => Backend::InProcess,
             BackendKind::Iceoryx2 => Backend::Iceoryx2(Mutex::new(IoxBus::open(
                 &config.iceoryx2,
                 &config.rig,
@@ -97,8 +90,8 @@ impl Bus {
             BackendKind::Zenoh => Backend::Zenoh(ZenohBus::open(config, process)?),
         };
         let local = match backend {
-            Backend::InProcess(_) => 0,
-            _ => local & !sys_topics(),
+            Backend::InProcess => u32::MAX,
+            _ => local & !sailbench_bus_schema::sys_mask(),
         };
         Ok(Self {
             inner: Arc::new(Inner {
@@ -117,8 +110,8 @@ impl Bus {
         Self {
             inner: Arc::new(Inner {
                 config: BusConfig::default(),
-                backend: Backend::InProcess(Arc::new(Hub::new())),
-                local: 0,
+                backend: Backend::InProcess,
+                local: u32::MAX,
                 hub: Arc::new(Hub::new()),
                 stats: Arc::new(BusStats::default()),
                 losses: Mutex::new(Vec::new()),
@@ -129,7 +122,7 @@ impl Bus {
     /// The backend in use.
     pub fn kind(&self) -> BackendKind {
         match self.inner.backend {
-            Backend::InProcess(_) => BackendKind::InProcess,
+            Backend::InProcess => BackendKind::InProcess,
             Backend::Iceoryx2(_) => BackendKind::Iceoryx2,
             Backend::Zenoh(_) => BackendKind::Zenoh,
         }
@@ -183,29 +176,21 @@ impl Bus {
 
     pub(crate) fn pub_port<M: Message>(&self, topic: Topic<M>) -> Result<PubInner<M>, BusError> {
         let info = topic.info();
-        let hub = &self.inner.hub;
+        let queues = || inproc::PubPort::new(&self.inner.hub, info.index);
         Ok(match &self.inner.backend {
-            Backend::InProcess(hub) => PubInner::InProcess(inproc::PubPort::new(hub, info.index)),
-            Backend::Iceoryx2(iox) if self.keeps(info.index) => PubInner::Local(
-                inproc::PubPort::new(hub, info.index),
-                Others::Iceoryx2(
-                    iox.lock()
-                        .unwrap_or_else(|p| p.into_inner())
-                        .publisher::<M>(info, false)?,
-                ),
-            ),
-            Backend::Iceoryx2(iox) => PubInner::Iceoryx2(
-                iox.lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .publisher::<M>(info, wakes(info.index))?,
-            ),
+            Backend::InProcess => PubInner::InProcess(queues()),
+            Backend::Iceoryx2(iox) => {
+                let iox = iox.lock().unwrap_or_else(|p| p.into_inner());
+                if self.keeps(info.index) {
+                    PubInner::Local(queues(), Others::Iceoryx2(iox.publisher::<M>(info, false)?))
+                } else {
+                    PubInner::Iceoryx2(iox.publisher::<M>(info, wakes(info.index))?)
+                }
+            }
             Backend::Zenoh(z) if self.keeps(info.index) => {
                 let mut port = z.publisher(info)?;
                 let listened = port.watch_listeners()?;
-                PubInner::Local(
-                    inproc::PubPort::new(hub, info.index),
-                    Others::Zenoh(port, listened),
-                )
+                PubInner::Local(queues(), Others::Zenoh(port, listened))
             }
             Backend::Zenoh(z) => PubInner::Zenoh(z.publisher(info)?),
         })
@@ -217,20 +202,16 @@ impl Bus {
         remote_only: bool,
     ) -> Result<SubInner<M>, BusError> {
         let info = topic.info();
-        if self.keeps(info.index) {
-            return Ok(SubInner::InProcess(inproc::SubPort::new(
-                &self.inner.hub,
-                info.index,
-            )));
-        }
+        let kept = self.keeps(info.index);
         Ok(match &self.inner.backend {
-            Backend::InProcess(hub) => SubInner::InProcess(inproc::SubPort::new(hub, info.index)),
-            Backend::Iceoryx2(iox) => SubInner::Iceoryx2(
+            Backend::Iceoryx2(iox) if !kept => SubInner::Iceoryx2(
                 iox.lock()
                     .unwrap_or_else(|p| p.into_inner())
                     .subscriber::<M>(info, wakes(info.index))?,
             ),
-            Backend::Zenoh(z) => SubInner::Zenoh(z.subscriber(info, remote_only)?),
+            Backend::Zenoh(z) if !kept => SubInner::Zenoh(z.subscriber(info, remote_only)?),
+            // In one process every topic is kept.
+            _ => SubInner::InProcess(inproc::SubPort::new(&self.inner.hub, info.index)),
         })
     }
 

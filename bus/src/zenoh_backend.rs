@@ -196,10 +196,24 @@ impl PubPort {
         node: Arc<crate::node::NodeShared>,
         topic: usize,
     ) -> Result<(), BusError> {
+        self.on_matching(move |matching| node.set_matched(topic, matching))
+    }
+
+    /// A flag that follows whether this publisher knows a matching subscriber, for a
+    /// kept topic's publisher (`Bus::open_keeping_local`), which puts only then.
+    pub(crate) fn watch_listeners(&mut self) -> Result<Arc<AtomicBool>, BusError> {
+        let listened = Arc::new(AtomicBool::new(false));
+        let flag = Arc::clone(&listened);
+        self.on_matching(move |matching| flag.store(matching, Ordering::Relaxed))?;
+        Ok(listened)
+    }
+
+    /// Calls `f` with whether this publisher knows a matching subscriber, on every change.
+    fn on_matching(&mut self, f: impl Fn(bool) + Send + Sync + 'static) -> Result<(), BusError> {
         let listener = self
             .publisher
             .matching_listener()
-            .callback(move |status| node.set_matched(topic, status.matching()))
+            .callback(move |status| f(status.matching()))
             .wait()
             .map_err(|e| BusError::Port {
                 port: "matching listener",
@@ -209,26 +223,6 @@ impl PubPort {
             })?;
         self.matching = Some(listener);
         Ok(())
-    }
-
-    /// A flag that follows whether this publisher knows a matching subscriber, for a
-    /// kept topic's publisher (`Bus::open_keeping_local`), which puts only then.
-    pub(crate) fn watch_listeners(&mut self) -> Result<Arc<AtomicBool>, BusError> {
-        let listened = Arc::new(AtomicBool::new(false));
-        let flag = Arc::clone(&listened);
-        let listener = self
-            .publisher
-            .matching_listener()
-            .callback(move |status| flag.store(status.matching(), Ordering::Relaxed))
-            .wait()
-            .map_err(|e| BusError::Port {
-                port: "matching listener",
-                topic: self.topic.name,
-                backend: NAME,
-                reason: e.to_string(),
-            })?;
-        self.matching = Some(listener);
-        Ok(listened)
     }
 
     pub(crate) fn send<M: Message>(&mut self, msg: &M) -> Result<(), BusError> {
