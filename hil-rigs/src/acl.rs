@@ -25,7 +25,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use sailbench_bus::{Bus, Node};
-use sailbench_bus_schema::{TopicInfo, STEP_DONE, TICK, TOPICS};
+use sailbench_bus_schema::{topics_in, STEP_DONE, TICK};
 
 use crate::layout::Layout;
 use crate::registry::{BuildOptions, ServiceKind};
@@ -110,33 +110,13 @@ pub struct Grant {
     pub key: String,
 }
 
-fn mask_topics(mask: u32) -> impl Iterator<Item = &'static TopicInfo> {
-    TOPICS.iter().filter(move |t| mask & (1 << t.index) != 0)
-}
-
 /// The topics `kind` (real or emulated) publishes and subscribes to, as bit masks per
 /// topic index, read off the service built on an in-process bus; with the lockstep
 /// participant's tick and step-done when it steps with the clock.
 pub fn service_topics(kind: ServiceKind, real: bool) -> Result<(u32, u32), SailError> {
-    // What a service touches follows from its code alone: probed once per process.
-    static PROBED: std::sync::Mutex<BTreeMap<(ServiceKind, bool), (u32, u32)>> =
-        std::sync::Mutex::new(BTreeMap::new());
-    let known = PROBED
-        .lock()
-        .unwrap_or_else(|p| p.into_inner())
-        .get(&(kind, real))
-        .copied();
-    if let Some(masks) = known {
-        return Ok(masks);
-    }
     let setup = EmulationSetup::generated(45.0, 0)
         .map_err(|e| SailError::Setup(format!("the access rules' probe setup: {e}")))?;
-    let masks = service_topics_in(kind, real, &setup)?;
-    PROBED
-        .lock()
-        .unwrap_or_else(|p| p.into_inner())
-        .insert((kind, real), masks);
-    Ok(masks)
+    service_topics_in(kind, real, &setup)
 }
 
 /// [`service_topics`] of the service as `setup` builds it (a run's own setup: no force map
@@ -223,8 +203,8 @@ pub fn roles(layout: &Layout, acl: &AclSpec) -> Result<Vec<Role>, SailError> {
         }
         for (kind, real) in services {
             let (p, s) = service_topics(kind, real)?;
-            role.publishes.extend(mask_topics(p).map(|t| t.name));
-            role.subscribes.extend(mask_topics(s).map(|t| t.name));
+            role.publishes.extend(topics_in(p).map(|t| t.name));
+            role.subscribes.extend(topics_in(s).map(|t| t.name));
         }
         out.push(role);
     }

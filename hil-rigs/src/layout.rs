@@ -2,6 +2,8 @@
 //! transport. Made from a rig file; the run entry point ([`crate::sail_run`]) reads nothing
 //! else to know where to start what.
 
+use std::collections::BTreeMap;
+
 use crate::registry::ServiceKind;
 use crate::rig::{ClockKind, Implementation, Restart, Rig, Side, Transport};
 
@@ -188,27 +190,43 @@ impl Layout {
         self.processes.iter().filter(move |p| p.side == side)
     }
 
-    /// The topics (bits by index) that `process`'s bus may keep in the process
+    /// Per process (by name), the topics (bits by index) its bus may keep in the process
     /// ([`sailbench_bus::Bus::open_keeping_local`]): those no other process of the layout
     /// publishes and, over zenoh, subscribes to (a participant elsewhere would wait for
-    /// its route, which a kept topic's publisher does not report). Each service's topics
-    /// are read off the service itself as `setup` builds it, as the access rules read
-    /// them.
+    /// its route, which a kept topic's publisher does not report); never the lockstep
+    /// topics. Each service's topics are read off the service itself as `setup` builds
+    /// it, as the access rules read them, once per service.
     pub fn kept_local(
         &self,
-        process: &Process,
         setup: &crate::EmulationSetup,
-    ) -> Result<u32, crate::SailError> {
+    ) -> Result<BTreeMap<&str, u32>, crate::SailError> {
         let zenoh = self.transport() == Transport::Zenoh;
-        let mut elsewhere = 0u32;
-        for q in self.processes.iter().filter(|q| q.name != process.name) {
-            for s in &q.services {
+        let mut touched = Vec::with_capacity(self.processes.len());
+        for p in &self.processes {
+            let mut mask = 0u32;
+            for s in &p.services {
                 let (publishes, subscribes) =
                     crate::acl::service_topics_in(s.kind, s.is_real(), setup)?;
-                elsewhere |= publishes | if zenoh { subscribes } else { 0 };
+                mask |= publishes | if zenoh { subscribes } else { 0 };
             }
+            touched.push(mask);
         }
-        Ok(!elsewhere)
+        Ok(self
+            .processes
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let elsewhere = touched
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .fold(0, |a, (_, m)| a | m);
+                (
+                    p.name.as_str(),
+                    !elsewhere & !sailbench_bus_schema::sys_mask(),
+                )
+            })
+            .collect())
     }
 
     /// The lockstep participants (node names), over both sides.
@@ -266,29 +284,40 @@ impl Layout {
 mod tests {
     use super::*;
     use crate::rig::SHIPPED;
-    use sailbench_bus_schema::{COMPASS, ENERGY, HEARTBEAT, NAV, POSE, POWER, RUDDER_CMD};
+    use sailbench_bus_schema::{COMPASS, ENERGY, HEARTBEAT, NAV, POSE, POWER, RUDDER_CMD, TICK};
 
     #[test]
     fn a_process_keeps_what_no_other_process_publishes() {
         let l = Layout::resolve("local-processes").expect("shipped rig");
         let setup = crate::EmulationSetup::generated(40.0, 1).expect("setup");
-        let pc = l.process_of(ServiceKind::Report).expect("pc process");
-        let boat = l.process_of(ServiceKind::Compass).expect("boat process");
+        let pc = &l.process_of(ServiceKind::Report).expect("pc process").name;
+        let boat = &l
+            .process_of(ServiceKind::Compass)
+            .expect("boat process")
+            .name;
         let bit = |t: &sailbench_bus_schema::TopicInfo| 1u32 << t.index;
-        let kept = l.kept_local(pc, &setup).expect("pc");
+        let kept = l.kept_local(&setup).expect("kept topics");
+        assert_eq!(kept.len(), 2);
         // The PC's own topics, the boat's subscriptions among them.
         for t in [NAV.info(), RUDDER_CMD.info(), POSE.info(), ENERGY.info()] {
-            assert!(kept & bit(t) != 0, "pc keeps {}", t.name);
+            assert!(kept[pc.as_str()] & bit(t) != 0, "pc keeps {}", t.name);
         }
-        // What the boat publishes, and what every node publishes.
-        for t in [COMPASS.info(), POWER.info(), HEARTBEAT.info()] {
-            assert!(kept & bit(t) == 0, "pc does not keep {}", t.name);
+        // What the boat publishes, what every node publishes, and the clock's tick.
+        for t in [COMPASS.info(), POWER.info(), HEARTBEAT.info(), TICK.info()] {
+            assert!(
+                kept[pc.as_str()] & bit(t) == 0,
+                "pc does not keep {}",
+                t.name
+            );
         }
-        let kept = l.kept_local(boat, &setup).expect("boat");
-        for t in [NAV.info(), RUDDER_CMD.info(), HEARTBEAT.info()] {
-            assert!(kept & bit(t) == 0, "boat does not keep {}", t.name);
+        for t in [NAV.info(), RUDDER_CMD.info(), HEARTBEAT.info(), TICK.info()] {
+            assert!(
+                kept[boat.as_str()] & bit(t) == 0,
+                "boat does not keep {}",
+                t.name
+            );
         }
-        assert!(kept & bit(COMPASS.info()) != 0);
+        assert!(kept[boat.as_str()] & bit(COMPASS.info()) != 0);
     }
 
     #[test]

@@ -14,6 +14,7 @@
 //! service, so it may read the time.
 #![allow(clippy::disallowed_methods)]
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -25,7 +26,7 @@ use sailbench_boat::BoatSetup;
 use sailbench_bus::link::LinkEvent;
 use sailbench_bus::lockstep::{Clock, Retire, RunError, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
-use sailbench_bus_schema::{EventKind, EVENTS, TOPICS};
+use sailbench_bus_schema::{topics_in, EventKind, EVENTS};
 use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
@@ -356,11 +357,7 @@ impl<'l> ProcessRun<'l> {
                 "--timeout-s".into(),
                 timeout,
             ];
-            let kept: Vec<&str> = TOPICS
-                .iter()
-                .filter(|t| kept & (1 << t.index) != 0 && !t.name.starts_with("sys/"))
-                .map(|t| t.name)
-                .collect();
+            let kept: Vec<&str> = topics_in(kept).map(|t| t.name).collect();
             if !kept.is_empty() {
                 args.extend(["--keep-local".into(), kept.join(",")]);
             }
@@ -439,15 +436,13 @@ impl<'l> ProcessRun<'l> {
     fn host(
         &self,
         p: &Process,
+        kept: u32,
         setup: &EmulationSetup,
         plan: &RunPlan,
         env: &RunEnv<'_>,
     ) -> Result<(Bus, Vec<(Node, Box<dyn Service>)>), SailError> {
-        let bus = Bus::open_keeping_local(
-            &self.bus.own,
-            &p.service_list().replace(',', "+"),
-            self.layout.kept_local(p, setup)?,
-        )?;
+        let bus =
+            Bus::open_keeping_local(&self.bus.own, &p.service_list().replace(',', "+"), kept)?;
         setup.faults.inject_losses(&bus, setup.seed)?;
         let opts = crate::registry::BuildOptions {
             failsafe_timeout_ns: None,
@@ -466,10 +461,12 @@ impl<'l> ProcessRun<'l> {
         Ok((bus, members))
     }
 
+    /// The side's processes but the hosted one, each with the topics it keeps (`kept`, of
+    /// [`Layout::kept_local`]).
     fn supervisor(
         &self,
         run_file: &Path,
-        setup: &EmulationSetup,
+        kept: &BTreeMap<&str, u32>,
         env: &RunEnv<'_>,
         realtime: bool,
         hosted: Option<&Process>,
@@ -479,7 +476,7 @@ impl<'l> ProcessRun<'l> {
             if hosted.is_some_and(|h| h.name == p.name) {
                 continue;
             }
-            let kept = self.layout.kept_local(p, setup)?;
+            let kept = kept.get(p.name.as_str()).copied().unwrap_or(0);
             sup.add(self.proc_spec(p, run_file, env, kept))
                 .map_err(|e| SailError::Setup(e.to_string()))?;
         }
@@ -497,7 +494,8 @@ impl<'l> ProcessRun<'l> {
         RunFile::new(setup, plan).write(&run_file)?;
         let realtime = self.layout.clock() == ClockKind::Realtime;
         let hosted = self.hosted(setup);
-        let mut sup = self.supervisor(&run_file, setup, env, realtime, hosted)?;
+        let kept = self.layout.kept_local(setup)?;
+        let mut sup = self.supervisor(&run_file, &kept, env, realtime, hosted)?;
         let bus = if self.layout.transport() == BackendKind::Zenoh {
             env.processes.runner_bus.get_or_open(&self.bus.own)?
         } else {
@@ -535,7 +533,10 @@ impl<'l> ProcessRun<'l> {
         sup.start_all()
             .map_err(|e| SailError::Setup(e.to_string()))?;
         let mut local = match hosted {
-            Some(p) => Some(self.host(p, setup, plan, env)?),
+            Some(p) => {
+                let k = kept.get(p.name.as_str()).copied().unwrap_or(0);
+                Some(self.host(p, k, setup, plan, env)?)
+            }
             None => None,
         };
         if env.processes.verbose {
@@ -977,7 +978,8 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
         let (setup, _) = RunFile::read(&run_file)?;
         served += 1;
         println!("rig: run {served} from the PC");
-        let mut sup = run.supervisor(&run_file, &setup, env, realtime, None)?;
+        let kept = layout.kept_local(&setup)?;
+        let mut sup = run.supervisor(&run_file, &kept, env, realtime, None)?;
         sup.start_all()
             .map_err(|e| SailError::Setup(e.to_string()))?;
         for p in layout.processes_of(side) {

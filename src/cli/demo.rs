@@ -337,21 +337,13 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
 
 /// The topics named in `--keep-local`, as bits by index.
 fn topic_mask(names: &[String]) -> anyhow::Result<u32> {
-    let mut mask = 0u32;
-    for n in names.iter().map(|n| n.trim()).filter(|n| !n.is_empty()) {
-        let Some(t) = sailbench_bus_schema::topic_by_name(n) else {
-            bail!(
+    sailbench_bus_schema::topic_mask(names.iter().map(|n| n.trim()).filter(|n| !n.is_empty()))
+        .map_err(|n| {
+            anyhow::anyhow!(
                 "--keep-local {n:?}: not a topic of the schema (expected one of {})",
-                sailbench_bus_schema::TOPICS
-                    .iter()
-                    .map(|t| t.name)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-        };
-        mask |= 1 << t.index;
-    }
-    Ok(mask)
+                sailbench_bus_schema::topic_names()
+            )
+        })
 }
 
 /// `sailbench node`: the services of one process of a rig, as lockstep participants.
