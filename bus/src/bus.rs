@@ -105,6 +105,30 @@ impl Bus {
         })
     }
 
+    /// Another handle on this handle's zenoh session, keeping the topics of `local` (as
+    /// [`Bus::open_keeping_local`] does) for the services of `process` that it carries:
+    /// the services a runner steps itself then reach the other processes through the
+    /// runner's own session, as the runner's clock does, and what they publish reaches the
+    /// runner's own subscribers at once. Its ports, hub and statistics are its own. Only
+    /// on zenoh: an iceoryx2 handle opens a node of its own ([`Bus::open_keeping_local`]).
+    pub fn sharing_session(&self, process: &str, local: u32) -> Result<Self, BusError> {
+        let Backend::Zenoh(z) = &self.inner.backend else {
+            return Err(self.needs_zenoh(&format!(
+                "process '{process}' can share only a zenoh session"
+            )));
+        };
+        Ok(Self {
+            inner: Arc::new(Inner {
+                config: self.inner.config.clone(),
+                backend: Backend::Zenoh(z.clone()),
+                local: local & !sailbench_bus_schema::sys_mask(),
+                hub: Arc::new(Hub::new()),
+                stats: Arc::new(BusStats::default()),
+                losses: Mutex::new(Vec::new()),
+            }),
+        })
+    }
+
     /// A fresh in-process bus.
     pub fn in_process() -> Self {
         Self {
@@ -433,6 +457,38 @@ mod tests {
             "the other process never got the kept topic"
         );
         assert_eq!(errors(&mut here), vec![10.0; sent as usize]);
+    }
+
+    #[test]
+    fn a_shared_session_hands_its_messages_to_the_runners_subscribers_at_once() {
+        // The runner's stop check reads what the services it hosts published in the step
+        // just run: on the shared session that is there when the put returns.
+        let runner_cfg = BusConfig {
+            backend: BackendKind::Zenoh,
+            rig: format!("share{}", std::process::id()),
+            ..BusConfig::default()
+        };
+        let runner = Bus::open(&runner_cfg, "runner").expect("open runner");
+        let hosted = runner.sharing_session("pc", 0).expect("share");
+        let watch = Node::new(&runner, "rig-watch").expect("node");
+        let mut seen = watch.subscriber(NAV).expect("subscriber");
+        let course = Node::new(&hosted, "course").expect("node");
+        let mut nav_pub = course.publisher(NAV).expect("publisher");
+        for k in 0..20 {
+            nav_pub.publish(k, nav(k as f32)).expect("publish");
+            assert_eq!(errors(&mut seen), vec![k as f32], "message {k}");
+        }
+
+        let root = tempfile::tempdir().expect("tempdir");
+        let iox = Bus::open(&iox_config(root.path()), "runner").expect("open iox");
+        let err = iox
+            .sharing_session("pc", 0)
+            .expect_err("iceoryx2 has no session");
+        assert!(
+            err.to_string()
+                .contains("process 'pc' can share only a zenoh session"),
+            "{err}"
+        );
     }
 
     #[test]
