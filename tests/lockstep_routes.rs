@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use common::*;
-use sailbench_bus::lockstep::{run_participant, Clock, RunSpec};
+use sailbench_bus::lockstep::{run_group, run_participant, Clock, RunSpec};
 use sailbench_bus::{Bus, BusConfig, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
 use sailbench_bus_schema::{CompassHeading, Header, COMPASS};
 
@@ -148,8 +148,9 @@ impl Service for SharedListener {
 }
 
 /// A talker and a listener over iceoryx2, one stepped on the clock's own thread
-/// (`run_lockstep_hosting`), the other a participant on a thread of its own.
-fn hosted_run(host_talker: bool, tag: &str) -> (Result<u64, String>, Vec<f32>) {
+/// (`run_lockstep_hosting`, with or without `one_hop`), the other a participant on a
+/// thread of its own.
+fn hosted_run(host_talker: bool, one_hop: bool, tag: &str) -> (Result<u64, String>, Vec<f32>) {
     let space = IoxSpace::new(tag);
     let cfg = space.config("hosted");
     let clock_bus = Bus::open(&cfg, "clock").expect("clock bus");
@@ -183,7 +184,9 @@ fn hosted_run(host_talker: bool, tag: &str) -> (Result<u64, String>, Vec<f32>) {
         .expect("clock")
         .with_names(["p", "q"]);
     let result = clock
-        .run_lockstep_hosting(&RunSpec::new(20_000_000, 50), &mut members, |_| Ok(false))
+        .run_lockstep_hosting(&RunSpec::new(20_000_000, 50), &mut members, one_hop, |_| {
+            Ok(false)
+        })
         .map(|r| r.steps)
         .map_err(|e| e.to_string());
     other
@@ -199,8 +202,73 @@ fn services_stepped_on_the_clocks_thread_see_and_are_seen_as_in_one_process() {
     // Step k hears what was published in steps 0..k-1: 49 messages over 50 steps, in order.
     let want: Vec<f32> = (0..49).map(|k| k as f32).collect();
     for host_talker in [true, false] {
-        let (result, got) = hosted_run(host_talker, if host_talker { "ht" } else { "hl" });
+        let (result, got) = hosted_run(host_talker, false, if host_talker { "ht" } else { "hl" });
         assert_eq!(result, Ok(50), "host_talker {host_talker}");
         assert_eq!(got, want, "host_talker {host_talker}");
     }
+}
+
+#[test]
+fn one_hop_steps_see_what_the_star_sees() {
+    // Each process runs step k on the other's counts of step k-1 only: still exactly the
+    // messages of steps 0..k-1, in order, whichever side talks.
+    let want: Vec<f32> = (0..49).map(|k| k as f32).collect();
+    for host_talker in [true, false] {
+        let (result, got) = hosted_run(host_talker, true, if host_talker { "1ht" } else { "1hl" });
+        assert_eq!(result, Ok(50), "host_talker {host_talker}");
+        assert_eq!(got, want, "host_talker {host_talker}");
+    }
+}
+
+/// A service that only answers.
+struct Quiet;
+impl Service for Quiet {
+    fn step(&mut self, _: &StepCtx) -> Result<(), ServiceError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn one_hop_steps_take_a_process_whose_answers_come_out_of_order() {
+    // The other process holds several members, each answering with a publisher of its
+    // own, and may be a step ahead: the clock must keep a later step's answers that come
+    // before the last of the step it waits for (iceoryx2 hands out several publishers'
+    // samples in no promised order).
+    let space = IoxSpace::new("1hg");
+    let cfg = space.config("hosted");
+    let clock_bus = Bus::open(&cfg, "clock").expect("clock bus");
+    let host_bus = Bus::open(&cfg, "host").expect("host bus");
+    let heard = Arc::new(Mutex::new(Vec::new()));
+    let (other_cfg, other_heard) = (cfg.clone(), Arc::clone(&heard));
+    let names = ["p", "q", "r", "s", "t"];
+    let other = std::thread::spawn(move || {
+        let bus = Bus::open(&other_cfg, "other").expect("other bus");
+        let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
+        let node = Node::new(&bus, "q").expect("node");
+        let sub = node.subscriber(COMPASS).expect("sub");
+        members.push((node, Box::new(SharedListener(sub, other_heard))));
+        for n in ["r", "s", "t"] {
+            members.push((Node::new(&bus, n).expect("node"), Box::new(Quiet)));
+        }
+        run_group(&mut members, Duration::from_secs(6)).map(|_| ())
+    });
+    let node = Node::new(&host_bus, "p").expect("node");
+    let svc = Talker(node.publisher(COMPASS).expect("pub"));
+    let mut members: Vec<(Node, Box<dyn Service>)> = vec![(node, Box::new(svc))];
+    let mut clock = Clock::new(&clock_bus, names.len(), Duration::from_secs(4))
+        .expect("clock")
+        .with_names(names);
+    let result = clock
+        .run_lockstep_hosting(&RunSpec::new(20_000_000, 200), &mut members, true, |_| {
+            Ok(false)
+        })
+        .map(|r| r.steps)
+        .map_err(|e| e.to_string());
+    other
+        .join()
+        .expect("participant thread")
+        .expect("participant");
+    assert_eq!(result, Ok(200));
+    let want: Vec<f32> = (0..199).map(|k| k as f32).collect();
+    assert_eq!(*heard.lock().expect("lock"), want);
 }

@@ -59,7 +59,7 @@ time_limit_s = 200
 "#;
 
 #[test]
-fn a_campaign_on_local_processes_equals_one_process_in_both_layouts() {
+fn a_campaign_on_local_processes_equals_one_process_in_every_layout() {
     let dir = tempfile::tempdir().expect("dir");
     let sc = write(dir.path(), "small.toml", SMALL);
     let one = dir.path().join("one");
@@ -71,9 +71,29 @@ fn a_campaign_on_local_processes_equals_one_process_in_both_layouts() {
     );
     let reference = outputs(&one);
     assert_eq!(reference.len(), 16, "4 runs x 4 files");
-    for rig in ["local-processes", "local-processes-per-service"] {
+    // The two processes over zenoh on loopback too: the runner hosts the PC's process on
+    // its router session and steps one hop a step (`Clock::run_lockstep_hosting`).
+    let shipped = std::fs::read_to_string(repo_path("hil-rigs/rigs/local-processes.toml"))
+        .expect("local-processes.toml");
+    let zenoh_rig = write(
+        dir.path(),
+        "local-zenoh.toml",
+        &format!(
+            "{}\n[zenoh]\ntopology = \"router\"\nendpoint = \"tcp/127.0.0.1:{}\"\n",
+            shipped
+                .replace("name = \"local-processes\"", "name = \"local-zenoh\"")
+                .replace("transport = \"iceoryx2\"", "transport = \"zenoh\""),
+            free_port()
+        ),
+    );
+    let zenoh_rig = zenoh_rig.display().to_string();
+    for rig in [
+        "local-processes",
+        "local-processes-per-service",
+        zenoh_rig.as_str(),
+    ] {
         let space = IoxSpace::new(&format!("sc{}", rig.len()));
-        let d = dir.path().join(rig);
+        let d = dir.path().join(format!("rig{}", rig.len()));
         let root = space.root.path().display().to_string();
         let out = campaign(
             &sc,
@@ -89,7 +109,10 @@ fn a_campaign_on_local_processes_equals_one_process_in_both_layouts() {
         );
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{rig}: {err}");
-        assert!(err.contains(&format!("on rig '{rig}'")), "{err}");
+        let name = Path::new(rig)
+            .file_stem()
+            .map_or(rig.into(), |n| n.to_string_lossy());
+        assert!(err.contains(&format!("on rig '{name}'")), "{err}");
         let got = outputs(&d);
         assert_eq!(got.len(), reference.len(), "{rig}");
         for ((name, a), (name2, b)) in reference.iter().zip(&got) {

@@ -163,10 +163,14 @@ fn run_members(
         .collect::<Vec<_>>()
         .join(", ");
 
+    // What this process's step-dones last said it had published (summed over its
+    // members): a one-hop tick counts only the clock's process, and these complete it.
+    let mut answered: [u64; TOPIC_SLOTS];
     let joined = Instant::now();
     let mut tick = loop {
+        answered = [0; TOPIC_SLOTS];
         for ((node, _), done) in members.iter().zip(dones.iter_mut()) {
-            send_done(node, done, 0, READY_STEP, true)?;
+            add_counts(&mut answered, &send_done(node, done, 0, READY_STEP, true)?);
         }
         if let Some(t) = ticks.recv_timeout(join_every(joined.elapsed()))? {
             break t;
@@ -179,7 +183,7 @@ fn run_members(
             .into());
         }
     };
-    let lockstep = tick.mode == ClockMode::Lockstep.code();
+    let lockstep = tick.mode != ClockMode::RealTime.code();
     for (node, _) in members.iter_mut() {
         node.set_lockstep(lockstep, timeout);
     }
@@ -192,11 +196,26 @@ fn run_members(
             return Ok(report);
         }
         if tick.step != READY_STEP {
+            let mut watermarks = tick.watermarks;
+            if tick.mode == ClockMode::LockstepOneHop.code() {
+                add_counts(&mut watermarks, &answered);
+            }
             // Each member's step-done without a wake, then one wake for the clock for all
             // of them (one notification per process and step, not per service).
-            step_members(members, &tick, heartbeat_every, lockstep, |i, node| {
-                send_done(node, &mut dones[i], tick.header.time_ns, tick.step, false)
-            })?;
+            answered = [0; TOPIC_SLOTS];
+            step_members(
+                members,
+                &tick,
+                &watermarks,
+                heartbeat_every,
+                lockstep,
+                |i, node| {
+                    let sent =
+                        send_done(node, &mut dones[i], tick.header.time_ns, tick.step, false)?;
+                    add_counts(&mut answered, &sent);
+                    Ok(())
+                },
+            )?;
             if let Some(done) = dones.last() {
                 done.wake()?;
             }
@@ -211,11 +230,19 @@ fn run_members(
     }
 }
 
-/// Steps every member for `tick`, in order, then gives each member's answer to `answer`
-/// (with the member's index).
+/// Adds `counts` to `sum`, topic by topic.
+fn add_counts(sum: &mut [u64; TOPIC_SLOTS], counts: &[u64; TOPIC_SLOTS]) {
+    for (s, c) in sum.iter_mut().zip(counts) {
+        *s += c;
+    }
+}
+
+/// Steps every member for `tick` with `watermarks`, in order, then gives each member's
+/// answer to `answer` (with the member's index).
 fn step_members(
     members: &mut [(&mut Node, &mut dyn Service)],
     tick: &ClockTick,
+    watermarks: &[u64; TOPIC_SLOTS],
     heartbeat_every: u64,
     lockstep: bool,
     mut answer: impl FnMut(usize, &Node) -> Result<(), BusError>,
@@ -226,7 +253,7 @@ fn step_members(
         dt_ns: tick.dt_ns,
     };
     for (node, svc) in members.iter_mut() {
-        node.set_watermarks(&tick.watermarks);
+        node.set_watermarks(watermarks);
         svc.step(&ctx).map_err(|source| RunError::Service {
             service: node.name().to_string(),
             step: tick.step,
@@ -283,21 +310,23 @@ fn join_every(waited: Duration) -> Duration {
 /// How often a waiting participant's service gets [`Service::idle`].
 const IDLE_EVERY: Duration = Duration::from_millis(10);
 
-/// Publishes `node`'s step-done; without `wake` the clock is not woken (the caller wakes
-/// it once for the whole process).
+/// Publishes `node`'s step-done and returns the counts it carries; without `wake` the
+/// clock is not woken (the caller wakes it once for the whole process).
 fn send_done(
     node: &Node,
     done: &mut Publisher<StepDone>,
     time_ns: u64,
     step: u64,
     wake: bool,
-) -> Result<(), BusError> {
+) -> Result<[u64; TOPIC_SLOTS], BusError> {
     let msg = step_done(node, time_ns, step);
+    let counts = msg.published;
     if wake {
-        done.publish(time_ns, msg)
+        done.publish(time_ns, msg)?;
     } else {
-        done.publish_quiet(time_ns, msg)
+        done.publish_quiet(time_ns, msg)?;
     }
+    Ok(counts)
 }
 
 fn step_done(node: &Node, time_ns: u64, step: u64) -> StepDone {
@@ -369,6 +398,15 @@ pub struct ClockReport {
     pub tick_lateness_ns: Vec<u64>,
 }
 
+impl ClockReport {
+    fn for_steps(spec: &RunSpec) -> Self {
+        Self {
+            step_ns: Vec::with_capacity(spec.steps as usize),
+            ..Self::default()
+        }
+    }
+}
+
 /// The clock that drives lockstep or real-time runs of separate processes.
 pub struct Clock {
     node: Node,
@@ -380,6 +418,8 @@ pub struct Clock {
     names: HashMap<u32, String>,
     retire: Retire,
     retired: HashSet<u32>,
+    /// Answers of a step later than the one being collected.
+    early: Vec<StepDone>,
 }
 
 /// How often a lockstep step that waits for answers looks for participants retired meanwhile.
@@ -435,6 +475,7 @@ impl Clock {
             names: HashMap::new(),
             retire: Retire::default(),
             retired: HashSet::new(),
+            early: Vec::new(),
         })
     }
 
@@ -587,11 +628,12 @@ impl Clock {
         out
     }
 
-    fn watermarks(&self) -> [u64; TOPIC_SLOTS] {
+    /// The participants' counts summed, topic by topic: of those in `only`, or of all.
+    fn watermarks(&self, only: Option<&HashSet<u32>>) -> [u64; TOPIC_SLOTS] {
         let mut w = [0u64; TOPIC_SLOTS];
-        for counts in self.counts.values() {
-            for (slot, c) in w.iter_mut().zip(counts) {
-                *slot += c;
+        for (id, counts) in &self.counts {
+            if only.is_none_or(|o| o.contains(id)) {
+                add_counts(&mut w, counts);
             }
         }
         w
@@ -604,15 +646,69 @@ impl Clock {
         dt_ns: u64,
         mode: ClockMode,
     ) -> Result<ClockTick, BusError> {
-        let tick = ClockTick {
-            header: Header::at(now_ns),
-            step,
-            dt_ns,
-            mode: mode.code(),
-            watermarks: self.watermarks(),
-        };
+        let tick = tick_at(step, now_ns, dt_ns, mode, self.watermarks(None));
         self.ticks.publish(now_ns, tick)?;
         Ok(tick)
+    }
+
+    /// Waits until every participant still expected has answered `step` (those in
+    /// `answered` have), taking each answer's counts; fails after `spec.timeout` from
+    /// `since`, naming who did not answer.
+    fn collect(
+        &mut self,
+        step: u64,
+        answered: &mut HashSet<u32>,
+        since: Instant,
+        spec: &RunSpec,
+    ) -> Result<(), BusError> {
+        // Answers of a later step that came first (one hop: the other process may be a
+        // step ahead, and a subscriber need not hand out several publishers' messages in
+        // the order they were sent).
+        let early = std::mem::take(&mut self.early);
+        for d in early {
+            if d.step == step {
+                self.take_answer(d, answered);
+            } else if d.step > step && d.step != READY_STEP && d.step != STOP_STEP {
+                self.early.push(d);
+            }
+        }
+        while answered.len() < self.expected() {
+            let left = spec.timeout.saturating_sub(since.elapsed());
+            // Waits in slices, so that a participant retired during the step (its
+            // process died) is not waited for until the timeout.
+            match self.done.recv_timeout(left.min(RETIRE_LOOK))? {
+                Some(d) if d.step > step && d.step != READY_STEP && d.step != STOP_STEP => {
+                    self.early.push(d)
+                }
+                Some(d) if d.step == step => self.take_answer(d, answered),
+                Some(_) => {}
+                None if left > RETIRE_LOOK => {
+                    self.take_retired();
+                    answered.retain(|id| !self.retired.contains(id));
+                }
+                None => {
+                    return Err(BusError::Timeout {
+                        what: format!(
+                            "step-done of step {step} ({} of {} answered; missing {})",
+                            answered.len(),
+                            self.expected(),
+                            self.missing(answered)
+                        ),
+                        waited_ms: spec.timeout.as_millis() as u64,
+                    })
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Takes `d`, an answer of the step being collected, unless it is from a participant
+    /// that has not joined or is retired.
+    fn take_answer(&mut self, d: StepDone, answered: &mut HashSet<u32>) {
+        if self.counts.contains_key(&d.node) && !self.retired.contains(&d.node) {
+            answered.insert(d.node);
+            self.counts.insert(d.node, d.published);
+        }
     }
 
     /// Runs `spec.steps` lockstep steps, then stops the participants.
@@ -638,10 +734,22 @@ impl Clock {
     /// step; on two cores that decides whether the others can wait by spinning. The
     /// members are full participants: they join, answer every step and count in the
     /// watermarks, so the run is the same.
+    ///
+    /// With `one_hop`, every participant not hosted here is of one other process, and the
+    /// step costs one crossing instead of two: the clock ticks step k+1
+    /// ([`ClockMode::LockstepOneHop`]) as soon as its members have run step k, and waits
+    /// for the other process's answer of step k only before its members run step k+1. The
+    /// two processes then run each step at the same time, each on the other's counts of
+    /// the step before, so every step sees the same messages as in the star. `done(step)`
+    /// is then asked before the other process has answered `step`: what ends the run
+    /// must come from the members (the report's `RunDone`), and the caller keeps the
+    /// `kill_service` faults, which retire participants at a given step, to the star. A run
+    /// that ends waits for the other process's last answer before the stop tick.
     pub fn run_lockstep_hosting(
         &mut self,
         spec: &RunSpec,
         members: &mut [(Node, Box<dyn Service>)],
+        one_hop: bool,
         done: impl FnMut(u64) -> Result<bool, BusError>,
     ) -> Result<ClockReport, RunError> {
         let mut refs: Vec<(&mut Node, &mut dyn Service)> = members
@@ -665,12 +773,25 @@ impl Clock {
             node.set_lockstep(true, spec.timeout);
         }
         let heartbeat_every = (1_000_000_000 / spec.dt_ns.max(1)).max(1);
-        let report = self.lockstep_steps(spec, done, |tick, answers| {
-            step_members(&mut refs, tick, heartbeat_every, true, |_, node| {
-                answers.push((node.id(), node.published_counts()));
-                Ok(())
-            })
-        })?;
+        let hosted: HashSet<u32> = refs.iter().map(|(node, _)| node.id()).collect();
+        let step = |tick: &ClockTick, answers: &mut Vec<(u32, [u64; TOPIC_SLOTS])>| {
+            step_members(
+                &mut refs,
+                tick,
+                &tick.watermarks,
+                heartbeat_every,
+                true,
+                |_, node| {
+                    answers.push((node.id(), node.published_counts()));
+                    Ok(())
+                },
+            )
+        };
+        let report = if one_hop {
+            self.one_hop_steps(spec, &hosted, done, step)?
+        } else {
+            self.lockstep_steps(spec, done, step)?
+        };
         finish_members(&mut refs, report.steps, report.steps * spec.dt_ns, true)?;
         Ok(report)
     }
@@ -685,10 +806,7 @@ impl Clock {
         mut local: impl FnMut(&ClockTick, &mut Vec<(u32, [u64; TOPIC_SLOTS])>) -> Result<(), E>,
     ) -> Result<ClockReport, E> {
         let mut local_answers = Vec::new();
-        let mut report = ClockReport {
-            step_ns: Vec::with_capacity(spec.steps as usize),
-            ..ClockReport::default()
-        };
+        let mut report = ClockReport::for_steps(spec);
         let run_start = Instant::now();
         let mut answered: HashSet<u32> = HashSet::with_capacity(self.participants);
         for step in 0..spec.steps {
@@ -698,48 +816,9 @@ impl Clock {
             let tick = self.send_tick(step, now_ns, spec.dt_ns, ClockMode::Lockstep)?;
             answered.clear();
             local(&tick, &mut local_answers)?;
-            for (id, counts) in local_answers.drain(..) {
-                if self.counts.contains_key(&id) && !self.retired.contains(&id) {
-                    answered.insert(id);
-                    self.counts.insert(id, counts);
-                }
-            }
-            while answered.len() < self.expected() {
-                let left = spec.timeout.saturating_sub(sent.elapsed());
-                // Waits in slices, so that a participant retired during the step (its
-                // process died) is not waited for until the timeout.
-                match self.done.recv_timeout(left.min(RETIRE_LOOK))? {
-                    Some(d)
-                        if d.step == step
-                            && self.counts.contains_key(&d.node)
-                            && !self.retired.contains(&d.node) =>
-                    {
-                        answered.insert(d.node);
-                        self.counts.insert(d.node, d.published);
-                    }
-                    Some(_) => {}
-                    None if left > RETIRE_LOOK => {
-                        self.take_retired();
-                        answered.retain(|id| !self.retired.contains(id));
-                    }
-                    None => {
-                        return Err(BusError::Timeout {
-                            what: format!(
-                                "step-done of step {step} ({} of {} answered; missing {})",
-                                answered.len(),
-                                self.expected(),
-                                self.missing(&answered)
-                            ),
-                            waited_ms: spec.timeout.as_millis() as u64,
-                        }
-                        .into())
-                    }
-                }
-            }
-            report.step_ns.push(sent.elapsed().as_nanos() as u64);
-            if step % spec.heartbeat_every == 0 {
-                self.node.heartbeat(now_ns, NodeStateCode::Running, true)?;
-            }
+            self.take_local(&mut local_answers, &mut answered);
+            self.collect(step, &mut answered, sent, spec)?;
+            self.stepped(&mut report, step, now_ns, sent, spec)?;
             report.steps += 1;
             if done(step)? {
                 break;
@@ -754,6 +833,114 @@ impl Clock {
         let end = report.steps * spec.dt_ns;
         self.send_tick(STOP_STEP, end, spec.dt_ns, ClockMode::Lockstep)?;
         Ok(report)
+    }
+
+    /// The steps of a one-hop run (see [`Clock::run_lockstep_hosting`]) and the stop tick:
+    /// `local` steps the members of `hosted` on each step's tick (with every participant's
+    /// counts), the other process gets the tick of step k+1 (with only the members'
+    /// counts) as soon as they have run step k.
+    fn one_hop_steps(
+        &mut self,
+        spec: &RunSpec,
+        hosted: &HashSet<u32>,
+        mut done: impl FnMut(u64) -> Result<bool, BusError>,
+        mut local: impl FnMut(&ClockTick, &mut Vec<(u32, [u64; TOPIC_SLOTS])>) -> Result<(), RunError>,
+    ) -> Result<ClockReport, RunError> {
+        let mut local_answers = Vec::new();
+        let mut report = ClockReport::for_steps(spec);
+        let run_start = Instant::now();
+        let mut answered: HashSet<u32> = HashSet::with_capacity(self.participants);
+        let mode = ClockMode::LockstepOneHop;
+        self.take_retired();
+        self.publish_tick(tick_at(
+            0,
+            0,
+            spec.dt_ns,
+            mode,
+            self.watermarks(Some(hosted)),
+        ))?;
+        let mut last = None;
+        for step in 0..spec.steps {
+            let now_ns = step * spec.dt_ns;
+            let started = Instant::now();
+            if step > 0 {
+                self.answered_by(hosted, &mut answered);
+                self.collect(step - 1, &mut answered, started, spec)?;
+            }
+            let tick = tick_at(step, now_ns, spec.dt_ns, mode, self.watermarks(None));
+            local(&tick, &mut local_answers)?;
+            // Their answers count for this step's collection only in the star.
+            self.take_local(&mut local_answers, &mut HashSet::new());
+            self.stepped(&mut report, step, now_ns, started, spec)?;
+            report.steps += 1;
+            last = Some(step);
+            if done(step)? || step + 1 == spec.steps {
+                break;
+            }
+            self.take_retired();
+            let next = tick_at(
+                step + 1,
+                now_ns + spec.dt_ns,
+                spec.dt_ns,
+                mode,
+                self.watermarks(Some(hosted)),
+            );
+            self.publish_tick(next)?;
+        }
+        if let Some(step) = last {
+            // The other process's last step: what it published in it is in before the end.
+            self.answered_by(hosted, &mut answered);
+            self.collect(step, &mut answered, Instant::now(), spec)?;
+        }
+        report.wall_s = run_start.elapsed().as_secs_f64();
+        tracing::debug!(
+            steps = report.steps,
+            wall_s = report.wall_s,
+            "lockstep steps done (one hop)"
+        );
+        let end = report.steps * spec.dt_ns;
+        self.send_tick(STOP_STEP, end, spec.dt_ns, ClockMode::Lockstep)?;
+        Ok(report)
+    }
+
+    /// Takes the answers of the members the clock's thread stepped.
+    fn take_local(
+        &mut self,
+        answers: &mut Vec<(u32, [u64; TOPIC_SLOTS])>,
+        answered: &mut HashSet<u32>,
+    ) {
+        for (id, counts) in answers.drain(..) {
+            if self.counts.contains_key(&id) && !self.retired.contains(&id) {
+                answered.insert(id);
+                self.counts.insert(id, counts);
+            }
+        }
+    }
+
+    /// Notes a step that began at `began` in `report`, with the clock's heartbeat when due.
+    fn stepped(
+        &mut self,
+        report: &mut ClockReport,
+        step: u64,
+        now_ns: u64,
+        began: Instant,
+        spec: &RunSpec,
+    ) -> Result<(), BusError> {
+        report.step_ns.push(began.elapsed().as_nanos() as u64);
+        if step % spec.heartbeat_every == 0 {
+            self.node.heartbeat(now_ns, NodeStateCode::Running, true)?;
+        }
+        Ok(())
+    }
+
+    /// Starts a step's answers with the members of `hosted`, which answered as they ran.
+    fn answered_by(&self, hosted: &HashSet<u32>, answered: &mut HashSet<u32>) {
+        answered.clear();
+        answered.extend(hosted.iter().filter(|id| !self.retired.contains(*id)));
+    }
+
+    fn publish_tick(&mut self, tick: ClockTick) -> Result<(), BusError> {
+        self.ticks.publish(tick.header.time_ns, tick)
     }
 
     /// Real-time mode: ticks at a fixed wall-clock rate whatever the participants do; a step
@@ -822,6 +1009,22 @@ impl Clock {
             ClockMode::RealTime,
         )?;
         Ok(report)
+    }
+}
+
+fn tick_at(
+    step: u64,
+    now_ns: u64,
+    dt_ns: u64,
+    mode: ClockMode,
+    watermarks: [u64; TOPIC_SLOTS],
+) -> ClockTick {
+    ClockTick {
+        header: Header::at(now_ns),
+        step,
+        dt_ns,
+        mode: mode.code(),
+        watermarks,
     }
 }
 

@@ -4,10 +4,11 @@
 //!
 //! On a process layout this process is the PC's: it writes the run's setup to a run file
 //! ([`RunFile`]), starts the PC's processes (`sailbench node --run-file … <services>`) under
-//! the [`Supervisor`] (in lockstep over iceoryx2 the report's process runs here instead, on
-//! the clock's thread: `ProcessRun::hosted`), runs the clock (and, on zenoh, is the router), kills a service's
-//! process when a `kill_service` fault is due, and reads the record and series back from
-//! the report's directory. The Pi's processes are started by the Pi's own `rig up --side
+//! the [`Supervisor`] (in lockstep the report's process runs here instead, on the clock's
+//! thread: `ProcessRun::hosted`), runs the clock (and, on zenoh, is the router), kills a
+//! service's process when a `kill_service` fault is due, and reads the record and series
+//! back from the report's directory. With one process left to tick, a step costs one
+//! crossing of the transport instead of two (`Clock::run_lockstep_hosting`, `one_hop`). The Pi's processes are started by the Pi's own `rig up --side
 //! pi` ([`serve_side`]).
 //!
 //! This module waits on the wall clock (processes, timeouts): it is the bench's runner, not a
@@ -404,15 +405,13 @@ impl<'l> ProcessRun<'l> {
 
     /// The process of this side that the runner steps itself, on the clock's thread
     /// ([`Clock::run_lockstep_hosting`]), instead of starting it: the report's, when the
-    /// layout is in lockstep over iceoryx2, the process holds only emulated services the
-    /// registry builds, nothing is to restart it, and no `kill_service` fault is aimed at
-    /// it (the runner cannot kill itself). Its services are built as `sailbench node`
-    /// builds them, so the run is the same; there is one process fewer to schedule per
-    /// step.
+    /// layout is in lockstep, the process holds only emulated services the registry
+    /// builds, nothing is to restart it, and no `kill_service` fault is aimed at it (the
+    /// runner cannot kill itself). Its services are built as `sailbench node` builds
+    /// them, so the run is the same; there is one process fewer to schedule per step, and
+    /// over zenoh one link fewer to cross (they share the runner's session, the router).
     fn hosted(&self, setup: &EmulationSetup) -> Option<&'l Process> {
-        if self.layout.transport() != BackendKind::Iceoryx2
-            || self.layout.clock() != ClockKind::Lockstep
-        {
+        if self.layout.clock() != ClockKind::Lockstep {
             return None;
         }
         let layout: &'l Layout = self.layout;
@@ -435,14 +434,19 @@ impl<'l> ProcessRun<'l> {
     /// recorded).
     fn host(
         &self,
+        runner: &Bus,
         p: &Process,
         kept: u32,
         setup: &EmulationSetup,
         plan: &RunPlan,
         env: &RunEnv<'_>,
     ) -> Result<(Bus, Vec<(Node, Box<dyn Service>)>), SailError> {
-        let bus =
-            Bus::open_keeping_local(&self.bus.own, &p.service_list().replace(',', "+"), kept)?;
+        let name = p.service_list().replace(',', "+");
+        // On zenoh the runner's session is the rig's router: the services share it.
+        let bus = match runner.kind() {
+            BackendKind::Zenoh => runner.sharing_session(&name, kept)?,
+            _ => Bus::open_keeping_local(&self.bus.own, &name, kept)?,
+        };
         setup.faults.inject_losses(&bus, setup.seed)?;
         let opts = crate::registry::BuildOptions {
             failsafe_timeout_ns: None,
@@ -535,7 +539,7 @@ impl<'l> ProcessRun<'l> {
         let mut local = match hosted {
             Some(p) => {
                 let k = kept.get(p.name.as_str()).copied().unwrap_or(0);
-                Some(self.host(p, k, setup, plan, env)?)
+                Some(self.host(&bus, p, k, setup, plan, env)?)
             }
             None => None,
         };
@@ -556,6 +560,10 @@ impl<'l> ProcessRun<'l> {
             }
         }
         let watch = sup.exit_watch();
+        // One hop a step when one process is left to tick and no fault retires it at a
+        // given step (`Clock::run_lockstep_hosting`).
+        let one_hop =
+            hosted.is_some() && self.layout.processes.len() == 2 && setup.faults.kills.is_empty();
         let peers: Vec<String> = layout_peers(self.layout, self.side);
         let mut failure: Option<String> = None;
         let mut last_poll = Instant::now();
@@ -663,7 +671,9 @@ impl<'l> ProcessRun<'l> {
             std::thread::scope(|scope| {
                 scope.spawn(|| retire_the_dead(&watch, &services, &retire, &ran));
                 let result = match local.as_mut() {
-                    Some((_, members)) => clock.run_lockstep_hosting(&spec, members, &mut check),
+                    Some((_, members)) => {
+                        clock.run_lockstep_hosting(&spec, members, one_hop, &mut check)
+                    }
                     None => clock
                         .run_lockstep_until(&spec, &mut check)
                         .map_err(RunError::from),

@@ -85,6 +85,11 @@ codes! {
         Lockstep = 0,
         /// Real time: ticks at a fixed wall-clock rate, late steps are counted as misses.
         RealTime = 1,
+        /// Lockstep, one hop a step: the clock's process steps every participant but the
+        /// receiver's process, and ticks step k as soon as its own services have run step
+        /// k-1. The watermarks count only the clock's process; the receiver adds the counts
+        /// of its own last step-dones.
+        LockstepOneHop = 2,
     }
 }
 
