@@ -154,6 +154,20 @@ impl ZenohSettings {
         set(&mut cfg, "connect/endpoints", json_list(&self.connect))?;
         // Keep the timestamping and the admin space out of the hot path.
         set(&mut cfg, "timestamping/enabled", "false".into())?;
+        // A router sleeps its scouting delay (500 ms by default) before `open` returns, to
+        // find peers by scouting; one that scouts nothing and connects to no one has none
+        // to find (its clients come to it), so it starts at once unless a config file says
+        // otherwise. That was a quarter of a one-run zenoh campaign's wall time.
+        let delay_unset = cfg
+            .get_json("scouting/delay")
+            .is_ok_and(|v| v.trim() == "null");
+        if self.mode == ZenohMode::Router
+            && self.connect.is_empty()
+            && !self.multicast_scouting
+            && delay_unset
+        {
+            set(&mut cfg, "scouting/delay", "0".into())?;
+        }
         Ok(cfg)
     }
 }
@@ -238,5 +252,47 @@ impl BusConfig {
     /// The zenoh key of a topic: `sailbench/<rig>/<topic>`.
     pub fn zenoh_key(&self, topic: &str) -> String {
         format!("sailbench/{}/{}", self.rig, topic)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn delay(z: &ZenohSettings) -> String {
+        let cfg = z.to_zenoh_config().expect("config");
+        cfg.get_json("scouting/delay").expect("key")
+    }
+
+    #[test]
+    fn only_a_router_with_no_one_to_find_skips_the_scouting_delay() {
+        let router = ZenohSettings {
+            mode: ZenohMode::Router,
+            listen: vec!["tcp/127.0.0.1:7447".into()],
+            ..ZenohSettings::default()
+        };
+        assert_eq!(delay(&router), "0");
+        // A peer, a router that connects to another, a scouting router: zenoh's default.
+        let peer = ZenohSettings::default();
+        let linked = ZenohSettings {
+            connect: vec!["tcp/127.0.0.1:7448".into()],
+            ..router.clone()
+        };
+        let scouting = ZenohSettings {
+            multicast_scouting: true,
+            ..router.clone()
+        };
+        for z in [&peer, &linked, &scouting] {
+            assert_eq!(delay(z), "null", "{z:?}");
+        }
+        // A config file's delay stands.
+        let dir = tempfile::tempdir().expect("tempdir");
+        let file = dir.path().join("z.json5");
+        std::fs::write(&file, "{ scouting: { delay: 250 } }").expect("write");
+        let from_file = ZenohSettings {
+            config_file: Some(file),
+            ..router
+        };
+        assert_eq!(delay(&from_file), "250");
     }
 }
