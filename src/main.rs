@@ -72,6 +72,8 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
+    // Before any thread starts: zenoh reads its runtime threads from the environment.
+    sailbench_bus::prefer_one_zenoh_thread();
     let filter = tracing_subscriber::EnvFilter::try_from_env("SAILBENCH_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
     {

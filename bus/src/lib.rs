@@ -44,4 +44,5 @@ pub use node::{heartbeat_name, node_id, Node};
 pub use port::{Publisher, Subscriber};
 pub use service::{Service, ServiceError, StepCtx};
 pub use stats::{BusStats, DropReason};
+pub use zenoh_backend::prefer_one_zenoh_thread;
 pub use zenoh_backend::RawMessage;

@@ -22,6 +22,32 @@ use crate::stats::{BusStats, DropReason};
 use crate::BusError;
 
 const NAME: &str = "zenoh";
+
+/// zenoh's runtimes for this process when `ZENOH_RUNTIME` does not name them: one worker
+/// thread that the receive, accept, network and application runtimes hand over to; the
+/// send runtime keeps its own. (With the send runtime handed over too, a two-host run over
+/// zenoh's QUIC link closed its links: "Unable to push non droppable network message",
+/// the send queue never drained; `tests/two_hosts.rs`.)
+const ONE_RUNTIME_THREAD: &str =
+    "(app: (worker_threads: 1), acc: (handover: app), rx: (handover: app), net: (handover: app))";
+
+/// Gives zenoh's receiving side one runtime thread for the whole process unless the
+/// environment's `ZENOH_RUNTIME` says otherwise; to be called first in `main`, before any
+/// thread starts (zenoh reads the variable once, when it first runs a task).
+///
+/// Why: by default zenoh receives on a runtime of two threads and runs three more runtimes
+/// besides its sender's, so one message wakes a thread for each hand-over between them. A
+/// lockstep step is one message each way at a time, so the threads buy nothing and the
+/// wake-ups are the step's cost: the two-process run over zenoh stepped in 1.02-1.21 s with
+/// this against 1.30-1.37 s with zenoh's default (BENCHMARKS.md, "One zenoh thread").
+pub fn prefer_one_zenoh_thread() {
+    if std::env::var_os(ZENOH_RUNTIME_ENV).is_none() {
+        std::env::set_var(ZENOH_RUNTIME_ENV, ONE_RUNTIME_THREAD);
+    }
+}
+
+/// The variable zenoh reads its runtimes from (`zenoh-runtime`'s `ZENOH_RUNTIME_ENV`).
+const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
 const CHANNEL: usize = 4096;
 
 /// One zenoh session per bus handle.
