@@ -151,6 +151,17 @@ impl Service for SharedListener {
 /// (`run_lockstep_hosting`, with or without `one_hop`), the other a participant on a
 /// thread of its own.
 fn hosted_run(host_talker: bool, one_hop: bool, tag: &str) -> (Result<u64, String>, Vec<f32>) {
+    let (result, heard, _) = hosted_steps(host_talker, one_hop, 50, tag);
+    (result, heard)
+}
+
+/// [`hosted_run`] for `steps` steps; also gives the steps the participant ran.
+fn hosted_steps(
+    host_talker: bool,
+    one_hop: bool,
+    steps: u64,
+    tag: &str,
+) -> (Result<u64, String>, Vec<f32>, u64) {
     let space = IoxSpace::new(tag);
     let cfg = space.config("hosted");
     let clock_bus = Bus::open(&cfg, "clock").expect("clock bus");
@@ -163,11 +174,11 @@ fn hosted_run(host_talker: bool, one_hop: bool, tag: &str) -> (Result<u64, Strin
             let mut node = Node::new(&bus, "q").expect("node");
             let sub = node.subscriber(COMPASS).expect("sub");
             let mut svc = SharedListener(sub, other_heard);
-            run_participant(&mut node, &mut svc, Duration::from_secs(6)).map(|_| ())
+            run_participant(&mut node, &mut svc, Duration::from_secs(6)).map(|r| r.steps)
         } else {
             let mut node = Node::new(&bus, "p").expect("node");
             let mut svc = Talker(node.publisher(COMPASS).expect("pub"));
-            run_participant(&mut node, &mut svc, Duration::from_secs(6)).map(|_| ())
+            run_participant(&mut node, &mut svc, Duration::from_secs(6)).map(|r| r.steps)
         }
     });
     let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
@@ -184,17 +195,20 @@ fn hosted_run(host_talker: bool, one_hop: bool, tag: &str) -> (Result<u64, Strin
         .expect("clock")
         .with_names(["p", "q"]);
     let result = clock
-        .run_lockstep_hosting(&RunSpec::new(20_000_000, 50), &mut members, one_hop, |_| {
-            Ok(false)
-        })
+        .run_lockstep_hosting(
+            &RunSpec::new(20_000_000, steps),
+            &mut members,
+            one_hop,
+            |_| Ok(false),
+        )
         .map(|r| r.steps)
         .map_err(|e| e.to_string());
-    other
+    let ran = other
         .join()
         .expect("participant thread")
         .expect("participant");
     let got = heard.lock().expect("lock").clone();
-    (result, got)
+    (result, got, ran)
 }
 
 #[test]
@@ -217,6 +231,12 @@ fn one_hop_steps_see_what_the_star_sees() {
         let (result, got) = hosted_run(host_talker, true, if host_talker { "1ht" } else { "1hl" });
         assert_eq!(result, Ok(50), "host_talker {host_talker}");
         assert_eq!(got, want, "host_talker {host_talker}");
+    }
+    // A run of no steps ticks none, in one hop as in the star.
+    for one_hop in [false, true] {
+        let (result, got, ran) = hosted_steps(true, one_hop, 0, if one_hop { "1h0" } else { "h0" });
+        assert_eq!((result, ran), (Ok(0), 0), "one_hop {one_hop}");
+        assert!(got.is_empty(), "one_hop {one_hop}: {got:?}");
     }
 }
 

@@ -852,13 +852,10 @@ impl Clock {
         let mut answered: HashSet<u32> = HashSet::with_capacity(self.participants);
         let mode = ClockMode::LockstepOneHop;
         self.take_retired();
-        self.publish_tick(tick_at(
-            0,
-            0,
-            spec.dt_ns,
-            mode,
-            self.watermarks(Some(hosted)),
-        ))?;
+        if spec.steps > 0 {
+            let first = tick_at(0, 0, spec.dt_ns, mode, self.watermarks(Some(hosted)));
+            self.publish_tick(first)?;
+        }
         let mut last = None;
         for step in 0..spec.steps {
             let now_ns = step * spec.dt_ns;
