@@ -89,20 +89,26 @@ impl Bus {
             )?)),
             BackendKind::Zenoh => Backend::Zenoh(ZenohBus::open(config, process)?),
         };
+        Ok(Self::with_backend(config.clone(), backend, local))
+    }
+
+    /// A handle on `backend` keeping the topics of `local` (all in one process; never the
+    /// lockstep topics), with a hub, statistics and losses of its own.
+    fn with_backend(config: BusConfig, backend: Backend, local: u32) -> Self {
         let local = match backend {
             Backend::InProcess => u32::MAX,
             _ => local & !sailbench_bus_schema::sys_mask(),
         };
-        Ok(Self {
+        Self {
             inner: Arc::new(Inner {
-                config: config.clone(),
+                config,
                 backend,
                 local,
                 hub: Arc::new(Hub::new()),
                 stats: Arc::new(BusStats::default()),
                 losses: Mutex::new(Vec::new()),
             }),
-        })
+        }
     }
 
     /// Another handle on this handle's zenoh session, keeping the topics of `local` (as
@@ -117,30 +123,16 @@ impl Bus {
                 "process '{process}' can share only a zenoh session"
             )));
         };
-        Ok(Self {
-            inner: Arc::new(Inner {
-                config: self.inner.config.clone(),
-                backend: Backend::Zenoh(z.clone()),
-                local: local & !sailbench_bus_schema::sys_mask(),
-                hub: Arc::new(Hub::new()),
-                stats: Arc::new(BusStats::default()),
-                losses: Mutex::new(Vec::new()),
-            }),
-        })
+        Ok(Self::with_backend(
+            self.inner.config.clone(),
+            Backend::Zenoh(z.clone()),
+            local,
+        ))
     }
 
     /// A fresh in-process bus.
     pub fn in_process() -> Self {
-        Self {
-            inner: Arc::new(Inner {
-                config: BusConfig::default(),
-                backend: Backend::InProcess,
-                local: u32::MAX,
-                hub: Arc::new(Hub::new()),
-                stats: Arc::new(BusStats::default()),
-                losses: Mutex::new(Vec::new()),
-            }),
-        }
+        Self::with_backend(BusConfig::default(), Backend::InProcess, u32::MAX)
     }
 
     /// The backend in use.

@@ -16,6 +16,11 @@
 //! 4. the clock sends tick k+1 only when every participant has answered step k;
 //! 5. after the last step the clock sends `STOP_STEP`.
 //!
+//! When the clock's own process steps every participant but one other process
+//! ([`Clock::run_lockstep_hosting`] with `one_hop`), step 4 differs: the clock ticks step k+1
+//! once its own participants have run step k, with their counts only, and the other process
+//! adds its own; both then run each step at once, one crossing of the transport apart.
+//!
 //! A step therefore sees exactly the messages of earlier steps, whatever the transport and
 //! however the processes are scheduled: the outputs of a run are bit-identical in one
 //! process, across processes over iceoryx2 or across a zenoh link.
@@ -165,12 +170,12 @@ fn run_members(
 
     // What this process's step-dones last said it had published (summed over its
     // members): a one-hop tick counts only the clock's process, and these complete it.
-    let mut answered: [u64; TOPIC_SLOTS];
+    let mut last_sent: [u64; TOPIC_SLOTS];
     let joined = Instant::now();
     let mut tick = loop {
-        answered = [0; TOPIC_SLOTS];
+        last_sent = [0; TOPIC_SLOTS];
         for ((node, _), done) in members.iter().zip(dones.iter_mut()) {
-            add_counts(&mut answered, &send_done(node, done, 0, READY_STEP, true)?);
+            add_counts(&mut last_sent, &send_done(node, done, 0, READY_STEP, true)?);
         }
         if let Some(t) = ticks.recv_timeout(join_every(joined.elapsed()))? {
             break t;
@@ -183,7 +188,10 @@ fn run_members(
             .into());
         }
     };
-    let lockstep = tick.mode != ClockMode::RealTime.code();
+    let lockstep = matches!(
+        ClockMode::from_code(tick.mode),
+        Some(ClockMode::Lockstep | ClockMode::LockstepOneHop)
+    );
     for (node, _) in members.iter_mut() {
         node.set_lockstep(lockstep, timeout);
     }
@@ -198,11 +206,11 @@ fn run_members(
         if tick.step != READY_STEP {
             let mut watermarks = tick.watermarks;
             if tick.mode == ClockMode::LockstepOneHop.code() {
-                add_counts(&mut watermarks, &answered);
+                add_counts(&mut watermarks, &last_sent);
             }
             // Each member's step-done without a wake, then one wake for the clock for all
             // of them (one notification per process and step, not per service).
-            answered = [0; TOPIC_SLOTS];
+            last_sent = [0; TOPIC_SLOTS];
             step_members(
                 members,
                 &tick,
@@ -212,7 +220,7 @@ fn run_members(
                 |i, node| {
                     let sent =
                         send_done(node, &mut dones[i], tick.header.time_ns, tick.step, false)?;
-                    add_counts(&mut answered, &sent);
+                    add_counts(&mut last_sent, &sent);
                     Ok(())
                 },
             )?;
@@ -664,11 +672,11 @@ impl Clock {
         // Answers of a later step that came first (one hop: the other process may be a
         // step ahead, and a subscriber need not hand out several publishers' messages in
         // the order they were sent).
-        let early = std::mem::take(&mut self.early);
-        for d in early {
+        let later = |d: &StepDone| d.step > step && d.step != READY_STEP && d.step != STOP_STEP;
+        for d in std::mem::take(&mut self.early) {
             if d.step == step {
                 self.take_answer(d, answered);
-            } else if d.step > step && d.step != READY_STEP && d.step != STOP_STEP {
+            } else if later(&d) {
                 self.early.push(d);
             }
         }
@@ -677,9 +685,7 @@ impl Clock {
             // Waits in slices, so that a participant retired during the step (its
             // process died) is not waited for until the timeout.
             match self.done.recv_timeout(left.min(RETIRE_LOOK))? {
-                Some(d) if d.step > step && d.step != READY_STEP && d.step != STOP_STEP => {
-                    self.early.push(d)
-                }
+                Some(d) if later(&d) => self.early.push(d),
                 Some(d) if d.step == step => self.take_answer(d, answered),
                 Some(_) => {}
                 None if left > RETIRE_LOOK => {
@@ -773,7 +779,11 @@ impl Clock {
             node.set_lockstep(true, spec.timeout);
         }
         let heartbeat_every = (1_000_000_000 / spec.dt_ns.max(1)).max(1);
-        let hosted: HashSet<u32> = refs.iter().map(|(node, _)| node.id()).collect();
+        let hosted: HashSet<u32> = if one_hop {
+            refs.iter().map(|(node, _)| node.id()).collect()
+        } else {
+            HashSet::new()
+        };
         let step = |tick: &ClockTick, answers: &mut Vec<(u32, [u64; TOPIC_SLOTS])>| {
             step_members(
                 &mut refs,
@@ -824,6 +834,16 @@ impl Clock {
                 break;
             }
         }
+        Ok(self.end_steps(report, run_start, spec)?)
+    }
+
+    /// Ends a lockstep run's steps: the report's wall time, then the stop tick.
+    fn end_steps(
+        &mut self,
+        mut report: ClockReport,
+        run_start: Instant,
+        spec: &RunSpec,
+    ) -> Result<ClockReport, BusError> {
         report.wall_s = run_start.elapsed().as_secs_f64();
         tracing::debug!(
             steps = report.steps,
@@ -861,13 +881,13 @@ impl Clock {
             let now_ns = step * spec.dt_ns;
             let started = Instant::now();
             if step > 0 {
-                self.answered_by(hosted, &mut answered);
+                // `answered` holds the members' answers of the step before.
                 self.collect(step - 1, &mut answered, started, spec)?;
             }
             let tick = tick_at(step, now_ns, spec.dt_ns, mode, self.watermarks(None));
             local(&tick, &mut local_answers)?;
-            // Their answers count for this step's collection only in the star.
-            self.take_local(&mut local_answers, &mut HashSet::new());
+            answered.clear();
+            self.take_local(&mut local_answers, &mut answered);
             self.stepped(&mut report, step, now_ns, started, spec)?;
             report.steps += 1;
             last = Some(step);
@@ -886,18 +906,9 @@ impl Clock {
         }
         if let Some(step) = last {
             // The other process's last step: what it published in it is in before the end.
-            self.answered_by(hosted, &mut answered);
             self.collect(step, &mut answered, Instant::now(), spec)?;
         }
-        report.wall_s = run_start.elapsed().as_secs_f64();
-        tracing::debug!(
-            steps = report.steps,
-            wall_s = report.wall_s,
-            "lockstep steps done (one hop)"
-        );
-        let end = report.steps * spec.dt_ns;
-        self.send_tick(STOP_STEP, end, spec.dt_ns, ClockMode::Lockstep)?;
-        Ok(report)
+        Ok(self.end_steps(report, run_start, spec)?)
     }
 
     /// Takes the answers of the members the clock's thread stepped.
@@ -928,12 +939,6 @@ impl Clock {
             self.node.heartbeat(now_ns, NodeStateCode::Running, true)?;
         }
         Ok(())
-    }
-
-    /// Starts a step's answers with the members of `hosted`, which answered as they ran.
-    fn answered_by(&self, hosted: &HashSet<u32>, answered: &mut HashSet<u32>) {
-        answered.clear();
-        answered.extend(hosted.iter().filter(|id| !self.retired.contains(*id)));
     }
 
     fn publish_tick(&mut self, tick: ClockTick) -> Result<(), BusError> {

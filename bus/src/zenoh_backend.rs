@@ -23,6 +23,9 @@ use crate::BusError;
 
 const NAME: &str = "zenoh";
 
+/// The variable zenoh reads its runtimes from (`zenoh-runtime`'s `ZENOH_RUNTIME_ENV`).
+const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
+
 /// zenoh's runtimes for this process when `ZENOH_RUNTIME` does not name them: one worker
 /// thread that the receive, accept, network and application runtimes hand over to; the
 /// send runtime keeps its own. (With the send runtime handed over too, a two-host run over
@@ -38,16 +41,14 @@ const ONE_RUNTIME_THREAD: &str =
 /// Why: by default zenoh receives on a runtime of two threads and runs three more runtimes
 /// besides its sender's, so one message wakes a thread for each hand-over between them. A
 /// lockstep step is one message each way at a time, so the threads buy nothing and the
-/// wake-ups are the step's cost: the two-process run over zenoh stepped in 1.02-1.21 s with
-/// this against 1.30-1.37 s with zenoh's default (BENCHMARKS.md, "One zenoh thread").
+/// wake-ups are the step's cost: the two-process run over zenoh stepped in 0.97-1.15 s with
+/// this against 1.23-1.36 s with zenoh's default (BENCHMARKS.md, "One zenoh thread").
 pub fn prefer_one_zenoh_thread() {
     if std::env::var_os(ZENOH_RUNTIME_ENV).is_none() {
         std::env::set_var(ZENOH_RUNTIME_ENV, ONE_RUNTIME_THREAD);
     }
 }
 
-/// The variable zenoh reads its runtimes from (`zenoh-runtime`'s `ZENOH_RUNTIME_ENV`).
-const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
 const CHANNEL: usize = 4096;
 
 /// One zenoh session per bus handle.

@@ -8,8 +8,8 @@
 //! thread: `ProcessRun::hosted`), runs the clock (and, on zenoh, is the router), kills a
 //! service's process when a `kill_service` fault is due, and reads the record and series
 //! back from the report's directory. With one process left to tick, a step costs one
-//! crossing of the transport instead of two (`Clock::run_lockstep_hosting`, `one_hop`). The Pi's processes are started by the Pi's own `rig up --side
-//! pi` ([`serve_side`]).
+//! crossing of the transport instead of two (`Clock::run_lockstep_hosting`, `one_hop`).
+//! The Pi's processes are started by the Pi's own `rig up --side pi` ([`serve_side`]).
 //!
 //! This module waits on the wall clock (processes, timeouts): it is the bench's runner, not a
 //! service, so it may read the time.
