@@ -1,7 +1,7 @@
 //! Garbage bytes, a foreign schema fingerprint and unknown topics are counted, reported and
 //! dropped; the subscriber keeps working. A foreign schema on iceoryx2 is refused by name.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

@@ -1,7 +1,7 @@
 //! iceoryx2 -> bridge -> zenoh -> bridge -> iceoryx2: every message arrives exactly once,
 //! in order, and nothing echoes back.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

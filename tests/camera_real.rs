@@ -4,7 +4,7 @@
 //! controller has no other position source, so the boat only gets round its bars if those
 //! datagrams reach it.
 
-mod common;
+use crate::common;
 
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};

@@ -1,6 +1,6 @@
 //! `sailbench campaign`, `report`, `scenario` and `calibrate` as an operator runs them.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::time::Duration;

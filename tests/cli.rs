@@ -1,6 +1,6 @@
 //! The operator command: help on every subcommand, clear errors on bad input, the live views.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

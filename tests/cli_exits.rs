@@ -1,7 +1,7 @@
 //! How commands end: quietly when the reader of their output goes away (`| head -1`), and
 //! `certs` never replaces files without being told to.
 
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! both ways, each step waiting for the other's) to the end, as plain TCP does, and every
 //! round trip comes back.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

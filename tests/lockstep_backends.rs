@@ -1,7 +1,7 @@
 //! The same scripted six-service exchange under the lockstep clock gives byte-identical
 //! transcripts in one process, as six iceoryx2 processes and as six zenoh processes.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

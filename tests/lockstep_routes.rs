@@ -3,7 +3,7 @@
 //! sent before the subscriber's declaration arrived would be lost, and the subscriber would
 //! wait for it forever.
 
-mod common;
+use crate::common;
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;

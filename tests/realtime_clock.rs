@@ -1,6 +1,6 @@
 //! The real-time clock drives six service processes at a fixed rate and reports misses.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

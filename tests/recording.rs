@@ -1,7 +1,7 @@
 //! Recordings: an emulated run recorded to MCAP and read back by an independent reader;
 //! a recorder killed mid-run; replay determinism; damaged files.
 
-mod common;
+use crate::common;
 #[path = "support/mcap_spec.rs"]
 mod mcap_spec;
 #[path = "support/ros2_cdr.rs"]

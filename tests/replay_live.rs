@@ -1,6 +1,6 @@
 //! A recording replayed across processes into a service under test, and the live view.
 
-mod common;
+use crate::common;
 
 use std::net::TcpStream;
 use std::time::Duration;

@@ -1,7 +1,7 @@
 //! The fully emulated bench gives the same run record whether its eleven services share
 //! one process, run as processes over iceoryx2, or as processes over zenoh.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

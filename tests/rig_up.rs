@@ -2,7 +2,7 @@
 //! with file, key and value named, a killed service is reported with its signal and
 //! restarted per its policy, and SIGTERM stops the side and its children.
 
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;

@@ -4,7 +4,7 @@
 //! cannot act on a rig, an unknown rig and a rig without the services a run needs are
 //! refused before anything runs.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;

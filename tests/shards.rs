@@ -1,7 +1,7 @@
 //! A campaign in shards as a cluster sails it: `campaign --shard`, `campaign status`,
 //! `campaign merge`, and the Kubernetes manifest's commands run here, one per index.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

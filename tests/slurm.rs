@@ -6,7 +6,7 @@
 //! Needs root (munged runs as the `munge` user, slurmd as root) and Debian's `slurmctld`,
 //! `slurmd` and `munge`, which `.ci/setup` installs; skipped with a message when not root.
 
-mod common;
+use crate::common;
 
 use std::ffi::CString;
 use std::path::{Path, PathBuf};

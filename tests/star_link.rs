@@ -1,7 +1,7 @@
 //! The real STAr PC's UDP datagrams arrive on the bus as camera fixes; bad ones are
 //! counted and dropped.
 
-mod common;
+use crate::common;
 
 use std::net::UdpSocket;
 use std::time::Duration;

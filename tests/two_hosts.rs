@@ -14,7 +14,7 @@
 //!
 //! Needs root (ip netns); skipped with a message otherwise.
 
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! Two real processes exchange messages over iceoryx2 and over zenoh on 127.0.0.1.
 
-mod common;
+use crate::common;
 
 use std::time::{Duration, Instant};
 
