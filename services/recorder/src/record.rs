@@ -6,7 +6,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use crate::write::McapWriter;
-use sailbench_bus::{BusError, Node, Service, ServiceError, StepCtx, Subscriber};
+use sailbench_bus::{BackendKind, BusError, Node, Service, ServiceError, StepCtx, Subscriber};
 use sailbench_bus_schema::{dispatch_topic, Message, SCHEMA_FINGERPRINT, TOPICS, TOPIC_COUNT};
 
 use crate::cdr::{self, MESSAGE_ENCODING, SCHEMA_ENCODING};
@@ -116,6 +116,9 @@ trait TopicBuf: Send {
     fn key(&self, i: usize) -> (u64, u32, u64);
     /// Appends message `i`, encoded as CDR, to `out`.
     fn encode(&self, i: usize, out: &mut Vec<u8>) -> Result<(), String>;
+    /// The first index from `from` on of a message stamped at or after `t_ns` (messages
+    /// from `from` on are ordered by time).
+    fn first_at(&self, from: usize, t_ns: u64) -> usize;
     fn clear(&mut self);
 }
 
@@ -138,6 +141,11 @@ impl<M: Message> TopicBuf for Vec<M> {
     fn encode(&self, i: usize, out: &mut Vec<u8>) -> Result<(), String> {
         let m = self.get(i).ok_or("message index out of range")?;
         cdr::encode(m, out)
+    }
+
+    fn first_at(&self, from: usize, t_ns: u64) -> usize {
+        let rest = self.get(from..).unwrap_or(&[]);
+        from + rest.partition_point(|m| m.header().time_ns < t_ns)
     }
 
     fn clear(&mut self) {
@@ -230,10 +238,11 @@ const QUEUE_BLOCKS: usize = 4;
 
 /// Records every topic (or the chosen ones) of the bus its node is on into one MCAP file.
 ///
-/// Each step it drains what was published in earlier steps, encodes it as CDR (a copy per
-/// field: [`crate::cdr`] says why CDR) and sorts it by (time, topic, source, seq), so log
-/// times never go back; every few steps it hands what it has to its writer thread, which
-/// builds the chunks, compresses and writes them. The file is valid MCAP with a summary once
+/// Each step (in one process, once a block of steps) it takes what was published in
+/// earlier steps, as the bus delivered it; every [`BLOCK_STEPS`] steps it hands that to its
+/// writer thread, which sorts each step's messages by (time, topic, source, seq), so log
+/// times never go back, encodes them as CDR ([`crate::cdr`] says why CDR), and builds,
+/// compresses and writes the chunks. The file is valid MCAP with a summary once
 /// [`Service::finish`] ran; before that, every chunk finished so far is readable.
 pub struct RecorderService {
     path: PathBuf,
@@ -243,6 +252,9 @@ pub struct RecorderService {
     spare: std::sync::mpsc::Receiver<Block>,
     block: Block,
     dt_ns: u64,
+    /// Drain the taps at every step (`true`), or once a block (in one process: see
+    /// [`RecorderService::step`]).
+    drain_each_step: bool,
     thread: Option<std::thread::JoinHandle<Result<(), RecordError>>>,
     stats: RecordingStats,
 }
@@ -343,6 +355,7 @@ impl RecorderService {
             jobs: Some(jobs),
             spare,
             dt_ns: 0,
+            drain_each_step: node.bus().kind() != BackendKind::InProcess,
             thread: Some(thread),
             stats: RecordingStats {
                 messages: vec![0; TOPIC_COUNT],
@@ -369,6 +382,35 @@ impl RecorderService {
             self.block.ends.push(buf.len());
         }
         self.block.steps.push(now_ns);
+        Ok(())
+    }
+
+    /// Drains the taps once for every step of the open block that was not drained yet (their
+    /// times are in `block.steps`, past `block.ends`), up to `now_ns`, and splits each
+    /// tap's messages among those steps by their time: a step gets what is stamped before
+    /// it and not before the step ahead of it. A drain returns its messages ordered by
+    /// time, so that is what draining at each of those steps would have given when every
+    /// message stamped before a step's time was published before the recorder stepped at
+    /// that step. In one process it is: the recorder steps after every service, and a
+    /// service stamps what it publishes with its step's time or a time within the step
+    /// that just ended (the power module's samples).
+    fn drain_block(&mut self, now_ns: u64) -> Result<(), RecordError> {
+        let taps = self.taps.len();
+        let done = self.block.ends.len() / taps.max(1);
+        for (tap, (_, buf)) in self.taps.iter_mut().zip(self.block.bufs.iter_mut()) {
+            tap.drain(now_ns, &mut self.stats, buf.as_mut())?;
+        }
+        for s in done..self.block.steps.len() {
+            let t = self.block.steps[s];
+            for (i, (_, buf)) in self.block.bufs.iter().enumerate() {
+                // Where the step ahead ended (the block's start for its first step).
+                let first = match s.checked_sub(1) {
+                    Some(p) => self.block.ends.get(p * taps + i).copied().unwrap_or(0),
+                    None => 0,
+                };
+                self.block.ends.push(buf.first_at(first, t));
+            }
+        }
         Ok(())
     }
 
@@ -407,7 +449,13 @@ impl RecorderService {
     /// Called by [`Service::finish`]; later calls do nothing.
     pub fn close(&mut self) -> Result<RecordingStats, RecordError> {
         if self.jobs.is_some() {
-            self.drain(u64::MAX)?;
+            if !self.drain_each_step {
+                // The steps since the last block, and everything after them as one more.
+                self.block.steps.push(u64::MAX);
+                self.drain_block(u64::MAX)?;
+            } else {
+                self.drain(u64::MAX)?;
+            }
             let block = self.take_block();
             self.send(Job::Close {
                 dt_ns: self.dt_ns,
@@ -534,9 +582,23 @@ impl Sink {
 }
 
 impl Service for RecorderService {
+    /// In one process the taps are drained once a block, not at every step: a drain walks
+    /// every topic's rings, and with most topics empty at most steps that walk was most of
+    /// what recording cost the stepping thread (BENCHMARKS.md, "Recording a block at a
+    /// time"). The file is the same byte for byte ([`RecorderService::drain_block`] says
+    /// why). Over iceoryx2 or zenoh the taps are drained at every step, since there the
+    /// transport's queues, not the rings, hold what is not read, and a message may come in
+    /// a later step than the one it is stamped in.
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
         self.dt_ns = ctx.dt_ns;
-        self.drain(ctx.now_ns)?;
+        if self.drain_each_step {
+            self.drain(ctx.now_ns)?;
+        } else {
+            self.block.steps.push(ctx.now_ns);
+            if self.block.steps.len() >= BLOCK_STEPS {
+                self.drain_block(ctx.now_ns)?;
+            }
+        }
         if self.block.steps.len() >= BLOCK_STEPS {
             let block = self.take_block();
             self.send(Job::Steps {
@@ -558,5 +620,109 @@ impl Drop for RecorderService {
         // A run that failed before `finish`: let the writer end what it has.
         self.jobs = None;
         let _ = self.join();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sailbench_bus::Bus;
+    use sailbench_bus_schema::{CompassHeading, MotorCommand, RudderCommand, COMPASS, MOTOR_CMD};
+    use sailbench_bus_schema::{RUDDER_CMD, WIND};
+
+    const DT_NS: u64 = 20_000_000;
+
+    /// `steps` steps of scripted traffic (several publishers on one topic, topics silent at
+    /// most steps, several messages a step on another), recorded with the taps drained at
+    /// every step or once a block: the file's bytes.
+    fn record(steps: u64, each_step: bool) -> Vec<u8> {
+        static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!(
+            "sailbench-record-{}-{n}-{steps}-{each_step}.mcap",
+            std::process::id()
+        ));
+        let bus = Bus::in_process();
+        let a = Node::new(&bus, "a").unwrap_or_else(|e| panic!("{e}"));
+        let b = Node::new(&bus, "b").unwrap_or_else(|e| panic!("{e}"));
+        let mut compass_a = a.publisher(COMPASS).unwrap_or_else(|e| panic!("{e}"));
+        let mut compass_b = b.publisher(COMPASS).unwrap_or_else(|e| panic!("{e}"));
+        let mut rudder = a.publisher(RUDDER_CMD).unwrap_or_else(|e| panic!("{e}"));
+        let mut motor = b.publisher(MOTOR_CMD).unwrap_or_else(|e| panic!("{e}"));
+        let rnode = Node::new(&bus, "recorder").unwrap_or_else(|e| panic!("{e}"));
+        let opts = RecorderOptions {
+            flush_every_ns: 300_000_000,
+            chunk_bytes: 2_000,
+            ..RecorderOptions::default()
+        };
+        let mut rec =
+            RecorderService::create(&rnode, &path, opts).unwrap_or_else(|e| panic!("{e}"));
+        rec.drain_each_step = each_step;
+        // Wind is subscribed to but never published.
+        assert!(rec.taps.len() > 4 && WIND.index < TOPIC_COUNT);
+        for step in 0..steps {
+            let now_ns = step * DT_NS;
+            let ctx = StepCtx {
+                step,
+                now_ns,
+                dt_ns: DT_NS,
+            };
+            let x = step as f32;
+            // The recorder steps among the services: what the later ones publish this step
+            // is drained at the next.
+            if step % 3 != 0 {
+                let m = CompassHeading {
+                    heading_deg: x,
+                    ..Default::default()
+                };
+                compass_b
+                    .publish(now_ns, m)
+                    .unwrap_or_else(|e| panic!("{e}"));
+            }
+            // Stamped within the step that just ended, as the power module's samples are.
+            if step % 50 == 7 {
+                let m = MotorCommand {
+                    left_duty: 0.5,
+                    ..Default::default()
+                };
+                let t = now_ns - DT_NS / 4;
+                motor.publish(t, m).unwrap_or_else(|e| panic!("{e}"));
+            }
+            rec.step(&ctx).unwrap_or_else(|e| panic!("{e}"));
+            if step % 2 == 0 {
+                let m = CompassHeading {
+                    heading_deg: -x,
+                    ..Default::default()
+                };
+                compass_a
+                    .publish(now_ns, m)
+                    .unwrap_or_else(|e| panic!("{e}"));
+            }
+            for k in 0..(step % 4) {
+                let m = RudderCommand {
+                    left_deg: x + k as f32,
+                    ..Default::default()
+                };
+                rudder.publish(now_ns, m).unwrap_or_else(|e| panic!("{e}"));
+            }
+        }
+        let stats = rec.close().unwrap_or_else(|e| panic!("{e}"));
+        assert!(stats.total() >= steps, "{stats:?}");
+        let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{e}"));
+        let _ = std::fs::remove_file(&path);
+        bytes
+    }
+
+    #[test]
+    fn a_block_drained_at_once_writes_the_file_of_a_drain_at_every_step() {
+        // Less than a block, whole blocks, and whole blocks and a part.
+        for steps in [0, 5, BLOCK_STEPS as u64, 3 * BLOCK_STEPS as u64, 201] {
+            let each = record(steps, true);
+            let block = record(steps, false);
+            assert!(each.len() > 100, "{steps} steps: {} bytes", each.len());
+            assert!(each == block, "{steps} steps: the files differ");
+        }
+        // The check can fail: a different run gives a different file.
+        assert!(record(201, true) != record(200, true));
     }
 }
