@@ -669,7 +669,7 @@ impl<'l> ProcessRun<'l> {
                 .collect();
             let ran = AtomicBool::new(true);
             std::thread::scope(|scope| {
-                scope.spawn(|| retire_the_dead(&watch, &services, &retire, &ran));
+                let watcher = scope.spawn(|| retire_the_dead(&watch, &services, &retire, &ran));
                 let result = match local.as_mut() {
                     Some((_, members)) => {
                         clock.run_lockstep_hosting(&spec, members, one_hop, &mut check)
@@ -679,6 +679,7 @@ impl<'l> ProcessRun<'l> {
                         .map_err(RunError::from),
                 };
                 ran.store(false, Ordering::SeqCst);
+                watcher.thread().unpark();
                 result
             })
         };
@@ -749,7 +750,9 @@ fn retire_the_dead(
                 }
             }
         }
-        std::thread::sleep(Duration::from_millis(10));
+        // Woken at once when the run ends (`ran` cleared, then unparked): the run's scope
+        // waits for this thread, and a plain sleep held every run's end up to 10 ms.
+        std::thread::park_timeout(Duration::from_millis(10));
     }
 }
 

@@ -64,8 +64,14 @@ pub const DEFAULT_TERM_WAIT: Duration = Duration::from_secs(3);
 /// the kernel (uninterruptible sleep) takes longer.
 const KILL_WAIT: Duration = Duration::from_secs(2);
 
-/// The sleep between two looks at the children while waiting.
+/// The longest sleep between two looks at the children while waiting.
 const POLL_INTERVAL: Duration = Duration::from_millis(20);
+
+/// The first sleep of a wait; each next one doubles, up to [`POLL_INTERVAL`]. A child told
+/// to stop (the clock's stop tick) ends a few milliseconds later: with a flat 20 ms the
+/// runner slept up to 20 ms past that at the end of every run, an eighth of a two-process
+/// run's wall time (BENCHMARKS.md).
+const FIRST_POLL: Duration = Duration::from_micros(500);
 
 /// What happens when a child ends with a failure (`restart` in a rig file).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
@@ -554,6 +560,7 @@ impl Supervisor {
         // An end too far away to represent means no end: the caller asked for it.
         let deadline = now().checked_add(limit);
         let mut reaped = Vec::new();
+        let mut interval = FIRST_POLL;
         loop {
             for p in self.procs.iter_mut().filter(|p| p.child.is_some()) {
                 let status = match reap(p) {
@@ -577,7 +584,8 @@ impl Supervisor {
             if left.is_zero() {
                 return reaped;
             }
-            pause(left.min(POLL_INTERVAL));
+            pause(left.min(interval));
+            interval = (interval * 2).min(POLL_INTERVAL);
         }
     }
 }
