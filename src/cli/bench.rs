@@ -68,6 +68,7 @@ fn physics_run(sim_s: f64, sensors: bool) -> (u64, f64) {
     let mut star = StarEmulator::new(StarParams::paper_defaults(), 3);
     let mut power = PowerModule::new(&ElectricalParams::paper_defaults(), 4);
     let mut sink = 0.0f64;
+    let (mut fixes, mut readings) = (Vec::new(), Vec::new());
     let start = Instant::now();
     for k in 0..steps {
         // A slow weave keeps the boat moving through the pool and the sail working.
@@ -83,18 +84,17 @@ fn physics_run(sim_s: f64, sensors: bool) -> (u64, f64) {
         if sensors {
             let now = (k as f64 * dt * 1e9) as u64;
             sink += compass.step(now, rep.state.heading_deg());
-            for f in star.step(
-                now,
-                rep.state.x.clamp(0.0, 8.0),
-                rep.state.y.clamp(0.0, 12.0),
-            ) {
+            let (x, y) = (rep.state.x.clamp(0.0, 8.0), rep.state.y.clamp(0.0, 12.0));
+            star.step_into(now, x, y, &mut fixes);
+            for f in &fixes {
                 sink += f.x_m;
             }
             let load = ElectricalLoad {
                 motor_left_duty: controls.motor_left,
                 ..ElectricalLoad::default()
             };
-            for r in power.step(now, &load) {
+            power.step_into(now, &load, &mut readings);
+            for r in &readings {
                 sink += r.power_w;
             }
         }

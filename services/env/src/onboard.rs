@@ -1,7 +1,8 @@
 use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
 use sailbench_bus_schema::*;
 use sailbench_sensors::{
-    Compass, CompassParams, ElectricalLoad, ElectricalParams, PowerModule, StarEmulator, StarParams,
+    Compass, CompassParams, ElectricalLoad, ElectricalParams, Fix, PowerModule, PowerReading,
+    StarEmulator, StarParams,
 };
 
 /// The boat's compass, emulated from the true heading.
@@ -66,6 +67,8 @@ pub struct StarService {
     out: Publisher<CameraFix>,
     star: StarEmulator,
     blackouts: Vec<Blackout>,
+    /// This step's fixes (kept from step to step: no allocation a step).
+    fixes: Vec<Fix>,
 }
 
 impl StarService {
@@ -76,6 +79,7 @@ impl StarService {
             out: node.publisher(CAMERA_FIX)?,
             star: StarEmulator::new(params, seed),
             blackouts: Vec::new(),
+            fixes: Vec::new(),
         })
     }
 
@@ -92,7 +96,8 @@ impl Service for StarService {
         let Some(p) = self.pose.latest(now)? else {
             return Ok(());
         };
-        for f in self.star.step(now, p.x_m, p.y_m) {
+        self.star.step_into(now, p.x_m, p.y_m, &mut self.fixes);
+        for f in &self.fixes {
             if self.blackouts.iter().any(|b| b.hides(now, f.camera)) {
                 continue;
             }
@@ -124,6 +129,8 @@ pub struct PowerModuleService {
     module: PowerModule,
     last: Option<(u64, [f64; 3])>,
     load: ElectricalLoad,
+    /// This step's samples (kept from step to step: no allocation a step).
+    readings: Vec<PowerReading>,
 }
 
 impl PowerModuleService {
@@ -137,6 +144,7 @@ impl PowerModuleService {
             module: PowerModule::new(params, seed),
             last: None,
             load: ElectricalLoad::default(),
+            readings: Vec::new(),
         })
     }
 
@@ -150,7 +158,8 @@ impl Service for PowerModuleService {
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
         let now = ctx.now_ns;
         // The load of the step that just ended, then the new load from this step's inputs.
-        for r in self.module.step(now, &self.load) {
+        self.module.step_into(now, &self.load, &mut self.readings);
+        for r in &self.readings {
             self.out.publish(
                 r.time_ns,
                 PowerSample {

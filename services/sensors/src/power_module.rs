@@ -72,8 +72,16 @@ impl PowerModule {
     /// included on the first call). A `now_ns` not after the previous call
     /// only updates the operating point.
     pub fn step(&mut self, now_ns: u64, load: &ElectricalLoad) -> Vec<PowerReading> {
-        self.breakdown = self.load.power(load);
         let mut out = Vec::new();
+        self.step_into(now_ns, load, &mut out);
+        out
+    }
+
+    /// As [`PowerModule::step`], into `out` (cleared first): a caller that keeps `out`
+    /// from step to step allocates nothing.
+    pub fn step_into(&mut self, now_ns: u64, load: &ElectricalLoad, out: &mut Vec<PowerReading>) {
+        out.clear();
+        self.breakdown = self.load.power(load);
         loop {
             let ts = self.sample_time_ns(self.next_sample);
             if ts > now_ns {
@@ -92,7 +100,6 @@ impl PowerModule {
             self.next_sample += 1;
         }
         self.advance_to(now_ns);
-        out
     }
 
     /// Integrates the battery from `last_ns` to `t_ns` with the current

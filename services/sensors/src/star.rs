@@ -85,6 +85,16 @@ impl StarEmulator {
     /// capture order. Calls with a `now_ns` earlier than before capture
     /// nothing new.
     pub fn step(&mut self, now_ns: u64, x: f64, y: f64) -> Vec<Fix> {
+        let mut out = Vec::new();
+        self.step_into(now_ns, x, y, &mut out);
+        out
+    }
+
+    /// As [`StarEmulator::step`], into `out` (cleared first): a caller that keeps `out`
+    /// from step to step allocates nothing (a new vector for each step's fixes was a
+    /// fifth of what the emulated sensors cost `bench physics`).
+    pub fn step_into(&mut self, now_ns: u64, x: f64, y: f64, out: &mut Vec<Fix>) {
+        out.clear();
         while self.frame_time_ns(self.next_frame) <= now_ns {
             let k = self.next_frame;
             self.next_frame += 1;
@@ -92,14 +102,12 @@ impl StarEmulator {
                 self.pending.push_back(fix);
             }
         }
-        let mut out = Vec::new();
         while let Some(front) = self.pending.front() {
             if self.release_time_ns(front) > now_ns {
                 break;
             }
             out.extend(self.pending.pop_front());
         }
-        out
     }
 
     /// One frame: drop-out draw, then detection and noise in each camera.
