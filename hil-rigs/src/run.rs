@@ -28,7 +28,7 @@ use sailbench_bus::link::LinkEvent;
 use sailbench_bus::lockstep::{Clock, Retire, RunError, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
 use sailbench_bus_schema::{topics_in, EventKind, EVENTS};
-use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
+use sailbench_control::{ControllerConfig, ForceMap, MapBits, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
@@ -48,8 +48,8 @@ pub const PC_PROCESS: &str = "rig-pc";
 pub const PI_PROCESS: &str = "rig-pi";
 
 /// A run's setup and plan as a file: what each process of a rig builds its services from.
-/// JSON, every number in its round-trip form, so a process builds bit for bit the services
-/// the in-process runner would.
+/// JSON, every number in its round-trip form (the force map as the bits of its values), so a
+/// process builds bit for bit the services the in-process runner would.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunFile {
@@ -65,8 +65,8 @@ pub struct RunFile {
     pub electrical: ElectricalParams,
     /// PID, motor rule, course.
     pub controller: ControllerConfig,
-    /// The forward-force map, as CSV.
-    pub force_map_csv: String,
+    /// The forward-force map, as the bits of its values (`MapBits` says why not CSV).
+    pub force_map: MapBits,
     /// Seed of the noise.
     pub seed: u64,
     /// Faults of the run.
@@ -85,7 +85,7 @@ impl RunFile {
             star: setup.star.clone(),
             electrical: setup.electrical,
             controller: setup.boat.controller.clone(),
-            force_map_csv: setup.boat.sail.map().to_csv(),
+            force_map: setup.boat.sail.map().to_bits(),
             seed: setup.seed,
             faults: setup.faults.clone(),
             plan: *plan,
@@ -126,7 +126,7 @@ impl RunFile {
         f.electrical
             .validate(&file)
             .map_err(|e| bad(e.to_string()))?;
-        let map = ForceMap::from_csv_str(&f.force_map_csv, path).map_err(|e| bad(e.to_string()))?;
+        let map = ForceMap::from_bits(&f.force_map, path).map_err(|e| bad(e.to_string()))?;
         Ok((
             EmulationSetup {
                 physics,

@@ -133,6 +133,18 @@ pub enum MapError {
         /// Distinct phi values seen for this tack.
         n_phi: usize,
     },
+    /// A map carried as bits ([`crate::force_map::MapBits`]) is not a valid grid.
+    #[error("{file}: tack {tack}: {what}: expected {expected}")]
+    Grid {
+        /// The file.
+        file: PathBuf,
+        /// Tack of the grid.
+        tack: Tack,
+        /// What was wrong, with its value.
+        what: String,
+        /// What was expected.
+        expected: &'static str,
+    },
     /// A tack has no rows at all.
     #[error("{file}: no rows for tack `{tack}`: expected rows for both `right` and `left`")]
     MissingTack {

@@ -142,6 +142,129 @@ impl ForceMap {
     }
 }
 
+/// One tack's grid as the IEEE-754 bits of its values ([`MapBits`]).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct GridBits {
+    /// Theta values, ascending.
+    pub thetas: Vec<u64>,
+    /// Phi values, ascending.
+    pub phis: Vec<u64>,
+    /// Forward force, theta-major: the value at `thetas[i]`, `phis[j]` is at
+    /// `i * phis.len() + j`.
+    pub f: Vec<u64>,
+}
+
+/// A map as the bits of its values: how a run's setup carries it to the processes of a rig
+/// (`RunFile`). It comes back bit for bit, as the CSV of [`ForceMap::to_csv`] does, but
+/// without printing and parsing 78 000 numbers and hashing 26 000 cells: that was 7 ms
+/// of each process's start-up, and each process of a run starts with it (BENCHMARKS.md).
+/// Read back through [`ForceMap::from_bits`], by the rules the CSV is read by.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct MapBits {
+    /// The right tack's grid.
+    pub right: GridBits,
+    /// The left tack's grid.
+    pub left: GridBits,
+}
+
+impl ForceMap {
+    /// The map as the bits of its values.
+    pub fn to_bits(&self) -> MapBits {
+        let grid = |g: &TackGrid| GridBits {
+            thetas: g.thetas.iter().map(|v| v.to_bits()).collect(),
+            phis: g.phis.iter().map(|v| v.to_bits()).collect(),
+            f: g.f.iter().flatten().map(|v| v.to_bits()).collect(),
+        };
+        MapBits {
+            right: grid(&self.right),
+            left: grid(&self.left),
+        }
+    }
+
+    /// A map from the bits of its values, checked by the rules of the CSV: both tacks
+    /// present, angles finite, in range and strictly ascending, a full grid of finite
+    /// forces; `file` labels error messages.
+    pub fn from_bits(bits: &MapBits, file: impl AsRef<Path>) -> Result<Self, MapError> {
+        let file = file.as_ref();
+        Ok(Self {
+            right: grid_from_bits(file, Tack::Right, &bits.right)?,
+            left: grid_from_bits(file, Tack::Left, &bits.left)?,
+            source: file.to_path_buf(),
+        })
+    }
+}
+
+/// One tack's grid from its bits (see [`ForceMap::from_bits`]).
+fn grid_from_bits(file: &Path, tack: Tack, g: &GridBits) -> Result<TackGrid, MapError> {
+    let bad = |what: String, expected: &'static str| MapError::Grid {
+        file: file.to_path_buf(),
+        tack,
+        what,
+        expected,
+    };
+    if g.thetas.is_empty() {
+        return Err(MapError::MissingTack {
+            file: file.to_path_buf(),
+            tack,
+        });
+    }
+    let axis = |bits: &[u64], name: &str, ok: &dyn Fn(f64) -> bool, expected: &'static str| {
+        let mut out = Vec::with_capacity(bits.len());
+        for (i, &b) in bits.iter().enumerate() {
+            let v = canon(f64::from_bits(b));
+            if !(v.is_finite() && ok(v)) {
+                return Err(bad(format!("{name}[{i}] = {v}"), expected));
+            }
+            if out.last().is_some_and(|&prev: &f64| prev >= v) {
+                return Err(bad(
+                    format!("{name}[{i}] = {v} after {}", out[i - 1]),
+                    "strictly ascending values",
+                ));
+            }
+            out.push(v);
+        }
+        Ok(out)
+    };
+    let thetas = axis(
+        &g.thetas,
+        "theta_deg",
+        &|v| (0.0..=180.0).contains(&v),
+        "a finite number in [0, 180]",
+    )?;
+    let phis = axis(
+        &g.phis,
+        "phi_deg",
+        &|v| (0.0..360.0).contains(&v),
+        "a finite number in [0, 360)",
+    )?;
+    if phis.is_empty() || Some(g.f.len()) != thetas.len().checked_mul(phis.len()) {
+        return Err(bad(
+            format!(
+                "{} forces for {} theta x {} phi values",
+                g.f.len(),
+                thetas.len(),
+                phis.len()
+            ),
+            "one force per (theta, phi) cell",
+        ));
+    }
+    let mut f = Vec::with_capacity(thetas.len());
+    for (i, row) in g.f.chunks(phis.len()).enumerate() {
+        let row: Vec<f64> = row.iter().map(|&b| f64::from_bits(b)).collect();
+        if let Some(j) = row.iter().position(|v| !v.is_finite()) {
+            return Err(bad(
+                format!(
+                    "f_forward_n at theta_deg={} phi_deg={} = {}",
+                    thetas[i], phis[j], row[j]
+                ),
+                "a finite number (newtons)",
+            ));
+        }
+        f.push(row);
+    }
+    Ok(TackGrid { thetas, phis, f })
+}
+
 /// Normalizes -0.0 to 0.0 so bit patterns compare like values.
 fn canon(v: f64) -> f64 {
     if v == 0.0 {
@@ -271,5 +394,78 @@ mod tests {
         let a = ForceMap::from_csv_str(t, "x").unwrap();
         let b = ForceMap::from_csv_str(SMALL, "x").unwrap();
         assert_eq!(a.grid(Tack::Right), b.grid(Tack::Right));
+    }
+
+    #[test]
+    fn bits_give_back_the_map_of_the_csv_bit_for_bit() {
+        let text = "tack,theta_deg,phi_deg,f_forward_n\nright,0,0,0.1\nright,0,90,-0.0\n\
+            right,10.000000000000002,0,3e-300\nright,10.000000000000002,90,4\nleft,5,180,-1\n";
+        let m = ForceMap::from_csv_str(text, "m.csv").unwrap();
+        let back = ForceMap::from_bits(&m.to_bits(), "m.csv").unwrap();
+        assert_eq!(back, m);
+        for tack in [Tack::Right, Tack::Left] {
+            let (a, b) = (m.grid(tack), back.grid(tack));
+            let bits = |g: &TackGrid| -> Vec<u64> {
+                g.f.iter()
+                    .flatten()
+                    .chain(&g.thetas)
+                    .map(|v| v.to_bits())
+                    .collect()
+            };
+            assert_eq!(bits(a), bits(b), "{tack}");
+        }
+        assert_eq!(
+            ForceMap::from_csv_str(&back.to_csv(), "m.csv").unwrap(),
+            m,
+            "and the CSV of the map read back from bits"
+        );
+    }
+
+    /// What `from_bits` says of the small map's bits after `damage`.
+    fn damaged(damage: impl Fn(&mut MapBits)) -> String {
+        let mut bits = ForceMap::from_csv_str(SMALL, "s").unwrap().to_bits();
+        damage(&mut bits);
+        match ForceMap::from_bits(&bits, "run.json") {
+            Ok(_) => "read".into(),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn damaged_bits_are_a_clear_error() {
+        assert_eq!(damaged(|_| {}), "read");
+        let e = damaged(|b| b.right.f.pop().map_or((), drop));
+        assert!(
+            e.contains("run.json: tack right: 3 forces for 2 theta x 2 phi"),
+            "{e}"
+        );
+        let e = damaged(|b| b.right.f.clear());
+        assert!(e.contains("0 forces for 2 theta x 2 phi"), "{e}");
+        let e = damaged(|b| b.left.phis.clear());
+        assert!(e.contains("tack left: 1 forces for 1 theta x 0 phi"), "{e}");
+        let e = damaged(|b| b.left.thetas.clear());
+        assert!(e.contains("no rows for tack `left`"), "{e}");
+        let e = damaged(|b| b.right.thetas.reverse());
+        assert!(
+            e.contains("theta_deg[1] = 0 after 10: expected strictly ascending"),
+            "{e}"
+        );
+        let e = damaged(|b| b.right.phis[1] = b.right.phis[0]);
+        assert!(e.contains("phi_deg[1] = 0 after 0"), "{e}");
+        let e = damaged(|b| b.right.phis[1] = 360f64.to_bits());
+        assert!(
+            e.contains("phi_deg[1] = 360: expected a finite number in [0, 360)"),
+            "{e}"
+        );
+        let e = damaged(|b| b.right.thetas[0] = f64::NAN.to_bits());
+        assert!(e.contains("theta_deg[0] = NaN"), "{e}");
+        let e = damaged(|b| b.right.f[3] = f64::INFINITY.to_bits());
+        assert!(
+            e.contains("f_forward_n at theta_deg=10 phi_deg=90 = inf: expected a finite"),
+            "{e}"
+        );
+        // A count far past the values is only a count: nothing is allocated for it.
+        let e = damaged(|b| b.right.thetas.extend([20f64.to_bits(), 30f64.to_bits()]));
+        assert!(e.contains("4 forces for 4 theta x 2 phi"), "{e}");
     }
 }

@@ -56,7 +56,7 @@ pub use config::{ControllerConfig, CourseConfig, MotorConfig, PidConfig};
 pub use course::{CourseController, CourseEvent, CourseInput, CourseOutput, Fix, Leg, LoopEnd};
 pub use energy::{Boundary, EnergyIntegrator, Segment};
 pub use error::{ConfigError, EnergyError, MapError, SailError};
-pub use force_map::{ForceMap, TackGrid};
+pub use force_map::{ForceMap, GridBits, MapBits, TackGrid};
 pub use motor::{MotorInput, MotorOutput, MotorSide, TackAssist};
 pub use pid::{PidInput, PidOutput, RudderBase, RudderPid};
 pub use sail::{SailChoice, SailChooser};
