@@ -69,8 +69,8 @@ const POLL_INTERVAL: Duration = Duration::from_millis(20);
 
 /// The first sleep of a wait; each next one doubles, up to [`POLL_INTERVAL`]. A child told
 /// to stop (the clock's stop tick) ends a few milliseconds later: with a flat 20 ms the
-/// runner slept up to 20 ms past that at the end of every run, an eighth of a two-process
-/// run's wall time (BENCHMARKS.md).
+/// runner could sleep up to 20 ms past that at the end of every run, of a two-process run's
+/// 170 ms (BENCHMARKS.md).
 const FIRST_POLL: Duration = Duration::from_micros(500);
 
 /// What happens when a child ends with a failure (`restart` in a rig file).

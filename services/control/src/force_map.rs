@@ -434,7 +434,9 @@ mod tests {
     #[test]
     fn damaged_bits_are_a_clear_error() {
         assert_eq!(damaged(|_| {}), "read");
-        let e = damaged(|b| b.right.f.pop().map_or((), drop));
+        let e = damaged(|b| {
+            b.right.f.pop();
+        });
         assert!(
             e.contains("run.json: tack right: 3 forces for 2 theta x 2 phi"),
             "{e}"
@@ -464,7 +466,7 @@ mod tests {
             e.contains("f_forward_n at theta_deg=10 phi_deg=90 = inf: expected a finite"),
             "{e}"
         );
-        // A count far past the values is only a count: nothing is allocated for it.
+        // More angles than the forces cover.
         let e = damaged(|b| b.right.thetas.extend([20f64.to_bits(), 30f64.to_bits()]));
         assert!(e.contains("4 forces for 4 theta x 2 phi"), "{e}");
     }
