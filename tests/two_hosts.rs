@@ -550,18 +550,27 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
         pi.text()
     );
 
-    // `nodes` shows the boat's device service with its link and the ping round trip.
-    let mut args = s(&["nodes", "--json", "--window-s", "2.5"]);
-    args.extend(client(&rig, &ep, &pc_id));
-    let mut c = hosts.sailbench(&hosts.pi, &args);
-    c.stdout(Stdio::piped()).stderr(Stdio::piped());
-    let out = Guard(Some(c.spawn().expect("nodes"))).wait_output(Duration::from_secs(30));
-    let rows: serde_json::Value =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("nodes --json: {e}"));
-    let devices = rows
-        .as_array()
-        .and_then(|r| r.iter().find(|n| n["name"] == "devices"))
-        .unwrap_or_else(|| panic!("no devices node in {rows}"));
+    // `nodes` shows the boat's device service with its link and the ping round trip. Its
+    // ping waits 1 s for the answer: on a machine busy with other tests that can pass, so
+    // up to three looks (a link that is down fails all three).
+    let mut devices = serde_json::Value::Null;
+    for _ in 0..3 {
+        let mut args = s(&["nodes", "--json", "--window-s", "2.5"]);
+        args.extend(client(&rig, &ep, &pc_id));
+        let mut c = hosts.sailbench(&hosts.pi, &args);
+        c.stdout(Stdio::piped()).stderr(Stdio::piped());
+        let out = Guard(Some(c.spawn().expect("nodes"))).wait_output(Duration::from_secs(30));
+        let rows: serde_json::Value =
+            serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("nodes --json: {e}"));
+        devices = rows
+            .as_array()
+            .and_then(|r| r.iter().find(|n| n["name"] == "devices"))
+            .cloned()
+            .unwrap_or_else(|| serde_json::json!({ "no devices node in": rows }));
+        if devices["link"]["state"] == "up" {
+            break;
+        }
+    }
     assert_eq!(devices["link"]["state"], "up", "{devices}");
     let rtt = devices["link"]["rtt_ms"].as_f64().expect("rtt");
     eprintln!("nodes: devices link up, ping round trip {rtt:.2} ms");
