@@ -12,6 +12,17 @@ use crate::tack::Tack;
 /// The required header line.
 pub const HEADER: &str = "tack,theta_deg,phi_deg,f_forward_n";
 
+/// The rules of a value, one place for the CSV and for [`MapBits`]: a theta, a Phi, a force.
+fn theta_ok(v: f64) -> bool {
+    v.is_finite() && (0.0..=180.0).contains(&v)
+}
+const THETA_EXPECTED: &str = "a finite number in [0, 180]";
+fn phi_ok(v: f64) -> bool {
+    v.is_finite() && (0.0..360.0).contains(&v)
+}
+const PHI_EXPECTED: &str = "a finite number in [0, 360)";
+const FORCE_EXPECTED: &str = "a finite number (newtons)";
+
 /// One tack's grid: `f[i][j]` is F_forward at `thetas[i]`, `phis[j]`, both ascending.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TackGrid {
@@ -208,11 +219,11 @@ fn grid_from_bits(file: &Path, tack: Tack, g: &GridBits) -> Result<TackGrid, Map
             tack,
         });
     }
-    let axis = |bits: &[u64], name: &str, ok: &dyn Fn(f64) -> bool, expected: &'static str| {
+    let axis = |bits: &[u64], name: &str, ok: fn(f64) -> bool, expected: &'static str| {
         let mut out = Vec::with_capacity(bits.len());
         for (i, &b) in bits.iter().enumerate() {
             let v = canon(f64::from_bits(b));
-            if !(v.is_finite() && ok(v)) {
+            if !ok(v) {
                 return Err(bad(format!("{name}[{i}] = {v}"), expected));
             }
             if out.last().is_some_and(|&prev: &f64| prev >= v) {
@@ -225,18 +236,8 @@ fn grid_from_bits(file: &Path, tack: Tack, g: &GridBits) -> Result<TackGrid, Map
         }
         Ok(out)
     };
-    let thetas = axis(
-        &g.thetas,
-        "theta_deg",
-        &|v| (0.0..=180.0).contains(&v),
-        "a finite number in [0, 180]",
-    )?;
-    let phis = axis(
-        &g.phis,
-        "phi_deg",
-        &|v| (0.0..360.0).contains(&v),
-        "a finite number in [0, 360)",
-    )?;
+    let thetas = axis(&g.thetas, "theta_deg", theta_ok, THETA_EXPECTED)?;
+    let phis = axis(&g.phis, "phi_deg", phi_ok, PHI_EXPECTED)?;
     if phis.is_empty() || Some(g.f.len()) != thetas.len().checked_mul(phis.len()) {
         return Err(bad(
             format!(
@@ -257,7 +258,7 @@ fn grid_from_bits(file: &Path, tack: Tack, g: &GridBits) -> Result<TackGrid, Map
                     "f_forward_n at theta_deg={} phi_deg={} = {}",
                     thetas[i], phis[j], row[j]
                 ),
-                "a finite number (newtons)",
+                FORCE_EXPECTED,
             ));
         }
         f.push(row);
@@ -314,12 +315,12 @@ fn parse_row(file: &Path, line: usize, l: &str) -> Result<Row, MapError> {
             .filter(|v| v.is_finite())
     };
     let theta = num(2)
-        .filter(|v| (0.0..=180.0).contains(v))
-        .ok_or_else(|| err(2, "theta_deg", "a finite number in [0, 180]"))?;
+        .filter(|&v| theta_ok(v))
+        .ok_or_else(|| err(2, "theta_deg", THETA_EXPECTED))?;
     let phi = num(3)
-        .filter(|v| (0.0..360.0).contains(v))
-        .ok_or_else(|| err(3, "phi_deg", "a finite number in [0, 360)"))?;
-    let f = num(4).ok_or_else(|| err(4, "f_forward_n", "a finite number (newtons)"))?;
+        .filter(|&v| phi_ok(v))
+        .ok_or_else(|| err(3, "phi_deg", PHI_EXPECTED))?;
+    let f = num(4).ok_or_else(|| err(4, "f_forward_n", FORCE_EXPECTED))?;
     Ok((tack, theta, phi, f))
 }
 
