@@ -59,6 +59,8 @@ enum Command {
     Params(cli::params::ParamsArgs),
     /// How the energies and the cheapest angle move with the course bars and the wind.
     Sensitivity(cli::sensitivity::SensitivityArgs),
+    /// The boat's steady speed, VMG and leeway at each heading off the wind.
+    Polar(cli::polar::PolarArgs),
     /// Check, recover and export MCAP recordings of runs.
     Log(cli::log::LogArgs),
     /// Publish a recording back onto the bus (real time, n x, or lockstep).
@@ -153,6 +155,7 @@ fn run() -> std::process::ExitCode {
         Command::Calibrate(a) => cli::calibrate::calibrate_cmd(a),
         Command::Params(a) => cli::params::params(a),
         Command::Sensitivity(a) => cli::sensitivity::sensitivity_cmd(a),
+        Command::Polar(a) => cli::polar::polar_cmd(a),
         Command::Log(a) => cli::log::log(a),
         Command::Replay(a) => cli::replay::replay(a),
         Command::Rig(a) => cli::rig::rig(a),

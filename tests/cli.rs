@@ -9,7 +9,7 @@ use common::*;
 #[test]
 fn every_subcommand_has_help() {
     for sub in [
-        "demo", "node", "clock", "bridge", "nodes", "topics", "echo", "schema", "bench",
+        "demo", "node", "clock", "bridge", "nodes", "topics", "echo", "schema", "bench", "polar",
     ] {
         let out = run(&s(&[sub, "--help"]), Duration::from_secs(20));
         assert!(out.status.success(), "{sub} --help failed");
@@ -275,5 +275,49 @@ fn a_missing_parameter_file_is_named_once_with_its_cause() {
         err.matches("No such file or directory").count(),
         1,
         "the cause is repeated: {err}"
+    );
+}
+
+#[test]
+fn polar_prints_the_best_vmg_and_names_a_bad_theta() {
+    let scenario = repo_path("scenarios/paper-theta-sweep.toml")
+        .display()
+        .to_string();
+    let legs = |theta: &str| {
+        s(&[
+            "polar",
+            &scenario,
+            "--theta",
+            theta,
+            "--seeds",
+            "1",
+            "--settle-s",
+            "10",
+            "--measure-s",
+            "20",
+        ])
+    };
+    let out = run(&legs("45,90"), Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("| 45.0 |") && text.contains("| 90.0 |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("best VMG:") && text.contains("at theta 45.0 deg"),
+        "{text}"
+    );
+
+    let out = run(&legs("45,200"), Duration::from_secs(60));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("theta 200 deg") && err.contains("(0, 180)"),
+        "{err}"
     );
 }

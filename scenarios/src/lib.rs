@@ -15,6 +15,7 @@
 //! - [`report`]: the paper's Table I and figures, the energy-time fits.
 //! - [`fidelity`]: a campaign against a measured table: residuals, tacks, the paper's claims
 //!   on the order of the energies.
+//! - [`polar`]: the boat's steady speed, VMG and leeway at each heading off the wind.
 //! - [`sensitivity`]: how the energies and the cheapest angle move with the bars and wind.
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
 //!   parameters) to a measured table or a recorded run.
@@ -29,6 +30,7 @@ pub mod format;
 pub mod optimize;
 mod optimize_report;
 pub mod plan;
+pub mod polar;
 pub mod report;
 mod report_motor;
 pub mod sensitivity;

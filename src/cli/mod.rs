@@ -17,6 +17,7 @@ pub mod live;
 pub mod log;
 pub mod optimize;
 pub mod params;
+pub mod polar;
 pub mod put;
 pub mod replay;
 pub mod rig;
