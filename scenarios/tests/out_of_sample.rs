@@ -115,3 +115,26 @@ fn the_calibrated_model_holds_on_runs_the_fit_never_saw() {
     println!("{band}");
     assert!(failures.is_empty(), "{failures:#?}\n{report}\n{band}");
 }
+
+#[test]
+fn each_angle_left_out_of_the_fit_is_predicted_within_five_percent() {
+    // The two powers fitted on four angles of the paper campaign predict the fifth's energy
+    // per loop (the leave-one-theta-out check), at every angle.
+    let reference = Reference::load(&root().join("scenarios/reference/paper-table1.toml"))
+        .expect("the paper's table");
+    let mut c = Campaign::load(&root().join("scenarios/paper-theta-sweep.toml")).expect("scenario");
+    c.runs.edit(|r| r.plan.report.series_every_steps = None);
+    let fit =
+        sailbench_scenarios::calibrate::fit_table(&c, &reference, &[], 2, &|_| {}).expect("fit");
+    assert_eq!(fit.leave_one_out.len(), reference.heading_angle_deg.len());
+    let off: Vec<String> = fit
+        .leave_one_out
+        .iter()
+        .filter(|r| (r.model_loop_j / r.loop_j - 1.0).abs() > 0.05)
+        .map(|r| format!("{r:?}"))
+        .collect();
+    assert!(
+        off.is_empty(),
+        "left out and off by more than 5 %: {off:#?}"
+    );
+}

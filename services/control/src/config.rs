@@ -62,7 +62,7 @@ impl Default for PidConfig {
             right_base_deg: 5.0,
             setpoint_reset_deg: 20.0,
             integral_rate_deg_s: 2.0,
-            derivative_filter_s: 0.0,
+            derivative_filter_s: 0.1,
         }
     }
 }
@@ -128,7 +128,7 @@ impl Default for CourseConfig {
             middle_bar_x_m: 4.5,
             right_bar_x_m: 6.8,
             upper_bar_y_m: 10.5,
-            lower_bar_y_m: 0.9,
+            lower_bar_y_m: 1.0,
             start_x_m: 2.5,
             start_y_m: 1.5,
             start_radius_m: 0.5,

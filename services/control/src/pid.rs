@@ -343,7 +343,11 @@ mod tests {
 
     #[test]
     fn no_integration_while_closing_fast() {
-        let mut pid = RudderPid::new(PidConfig::default());
+        // The raw derivative, so the closing rate is the step's own (the filtered one lags it).
+        let mut pid = RudderPid::new(PidConfig {
+            derivative_filter_s: 0.0,
+            ..PidConfig::default()
+        });
         pid.step(&input(90.0, 70.0, RudderBase::Middle), 0.1);
         let i0 = pid
             .step(&input(90.0, 70.0, RudderBase::Middle), 0.1)

@@ -90,7 +90,7 @@ fn bad_values_are_rejected_with_their_messages() {
         ("bound_deg =", "bound_deg = 0.0", format!("{f}: key `motor.bound_deg`: value 0: expected a finite number in (0, 180)")),
         ("middle_bar_x_m =", "middle_bar_x_m = 7.5", format!("{f}: key `course.middle_bar_x_m`: value 7.5: expected a finite number in (1.3, 6.8), i.e. greater than course.left_bar_x_m and less than course.right_bar_x_m")),
         ("right_bar_x_m =", "right_bar_x_m = 9.0", format!("{f}: key `course.right_bar_x_m`: value 9: expected a finite number in [0, 8]")),
-        ("start_y_m =", "start_y_m = 0.5", format!("{f}: key `course.start_y_m`: value 0.5: expected a finite number in (0.9, 10.5), i.e. between course.lower_bar_y_m and course.upper_bar_y_m")),
+        ("start_y_m =", "start_y_m = 0.5", format!("{f}: key `course.start_y_m`: value 0.5: expected a finite number in (1, 10.5), i.e. between course.lower_bar_y_m and course.upper_bar_y_m")),
         ("theta_deg =", "theta_deg = 90.0", format!("{f}: key `course.theta_deg`: value 90: expected a finite number in (0, 90)")),
         ("wind_from_deg =", "wind_from_deg = -180.0", format!("{f}: key `course.wind_from_deg`: value -180: expected a finite number in (-180, 180]")),
         ("bar_hysteresis_m =", "bar_hysteresis_m = 1.5", format!("{f}: key `course.bar_hysteresis_m`: value 1.5: expected a finite number in [0, 1.15), i.e. at least 0 and less than half the smallest bar spacing")),
