@@ -4,6 +4,8 @@
 //! whole fan band of the paper (1.2 and 1.4 m/s), and is held to the paper's Table I:
 //! - unseen seeds: energy per loop within 5 % at every angle, 40 deg cheapest;
 //! - each wind of the band: 40 deg cheapest, 35 dearer than 40, rising from 40 to 55.
+//! - each angle left out of the fit (the powers fitted on the other four): its energy per
+//!   loop predicted within 5 %.
 
 use std::path::Path;
 
