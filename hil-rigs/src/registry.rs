@@ -195,6 +195,12 @@ pub fn build_process<E: From<SailError> + From<sailbench_bus::BusError>>(
 
 /// Builds the emulated (or, for `report`/`recorder`, the only) implementation of `kind`
 /// on `node` for the run `setup`. The real device service and the real STAr link are built
+/// The seed of a run's compass noise, from the run's seed (what `sailbench polar` uses too,
+/// so its legs hear the compass a run of the same seed hears).
+pub fn compass_seed(run_seed: u64) -> u64 {
+    run_seed.wrapping_add(1)
+}
+
 /// by their own entry points (`devices::real_devices`, `sailbench star-link`).
 pub fn build(
     kind: ServiceKind,
@@ -218,7 +224,7 @@ pub fn build(
         ServiceKind::Compass => Box::new(CompassService::new(
             node,
             setup.sensors.compass,
-            s.wrapping_add(1),
+            compass_seed(s),
         )?),
         ServiceKind::Star => Box::new(
             StarService::new(node, setup.star.clone(), s.wrapping_add(2))?

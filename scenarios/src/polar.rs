@@ -19,8 +19,10 @@
 //!   physics step. Motors are off.
 //! - The first `settle_s` seconds are not measured.
 
+use nalgebra::Vector2;
 use sailbench_control::{angle::wrap180, PidInput, RudderBase, RudderPid};
 use sailbench_physics::{BoatState, Controls, World};
+use sailbench_rigs::registry::compass_seed;
 use sailbench_sensors::{Compass, Servo};
 use serde::Serialize;
 
@@ -149,23 +151,34 @@ pub fn polar(run: &RunSpec, opts: &PolarOptions) -> Result<Vec<PolarRow>, PolarE
         .thetas_deg
         .iter()
         .map(|&theta| {
-            let legs: Vec<PolarRow> = opts
-                .seeds
-                .iter()
-                .map(|&s| leg(run, opts, theta, s))
-                .collect();
-            let n = legs.len() as f64;
-            let mean = |f: fn(&PolarRow) -> f64| legs.iter().map(f).sum::<f64>() / n;
+            // Every leg measures as many samples, so the mean over all of them is the mean
+            // of the legs' means.
+            let mut acc = Sums::default();
+            for &seed in &opts.seeds {
+                leg(run, opts, theta, seed, &mut acc);
+            }
+            let mean = |x: f64| x / acc.n;
             PolarRow {
                 theta_deg: theta,
-                speed_m_s: mean(|r| r.speed_m_s),
-                vmg_m_s: mean(|r| r.vmg_m_s),
-                leeway_deg: mean(|r| r.leeway_deg),
-                rudder_deg: mean(|r| r.rudder_deg),
-                stalled: mean(|r| r.stalled),
+                speed_m_s: mean(acc.speed),
+                vmg_m_s: mean(acc.vmg),
+                leeway_deg: mean(acc.leeway),
+                rudder_deg: mean(acc.rudder),
+                stalled: mean(acc.stalled),
             }
         })
         .collect())
+}
+
+/// Sums over measured samples.
+#[derive(Debug, Default)]
+struct Sums {
+    speed: f64,
+    vmg: f64,
+    leeway: f64,
+    rudder: f64,
+    stalled: f64,
+    n: f64,
 }
 
 /// The heading of the best VMG among `rows` (the first of equals).
@@ -177,13 +190,13 @@ pub fn best_vmg(rows: &[PolarRow]) -> Option<&PolarRow> {
         })
 }
 
-/// One leg on the starboard side of the wind (heading `wind_from + theta`, right tacking).
-fn leg(run: &RunSpec, opts: &PolarOptions, theta: f64, seed: u64) -> PolarRow {
+/// One leg on the starboard side of the wind (heading `wind_from + theta`, right tacking),
+/// its measured samples added to `acc`.
+fn leg(run: &RunSpec, opts: &PolarOptions, theta: f64, seed: u64, acc: &mut Sums) {
     const SCALE: f64 = 50.0;
     let mut physics = run.setup.physics;
     physics.env.pool.width_m *= SCALE;
     physics.env.pool.length_m *= SCALE;
-    let cfg = &run.setup.boat.controller;
     let wind_from = physics.env.wind.from_deg;
     let setpoint = wrap180(wind_from + theta);
     let mut start = BoatState::at_rest(
@@ -193,20 +206,19 @@ fn leg(run: &RunSpec, opts: &PolarOptions, theta: f64, seed: u64) -> PolarRow {
     );
     start.u = physics.env.force_map.boat_speed_m_s;
     let mut world = World::with_state(physics, seed, start);
-    let mut compass = Compass::new(run.setup.sensors.compass, seed.wrapping_add(0x9e37));
     let s = &run.setup.sensors;
+    let mut compass = Compass::new(s.compass, compass_seed(seed));
     let mut servos = [
         Servo::new(s.rudder_left),
         Servo::new(s.rudder_right),
         Servo::new(s.sail),
     ];
-    let mut pid = RudderPid::new(cfg.pid.clone());
+    let mut pid = RudderPid::new(run.setup.boat.controller.pid.clone());
     let chooser = &run.setup.boat.sail;
     let dt = physics.env.sim.dt_s;
     let settle = (opts.settle_s / dt).round() as u64;
     let steps = settle + (opts.measure_s / dt).round().max(1.0) as u64;
-    let (to_x, to_y) = (wind_from.to_radians().sin(), wind_from.to_radians().cos());
-    let (mut sum, mut n) = ([0.0f64; 5], 0.0f64);
+    let upwind = Vector2::new(wind_from.to_radians().sin(), wind_from.to_radians().cos());
     let mut sail_cmd = servos[2].state().angle_deg;
     for i in 0..steps {
         let now_ns = (world.time_s() * 1e9).round() as u64;
@@ -222,11 +234,12 @@ fn leg(run: &RunSpec, opts: &PolarOptions, theta: f64, seed: u64) -> PolarRow {
         if let Ok(c) = chooser.choose_for_heading(wrap180(heading - wind_from)) {
             sail_cmd = c.sail_angle_deg;
         }
+        // The physics takes the mean of the two rudders, as the physics service does.
         let rudder = 0.5
             * (servos[0].step(dt, p.rudder_deg).angle_deg
                 + servos[1].step(dt, p.rudder_deg).angle_deg);
         let sail = servos[2].step(dt, sail_cmd).angle_deg;
-        world.step(&Controls {
+        let rep = world.step(&Controls {
             rudder_deg: rudder,
             sail_deg: sail,
             motor_left: 0.0,
@@ -235,24 +248,13 @@ fn leg(run: &RunSpec, opts: &PolarOptions, theta: f64, seed: u64) -> PolarRow {
         if i < settle {
             continue;
         }
-        let st = world.state();
-        let (vx, vy) = st.world_velocity();
-        let speed = vx.hypot(vy);
-        let cog = vx.atan2(vy).to_degrees();
-        sum[0] += speed;
-        sum[1] += vx * to_x + vy * to_y;
-        sum[2] += wrap180(cog - st.heading_deg());
-        sum[3] += rudder;
-        sum[4] += f64::from(u8::from(speed < opts.stall_speed_m_s));
-        n += 1.0;
-    }
-    PolarRow {
-        theta_deg: theta,
-        speed_m_s: sum[0] / n,
-        vmg_m_s: sum[1] / n,
-        leeway_deg: sum[2] / n,
-        rudder_deg: sum[3] / n,
-        stalled: sum[4] / n,
+        let m = &rep.sensors;
+        acc.speed += m.speed_over_ground_m_s;
+        acc.vmg += m.velocity_world.dot(&upwind);
+        acc.leeway += wrap180(m.course_over_ground_deg() - m.heading_deg);
+        acc.rudder += rudder;
+        acc.stalled += f64::from(u8::from(m.speed_over_ground_m_s < opts.stall_speed_m_s));
+        acc.n += 1.0;
     }
 }
 

@@ -15,15 +15,15 @@ pub struct PolarArgs {
     /// Headings off the wind, degrees (default 30, 35, ..., 90).
     #[arg(long, value_delimiter = ',')]
     pub theta: Vec<f64>,
-    /// Seeds of the gusts and the compass noise, one leg per seed and heading.
-    #[arg(long, value_delimiter = ',', default_values_t = [1, 2, 3, 4])]
+    /// Seeds of the gusts and the compass noise, one leg per seed and heading (default 1-4).
+    #[arg(long, value_delimiter = ',')]
     pub seeds: Vec<u64>,
-    /// Seconds sailed before measuring.
-    #[arg(long, default_value_t = 30.0)]
-    pub settle_s: f64,
-    /// Seconds measured.
-    #[arg(long, default_value_t = 60.0)]
-    pub measure_s: f64,
+    /// Seconds sailed before measuring (default 30).
+    #[arg(long)]
+    pub settle_s: Option<f64>,
+    /// Seconds measured (default 60).
+    #[arg(long)]
+    pub measure_s: Option<f64>,
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -36,16 +36,12 @@ pub fn polar_cmd(a: PolarArgs) -> anyhow::Result<()> {
         .runs
         .get(0)
         .ok_or_else(|| anyhow::anyhow!("{}: no runs", a.scenario.display()))?;
-    let defaults = polar::PolarOptions::default();
+    let d = polar::PolarOptions::default();
     let opts = polar::PolarOptions {
-        thetas_deg: if a.theta.is_empty() {
-            defaults.thetas_deg
-        } else {
-            a.theta
-        },
-        seeds: a.seeds,
-        settle_s: a.settle_s,
-        measure_s: a.measure_s,
+        thetas_deg: or_default(a.theta, d.thetas_deg),
+        seeds: or_default(a.seeds, d.seeds),
+        settle_s: a.settle_s.unwrap_or(d.settle_s),
+        measure_s: a.measure_s.unwrap_or(d.measure_s),
         stall_speed_m_s: run.plan.report.stall_speed_m_s,
     };
     let rows = polar::polar(&run, &opts).map_err(|e| anyhow::anyhow!("polar: {e}"))?;
@@ -63,4 +59,13 @@ pub fn polar_cmd(a: PolarArgs) -> anyhow::Result<()> {
         print!("{}", polar::markdown(&rows));
     }
     Ok(())
+}
+
+/// A list given on the command line, or the default when none was.
+fn or_default<T>(given: Vec<T>, default: Vec<T>) -> Vec<T> {
+    if given.is_empty() {
+        default
+    } else {
+        given
+    }
 }
