@@ -58,6 +58,18 @@ pub struct Residual {
     pub model_tack_j: f64,
 }
 
+impl Residual {
+    /// Relative residual of the energy per loop, model over measured minus 1.
+    pub fn loop_residual(&self) -> f64 {
+        (self.model_loop_j - self.loop_j) / self.loop_j
+    }
+
+    /// Relative residual of the energy per tack.
+    pub fn tack_residual(&self) -> f64 {
+        (self.model_tack_j - self.tack_j) / self.tack_j
+    }
+}
+
 /// The fit's result.
 #[derive(Debug, Clone, Serialize)]
 pub struct Fit {
@@ -233,8 +245,8 @@ fn fit_powers(runs: &[RunSpec], table: &Reference, jobs: usize) -> Result<Fit, C
         electronics_w: base,
         motor_full_duty_w: motor,
         physics: Vec::new(),
-        rms_loop: rms(&|r| (r.model_loop_j - r.loop_j) / r.loop_j),
-        rms_tack: rms(&|r| (r.model_tack_j - r.tack_j) / r.tack_j),
+        rms_loop: rms(&Residual::loop_residual),
+        rms_tack: rms(&Residual::tack_residual),
         residuals,
         in_sample,
         leave_one_out,

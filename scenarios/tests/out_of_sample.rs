@@ -132,7 +132,7 @@ fn each_angle_left_out_of_the_fit_is_predicted_within_five_percent() {
     let off: Vec<String> = fit
         .leave_one_out
         .iter()
-        .filter(|r| (r.model_loop_j / r.loop_j - 1.0).abs() > 0.05)
+        .filter(|r| r.loop_residual().abs() > 0.05)
         .map(|r| format!("{r:?}"))
         .collect();
     assert!(
