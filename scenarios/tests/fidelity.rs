@@ -3,30 +3,15 @@
 //! one `sailbench calibrate` fitted the two electrical powers to (scenarios/calibration.md);
 //! `out_of_sample.rs` checks runs that fit never saw.
 
-use std::path::Path;
+mod common;
 
-use sailbench_scenarios::campaign::{parallel_map, sail_one};
 use sailbench_scenarios::fidelity::{self, energies, order_failures, rms_loop, table_best};
-use sailbench_scenarios::report::Reference;
-use sailbench_scenarios::Campaign;
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("repo root")
-}
 
 #[test]
 fn the_emulated_theta_sweep_reproduces_table_one() {
-    let reference = Reference::load(&root().join("scenarios/reference/paper-table1.toml"))
-        .expect("the paper's table shipped in scenarios/reference");
-    let mut c = Campaign::load(&root().join("scenarios/paper-theta-sweep.toml")).expect("scenario");
+    let reference = common::reference();
+    let (c, results) = common::sail("scenarios/paper-theta-sweep.toml");
     assert!(c.scenario.seeds().len() >= 8, "at least 8 seeds");
-    c.runs.edit(|r| r.plan.report.series_every_steps = None);
-    let results: Vec<_> = parallel_map(&c.runs.to_vec(), 2, sail_one)
-        .into_iter()
-        .map(|r| r.expect("run").0)
-        .collect();
     let rows = fidelity::rows(&results, &reference);
     let report = fidelity::text(&rows);
     println!("{report}");

@@ -7,30 +7,12 @@
 //! - each angle left out of the fit (the powers fitted on the other four): its energy per
 //!   loop predicted within 5 %.
 
-use std::path::Path;
+mod common;
 
+use common::{reference, root, sail};
 use sailbench_params::provenance::{entries, SourceKind};
-use sailbench_scenarios::campaign::{parallel_map, sail_one};
 use sailbench_scenarios::fidelity::{self, argmin, energies, order_failures, table_best};
-use sailbench_scenarios::report::Reference;
-use sailbench_scenarios::summary::RunResult;
 use sailbench_scenarios::Campaign;
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("repo root")
-}
-
-fn sail(file: &str) -> (Campaign, Vec<RunResult>) {
-    let mut c = Campaign::load(&root().join(file)).expect("scenario");
-    c.runs.edit(|r| r.plan.report.series_every_steps = None);
-    let results = parallel_map(&c.runs.to_vec(), 2, sail_one)
-        .into_iter()
-        .map(|r| r.expect("run").0)
-        .collect();
-    (c, results)
-}
 
 /// The seeds and the wind the shipped powers were fitted on, from their annotation.
 fn fitted_on() -> (Vec<u64>, String) {
@@ -69,8 +51,7 @@ fn fitted_on() -> (Vec<u64>, String) {
 
 #[test]
 fn the_calibrated_model_holds_on_runs_the_fit_never_saw() {
-    let reference = Reference::load(&root().join("scenarios/reference/paper-table1.toml"))
-        .expect("the paper's table");
+    let reference = reference();
     let best = table_best(&reference).expect("table");
     let (fit_seeds, fit_wind) = fitted_on();
     let mut failures = Vec::new();
@@ -122,8 +103,7 @@ fn the_calibrated_model_holds_on_runs_the_fit_never_saw() {
 fn each_angle_left_out_of_the_fit_is_predicted_within_five_percent() {
     // The two powers fitted on four angles of the paper campaign predict the fifth's energy
     // per loop (the leave-one-theta-out check), at every angle.
-    let reference = Reference::load(&root().join("scenarios/reference/paper-table1.toml"))
-        .expect("the paper's table");
+    let reference = reference();
     let mut c = Campaign::load(&root().join("scenarios/paper-theta-sweep.toml")).expect("scenario");
     c.runs.edit(|r| r.plan.report.series_every_steps = None);
     let fit =
