@@ -1,0 +1,67 @@
+//! The variant of the paper campaign on in-range physics (scenarios/in-range-damping.toml):
+//! its files keep every value inside its plausible range, tuned ones included, and on it the
+//! paper's headline holds in its order (40 deg cheapest, 35 dearer, rising from 40) with the
+//! tack counts within one of the paper's. Its energies are not gated: README says where they
+//! miss (35 deg costs about what 40 does) and why the variant is not the default.
+
+mod common;
+
+use common::{root, sail};
+use sailbench_params::provenance;
+use sailbench_scenarios::fidelity::{self, energies, order_failures};
+
+#[test]
+fn every_value_of_the_variant_lies_in_its_plausible_range() {
+    for f in [
+        "scenarios/in-range-damping/physics/boat.toml",
+        "scenarios/in-range-damping/physics/pool.toml",
+        "scenarios/in-range-damping/controller.toml",
+        "scenarios/in-range-damping/electrical.toml",
+    ] {
+        let text = std::fs::read_to_string(root().join(f)).expect(f);
+        let all = provenance::check(&text, f).unwrap_or_else(|e| panic!("{e}"));
+        let outside: Vec<_> = all
+            .iter()
+            .filter(|e| e.number.is_some() && !e.plausible())
+            .map(|e| (e.key.clone(), e.number))
+            .collect();
+        assert!(outside.is_empty(), "{f}: outside their range: {outside:?}");
+    }
+    // The yaw damping is the hull's, not the tuned 0.02 of the shipped file.
+    let boat = std::fs::read_to_string(root().join("scenarios/in-range-damping/physics/boat.toml"))
+        .expect("boat");
+    let all = provenance::check(&boat, "boat.toml").expect("annotated");
+    let value = |k: &str| {
+        all.iter()
+            .find(|e| e.key == k)
+            .and_then(|e| e.number)
+            .unwrap_or_else(|| panic!("{k} missing"))
+    };
+    let k = value("hull.yaw_lift_n_s2") / value("hull.sway_lift_n_s2_m2");
+    assert!(
+        (0.0225..=0.053).contains(&k),
+        "yaw lift / side lift = {k} m^2, outside strip theory's L^2/12 .. Clarke's 0.053"
+    );
+}
+
+#[test]
+fn on_in_range_physics_forty_degrees_is_cheapest_in_the_papers_order() {
+    let reference = common::reference();
+    let (_, results) = sail("scenarios/in-range-damping.toml");
+    let rows = fidelity::rows(&results, &reference);
+    let report = fidelity::text(&rows);
+    println!("{report}");
+    assert_eq!(rows.len(), 5, "{report}");
+    let broken = order_failures(&energies(&rows), 40.0);
+    assert!(broken.is_empty(), "{broken:?}\n{report}");
+    for r in &rows {
+        let paper = r.table_tacks_per_loop.expect("tacks in the table");
+        assert!(
+            (f64::from(r.tacks_per_loop) - paper).abs() <= 1.0,
+            "tacks per loop at {} deg more than 1 from the paper's:\n{report}",
+            r.theta_deg
+        );
+        assert_eq!(r.left_pool, 0, "a run met the walls:\n{report}");
+        assert_eq!(r.finished, r.runs, "every run sails its loops:\n{report}");
+    }
+}
