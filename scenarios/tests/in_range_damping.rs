@@ -9,9 +9,11 @@ mod common;
 use common::{root, sail};
 use sailbench_params::provenance;
 use sailbench_scenarios::fidelity::{self, energies, order_failures};
+use sailbench_scenarios::Campaign;
 
 #[test]
 fn every_value_of_the_variant_lies_in_its_plausible_range() {
+    let mut boat = Vec::new();
     for f in [
         "scenarios/in-range-damping/physics/boat.toml",
         "scenarios/in-range-damping/physics/pool.toml",
@@ -26,13 +28,13 @@ fn every_value_of_the_variant_lies_in_its_plausible_range() {
             .map(|e| (e.key.clone(), e.number))
             .collect();
         assert!(outside.is_empty(), "{f}: outside their range: {outside:?}");
+        if f.ends_with("boat.toml") {
+            boat = all;
+        }
     }
     // The yaw damping is the hull's, not the tuned 0.02 of the shipped file.
-    let boat = std::fs::read_to_string(root().join("scenarios/in-range-damping/physics/boat.toml"))
-        .expect("boat");
-    let all = provenance::check(&boat, "boat.toml").expect("annotated");
     let value = |k: &str| {
-        all.iter()
+        boat.iter()
             .find(|e| e.key == k)
             .and_then(|e| e.number)
             .unwrap_or_else(|| panic!("{k} missing"))
@@ -42,6 +44,14 @@ fn every_value_of_the_variant_lies_in_its_plausible_range() {
         (0.0225..=0.053).contains(&k),
         "yaw lift / side lift = {k} m^2, outside strip theory's L^2/12 .. Clarke's 0.053"
     );
+    // Its out-of-sample campaigns (README's command) sail the variant's boat too.
+    let variant = Campaign::load(&root().join("scenarios/in-range-damping.toml")).expect("variant");
+    let physics = |c: &Campaign| c.runs.get(0).expect("a run").setup.physics.boat;
+    for f in ["holdout-seeds.toml", "fan-band.toml"] {
+        let c = Campaign::load(&root().join("scenarios/in-range-damping").join(f))
+            .unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert_eq!(physics(&c), physics(&variant), "{f} sails another boat");
+    }
 }
 
 #[test]
