@@ -11,8 +11,7 @@ use sailbench_bus_schema::{wire, CompassHeading, Header, COMPASS, SCHEMA_FINGERP
 
 #[test]
 fn garbage_and_foreign_fingerprint_on_zenoh_are_counted_and_dropped() {
-    let port = free_port();
-    let rx_bus = Bus::open(&zenoh_config("bad", Some(port), None), "rx").expect("rx");
+    let (rx_bus, port) = open_listening(|p| zenoh_config("bad", Some(p), None), "rx");
     let tx_bus = Bus::open(&zenoh_config("bad", None, Some(port)), "tx").expect("tx");
     let rx = Node::new(&rx_bus, "rx").expect("node");
     let tx = Node::new(&tx_bus, "tx").expect("node");
@@ -128,8 +127,7 @@ fn foreign_schema_on_iceoryx2_is_refused_with_both_fingerprints() {
 #[test]
 fn a_put_on_a_wildcard_key_is_dropped_and_counted_by_the_topic_subscriber() {
     use sailbench_bus_schema::{MotorCommand, MOTOR_CMD};
-    let port = free_port();
-    let rx_bus = Bus::open(&zenoh_config("wild", Some(port), None), "rx").expect("rx");
+    let (rx_bus, port) = open_listening(|p| zenoh_config("wild", Some(p), None), "rx");
     let tx_bus = Bus::open(&zenoh_config("wild", None, Some(port)), "tx").expect("tx");
     let rx = Node::new(&rx_bus, "rx").expect("node");
     let tx = Node::new(&tx_bus, "motor").expect("node");

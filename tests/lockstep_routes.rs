@@ -15,8 +15,7 @@ use sailbench_bus_schema::{CompassHeading, Header, COMPASS};
 
 #[test]
 fn a_zenoh_publisher_is_matched_once_a_remote_subscriber_is_known() {
-    let port = free_port();
-    let a = Bus::open(&zenoh_config("routes", Some(port), None), "a").expect("a");
+    let (a, port) = open_listening(|p| zenoh_config("routes", Some(p), None), "a");
     let b = Bus::open(&zenoh_config("routes", None, Some(port)), "b").expect("b");
     let pub_node = Node::new(&a, "p").expect("node");
     let _publisher = pub_node.publisher(COMPASS).expect("pub");
@@ -78,7 +77,6 @@ impl Service for Listener {
 /// Peers that reach each other only through the clock's session unless gossip lets them
 /// find each other; returns the clock's result and what the listener got.
 fn run(gossip: bool, tag: &str) -> (Result<u64, String>, Vec<f32>) {
-    let port = free_port();
     let dir = tempfile::tempdir().expect("tempdir");
     let file = dir.path().join("zenoh.json5");
     std::fs::write(
@@ -91,7 +89,7 @@ fn run(gossip: bool, tag: &str) -> (Result<u64, String>, Vec<f32>) {
         c.zenoh.config_file = Some(file.clone());
         c
     };
-    let clock_bus = Bus::open(&cfg(Some(port), None), "clock").expect("clock bus");
+    let (clock_bus, port) = open_listening(|p| cfg(Some(p), None), "clock");
     let (pc, qc) = (cfg(None, Some(port)), cfg(None, Some(port)));
     let talker = std::thread::spawn(move || {
         let bus = Bus::open(&pc, "p").expect("p bus");

@@ -55,23 +55,75 @@ impl IoxSpace {
 
 /// A TCP port on 127.0.0.1 that was free a moment ago.
 pub fn free_port() -> u16 {
-    // Below Linux's ephemeral range (32768-60999 by default), where outgoing connections
-    // take their source ports: a port from `bind(0)` is in that range, and a connection of
-    // another test running meanwhile could take it before the test's listener binds it
-    // ("Address already in use"). Each test program starts at its own place, by its pid.
+    // Outside the kernel's ephemeral range, where outgoing connections and `bind(0)` take
+    // their ports: a port from that range can be taken by a connection of another test
+    // running meanwhile before the test's listener binds it ("Address already in use").
+    // The range is read from the kernel, not assumed: a machine may widen it. Each test
+    // program starts at its own place in the window, by its pid.
     static NEXT: AtomicUsize = AtomicUsize::new(0);
-    const FIRST: usize = 20_000;
-    const SPAN: usize = 12_000;
+    let (first, span) = *PORT_WINDOW;
     let start = std::process::id() as usize * 97;
-    for _ in 0..SPAN {
-        let port = (FIRST + (start + NEXT.fetch_add(1, Ordering::Relaxed)) % SPAN) as u16;
+    for _ in 0..span {
+        let port = (first + (start + NEXT.fetch_add(1, Ordering::Relaxed)) % span) as u16;
         let tcp = std::net::TcpListener::bind(("127.0.0.1", port));
         let udp = std::net::UdpSocket::bind(("127.0.0.1", port));
         if tcp.is_ok() && udp.is_ok() {
             return port;
         }
     }
-    panic!("no free port in 127.0.0.1:{FIRST}-{}", FIRST + SPAN - 1)
+    panic!("no free port in 127.0.0.1:{first}-{}", first + span - 1)
+}
+
+/// The first port and the length of the widest window of unprivileged ports outside the
+/// kernel's ephemeral range.
+static PORT_WINDOW: std::sync::LazyLock<(usize, usize)> = std::sync::LazyLock::new(|| {
+    const FILE: &str = "/proc/sys/net/ipv4/ip_local_port_range";
+    // Linux's default when the file cannot be read.
+    let (lo, hi) = std::fs::read_to_string(FILE)
+        .ok()
+        .and_then(|t| {
+            let mut it = t.split_whitespace().map(|v| v.parse::<usize>().ok());
+            Some((it.next()??, it.next()??))
+        })
+        .unwrap_or((32_768, 60_999));
+    port_window(lo, hi)
+});
+
+/// The widest window of ports in 10000-65535 (or, failing that, 1024-65535) outside the
+/// ephemeral range `lo..=hi`; the whole unprivileged range when the ephemeral range leaves
+/// fewer than 1000 ports.
+pub fn port_window(lo: usize, hi: usize) -> (usize, usize) {
+    const MIN: usize = 1_000;
+    for floor in [10_000, 1_024] {
+        let below = (floor, lo.saturating_sub(floor));
+        let above = (hi + 1, 65_536usize.saturating_sub(hi + 1));
+        let best = if below.1 >= above.1 { below } else { above };
+        if best.1 >= MIN {
+            return best;
+        }
+    }
+    eprintln!(
+        "the ephemeral port range {lo}-{hi} leaves no window for test ports; \
+         a listener may race an outgoing connection"
+    );
+    (1_024, 65_536 - 1_024)
+}
+
+/// Opens a bus whose zenoh config `cfg(port)` listens on `port`, trying another free port
+/// when something took the one picked between the check and the bind; returns the bus
+/// and the port it listens on.
+pub fn open_listening(cfg: impl Fn(u16) -> BusConfig, process: &str) -> (sailbench_bus::Bus, u16) {
+    const TRIES: usize = 10;
+    let mut last = String::new();
+    for _ in 0..TRIES {
+        let port = free_port();
+        match sailbench_bus::Bus::open(&cfg(port), process) {
+            Ok(bus) => return (bus, port),
+            Err(e) if e.to_string().contains("Address already in use") => last = e.to_string(),
+            Err(e) => panic!("{process}: {e}"),
+        }
+    }
+    panic!("{process}: no port of {TRIES} could be bound: {last}")
 }
 
 /// zenoh config on loopback only: listen on `listen` and/or connect to `connect`.
@@ -207,4 +259,42 @@ pub fn wait_for<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Optio
         std::thread::sleep(Duration::from_millis(10));
     }
     None
+}
+
+#[test]
+fn test_ports_stay_out_of_the_ephemeral_range() {
+    // Linux's default range: the window below it, from 10000.
+    assert_eq!(port_window(32_768, 60_999), (10_000, 22_768));
+    // A range widened down to 16000 (as some sandboxes do): below it still.
+    assert_eq!(port_window(16_000, 65_535), (10_000, 6_000));
+    // A range from 10000 up: the ports above it.
+    assert_eq!(port_window(10_000, 60_000), (60_001, 5_535));
+    // Nearly everything ephemeral: the window from 1024.
+    assert_eq!(port_window(4_000, 65_535), (1_024, 2_976));
+    // Nothing left: the whole unprivileged range, with a warning.
+    assert_eq!(port_window(1_024, 65_535), (1_024, 64_512));
+    let (first, span) = *PORT_WINDOW;
+    let port = usize::from(free_port());
+    assert!((first..first + span).contains(&port), "{port}");
+}
+
+#[test]
+fn a_listener_whose_port_was_taken_meanwhile_gets_another() {
+    let held = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    let taken = held.local_addr().expect("addr").port();
+    let calls = std::cell::Cell::new(0);
+    let (_bus, port) = open_listening(
+        |p| {
+            calls.set(calls.get() + 1);
+            let p = if calls.get() == 1 { taken } else { p };
+            zenoh_config("retry", Some(p), None)
+        },
+        "rx",
+    );
+    assert_eq!(
+        calls.get(),
+        2,
+        "the taken port is tried first, then another"
+    );
+    assert_ne!(port, taken);
 }
