@@ -103,7 +103,7 @@ pub fn run_in_process(
                 step,
                 source,
             })?;
-            if step % spec.heartbeat_every == 0 && step > 0 {
+            if step.is_multiple_of(spec.heartbeat_every) && step > 0 {
                 node.heartbeat(ctx.now_ns, NodeStateCode::Running, true)?;
             }
         }
@@ -270,7 +270,7 @@ fn step_members(
     }
     for (i, (node, _)) in members.iter_mut().enumerate() {
         answer(i, node)?;
-        if tick.step % heartbeat_every == 0 {
+        if tick.step.is_multiple_of(heartbeat_every) {
             node.heartbeat(ctx.now_ns, NodeStateCode::Running, lockstep)?;
         }
     }
@@ -935,7 +935,7 @@ impl Clock {
         spec: &RunSpec,
     ) -> Result<(), BusError> {
         report.step_ns.push(began.elapsed().as_nanos() as u64);
-        if step % spec.heartbeat_every == 0 {
+        if step.is_multiple_of(spec.heartbeat_every) {
             self.node.heartbeat(now_ns, NodeStateCode::Running, true)?;
         }
         Ok(())

@@ -12,7 +12,7 @@ use sailbench_env::{
 };
 use sailbench_physics::BoatState;
 
-use crate::emulation::{EmulationSetup, SailError};
+use crate::emulation::{EmulationSetup, Members, SailError};
 use crate::rig::Side;
 
 /// A service of the bench.
@@ -174,13 +174,13 @@ pub fn build_process<E: From<SailError> + From<sailbench_bus::BusError>>(
     plan: &crate::RunPlan,
     opts: &BuildOptions,
     mut devices: impl FnMut(&Node) -> Result<Box<dyn Service>, E>,
-) -> Result<Vec<(Node, Box<dyn Service>)>, E> {
+) -> Result<Members, E> {
     let mut kinds = kinds.to_vec();
     if opts.mcap.is_some() && !kinds.contains(&ServiceKind::Recorder) {
         kinds.push(ServiceKind::Recorder);
     }
     kinds.sort_by_key(|k| k.rank());
-    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::with_capacity(kinds.len());
+    let mut members: Members = Vec::with_capacity(kinds.len());
     for kind in kinds {
         let node = Node::new(bus, kind.name())?;
         let svc = if kind == ServiceKind::Devices {

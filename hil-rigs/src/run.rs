@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use sailbench_boat::BoatSetup;
 use sailbench_bus::link::LinkEvent;
 use sailbench_bus::lockstep::{Clock, Retire, RunError, RunSpec};
-use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
+use sailbench_bus::{BackendKind, Bus, BusConfig, Node, ZenohMode};
 use sailbench_bus_schema::{topics_in, EventKind, EVENTS};
 use sailbench_control::{ControllerConfig, ForceMap, MapBits, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
@@ -440,7 +440,7 @@ impl<'l> ProcessRun<'l> {
         setup: &EmulationSetup,
         plan: &RunPlan,
         env: &RunEnv<'_>,
-    ) -> Result<(Bus, Vec<(Node, Box<dyn Service>)>), SailError> {
+    ) -> Result<(Bus, crate::emulation::Members), SailError> {
         let name = p.service_list().replace(',', "+");
         // On zenoh the runner's session is the rig's router: the services share it.
         let bus = match runner.kind() {

@@ -61,6 +61,8 @@ pub struct Axis {
 impl Axis {
     /// Number of lattice values (at least 1).
     pub fn len(&self) -> usize {
+        // Written so that a NaN step or bound gives one value too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(self.step > 0.0) || !(self.hi > self.lo) {
             return 1;
         }

@@ -118,8 +118,8 @@ pub(crate) fn figures(
                 .min(1e9)
         };
         let (dt, dd) = (
-            cell(&thetas).min(5.0).max(1e-3),
-            cell(&duties).min(0.2).max(1e-3),
+            cell(&thetas).clamp(1e-3, 5.0),
+            cell(&duties).clamp(1e-3, 0.2),
         );
         let (t0, t1) = (thetas[0] - dt / 2.0, thetas[thetas.len() - 1] + dt / 2.0);
         let (d0, d1) = (duties[0] - dd / 2.0, duties[duties.len() - 1] + dd / 2.0);

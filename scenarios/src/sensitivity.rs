@@ -68,14 +68,17 @@ pub fn changes(delta: f64, winds: &[f64]) -> Vec<Change> {
     v
 }
 
+/// One angle of an [`Outcome`]: (theta, mean energy per loop J, most frequent tacks per
+/// loop, mean loop time s, wall contacts, runs that did not finish).
+pub type ThetaRow = (f64, f64, u32, f64, u32, usize);
+
 /// What one variant gave.
 #[derive(Debug, Clone, Serialize)]
 pub struct Outcome {
     /// The change.
     pub label: String,
-    /// Per angle: (theta, mean energy per loop J, most frequent tacks per loop, mean loop
-    /// time s, wall contacts, runs that did not finish).
-    pub per_theta: Vec<(f64, f64, u32, f64, u32, usize)>,
+    /// Per angle: see [`ThetaRow`].
+    pub per_theta: Vec<ThetaRow>,
     /// The cheapest angle.
     pub argmin: Option<f64>,
     /// The paper's order claims this variant breaks (see [`order_failures`]).
@@ -181,7 +184,7 @@ pub fn markdown(outcomes: &[Outcome]) -> String {
         for p in &o.per_theta {
             s.push_str(&format!(" {:.1} |", p.1));
         }
-        let join = |f: &dyn Fn(&(f64, f64, u32, f64, u32, usize)) -> String| {
+        let join = |f: &dyn Fn(&ThetaRow) -> String| {
             o.per_theta.iter().map(f).collect::<Vec<_>>().join("/")
         };
         s.push_str(&format!(
