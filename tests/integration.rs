@@ -5,8 +5,9 @@
 //! clock most of the time, and no longer hold the whole suite while they do), and the bus
 //! and its generics are compiled and linked once instead of twenty times (BENCHMARKS.md,
 //! "Both README commands on a fresh clone"). Every test keeps its own iceoryx2 prefix and
-//! root, its own ports (`common::free_port`, one counter for the whole program) and its own
-//! rig names, as it did when the files ran as programs of their own.
+//! root, its own ports (`common::free_port`: one counter for the whole program, outside the
+//! kernel's ephemeral range) and its own rig names, as it did when the files ran as programs
+//! of their own.
 
 mod common;
 
