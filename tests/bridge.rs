@@ -26,14 +26,15 @@ fn bridge_args(space: &IoxSpace, name: &str, zenoh: &[String]) -> Vec<String> {
 
 #[test]
 fn topic_crosses_two_bridges_exactly_once() {
-    let port = free_port();
-    let ep = format!("tcp/127.0.0.1:{port}");
     let (pc, pi) = (IoxSpace::new("bridgepc"), IoxSpace::new("bridgepi"));
-    let _b1 = Guard::spawn(sailbench(&bridge_args(
-        &pc,
-        "bridge-pc",
-        &["--listen".into(), ep.clone()],
-    )));
+    let (_b1, port) = spawn_listening(
+        |port| {
+            let ep = format!("tcp/127.0.0.1:{port}");
+            sailbench(&bridge_args(&pc, "bridge-pc", &["--listen".into(), ep]))
+        },
+        Duration::from_secs(20),
+    );
+    let ep = format!("tcp/127.0.0.1:{port}");
     let _b2 = Guard::spawn(sailbench(&bridge_args(
         &pi,
         "bridge-pi",

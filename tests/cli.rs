@@ -68,18 +68,22 @@ fn bad_bus_config_file_names_file_and_key() {
 #[test]
 fn nodes_and_topics_show_a_running_bridge() {
     let space = IoxSpace::new("live");
-    let port = free_port();
-    let mut args = s(&[
-        "bridge",
-        "--duration-s",
-        "30",
-        "--name",
-        "bridge-live",
-        "--listen",
-    ]);
-    args.push(format!("tcp/127.0.0.1:{port}"));
-    args.extend(space.flags("live"));
-    let _bridge = Guard::spawn(sailbench(&args));
+    let (_bridge, _port) = spawn_listening(
+        |port| {
+            let mut args = s(&[
+                "bridge",
+                "--duration-s",
+                "30",
+                "--name",
+                "bridge-live",
+                "--listen",
+            ]);
+            args.push(format!("tcp/127.0.0.1:{port}"));
+            args.extend(space.flags("live"));
+            sailbench(&args)
+        },
+        Duration::from_secs(20),
+    );
 
     let mut nodes = s(&["nodes", "--json", "--window-s", "2.5"]);
     nodes.extend(space.flags("live"));

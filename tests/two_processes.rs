@@ -56,9 +56,8 @@ fn exchange(bus: &Bus, mut echo: Guard, count: usize) -> Vec<f64> {
     headings
 }
 
-#[test]
-fn iceoryx2_processes_exchange_messages() {
-    let space = IoxSpace::new("twoproc");
+/// `sailbench echo` of five compass headings, on the bus that `bus` names.
+fn echo_args(bus: Vec<String>) -> Vec<String> {
     let mut args = s(&[
         "echo",
         "sensors/compass",
@@ -68,8 +67,14 @@ fn iceoryx2_processes_exchange_messages() {
         "--duration-s",
         "30",
     ]);
-    args.extend(space.flags("lab"));
-    let echo = Guard::spawn(sailbench(&args));
+    args.extend(bus);
+    args
+}
+
+#[test]
+fn iceoryx2_processes_exchange_messages() {
+    let space = IoxSpace::new("twoproc");
+    let echo = Guard::spawn(sailbench(&echo_args(space.flags("lab"))));
     let bus = Bus::open(&space.config("lab"), "test-compass").expect("bus");
     let h = exchange(&bus, echo, 5);
     assert!(h[0] >= 10.0);
@@ -77,22 +82,16 @@ fn iceoryx2_processes_exchange_messages() {
 
 #[test]
 fn zenoh_processes_exchange_messages_on_loopback() {
-    let port = free_port();
-    let mut args = s(&[
-        "echo",
-        "sensors/compass",
-        "--json",
-        "--count",
-        "5",
-        "--duration-s",
-        "30",
-    ]);
-    args.extend(s(&["--backend", "zenoh", "--rig", "lab", "--listen"]));
-    args.push(format!("tcp/127.0.0.1:{port}"));
-    let echo = Guard::spawn(sailbench(&args));
-    // Connect once the child listens.
+    let (echo, port) = spawn_listening(
+        |port| {
+            let mut bus = s(&["--backend", "zenoh", "--rig", "lab", "--listen"]);
+            bus.push(format!("tcp/127.0.0.1:{port}"));
+            sailbench(&echo_args(bus))
+        },
+        Duration::from_secs(10),
+    );
+    // Connect now that the child listens.
     let bus = wait_for(Duration::from_secs(10), || {
-        std::net::TcpStream::connect(("127.0.0.1", port)).ok()?;
         Bus::open(&zenoh_config("lab", None, Some(port)), "test-compass").ok()
     })
     .expect("zenoh peer of the echo process");

@@ -236,6 +236,69 @@ impl Drop for Guard {
     }
 }
 
+/// Starts the child `make(port)` that listens on TCP `port` of 127.0.0.1, and waits until it
+/// accepts a connection; when the port was taken between the check and the child's bind
+/// (the child exits saying so), starts it again on another free port.
+pub fn spawn_listening(make: impl Fn(u16) -> Command, timeout: Duration) -> (Guard, u16) {
+    const TRIES: usize = 10;
+    let mut last = String::new();
+    for _ in 0..TRIES {
+        let port = free_port();
+        let mut guard = Guard::spawn(make(port));
+        let start = Instant::now();
+        loop {
+            let child = guard.0.as_mut().expect("child");
+            if listens(child.id(), port) {
+                return (guard, port);
+            }
+            if child.try_wait().expect("try_wait").is_some() {
+                let out = collect(guard.0.take().expect("child"));
+                last = String::from_utf8_lossy(&out.stderr).into_owned();
+                if last.contains("Address already in use") {
+                    break;
+                }
+                panic!(
+                    "the child listening on {port} exited ({}):\n{last}",
+                    out.status
+                );
+            }
+            if start.elapsed() > timeout {
+                panic!("nothing listened on 127.0.0.1:{port} within {timeout:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    panic!("no port of {TRIES} could be bound by the child: {last}")
+}
+
+/// Whether process `pid` holds a TCP socket listening on `port` (from `/proc`: a connection
+/// would be accepted by whatever else took the port too).
+pub fn listens(pid: u32, port: u16) -> bool {
+    const LISTEN: &str = "0A";
+    let port = format!(":{port:04X}");
+    let inodes: Vec<String> = ["/proc/net/tcp", "/proc/net/tcp6"]
+        .iter()
+        .filter_map(|f| std::fs::read_to_string(f).ok())
+        .flat_map(|t| {
+            t.lines()
+                .skip(1)
+                .filter_map(|l| {
+                    let f: Vec<&str> = l.split_whitespace().collect();
+                    (f.len() > 9 && f[1].ends_with(&port) && f[3] == LISTEN)
+                        .then(|| format!("socket:[{}]", f[9]))
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
+        return false;
+    };
+    fds.flatten().any(|fd| {
+        std::fs::read_link(fd.path())
+            .is_ok_and(|l| inodes.iter().any(|i| l.to_str() == Some(i.as_str())))
+    })
+}
+
 /// Runs sailbench to completion within `timeout`.
 pub fn run(args: &[String], timeout: Duration) -> Output {
     Guard::spawn(sailbench(args)).wait_output(timeout)
@@ -297,4 +360,36 @@ fn a_listener_whose_port_was_taken_meanwhile_gets_another() {
         "the taken port is tried first, then another"
     );
     assert_ne!(port, taken);
+}
+
+#[test]
+fn a_child_whose_port_was_taken_meanwhile_is_started_on_another() {
+    let held = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    let taken = held.local_addr().expect("addr").port();
+    assert!(
+        listens(std::process::id(), taken),
+        "this process holds {taken}"
+    );
+    let space = IoxSpace::new("spawnretry");
+    let calls = std::cell::Cell::new(0);
+    let (mut guard, port) = spawn_listening(
+        |p| {
+            calls.set(calls.get() + 1);
+            let p = if calls.get() == 1 { taken } else { p };
+            let mut args = s(&["bridge", "--duration-s", "30", "--listen"]);
+            args.push(format!("tcp/127.0.0.1:{p}"));
+            args.extend(space.flags("spawnretry"));
+            sailbench(&args)
+        },
+        Duration::from_secs(20),
+    );
+    assert_eq!(
+        calls.get(),
+        2,
+        "the taken port is tried first, then another"
+    );
+    assert_ne!(port, taken);
+    let child = guard.0.as_mut().expect("child");
+    assert!(listens(child.id(), port));
+    assert!(!listens(child.id(), taken));
 }
