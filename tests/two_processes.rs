@@ -56,17 +56,11 @@ fn exchange(bus: &Bus, mut echo: Guard, count: usize) -> Vec<f64> {
     headings
 }
 
-/// `sailbench echo` of five compass headings, on the bus that `bus` names.
-fn echo_args(bus: Vec<String>) -> Vec<String> {
-    let mut args = s(&[
-        "echo",
-        "sensors/compass",
-        "--json",
-        "--count",
-        "5",
-        "--duration-s",
-        "30",
-    ]);
+/// `sailbench echo` of `count` compass headings, on the bus that `bus` names.
+fn echo_args(count: usize, bus: Vec<String>) -> Vec<String> {
+    let mut args = s(&["echo", "sensors/compass", "--json", "--count"]);
+    args.push(count.to_string());
+    args.extend(s(&["--duration-s", "30"]));
     args.extend(bus);
     args
 }
@@ -74,7 +68,7 @@ fn echo_args(bus: Vec<String>) -> Vec<String> {
 #[test]
 fn iceoryx2_processes_exchange_messages() {
     let space = IoxSpace::new("twoproc");
-    let echo = Guard::spawn(sailbench(&echo_args(space.flags("lab"))));
+    let echo = Guard::spawn(sailbench(&echo_args(5, space.flags("lab"))));
     let bus = Bus::open(&space.config("lab"), "test-compass").expect("bus");
     let h = exchange(&bus, echo, 5);
     assert!(h[0] >= 10.0);
@@ -86,7 +80,7 @@ fn zenoh_processes_exchange_messages_on_loopback() {
         |port| {
             let mut bus = s(&["--backend", "zenoh", "--rig", "lab", "--listen"]);
             bus.push(format!("tcp/127.0.0.1:{port}"));
-            sailbench(&echo_args(bus))
+            sailbench(&echo_args(5, bus))
         },
         Duration::from_secs(10),
     );
@@ -97,4 +91,85 @@ fn zenoh_processes_exchange_messages_on_loopback() {
     .expect("zenoh peer of the echo process");
     let h = exchange(&bus, echo, 5);
     assert!(h[0] >= 10.0);
+}
+
+/// The shared-memory files of iceoryx2 prefix `prefix` whose names end with `suffix`.
+fn segment_files(prefix: &str, suffix: &str) -> Vec<std::path::PathBuf> {
+    let Ok(dir) = std::fs::read_dir("/dev/shm") else {
+        return Vec::new();
+    };
+    dir.flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
+        })
+        .collect()
+}
+
+#[test]
+fn a_segment_a_killed_process_left_unsized_does_not_hang_the_next_node() {
+    // A process killed between making a segment's file and sizing it leaves the file at
+    // size 0 and write-only; iceoryx2 0.10, cleaning up after the dead node, opens it and
+    // waits for its size for ever when it may open a write-only file (as root, as in CI).
+    use std::os::unix::fs::PermissionsExt as _;
+    let space = IoxSpace::new("unsized");
+    // Two processes connected by a topic: the STAr link publishes the fixes sent to it,
+    // the echo prints them.
+    let port = free_port();
+    let mut link = s(&[
+        "star-link",
+        "--count",
+        "1000000",
+        "--duration-s",
+        "30",
+        "--udp",
+    ]);
+    link.push(format!("127.0.0.1:{port}"));
+    link.extend(space.flags("lab"));
+    let mut echo = s(&["echo", "star/fix", "--json", "--count", "1000000"]);
+    echo.extend(s(&["--duration-s", "30"]));
+    echo.extend(space.flags("lab"));
+    let mut children = [
+        Guard::spawn(sailbench(&link)),
+        Guard::spawn(sailbench(&echo)),
+    ];
+    let tx = std::net::UdpSocket::bind("127.0.0.1:0").expect("udp");
+    let connected = wait_for(Duration::from_secs(20), || {
+        tx.send_to(b"2.5,6.25,0.8,77,4", ("127.0.0.1", port)).ok()?;
+        std::thread::sleep(Duration::from_millis(50));
+        (!segment_files(&space.prefix, ".connection").is_empty()).then_some(())
+    });
+    assert!(connected.is_some(), "the echo never connected to the link");
+    for g in &mut children {
+        let mut child = g.0.take().expect("child");
+        child.kill().expect("SIGKILL");
+        child.wait().expect("reap");
+    }
+    // Their connection, made to look as a kill before its sizing leaves it.
+    let files = segment_files(&space.prefix, ".connection");
+    assert!(!files.is_empty(), "the dead processes left no connection");
+    for f in &files {
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .open(f)
+            .expect("open");
+        file.set_len(0).expect("truncate");
+        std::fs::set_permissions(f, std::fs::Permissions::from_mode(0o200)).expect("chmod");
+    }
+    // A new node of the prefix cleans up after the dead ones as it is made.
+    let (done, opened) = std::sync::mpsc::channel();
+    let cfg = space.config("lab");
+    std::thread::spawn(move || {
+        let bus = Bus::open(&cfg, "after-the-kill").map(drop);
+        let _ = done.send(bus.map_err(|e| e.to_string()));
+    });
+    let opened = opened
+        .recv_timeout(Duration::from_secs(60))
+        .expect("a node made after the killed processes never came back");
+    opened.expect("open a bus after the killed processes");
+    for f in &files {
+        assert!(!f.exists(), "{} was left", f.display());
+    }
 }

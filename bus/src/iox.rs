@@ -84,6 +84,15 @@ pub fn iceoryx_config(settings: &IceoryxSettings) -> Result<Config, BusError> {
 pub(crate) struct IoxBus {
     node: Node<Svc>,
     rig: String,
+    prefix: String,
+}
+
+impl Drop for IoxBus {
+    fn drop(&mut self) {
+        // Before the node's drop cleans up after dead nodes, which never returns from a
+        // segment a killed process left unsized (`crate::unfinished`).
+        crate::unfinished::remove_unfinished_segments(&self.prefix);
+    }
 }
 
 fn schema_attribute() -> Result<(AttributeKey, AttributeValue), BusError> {
@@ -101,6 +110,8 @@ impl IoxBus {
         name: &str,
     ) -> Result<Self, BusError> {
         let config = iceoryx_config(settings)?;
+        // Before the node's creation cleans up after dead nodes (see the drop).
+        crate::unfinished::remove_unfinished_segments(&settings.prefix);
         let node_name = NodeName::new(name)
             .map_err(|e| BusError::backend(NAME, format!("node name {name:?}: {e:?}")))?;
         let node = NodeBuilder::new()
@@ -112,6 +123,7 @@ impl IoxBus {
         Ok(Self {
             node,
             rig: rig.to_string(),
+            prefix: settings.prefix.clone(),
         })
     }
 

@@ -32,6 +32,7 @@ mod node;
 mod port;
 mod service;
 pub mod stats;
+pub mod unfinished;
 mod zenoh_backend;
 
 pub use bridge::{Bridge, BridgeCounts};

@@ -668,8 +668,11 @@ impl<'l> ProcessRun<'l> {
                 })
                 .collect();
             let ran = AtomicBool::new(true);
+            let prefix = (self.bus.own.backend == BackendKind::Iceoryx2)
+                .then_some(self.bus.own.iceoryx2.prefix.as_str());
             std::thread::scope(|scope| {
-                let watcher = scope.spawn(|| retire_the_dead(&watch, &services, &retire, &ran));
+                let watcher =
+                    scope.spawn(|| retire_the_dead(&watch, &services, &retire, prefix, &ran));
                 let result = match local.as_mut() {
                     Some((_, members)) => {
                         clock.run_lockstep_hosting(&spec, members, one_hop, &mut check)
@@ -730,25 +733,35 @@ impl<'l> ProcessRun<'l> {
     }
 }
 
-/// Until `ran` goes false: retires the services of every watched process that has ended.
+/// Until `ran` goes false: retires the services of every watched process that has ended,
+/// and, on iceoryx2 prefix `iox_prefix`, removes the shared memory it left unfinished.
 fn retire_the_dead(
     watch: &ExitWatch,
     services: &[(String, Vec<&'static str>)],
     retire: &Retire,
+    iox_prefix: Option<&str>,
     ran: &AtomicBool,
 ) {
     let mut retired: Vec<String> = Vec::new();
     while ran.load(Ordering::SeqCst) {
+        let mut died = false;
         for name in watch.ended() {
             if retired.iter().any(|r| r == name) {
                 continue;
             }
             retired.push(name.to_string());
+            died = true;
             for (_, kinds) in services.iter().filter(|(p, _)| p == name) {
                 for k in kinds {
                     retire.retire(k);
                 }
             }
+        }
+        // A process killed while it made a segment leaves it unsized, and every live
+        // process that connects to it waits for it for ever (`unfinished`): after the
+        // retirements, so that the clock stops waiting for the dead first.
+        if let Some(prefix) = iox_prefix.filter(|_| died) {
+            sailbench_bus::unfinished::remove_unfinished_segments(prefix);
         }
         // Woken at once when the run ends (`ran` cleared, then unparked): the run's scope
         // waits for this thread, and a plain sleep held every run's end up to 10 ms.
