@@ -19,6 +19,25 @@ pub struct IoxSpace {
     pub root: tempfile::TempDir,
 }
 
+impl Drop for IoxSpace {
+    /// Removes the shared memory of the prefix, which outlives the processes that made it
+    /// (the root directory goes with its `TempDir`); unlinking leaves a process that still
+    /// maps a segment unharmed.
+    fn drop(&mut self) {
+        let Ok(dir) = std::fs::read_dir("/dev/shm") else {
+            return;
+        };
+        for e in dir.flatten() {
+            if e.file_name()
+                .to_str()
+                .is_some_and(|n| n.starts_with(&self.prefix))
+            {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
 impl IoxSpace {
     pub fn new(tag: &str) -> Self {
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
