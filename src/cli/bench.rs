@@ -602,6 +602,8 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
         p50 / 1000.0
     };
 
+    let (open_us, scan_us, shm_files) = open_and_scan(&prefix, root)?;
+
     let ratio = |x: &Figures, raw: &Figures| x.p50_ns / raw.p50_ns;
     let entry = |f: &Figures, raw: Option<&Figures>| {
         json!({
@@ -627,6 +629,10 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
             "iceoryx2": (tick_iox * 100.0).round() / 100.0,
         },
         "iceoryx2_ratio_to_raw_threadsafe_p50": (iox_vs_threadsafe * 1000.0).round() / 1000.0,
+        "iceoryx2_open_drop_us": open_us.round(),
+        "unfinished_scan_us": (scan_us * 10.0).round() / 10.0,
+        "unfinished_scan_ratio_to_open_drop": (scan_us / open_us * 1e4).round() / 1e4,
+        "shm_files": shm_files,
         "zenoh_interleaved": rounds.json(),
         "lockstep_services": sailbench_demo::SERVICES.len(),
         "payload": "PowerSample",
@@ -673,7 +679,33 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
         tick_in_process,
         tick_iox
     );
+    println!(
+        "iceoryx2 bus open+drop {open_us:.0} us (median); of it, each of its two scans for unfinished segments {scan_us:.1} us ({:.4}x) over {shm_files} files in /dev/shm",
+        scan_us / open_us
+    );
     Ok(())
+}
+
+/// Medians of an iceoryx2 bus's open and drop (which scan for unfinished segments, once
+/// each) and of one such scan alone, in microseconds, with the number of files scanned.
+fn open_and_scan(prefix: &str, root: &std::path::Path) -> anyhow::Result<(f64, f64, usize)> {
+    const N: usize = 21;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut open = Vec::with_capacity(N);
+    let mut scan = Vec::with_capacity(N);
+    for _ in 0..N {
+        let t = std::time::Instant::now();
+        drop(Bus::open(&icfg("open", prefix, root), "bench-open")?);
+        open.push(t.elapsed().as_secs_f64() * 1e6);
+        let t = std::time::Instant::now();
+        sailbench_bus::unfinished::remove_unfinished_segments(prefix);
+        scan.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    let files = std::fs::read_dir("/dev/shm").map_or(0, |d| d.count());
+    Ok((median(open), median(scan), files))
 }
 
 /// Raw zenoh against our zenoh backend, round by round.
