@@ -93,21 +93,6 @@ fn zenoh_processes_exchange_messages_on_loopback() {
     assert!(h[0] >= 10.0);
 }
 
-/// The shared-memory files of iceoryx2 prefix `prefix` whose names end with `suffix`.
-fn segment_files(prefix: &str, suffix: &str) -> Vec<std::path::PathBuf> {
-    let Ok(dir) = std::fs::read_dir("/dev/shm") else {
-        return Vec::new();
-    };
-    dir.flatten()
-        .map(|e| e.path())
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
-        })
-        .collect()
-}
-
 #[test]
 fn a_segment_a_killed_process_left_unsized_does_not_hang_the_next_node() {
     // A process killed between making a segment's file and sizing it leaves the file at
@@ -139,7 +124,7 @@ fn a_segment_a_killed_process_left_unsized_does_not_hang_the_next_node() {
     let connected = wait_for(Duration::from_secs(20), || {
         tx.send_to(b"2.5,6.25,0.8,77,4", ("127.0.0.1", port)).ok()?;
         std::thread::sleep(Duration::from_millis(50));
-        (!segment_files(&space.prefix, ".connection").is_empty()).then_some(())
+        (!space.shm_files(".connection").is_empty()).then_some(())
     });
     assert!(connected.is_some(), "the echo never connected to the link");
     for g in &mut children {
@@ -148,7 +133,7 @@ fn a_segment_a_killed_process_left_unsized_does_not_hang_the_next_node() {
         child.wait().expect("reap");
     }
     // Their connection, made to look as a kill before its sizing leaves it.
-    let files = segment_files(&space.prefix, ".connection");
+    let files = space.shm_files(".connection");
     assert!(!files.is_empty(), "the dead processes left no connection");
     for f in &files {
         let file = std::fs::OpenOptions::new()

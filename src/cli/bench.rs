@@ -690,22 +690,17 @@ fn bus_bench(a: &BusBench) -> anyhow::Result<()> {
 /// each) and of one such scan alone, in microseconds, with the number of files scanned.
 fn open_and_scan(prefix: &str, root: &std::path::Path) -> anyhow::Result<(f64, f64, usize)> {
     const N: usize = 21;
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let mut open = Vec::with_capacity(N);
-    let mut scan = Vec::with_capacity(N);
+    let (mut open, mut scan) = (Vec::with_capacity(N), Vec::with_capacity(N));
     for _ in 0..N {
         let t = std::time::Instant::now();
         drop(Bus::open(&icfg("open", prefix, root), "bench-open")?);
-        open.push(t.elapsed().as_secs_f64() * 1e6);
+        open.push(t.elapsed().as_nanos() as u64);
         let t = std::time::Instant::now();
         sailbench_bus::unfinished::remove_unfinished_segments(prefix);
-        scan.push(t.elapsed().as_secs_f64() * 1e6);
+        scan.push(t.elapsed().as_nanos() as u64);
     }
     let files = std::fs::read_dir("/dev/shm").map_or(0, |d| d.count());
-    Ok((median(open), median(scan), files))
+    Ok((percentiles(open).0 / 1e3, percentiles(scan).0 / 1e3, files))
 }
 
 /// Raw zenoh against our zenoh backend, round by round.

@@ -24,16 +24,8 @@ impl Drop for IoxSpace {
     /// (the root directory goes with its `TempDir`); unlinking leaves a process that still
     /// maps a segment unharmed.
     fn drop(&mut self) {
-        let Ok(dir) = std::fs::read_dir("/dev/shm") else {
-            return;
-        };
-        for e in dir.flatten() {
-            if e.file_name()
-                .to_str()
-                .is_some_and(|n| n.starts_with(&self.prefix))
-            {
-                let _ = std::fs::remove_file(e.path());
-            }
+        for f in self.shm_files("") {
+            let _ = std::fs::remove_file(f);
         }
     }
 }
@@ -56,6 +48,21 @@ impl IoxSpace {
         c.iceoryx2.prefix = self.prefix.clone();
         c.iceoryx2.root_path = Some(self.root.path().to_path_buf());
         c
+    }
+
+    /// The shared-memory files of the prefix whose names end with `suffix`.
+    pub fn shm_files(&self, suffix: &str) -> Vec<PathBuf> {
+        let Ok(dir) = std::fs::read_dir("/dev/shm") else {
+            return Vec::new();
+        };
+        dir.flatten()
+            .map(|e| e.path())
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with(&self.prefix) && n.ends_with(suffix))
+            })
+            .collect()
     }
 
     pub fn flags(&self, rig: &str) -> Vec<String> {
@@ -255,9 +262,9 @@ impl Drop for Guard {
     }
 }
 
-/// Starts the child `make(port)` that listens on TCP `port` of 127.0.0.1, and waits until it
-/// accepts a connection; when the port was taken between the check and the child's bind
-/// (the child exits saying so), starts it again on another free port.
+/// Starts the child `make(port)` that listens on TCP `port` of 127.0.0.1, and waits until
+/// `/proc` shows it listening there; when the port was taken between the check and the
+/// child's bind (the child exits saying so), starts it again on another free port.
 pub fn spawn_listening(make: impl Fn(u16) -> Command, timeout: Duration) -> (Guard, u16) {
     const TRIES: usize = 10;
     let mut last = String::new();
