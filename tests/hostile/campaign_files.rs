@@ -1,0 +1,1 @@
+//! Hostile inputs: campaign_files (see tests/hostile/mod.rs).

@@ -1,0 +1,1 @@
+//! Hostile inputs: cluster_optimize_plan (see tests/hostile/mod.rs).

@@ -1,0 +1,1 @@
+//! Hostile inputs: link_faults (see tests/hostile/mod.rs).

@@ -1,0 +1,1 @@
+//! Hostile inputs: live_put (see tests/hostile/mod.rs).

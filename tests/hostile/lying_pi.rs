@@ -1,0 +1,1 @@
+//! Hostile inputs: lying_pi (see tests/hostile/mod.rs).

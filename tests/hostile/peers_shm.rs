@@ -1,0 +1,1 @@
+//! Hostile inputs: peers_shm (see tests/hostile/mod.rs).

@@ -1,0 +1,1 @@
+//! Hostile inputs: probes (see tests/hostile/mod.rs).
