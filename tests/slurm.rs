@@ -309,9 +309,8 @@ fn job_state(c: &Cluster, id: &str) -> String {
 
 #[test]
 fn a_four_task_slurm_array_and_its_merge_give_the_one_machine_campaign() {
-    // SAFETY: geteuid has no preconditions.
-    if unsafe { libc::geteuid() } != 0 {
-        eprintln!("SKIPPED: the Slurm test needs root (munged runs as munge, slurmd as root)");
+    if !is_root() {
+        skip("the Slurm test needs root (munged runs as munge, slurmd as root)");
         return;
     }
     let tmp = tempfile::tempdir().expect("tmp");

@@ -53,9 +53,8 @@ struct Hosts {
 impl Hosts {
     /// `None` (with the reason printed) when this machine cannot make namespaces.
     fn new() -> Option<Self> {
-        // SAFETY: geteuid has no preconditions.
-        if unsafe { libc::geteuid() } != 0 {
-            eprintln!("SKIPPED: the two-host tests need root for ip netns");
+        if !is_root() {
+            skip("the two-host tests need root for ip netns");
             return None;
         }
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
@@ -111,9 +110,8 @@ impl Hosts {
         };
         match setup() {
             Ok(()) => Some(hosts),
-            Err(e) if std::env::var_os("CI").is_some() => panic!("cannot make the two hosts: {e}"),
             Err(e) => {
-                eprintln!("SKIPPED: cannot make network namespaces here: {e}");
+                skip(&format!("cannot make network namespaces here: {e}"));
                 None
             }
         }

@@ -13,6 +13,25 @@ pub const BIN: &str = env!("CARGO_BIN_EXE_sailbench");
 
 static COUNTER: AtomicU32 = AtomicU32::new(0);
 
+/// A test whose real part cannot run here: under CI (`CI` set, as `.ci/run` does) that is a
+/// failure with the reason, since CI's machine is set up to run everything; elsewhere the
+/// test prints a visible `SKIPPED: <reason>` line and returns without claiming anything.
+/// The line goes to the process's stderr directly, not through `eprintln!`, which the test
+/// harness captures and shows only for failing tests.
+pub fn skip(reason: &str) {
+    if std::env::var_os("CI").is_some() {
+        panic!("cannot run under CI: {reason}");
+    }
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "SKIPPED: {reason}");
+}
+
+/// Whether this process runs as root (namespaces, Slurm's daemons).
+pub fn is_root() -> bool {
+    // SAFETY: geteuid has no preconditions.
+    unsafe { libc::geteuid() == 0 }
+}
+
 /// A fresh iceoryx2 prefix and root directory, unique to this process and call.
 pub struct IoxSpace {
     pub prefix: String,
