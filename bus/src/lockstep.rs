@@ -526,6 +526,33 @@ impl Clock {
         out.join(", ")
     }
 
+    /// Who has not joined: the named participants missing ("missing 'devices', 'motor'"),
+    /// or, when the clock was not told their names, how many are missing and who has joined.
+    fn not_joined(&self) -> String {
+        if self.names.is_empty() {
+            let mut joined: Vec<String> = self.counts.keys().map(|id| self.name_of(*id)).collect();
+            joined.sort();
+            let joined = if joined.is_empty() {
+                "none".to_string()
+            } else {
+                joined.join(", ")
+            };
+            return format!(
+                "{} missing, not named (the clock was given no names); joined: {joined}",
+                self.participants.saturating_sub(self.counts.len())
+            );
+        }
+        let mut out: Vec<&str> = self
+            .names
+            .iter()
+            .filter(|(id, _)| !self.counts.contains_key(id))
+            .map(|(_, n)| n.as_str())
+            .collect();
+        out.sort_unstable();
+        let named: Vec<String> = out.iter().map(|n| format!("'{n}'")).collect();
+        format!("missing {}", named.join(", "))
+    }
+
     /// Waits until every participant has joined and every publisher of a participant knows
     /// a subscriber on each topic another participant subscribes to: a message sent before
     /// its route exists would be lost, and its subscriber would wait for it forever.
@@ -569,9 +596,10 @@ impl Clock {
             if left.is_zero() {
                 let what = if !joined {
                     format!(
-                        "{} participants to join ({} joined)",
+                        "{} participants to join ({} joined; {})",
                         self.participants,
-                        self.counts.len()
+                        self.counts.len(),
+                        self.not_joined()
                     )
                 } else {
                     format!(
@@ -1042,6 +1070,94 @@ pub fn wait_until(due: Instant) {
             std::thread::sleep(left - Duration::from_micros(1000));
         } else {
             std::hint::spin_loop();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Bus;
+
+    /// A participant that does nothing in its steps.
+    struct Idle;
+
+    impl Service for Idle {
+        fn step(&mut self, _: &StepCtx) -> Result<(), ServiceError> {
+            Ok(())
+        }
+    }
+
+    /// Participants `names` on `bus`, each in a thread of its own, waiting at most
+    /// `timeout` for the clock.
+    fn join(
+        bus: &Bus,
+        names: &[&str],
+        timeout: Duration,
+    ) -> Vec<std::thread::JoinHandle<Result<ParticipantReport, RunError>>> {
+        names
+            .iter()
+            .map(|name| {
+                let mut node = Node::new(bus, name).expect("node");
+                std::thread::spawn(move || run_participant(&mut node, &mut Idle, timeout))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_join_timeout_names_the_participants_that_did_not_join() {
+        let bus = Bus::in_process();
+        let wait = Duration::from_millis(300);
+        let mut clock = Clock::new(&bus, 4, wait)
+            .expect("clock")
+            .with_names(["physics", "devices", "motor", "report"]);
+        let joined = join(&bus, &["physics", "report"], wait);
+        let e = clock.wait_ready().expect_err("two never join").to_string();
+        assert!(
+            e.contains("4 participants to join (2 joined; missing 'devices', 'motor')"),
+            "{e}"
+        );
+        assert!(!e.contains("'physics'") && !e.contains("'report'"), "{e}");
+        for t in joined {
+            // They give up on the first tick in turn.
+            let e = t.join().expect("thread").expect_err("no tick").to_string();
+            assert!(e.contains("first tick"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_join_timeout_of_an_unnamed_clock_says_how_many_are_missing_and_who_joined() {
+        let bus = Bus::in_process();
+        let wait = Duration::from_millis(300);
+        let mut clock = Clock::new(&bus, 3, wait).expect("clock");
+        let joined = join(&bus, &["physics"], wait);
+        let e = clock.wait_ready().expect_err("two never join").to_string();
+        let id = crate::node::node_id("physics");
+        assert!(
+            e.contains(&format!(
+                "3 participants to join (1 joined; 2 missing, not named (the clock was given no names); joined: node {id:08x})"
+            )),
+            "{e}"
+        );
+        for t in joined {
+            let _ = t.join().expect("thread");
+        }
+    }
+
+    #[test]
+    fn every_participant_joined_runs_and_stops() {
+        let bus = Bus::in_process();
+        let wait = Duration::from_secs(10);
+        let mut clock = Clock::new(&bus, 2, wait)
+            .expect("clock")
+            .with_names(["a", "b"]);
+        let joined = join(&bus, &["a", "b"], wait);
+        let report = clock
+            .run_lockstep(&RunSpec::new(1_000_000, 5))
+            .expect("run");
+        assert_eq!(report.steps, 5);
+        for t in joined {
+            assert_eq!(t.join().expect("thread").expect("participant").steps, 5);
         }
     }
 }
