@@ -129,7 +129,7 @@ fn a_campaign_on_local_processes_equals_one_process_in_every_layout() {
         for t in TOPICS.iter().filter(|t| !t.name.starts_with("sys/")) {
             let (ma, mb) = (messages(&a, t.name), messages(&b, t.name));
             assert!(
-                !ma.is_empty() || t.name == "run/event",
+                !ma.is_empty() || t.name == "run/event" || t.name == "boat/event",
                 "{rig}: {} empty",
                 t.name
             );

@@ -16,12 +16,14 @@ mod dispatch;
 mod fingerprint;
 mod header;
 mod messages;
+mod plausible;
 mod topic;
 pub mod wire;
 
 pub use fingerprint::{fnv1a64, SCHEMA_FINGERPRINT};
 pub use header::Header;
 pub use messages::*;
+pub use plausible::{Implausible, Plausible, MAX_BUS_VOLTAGE_V, MAX_CURRENT_A};
 pub use topic::{
     sys_mask, topic_by_name, topic_mask, topic_names, topics_in, FieldInfo, Message, Topic,
     TopicInfo, TOPICS,

@@ -363,4 +363,7 @@ topics! {
     TICK: ClockTick = "sys/tick" @ 0.0;
     /// Lockstep step-done answers.
     STEP_DONE: StepDone = "sys/step_done" @ 0.0;
+    /// The boat's own events (its failsafe trips): a key apart from `run/event`, so that the
+    /// access rules keep the Pi's certificate off the run's loops, tacks and end.
+    BOAT_EVENTS: RunEvent = "boat/event" @ 0.0;
 }

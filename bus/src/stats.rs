@@ -15,6 +15,10 @@ pub enum DropReason {
     /// Delivered to a topic's subscriber on another key than the topic's own (a put on a
     /// wildcard key such as `sailbench/<rig>/motor/*` reaches every subscriber it matches).
     KeyMismatch,
+    /// Decoded, but fails its message's plausibility check (`sailbench_bus_schema::Plausible`).
+    Implausible,
+    /// Stamped earlier than a message already taken from the same source.
+    OutOfOrder,
 }
 
 impl DropReason {
@@ -25,6 +29,8 @@ impl DropReason {
             Self::SchemaMismatch => "schema-mismatch",
             Self::UnknownTopic => "unknown-topic",
             Self::KeyMismatch => "key-mismatch",
+            Self::Implausible => "implausible",
+            Self::OutOfOrder => "out-of-order",
         }
     }
 }

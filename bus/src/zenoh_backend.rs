@@ -154,6 +154,7 @@ impl ZenohBus {
             subscriber,
             topic,
             key: self.key(topic.name),
+            order: std::sync::Mutex::new(SourceOrder::default()),
         })
     }
 
@@ -272,6 +273,46 @@ pub(crate) struct SubPort {
     /// The topic's own key: a sample on any other key (a wildcard put matching it) is
     /// dropped and counted.
     key: String,
+    /// The newest time seen per source: a message older than that is refused.
+    order: std::sync::Mutex<SourceOrder>,
+}
+
+/// At most this many sources are followed per subscriber (a forged source id costs one
+/// entry; past the cap, new sources are not followed and their messages pass on the
+/// plausibility check alone).
+const MAX_SOURCES: usize = 1024;
+
+/// Per source (the header's node id), the sim time of the newest message taken.
+///
+/// A publisher stamps its messages with the time of its step, and zenoh delivers one
+/// publisher's messages in order, so a source's times never go back; a message stamped
+/// earlier than one already taken from the same source is a replay or a forgery. A
+/// publisher's first message (`seq` 0: a restarted process, the next run of a campaign)
+/// starts its source afresh.
+#[derive(Debug, Default)]
+struct SourceOrder {
+    newest: std::collections::HashMap<u32, u64>,
+}
+
+impl SourceOrder {
+    fn admit(&mut self, h: &sailbench_bus_schema::Header) -> Result<(), String> {
+        match self.newest.get_mut(&h.source) {
+            Some(t) if h.seq != 0 && h.time_ns < *t => Err(format!(
+                "source {:08x}: seq {} stamped {} ns, before {} ns already taken from it (a replayed or forged message)",
+                h.source, h.seq, h.time_ns, t
+            )),
+            Some(t) => {
+                *t = if h.seq == 0 { h.time_ns } else { (*t).max(h.time_ns) };
+                Ok(())
+            }
+            None => {
+                if self.newest.len() < MAX_SOURCES {
+                    self.newest.insert(h.source, h.time_ns);
+                }
+                Ok(())
+            }
+        }
+    }
 }
 
 impl SubPort {
@@ -287,7 +328,35 @@ impl SubPort {
         }
         let bytes = sample.payload().to_bytes();
         match wire::decode::<M>(&bytes) {
-            Ok(m) => Some(m),
+            Ok(m) => {
+                // What another machine sent is held to the message's plausibility check
+                // and to its source's order before any service sees it.
+                let refused = match m.check() {
+                    Err(e) => Some((
+                        DropReason::Implausible,
+                        format!("source {:08x}: {e}", m.header().source),
+                    )),
+                    Ok(()) => self
+                        .order
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .admit(m.header())
+                        .err()
+                        .map(|e| (DropReason::OutOfOrder, e)),
+                };
+                match refused {
+                    None => Some(m),
+                    Some((reason, detail)) => {
+                        stats.record(
+                            reason,
+                            self.topic.name,
+                            &format!("zenoh key {}", sample.key_expr()),
+                            &detail,
+                        );
+                        None
+                    }
+                }
+            }
             Err(e) => {
                 let reason = match e {
                     DecodeError::Fingerprint { .. } => DropReason::SchemaMismatch,
@@ -406,5 +475,42 @@ impl AnySubPort {
                 ),
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SourceOrder;
+    use sailbench_bus_schema::Header;
+
+    fn h(source: u32, seq: u64, time_ns: u64) -> Header {
+        Header {
+            time_ns,
+            seq,
+            source,
+        }
+    }
+
+    #[test]
+    fn a_source_never_goes_back_in_time_but_starts_afresh_at_seq_0() {
+        let mut o = SourceOrder::default();
+        assert!(o.admit(&h(1, 0, 100)).is_ok());
+        assert!(o.admit(&h(1, 1, 200)).is_ok());
+        // Two messages of one step, and another source at an earlier time.
+        assert!(o.admit(&h(1, 2, 200)).is_ok());
+        assert!(o.admit(&h(2, 5, 50)).is_ok());
+        let e = o.admit(&h(1, 3, 150)).unwrap_err();
+        assert!(
+            e.contains("00000001") && e.contains("150") && e.contains("200"),
+            "{e}"
+        );
+        // A restarted publisher (seq 0) at an earlier time is taken, and so is what follows.
+        assert!(o.admit(&h(1, 0, 10)).is_ok());
+        assert!(o.admit(&h(1, 1, 20)).is_ok());
+        // A flood of forged sources is capped.
+        for s in 0..5000 {
+            let _ = o.admit(&h(1000 + s, 1, 1));
+        }
+        assert!(o.newest.len() <= super::MAX_SOURCES);
     }
 }

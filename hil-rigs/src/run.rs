@@ -27,7 +27,7 @@ use sailbench_boat::BoatSetup;
 use sailbench_bus::link::LinkEvent;
 use sailbench_bus::lockstep::{Clock, Retire, RunError, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, ZenohMode};
-use sailbench_bus_schema::{topics_in, EventKind, EVENTS};
+use sailbench_bus_schema::{topics_in, EventKind, BOAT_EVENTS, EVENTS};
 use sailbench_control::{ControllerConfig, ForceMap, MapBits, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
@@ -522,6 +522,7 @@ impl<'l> ProcessRun<'l> {
         let retire = clock.retire_handle();
         let watcher = Node::new(&bus, "rig-watch")?;
         let mut events = watcher.subscriber(EVENTS)?;
+        let mut boat_events = watcher.subscriber(BOAT_EVENTS)?;
         let links = if bus.kind() == BackendKind::Zenoh {
             Some(bus.link_watch()?)
         } else {
@@ -576,6 +577,19 @@ impl<'l> ProcessRun<'l> {
         let duration = env.duration;
         let mut check = |step: u64| -> Result<bool, sailbench_bus::BusError> {
             let mut done = false;
+            // The boat's own events: its failsafe trips, nothing that ends or counts a run.
+            while let Some(e) = boat_events.try_recv()? {
+                if e.kind == EventKind::Failsafe.code() && verbose {
+                    println!(
+                        "rig: boat reports failsafe engaged ({})",
+                        if e.value == 2.0 {
+                            "link-lost"
+                        } else {
+                            "command-timeout"
+                        }
+                    );
+                }
+            }
             while let Some(e) = events.try_recv()? {
                 done |= e.kind == EventKind::RunDone.code();
                 loops_done += u32::from(e.kind == EventKind::LoopDone.code());

@@ -140,7 +140,7 @@ where
             power_every: power_every.max(1),
             errors: [0; 5],
             failsafe: Failsafe::new(DEFAULT_COMMAND_TIMEOUT_NS),
-            events: node.publisher(EVENTS)?,
+            events: node.publisher(BOAT_EVENTS)?,
             last_now_ns: 0,
             last_trip: None,
             sources,
