@@ -1,8 +1,8 @@
 //! The variant of the paper campaign on in-range physics (scenarios/in-range-damping.toml):
 //! its files keep every value inside its plausible range, tuned ones included, and on it the
 //! paper's headline holds in its order (40 deg cheapest, 35 dearer, rising from 40) with the
-//! tack counts within one of the paper's. Its energies are not gated: README says where they
-//! miss (35 deg costs about what 40 does) and why the variant is not the default.
+//! tack counts within one of the paper's. Its energies are not gated: docs/model.md says where
+//! they miss (35 deg costs about what 40 does) and why the variant is not the default.
 
 mod common;
 
@@ -44,7 +44,7 @@ fn every_value_of_the_variant_lies_in_its_plausible_range() {
         (0.0225..=0.053).contains(&k),
         "yaw lift / side lift = {k} m^2, outside strip theory's L^2/12 .. Clarke's 0.053"
     );
-    // Its out-of-sample campaigns (README's command) sail the variant's boat too.
+    // Its out-of-sample campaigns (docs/model.md's command) sail the variant's boat too.
     let variant = Campaign::load(&root().join("scenarios/in-range-damping.toml")).expect("variant");
     let physics = |c: &Campaign| c.runs.get(0).expect("a run").setup.physics.boat;
     for f in ["holdout-seeds.toml", "fan-band.toml"] {
