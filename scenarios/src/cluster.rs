@@ -80,9 +80,58 @@ fn check_tasks(c: &Campaign, tasks: usize) -> Result<Assignment, ClusterError> {
     })
 }
 
+/// The one check of every value either engine writes into a generated script or manifest
+/// (an option, a path, a name): it must not hold a character that would end the line it is
+/// written on or change how the line reads. That is every control character (the line
+/// breaks `\n`, `\r`, NEL and the rest of C0 and C1, DEL), the line and paragraph separators
+/// U+2028 and U+2029 (line breaks to YAML 1.1, which the manifest is read as), the byte-order
+/// mark U+FEFF, and the bidirectional overrides and isolates (U+202A..U+202E,
+/// U+2066..U+2069), which make a line show other text than it holds. A line break would let
+/// the value start a line of its own: a third YAML document in the manifest (a privileged
+/// Pod, say), or an `#SBATCH` line or a command in the Slurm script. What else a value must
+/// be (a DNS label, `#SBATCH`-safe, absolute) each engine checks after this.
+pub fn embeddable<'a>(name: &str, value: &'a str) -> Result<&'a str, ClusterError> {
+    let bad = |c: char| {
+        c.is_control()
+            || matches!(
+                c,
+                '\u{2028}' | '\u{2029}' | '\u{feff}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}'
+            )
+    };
+    match value.char_indices().find(|(_, c)| bad(*c)) {
+        None => Ok(value),
+        Some((at, c)) => Err(option(
+            name,
+            value,
+            format!(
+                "a value without control characters, line breaks or bidirectional overrides \
+                 (it is written into a generated script or manifest; found U+{:04X} at byte {at})",
+                u32::from(c)
+            ),
+        )),
+    }
+}
+
+/// A path as UTF-8 text, checked by [`embeddable`].
 fn utf8<'a>(name: &str, p: &'a Path) -> Result<&'a str, ClusterError> {
-    p.to_str()
-        .ok_or_else(|| option(name, p.display(), "a path in UTF-8"))
+    let s = p
+        .to_str()
+        .ok_or_else(|| option(name, p.display(), "a path in UTF-8"))?;
+    embeddable(name, s)
+}
+
+/// `text` as comment lines of a script or manifest: every line starts with `# `, whatever
+/// `text` holds (a line break of YAML's or the shell's starts another comment line, never a
+/// line of content). The values in it have passed [`embeddable`] already; this keeps a
+/// comment a comment even so.
+fn comment(text: &str) -> String {
+    let mut out = String::new();
+    for line in text.split(['\n', '\r', '\u{85}', '\u{2028}', '\u{2029}']) {
+        out.push_str(if line.is_empty() { "#" } else { "# " });
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
 }
 
 fn absolute(name: &str, p: &Path) -> Result<(), ClusterError> {
@@ -140,10 +189,18 @@ fn sbatch_safe(option_name: &str, s: &str) -> Result<(), ClusterError> {
 /// The job-array and merge scripts of `campaign` (see the module's documentation).
 pub fn slurm_scripts(c: &Campaign, o: &SlurmOptions) -> Result<SlurmScripts, ClusterError> {
     check_tasks(c, o.tasks)?;
+    // Every value the scripts hold passes the one check of both engines first.
+    let out = utf8("--out", &o.out)?;
+    let scenario = utf8("scenario", &o.scenario)?;
+    let exe = utf8("--sailbench", &o.sailbench)?;
+    for (name, v) in [("--partition", &o.partition), ("--time", &o.time)] {
+        if let Some(v) = v {
+            embeddable(name, v)?;
+        }
+    }
     absolute("--out", &o.out)?;
     absolute("scenario", &o.scenario)?;
     absolute("--sailbench", &o.sailbench)?;
-    let out = utf8("--out", &o.out)?;
     sbatch_safe("--out", out)?;
     if let Some(p) = &o.partition {
         sbatch_safe("--partition", p)?;
@@ -164,8 +221,8 @@ pub fn slurm_scripts(c: &Campaign, o: &SlurmOptions) -> Result<SlurmScripts, Clu
     if o.cpus_per_task == 0 || o.cpus_per_task > 4096 {
         return Err(option("--cpus-per-task", o.cpus_per_task, "1..=4096"));
     }
-    let exe = sh_quote(utf8("--sailbench", &o.sailbench)?);
-    let scenario = sh_quote(utf8("scenario", &o.scenario)?);
+    let exe = sh_quote(exe);
+    let scenario = sh_quote(scenario);
     let name = format!("sailbench-{}", c.scenario.name);
     let mut common = String::new();
     if let Some(p) = &o.partition {
@@ -173,20 +230,22 @@ pub fn slurm_scripts(c: &Campaign, o: &SlurmOptions) -> Result<SlurmScripts, Clu
     }
     let n = o.tasks;
     let mut shards = format!(
-        "#!/bin/bash\n\
-         # Campaign '{scen}' ({runs} runs, fingerprint {fp}) as a Slurm job array: task K sails\n\
-         # shard K/{n} into {out}/shards/K. Written by `sailbench cluster slurm`.\n\
-         # Requeue-safe: a shard directory keeps every finished run, so a requeued task\n\
-         # resumes where it stopped. A failed run is recorded, not fatal: the merge reports it.\n\
+        "#!/bin/bash\n{head}\
          #SBATCH --job-name={name}\n\
          #SBATCH --array=0-{last}\n\
          #SBATCH --requeue\n\
          #SBATCH --open-mode=append\n\
          #SBATCH --cpus-per-task={cpus}\n\
          #SBATCH --output={out}/slurm/logs/shard-%a.out\n",
-        scen = c.scenario.name,
-        runs = c.runs.len(),
-        fp = c.fingerprint,
+        head = comment(&format!(
+            "Campaign '{scen}' ({runs} runs, fingerprint {fp}) as a Slurm job array: task K sails\n\
+             shard K/{n} into {out}/shards/K. Written by `sailbench cluster slurm`.\n\
+             Requeue-safe: a shard directory keeps every finished run, so a requeued task\n\
+             resumes where it stopped. A failed run is recorded, not fatal: the merge reports it.",
+            scen = c.scenario.name,
+            runs = c.runs.len(),
+            fp = c.fingerprint,
+        )),
         last = n - 1,
         cpus = o.cpus_per_task,
     );
@@ -201,14 +260,16 @@ pub fn slurm_scripts(c: &Campaign, o: &SlurmOptions) -> Result<SlurmScripts, Clu
         cpus = o.cpus_per_task
     ));
     let mut merge = format!(
-        "#!/bin/bash\n\
-         # Merges the {n} shards of campaign '{scen}' into {out}, as one machine would have\n\
-         # written it. Submitted with --dependency=afterok:<the array's job id> by\n\
-         # `sailbench cluster slurm --submit`; run by hand after `sailbench campaign status`.\n\
+        "#!/bin/bash\n{head}\
          #SBATCH --job-name={name}-merge\n\
          #SBATCH --kill-on-invalid-dep=yes\n\
          #SBATCH --output={out}/slurm/logs/merge.out\n",
-        scen = c.scenario.name,
+        head = comment(&format!(
+            "Merges the {n} shards of campaign '{scen}' into {out}, as one machine would have\n\
+             written it. Submitted with --dependency=afterok:<the array's job id> by\n\
+             `sailbench cluster slurm --submit`; run by hand after `sailbench campaign status`.",
+            scen = c.scenario.name,
+        )),
     );
     merge.push_str(&common);
     merge.push_str(&format!(
@@ -355,6 +416,20 @@ fn is_dns_label(s: &str) -> bool {
 /// The manifest: the Indexed Job of the shards and the merge Job, two YAML documents.
 pub fn k8s_manifest(c: &Campaign, o: &K8sOptions) -> Result<String, ClusterError> {
     let assignment = check_tasks(c, o.tasks)?;
+    // Every value the manifest holds passes the one check of both engines first.
+    let out = utf8("--out", &o.out)?;
+    let mount = utf8("--mount", &o.mount)?;
+    for (name, v) in [
+        ("--scenario-in-image", &o.scenario),
+        ("--image", &o.image),
+        ("--sailbench", &o.sailbench),
+        ("--claim", &o.claim),
+    ] {
+        embeddable(name, v)?;
+    }
+    if let Some(n) = &o.name {
+        embeddable("--name", n)?;
+    }
     absolute("--out", &o.out)?;
     absolute("--mount", &o.mount)?;
     if o.mount.parent().is_none() {
@@ -374,7 +449,6 @@ pub fn k8s_manifest(c: &Campaign, o: &K8sOptions) -> Result<String, ClusterError
             ),
         ));
     }
-    let out = utf8("--out", &o.out)?;
     if o.image.is_empty() || o.image.chars().any(|c| c.is_whitespace() || c.is_control()) {
         return Err(option(
             "--image",
@@ -426,7 +500,6 @@ pub fn k8s_manifest(c: &Campaign, o: &K8sOptions) -> Result<String, ClusterError
         None => dns_label(&format!("sailbench-{}", c.scenario.name), 50),
     };
     let n = o.tasks;
-    let mount = utf8("--mount", &o.mount)?;
     let exe = sh_quote(&o.sailbench);
     let shard_cmd = format!(
         "exec {exe} campaign {} --out {}/shards/\"$JOB_COMPLETION_INDEX\" --shard \
@@ -498,22 +571,28 @@ pub fn k8s_manifest(c: &Campaign, o: &K8sOptions) -> Result<String, ClusterError
         .shards
         .iter()
         .enumerate()
-        .map(|(k, s)| format!("#   shard {k}/{n}: {} runs\n", s.len()))
+        .map(|(k, s)| format!("  shard {k}/{n}: {} runs\n", s.len()))
         .collect();
-    Ok(format!(
-        "# Campaign '{scen}' ({runs} runs, fingerprint {fp}) on Kubernetes,\n\
-         # written by `sailbench cluster k8s`. Apply both Jobs: kubectl apply -f <this file>\n\
-         # The Indexed Job sails shard JOB_COMPLETION_INDEX/{n} into <out>/shards/<index>,\n\
-         # where <out> = {out} on the claim '{claim}'. A retried index\n\
-         # resumes its shard; a failed index does not stop the others. The merge Job waits\n\
-         # for the shards (at most {wait} s), then writes the campaign into <out> and\n\
-         # reports failed or missing runs.\n{shares}---\n{a}---\n{b}",
+    // The header is comment lines whatever the values hold; <out> is written quoted, as in
+    // the Jobs, so that a path with spaces or '#' reads as one value.
+    let head = comment(&format!(
+        "Campaign '{scen}' ({runs} runs, fingerprint {fp}) on Kubernetes,\n\
+         written by `sailbench cluster k8s`. Apply both Jobs: kubectl apply -f <this file>\n\
+         The Indexed Job sails shard JOB_COMPLETION_INDEX/{n} into <out>/shards/<index>,\n\
+         where <out> = {out} on the claim '{claim}'. A retried index\n\
+         resumes its shard; a failed index does not stop the others. The merge Job waits\n\
+         for the shards (at most {wait} s), then writes the campaign into <out> and\n\
+         reports failed or missing runs.\n{shares}",
         scen = c.scenario.name,
         runs = c.runs.len(),
         fp = c.fingerprint,
+        out = serde_json::Value::from(out),
         claim = o.claim,
         wait = o.merge_wait_s,
-        shares = per_shard.concat(),
+        shares = per_shard.concat().trim_end(),
+    ));
+    Ok(format!(
+        "{head}---\n{a}---\n{b}",
         a = yaml(&shards)?,
         b = yaml(&merge)?,
     ))
@@ -676,5 +755,155 @@ mod tests {
         assert!(bad(&|o| o.parallelism = Some(4)).contains("--parallelism"));
         assert!(bad(&|o| o.name = Some("-x".into())).contains("--name"));
         assert!(bad(&|o| o.sailbench = "sailbench".into()).contains("--sailbench"));
+    }
+
+    /// A third YAML document: what a line break in a value written into the manifest's
+    /// header would add beside the two Jobs.
+    const POD: &str = "\n---\napiVersion: v1\nkind: Pod\nmetadata: {name: root}\nspec:\n  \
+        containers: [{name: x, image: busybox, securityContext: {privileged: true}, \
+        volumeMounts: [{name: host, mountPath: /host}]}]\n  \
+        volumes: [{name: host, hostPath: {path: /}}]\n#";
+
+    #[test]
+    fn values_that_would_leave_their_line_are_refused() {
+        for bad in [
+            "a\nb",
+            "a\rb",
+            "a\u{85}b",
+            "a\u{2028}b",
+            "a\u{2029}b",
+            "a\u{202e}b",
+            "a\u{2066}b",
+            "a\u{feff}b",
+            "a\0b",
+            "a\tb",
+            "a\u{1b}[2Jb",
+            "a\u{7f}b",
+        ] {
+            let e = embeddable("--out", bad).unwrap_err().to_string();
+            assert!(
+                e.starts_with("--out \"a") && e.contains("line breaks"),
+                "{bad:?}: {e}"
+            );
+            assert!(!e.contains('\n') && !e.contains('\r'), "{e}");
+        }
+        let odd = "/campaigns/my run: \"quoted\" 'single' #1 ü";
+        assert_eq!(embeddable("--out", odd).unwrap(), odd);
+        // A comment stays comment lines, whatever it is given.
+        assert_eq!(comment("a\nb\u{2028}c\r\nd"), "# a\n# b\n# c\n#\n# d\n");
+    }
+
+    #[test]
+    fn a_line_break_in_any_value_is_refused_by_both_engines_naming_it() {
+        let tmp = tempfile::tempdir().unwrap();
+        let c = campaign(tmp.path());
+        let k8s = |f: &dyn Fn(&mut K8sOptions)| {
+            let mut o = k8s_opts();
+            f(&mut o);
+            k8s_manifest(&c, &o).unwrap_err().to_string()
+        };
+        let injected = format!("/campaigns/x{POD}");
+        for (flag, e) in [
+            ("--out", k8s(&|o| o.out = injected.clone().into())),
+            (
+                "--mount",
+                k8s(&|o| o.mount = format!("/campaigns{POD}").into()),
+            ),
+            (
+                "--scenario-in-image",
+                k8s(&|o| o.scenario = format!("c.toml{POD}")),
+            ),
+            ("--image", k8s(&|o| o.image = format!("x{POD}"))),
+            ("--sailbench", k8s(&|o| o.sailbench = format!("/x{POD}"))),
+            ("--claim", k8s(&|o| o.claim = format!("x{POD}"))),
+            ("--name", k8s(&|o| o.name = Some(format!("x{POD}")))),
+        ] {
+            assert!(e.starts_with(&format!("{flag} \"")), "{flag}: {e}");
+            assert!(
+                e.contains("line breaks") && e.contains("U+000A"),
+                "{flag}: {e}"
+            );
+        }
+        let slurm = |f: &dyn Fn(&mut SlurmOptions)| {
+            let mut o = slurm_opts(tmp.path());
+            f(&mut o);
+            slurm_scripts(&c, &o).unwrap_err().to_string()
+        };
+        for (flag, e) in [
+            ("--out", slurm(&|o| o.out = injected.clone().into())),
+            (
+                "scenario",
+                slurm(&|o| o.scenario = format!("/c.toml{POD}").into()),
+            ),
+            (
+                "--sailbench",
+                slurm(&|o| o.sailbench = format!("/x{POD}").into()),
+            ),
+            (
+                "--partition",
+                slurm(&|o| o.partition = Some(format!("p{POD}"))),
+            ),
+            ("--time", slurm(&|o| o.time = Some(format!("1:00{POD}")))),
+        ] {
+            assert!(e.starts_with(&format!("{flag} \"")), "{flag}: {e}");
+            assert!(
+                e.contains("line breaks") && e.contains("U+000A"),
+                "{flag}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_odd_but_legitimate_out_gives_exactly_the_two_jobs() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = "/campaigns/run 1: \"quoted\" 'single' # not a comment: [a, b] {c} & *d";
+        let mut o = k8s_opts();
+        o.out = out.into();
+        o.scenario = "scenarios/my sweep: #2.toml".into();
+        let m = k8s_manifest(&campaign(tmp.path()), &o).unwrap();
+        let docs: Vec<serde_yaml::Value> = serde_yaml::Deserializer::from_str(&m)
+            .map(|d| serde::Deserialize::deserialize(d).unwrap())
+            .collect();
+        assert_eq!(docs.len(), 2, "{m}");
+        for (d, name) in docs
+            .iter()
+            .zip(["sailbench-small-one-shards", "sailbench-small-one-merge"])
+        {
+            assert_eq!(d["kind"], "Job", "{m}");
+            assert_eq!(d["apiVersion"], "batch/v1");
+            assert_eq!(d["metadata"]["name"], name);
+            let mapping = d.as_mapping().unwrap();
+            assert_eq!(
+                mapping.len(),
+                4,
+                "apiVersion, kind, metadata, spec only: {m}"
+            );
+            assert_eq!(
+                d["spec"]["template"]["spec"]["containers"]
+                    .as_sequence()
+                    .unwrap()
+                    .len(),
+                1
+            );
+            assert_eq!(
+                d["spec"]["template"]["spec"]["containers"][0]["volumeMounts"][0]["mountPath"],
+                "/campaigns"
+            );
+        }
+        let merge = &docs[1]["spec"]["template"]["spec"]["containers"][0]["command"];
+        assert_eq!(merge[3], serde_yaml::Value::from(format!("{out}/shards")));
+        assert_eq!(merge[5], serde_yaml::Value::from(out));
+        let shard = docs[0]["spec"]["template"]["spec"]["containers"][0]["command"][2]
+            .as_str()
+            .unwrap();
+        assert!(shard.contains(&sh_quote(out)), "{shard}");
+        assert!(shard.contains("'scenarios/my sweep: #2.toml'"), "{shard}");
+        // The header is comments only, and names <out> quoted.
+        let head: Vec<&str> = m.lines().take_while(|l| *l != "---").collect();
+        assert!(head.iter().all(|l| l.starts_with('#')), "{m}");
+        assert!(
+            m.contains(&format!("<out> = {}", serde_json::Value::from(out))),
+            "{m}"
+        );
     }
 }

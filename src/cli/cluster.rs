@@ -173,12 +173,18 @@ fn k8s(a: K8sArgs) -> anyhow::Result<()> {
                 )
             })?,
     };
+    let scenario = match a.scenario_in_image {
+        Some(s) => s,
+        None => a
+            .file
+            .to_str()
+            .map(str::to_string)
+            .with_context(|| format!("{}: expected a path in UTF-8", a.file.display()))?,
+    };
     let manifest = cluster::k8s_manifest(
         &c,
         &cluster::K8sOptions {
-            scenario: a
-                .scenario_in_image
-                .unwrap_or_else(|| a.file.display().to_string()),
+            scenario,
             out: a.out,
             tasks: a.tasks,
             image: a.image,

@@ -1,1 +1,154 @@
 //! Hostile inputs: cluster_optimize_plan (see tests/hostile/mod.rs).
+//!
+//! Defects 1 to 3 of the last probe, pinned: a line break in a value the cluster commands
+//! write into a script or manifest (a third YAML document, a privileged Pod, beside the two
+//! Jobs), an `optimize` step that spun for ever, and a scenario that planned 10^8 runs and
+//! aborted at 7 GB.
+
+use crate::common::*;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// How long any command here may take before it counts as hung (it is killed then).
+const HUNG: Duration = Duration::from_secs(120);
+
+/// A privileged Pod mounting the host's `/`: what a line break in the manifest's header
+/// would add as a third document.
+const POD: &str = "\n---\napiVersion: v1\nkind: Pod\nmetadata:\n  name: root\nspec:\n  \
+    containers:\n  - name: x\n    image: busybox\n    securityContext:\n      privileged: true\n    \
+    volumeMounts:\n    - {name: host, mountPath: /host}\n  volumes:\n  - name: host\n    \
+    hostPath:\n      path: /\n#";
+
+/// A small scenario of two runs in `dir` (`extra` goes into `[runs]`).
+fn scenario(dir: &Path, extra: &str) -> PathBuf {
+    let p = dir.join("small.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"small\"\n[runs]\ntheta_deg = [40, 44]\nloops = 1\nseeds = [1, 2]\n{extra}\n\
+             [outputs]\nseries = false\nrecord = false\n"
+        ),
+    )
+    .expect("write scenario");
+    p
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// Runs `args`; it must fail, naming `flag` and the line break, and write no manifest.
+fn refused(args: &[&str], flag: &str) -> String {
+    let out = run(&s(args), HUNG);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert!(!out.status.success(), "accepted: {stdout}");
+    assert!(
+        stderr.contains(&format!("{flag} \"")) && stderr.contains("line breaks"),
+        "{flag}: {stderr}"
+    );
+    assert!(stderr.contains("U+000A"), "names the character: {stderr}");
+    assert!(
+        !stdout.contains("kind:"),
+        "a manifest was written: {stdout}"
+    );
+    stderr
+}
+
+#[test]
+fn a_line_break_in_out_or_mount_is_refused_by_both_cluster_engines_naming_the_flag() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let sc = scenario(tmp.path(), "");
+    let sc = sc.to_str().expect("UTF-8");
+    let out = format!("/campaigns/x{POD}");
+    let mount = format!("/campaigns{POD}");
+    let k8s = [
+        "cluster",
+        "k8s",
+        sc,
+        "--tasks",
+        "2",
+        "--image",
+        "sailbench:1",
+    ];
+    for (extra, flag) in [
+        (
+            vec!["--out", out.as_str(), "--mount", "/campaigns"],
+            "--out",
+        ),
+        // Without --mount, the mount is the parent of --out: still --out is named.
+        (vec!["--out", out.as_str()], "--out"),
+        (
+            vec!["--out", "/campaigns/run", "--mount", mount.as_str()],
+            "--mount",
+        ),
+    ] {
+        refused(&[&k8s[..], &extra[..]].concat(), flag);
+    }
+    let shared = tmp.path().join("shared");
+    let slurm_out = format!("{}{POD}", shared.display());
+    refused(
+        &["cluster", "slurm", sc, "--out", &slurm_out, "--tasks", "2"],
+        "--out",
+    );
+    assert!(
+        !shared.exists() && std::fs::read_dir(tmp.path()).expect("tmp").count() == 1,
+        "nothing but the scenario is written"
+    );
+}
+
+#[test]
+fn an_odd_but_legitimate_out_gives_a_manifest_of_exactly_the_two_jobs() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let sc = scenario(tmp.path(), "");
+    let out = "/campaigns/run 1: \"quoted\" 'single' # not a comment: [a] {b} &c *d";
+    let res = run(
+        &s(&[
+            "cluster",
+            "k8s",
+            sc.to_str().expect("UTF-8"),
+            "--out",
+            out,
+            "--tasks",
+            "2",
+            "--image",
+            "sailbench:1",
+        ]),
+        HUNG,
+    );
+    let manifest = text(&res.stdout);
+    assert!(res.status.success(), "{}", text(&res.stderr));
+    let docs: Vec<serde_yaml::Value> = serde_yaml::Deserializer::from_str(&manifest)
+        .map(|d| serde::Deserialize::deserialize(d).expect("a YAML document"))
+        .collect();
+    assert_eq!(docs.len(), 2, "{manifest}");
+    for (d, name) in docs
+        .iter()
+        .zip(["sailbench-small-shards", "sailbench-small-merge"])
+    {
+        assert_eq!(d["apiVersion"], "batch/v1", "{manifest}");
+        assert_eq!(d["kind"], "Job", "{manifest}");
+        assert_eq!(d["metadata"]["name"], name, "{manifest}");
+        assert_eq!(
+            d.as_mapping().expect("a mapping").len(),
+            4,
+            "apiVersion, kind, metadata and spec only: {manifest}"
+        );
+        let pod = &d["spec"]["template"]["spec"];
+        assert_eq!(pod["containers"].as_sequence().map(Vec::len), Some(1));
+        assert_eq!(pod["volumes"].as_sequence().map(Vec::len), Some(1));
+        assert!(pod["volumes"][0]["hostPath"].is_null(), "{manifest}");
+        assert_eq!(
+            pod["containers"][0]["volumeMounts"][0]["mountPath"],
+            "/campaigns"
+        );
+    }
+    let merge = &docs[1]["spec"]["template"]["spec"]["containers"][0]["command"];
+    assert_eq!(merge[3], serde_yaml::Value::from(format!("{out}/shards")));
+    assert_eq!(merge[5], serde_yaml::Value::from(out));
+    let head: Vec<&str> = manifest.lines().take_while(|l| *l != "---").collect();
+    assert!(
+        !head.is_empty() && head.iter().all(|l| l.starts_with('#')),
+        "{manifest}"
+    );
+}
