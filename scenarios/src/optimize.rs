@@ -1009,14 +1009,6 @@ pub fn space_of(campaign: &Campaign, theta_step: f64, duty_step: f64) -> Result<
             ));
         }
     }
-    if !(theta_step > 0.0 && theta_step.is_finite()) {
-        return Err(format!(
-            "--theta-step {theta_step}: expected a positive number of degrees"
-        ));
-    }
-    if !(duty_step > 0.0 && duty_step.is_finite()) {
-        return Err(format!("--duty-step {duty_step}: expected a positive duty"));
-    }
     let range = |v: &[f64]| {
         (
             v.iter().copied().fold(f64::INFINITY, f64::min),
@@ -1024,25 +1016,86 @@ pub fn space_of(campaign: &Campaign, theta_step: f64, duty_step: f64) -> Result<
         )
     };
     let (lo, hi) = range(&r.theta_deg);
+    // theta is in (0, 90) and the duty in (0, 1) (the scenario's rules): a step is at most
+    // that wide, so every value the search and its plot compute stays finite.
+    let theta = lattice(
+        "--theta-step",
+        "degrees",
+        (lo, hi),
+        theta_step,
+        90.0,
+        "runs.theta_deg",
+    )?;
     let duty = match &r.motor_duty {
-        Some(d) if d.len() > 1 => {
-            let (lo, hi) = range(d);
-            Some(Axis {
-                lo,
-                hi,
-                step: duty_step,
-            })
+        Some(d) if d.len() > 1 => Some(lattice(
+            "--duty-step",
+            "duty",
+            range(d),
+            duty_step,
+            1.0,
+            "runs.motor_duty",
+        )?),
+        _ => {
+            // Not searched, but a step given must still be one.
+            lattice("--duty-step", "duty", (0.0, 0.0), duty_step, 1.0, "")?;
+            None
         }
-        _ => None,
     };
-    Ok(Space {
-        theta: Axis {
-            lo,
-            hi,
-            step: theta_step,
-        },
-        duty,
-    })
+    let space = Space { theta, duty };
+    let points = space.theta.len().saturating_mul(space.n_duty());
+    if points > MAX_LATTICE_POINTS {
+        return Err(format!(
+            "--theta-step {theta_step} and --duty-step {duty_step}: {} x {} = {points} \
+             lattice points from {file}: expected at most {MAX_LATTICE_POINTS} (larger steps)",
+            space.theta.len(),
+            space.n_duty()
+        ));
+    }
+    Ok(space)
+}
+
+/// The most lattice points a search may have, its axes together. A search sails a few dozen;
+/// 100 000 is theta every 0.001 degrees over the whole of (0, 90), far finer than the
+/// seeds' noise resolves, and it keeps the outcome's fitted minimum (sought on a lattice
+/// ten times finer per axis) within 10^7 evaluations of the fit.
+pub const MAX_LATTICE_POINTS: usize = 100_000;
+
+/// The axis `lo..=hi` every `step` for the option `flag`: `step` must be finite, positive,
+/// at most `width` (the whole range its values may take) and give at most
+/// [`MAX_LATTICE_POINTS`] values; the count is worked out in floating point before any
+/// lattice exists. `key` names the scenario's list the range comes from.
+fn lattice(
+    flag: &str,
+    unit: &str,
+    (lo, hi): (f64, f64),
+    step: f64,
+    width: f64,
+    key: &str,
+) -> Result<Axis, String> {
+    // As given on the command line, not 309 digits long.
+    let shown = |v: f64| {
+        if v != 0.0 && !(1e-6..1e9).contains(&v.abs()) {
+            format!("{v:e}")
+        } else {
+            format!("{v}")
+        }
+    };
+    let step_shown = shown(step);
+    if !(step.is_finite() && step > 0.0 && step <= width) {
+        return Err(format!(
+            "{flag} {step_shown}: expected a positive {unit} step of at most {width} (the width of \
+             the range it divides)"
+        ));
+    }
+    let count = ((hi - lo) / step).floor() + 1.0;
+    if !(count <= MAX_LATTICE_POINTS as f64) {
+        return Err(format!(
+            "{flag} {step_shown}: {} lattice points from {lo} to {hi} (`{key}`): expected at \
+             most {MAX_LATTICE_POINTS} (a larger step)",
+            shown(count)
+        ));
+    }
+    Ok(Axis { lo, hi, step })
 }
 
 /// What `sailbench optimize` is asked: the scenario, where, and how the search goes.
@@ -1444,5 +1497,49 @@ mod tests {
         assert_eq!(theta_space(35.0, 35.0).theta.len(), 1);
         assert_eq!(t975(1), 12.706);
         assert_eq!(t975(100), 1.96);
+    }
+
+    #[test]
+    fn a_step_must_be_finite_positive_and_give_a_bounded_lattice() {
+        let tmp = tempfile::tempdir().unwrap();
+        let p = tmp.path().join("s.toml");
+        std::fs::write(
+            &p,
+            "name = \"s\"\n[runs]\ntheta_deg = [30, 50]\nmotor_duty = [0.3, 0.9]\nloops = 1\n\
+             seeds = [1, 2]\n",
+        )
+        .unwrap();
+        let c = Campaign::load(&p).unwrap();
+        let ok = space_of(&c, 1.0, 0.05).unwrap();
+        assert_eq!((ok.theta.len(), ok.n_duty()), (21, 13));
+        for (t, d, flag) in [
+            (1.7e308, 0.05, "--theta-step 1.7e308"),
+            (1.0, 1e308, "--duty-step 1e308"),
+            (f64::NAN, 0.05, "--theta-step NaN"),
+            (f64::INFINITY, 0.05, "--theta-step inf"),
+            (0.0, 0.05, "--theta-step 0"),
+            (-1.0, 0.05, "--theta-step -1"),
+            (91.0, 0.05, "--theta-step 91"),
+            (1.0, -0.0, "--duty-step -0"),
+            (1e-9, 0.05, "--theta-step 1e-9"),
+            (1.0, 1e-300, "--duty-step 1e-300"),
+            (0.001, 0.001, "--theta-step 0.001 and --duty-step 0.001"),
+        ] {
+            let e = space_of(&c, t, d).unwrap_err();
+            assert!(
+                e.starts_with(flag) && e.contains("expected"),
+                "{t} {d}: {e}"
+            );
+        }
+        assert!(space_of(&c, 1e-9, 0.05)
+            .unwrap_err()
+            .contains("lattice points"));
+        // A fixed duty is not searched, but its step is checked all the same.
+        std::fs::write(&p, "name = \"s\"\n[runs]\ntheta_deg = [40]\nloops = 1\n").unwrap();
+        let c = Campaign::load(&p).unwrap();
+        assert_eq!(space_of(&c, 5.0, 0.05).unwrap().size(), 1);
+        assert!(space_of(&c, 1.0, 1e308)
+            .unwrap_err()
+            .starts_with("--duty-step"));
     }
 }

@@ -114,6 +114,24 @@ pub fn write(dir: &Path, r: &Report, title: &str) -> Result<Vec<PathBuf>, Report
     Ok(written)
 }
 
+/// The plotted range of a lattice axis: a step beyond each end. Plotters looks for tick
+/// marks for ever on a range whose width is not finite, so such an axis is refused here
+/// ([`crate::optimize::space_of`] keeps every step within its axis's range of values).
+fn padded(dir: &Path, ax: crate::optimize::Axis) -> Result<(f64, f64), ReportError> {
+    let (a, b) = (ax.lo - ax.step, ax.hi + ax.step);
+    if (b - a).is_finite() && b > a {
+        Ok((a, b))
+    } else {
+        Err(ReportError::Plot {
+            figure: dir.join("optimize.svg").display().to_string(),
+            message: format!(
+                "axis {}..{} every {}: expected a finite range to plot",
+                ax.lo, ax.hi, ax.step
+            ),
+        })
+    }
+}
+
 /// Energy per loop against theta: every seed's run, the means with their 95 % intervals,
 /// the fitted quadratic over the points it was fitted to, the optimum's theta interval.
 fn plot_1d(
@@ -123,7 +141,7 @@ fn plot_1d(
     written: &mut Vec<PathBuf>,
 ) -> Result<(), ReportError> {
     let t = o.space.theta;
-    let (x0, x1) = (t.lo - t.step, t.hi + t.step);
+    let (x0, x1) = padded(dir, t)?;
     let vals: Vec<f64> = o
         .samples
         .iter()
@@ -242,8 +260,8 @@ fn plot_2d(
     let (t, Some(d)) = (o.space.theta, o.space.duty) else {
         return Ok(());
     };
-    let (x0, x1) = (t.lo - t.step, t.hi + t.step);
-    let (y0, y1) = (d.lo - d.step, d.hi + d.step);
+    let (x0, x1) = padded(dir, t)?;
+    let (y0, y1) = padded(dir, d)?;
     let means: Vec<f64> = o
         .samples
         .iter()

@@ -133,7 +133,7 @@ fn check(a: CheckArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Set by Ctrl-C or SIGTERM.
+/// Set by Ctrl-C or SIGTERM; a second one exits at once (rc 130).
 pub fn stop_on_signals(who: &'static str) -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
@@ -150,15 +150,26 @@ pub fn stop_on_signals(who: &'static str) -> Arc<AtomicBool> {
         };
         rt.block_on(async move {
             use tokio::signal::unix::{signal, SignalKind};
-            let Ok(mut term) = signal(SignalKind::terminate()) else {
+            let (Ok(mut term), Ok(mut int)) = (
+                signal(SignalKind::terminate()),
+                signal(SignalKind::interrupt()),
+            ) else {
                 return;
             };
             tokio::select! {
-                _ = tokio::signal::ctrl_c() => {}
+                _ = int.recv() => {}
                 _ = term.recv() => {}
             }
-            eprintln!("{who}: stopping (signal)");
+            eprintln!("{who}: stopping (signal; a second one ends it at once)");
             flag.store(true, Ordering::SeqCst);
+            // The handlers stay installed, so without this a second signal would do
+            // nothing; whatever does not stop when asked is ended by it.
+            tokio::select! {
+                _ = int.recv() => {}
+                _ = term.recv() => {}
+            }
+            eprintln!("{who}: second signal: exiting now");
+            std::process::exit(130);
         });
     });
     stop

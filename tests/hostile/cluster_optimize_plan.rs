@@ -152,3 +152,112 @@ fn an_odd_but_legitimate_out_gives_a_manifest_of_exactly_the_two_jobs() {
         "{manifest}"
     );
 }
+
+/// Runs `optimize` with `args` on `sc` within [`HUNG`] (killed and failed past it).
+fn optimize(sc: &Path, out: &Path, args: &[&str]) -> std::process::Output {
+    let mut a = s(&[
+        "optimize",
+        sc.to_str().expect("UTF-8"),
+        "--out",
+        out.to_str().expect("UTF-8"),
+        "--jobs",
+        "1",
+    ]);
+    a.extend(s(args));
+    run(&a, HUNG)
+}
+
+#[test]
+fn an_optimize_step_that_gives_no_bounded_lattice_ends_with_a_named_error() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let theta = scenario(tmp.path(), "");
+    let both_dir = tmp.path().join("both");
+    std::fs::create_dir(&both_dir).expect("dir");
+    let both = scenario(&both_dir, "motor_duty = [0.3, 0.9]");
+    for (i, (sc, args, want)) in [
+        (
+            &theta,
+            "--theta-step=1.7e308",
+            ["--theta-step 1.7e308: expected", "at most 90"],
+        ),
+        (
+            &both,
+            "--duty-step=1e308",
+            ["--duty-step 1e308: expected", "at most 1"],
+        ),
+        (
+            &theta,
+            "--theta-step=inf",
+            ["--theta-step inf: expected", "positive"],
+        ),
+        (
+            &theta,
+            "--theta-step=NaN",
+            ["--theta-step NaN: expected", "positive"],
+        ),
+        (
+            &theta,
+            "--theta-step=-1",
+            ["--theta-step -1: expected", "positive"],
+        ),
+        (
+            &theta,
+            "--theta-step=1e-9",
+            ["--theta-step 1e-9: ", "lattice points"],
+        ),
+        (
+            &both,
+            "--duty-step=1e-300",
+            ["--duty-step 1e-300: ", "lattice points"],
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = tmp.path().join(format!("out{i}"));
+        let res = optimize(sc, &out, &[args]);
+        let err = text(&res.stderr);
+        assert!(!res.status.success(), "{args}: {err}");
+        assert!(want.iter().all(|w| err.contains(w)), "{args}: {err}");
+        let sailed = std::fs::read_dir(out.join("runs")).map_or(0, |d| d.count());
+        assert_eq!(
+            sailed, 0,
+            "{args}: runs were sailed before the step was checked"
+        );
+    }
+}
+
+#[test]
+fn optimize_stopped_by_sigterm_ends() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    // Enough runs that the signal comes while it sails.
+    let p = tmp.path().join("long.toml");
+    std::fs::write(
+        &p,
+        "name = \"long\"\n[runs]\ntheta_deg = [30, 55]\nloops = 30\nrepetitions = 8\n\
+         [outputs]\nseries = false\nrecord = false\n",
+    )
+    .expect("write");
+    let out = tmp.path().join("out");
+    let g = Guard::spawn(sailbench(&s(&[
+        "optimize",
+        p.to_str().expect("UTF-8"),
+        "--out",
+        out.to_str().expect("UTF-8"),
+        "--jobs",
+        "1",
+    ])));
+    let started = wait_for(HUNG, || out.join("runs").exists().then_some(()));
+    assert!(started.is_some(), "optimize never began sailing");
+    let pid = g.0.as_ref().expect("child").id() as libc::pid_t;
+    // SAFETY: kill(2) on the child this test started and still holds.
+    unsafe { libc::kill(pid, libc::SIGTERM) };
+    let res = g.wait_output(HUNG);
+    let err = text(&res.stderr);
+    assert!(err.contains("optimize: stopping (signal"), "{err}");
+    assert!(
+        res.status.success() || err.contains("stopped by a signal"),
+        "{}: {err}",
+        res.status
+    );
+}
