@@ -586,7 +586,7 @@ pub fn fit_series(path: &Path, exponent: f64) -> Result<SeriesFit, CalibrateErro
 /// What a table fit was fitted on, as the source of the values it writes: the command, and
 /// the campaign's name, angles, seeds, wind speeds and loops, and the table's energies.
 pub fn table_provenance(command: &str, campaign: &Campaign) -> String {
-    let keys = campaign.runs.keys();
+    let keys: Vec<_> = campaign.runs.keys().collect();
     let mut thetas: Vec<f64> = keys.iter().map(|k| k.theta_deg).collect();
     thetas.sort_by(f64::total_cmp);
     thetas.dedup();

@@ -291,7 +291,7 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         file: campaign.file.display().to_string(),
         fingerprint: campaign.fingerprint.clone(),
         sweeps_wind,
-        runs: campaign.runs.keys().iter().map(|k| k.id.clone()).collect(),
+        runs: campaign.runs.keys().map(|k| k.id).collect(),
         course: first
             .as_ref()
             .map(|r| r.setup.boat.controller.course.clone())
@@ -343,7 +343,7 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
     }
 
     let mut done: Vec<Option<RunResult>> = Vec::with_capacity(campaign.runs.len());
-    for (i, r) in campaign.runs.keys().iter().enumerate() {
+    for (i, r) in campaign.runs.keys().enumerate() {
         let mine = selected.as_ref().is_none_or(|s| s.contains(&i));
         done.push(if mine { read_result(out, &r.id)? } else { None });
     }
@@ -455,7 +455,7 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         match res {
             Ok(r) => done[i] = Some(r),
             Err(reason) => errors.push(Failure {
-                id: campaign.runs.keys()[i].id.clone(),
+                id: campaign.runs.id(i).unwrap_or_default(),
                 reason,
             }),
         }
@@ -555,8 +555,12 @@ fn select_shard(
         .map(String::as_str)
         .collect();
     Ok(Some(
-        (0..campaign.runs.len())
-            .filter(|i| mine.contains(campaign.runs.keys()[*i].id.as_str()))
+        campaign
+            .runs
+            .keys()
+            .enumerate()
+            .filter(|(_, k)| mine.contains(k.id.as_str()))
+            .map(|(i, _)| i)
             .collect(),
     ))
 }

@@ -117,13 +117,88 @@ struct Shared {
 /// A change made to every run as it is built (see [`Runs::edit`]).
 type Edit = std::sync::Arc<dyn Fn(&mut RunSpec) + Send + Sync>;
 
-/// The runs of a campaign, planned compactly: one [`RunKey`] per run and one shared setup;
-/// a run's [`RunSpec`] is built when it is asked for. A campaign of 50 000 runs thus holds
-/// some 80 bytes per run, not the ~220 kB of a built run's setup (its force map above all).
+/// The most runs one campaign may plan (`runs.theta_deg` x `runs.wind_speed_m_s` x
+/// `runs.motor_duty` x `runs.motor_bound_deg` x the seeds), checked on the counts of those
+/// lists before anything is expanded. A million is twenty times the 50 000 runs the plan
+/// was sized for and far above any real campaign (the shipped ones plan at most a few
+/// hundred): at a loop's tens of seconds of sim time per run it is weeks of CPU, while the
+/// files that list every run (`campaign.json`, each shard's `shard.json`, the results)
+/// stay at tens of MB. More is a mistake (a repetition count or a list pasted too long),
+/// or several campaigns.
+pub const MAX_RUNS: u64 = 1_000_000;
+
+/// The runs' keys: the scenario's grid, each key worked out from its index when it is asked
+/// for (nothing per run is held), or a list (the points `sailbench optimize` chooses).
+#[derive(Debug, Clone)]
+enum Keys {
+    Grid(std::sync::Arc<Grid>),
+    List(std::sync::Arc<[RunKey]>),
+}
+
+/// The scenario's axes, in campaign order: theta, then wind, duty, bound, then seed (the
+/// seed varies fastest). `None` on an axis the scenario does not sweep.
+#[derive(Debug)]
+struct Grid {
+    thetas: Vec<f64>,
+    winds: Vec<Option<f64>>,
+    duties: Vec<Option<f64>>,
+    bounds: Vec<Option<f64>>,
+    seeds: Vec<u64>,
+    /// The product of the axes' lengths, at most [`MAX_RUNS`] (checked when the scenario
+    /// is validated).
+    len: usize,
+}
+
+impl Grid {
+    fn key(&self, i: usize) -> Option<RunKey> {
+        if i >= self.len {
+            return None;
+        }
+        let mut rest = i;
+        let mut digit = |n: usize| {
+            let d = rest % n;
+            rest /= n;
+            d
+        };
+        let s = digit(self.seeds.len());
+        let b = digit(self.bounds.len());
+        let d = digit(self.duties.len());
+        let w = digit(self.winds.len());
+        let t = digit(self.thetas.len());
+        Some(RunKey::new(
+            self.thetas[t],
+            self.winds[w],
+            self.duties[d],
+            self.bounds[b],
+            self.seeds[s],
+        ))
+    }
+}
+
+impl Keys {
+    fn len(&self) -> usize {
+        match self {
+            Keys::Grid(g) => g.len,
+            Keys::List(l) => l.len(),
+        }
+    }
+
+    fn get(&self, i: usize) -> Option<RunKey> {
+        match self {
+            Keys::Grid(g) => g.key(i),
+            Keys::List(l) => l.get(i).cloned(),
+        }
+    }
+}
+
+/// The runs of a campaign, planned lazily: the scenario's axes and one shared setup; a
+/// run's [`RunKey`] is worked out, and its [`RunSpec`] built, when it is asked for. A
+/// campaign holds the same few bytes whatever its size (at most [`MAX_RUNS`] runs), not
+/// the ~220 kB of a built run's setup (its force map above all) per run, nor a key per run.
 #[derive(Clone)]
 pub struct Runs {
     shared: std::sync::Arc<Shared>,
-    keys: Vec<RunKey>,
+    keys: Keys,
     edits: Vec<Edit>,
 }
 
@@ -144,27 +219,33 @@ impl Runs {
 
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
-        self.keys.is_empty()
+        self.len() == 0
     }
 
-    /// The keys, in campaign order (cheap: nothing is built).
-    pub fn keys(&self) -> &[RunKey] {
-        &self.keys
+    /// The keys, in campaign order, each worked out as it is reached (cheap: nothing is
+    /// built or held).
+    pub fn keys(&self) -> impl ExactSizeIterator<Item = RunKey> + '_ {
+        (0..self.len()).map(|i| self.key(i).expect("an index below len"))
+    }
+
+    /// The key of run `i`.
+    pub fn key(&self, i: usize) -> Option<RunKey> {
+        self.keys.get(i)
     }
 
     /// The id of run `i`.
-    pub fn id(&self, i: usize) -> Option<&str> {
-        self.keys.get(i).map(|k| k.id.as_str())
+    pub fn id(&self, i: usize) -> Option<String> {
+        self.key(i).map(|k| k.id)
     }
 
     /// Run `i`, built.
     pub fn get(&self, i: usize) -> Option<RunSpec> {
-        self.keys.get(i).map(|k| self.build(k))
+        self.key(i).map(|k| self.build(&k))
     }
 
     /// Every run, built one at a time, in campaign order.
     pub fn iter(&self) -> impl Iterator<Item = RunSpec> + '_ {
-        self.keys.iter().map(|k| self.build(k))
+        self.keys().map(|k| self.build(&k))
     }
 
     /// Every run, built (for small campaigns: calibration, tests).
@@ -177,7 +258,7 @@ impl Runs {
     pub fn with_keys(&self, keys: Vec<RunKey>) -> Self {
         Self {
             shared: self.shared.clone(),
-            keys,
+            keys: Keys::List(keys.into()),
             edits: self.edits.clone(),
         }
     }
@@ -302,6 +383,56 @@ impl Scenario {
         }
     }
 
+    /// How many runs the scenario plans: the product of the lengths of its lists (worked
+    /// out on the lengths, nothing expanded); more than [`MAX_RUNS`] is refused, naming the
+    /// file, the lists and the count.
+    pub fn run_count(&self, file: &str) -> Result<usize, ParamsError> {
+        let r = &self.runs;
+        let seeds = match (&r.seeds, r.repetitions) {
+            (Some(s), _) => ("runs.seeds", s.len() as u64),
+            (None, Some(n)) => ("runs.repetitions", u64::from(n)),
+            (None, None) => ("", 1),
+        };
+        let axes: Vec<(&str, u64)> = [
+            ("runs.theta_deg", Some(r.theta_deg.len())),
+            (
+                "runs.wind_speed_m_s",
+                r.wind_speed_m_s.as_ref().map(Vec::len),
+            ),
+            ("runs.motor_duty", r.motor_duty.as_ref().map(Vec::len)),
+            (
+                "runs.motor_bound_deg",
+                r.motor_bound_deg.as_ref().map(Vec::len),
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(k, n)| n.map(|n| (k, n as u64)))
+        .chain((!seeds.0.is_empty()).then_some(seeds))
+        .collect();
+        let count = axes
+            .iter()
+            .try_fold(1u64, |acc, (_, n)| acc.checked_mul(*n));
+        match count {
+            Some(n) if n <= MAX_RUNS => Ok(n as usize),
+            _ => Err(invalid(
+                file,
+                &axes.iter().map(|a| a.0).collect::<Vec<_>>().join(" x "),
+                format!(
+                    "{} = {} runs",
+                    axes.iter()
+                        .map(|a| a.1.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" x "),
+                    count.map_or_else(|| "more than 2^64".to_string(), |n| n.to_string())
+                ),
+                &format!(
+                    "at most {MAX_RUNS} runs in one campaign (fewer values or seeds, or \
+                     several scenarios)"
+                ),
+            )),
+        }
+    }
+
     /// Checks what serde cannot; `file` labels the errors.
     pub fn validate(&self, file: &str) -> Result<(), ParamsError> {
         let c = Check { file };
@@ -329,6 +460,8 @@ impl Scenario {
         let b = &self.between_runs;
         c.closed("between_runs.settle_s", b.settle_s, 0.0, 3600.0)?;
         let r = &self.runs;
+        // The count first, on the lists' lengths: before anything per run is made.
+        self.run_count(file)?;
         if r.theta_deg.is_empty() {
             return Err(invalid(file, "runs.theta_deg", "[]", "at least one angle"));
         }
@@ -825,22 +958,16 @@ impl Campaign {
                 None => vec![None],
             }
         };
-        let winds = axis(&scenario.runs.wind_speed_m_s);
-        let duties = axis(&scenario.runs.motor_duty);
-        let bounds = axis(&scenario.runs.motor_bound_deg);
-        let seeds = scenario.seeds();
-        let mut keys = Vec::new();
-        for &theta in &scenario.runs.theta_deg {
-            for &wind in &winds {
-                for &duty in &duties {
-                    for &bound in &bounds {
-                        for &seed in &seeds {
-                            keys.push(RunKey::new(theta, wind, duty, bound, seed));
-                        }
-                    }
-                }
-            }
-        }
+        // Checked against MAX_RUNS when the scenario was validated, so this fits.
+        let len = scenario.run_count(&file)?;
+        let grid = Grid {
+            thetas: scenario.runs.theta_deg.clone(),
+            winds: axis(&scenario.runs.wind_speed_m_s),
+            duties: axis(&scenario.runs.motor_duty),
+            bounds: axis(&scenario.runs.motor_bound_deg),
+            seeds: scenario.seeds(),
+            len,
+        };
         let runs = Runs {
             shared: std::sync::Arc::new(Shared {
                 physics,
@@ -853,7 +980,7 @@ impl Campaign {
                 services,
                 faults: scenario.faults.clone(),
             }),
-            keys,
+            keys: Keys::Grid(std::sync::Arc::new(grid)),
             edits: Vec::new(),
         };
         Ok(Self {
@@ -974,7 +1101,7 @@ mod tests {
         .expect("write");
         let c = Campaign::load(&p).expect("load");
         assert_eq!(c.runs.len(), 2 * 2 * 2 * 2);
-        assert_eq!(c.runs.id(0), Some("theta40_d0.40_b20_s1"));
+        assert_eq!(c.runs.id(0).as_deref(), Some("theta40_d0.40_b20_s1"));
         let r = c
             .runs
             .iter()
@@ -987,11 +1114,126 @@ mod tests {
         // Without the axes, the ids are as before and the controller file's values hold.
         std::fs::write(&p, RUNS).expect("write");
         let plain = Campaign::load(&p).expect("load");
-        assert_eq!(plain.runs.id(0), Some("theta40_s1"));
+        assert_eq!(plain.runs.id(0).as_deref(), Some("theta40_s1"));
         let r = plain.runs.get(0).expect("run");
         assert_eq!(r.motor_duty, r.setup.boat.controller.motor.assist_duty);
         // Another duty list is another campaign.
         assert_ne!(plain.fingerprint, c.fingerprint);
+    }
+
+    #[test]
+    fn the_plan_is_capped_on_the_lists_lengths_naming_file_keys_and_count() {
+        let thetas = |n: u32| {
+            (1..=n)
+                .map(|k| format!("{:.4}", f64::from(k) * 0.0008))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let e = Scenario::from_toml_str(
+            &format!(
+                "name = \"h\"\n[runs]\ntheta_deg = [{}]\nloops = 1\nrepetitions = 10000\n",
+                thetas(101)
+            ),
+            "h.toml",
+        )
+        .expect_err("1 010 000 runs")
+        .to_string();
+        assert!(
+            e.starts_with(
+                "h.toml: key `runs.theta_deg x runs.repetitions` = 101 x 10000 = 1010000 runs"
+            ) && e.contains("expected at most 1000000 runs"),
+            "{e}"
+        );
+        let e = Scenario::from_toml_str(
+            &format!(
+                "name = \"h\"\n[runs]\ntheta_deg = [40, 41]\nwind_speed_m_s = [{w}]\n\
+                 motor_duty = [{d}]\nmotor_bound_deg = [20, 30]\nloops = 1\nseeds = [{s}]\n",
+                w = "1, 2, 3",
+                d = "0.2, 0.4, 0.6, 0.8, 1.0",
+                s = (1..=40_000)
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            "h.toml",
+        )
+        .expect_err("2 400 000 runs")
+        .to_string();
+        assert!(
+            e.contains(
+                "key `runs.theta_deg x runs.wind_speed_m_s x runs.motor_duty x \
+                 runs.motor_bound_deg x runs.seeds` = 2 x 3 x 5 x 2 x 40000 = 2400000 runs"
+            ),
+            "{e}"
+        );
+        // At the cap: planned, and nothing per run held.
+        let tmp = tempfile::tempdir().expect("tmp");
+        let p = tmp.path().join("cap.toml");
+        std::fs::write(
+            &p,
+            format!(
+                "name = \"cap\"\n[runs]\ntheta_deg = [{}]\nloops = 1\nrepetitions = 10000\n",
+                thetas(100)
+            ),
+        )
+        .expect("write");
+        let c = Campaign::load(&p).expect("at the cap");
+        assert_eq!(c.runs.len() as u64, super::MAX_RUNS);
+        assert_eq!(c.runs.keys().len(), c.runs.len());
+        assert_eq!(c.runs.id(999_999).as_deref(), Some("theta0.08_s10000"));
+        assert_eq!(c.runs.id(1_000_000), None);
+        assert!(c.runs.get(1_000_000).is_none());
+        assert!(std::mem::size_of_val(&c.runs) < 100);
+    }
+
+    #[test]
+    fn the_lazy_keys_are_the_grid_in_campaign_order() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let p = tmp.path().join("g.toml");
+        std::fs::write(
+            &p,
+            "name = \"g\"\n[runs]\ntheta_deg = [45, 40, 50]\nwind_speed_m_s = [1.0, 1.5]\n\
+             motor_duty = [0.4, 0.8]\nmotor_bound_deg = [20, 30, 40]\nloops = 1\n\
+             seeds = [7, 3]\n",
+        )
+        .expect("write");
+        let c = Campaign::load(&p).expect("load");
+        let mut want = Vec::new();
+        for t in [45.0, 40.0, 50.0] {
+            for w in [1.0, 1.5] {
+                for d in [0.4, 0.8] {
+                    for b in [20.0, 30.0, 40.0] {
+                        for s in [7, 3] {
+                            want.push(super::RunKey::new(t, Some(w), Some(d), Some(b), s));
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(c.runs.keys().collect::<Vec<_>>(), want);
+        assert_eq!(c.runs.len(), want.len());
+        for (i, k) in want.iter().enumerate() {
+            assert_eq!(c.runs.key(i).as_ref(), Some(k));
+            let r = c.runs.get(i).expect("run");
+            assert_eq!(
+                (r.id.as_str(), r.theta_deg, r.seed),
+                (k.id.as_str(), k.theta_deg, k.seed)
+            );
+            assert_eq!(
+                (r.wind_m_s, r.motor_duty, r.motor_bound_deg),
+                (
+                    k.wind_m_s.unwrap(),
+                    k.motor_duty.unwrap(),
+                    k.motor_bound_deg.unwrap()
+                )
+            );
+        }
+        assert_eq!(c.runs.iter().count(), want.len());
+        // A list of keys instead of the grid (as `optimize` asks).
+        let two = c.runs.with_keys(want[3..5].to_vec());
+        assert_eq!(two.keys().collect::<Vec<_>>(), want[3..5]);
+        assert_eq!(two.id(1), Some(want[4].id.clone()));
+        assert_eq!(two.key(2), None);
     }
 
     #[test]

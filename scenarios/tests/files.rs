@@ -45,7 +45,7 @@ fn every_shipped_scenario_loads_with_its_runs() {
             "{}",
             f.display()
         );
-        let mut ids: Vec<&str> = c.runs.keys().iter().map(|r| r.id.as_str()).collect();
+        let mut ids: Vec<String> = c.runs.keys().map(|r| r.id).collect();
         ids.sort_unstable();
         ids.dedup();
         assert_eq!(ids.len(), c.runs.len(), "run ids must be unique");

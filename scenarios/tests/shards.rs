@@ -72,7 +72,7 @@ fn a_merge_reports_a_run_without_a_record_as_one_machine_does() {
 
     // What one machine writes with the same failure: its results without that run.
     let results: Vec<_> = (0..c.runs.len())
-        .filter_map(|i| campaign::read_result(&one, &c.runs.keys()[i].id).expect("read"))
+        .filter_map(|i| campaign::read_result(&one, &c.runs.id(i).expect("id")).expect("read"))
         .filter(|r| r.id != failed)
         .collect();
     let alone = tmp.path().join("alone");

@@ -8,7 +8,7 @@
 use crate::common::*;
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// How long any command here may take before it counts as hung (it is killed then).
 const HUNG: Duration = Duration::from_secs(120);
@@ -260,4 +260,80 @@ fn optimize_stopped_by_sigterm_ends() {
         "{}: {err}",
         res.status
     );
+}
+
+/// Runs `args` with its output in `dir`, within [`HUNG`] (killed and failed past it);
+/// returns its exit status, standard error and peak resident memory in KiB, from wait4(2)
+/// of this child alone.
+fn run_measured(args: &[String], dir: &Path) -> (std::process::ExitStatus, String, i64) {
+    use std::os::unix::process::ExitStatusExt as _;
+    let err_path = dir.join("stderr");
+    let mut cmd = sailbench(args);
+    cmd.stdout(std::process::Stdio::null())
+        .stderr(std::fs::File::create(&err_path).expect("stderr file"));
+    let child = cmd.spawn().expect("spawn sailbench");
+    let pid = child.id() as libc::pid_t;
+    let start = Instant::now();
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is a valid value for wait4 to fill.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    loop {
+        // SAFETY: wait4 on our own child with valid pointers; it reaps only that child.
+        let got = unsafe { libc::wait4(pid, &mut status, libc::WNOHANG, &mut usage) };
+        assert!(got >= 0, "wait4: {}", std::io::Error::last_os_error());
+        if got == pid {
+            break;
+        }
+        if start.elapsed() > HUNG {
+            // SAFETY: kill(2) and wait4(2) on our own child, not yet reaped.
+            unsafe {
+                libc::kill(pid, libc::SIGKILL);
+                libc::wait4(pid, &mut status, 0, &mut usage);
+            }
+            panic!(
+                "sailbench did not finish within {HUNG:?} ({} KiB at most):\n{}",
+                usage.ru_maxrss,
+                std::fs::read_to_string(&err_path).unwrap_or_default()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    drop(child);
+    let err = std::fs::read_to_string(&err_path).expect("stderr");
+    (
+        std::process::ExitStatus::from_raw(status),
+        err,
+        usage.ru_maxrss,
+    )
+}
+
+#[test]
+fn a_scenario_of_a_hundred_million_runs_is_refused_before_they_are_planned() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let p = tmp.path().join("huge.toml");
+    // 100 000 distinct angles in (0, 90), each written with four decimals, and 1 000
+    // repetitions: 10^8 runs from a file of about 900 KB.
+    let thetas: Vec<String> = (1..=100_000u32)
+        .map(|k| format!("{:.4}", f64::from(k) * 0.0008))
+        .collect();
+    let body = format!(
+        "name = \"huge\"\n[runs]\ntheta_deg = [{}]\nloops = 1\nrepetitions = 1000\n",
+        thetas.join(", ")
+    );
+    std::fs::write(&p, &body).expect("write");
+    assert!(body.len() > 800_000, "{} bytes", body.len());
+    let file = p.to_str().expect("UTF-8");
+    let (status, err, peak_kib) = run_measured(&s(&["scenario", "check", file]), tmp.path());
+    assert!(!status.success(), "accepted: {err}");
+    for want in [
+        file,
+        "runs.theta_deg x runs.repetitions",
+        "100000 x 1000 = 100000000 runs",
+        "at most 1000000 runs",
+    ] {
+        assert!(err.contains(want), "{want}: {err}");
+    }
+    // The file's own text and its parsed lists are a few MB; a plan of its runs would be
+    // gigabytes (it was 7 GB when it aborted).
+    assert!(peak_kib < 512 * 1024, "peak resident memory {peak_kib} KiB");
 }
