@@ -29,6 +29,8 @@ enum Command {
     Clock(cli::demo::ClockArgs),
     /// Publish the real STAr PC's position datagrams (UDP) as star/fix.
     StarLink(cli::star_link::StarLinkArgs),
+    /// A link with faults (delay, rate, drop, reorder, stall, cut) between a PC and a Pi.
+    LinkProxy(cli::link_proxy::LinkProxyArgs),
     /// Forward topics between the local iceoryx2 bus and zenoh, both directions.
     Bridge(cli::bridge::BridgeArgs),
     /// List live services with their last-seen age.
@@ -141,6 +143,7 @@ fn run() -> std::process::ExitCode {
         Command::Node(a) => cli::demo::node(a),
         Command::Clock(a) => cli::demo::clock(a),
         Command::StarLink(a) => cli::star_link::star_link(a),
+        Command::LinkProxy(a) => cli::link_proxy::link_proxy(a),
         Command::Bridge(a) => cli::bridge::bridge(a),
         Command::Nodes(a) => cli::inspect::nodes(a),
         Command::Topics(a) => cli::inspect::topics(a),

@@ -39,18 +39,24 @@ impl LossState {
         if time_ns < self.loss.from_ns || time_ns >= self.loss.until_ns {
             return true;
         }
-        // splitmix64: one add and three multiplies per draw; a full RNG crate buys nothing
-        // for a Bernoulli draw that only has to be seeded and repeatable.
-        self.rng = self.rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.rng;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        let u = (z >> 11) as f64 / (1u64 << 53) as f64;
+        let u = splitmix_unit(&mut self.rng);
         let pass = u >= self.loss.probability;
         self.lost += u64::from(!pass);
         pass
     }
+}
+
+/// The next uniform draw in [0, 1) of the seeded generator whose state is `state`.
+///
+/// splitmix64: one add and three multiplies per draw; a full RNG crate buys nothing for a
+/// Bernoulli draw that only has to be seeded and repeatable.
+pub(crate) fn splitmix_unit(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
 }
 
 #[cfg(test)]

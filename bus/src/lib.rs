@@ -24,6 +24,7 @@ mod bus;
 pub mod config;
 mod error;
 mod fault;
+pub mod fault_link;
 mod inproc;
 mod iox;
 pub mod link;

@@ -13,6 +13,7 @@ pub mod certs;
 pub mod cluster;
 pub mod demo;
 pub mod inspect;
+pub mod link_proxy;
 pub mod live;
 pub mod log;
 pub mod optimize;
