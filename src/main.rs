@@ -97,40 +97,103 @@ fn main() -> std::process::ExitCode {
     }
     // `sailbench … | head -1`: when the reader of standard output (or error) goes away, the
     // command ends quietly with status 141, what a shell shows for a tool ended by SIGPIPE.
+    // `sailbench … > /dev/full` (a full disk): it ends with one line naming the stream and
+    // the system's reason, and status 74 (EX_IOERR), instead of a panic's 101.
     //
     // Why not reset SIGPIPE to its default, as many Unix tools do: this process also runs
     // zenoh links over TCP and TLS, and a vectored socket write (`writev`, which rustls
     // uses) carries no MSG_NOSIGNAL, so a peer hanging up would kill the bench with SIGPIPE
     // instead of being an error it reports; and a death by signal skips the unwinding that
     // stops a supervisor's children. So SIGPIPE stays ignored (Rust's default), a write to
-    // the closed pipe fails with EPIPE, and the panic `print!` raises for it is told from
-    // every other panic here: it prints nothing and unwinds like any panic (children are
-    // stopped on the way) to the exit status below. Other panics print as before.
+    // the closed pipe fails with EPIPE, and the panic `print!` raises for a failed write is
+    // told from every other panic here: it prints nothing and unwinds like any panic
+    // (children are stopped on the way, files already written stay) to the exit status
+    // below. Other panics print as before.
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
-        if !broken_pipe_panic(info.payload()) {
+        if print_failure(info.payload()).is_none() {
             default_hook(info);
         }
     }));
     match std::panic::catch_unwind(run) {
         Ok(code) => code,
-        Err(p) if broken_pipe_panic(&*p) => std::process::ExitCode::from(BROKEN_PIPE_EXIT),
-        Err(p) => std::panic::resume_unwind(p),
+        Err(p) => match print_failure(&*p) {
+            Some(PrintFailure::BrokenPipe) => std::process::ExitCode::from(BROKEN_PIPE_EXIT),
+            Some(PrintFailure::Other(what)) => {
+                use std::io::Write as _;
+                // Standard error may be the stream that failed: then there is no one to tell.
+                let _ = writeln!(std::io::stderr(), "sailbench: error: {what}");
+                std::process::ExitCode::from(IO_ERROR_EXIT)
+            }
+            None => std::panic::resume_unwind(p),
+        },
     }
 }
 
 /// Exit status of a command whose output pipe was closed under it: 128 + SIGPIPE.
 const BROKEN_PIPE_EXIT: u8 = 141;
 
-/// Whether a panic is the one `print!` and `eprint!` raise when their pipe has no reader:
-/// "failed printing to stdout: Broken pipe (os error 32)".
-fn broken_pipe_panic(payload: &(dyn std::any::Any + Send)) -> bool {
+/// Exit status of a command that could not write its output (sysexits.h's EX_IOERR).
+const IO_ERROR_EXIT: u8 = 74;
+
+/// A panic `print!` or `eprint!` raised because its write failed.
+#[derive(Debug, PartialEq)]
+enum PrintFailure {
+    /// The pipe has no reader: "failed printing to stdout: Broken pipe (os error 32)".
+    BrokenPipe,
+    /// Any other failed write (a full disk, an I/O error), with the stream and the reason.
+    Other(String),
+}
+
+/// Whether a panic is a failed `print!`/`eprint!` ("failed printing to stdout: …"), and which.
+fn print_failure(payload: &(dyn std::any::Any + Send)) -> Option<PrintFailure> {
     let text = match payload.downcast_ref::<String>() {
         Some(s) => s.as_str(),
         None => payload.downcast_ref::<&str>().copied().unwrap_or(""),
     };
+    let rest = text.strip_prefix("failed printing to ")?;
+    let (stream, reason) = rest.split_once(": ")?;
+    let stream = match stream {
+        "stdout" => "standard output",
+        "stderr" => "standard error",
+        _ => return None,
+    };
     let epipe = std::io::Error::from_raw_os_error(libc::EPIPE).to_string();
-    text.starts_with("failed printing to std") && text.ends_with(&epipe)
+    Some(if reason == epipe {
+        PrintFailure::BrokenPipe
+    } else {
+        PrintFailure::Other(format!("cannot write to {stream}: {reason}"))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn payload(s: &str) -> Box<dyn std::any::Any + Send> {
+        Box::new(s.to_string())
+    }
+
+    #[test]
+    fn a_failed_print_is_told_by_its_reason() {
+        let epipe = std::io::Error::from_raw_os_error(libc::EPIPE);
+        let enospc = std::io::Error::from_raw_os_error(libc::ENOSPC);
+        assert_eq!(
+            print_failure(&*payload(&format!("failed printing to stdout: {epipe}"))),
+            Some(PrintFailure::BrokenPipe)
+        );
+        assert_eq!(
+            print_failure(&*payload(&format!("failed printing to stdout: {enospc}"))),
+            Some(PrintFailure::Other(format!(
+                "cannot write to standard output: {enospc}"
+            )))
+        );
+        assert_eq!(print_failure(&*payload("index out of bounds")), None);
+        assert_eq!(
+            print_failure(&*payload("failed printing to a file: x")),
+            None
+        );
+    }
 }
 
 /// Parses the command line and runs the command.

@@ -115,3 +115,38 @@ fn certs_replaces_no_file_unless_forced() {
     assert_ne!(read(&out.join("ca.pem")), ca);
     assert_ne!(read(&out.join("pi-key.pem")), pi_key);
 }
+
+#[test]
+fn a_full_standard_output_is_a_named_error_not_a_panic() {
+    // /dev/full fails every write with ENOSPC, as a full disk does.
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("/dev/full");
+    let mut child = Guard(Some(
+        sailbench(&s(&["scenario", "schema"]))
+            .current_dir(repo_path("."))
+            .stdout(full)
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn sailbench"),
+    ));
+    let c = child.0.as_mut().expect("child");
+    let start = Instant::now();
+    let status = loop {
+        if let Some(st) = c.try_wait().expect("try_wait") {
+            break st;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "hangs");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(c.stderr.as_mut().expect("stderr"), &mut err).unwrap();
+    let enospc = std::io::Error::from_raw_os_error(libc::ENOSPC).to_string();
+    assert_eq!(status.code(), Some(74), "{err}");
+    assert_eq!(
+        err.trim(),
+        format!("sailbench: error: cannot write to standard output: {enospc}"),
+        "one named line, no panic"
+    );
+}
