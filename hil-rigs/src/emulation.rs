@@ -36,6 +36,40 @@ pub struct EmulationSetup {
     pub faults: Faults,
 }
 
+/// Where the shipped files that set the wind's direction live (what an absent file means).
+pub const SHIPPED_POOL_FILE: &str = "services/physics/params/pool.toml";
+/// See [`SHIPPED_POOL_FILE`].
+pub const SHIPPED_CONTROLLER_FILE: &str = "services/control/params/controller.toml";
+
+/// The wind's direction is set in two files: the pool file's `[wind] from_deg` (where the
+/// physics blows from) and the controller file's `[course] wind_from_deg` (where the course
+/// controller, and through it the sail service, assume it blows from). A run whose two
+/// disagree sails a course laid out against the wrong wind, so a setup built from files is
+/// refused unless both name the same direction (modulo 360 degrees); the error names both
+/// files, keys and values.
+pub fn check_wind_agrees(
+    physics: &Params,
+    pool_file: &str,
+    controller: &sailbench_control::ControllerConfig,
+    controller_file: &str,
+) -> Result<(), sailbench_params::ParamsError> {
+    let pool = physics.env.wind.from_deg;
+    let course = controller.course.wind_from_deg;
+    let apart = (pool - course).rem_euclid(360.0);
+    if apart.min(360.0 - apart) <= 1e-9 {
+        return Ok(());
+    }
+    Err(sailbench_params::ParamsError::Invalid {
+        file: controller_file.to_string(),
+        key: "course.wind_from_deg".into(),
+        value: course.to_string(),
+        expected: format!(
+            "the direction {pool_file} sets in `wind.from_deg` = {pool} (the wind the \
+             physics blows; both files must name the same direction)"
+        ),
+    })
+}
+
 /// Faults injected into a run (scenario files list them).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Faults {
@@ -235,4 +269,31 @@ pub fn run_services(
         record: o.record,
         series: o.series,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_two_wind_directions_must_agree_and_the_error_names_both() {
+        let physics = Params::paper_defaults();
+        let mut controller = sailbench_control::ControllerConfig::shipped();
+        let check = |p: &Params, c: &sailbench_control::ControllerConfig| {
+            check_wind_agrees(p, "pool.toml", c, "controller.toml")
+        };
+        assert!(check(&physics, &controller).is_ok(), "the shipped files agree");
+        // The same direction written another way round the circle.
+        let mut turned = physics.clone();
+        turned.env.wind.from_deg = 360.0;
+        assert!(check(&turned, &controller).is_ok());
+        controller.course.wind_from_deg = 30.0;
+        let e = check(&physics, &controller).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "controller.toml: key `course.wind_from_deg` = 30; expected the direction \
+             pool.toml sets in `wind.from_deg` = 0 (the wind the physics blows; both files \
+             must name the same direction)"
+        );
+    }
 }

@@ -17,8 +17,9 @@ pub mod supervisor;
 pub mod zenoh_config;
 
 pub use emulation::{
-    build_members, report_service, run, run_recorded, run_services, sail, EmulationSetup, Faults,
-    Members, RunOutput, RunPlan, SailError,
+    build_members, check_wind_agrees, report_service, run, run_recorded, run_services, sail,
+    EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError, SHIPPED_CONTROLLER_FILE,
+    SHIPPED_POOL_FILE,
 };
 pub use layout::{Layout, Placed, Process};
 pub use recording::{
