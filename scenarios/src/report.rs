@@ -37,6 +37,16 @@ pub enum ReportError {
     /// The campaign directory.
     #[error(transparent)]
     Campaign(#[from] crate::campaign::CampaignError),
+    /// An argument out of its range.
+    #[error("{key} = {value}: expected {expected}")]
+    Invalid {
+        /// The argument.
+        key: String,
+        /// Its value.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
 }
 
 pub(crate) fn file_err(path: &Path) -> impl Fn(String) -> ReportError + '_ {
@@ -208,6 +218,39 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Option<LineFit> {
     Some(LineFit { a_w: a, b_j: b, r2 })
 }
 
+/// One run's long-run prediction: its energy-time line carried on to a cruise, and that
+/// cruise's energy per loop and per metre of course at the run's own loop time and track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LongRun {
+    /// Energy of the cruise, J: `a·cruise_s + b`.
+    pub energy_j: f64,
+    /// That energy per loop, J: the cruise sails `cruise_s / loop time` loops.
+    pub per_loop_j: Option<f64>,
+    /// That energy per metre of course sailed, J/m: per loop over the track of a loop.
+    pub per_m_j: Option<f64>,
+}
+
+/// The long run of one run's fit over a cruise of `cruise_s` seconds. The loop time and the
+/// course length of a loop are the means over the run's completed loops (`distance_m`, the
+/// track the report service integrates from the boat's speed); a run without a completed
+/// loop, or whose loops have no time or no track, has no per-loop and per-metre figure.
+pub fn long_run(fit: &LineFit, cruise_s: f64, loops: &[sailbench_rigs::LoopRecord]) -> LongRun {
+    let energy_j = fit.a_w * cruise_s + fit.b_j;
+    let n = loops.len() as f64;
+    let loop_s = loops.iter().map(|l| l.time_s).sum::<f64>() / n;
+    let loop_m = loops.iter().map(|l| l.distance_m).sum::<f64>() / n;
+    let per_loop_j = (cruise_s > 0.0 && loop_s.is_finite() && loop_s > 0.0)
+        .then(|| energy_j * loop_s / cruise_s);
+    let per_m_j = per_loop_j
+        .filter(|_| loop_m.is_finite() && loop_m > 0.0)
+        .map(|e| e / loop_m);
+    LongRun {
+        energy_j,
+        per_loop_j,
+        per_m_j,
+    }
+}
+
 /// Per theta: the energy-time fits over its runs and the predicted energy of a cruise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CruisePrediction {
@@ -225,6 +268,75 @@ pub struct CruisePrediction {
     pub cruise_s: f64,
     /// Predicted energy of the cruise, J: mean and sd over the runs' fits.
     pub energy_j: Stat,
+    /// The cruise's energy per loop, J, at each run's loop time (runs with a loop).
+    pub energy_per_loop_j: Stat,
+    /// The cruise's energy per metre of course sailed, J/m (runs with a loop and a track).
+    pub energy_per_m_j: Stat,
+}
+
+/// The angle of the lowest mean among `preds` by `f` (none where no prediction has one).
+fn cheapest(preds: &[CruisePrediction], f: fn(&CruisePrediction) -> &Stat) -> Option<f64> {
+    preds
+        .iter()
+        .filter(|p| f(p).n > 0)
+        .min_by(|a, b| f(a).mean.total_cmp(&f(b).mean))
+        .map(|p| p.theta_deg)
+}
+
+/// The long-run table: per theta the energy-time fit, the cruise energy of `cruise_s`, and
+/// that energy per loop and per metre of course; then which angle each column finds cheapest
+/// and which of them answers the paper's question.
+pub fn cruise_markdown(preds: &[CruisePrediction], cruise_s: f64) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\nThe long run: the energy-time line E = a·t + b of each run carried on to a cruise of \
+         {cruise_s:.0} s (cruise energy a·{cruise_s:.0} s + b), then that energy per loop (at the \
+         run's loop time) and per metre of course (over the track it sails a loop); mean ± sd \
+         over runs.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| θ (deg) | runs | a (W) | b (J) | R² | cruise energy (J) | per loop (J) | per metre (J/m) |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let or_dash = |s: &Stat, digits: usize| {
+        if s.n == 0 {
+            "-".to_string()
+        } else {
+            format!("{:.digits$} ± {:.digits$}", s.mean, s.sd)
+        }
+    };
+    for p in preds {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.3} ± {:.3} | {:.1} ± {:.1} | {:.4} | {:.0} ± {:.0} | {} | {} |",
+            p.theta_deg,
+            p.runs,
+            p.a_w.mean,
+            p.a_w.sd,
+            p.b_j.mean,
+            p.b_j.sd,
+            p.r2.mean,
+            p.energy_j.mean,
+            p.energy_j.sd,
+            or_dash(&p.energy_per_loop_j, 1),
+            or_dash(&p.energy_per_m_j, 2),
+        );
+    }
+    let name = |t: Option<f64>| t.map_or("-".to_string(), |t| format!("θ = {t}°"));
+    let _ = writeln!(
+        md,
+        "\nCheapest per loop: {}; per metre: {}; per {cruise_s:.0} s: {}. The paper's question, \
+         the cheapest θ for a course, is answered per loop: a loop is the course, and every θ \
+         sails it. The cruise energy ranks the angles by power (energy per unit time), so a θ that \
+         is slow round the course can look cheap there while each loop costs more; per metre \
+         divides by the track each θ sails, which differs between angles.",
+        name(cheapest(preds, |p| &p.energy_per_loop_j)),
+        name(cheapest(preds, |p| &p.energy_per_m_j)),
+        name(cheapest(preds, |p| &p.energy_j)),
+    );
+    md
 }
 
 /// What [`write`] produced.
@@ -248,7 +360,8 @@ fn read_series(path: &Path) -> Result<Vec<SeriesRow>, ReportError> {
 /// Loads a campaign directory's results.
 pub fn load_dir(dir: &Path) -> Result<(CampaignFile, Vec<RunResult>, Summary), ReportError> {
     let meta_path = dir.join("campaign.json");
-    let text = std::fs::read_to_string(&meta_path)
+    let max = crate::campaign::MAX_CAMPAIGN_FILE_BYTES;
+    let text = sailbench_params::read_text_up_to(&meta_path, max)
         .map_err(|e| file_err(&meta_path)(format!("not a campaign directory: {e}")))?;
     let meta: CampaignFile =
         serde_json::from_str(&text).map_err(|e| file_err(&meta_path)(e.to_string()))?;
@@ -259,7 +372,8 @@ pub fn load_dir(dir: &Path) -> Result<(CampaignFile, Vec<RunResult>, Summary), R
         }
     }
     let sp = dir.join("summary.json");
-    let text = std::fs::read_to_string(&sp).map_err(|e| file_err(&sp)(e.to_string()))?;
+    let text =
+        sailbench_params::read_text_up_to(&sp, max).map_err(|e| file_err(&sp)(e.to_string()))?;
     let summary: Summary = serde_json::from_str(&text).map_err(|e| file_err(&sp)(e.to_string()))?;
     Ok((meta, results, summary))
 }
@@ -414,6 +528,13 @@ pub fn write(
     reference: Option<&Reference>,
     cruise_s: f64,
 ) -> Result<Written, ReportError> {
+    if !(cruise_s.is_finite() && cruise_s > 0.0) {
+        return Err(ReportError::Invalid {
+            key: "cruise length (--cruise-s)".into(),
+            value: cruise_s.to_string(),
+            expected: "a positive number of seconds".into(),
+        });
+    }
     let (meta, results, summary) = load_dir(dir)?;
     std::fs::create_dir_all(out).map_err(|e| file_err(out)(e.to_string()))?;
     let mut written = Vec::new();
@@ -438,12 +559,14 @@ pub fn write(
     let mut preds = Vec::new();
     for &t in &angles {
         let mut fits = Vec::new();
+        let mut long = Vec::new();
         for r in results.iter().filter(|r| r.record.theta_deg == t) {
             if let Some(s) = series.get(&r.id) {
                 let x: Vec<f64> = s.iter().map(|row| row.t_s).collect();
                 let y: Vec<f64> = s.iter().map(|row| row.energy_j).collect();
                 if let Some(f) = fit_line(&x, &y) {
                     fits.push(f);
+                    long.push(long_run(&f, cruise_s, &r.record.loops));
                 }
             }
         }
@@ -451,6 +574,7 @@ pub fn write(
             continue;
         }
         let col = |f: fn(&LineFit) -> f64| fits.iter().map(f).collect::<Vec<_>>();
+        let some = |f: fn(&LongRun) -> Option<f64>| long.iter().filter_map(f).collect::<Vec<_>>();
         preds.push(CruisePrediction {
             theta_deg: t,
             runs: fits.len(),
@@ -458,12 +582,9 @@ pub fn write(
             b_j: Stat::of(&col(|f| f.b_j)),
             r2: Stat::of(&col(|f| f.r2)),
             cruise_s,
-            energy_j: Stat::of(
-                &fits
-                    .iter()
-                    .map(|f| f.a_w * cruise_s + f.b_j)
-                    .collect::<Vec<_>>(),
-            ),
+            energy_j: Stat::of(&long.iter().map(|l| l.energy_j).collect::<Vec<_>>()),
+            energy_per_loop_j: Stat::of(&some(|l| l.per_loop_j)),
+            energy_per_m_j: Stat::of(&some(|l| l.per_m_j)),
         });
     }
 
@@ -471,31 +592,7 @@ pub fn write(
     let mut md = String::new();
     let _ = writeln!(md, "# {}: energy per heading angle\n", meta.scenario);
     md.push_str(&table_markdown(&summary, reference));
-    let _ = writeln!(
-        md,
-        "\nEnergy-time line E = a·t + b per run, then mean ± sd over runs; the cruise energy is \
-         a·{cruise_s:.0} s + b.\n"
-    );
-    let _ = writeln!(
-        md,
-        "| θ (deg) | runs | a (W) | b (J) | R² | cruise energy (J) |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
-    for p in &preds {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.3} ± {:.3} | {:.1} ± {:.1} | {:.4} | {:.0} ± {:.0} |",
-            p.theta_deg,
-            p.runs,
-            p.a_w.mean,
-            p.a_w.sd,
-            p.b_j.mean,
-            p.b_j.sd,
-            p.r2.mean,
-            p.energy_j.mean,
-            p.energy_j.sd
-        );
-    }
+    md.push_str(&cruise_markdown(&preds, cruise_s));
     if !summary.failed.is_empty() {
         let _ = writeln!(md, "\nFailed runs:\n");
         for f in &summary.failed {
@@ -562,10 +659,14 @@ pub fn write(
             p.cruise_s,
             p.energy_j.mean,
             p.energy_j.sd,
+            p.energy_per_loop_j.mean,
+            p.energy_per_loop_j.sd,
+            p.energy_per_m_j.mean,
+            p.energy_per_m_j.sd,
         ));
     }
     let p = out.join("fits.csv");
-    let mut bytes = b"theta_deg,runs,a_w_mean,a_w_sd,b_j_mean,b_j_sd,r2_mean,cruise_s,cruise_energy_j_mean,cruise_energy_j_sd\n".to_vec();
+    let mut bytes = b"theta_deg,runs,a_w_mean,a_w_sd,b_j_mean,b_j_sd,r2_mean,cruise_s,cruise_energy_j_mean,cruise_energy_j_sd,per_loop_j_mean,per_loop_j_sd,per_m_j_mean,per_m_j_sd\n".to_vec();
     bytes.extend(w.into_inner().map_err(|e| file_err(&p)(e.to_string()))?);
     std::fs::write(&p, bytes).map_err(|e| file_err(&p)(e.to_string()))?;
     written.push(p);
@@ -719,10 +820,20 @@ pub fn write(
         .into_iter()
         .map(|(t, s)| (t, s.loop_energies_j.clone(), s.tacking_energy_j))
         .collect();
+    // The paper's energy per loop, for display beside the box plots (as on Table I's side).
+    let paper_per_loop: Vec<(f64, f64)> = reference.map_or_else(Vec::new, |r| {
+        r.heading_angle_deg
+            .iter()
+            .copied()
+            .zip(r.energy_per_loop_j.iter().copied())
+            .filter(|(t, e)| (lo..=hi).contains(t) && e.is_finite())
+            .collect()
+    });
     let e_hi = by
         .iter()
         .flat_map(|b| b.1.iter())
         .copied()
+        .chain(paper_per_loop.iter().map(|p| p.1))
         .fold(1.0, f64::max);
     let tk_hi = by.iter().map(|b| b.2.mean + b.2.sd).fold(1.0, f64::max);
     plot_both!(out, "fig12_energy_vs_theta", (1000, 420), written, |root| {
@@ -746,6 +857,17 @@ pub fn write(
             let q = Quartiles::new(e);
             ch.draw_series([Boxplot::new_vertical(*t, &q).width(24).style(color(i))])
                 .map_err(e2s)?;
+        }
+        if !paper_per_loop.is_empty() {
+            ch.draw_series(
+                paper_per_loop
+                    .iter()
+                    .map(|(t, e)| Cross::new((*t, *e as f32), 6, BLACK)),
+            )
+            .map_err(e2s)?
+            .label("paper")
+            .legend(|(x, y)| Cross::new((x, y), 6, BLACK));
+            legend(&mut ch, SeriesLabelPosition::LowerRight)?;
         }
         let mut ch = ChartBuilder::on(&right)
             .caption("Tacking energy", ("sans-serif", 20))
@@ -821,5 +943,108 @@ mod tests {
         let g = fit_line(&x, &noisy).expect("fit");
         assert!(g.r2 < 1.0 && g.r2 > 0.9, "r2 {}", g.r2);
         assert!(fit_line(&[1.0], &[1.0]).is_none());
+    }
+
+    fn a_loop(time_s: f64, distance_m: f64) -> sailbench_rigs::LoopRecord {
+        sailbench_rigs::LoopRecord {
+            index: 0,
+            time_s,
+            energy_j: 0.0,
+            tacks: 0,
+            stall_s: 0.0,
+            distance_m,
+            motor_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_long_run_per_loop_and_per_metre_follow_the_runs_loops() {
+        let fit = LineFit {
+            a_w: 2.0,
+            b_j: 10.0,
+            r2: 1.0,
+        };
+        // Loops of 50 and 70 s over 18 and 22 m: 60 s and 20 m a loop.
+        let l = long_run(&fit, 3600.0, &[a_loop(50.0, 18.0), a_loop(70.0, 22.0)]);
+        assert!((l.energy_j - 7210.0).abs() < 1e-9, "{l:?}");
+        // 3600 s sail 60 loops: 7210 / 60 J a loop, over 20 m each.
+        let per_loop = l.per_loop_j.expect("per loop");
+        assert!((per_loop - 7210.0 / 60.0).abs() < 1e-9, "{l:?}");
+        let per_m = l.per_m_j.expect("per metre");
+        assert!((per_m - 7210.0 / 60.0 / 20.0).abs() < 1e-9, "{l:?}");
+        // Twice the track at the same loop time halves the figure per metre only.
+        let longer = long_run(&fit, 3600.0, &[a_loop(60.0, 40.0)]);
+        assert_eq!(longer.per_loop_j, l.per_loop_j);
+        assert!((longer.per_m_j.expect("per metre") - per_m / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_run_without_a_loop_or_a_track_has_no_figure_per_loop_or_metre() {
+        let fit = LineFit {
+            a_w: 2.0,
+            b_j: 10.0,
+            r2: 1.0,
+        };
+        let none = long_run(&fit, 3600.0, &[]);
+        assert_eq!((none.per_loop_j, none.per_m_j), (None, None));
+        assert!((none.energy_j - 7210.0).abs() < 1e-9);
+        let still = long_run(&fit, 3600.0, &[a_loop(60.0, 0.0)]);
+        assert!(
+            still.per_loop_j.is_some() && still.per_m_j.is_none(),
+            "{still:?}"
+        );
+        let zero = long_run(&fit, 0.0, &[a_loop(60.0, 20.0)]);
+        assert_eq!((zero.per_loop_j, zero.per_m_j), (None, None));
+        let nan = long_run(&fit, 3600.0, &[a_loop(f64::NAN, 20.0)]);
+        assert_eq!((nan.per_loop_j, nan.per_m_j), (None, None));
+    }
+
+    fn pred(theta_deg: f64, a_w: f64, loop_s: f64, loop_m: f64) -> CruisePrediction {
+        let fit = LineFit {
+            a_w,
+            b_j: 0.0,
+            r2: 1.0,
+        };
+        let l = long_run(&fit, 3600.0, &[a_loop(loop_s, loop_m)]);
+        let one = |v: f64| Stat::of(&[v]);
+        CruisePrediction {
+            theta_deg,
+            runs: 1,
+            a_w: one(a_w),
+            b_j: one(0.0),
+            r2: one(1.0),
+            cruise_s: 3600.0,
+            energy_j: one(l.energy_j),
+            energy_per_loop_j: l.per_loop_j.map_or_else(Stat::default, one),
+            energy_per_m_j: l.per_m_j.map_or_else(Stat::default, one),
+        }
+    }
+
+    #[test]
+    fn the_long_run_table_names_the_cheapest_angle_per_loop_as_the_papers_answer() {
+        // 35 draws the least power but is slow round the course (256 J a loop); 40 costs
+        // least a loop (238 J); 45 costs more a loop (252 J) over a longer track (9.69 J/m).
+        let preds = [
+            pred(35.0, 3.2, 80.0, 20.0),
+            pred(40.0, 3.4, 70.0, 20.0),
+            pred(45.0, 3.6, 70.0, 26.0),
+        ];
+        let md = cruise_markdown(&preds, 3600.0);
+        assert!(md.contains("| per loop (J) | per metre (J/m) |"), "{md}");
+        // 35: 3.2 W x 80 s = 256 J a loop, 12.80 J/m.
+        assert!(md.contains("| 256.0 ± 0.0 | 12.80 ± 0.00 |"), "{md}");
+        assert!(md.contains("Cheapest per loop: θ = 40°"), "{md}");
+        assert!(md.contains("per metre: θ = 45°"), "{md}");
+        assert!(md.contains("per 3600 s: θ = 35°"), "{md}");
+        assert!(md.contains("answered per loop"), "{md}");
+        // A theta without a loop shows a dash and is not named cheapest.
+        let mut no_loop = pred(30.0, 1.0, 60.0, 20.0);
+        no_loop.energy_per_loop_j = Stat::default();
+        no_loop.energy_per_m_j = Stat::default();
+        let md = cruise_markdown(&[no_loop, preds[1].clone()], 3600.0);
+        assert!(
+            md.contains("| - | - |") && md.contains("Cheapest per loop: θ = 40°"),
+            "{md}"
+        );
     }
 }
