@@ -1020,7 +1020,7 @@ pub fn space_of(campaign: &Campaign, theta_step: f64, duty_step: f64) -> Result<
     // that wide, so every value the search and its plot compute stays finite.
     let theta = lattice(
         "--theta-step",
-        "degrees",
+        " degrees",
         (lo, hi),
         theta_step,
         90.0,
@@ -1029,7 +1029,7 @@ pub fn space_of(campaign: &Campaign, theta_step: f64, duty_step: f64) -> Result<
     let duty = match &r.motor_duty {
         Some(d) if d.len() > 1 => Some(lattice(
             "--duty-step",
-            "duty",
+            "",
             range(d),
             duty_step,
             1.0,
@@ -1037,7 +1037,7 @@ pub fn space_of(campaign: &Campaign, theta_step: f64, duty_step: f64) -> Result<
         )?),
         _ => {
             // Not searched, but a step given must still be one.
-            lattice("--duty-step", "duty", (0.0, 0.0), duty_step, 1.0, "")?;
+            lattice("--duty-step", "", (0.0, 0.0), duty_step, 1.0, "")?;
             None
         }
     };
@@ -1063,7 +1063,8 @@ pub const MAX_LATTICE_POINTS: usize = 100_000;
 /// The axis `lo..=hi` every `step` for the option `flag`: `step` must be finite, positive,
 /// at most `width` (the whole range its values may take) and give at most
 /// [`MAX_LATTICE_POINTS`] values; the count is worked out in floating point before any
-/// lattice exists. `key` names the scenario's list the range comes from.
+/// lattice exists. `unit` follows `width` in the error (" degrees", or nothing for a duty);
+/// `key` names the scenario's list the range comes from.
 fn lattice(
     flag: &str,
     unit: &str,
@@ -1083,8 +1084,8 @@ fn lattice(
     let step_shown = shown(step);
     if !(step.is_finite() && step > 0.0 && step <= width) {
         return Err(format!(
-            "{flag} {step_shown}: expected a positive {unit} step of at most {width} (the width of \
-             the range it divides)"
+            "{flag} {step_shown}: expected a positive step of at most {width}{unit} (the width \
+             of the range it divides)"
         ));
     }
     let count = ((hi - lo) / step).floor() + 1.0;

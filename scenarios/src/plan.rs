@@ -191,6 +191,51 @@ impl Keys {
     }
 }
 
+/// The keys of [`Runs::keys`], in campaign order, each worked out as it is reached. A named
+/// type, not `impl Iterator`: it has no destructor, so a caller may end a function on
+/// `campaign.runs.keys()...` of a local campaign.
+#[derive(Debug, Clone)]
+pub struct KeyIter<'a> {
+    runs: &'a Runs,
+    next: std::ops::Range<usize>,
+}
+
+impl Iterator for KeyIter<'_> {
+    type Item = RunKey;
+
+    fn next(&mut self) -> Option<RunKey> {
+        let i = self.next.next()?;
+        self.runs.key(i)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.next.size_hint()
+    }
+}
+
+impl ExactSizeIterator for KeyIter<'_> {}
+
+/// The runs of [`Runs::iter`], each built as it is reached.
+#[derive(Debug, Clone)]
+pub struct SpecIter<'a> {
+    keys: KeyIter<'a>,
+}
+
+impl Iterator for SpecIter<'_> {
+    type Item = RunSpec;
+
+    fn next(&mut self) -> Option<RunSpec> {
+        let k = self.keys.next()?;
+        Some(self.keys.runs.build(&k))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.keys.size_hint()
+    }
+}
+
+impl ExactSizeIterator for SpecIter<'_> {}
+
 /// The runs of a campaign, planned lazily: the scenario's axes and one shared setup; a
 /// run's [`RunKey`] is worked out, and its [`RunSpec`] built, when it is asked for. A
 /// campaign holds the same few bytes whatever its size (at most [`MAX_RUNS`] runs), not
@@ -224,8 +269,11 @@ impl Runs {
 
     /// The keys, in campaign order, each worked out as it is reached (cheap: nothing is
     /// built or held).
-    pub fn keys(&self) -> impl ExactSizeIterator<Item = RunKey> + '_ {
-        (0..self.len()).map(|i| self.key(i).expect("an index below len"))
+    pub fn keys(&self) -> KeyIter<'_> {
+        KeyIter {
+            runs: self,
+            next: 0..self.len(),
+        }
     }
 
     /// The key of run `i`.
@@ -244,8 +292,8 @@ impl Runs {
     }
 
     /// Every run, built one at a time, in campaign order.
-    pub fn iter(&self) -> impl Iterator<Item = RunSpec> + '_ {
-        self.keys().map(|k| self.build(&k))
+    pub fn iter(&self) -> SpecIter<'_> {
+        SpecIter { keys: self.keys() }
     }
 
     /// Every run, built (for small campaigns: calibration, tests).
