@@ -26,8 +26,10 @@ fn bad(file: &Path, expected: impl Into<String>) -> CertError {
     }
 }
 
+/// A certificate or key file, through the one bounded reader of regular files: a FIFO or a
+/// device in its place is refused, not read for ever.
 fn read(file: &Path) -> Result<Vec<u8>, CertError> {
-    std::fs::read(file).map_err(|e| bad(file, format!("a readable file ({e})")))
+    sailbench_params::read_bytes(file).map_err(|e| bad(file, format!("a readable file ({e})")))
 }
 
 /// The DER certificates of a PEM file; at least one.

@@ -818,15 +818,22 @@ pub(crate) fn layout_peers(layout: &Layout, side: Side) -> Vec<String> {
 /// The record and series a report left in `dir`.
 fn read_outputs(dir: &Path) -> Result<RunOutput, SailError> {
     let path = dir.join(RECORD_FILE);
-    let text = std::fs::read_to_string(&path)
+    let text = sailbench_params::read_text(&path)
         .map_err(|e| SailError::Setup(format!("no run record at {}: {e}", path.display())))?;
     let record: RunRecord = serde_json::from_str(&text)
         .map_err(|e| SailError::Setup(format!("{}: not a run record: {e}", path.display())))?;
     let spath = dir.join(SERIES_FILE);
-    let series: Vec<SeriesRow> = match std::fs::read_to_string(&spath) {
+    // A series grows with the run (a row of some 300 bytes per kept step).
+    let series: Vec<SeriesRow> = match sailbench_params::read_text_up_to(&spath, 256 << 20) {
         Ok(t) => serde_json::from_str(&t)
             .map_err(|e| SailError::Setup(format!("{}: not a series: {e}", spath.display())))?,
-        Err(_) => Vec::new(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => {
+            return Err(SailError::Setup(format!(
+                "{}: cannot read the series: {e}",
+                spath.display()
+            )))
+        }
     };
     Ok(RunOutput { record, series })
 }
@@ -952,7 +959,7 @@ fn run_offer(run_file: &Path) -> Result<Vec<u8>, SailError> {
         .map_or(0, |d| d.as_nanos());
     let mut bytes = format!("{}-{n}-{t}\n", std::process::id()).into_bytes();
     bytes.extend(
-        std::fs::read(run_file)
+        sailbench_params::read_bytes(run_file)
             .map_err(|e| SailError::Setup(format!("cannot read {}: {e}", run_file.display())))?,
     );
     Ok(bytes)

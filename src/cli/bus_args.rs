@@ -43,7 +43,7 @@ impl BusArgs {
     pub fn config(&self) -> anyhow::Result<BusConfig> {
         let mut cfg = match &self.bus_config {
             Some(path) => {
-                let text = std::fs::read_to_string(path)
+                let text = sailbench_params::read_text(path)
                     .with_context(|| format!("cannot read bus config {}", path.display()))?;
                 toml::from_str::<BusConfig>(&text)
                     .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?

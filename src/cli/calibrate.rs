@@ -51,7 +51,7 @@ pub struct CalibrateArgs {
 
 /// `sailbench calibrate ...`.
 pub fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
-    let text = std::fs::read_to_string(&a.electrical).with_context(|| {
+    let text = sailbench_params::read_text(&a.electrical).with_context(|| {
         format!(
             "{}: cannot read the electrical file",
             a.electrical.display()
@@ -96,7 +96,7 @@ pub fn calibrate_cmd(a: CalibrateArgs) -> anyhow::Result<()> {
                     ("pool", sailbench_physics::params::POOL_TOML),
                 ] {
                     let text = match &src {
-                        Some(d) => std::fs::read_to_string(d.join(format!("{file}.toml")))?,
+                        Some(d) => sailbench_params::read(&d.join(format!("{file}.toml")))?,
                         None => shipped.to_string(),
                     };
                     let out = dir.join(format!("{file}.toml"));

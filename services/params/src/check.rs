@@ -9,14 +9,67 @@ use std::path::Path;
 /// filling memory.
 pub const MAX_FILE_BYTES: u64 = 16 << 20;
 
-/// Reads a regular file of at most [`MAX_FILE_BYTES`] into a string. A FIFO, a device, a
-/// directory or a socket is refused before it is opened (reading one could block forever or
-/// never end); a file over the cap is refused by its size and, should it grow meanwhile, by
-/// what was read.
+/// Reads a regular file of at most [`MAX_FILE_BYTES`] into a string (see [`read_bytes_up_to`]).
 pub fn read_text(path: &Path) -> std::io::Result<String> {
-    use std::io::{Error, ErrorKind, Read};
-    use std::os::unix::fs::FileTypeExt;
+    read_text_up_to(path, MAX_FILE_BYTES)
+}
+
+/// Reads a regular file of at most `max` bytes into a string: [`read_bytes_up_to`], then
+/// UTF-8 text.
+pub fn read_text_up_to(path: &Path, max: u64) -> std::io::Result<String> {
+    String::from_utf8(read_bytes_up_to(path, max)?).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "not UTF-8 text (byte {} is not); expected a text file",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
+}
+
+/// Reads a regular file of at most [`MAX_FILE_BYTES`] (see [`read_bytes_up_to`]).
+pub fn read_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
+    read_bytes_up_to(path, MAX_FILE_BYTES)
+}
+
+/// Reads a regular file of at most `max` bytes: the one reader of every file the tools open
+/// (parameter, scenario, rig, run and campaign files, records, certificates and keys). A
+/// FIFO, a device, a directory or a socket is refused before it is opened (reading one
+/// could block forever or never end); the file is then opened without blocking and checked
+/// again on the open handle (what was opened may have been swapped in meanwhile). A file
+/// over the cap is refused by its size and, should it grow meanwhile, by what was read. The
+/// error says what was found and what was expected; the caller names the path
+/// ([`read`] does).
+pub fn read_bytes_up_to(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    use std::os::unix::fs::OpenOptionsExt;
     let meta = std::fs::metadata(path)?;
+    regular(&meta, max)?;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
+        .open(path)?;
+    let meta = file.metadata()?;
+    regular(&meta, max)?;
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
+    file.take(max.saturating_add(1)).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(too_big(bytes.len() as u64, max));
+    }
+    Ok(bytes)
+}
+
+fn too_big(n: u64, max: u64) -> std::io::Error {
+    std::io::Error::new(
+        std::io::ErrorKind::InvalidData,
+        format!("{n} bytes or more; expected at most {max} bytes (a regular file)"),
+    )
+}
+
+/// A regular file of at most `max` bytes, or what it is instead.
+fn regular(meta: &std::fs::Metadata, max: u64) -> std::io::Result<()> {
+    use std::os::unix::fs::FileTypeExt;
     let t = meta.file_type();
     if !t.is_file() {
         let what = if t.is_dir() {
@@ -30,28 +83,15 @@ pub fn read_text(path: &Path) -> std::io::Result<String> {
         } else {
             "not a regular file"
         };
-        return Err(Error::new(
-            ErrorKind::InvalidInput,
-            format!("{what}; expected a regular file"),
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{what}; expected a regular file of at most {max} bytes"),
         ));
     }
-    let too_big = |n: u64| {
-        Error::new(
-            ErrorKind::InvalidData,
-            format!("{n} bytes or more; expected at most {MAX_FILE_BYTES} bytes"),
-        )
-    };
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(too_big(meta.len()));
+    if meta.len() > max {
+        return Err(too_big(meta.len(), max));
     }
-    let mut text = String::new();
-    std::fs::File::open(path)?
-        .take(MAX_FILE_BYTES + 1)
-        .read_to_string(&mut text)?;
-    if text.len() as u64 > MAX_FILE_BYTES {
-        return Err(too_big(text.len() as u64));
-    }
-    Ok(text)
+    Ok(())
 }
 
 /// Reads a file with [`read_text`], naming it in the error.
@@ -173,6 +213,29 @@ mod tests {
         assert!(e.contains("expected at most"), "{e}");
         std::fs::write(&big, "a = 1\n").unwrap();
         assert_eq!(read(&big).unwrap(), "a = 1\n");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_bytes_reader_holds_to_its_cap_and_says_what_it_expected() {
+        let dir = std::env::temp_dir().join(format!("params-bytes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("key.pem");
+        std::fs::write(&f, [0xff, 0xfe, b'a']).unwrap();
+        assert_eq!(read_bytes_up_to(&f, 3).unwrap(), vec![0xff, 0xfe, b'a']);
+        let e = read_bytes_up_to(&f, 2).unwrap_err().to_string();
+        assert!(
+            e.contains("3 bytes or more; expected at most 2 bytes"),
+            "{e}"
+        );
+        let e = read_text(&f).unwrap_err().to_string();
+        assert!(e.contains("not UTF-8 text (byte 0"), "{e}");
+        let fifo = dir.join("fifo");
+        let _ = std::fs::remove_file(&fifo);
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.unwrap().success(), "mkfifo");
+        let e = read_bytes_up_to(&fifo, 100).unwrap_err().to_string();
+        assert_eq!(e, "a FIFO; expected a regular file of at most 100 bytes");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -9,6 +9,8 @@ mod error;
 pub mod provenance;
 mod toml_keys;
 
-pub use check::{parse, read, read_text, Check, MAX_FILE_BYTES};
+pub use check::{
+    parse, read, read_bytes, read_bytes_up_to, read_text, read_text_up_to, Check, MAX_FILE_BYTES,
+};
 pub use error::ParamsError;
 pub use toml_keys::deserialize_error;
