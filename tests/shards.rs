@@ -29,7 +29,7 @@ fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
-fn ok(args: &[String]) -> std::process::Output {
+pub(crate) fn ok(args: &[String]) -> std::process::Output {
     let out = run(args, T);
     assert!(
         out.status.success(),
@@ -40,7 +40,7 @@ fn ok(args: &[String]) -> std::process::Output {
     out
 }
 
-fn fails(args: &[String]) -> String {
+pub(crate) fn fails(args: &[String]) -> String {
     let out = run(args, T);
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!out.status.success(), "sailbench {}: {err}", args.join(" "));
@@ -337,7 +337,7 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
     );
 }
 
-fn copy_dir(from: &Path, to: &Path) {
+pub(crate) fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).expect("mkdir");
     for e in std::fs::read_dir(from).expect("read_dir").flatten() {
         let dst = to.join(e.file_name());

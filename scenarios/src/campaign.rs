@@ -7,7 +7,12 @@
 //!   with `loops.csv`, `tacks.csv`, `series.csv` and the MCAP recording `run.mcap` beside
 //!   it, or `error.txt` for a run that failed;
 //! - `results.csv`, `results.json`: one row per run; `summary.json`: per theta over seeds;
-//! - `shard.json` in a shard's directory ([`crate::shard`]): which share of the runs it sails.
+//! - `shard.json` in a shard's directory ([`crate::shard`]): which share of the runs it sails;
+//! - `campaign.lock` ([`crate::lock`]): held by the process sailing into the directory.
+//!
+//! Every file is read back through the one bounded reader of regular files
+//! ([`sailbench_params::read_text_up_to`]), and every record is checked against the plan
+//! before it is kept ([`crate::record_check`]).
 
 use std::io::Write as _;
 use std::panic::AssertUnwindSafe;
@@ -68,6 +73,34 @@ pub enum CampaignError {
         /// What is wrong.
         message: String,
     },
+    /// A run's record is not the run the plan sails under its id ([`crate::record_check`]).
+    #[error(
+        "{path}: record refused: {reason}; it is not the run the plan sails under this id \
+         (remove its run directory to sail it again)"
+    )]
+    Refused {
+        /// The record.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// Another process sails or merges into the directory.
+    #[error(transparent)]
+    Locked(#[from] crate::lock::LockError),
+}
+
+/// The most a campaign-wide file (`campaign.json`, `shard.json`, `summary.json`) may hold,
+/// bytes: they grow with the runs (some 20 bytes per run id, more per loop in the summary).
+pub const MAX_CAMPAIGN_FILE_BYTES: u64 = 256 << 20;
+
+/// Reads a file of the campaign directory that may be missing: None when it is; a FIFO, a
+/// device or a file over `max` bytes is refused, naming it.
+pub fn read_file(path: &Path, max: u64) -> Result<Option<String>, CampaignError> {
+    match sailbench_params::read_text_up_to(path, max) {
+        Ok(t) => Ok(Some(t)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(io(path)(e)),
+    }
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
@@ -106,6 +139,35 @@ pub struct CampaignFile {
     pub course: sailbench_control::CourseConfig,
     /// Pool size (width, length), m.
     pub pool_m: (f64, f64),
+    /// The rig the runs sailed on (the scenario's, or `--rig`'s), for a merge that derives
+    /// the plan again (absent in a file written before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rig: Option<String>,
+}
+
+impl CampaignFile {
+    /// The file of `campaign`, as its directory holds it.
+    pub fn of(campaign: &Campaign) -> Self {
+        let first = campaign.runs.get(0);
+        Self {
+            scenario: campaign.scenario.name.clone(),
+            file: campaign.file.display().to_string(),
+            fingerprint: campaign.fingerprint.clone(),
+            sweeps_wind: campaign.scenario.runs.wind_speed_m_s.is_some(),
+            runs: campaign.runs.keys().map(|k| k.id).collect(),
+            course: first
+                .as_ref()
+                .map(|r| r.setup.boat.controller.course.clone())
+                .unwrap_or_default(),
+            pool_m: first.as_ref().map_or((8.0, 12.0), |r| {
+                (
+                    r.setup.physics.env.pool.width_m,
+                    r.setup.physics.env.pool.length_m,
+                )
+            }),
+            rig: Some(campaign.scenario.rig.clone()),
+        }
+    }
 }
 
 /// What a campaign did.
@@ -151,19 +213,44 @@ pub fn run_dir(out: &Path, id: &str) -> PathBuf {
     out.join("runs").join(id)
 }
 
-/// Reads a finished run back, or None when it is not finished.
+/// Reads a finished run back, or None when it is not finished; unchecked (see
+/// [`read_checked`]).
 pub fn read_result(out: &Path, id: &str) -> Result<Option<RunResult>, CampaignError> {
     let path = run_dir(out, id).join("record.json");
-    match std::fs::read_to_string(&path) {
-        Ok(text) => serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|e| CampaignError::Corrupt {
-                path,
-                message: format!("not a run record: {e}"),
-            }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(io(&path)(e)),
-    }
+    let Some(text) = read_file(&path, sailbench_params::MAX_FILE_BYTES)? else {
+        return Ok(None);
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| CampaignError::Corrupt {
+            path,
+            message: format!("not a run record: {e}"),
+        })
+}
+
+/// Reads run `i` of `runs` back from `out`, or None when it is not finished, and checks the
+/// record against the plan's run ([`crate::record_check::check`]): the one reader of records
+/// on a resume and in a merge.
+pub fn read_checked(
+    out: &Path,
+    runs: &crate::plan::Runs,
+    i: usize,
+) -> Result<Option<RunResult>, CampaignError> {
+    let Some(id) = runs.id(i) else {
+        return Ok(None);
+    };
+    let Some(r) = read_result(out, &id)? else {
+        return Ok(None);
+    };
+    let refused = |reason: String| CampaignError::Refused {
+        path: run_dir(out, &id).join("record.json"),
+        reason,
+    };
+    let spec = runs
+        .get(i)
+        .ok_or_else(|| refused("the plan has no such run".into()))?;
+    crate::record_check::check(&r, &spec).map_err(refused)?;
+    Ok(Some(r))
 }
 
 fn csv_bytes<T: Serialize>(rows: &[T]) -> Result<Vec<u8>, String> {
@@ -284,29 +371,13 @@ pub fn sail_one_on(
 /// Runs `campaign` into `out`.
 pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, CampaignError> {
     std::fs::create_dir_all(out.join("runs")).map_err(io(out))?;
+    let _lock = crate::lock::DirLock::take(out)?;
     let sweeps_wind = campaign.scenario.runs.wind_speed_m_s.is_some();
-    let first = campaign.runs.get(0);
-    let meta = CampaignFile {
-        scenario: campaign.scenario.name.clone(),
-        file: campaign.file.display().to_string(),
-        fingerprint: campaign.fingerprint.clone(),
-        sweeps_wind,
-        runs: campaign.runs.keys().map(|k| k.id).collect(),
-        course: first
-            .as_ref()
-            .map(|r| r.setup.boat.controller.course.clone())
-            .unwrap_or_default(),
-        pool_m: first.as_ref().map_or((8.0, 12.0), |r| {
-            (
-                r.setup.physics.env.pool.width_m,
-                r.setup.physics.env.pool.length_m,
-            )
-        }),
-    };
+    let meta = CampaignFile::of(campaign);
     let meta_path = out.join("campaign.json");
     let selected = select_shard(campaign, out, opts.shard, meta_path.exists())?;
-    match std::fs::read_to_string(&meta_path) {
-        Ok(text) => {
+    match read_file(&meta_path, MAX_CAMPAIGN_FILE_BYTES)? {
+        Some(text) => {
             let found: CampaignFile =
                 serde_json::from_str(&text).map_err(|e| CampaignError::Corrupt {
                     path: meta_path.clone(),
@@ -332,20 +403,23 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
                 write_atomic(&meta_path, &json)?;
             }
         }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+        None => {
             let json = serde_json::to_vec_pretty(&meta).map_err(|e| CampaignError::Corrupt {
                 path: meta_path.clone(),
                 message: e.to_string(),
             })?;
             write_atomic(&meta_path, &json)?;
         }
-        Err(e) => return Err(io(&meta_path)(e)),
     }
 
     let mut done: Vec<Option<RunResult>> = Vec::with_capacity(campaign.runs.len());
-    for (i, r) in campaign.runs.keys().enumerate() {
+    for i in 0..campaign.runs.len() {
         let mine = selected.as_ref().is_none_or(|s| s.contains(&i));
-        done.push(if mine { read_result(out, &r.id)? } else { None });
+        done.push(if mine {
+            read_checked(out, &campaign.runs, i)?
+        } else {
+            None
+        });
     }
     let skipped = done.iter().filter(|d| d.is_some()).count();
     let mut todo: Vec<usize> = (0..campaign.runs.len())

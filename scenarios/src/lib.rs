@@ -3,7 +3,9 @@
 //! - [`format`]: the scenario file (course, wind, boat files, theta list, loops, seeds, stop
 //!   rules, faults, outputs), typed and validated; [`schema`] gives its JSON schema.
 //! - [`plan`]: a loaded scenario expanded into runs ([`Campaign`], [`RunSpec`]).
-//! - [`campaign`]: runs them in parallel, resumably, into a directory of results.
+//! - [`campaign`]: runs them in parallel, resumably, into a directory of results;
+//!   [`lock`] keeps a second process out of it, [`record_check`] checks every record read
+//!   back against the plan.
 //! - [`bench`]: the real-time factors of a campaign in one process, recorded and on the
 //!   process layouts (`sailbench bench campaign`).
 //! - [`shard`]: a campaign split into shards (one per task of a job array), their status,
@@ -27,10 +29,12 @@ pub mod campaign;
 pub mod cluster;
 pub mod fidelity;
 pub mod format;
+pub mod lock;
 pub mod optimize;
 mod optimize_report;
 pub mod plan;
 pub mod polar;
+pub mod record_check;
 pub mod report;
 mod report_motor;
 pub mod sensitivity;

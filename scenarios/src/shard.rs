@@ -21,6 +21,14 @@
 //! is missing and none doubled, then links the runs into one directory and writes
 //! `campaign.json`, `results.*` and `summary.json` exactly as one machine would have.
 //! [`status`] reads the same directories while the shards are still sailing.
+//!
+//! **Nothing a shard wrote is trusted for what the plan fixes.** Status and merge load the
+//! scenario again (the file `campaign.json` names, on its rig, or the one given) and
+//! require its fingerprint; each shard's `campaign.json` must be the plan's, its
+//! assignment the one [`Assignment::of`] derives from the plan (recomputed, so an
+//! assignment edited alike in every `shard.json` is refused too), and every record passes
+//! [`crate::record_check`] against the plan's run of its id. A refused file is named with
+//! the reason. The merge holds the lock of its `--out` ([`crate::lock`]).
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -29,7 +37,10 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{read_result, run_dir, write_atomic, write_outputs, CampaignFile};
+use crate::campaign::{
+    read_checked, read_file, run_dir, write_atomic, write_outputs, CampaignFile,
+    MAX_CAMPAIGN_FILE_BYTES,
+};
 use crate::plan::{Campaign, RunSpec};
 use crate::summary::{Failure, RunResult, Summary};
 
@@ -184,7 +195,7 @@ impl ShardFile {
     /// Reads `dir/shard.json`, checking what it says against itself (never its counts).
     pub fn read(dir: &Path) -> Result<Option<Self>, ShardError> {
         let path = dir.join(SHARD_FILE);
-        let text = match std::fs::read_to_string(&path) {
+        let text = match sailbench_params::read_text_up_to(&path, MAX_CAMPAIGN_FILE_BYTES) {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(source) => return Err(ShardError::Io { path, source }),
@@ -291,6 +302,34 @@ pub enum ShardError {
         a: PathBuf,
         /// The other.
         b: PathBuf,
+    },
+    /// A path given is no directory.
+    #[error(
+        "{path}: not a directory; expected the --out of `campaign --shard K/N`, or a \
+         directory holding such"
+    )]
+    NotADirectory {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The plan the shards are checked against could not be derived.
+    #[error("{path}: cannot check the shards against their plan: {message}")]
+    Plan {
+        /// The scenario file.
+        path: PathBuf,
+        /// What is wrong and what to do.
+        message: String,
+    },
+    /// A shard holds a record of a run its campaign does not have.
+    #[error(
+        "{dir}/runs/{id}/record.json: a record of run {id}, which is no run of this campaign \
+         (no shard owes it); remove it, or give the shards of the campaign it belongs to"
+    )]
+    Stray {
+        /// The run directory's name.
+        id: String,
+        /// The shard directory holding it.
+        dir: PathBuf,
     },
     /// A run has a record in a shard that does not owe it.
     #[error(
@@ -500,15 +539,14 @@ pub fn shard_dirs(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, ShardError> {
     }
     let mut out = Vec::new();
     for d in dirs {
+        match std::fs::metadata(d) {
+            Ok(m) if m.is_dir() => {}
+            Ok(_) => return Err(ShardError::NotADirectory { path: d.clone() }),
+            Err(e) => return Err(io(d)(e)),
+        }
         if d.join(SHARD_FILE).exists() {
             out.push(d.clone());
             continue;
-        }
-        if !d.is_dir() {
-            return Err(io(d)(std::io::Error::new(
-                std::io::ErrorKind::NotFound,
-                "no such directory",
-            )));
         }
         let mut found = Vec::new();
         for sub in [d.join("shards"), d.clone()] {
@@ -533,7 +571,8 @@ pub fn shard_dirs(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, ShardError> {
 
 fn read_campaign_file(dir: &Path) -> Result<CampaignFile, ShardError> {
     let path = dir.join("campaign.json");
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let text =
+        sailbench_params::read_text_up_to(&path, MAX_CAMPAIGN_FILE_BYTES).map_err(io(&path))?;
     serde_json::from_str(&text).map_err(|e| ShardError::Corrupt {
         path,
         message: format!("not a campaign file: {e}"),
@@ -542,17 +581,104 @@ fn read_campaign_file(dir: &Path) -> Result<CampaignFile, ShardError> {
 
 fn read_error(dir: &Path, id: &str) -> Result<Option<String>, ShardError> {
     let path = run_dir(dir, id).join("error.txt");
-    match std::fs::read_to_string(&path) {
-        Ok(t) => Ok(Some(t)),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(io(&path)(e)),
+    Ok(read_file(&path, sailbench_params::MAX_FILE_BYTES)?)
+}
+
+/// The plan the shards of `dir` were sailed from, derived again: the scenario `scenario`,
+/// or the file its `campaign.json` (`cf`) names, on the rig it names; refused unless its
+/// fingerprint is theirs.
+fn load_plan(
+    dir: &Path,
+    cf: &CampaignFile,
+    scenario: Option<&Path>,
+) -> Result<Campaign, ShardError> {
+    let path = scenario.map_or_else(|| PathBuf::from(&cf.file), Path::to_path_buf);
+    let given = if scenario.is_some() {
+        "the scenario given"
+    } else {
+        "the scenario campaign.json names"
+    };
+    let plan = Campaign::load_on(&path, cf.rig.as_deref()).map_err(|e| ShardError::Plan {
+        path: path.clone(),
+        message: format!(
+            "{given} does not load ({e}); give the scenario file the shards sailed with \
+             --scenario"
+        ),
+    })?;
+    if plan.fingerprint != cf.fingerprint {
+        return Err(ShardError::Plan {
+            path,
+            message: format!(
+                "{given} has fingerprint {}, but the shards of {} were sailed from fingerprint \
+                 {} (another scenario, a file it reads changed, or another sailbench build); \
+                 give the scenario they sailed with --scenario and merge with their build",
+                plan.fingerprint,
+                dir.display(),
+                cf.fingerprint
+            ),
+        });
     }
+    Ok(plan)
+}
+
+/// The first field in which `found` (a shard's `campaign.json`) differs from the plan's.
+fn differs_from_plan(found: &CampaignFile, plan: &CampaignFile) -> Option<&'static str> {
+    if found.scenario != plan.scenario {
+        Some("scenario")
+    } else if found.fingerprint != plan.fingerprint {
+        Some("fingerprint")
+    } else if found.sweeps_wind != plan.sweeps_wind {
+        Some("sweeps_wind")
+    } else if found.runs != plan.runs {
+        Some("runs")
+    } else if found.course != plan.course {
+        Some("course")
+    } else if found.pool_m != plan.pool_m {
+        Some("pool_m")
+    } else {
+        None
+    }
+}
+
+/// The first run `found` gives to another shard than `plan` does: (run, found's, plan's).
+fn first_reassigned(found: &Assignment, plan: &Assignment) -> Option<(String, String, String)> {
+    let shard = |a: &Assignment, id: &str| a.owner(id).map_or("none".into(), |s| s.to_string());
+    for (i, runs) in plan.shards.iter().enumerate() {
+        for id in runs {
+            let f = shard(found, id);
+            if f != i.to_string() {
+                return Some((id.clone(), f, i.to_string()));
+            }
+        }
+    }
+    found
+        .shards
+        .iter()
+        .flatten()
+        .find(|id| plan.owner(id).is_none())
+        .map(|id| (id.clone(), shard(found, id), "none".into()))
 }
 
 /// Reads every shard of `dirs` (see [`shard_dirs`]), checks that they are of one campaign
 /// and one split, each shard at most once, and that no shard holds a record of a run it
-/// does not owe. Shards not found are listed with all their runs pending.
+/// does not owe; then checks them against their plan, derived again from the scenario
+/// `campaign.json` names (see the module's documentation). Shards not found are listed
+/// with all their runs pending.
 pub fn survey(dirs: &[PathBuf]) -> Result<Survey, ShardError> {
+    survey_with(dirs, None)
+}
+
+/// As [`survey`], with the plan derived from `scenario` when given.
+pub fn survey_with(dirs: &[PathBuf], scenario: Option<&Path>) -> Result<Survey, ShardError> {
+    survey_planned(dirs, scenario, &mut None)
+}
+
+/// As [`survey_with`], deriving the plan only when `plan` holds none yet.
+fn survey_planned(
+    dirs: &[PathBuf],
+    scenario: Option<&Path>,
+    plan: &mut Option<Campaign>,
+) -> Result<Survey, ShardError> {
     let dirs = shard_dirs(dirs)?;
     let mut first: Option<(PathBuf, ShardFile, CampaignFile)> = None;
     let mut found: BTreeMap<usize, PathBuf> = BTreeMap::new();
@@ -582,7 +708,7 @@ pub fn survey(dirs: &[PathBuf]) -> Result<Survey, ShardError> {
             });
         }
         match &first {
-            None => first = Some((d.clone(), sf.clone(), cf)),
+            None => first = Some((d.clone(), sf.clone(), cf.clone())),
             Some((a, f0, _)) => {
                 if f0.fingerprint != sf.fingerprint {
                     let is = |f: &ShardFile| {
@@ -632,13 +758,52 @@ pub fn survey(dirs: &[PathBuf]) -> Result<Survey, ShardError> {
             });
         }
         found.insert(sf.shard.index, d.clone());
-        files.push((d.clone(), sf));
+        files.push((d.clone(), sf, cf));
     }
-    let Some((_, f0, campaign)) = first else {
+    let Some((d0, f0, cf0)) = first else {
         return Err(ShardError::NoDirs);
     };
+    // The plan, derived again: what every shard's files must say.
+    let plan: &Campaign = match plan {
+        Some(p) => p,
+        None => plan.insert(load_plan(&d0, &cf0, scenario)?),
+    };
+    let campaign = CampaignFile::of(plan);
+    let planned = Assignment::of(plan, f0.shard.count).map_err(|message| ShardError::Corrupt {
+        path: d0.join(SHARD_FILE),
+        message: format!("shard {}: {message}", f0.shard),
+    })?;
+    for (d, sf, cf) in &files {
+        if let Some(field) = differs_from_plan(cf, &campaign) {
+            return Err(ShardError::Corrupt {
+                path: d.join("campaign.json"),
+                message: format!(
+                    "its {field} is not the plan's (the plan derived again from {})",
+                    plan.file.display()
+                ),
+            });
+        }
+        if let Some((id, here, by_plan)) = first_reassigned(&sf.assignment, &planned) {
+            return Err(ShardError::Corrupt {
+                path: d.join(SHARD_FILE),
+                message: format!(
+                    "its assignment of runs to shards is not the one the scenario's plan \
+                     derives for {} shards (run {id}: shard {here} here, shard {by_plan} by \
+                     the plan, recomputed from {})",
+                    sf.shard.count,
+                    plan.file.display()
+                ),
+            });
+        }
+    }
+    let plan_index: std::collections::HashMap<String, usize> = plan
+        .runs
+        .keys()
+        .enumerate()
+        .map(|(i, k)| (k.id, i))
+        .collect();
     // A record of a run the shard does not owe: sailed twice, or copied in.
-    for (d, sf) in &files {
+    for (d, sf, _) in &files {
         let runs = d.join("runs");
         let entries = match std::fs::read_dir(&runs) {
             Ok(rd) => rd,
@@ -651,8 +816,14 @@ pub fn survey(dirs: &[PathBuf]) -> Result<Survey, ShardError> {
             if own.contains(&name) || !e.path().join("record.json").exists() {
                 continue;
             }
+            let Some(owner) = sf.assignment.owner(&name) else {
+                return Err(ShardError::Stray {
+                    id: name,
+                    dir: d.clone(),
+                });
+            };
             return Err(ShardError::Doubled {
-                owner: sf.assignment.owner(&name).unwrap_or(usize::MAX),
+                owner,
                 id: name,
                 dir: d.clone(),
                 shard: sf.shard,
@@ -678,13 +849,13 @@ pub fn survey(dirs: &[PathBuf]) -> Result<Survey, ShardError> {
                 st.pending.push(id.clone());
                 continue;
             };
-            if let Some(r) = read_result(d, id)? {
-                if r.id != *id {
-                    return Err(ShardError::Corrupt {
-                        path: run_dir(d, id).join("record.json"),
-                        message: format!("holds run {:?}, expected {id:?}", r.id),
-                    });
-                }
+            let Some(&i) = plan_index.get(id) else {
+                return Err(ShardError::Corrupt {
+                    path: d.join(SHARD_FILE),
+                    message: format!("run {id} is no run of the plan"),
+                });
+            };
+            if let Some(r) = read_checked(d, &plan.runs, i)? {
                 st.done.push(r);
             } else if let Some(reason) = read_error(d, id)? {
                 st.failed.push(Failure {
@@ -707,6 +878,11 @@ pub fn survey(dirs: &[PathBuf]) -> Result<Survey, ShardError> {
 /// [`survey`] of shards that may still be sailing: what they have done so far.
 pub fn status(dirs: &[PathBuf]) -> Result<Survey, ShardError> {
     survey(dirs)
+}
+
+/// As [`status`], with the plan derived from `scenario` when given.
+pub fn status_with(dirs: &[PathBuf], scenario: Option<&Path>) -> Result<Survey, ShardError> {
+    survey_with(dirs, scenario)
 }
 
 /// What a merge wrote.
@@ -751,18 +927,21 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged, ShardError> {
     merge_survey(&s, out)
 }
 
-/// As [`merge`], first waiting up to `wait` for shards that are still sailing (polling
-/// every `poll`); after that, what is still missing is refused as by [`merge`].
+/// As [`merge`] (with the plan derived from `scenario` when given), first waiting up to
+/// `wait` for shards that are still sailing (polling every `poll`); after that, what is
+/// still missing is refused as by [`merge`].
 pub fn merge_when_done(
     dirs: &[PathBuf],
     out: &Path,
+    scenario: Option<&Path>,
     wait: Duration,
     poll: Duration,
 ) -> Result<Merged, ShardError> {
     let start = Instant::now();
+    let mut plan = None;
     loop {
         let last = start.elapsed() >= wait;
-        match survey(dirs) {
+        match survey_planned(dirs, scenario, &mut plan) {
             Ok(s) if s.missing().is_empty() || last => return merge_survey(&s, out),
             // No shard has started yet.
             Err(ShardError::NotAShard { .. }) | Err(ShardError::Io { .. }) if !last => {}
@@ -788,6 +967,7 @@ fn merge_survey(s: &Survey, out: &Path) -> Result<Merged, ShardError> {
         });
     }
     std::fs::create_dir_all(out.join("runs")).map_err(io(out))?;
+    let _lock = crate::lock::DirLock::take(out).map_err(crate::campaign::CampaignError::from)?;
     let meta_path = out.join("campaign.json");
     if meta_path.exists() {
         let found = read_campaign_file(out)?;

@@ -115,12 +115,20 @@ pub enum CampaignCmd {
         /// Wait up to this long for shards still sailing, s (default: no wait).
         #[arg(long, default_value_t = 0)]
         wait_s: u64,
+        /// The scenario the shards sailed, to check them against its plan (default: the
+        /// file their campaign.json names).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
     },
     /// Runs done, failed and missing per shard (also while the shards sail).
     Status {
         /// Shard directories, or directories holding them (as <K>/ or shards/<K>/).
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
+        /// The scenario the shards sailed, to check them against its plan (default: the
+        /// file their campaign.json names).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
     },
 }
 
@@ -172,9 +180,14 @@ pub fn cores() -> usize {
 /// `sailbench campaign <file> --out <dir>`, `campaign merge`, `campaign status`.
 pub fn campaign_cmd(a: CampaignArgs) -> anyhow::Result<()> {
     match a.cmd {
-        Some(CampaignCmd::Merge { dirs, out, wait_s }) => return merge_cmd(&dirs, &out, wait_s),
-        Some(CampaignCmd::Status { dirs }) => {
-            print!("{}", shard::status(&dirs)?);
+        Some(CampaignCmd::Merge {
+            dirs,
+            out,
+            wait_s,
+            scenario,
+        }) => return merge_cmd(&dirs, &out, scenario.as_deref(), wait_s),
+        Some(CampaignCmd::Status { dirs, scenario }) => {
+            print!("{}", shard::status_with(&dirs, scenario.as_deref())?);
             return Ok(());
         }
         None => {}
@@ -232,10 +245,16 @@ pub fn campaign_on(
 }
 
 /// `campaign merge <dir>... --out <dir>`.
-fn merge_cmd(dirs: &[PathBuf], out: &std::path::Path, wait_s: u64) -> anyhow::Result<()> {
+fn merge_cmd(
+    dirs: &[PathBuf],
+    out: &std::path::Path,
+    scenario: Option<&std::path::Path>,
+    wait_s: u64,
+) -> anyhow::Result<()> {
     let m = shard::merge_when_done(
         dirs,
         out,
+        scenario,
         std::time::Duration::from_secs(wait_s),
         std::time::Duration::from_secs(2),
     )?;
@@ -274,6 +293,8 @@ fn run_campaign(
 ) -> anyhow::Result<(sailbench_scenarios::summary::Summary, Option<anyhow::Error>)> {
     let start = std::time::Instant::now();
     let stop = super::rig::stop_on_signals("campaign");
+    // On a secured rig the router runs here: its denials are printed as `rig up` prints them.
+    let denials = super::acl_watch::watch(&c.layout.rig);
     let o = campaign::run(
         c,
         out,
@@ -287,6 +308,7 @@ fn run_campaign(
             wall_clock: Some(super::wall_clock_unix_ns),
         },
     )?;
+    drop(denials);
     let wall = start.elapsed().as_secs_f64();
     let share = flags.shard.map_or(String::new(), |s| format!(" shard {s}"));
     eprintln!(

@@ -306,12 +306,18 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
             ))
         });
         let p = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.1}"));
+        // The total counts the runs that sailed every loop; none did: no mean (not NaN).
+        let total_j = if total.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.1}", mean(&total))
+        };
         println!(
-            "{:>5} {:>5} {:>9} {:>10.1} {:>10.1} {:>9.2} {:>9.1} {:>6.1}   {:>10} {:>10} {:>10}",
+            "{:>5} {:>5} {:>9} {:>10} {:>10.1} {:>9.2} {:>9.1} {:>6.1}   {:>10} {:>10} {:>10}",
             theta,
             rs.len(),
             rs.iter().filter(|r| r.finished).count(),
-            mean(&total),
+            total_j,
             mean(&per_loop),
             mean(&tack_j),
             mean(&loop_s),
@@ -320,6 +326,15 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
             p(paper.map(|x| x.1)),
             p(paper.map(|x| x.2)),
         );
+        if total.is_empty() && !rs.is_empty() {
+            let most = rs.iter().map(|r| r.loops.len()).max().unwrap_or(0);
+            println!(
+                "      theta {theta}: no run finished its {} loops within --time-limit-s {} (at \
+                 most {most} loops sailed); total J counts finished runs only: raise \
+                 --time-limit-s or lower --loops",
+                a.rig.loops, a.time_limit_s
+            );
+        }
     }
     Ok(())
 }
