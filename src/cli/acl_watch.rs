@@ -73,3 +73,47 @@ pub fn summary() {
         }
     }
 }
+
+/// How often [`Watch`] prints the denials seen meanwhile.
+const WATCH_EVERY: std::time::Duration = std::time::Duration::from_millis(250);
+
+/// Prints the router's denials while a command that is not `rig up` (a campaign, an
+/// optimisation) runs a secured rig, with the same printer (`report_new`, then `summary`
+/// when it drops). A rig without an access list has nothing to watch.
+#[derive(Debug)]
+pub struct Watch {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+/// A [`Watch`] for `rig` when it names an access list.
+pub fn watch(rig: &sailbench_rigs::rig::Rig) -> Option<Watch> {
+    let acl = rig.spec.zenoh.as_ref()?.acl.as_ref()?;
+    set_known(&acl.common_names());
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = std::sync::Arc::clone(&stop);
+    let thread = std::thread::Builder::new()
+        .name("acl-watch".into())
+        .spawn(move || {
+            while !flag.load(std::sync::atomic::Ordering::SeqCst) {
+                std::thread::sleep(WATCH_EVERY);
+                report_new();
+            }
+        })
+        .ok()?;
+    Some(Watch {
+        stop,
+        thread: Some(thread),
+    })
+}
+
+impl Drop for Watch {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        report_new();
+        summary();
+    }
+}

@@ -55,6 +55,16 @@ pub struct OptimizeArgs {
 /// `sailbench optimize <file> --out <dir>`.
 pub fn optimize_cmd(a: OptimizeArgs) -> anyhow::Result<()> {
     let stop = super::rig::stop_on_signals("optimize");
+    // On a secured rig the router runs here: its denials are printed as `rig up` prints them.
+    // (The rig is resolved here as the search resolves it; a rig it cannot resolve is the
+    // search's error to report.)
+    let rig = match &a.rig {
+        Some(r) => sailbench_rigs::rig::Rig::resolve(r).ok(),
+        None => sailbench_scenarios::Scenario::load(&a.file)
+            .ok()
+            .and_then(|s| sailbench_rigs::rig::Rig::resolve(&s.rig).ok()),
+    };
+    let _denials = rig.as_ref().and_then(super::acl_watch::watch);
     let req = Request {
         file: a.file,
         rig: a.rig,
