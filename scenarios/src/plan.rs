@@ -8,7 +8,10 @@ use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
 use sailbench_env::Blackout;
 use sailbench_params::{parse, read, read_text, Check, ParamsError};
 use sailbench_physics::{force_map, GustEvent, Params};
-use sailbench_rigs::{EmulationSetup, Faults, Layout, ReportOptions, RunPlan, ServiceKind};
+use sailbench_rigs::{
+    EmulationSetup, Faults, Layout, ReportOptions, RunPlan, ServiceKind, SHIPPED_CONTROLLER_FILE,
+    SHIPPED_POOL_FILE,
+};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
 use crate::format::{Fault, Only, Scenario};
@@ -886,40 +889,53 @@ impl Campaign {
             text.clone().into_bytes(),
             layout.rig.text.clone().into_bytes(),
         ];
-        let mut physics = match resolve(base, &b.physics_dir) {
-            Some((v, d)) => {
-                for f in ["boat.toml", "pool.toml"] {
-                    inputs.push(read_ref(&file, "boat.physics_dir", v, &d.join(f))?);
-                }
-                Params::load_dir(&d)?
-            }
-            None => Params::paper_defaults(),
+        // Each file is read once: the text read goes into the fingerprint and is parsed,
+        // labelled with its path as its own loader would label it.
+        let mut read_named = |key: &str, value: &str, p: &Path| -> Result<String, ParamsError> {
+            let text = read_ref(&file, key, value, p)?;
+            inputs.push(text.clone().into_bytes());
+            Ok(text)
         };
-        let mut controller = match resolve(base, &b.controller) {
-            Some((v, p)) => {
-                inputs.push(read_ref(&file, "boat.controller", v, &p)?);
-                ControllerConfig::load(&p)?
+        let named = |p: &Path| p.display().to_string();
+        let (mut physics, pool_file) = match resolve(base, &b.physics_dir) {
+            Some((v, d)) => {
+                let (boat_toml, pool_toml) = (d.join("boat.toml"), d.join("pool.toml"));
+                let boat = read_named("boat.physics_dir", v, &boat_toml)?;
+                let pool = read_named("boat.physics_dir", v, &pool_toml)?;
+                let p =
+                    Params::from_toml_strs(&boat, &named(&boat_toml), &pool, &named(&pool_toml))?;
+                (p, named(&pool_toml))
             }
-            None => ControllerConfig::shipped(),
+            None => (Params::paper_defaults(), SHIPPED_POOL_FILE.to_string()),
+        };
+        let (mut controller, controller_file) = match resolve(base, &b.controller) {
+            Some((v, p)) => {
+                let text = read_named("boat.controller", v, &p)?;
+                (ControllerConfig::from_toml_str(&text, &p)?, named(&p))
+            }
+            None => (
+                ControllerConfig::shipped(),
+                SHIPPED_CONTROLLER_FILE.to_string(),
+            ),
         };
         let electrical = match resolve(base, &b.electrical) {
             Some((v, p)) => {
-                inputs.push(read_ref(&file, "boat.electrical", v, &p)?);
-                ElectricalParams::load(&p)?
+                let text = read_named("boat.electrical", v, &p)?;
+                ElectricalParams::from_toml_str(&text, &named(&p))?
             }
             None => ElectricalParams::paper_defaults(),
         };
         let sensors = match resolve(base, &b.sensors) {
             Some((v, p)) => {
-                inputs.push(read_ref(&file, "boat.sensors", v, &p)?);
-                SensorsParams::load(&p)?
+                let text = read_named("boat.sensors", v, &p)?;
+                SensorsParams::from_toml_str(&text, &named(&p))?
             }
             None => SensorsParams::paper_defaults(),
         };
         let star = match resolve(base, &b.star) {
             Some((v, p)) => {
-                inputs.push(read_ref(&file, "boat.star", v, &p)?);
-                StarParams::load(&p)?
+                let text = read_named("boat.star", v, &p)?;
+                StarParams::from_toml_str(&text, &named(&p))?
             }
             None => StarParams::paper_defaults(),
         };
@@ -952,10 +968,11 @@ impl Campaign {
             pw.gust_direction_sigma_deg = v;
         }
         physics.validate()?;
+        sailbench_rigs::check_wind_agrees(&physics, &pool_file, &controller, &controller_file)?;
         let map = match resolve(base, &b.force_map) {
             Some((v, p)) => {
-                inputs.push(read_ref(&file, "boat.force_map", v, &p)?);
-                ForceMap::load(&p)?
+                let text = read_named("boat.force_map", v, &p)?;
+                ForceMap::from_csv_str(&text, &p)?
             }
             None => {
                 // The map the shipped file holds: generated from these physics, written and
@@ -1043,8 +1060,8 @@ impl Campaign {
 
 /// Reads a file the scenario names under `key` (`value` as written, `path` resolved), naming
 /// the scenario, the key and the value in the error.
-fn read_ref(file: &str, key: &str, value: &str, path: &Path) -> Result<Vec<u8>, ParamsError> {
-    read_text(path).map(String::into_bytes).map_err(|e| {
+fn read_ref(file: &str, key: &str, value: &str, path: &Path) -> Result<String, ParamsError> {
+    read_text(path).map_err(|e| {
         invalid(
             file,
             key,

@@ -46,6 +46,12 @@ impl RigArgs {
     pub fn setup_at(&self, theta: f64, seed: u64) -> anyhow::Result<EmulationSetup> {
         let p = physics(&self.physics)?;
         let mut controller = ControllerConfig::load(&self.controller)?;
+        let pool_file = self.physics.as_ref().map_or_else(
+            || sailbench_rigs::SHIPPED_POOL_FILE.to_string(),
+            |d| d.join("pool.toml").display().to_string(),
+        );
+        let controller_file = self.controller.display().to_string();
+        sailbench_rigs::check_wind_agrees(&p, &pool_file, &controller, &controller_file)?;
         controller.course.theta_deg = theta;
         Ok(EmulationSetup {
             physics: p,
