@@ -16,11 +16,9 @@
 
 use crate::common;
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use common::*;
@@ -138,79 +136,6 @@ impl Drop for Hosts {
         // Deleting a namespace deletes the veth end inside it, and with it the pair.
         let _ = ip(&["netns", "del", &self.pc]);
         let _ = ip(&["netns", "del", &self.pi]);
-    }
-}
-
-/// A process whose stdout lines are collected as they come; SIGTERM, then SIGKILL, on drop
-/// (so `rig up` stops its own children).
-struct Live {
-    child: Option<Child>,
-    lines: Arc<Mutex<Vec<(Instant, String)>>>,
-}
-
-impl Live {
-    fn spawn(mut cmd: Command) -> Self {
-        cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
-        let mut child = cmd.spawn().expect("spawn");
-        let out = child.stdout.take().expect("stdout");
-        let lines = Arc::new(Mutex::new(Vec::new()));
-        let sink = Arc::clone(&lines);
-        std::thread::spawn(move || {
-            for line in BufReader::new(out).lines().map_while(Result::ok) {
-                sink.lock().unwrap().push((Instant::now(), line));
-            }
-        });
-        Self {
-            child: Some(child),
-            lines,
-        }
-    }
-
-    /// The first line containing every needle, waiting at most `timeout`.
-    fn wait_line(&self, needles: &[&str], timeout: Duration) -> Option<(Instant, String)> {
-        wait_for(timeout, || {
-            self.lines
-                .lock()
-                .unwrap()
-                .iter()
-                .find(|(_, l)| needles.iter().all(|n| l.contains(n)))
-                .cloned()
-        })
-    }
-
-    fn text(&self) -> String {
-        let l = self.lines.lock().unwrap();
-        l.iter()
-            .map(|(_, s)| s.as_str())
-            .collect::<Vec<_>>()
-            .join("\n")
-    }
-
-    /// Waits for the exit within `timeout`.
-    fn wait(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
-        let child = self.child.as_mut()?;
-        let status = wait_for(timeout, || child.try_wait().ok().flatten());
-        if status.is_some() {
-            self.child = None;
-        }
-        status
-    }
-}
-
-impl Drop for Live {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            if let Ok(pid) = i32::try_from(c.id()) {
-                // SAFETY: kill(2) on our own, not yet reaped child.
-                unsafe {
-                    libc::kill(pid, libc::SIGTERM);
-                }
-            }
-            if wait_for(Duration::from_secs(10), || c.try_wait().ok().flatten()).is_none() {
-                let _ = c.kill();
-                let _ = c.wait();
-            }
-        }
     }
 }
 
@@ -355,86 +280,6 @@ fn a_scenario_campaign_on_pi_emulated_across_two_hosts_equals_one_process() {
     for ((name, x), (_, y)) in a.iter().zip(&b) {
         assert!(x == y, "{name} differs between two hosts and one process");
     }
-}
-
-/// A CA and the pc, pi and router certificates for `host`, in `dir/certs`.
-fn make_certs(dir: &Path, host: &str) -> std::path::PathBuf {
-    let certs = dir.join("certs");
-    let out = run(
-        &s(&[
-            "certs",
-            "--out",
-            &certs.display().to_string(),
-            "--host",
-            host,
-        ]),
-        Duration::from_secs(30),
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    certs
-}
-
-fn write_rig(dir: &Path, certs: &Path, ep: &str, rig: &str) -> std::path::PathBuf {
-    let text = format!(
-        r#"name = "secured"
-bus_rig = "{rig}"
-clock = "realtime"
-[failsafe]
-command_timeout_ms = 200
-[zenoh]
-topology = "router"
-endpoint = "{ep}"
-lease_ms = 1000
-[zenoh.tls]
-certs_dir = "{certs}"
-[zenoh.acl]
-controller_cn = "sailbench-pc"
-boat_cns = ["sailbench-pi"]
-[services.motor]
-side = "pc"
-transport = "zenoh"
-[services.devices]
-side = "pi"
-transport = "zenoh"
-"#,
-        certs = certs.display()
-    );
-    let p = dir.join("secured.toml");
-    std::fs::write(&p, text).expect("rig file");
-    p
-}
-
-/// A zenoh client config with the TLS identity `who` (as an operator's tool would use).
-fn identity(dir: &Path, certs: &Path, who: &str) -> std::path::PathBuf {
-    let f = |n: &str| certs.join(n).display().to_string();
-    let text = format!(
-        r#"{{ transport: {{ link: {{ tls: {{ root_ca_certificate: "{ca}", connect_certificate: "{c}", connect_private_key: "{k}", listen_certificate: "{c}", listen_private_key: "{k}", enable_mtls: true }} }} }} }}"#,
-        ca = f("ca.pem"),
-        c = f(&format!("{who}.pem")),
-        k = f(&format!("{who}-key.pem")),
-    );
-    let p = dir.join(format!("{who}.json5"));
-    std::fs::write(&p, text).expect("identity file");
-    p
-}
-
-fn client(rig: &str, ep: &str, id: &Path) -> Vec<String> {
-    s(&[
-        "--backend",
-        "zenoh",
-        "--rig",
-        rig,
-        "--zenoh-mode",
-        "client",
-        "--connect",
-        ep,
-        "--zenoh-config",
-        &id.display().to_string(),
-    ])
 }
 
 /// Left duties the boat's motors ran during about a second.

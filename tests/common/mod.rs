@@ -1,10 +1,11 @@
 //! Helpers shared by the integration tests: isolated resources and bounded waits.
 #![allow(dead_code)]
 
-use std::io::Read;
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use sailbench_bus::{BackendKind, BusConfig, ZenohMode};
@@ -367,6 +368,163 @@ pub fn wait_for<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Optio
         std::thread::sleep(Duration::from_millis(10));
     }
     None
+}
+
+/// A process whose stdout lines are collected as they come; SIGTERM, then SIGKILL, on drop
+/// (so `rig up` stops its own children).
+pub struct Live {
+    child: Option<Child>,
+    /// Each line with when it came.
+    pub lines: Arc<Mutex<Vec<(Instant, String)>>>,
+}
+
+impl Live {
+    pub fn spawn(mut cmd: Command) -> Self {
+        cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
+        let mut child = cmd.spawn().expect("spawn");
+        let out = child.stdout.take().expect("stdout");
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let sink = Arc::clone(&lines);
+        std::thread::spawn(move || {
+            for line in BufReader::new(out).lines().map_while(Result::ok) {
+                sink.lock().unwrap().push((Instant::now(), line));
+            }
+        });
+        Self {
+            child: Some(child),
+            lines,
+        }
+    }
+
+    /// The first line containing every needle, waiting at most `timeout`.
+    pub fn wait_line(&self, needles: &[&str], timeout: Duration) -> Option<(Instant, String)> {
+        wait_for(timeout, || {
+            self.lines
+                .lock()
+                .unwrap()
+                .iter()
+                .find(|(_, l)| needles.iter().all(|n| l.contains(n)))
+                .cloned()
+        })
+    }
+
+    pub fn text(&self) -> String {
+        let l = self.lines.lock().unwrap();
+        l.iter()
+            .map(|(_, s)| s.as_str())
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    /// Waits for the exit within `timeout`.
+    pub fn wait(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
+        let child = self.child.as_mut()?;
+        let status = wait_for(timeout, || child.try_wait().ok().flatten());
+        if status.is_some() {
+            self.child = None;
+        }
+        status
+    }
+}
+
+impl Drop for Live {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            if let Ok(pid) = i32::try_from(c.id()) {
+                // SAFETY: kill(2) on our own, not yet reaped child.
+                unsafe {
+                    libc::kill(pid, libc::SIGTERM);
+                }
+            }
+            if wait_for(Duration::from_secs(10), || c.try_wait().ok().flatten()).is_none() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+}
+
+/// A CA and the pc, pi and router certificates for `host`, in `dir/certs`.
+pub fn make_certs(dir: &Path, host: &str) -> PathBuf {
+    let certs = dir.join("certs");
+    let out = run(
+        &s(&[
+            "certs",
+            "--out",
+            &certs.display().to_string(),
+            "--host",
+            host,
+        ]),
+        Duration::from_secs(30),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    certs
+}
+
+/// A secured real-time rig file in `dir`: the motor controller on the PC, the devices on the
+/// Pi, QUIC at `ep` with mutual TLS from `certs` and the access list; bus rig `rig`.
+pub fn write_rig(dir: &Path, certs: &Path, ep: &str, rig: &str) -> PathBuf {
+    let text = format!(
+        r#"name = "secured"
+bus_rig = "{rig}"
+clock = "realtime"
+[failsafe]
+command_timeout_ms = 200
+[zenoh]
+topology = "router"
+endpoint = "{ep}"
+lease_ms = 1000
+[zenoh.tls]
+certs_dir = "{certs}"
+[zenoh.acl]
+controller_cn = "sailbench-pc"
+boat_cns = ["sailbench-pi"]
+[services.motor]
+side = "pc"
+transport = "zenoh"
+[services.devices]
+side = "pi"
+transport = "zenoh"
+"#,
+        certs = certs.display()
+    );
+    let p = dir.join("secured.toml");
+    std::fs::write(&p, text).expect("rig file");
+    p
+}
+
+/// A zenoh client config with the TLS identity `who` (as an operator's tool would use).
+pub fn identity(dir: &Path, certs: &Path, who: &str) -> PathBuf {
+    let f = |n: &str| certs.join(n).display().to_string();
+    let text = format!(
+        r#"{{ transport: {{ link: {{ tls: {{ root_ca_certificate: "{ca}", connect_certificate: "{c}", connect_private_key: "{k}", listen_certificate: "{c}", listen_private_key: "{k}", enable_mtls: true }} }} }} }}"#,
+        ca = f("ca.pem"),
+        c = f(&format!("{who}.pem")),
+        k = f(&format!("{who}-key.pem")),
+    );
+    let p = dir.join(format!("{who}.json5"));
+    std::fs::write(&p, text).expect("identity file");
+    p
+}
+
+/// The bus flags of a zenoh client of rig `rig` at `ep` with the identity file `id`.
+pub fn client(rig: &str, ep: &str, id: &Path) -> Vec<String> {
+    s(&[
+        "--backend",
+        "zenoh",
+        "--rig",
+        rig,
+        "--zenoh-mode",
+        "client",
+        "--connect",
+        ep,
+        "--zenoh-config",
+        &id.display().to_string(),
+    ])
 }
 
 #[test]
