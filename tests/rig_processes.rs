@@ -57,7 +57,7 @@ fn run_record_is_identical_in_process_over_iceoryx2_and_over_zenoh() {
 
 /// The command line of every live process whose parent is `parent`, by pid (a zombie, dead
 /// but not yet reaped, is left out).
-fn children_of(parent: u32) -> Vec<(u32, Vec<String>)> {
+pub(crate) fn children_of(parent: u32) -> Vec<(u32, Vec<String>)> {
     let mut out = Vec::new();
     for entry in std::fs::read_dir("/proc").expect("/proc").flatten() {
         let Some(pid) = entry
@@ -102,7 +102,7 @@ fn alive(pid: u32) -> bool {
 }
 
 /// A long run as one iceoryx2 process per service, started under a guard.
-fn long_run_per_service(space: &IoxSpace) -> Guard {
+pub(crate) fn long_run_per_service(space: &IoxSpace) -> Guard {
     let mut args = sail_args("40", &["--loops", "500", "--time-limit-s", "100000"]);
     args.extend(space.flags("crash"));
     Guard::spawn(sailbench(&args))
@@ -134,8 +134,8 @@ fn a_child_killed_unasked_ends_the_run_at_once_naming_the_service() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "the run went on: {stderr}");
     assert!(
-        stderr.contains("service 'sail' crashed (killed by signal 9 (SIGKILL))"),
-        "the failure does not name the service and how it died: {stderr}"
+        stderr.contains("process 'sail' crashed (killed by signal 9 (SIGKILL)); its service: sail"),
+        "the failure does not name the process, how it died and its service: {stderr}"
     );
     // Seen at once, not after the clock gave up waiting for its step-done.
     assert!(!stderr.contains("timed out"), "{stderr}");

@@ -400,6 +400,11 @@ impl<'l> ProcessRun<'l> {
             env: Vec::new(),
             restart: p.restart,
             max_restarts: p.max_restarts,
+            hosts: p
+                .services
+                .iter()
+                .map(|s| s.kind.name().to_string())
+                .collect(),
         }
     }
 
@@ -524,7 +529,13 @@ impl<'l> ProcessRun<'l> {
         let mut events = watcher.subscriber(EVENTS)?;
         let mut boat_events = watcher.subscriber(BOAT_EVENTS)?;
         let links = if bus.kind() == BackendKind::Zenoh {
-            Some(bus.link_watch()?)
+            Some(PeerWatch::new(
+                bus.link_watch()?,
+                self.layout,
+                self.side,
+                env.processes.verbose,
+                !realtime,
+            ))
         } else {
             None
         };
@@ -565,7 +576,6 @@ impl<'l> ProcessRun<'l> {
         // given step (`Clock::run_lockstep_hosting`).
         let one_hop =
             hosted.is_some() && self.layout.processes.len() == 2 && setup.faults.kills.is_empty();
-        let peers: Vec<String> = layout_peers(self.layout, self.side);
         let mut failure: Option<String> = None;
         let mut last_poll = Instant::now();
         let started = Instant::now();
@@ -575,6 +585,7 @@ impl<'l> ProcessRun<'l> {
         let mut on_poll = env.on_poll.take();
         let mut loops_done = 0u32;
         let duration = env.duration;
+        let steps = (plan.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
         let mut check = |step: u64| -> Result<bool, sailbench_bus::BusError> {
             let mut done = false;
             // The boat's own events: its failsafe trips, nothing that ends or counts a run.
@@ -629,24 +640,16 @@ impl<'l> ProcessRun<'l> {
                     });
                 }
                 if let Some(l) = &links {
-                    while let Some(ev) = l.try_next() {
-                        match ev {
-                            LinkEvent::Up { process, zid }
-                                if verbose && peers.contains(&process) =>
-                            {
-                                println!("rig: peer '{process}' up ({zid})")
-                            }
-                            LinkEvent::Down { process, zid }
-                                if verbose && peers.contains(&process) =>
-                            {
-                                println!("rig: lost peer '{process}' ({zid})")
-                            }
-                            _ => {}
-                        }
+                    // The run steps: every participant has joined, so each remote process
+                    // has its token up, and from now on its loss fails the run.
+                    l.stepping(&retire);
+                    l.poll(&retire);
+                    if let Some(lost) = l.lost() {
+                        failure.get_or_insert(lost);
                     }
                 }
                 match sup.poll() {
-                    Ok(evs) => report_events(evs, verbose),
+                    Ok(evs) => report_events(&sup, evs, verbose),
                     Err(e) => failure = Some(e.to_string()),
                 }
                 if let Some(f) = sup.failed() {
@@ -659,9 +662,13 @@ impl<'l> ProcessRun<'l> {
                     done = true;
                 }
             }
-            Ok(done || stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)))
+            let done = done || stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+            if let Some(l) = links.as_ref().filter(|_| done || step + 1 >= steps) {
+                // The clock stops the run now: the other side's processes end with it.
+                l.ended();
+            }
+            Ok(done)
         };
-        let steps = (plan.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
         let mut spec = RunSpec::new(dt_ns, steps);
         spec.timeout = env.processes.timeout;
         let result = if realtime {
@@ -685,8 +692,9 @@ impl<'l> ProcessRun<'l> {
             let prefix = (self.bus.own.backend == BackendKind::Iceoryx2)
                 .then_some(self.bus.own.iceoryx2.prefix.as_str());
             std::thread::scope(|scope| {
-                let watcher =
-                    scope.spawn(|| retire_the_dead(&watch, &services, &retire, prefix, &ran));
+                let watcher = scope.spawn(|| {
+                    retire_the_dead(&watch, &services, &retire, links.as_ref(), prefix, &ran)
+                });
                 let result = match local.as_mut() {
                     Some((_, members)) => {
                         clock.run_lockstep_hosting(&spec, members, one_hop, &mut check)
@@ -704,17 +712,21 @@ impl<'l> ProcessRun<'l> {
         // A child that died while the clock waited is reported by name, before the clock's
         // own error.
         match sup.poll() {
-            Ok(evs) => report_events(evs, verbose),
+            Ok(evs) => report_events(&sup, evs, verbose),
             Err(e) => failure = failure.or(Some(e.to_string())),
         }
         if let Some(f) = sup.failed() {
             failure.get_or_insert_with(|| f.to_string());
         }
-        // After a clean end the children stop by themselves (the clock's stop tick); after a
-        // crash or a signal they are told to at once; when the clock gave up, a short grace
-        // lets the participant it waited for say what it was waiting for.
-        let grace = if interrupted || failure.is_some() {
+        // After a clean end the children stop by themselves (the clock's stop tick), and so
+        // after a signal that stopped the clock: ending by themselves they drop their buses,
+        // and iceoryx2 removes their shared memory and files (which a SIGTERM would leave
+        // behind). After a crash they are told to at once; when the clock gave up, a short
+        // grace lets the participant it waited for say what it was waiting for.
+        let grace = if failure.is_some() || (interrupted && result.is_err()) {
             Duration::ZERO
+        } else if interrupted {
+            Duration::from_secs(2)
         } else if result.is_err() {
             Duration::from_secs(2)
         } else {
@@ -748,16 +760,21 @@ impl<'l> ProcessRun<'l> {
 }
 
 /// Until `ran` goes false: retires the services of every watched process that has ended,
-/// and, on iceoryx2 prefix `iox_prefix`, removes the shared memory it left unfinished.
+/// and of every remote process `links` sees lost, and, on iceoryx2 prefix `iox_prefix`,
+/// removes the shared memory it left unfinished.
 fn retire_the_dead(
     watch: &ExitWatch,
     services: &[(String, Vec<&'static str>)],
     retire: &Retire,
+    links: Option<&PeerWatch>,
     iox_prefix: Option<&str>,
     ran: &AtomicBool,
 ) {
     let mut retired: Vec<String> = Vec::new();
     while ran.load(Ordering::SeqCst) {
+        if let Some(l) = links {
+            l.poll(retire);
+        }
         let mut died = false;
         for name in watch.ended() {
             if retired.iter().any(|r| r == name) {
@@ -783,21 +800,168 @@ fn retire_the_dead(
     }
 }
 
+/// The other side's processes as the runner sees them over zenoh: their liveliness tokens
+/// (`sailbench_bus::link`), up and lost. A remote process has no child here for the
+/// supervisor to watch: when it dies (or its link does), its token is all that goes, and in
+/// lockstep the clock would wait for its services' answers until its timeout. Once the run
+/// steps, a remote process whose last token goes is a lost peer: said at once, its services
+/// retired (the clock stops waiting for them within the step) and, in lockstep, the run
+/// fails naming it. Before the run steps a token that goes is no loss: it may be the last
+/// run's process ending (a join that does not come is the join timeout's to name).
+pub(crate) struct PeerWatch {
+    links: sailbench_bus::link::LinkWatch,
+    /// Peer processes whose coming and going is told (`verbose`): the other side's and the
+    /// runner.
+    peers: Vec<String>,
+    /// The other side's processes, by bus process name, with their services.
+    remote: Vec<(String, Vec<&'static str>)>,
+    verbose: bool,
+    fail_on_loss: bool,
+    state: std::sync::Mutex<PeerState>,
+}
+
+#[derive(Default)]
+struct PeerState {
+    /// Live tokens (zenoh session ids) per process.
+    live: BTreeMap<String, std::collections::BTreeSet<String>>,
+    stepping: bool,
+    /// The run's steps are over: its processes end with it.
+    ended: bool,
+    /// The first loss, worded as the run's failure.
+    lost: Option<String>,
+}
+
+impl PeerWatch {
+    /// A watch on `links` for the runner of `side` of `layout`; `fail_on_loss` for a
+    /// lockstep run (a real-time run goes on, the boat's failsafe takes over).
+    pub(crate) fn new(
+        links: sailbench_bus::link::LinkWatch,
+        layout: &Layout,
+        side: Side,
+        verbose: bool,
+        fail_on_loss: bool,
+    ) -> Self {
+        let remote = layout
+            .processes
+            .iter()
+            .filter(|p| p.side != side)
+            .map(|p| {
+                let names = p.services.iter().map(|s| s.kind.name()).collect();
+                (p.service_list().replace(',', "+"), names)
+            })
+            .collect();
+        Self {
+            links,
+            peers: layout_peers(layout, side),
+            remote,
+            verbose,
+            fail_on_loss,
+            state: std::sync::Mutex::new(PeerState::default()),
+        }
+    }
+
+    fn state(&self) -> std::sync::MutexGuard<'_, PeerState> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The run steps: from now on a remote process without a live token is lost (one whose
+    /// token went while the run joined is lost now).
+    pub(crate) fn stepping(&self, retire: &Retire) {
+        let mut st = self.state();
+        if st.stepping || st.ended {
+            return;
+        }
+        st.stepping = true;
+        if self.verbose {
+            println!("rig: every participant joined, the run steps");
+        }
+        for (process, _) in &self.remote {
+            if st.live.get(process).is_none_or(|z| z.is_empty()) {
+                self.lose(&mut st, process, "no token", retire);
+            }
+        }
+    }
+
+    /// The run's steps are over: a token that goes from now on is a process ending with
+    /// the run.
+    pub(crate) fn ended(&self) {
+        let mut st = self.state();
+        st.stepping = false;
+        st.ended = true;
+    }
+
+    /// Takes the pending link events: prints them, and retires the services of a remote
+    /// process that is lost.
+    pub(crate) fn poll(&self, retire: &Retire) {
+        while let Some(ev) = self.links.try_next() {
+            let mut st = self.state();
+            match ev {
+                LinkEvent::Up { process, zid } => {
+                    if self.verbose && self.peers.contains(&process) {
+                        println!("rig: peer '{process}' up ({zid})");
+                    }
+                    st.live.entry(process).or_default().insert(zid);
+                }
+                LinkEvent::Down { process, zid } => {
+                    let left = st.live.get_mut(&process).map(|z| {
+                        z.remove(&zid);
+                        z.len()
+                    });
+                    let remote = self.remote.iter().any(|(p, _)| *p == process);
+                    if remote && left.unwrap_or(0) == 0 && st.stepping {
+                        self.lose(&mut st, &process, &zid, retire);
+                    } else if self.verbose && self.peers.contains(&process) {
+                        println!("rig: lost peer '{process}' ({zid})");
+                    }
+                }
+            }
+        }
+    }
+
+    fn lose(&self, st: &mut PeerState, process: &str, zid: &str, retire: &Retire) {
+        println!("rig: lost peer '{process}' ({zid})");
+        let Some((_, services)) = self.remote.iter().find(|(p, _)| p == process) else {
+            return;
+        };
+        if !self.fail_on_loss {
+            return;
+        }
+        for s in services {
+            retire.retire(s);
+        }
+        st.lost.get_or_insert_with(|| {
+            format!(
+                "lost peer '{process}' (services {}): its process ended or the link to it \
+                 was lost",
+                services.join(", ")
+            )
+        });
+    }
+
+    /// The run's failure, once a remote process is lost (lockstep).
+    pub(crate) fn lost(&self) -> Option<String> {
+        self.state().lost.clone()
+    }
+}
+
 /// Prints what the supervisor saw: a crash always (with its restart, if any), the rest
 /// with `verbose`.
-fn report_events(events: Vec<Event>, verbose: bool) {
+fn report_events(sup: &Supervisor, events: Vec<Event>, verbose: bool) {
     for ev in events {
         match ev {
             Event::Crashed {
                 name,
                 how,
                 restart: Some((n, max)),
-            } if verbose => println!("rig: service '{name}' crashed ({how}); restart {n} of {max}"),
+            } if verbose => println!(
+                "rig: {}; restart {n} of {max}",
+                sup.crash_words(&name, &how)
+            ),
             Event::Crashed {
                 name,
                 how,
                 restart: None,
-            } => println!("rig: service '{name}' crashed ({how})"),
+            } => println!("rig: {}", sup.crash_words(&name, &how)),
             Event::Exited { name, .. } if verbose => println!("rig: '{name}' finished"),
             _ => {}
         }
@@ -1042,10 +1206,8 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
             if let Some(f) = env.on_poll.as_mut() {
                 f(Progress::default());
             }
-            report_events(
-                sup.poll().map_err(|e| SailError::Setup(e.to_string()))?,
-                true,
-            );
+            let events = sup.poll().map_err(|e| SailError::Setup(e.to_string()))?;
+            report_events(&sup, events, true);
             if let Some(f) = sup.failed() {
                 failure = Some(f.to_string());
                 break;

@@ -100,6 +100,8 @@ pub struct ProcSpec {
     pub restart: Restart,
     /// Most restarts with [`Restart::OnFailure`], over the supervisor's life.
     pub max_restarts: u32,
+    /// The services the process hosts, named when it crashes (none: only its name).
+    pub hosts: Vec<String>,
 }
 
 impl ProcSpec {
@@ -112,6 +114,7 @@ impl ProcSpec {
             env: Vec::new(),
             restart: Restart::Never,
             max_restarts: 0,
+            hosts: Vec::new(),
         }
     }
 }
@@ -165,7 +168,7 @@ pub struct StopReport {
     pub ended_by_themselves: Vec<String>,
     /// Of those, the ones that ended with a failure (not counting an end asked for with
     /// [`Supervisor::kill`]), worded as [`Supervisor::failed`]
-    /// (`service 'NAME' crashed (exit status 3)`). Stopping does not make them a failure of
+    /// (`process 'NAME' crashed (exit status 3)`). Stopping does not make them a failure of
     /// the side; the caller decides.
     pub crashed: Vec<String>,
     /// Ended after SIGTERM.
@@ -256,9 +259,17 @@ fn signal_name(signal: libc::c_int) -> &'static str {
     }
 }
 
-/// `service 'NAME' crashed (HOW)`: the wording of a failure.
-fn crash_message(name: &str, how: &str) -> String {
-    format!("service '{name}' crashed ({how})")
+/// `process 'NAME' crashed (HOW); its services: A, B`: the wording of a failure. A child
+/// is a process, which may host several services ([`ProcSpec::hosts`], named when known).
+fn crash_message(name: &str, hosts: &[String], how: &str) -> String {
+    match hosts {
+        [] => format!("process '{name}' crashed ({how})"),
+        [one] => format!("process '{name}' crashed ({how}); its service: {one}"),
+        many => format!(
+            "process '{name}' crashed ({how}); its services: {}",
+            many.join(", ")
+        ),
+    }
 }
 
 /// One supervised service and its current process.
@@ -408,7 +419,7 @@ impl Supervisor {
             }
             if restart.is_none() {
                 self.failed
-                    .get_or_insert_with(|| crash_message(&name, &how));
+                    .get_or_insert_with(|| crash_message(&name, &p.spec.hosts, &how));
             }
             self.pending.push(Event::Crashed { name, how, restart });
         }
@@ -418,8 +429,8 @@ impl Supervisor {
         }
     }
 
-    /// The first failure that stops the side: `service 'NAME' crashed (exit status 3)`, `service
-    /// 'NAME' crashed (killed by signal 9 (SIGKILL))`.
+    /// The first failure that stops the side: `process 'NAME' crashed (exit status 3)`,
+    /// `process 'NAME' crashed (killed by signal 9 (SIGKILL)); its services: A, B`.
     pub fn failed(&self) -> Option<&str> {
         self.failed.as_deref()
     }
@@ -503,9 +514,10 @@ impl Supervisor {
         for r in ended {
             if let Some(status) = r.status {
                 if !status.success() && !r.killed_on_purpose {
+                    let hosts = self.hosts_of(&r.name);
                     report
                         .crashed
-                        .push(crash_message(&r.name, &describe(status)));
+                        .push(crash_message(&r.name, hosts, &describe(status)));
                 }
             }
             report.ended_by_themselves.push(r.name);
@@ -523,6 +535,20 @@ impl Supervisor {
             .map(|p| p.spec.name.clone())
             .collect();
         report
+    }
+
+    /// The services the child `name` hosts, as its [`ProcSpec::hosts`].
+    fn hosts_of(&self, name: &str) -> &[String] {
+        self.procs
+            .iter()
+            .find(|p| p.spec.name == name)
+            .map_or(&[], |p| p.spec.hosts.as_slice())
+    }
+
+    /// A crash of the child `name` (ended `how`), worded as [`Supervisor::failed`] words it:
+    /// for printing an [`Event::Crashed`].
+    pub fn crash_words(&self, name: &str, how: &str) -> String {
+        crash_message(name, self.hosts_of(name), how)
     }
 
     fn index_of(&self, name: &str) -> usize {
@@ -933,7 +959,52 @@ mod tests {
             events.contains(&crashed("bad", "exit status 3", None)),
             "{events:?}"
         );
-        assert_eq!(sup.failed(), Some("service 'bad' crashed (exit status 3)"));
+        assert_eq!(
+            sup.failed(),
+            Some("process \'bad\' crashed (exit status 3)")
+        );
+    }
+
+    #[test]
+    fn a_crash_names_the_process_and_the_services_it_hosted() {
+        let mut sup = Supervisor::new(false);
+        sup.add(ProcSpec {
+            hosts: vec!["course".into(), "rudder".into(), "sail".into()],
+            ..sh("boat", "exit 3")
+        })
+        .unwrap();
+        sup.add(ProcSpec {
+            hosts: vec!["physics".into()],
+            ..sh("physics", "exit 5")
+        })
+        .unwrap();
+        sup.start_all().unwrap();
+        let events = poll_until(&mut sup, |s| s.running() == 0);
+        let words: Vec<String> = events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Crashed { name, how, .. } => Some(sup.crash_words(name, how)),
+                _ => None,
+            })
+            .collect();
+        assert!(
+            words.contains(
+                &"process 'boat' crashed (exit status 3); its services: course, rudder, sail"
+                    .to_string()
+            ),
+            "{words:?}"
+        );
+        assert!(
+            words.contains(
+                &"process 'physics' crashed (exit status 5); its service: physics".to_string()
+            ),
+            "{words:?}"
+        );
+        let failed = sup.failed().expect("failed");
+        assert!(
+            failed.starts_with("process '") && failed.contains("; its service"),
+            "{failed}"
+        );
     }
 
     #[test]
@@ -962,7 +1033,7 @@ mod tests {
         );
         assert_eq!(
             sup.failed(),
-            Some("service 'victim' crashed (killed by signal 9 (SIGKILL))")
+            Some("process \'victim\' crashed (killed by signal 9 (SIGKILL))")
         );
     }
 
@@ -982,7 +1053,7 @@ mod tests {
         );
         assert_eq!(
             sup.failed(),
-            Some("service 'flaky' crashed (exit status 3)")
+            Some("process \'flaky\' crashed (exit status 3)")
         );
     }
 
@@ -995,7 +1066,7 @@ mod tests {
         assert_eq!(events, [crashed("flaky", "exit status 3", None)]);
         assert_eq!(
             sup.failed(),
-            Some("service 'flaky' crashed (exit status 3)")
+            Some("process \'flaky\' crashed (exit status 3)")
         );
     }
 
@@ -1104,7 +1175,7 @@ mod tests {
             report,
             StopReport {
                 ended_by_themselves: vec!["clean".into(), "dirty".into()],
-                crashed: vec!["service 'dirty' crashed (exit status 4)".into()],
+                crashed: vec!["process \'dirty\' crashed (exit status 4)".into()],
                 ..StopReport::default()
             }
         );
@@ -1245,7 +1316,7 @@ mod tests {
         );
         assert_eq!(
             sup.failed(),
-            Some("service 'vanishing' crashed (exit status 3)")
+            Some("process \'vanishing\' crashed (exit status 3)")
         );
     }
 

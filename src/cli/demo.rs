@@ -236,7 +236,8 @@ pub fn run_demo_processes(
         ]);
     }
     let bus = Bus::open(&clock_cfg, "clock")?;
-    let mut clock = Clock::new(&bus, SERVICES.len(), Duration::from_secs(20))?;
+    let mut clock = Clock::new(&bus, SERVICES.len(), Duration::from_secs(20))?
+        .with_names(SERVICES.iter().copied());
     let exe = std::env::current_exe().context("cannot find the sailbench executable")?;
     let mut sup = Supervisor::new(false);
     for name in SERVICES {
