@@ -17,6 +17,7 @@ mod camera_real;
 mod campaign;
 mod cli;
 mod cli_exits;
+mod docs_commands;
 mod hostile;
 mod links;
 mod lockstep_backends;

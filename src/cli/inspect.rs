@@ -271,17 +271,19 @@ pub fn topics(a: TopicsArgs) -> anyhow::Result<()> {
     let mut counters = Vec::new();
     for t in TOPICS {
         if let Some(c) = dispatch_topic!(t.index, |topic| counter(&node, topic)) {
-            counters.push(c?);
+            counters.push((t.index, c?));
         }
     }
     let window = Duration::from_secs_f64(a.window_s);
     let mut hb_sub = node.subscriber(HEARTBEAT)?;
     let start = Instant::now();
-    let mut counts = vec![0u64; counters.len()];
+    // By the topic's index: a topic without a counter (one `dispatch_topic!` has no
+    // counter for) counts none, and the indexes of the others stay theirs.
+    let mut counts = vec![0u64; TOPICS.iter().map(|t| t.index + 1).max().unwrap_or(0)];
     let mut beats: BTreeMap<String, Heartbeat> = BTreeMap::new();
     while start.elapsed() < window {
-        for (i, c) in counters.iter_mut().enumerate() {
-            counts[i] += c.poll()?;
+        for (i, c) in counters.iter_mut() {
+            counts[*i] += c.poll()?;
         }
         while let Some(hb) = hb_sub.try_recv()? {
             beats.insert(heartbeat_name(&hb), hb);
