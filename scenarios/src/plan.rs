@@ -704,6 +704,18 @@ impl Scenario {
                     ));
                 }
                 c.closed(&k("at_s"), *at_s, 0.0, 86_400.0)?;
+                // The run ends at its limit: a later kill would be accepted and do nothing.
+                let limit = self.stop.time_limit_s;
+                if *at_s >= limit {
+                    return Err(c.out(
+                        &k("at_s"),
+                        *at_s,
+                        format!(
+                            "a time before stop.time_limit_s: the kill at t={at_s} s is after \
+                             the run's limit of {limit} s and would do nothing"
+                        ),
+                    ));
+                }
             }
         }
         if let Some(t) = &f.only().theta_deg {

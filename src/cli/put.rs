@@ -2,11 +2,11 @@
 //!
 //! The header may be left out. Messages are stamped with the time of the clock's latest
 //! tick when a clock runs (so a boat side in real time takes them as fresh), else with
-//! `--time-ns`.
+//! `--time-ns`. The JSON names exactly the fields of the topic's type, and a command's values
+//! lie in the range the hardware takes (`sailbench_rigs::put`).
 
 use std::time::{Duration, Instant};
 
-use anyhow::Context;
 use clap::Args;
 use sailbench_bus::{Bus, Node};
 use sailbench_bus_schema::{dispatch_topic, Message, Topic, TICK};
@@ -45,19 +45,7 @@ pub struct PutArgs {
 }
 
 fn put_topic<M: Message>(node: &Node, topic: Topic<M>, a: &PutArgs) -> anyhow::Result<()> {
-    let mut v: serde_json::Value = serde_json::from_str(&a.json)
-        .with_context(|| format!("{}: the message is not JSON", a.topic))?;
-    if let Some(obj) = v.as_object_mut() {
-        obj.entry("header")
-            .or_insert_with(|| serde_json::json!({"time_ns": 0, "seq": 0, "source": 0}));
-    }
-    let msg: M = serde_json::from_value(v).map_err(|e| {
-        anyhow::anyhow!(
-            "{}: the JSON does not make a {}: {e}",
-            a.topic,
-            topic.info().type_name
-        )
-    })?;
+    let msg: M = sailbench_rigs::put::message_from_json(&a.topic, &a.json)?;
     let mut publisher = node.publisher(topic)?;
     let mut ticks = node.subscriber(TICK)?;
     let mut stamp = a.time_ns;

@@ -36,7 +36,7 @@ pub use error::{
     SetCompassOffsetError, SetDutyError, SetRudderError, SetSailError,
 };
 pub use traits::compass::Compass;
-pub use traits::motors::{MotorDuty, Motors};
+pub use traits::motors::{clip_duty, MotorDuty, Motors, MOTOR_DUTY_RANGE};
 pub use traits::power::{PowerMonitor, PowerReading};
 pub use traits::rudder::{RudderAngles, RudderServos, RUDDER_LIMIT_DEG};
 pub use traits::sail::{SailServo, SAIL_LIMIT_DEG};

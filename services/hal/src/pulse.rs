@@ -1,6 +1,8 @@
 //! Pulse-width maths of the PCA9685 outputs: servo angle <-> pulse, ESC duty <-> pulse,
 //! pulse <-> 12-bit PWM ticks. Pure functions, no bus.
 
+use crate::clip_duty;
+
 /// Which way a servo turns for a positive command, as mounted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -64,14 +66,14 @@ pub struct EscPulseMap {
 }
 
 impl EscPulseMap {
-    /// Pulse width (us) for a duty, the duty clamped to [0, 1].
+    /// Pulse width (us) for a duty, the duty clipped to [`crate::MOTOR_DUTY_RANGE`].
     pub fn pulse_us(&self, duty: f64) -> f64 {
-        self.stop_us + duty.clamp(0.0, 1.0) * (self.full_us - self.stop_us)
+        self.stop_us + clip_duty(duty) * (self.full_us - self.stop_us)
     }
 
     /// The duty a pulse width encodes.
     pub fn duty(&self, pulse_us: f64) -> f64 {
-        ((pulse_us - self.stop_us) / (self.full_us - self.stop_us)).clamp(0.0, 1.0)
+        clip_duty((pulse_us - self.stop_us) / (self.full_us - self.stop_us))
     }
 }
 

@@ -50,10 +50,7 @@ impl Motors for EmulatedMotors {
         if !d.motors.armed {
             return Ok(MotorDuty::ZERO);
         }
-        let clipped = MotorDuty {
-            left: duty.left.clamp(0.0, 1.0),
-            right: duty.right.clamp(0.0, 1.0),
-        };
+        let clipped = duty.clipped();
         d.motors.duty = clipped;
         Ok(clipped)
     }

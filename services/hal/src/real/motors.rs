@@ -71,10 +71,7 @@ impl<I2C: I2c> Motors for Pca9685Motors<I2C> {
         if !self.armed {
             return Ok(MotorDuty::ZERO);
         }
-        let clipped = MotorDuty {
-            left: duty.left.clamp(0.0, 1.0),
-            right: duty.right.clamp(0.0, 1.0),
-        };
+        let clipped = duty.clipped();
         self.output(clipped).map_err(SetDutyError::Device)?;
         self.duty = clipped;
         Ok(clipped)

@@ -1,6 +1,12 @@
 //! The two bow motors behind their ESCs.
 
+use std::ops::RangeInclusive;
+
 use crate::error::{ArmError, DisarmError, SafeStateError, SetDutyError};
+
+/// The range of a motor's duty: 0 stopped, 1 full throttle (the ESC's stop and full pulse,
+/// [`crate::pulse::EscPulseMap`]); commands beyond it are clipped.
+pub const MOTOR_DUTY_RANGE: RangeInclusive<f64> = 0.0..=1.0;
 
 /// Duty of the two bow motors, each in [0, 1]. The RIGHT motor alone turns the bow to
 /// port, the LEFT motor alone to starboard.
@@ -18,6 +24,19 @@ impl MotorDuty {
         left: 0.0,
         right: 0.0,
     };
+
+    /// Both duties clipped to [`MOTOR_DUTY_RANGE`].
+    pub fn clipped(self) -> Self {
+        Self {
+            left: clip_duty(self.left),
+            right: clip_duty(self.right),
+        }
+    }
+}
+
+/// A duty clipped to [`MOTOR_DUTY_RANGE`].
+pub fn clip_duty(duty: f64) -> f64 {
+    duty.clamp(*MOTOR_DUTY_RANGE.start(), *MOTOR_DUTY_RANGE.end())
 }
 
 /// Two ESC-driven motors with an arming interlock.
