@@ -91,6 +91,15 @@ fn lockstep_replay_drives_a_rudder_process_to_the_recorded_commands() {
 /// Starts `sail --live 127.0.0.1:0` for `limit_s` s of sim time at `speed` x real time and
 /// learns the port the server got from what the program prints.
 fn live_run(limit_s: &str, speed: &str) -> (Guard, u16) {
+    let (run, port, _) = live_run_logged(limit_s, speed);
+    (run, port)
+}
+
+/// [`live_run`], and the lines of the run's error output after the one naming the address.
+pub(crate) fn live_run_logged(
+    limit_s: &str,
+    speed: &str,
+) -> (Guard, u16, std::sync::mpsc::Receiver<String>) {
     use std::io::BufRead;
     let cmd = sail_cmd(limit_s, &["--live", "127.0.0.1:0", "--live-speed", speed]);
     let mut run = Guard::spawn(cmd);
@@ -115,17 +124,20 @@ fn live_run(limit_s: &str, speed: &str) -> (Guard, u16) {
                 .parse()
                 .unwrap_or_else(|_| panic!("port in {line:?}"));
             assert_ne!(port, 0, "{line}");
-            return (run, port);
+            return (run, port, rx);
         }
         seen.push(line);
     }
 }
 
-type Ws = tungstenite::WebSocket<TcpStream>;
+pub(crate) type Ws = tungstenite::WebSocket<TcpStream>;
 
 /// A WebSocket handshake offering only `protocol`; the socket and the subprotocol the server
 /// chose.
-fn handshake(port: u16, protocol: &str) -> Result<(Ws, Option<String>), tungstenite::Error> {
+pub(crate) fn handshake(
+    port: u16,
+    protocol: &str,
+) -> Result<(Ws, Option<String>), tungstenite::Error> {
     use tungstenite::client::IntoClientRequest;
     let stream = TcpStream::connect(("127.0.0.1", port)).map_err(tungstenite::Error::Io)?;
     stream
@@ -153,7 +165,7 @@ fn connect(port: u16) -> Option<Ws> {
 }
 
 /// The next text message of `ws`, as JSON.
-fn next_json(ws: &mut Ws) -> Value {
+pub(crate) fn next_json(ws: &mut Ws) -> Value {
     loop {
         if let tungstenite::Message::Text(t) = ws.read().expect("server message") {
             return serde_json::from_str(&t).expect("JSON");

@@ -31,7 +31,10 @@ use crate::schema::{json_schema, JSON_SCHEMA_ENCODING};
 
 mod front;
 
-pub use front::{SDK_V1, WEBSOCKET_V1};
+pub use front::{
+    HANDSHAKE_TIMEOUT, MAX_BAD_MESSAGES, MAX_CLIENTS, MAX_CLIENT_MESSAGE, MAX_ENTRIES, SDK_V1,
+    WEBSOCKET_V1,
+};
 
 /// Topics streamed as JSON, on channels named like the bus topics.
 pub const LIVE_TOPICS: &[usize] = &[
