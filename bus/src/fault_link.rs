@@ -1168,6 +1168,11 @@ mod tests {
         let mut back = [0u8; 4];
         c.read_exact(&mut back).unwrap();
         assert_eq!(&back, b"pong");
+        // The writer counts a chunk after its write returns: the reader may be faster.
+        let start = Instant::now();
+        while link.stats().down.bytes < 4 && start.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(MS);
+        }
         let st = link.stats();
         assert_eq!(st.up.bytes, 200_000);
         assert_eq!(st.down.bytes, 4);

@@ -299,7 +299,7 @@ fn lockstep_under_a_throttled_link_gives_the_record_of_one_process() {
 }
 
 /// The throttle of the throttle tests, bytes/s each way.
-const RATE: u64 = 1_000_000;
+const RATE: u64 = 8_000_000;
 
 #[test]
 fn lockstep_under_a_long_stall_or_a_cut_fails_by_name_records_nothing_and_the_pi_goes_safe() {
