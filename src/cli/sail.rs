@@ -1,6 +1,8 @@
 //! `sail` and `forcemap`: the fully emulated boat on the paper's course.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 use anyhow::bail;
 use clap::Args;
@@ -145,6 +147,7 @@ fn sail_processes(
     a: &SailArgs,
     setup: &EmulationSetup,
     mcap: Option<&Path>,
+    stop: Option<Arc<AtomicBool>>,
 ) -> anyhow::Result<RunRecord> {
     if a.live.is_some() {
         bail!("--live streams a run in this process: use it with the in-process backend");
@@ -160,6 +163,7 @@ fn sail_processes(
         },
         mcap: mcap.map(Path::to_path_buf),
         wall_clock_start_unix_ns: mcap.map(|_| super::wall_clock_unix_ns()),
+        stop,
         ..RunEnv::default()
     };
     let plan = RunPlan::new(a.rig.loops, a.time_limit_s);
@@ -240,6 +244,10 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
         }
         _ => None,
     };
+    // Services in processes: Ctrl-C or SIGTERM stops the run as its end would (the clock's
+    // stop tick, the children stopped, every bus dropped), so that iceoryx2 removes the
+    // run's shared memory and files instead of leaving them to the next run of the prefix.
+    let stop = (cfg.backend != BackendKind::InProcess).then(|| super::rig::stop_on_signals("sail"));
     for &theta in &a.theta {
         if !(0.0..=90.0).contains(&theta) {
             bail!("--theta {theta}: expected a close-hauled angle between 0 and 90 degrees");
@@ -252,7 +260,7 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
                     sail(&setup, a.rig.loops, a.time_limit_s)?
                 }
                 BackendKind::InProcess => sail_watched(&setup, &a, mcap.as_deref(), live.as_ref())?,
-                _ => sail_processes(&cfg, &a, &setup, mcap.as_deref())?,
+                _ => sail_processes(&cfg, &a, &setup, mcap.as_deref(), stop.clone())?,
             };
             if let Some(p) = &mcap {
                 eprintln!("recorded theta {theta} seed {seed} to {}", p.display());
