@@ -214,16 +214,34 @@ fn stopped_sail_leaves_nothing(signal: i32) {
         shm.len(),
         files.len()
     );
+    // What may stay is iceoryx2's domain-wide node counter, one 16-byte segment per prefix
+    // (`iceoryx2` 0.10 `node/global_management_segment.rs`: persistent storage opened with
+    // no owner, so that node ids stay unique across processes and runs; removing it is safe
+    // only when no other process uses the domain, which a run cannot know). It does not
+    // grow: the next run with the prefix opens the same one. Everything of the run is gone.
+    let left: Vec<_> = shm
+        .iter()
+        .filter(|p| !is_domain_node_counter(p, &space.prefix))
+        .collect();
     assert!(
-        shm.is_empty(),
-        "signal {signal}: {} shared-memory files of the prefix left: {shm:?}\n{stderr}",
-        shm.len()
+        left.is_empty(),
+        "signal {signal}: {} shared-memory files of the run left: {left:?}\n{stderr}",
+        left.len()
     );
+    assert!(shm.len() <= 1, "signal {signal}: {shm:?}");
     assert!(
         files.is_empty(),
         "signal {signal}: {} iceoryx2 files left in its root: {files:?}\n{stderr}",
         files.len()
     );
+}
+
+/// Whether `path` is iceoryx2's node counter of the domain `prefix`:
+/// `<prefix><hash>_node.<major>_<minor>_<patch>.global_mgmt`, a few bytes (16 seen).
+fn is_domain_node_counter(path: &std::path::Path, prefix: &str) -> bool {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let small = std::fs::metadata(path).is_ok_and(|m| m.len() <= 4096);
+    small && name.starts_with(prefix) && name.ends_with(".global_mgmt") && name.contains("_node.")
 }
 
 #[test]
