@@ -196,7 +196,11 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
     }
     // Fig. 12 marks the paper's values on both panels: energy per loop and per tack.
     let fig12 = read(&clean.join("report/fig12_energy_vs_theta.svg"));
-    assert_eq!(fig12.matches("\npaper\n</text>").count(), 2, "fig12 legends");
+    assert_eq!(
+        fig12.matches("\npaper\n</text>").count(),
+        2,
+        "fig12 legends"
+    );
     // The long run per loop and per metre, and which one the paper's question is about.
     assert!(
         md.contains("| per loop (J) | per metre (J/m) |") && md.contains("answered per loop"),

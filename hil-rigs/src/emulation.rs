@@ -282,7 +282,10 @@ mod tests {
         let check = |p: &Params, c: &sailbench_control::ControllerConfig| {
             check_wind_agrees(p, "pool.toml", c, "controller.toml")
         };
-        assert!(check(&physics, &controller).is_ok(), "the shipped files agree");
+        assert!(
+            check(&physics, &controller).is_ok(),
+            "the shipped files agree"
+        );
         // The same direction written another way round the circle.
         let mut turned = physics.clone();
         turned.env.wind.from_deg = 360.0;
