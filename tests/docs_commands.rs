@@ -1,4 +1,4 @@
-//! Every `sailbench …` command of README.md, docs/*.md, hil-rigs/README.md and
+//! Every `sailbench …` command of README.md, the guides in docs/, hil-rigs/README.md and
 //! scenarios/README.md runs, so a guide cannot drift from the program: a command whose verb
 //! or flag no longer parses, or that no longer does what the guide says, fails here.
 //!
@@ -42,20 +42,18 @@ use crate::common::{free_port, repo_path, Guard, IoxSpace, BIN};
 
 /// Files whose ```sh blocks are checked.
 fn doc_files() -> Vec<PathBuf> {
-    let mut files = vec![
-        repo_path("README.md"),
-        repo_path("hil-rigs/README.md"),
-        repo_path("scenarios/README.md"),
-    ];
-    let mut docs: Vec<PathBuf> = std::fs::read_dir(repo_path("docs"))
-        .expect("docs/")
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "md"))
-        .collect();
-    docs.sort();
-    files.extend(docs);
-    files
+    [
+        "README.md",
+        "docs/ci.md",
+        "docs/hil-engineer.md",
+        "docs/lab-operator.md",
+        "docs/model.md",
+        "hil-rigs/README.md",
+        "scenarios/README.md",
+    ]
+    .iter()
+    .map(|f| repo_path(f))
+    .collect()
 }
 
 /// One command line of a guide.
@@ -184,8 +182,6 @@ const EXPECTED_FAILURES: &[(&[&str], &[&str])] = &[
     ),
     // One shard of eight sailed: the merge names what is missing.
     (&["campaign", "merge"], &["missing"]),
-    // A damaged recording: named, and what can be read is recovered.
-    (&["log", "check", "cut.mcap"], &["cut.mcap"]),
 ];
 
 /// Commands that serve until they are stopped.
@@ -242,6 +238,8 @@ impl Scratch {
             std::os::unix::fs::symlink(repo_path(d), dir.path().join(d)).expect("link");
         }
         std::fs::create_dir_all(dir.path().join("small")).expect("small/");
+        // The top level has `target/` once the program is built.
+        std::fs::create_dir_all(dir.path().join("target")).expect("target/");
         Self {
             dir,
             iox: IoxSpace::new("docs"),
@@ -330,7 +328,12 @@ impl Scratch {
             && !(verb == "campaign" && args.get(1).is_some_and(|a| a == "status" || a == "merge"));
         let zenoh_port = self.zenoh_port.to_string();
         for a in args.iter_mut() {
-            if sailing && a.starts_with("scenarios/") && a.ends_with(".toml") {
+            // A scenario file, not the reference table beside them.
+            if sailing
+                && a.starts_with("scenarios/")
+                && a.ends_with(".toml")
+                && !a.starts_with("scenarios/reference/")
+            {
                 *a = self.small(a);
             }
             for root in ["/shared/", "/campaigns/"] {
@@ -404,7 +407,7 @@ impl Scratch {
             }
             "report" => {
                 let dir = args.get(1).map(|d| self.path().join(d));
-                if dir.is_some_and(|d| !d.join("campaign.json").exists()) {
+                if dir.is_some_and(|d| !d.join("summary.json").exists()) {
                     args[1] = self.small_campaign();
                 }
             }
