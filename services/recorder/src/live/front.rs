@@ -244,6 +244,10 @@ fn serve(mut client: TcpStream, peer: SocketAddr, backend: SocketAddr) {
 /// Reads an HTTP head (through the blank line) from `s` by `deadline`; returns it and the
 /// bytes read after it. Each read waits at most until the deadline (a socket read timeout),
 /// so a peer that sends a byte now and then cannot stretch it.
+// The deadline is wall time on a socket (a guard against a client that holds a connection
+// open), not the run's time, which this front never sees: the crate's rule that time is
+// passed in (clippy.toml) is about the run's time, so it is lifted for this function only.
+#[allow(clippy::disallowed_methods)]
 fn read_head(s: &mut TcpStream, deadline: Instant) -> io::Result<(Vec<u8>, Vec<u8>)> {
     let mut buf = Vec::with_capacity(2048);
     let mut chunk = [0u8; 2048];
@@ -396,6 +400,8 @@ struct Upgraded {
 /// The upgrade: the client's head within [`HANDSHAKE_TIMEOUT`] (renamed for the SDK when
 /// needed), the SDK's answer (renamed back). `None` when the SDK refused; its answer went to
 /// the client.
+// The handshake's deadline: wall time on the sockets, as in `read_head`.
+#[allow(clippy::disallowed_methods)]
 fn handshake(client: &mut TcpStream, backend: SocketAddr) -> io::Result<Option<Upgraded>> {
     let deadline = Instant::now() + HANDSHAKE_TIMEOUT;
     client.set_nodelay(true)?;
