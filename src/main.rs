@@ -166,36 +166,6 @@ fn print_failure(payload: &(dyn std::any::Any + Send)) -> Option<PrintFailure> {
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn payload(s: &str) -> Box<dyn std::any::Any + Send> {
-        Box::new(s.to_string())
-    }
-
-    #[test]
-    fn a_failed_print_is_told_by_its_reason() {
-        let epipe = std::io::Error::from_raw_os_error(libc::EPIPE);
-        let enospc = std::io::Error::from_raw_os_error(libc::ENOSPC);
-        assert_eq!(
-            print_failure(&*payload(&format!("failed printing to stdout: {epipe}"))),
-            Some(PrintFailure::BrokenPipe)
-        );
-        assert_eq!(
-            print_failure(&*payload(&format!("failed printing to stdout: {enospc}"))),
-            Some(PrintFailure::Other(format!(
-                "cannot write to standard output: {enospc}"
-            )))
-        );
-        assert_eq!(print_failure(&*payload("index out of bounds")), None);
-        assert_eq!(
-            print_failure(&*payload("failed printing to a file: x")),
-            None
-        );
-    }
-}
-
 /// Parses the command line and runs the command.
 fn run() -> std::process::ExitCode {
     let cli = Cli::parse();
@@ -252,4 +222,34 @@ fn error_text(e: &anyhow::Error) -> String {
         text.push_str(&c);
     }
     text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn payload(s: &str) -> Box<dyn std::any::Any + Send> {
+        Box::new(s.to_string())
+    }
+
+    #[test]
+    fn a_failed_print_is_told_by_its_reason() {
+        let epipe = std::io::Error::from_raw_os_error(libc::EPIPE);
+        let enospc = std::io::Error::from_raw_os_error(libc::ENOSPC);
+        assert_eq!(
+            print_failure(&*payload(&format!("failed printing to stdout: {epipe}"))),
+            Some(PrintFailure::BrokenPipe)
+        );
+        assert_eq!(
+            print_failure(&*payload(&format!("failed printing to stdout: {enospc}"))),
+            Some(PrintFailure::Other(format!(
+                "cannot write to standard output: {enospc}"
+            )))
+        );
+        assert_eq!(print_failure(&*payload("index out of bounds")), None);
+        assert_eq!(
+            print_failure(&*payload("failed printing to a file: x")),
+            None
+        );
+    }
 }

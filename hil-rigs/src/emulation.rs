@@ -287,7 +287,7 @@ mod tests {
             "the shipped files agree"
         );
         // The same direction written another way round the circle.
-        let mut turned = physics.clone();
+        let mut turned = physics;
         turned.env.wind.from_deg = 360.0;
         assert!(check(&turned, &controller).is_ok());
         controller.course.wind_from_deg = 30.0;

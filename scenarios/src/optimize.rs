@@ -1089,7 +1089,8 @@ fn lattice(
         ));
     }
     let count = ((hi - lo) / step).floor() + 1.0;
-    if !(count <= MAX_LATTICE_POINTS as f64) {
+    // Also refuses a count that is not a number.
+    if count.is_nan() || count > MAX_LATTICE_POINTS as f64 {
         return Err(format!(
             "{flag} {step_shown}: {} lattice points from {lo} to {hi} (`{key}`): expected at \
              most {MAX_LATTICE_POINTS} (a larger step)",

@@ -272,7 +272,8 @@ mod tests {
         let s = spec(40.0);
         let good = record(&s);
         assert_eq!(check(&good, &s), Ok(()));
-        let cases: Vec<(&str, Box<dyn Fn(&mut RunResult)>)> = vec![
+        type Edit = Box<dyn Fn(&mut RunResult)>;
+        let cases: Vec<(&str, Edit)> = vec![
             (
                 "total_energy_j -1e308",
                 Box::new(|r| r.record.total_energy_j = -1e308),
