@@ -30,6 +30,12 @@ fn into_closed_pipe(args: &[&str], lines: usize) -> (Option<i32>, String) {
             r.read_line(&mut line).expect("a line");
         }
     }
+    exit_and_stderr(&mut child, args)
+}
+
+/// Waits (at most a minute) for the command `args` of `child` to end; (exit code, standard
+/// error).
+fn exit_and_stderr(child: &mut Guard, args: &[&str]) -> (Option<i32>, String) {
     let c = child.0.as_mut().expect("child");
     let start = Instant::now();
     let status = loop {
@@ -123,27 +129,18 @@ fn a_full_standard_output_is_a_named_error_not_a_panic() {
         .write(true)
         .open("/dev/full")
         .expect("/dev/full");
+    let args = ["scenario", "schema"];
     let mut child = Guard(Some(
-        sailbench(&s(&["scenario", "schema"]))
+        sailbench(&s(&args))
             .current_dir(repo_path("."))
             .stdout(full)
             .stderr(Stdio::piped())
             .spawn()
             .expect("spawn sailbench"),
     ));
-    let c = child.0.as_mut().expect("child");
-    let start = Instant::now();
-    let status = loop {
-        if let Some(st) = c.try_wait().expect("try_wait") {
-            break st;
-        }
-        assert!(start.elapsed() < Duration::from_secs(60), "hangs");
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    let mut err = String::new();
-    std::io::Read::read_to_string(c.stderr.as_mut().expect("stderr"), &mut err).unwrap();
+    let (code, err) = exit_and_stderr(&mut child, &args);
     let enospc = std::io::Error::from_raw_os_error(libc::ENOSPC).to_string();
-    assert_eq!(status.code(), Some(74), "{err}");
+    assert_eq!(code, Some(74), "{err}");
     assert_eq!(
         err.trim(),
         format!("sailbench: error: cannot write to standard output: {enospc}"),
