@@ -534,7 +534,6 @@ impl<'l> ProcessRun<'l> {
                 self.layout,
                 self.side,
                 env.processes.verbose,
-                !realtime,
             ))
         } else {
             None
@@ -604,16 +603,6 @@ impl<'l> ProcessRun<'l> {
             while let Some(e) = events.try_recv()? {
                 done |= e.kind == EventKind::RunDone.code();
                 loops_done += u32::from(e.kind == EventKind::LoopDone.code());
-                if e.kind == EventKind::Failsafe.code() && verbose {
-                    println!(
-                        "rig: boat reports failsafe engaged ({})",
-                        if e.value == 2.0 {
-                            "link-lost"
-                        } else {
-                            "command-timeout"
-                        }
-                    );
-                }
             }
             let next_ns = (step + 1) * dt_ns;
             for (name, at, fired) in kills.iter_mut().filter(|k| !k.2) {
@@ -725,9 +714,7 @@ impl<'l> ProcessRun<'l> {
         // grace lets the participant it waited for say what it was waiting for.
         let grace = if failure.is_some() || (interrupted && result.is_err()) {
             Duration::ZERO
-        } else if interrupted {
-            Duration::from_secs(2)
-        } else if result.is_err() {
+        } else if interrupted || result.is_err() {
             Duration::from_secs(2)
         } else {
             Duration::from_secs(10)
@@ -805,8 +792,9 @@ fn retire_the_dead(
 /// supervisor to watch: when it dies (or its link does), its token is all that goes, and in
 /// lockstep the clock would wait for its services' answers until its timeout. Once the run
 /// steps, a remote process whose last token goes is a lost peer: said at once, its services
-/// retired (the clock stops waiting for them within the step) and, in lockstep, the run
-/// fails naming it. Before the run steps a token that goes is no loss: it may be the last
+/// retired (the clock stops waiting for them within the step) and the run fails naming it,
+/// in lockstep and in real time alike: what a real-time run sails after its Pi is lost is the
+/// failsafe's, not the controllers', so it is no record of the run. Before the run steps a token that goes is no loss: it may be the last
 /// run's process ending (a join that does not come is the join timeout's to name).
 pub(crate) struct PeerWatch {
     links: sailbench_bus::link::LinkWatch,
@@ -816,7 +804,6 @@ pub(crate) struct PeerWatch {
     /// The other side's processes, by bus process name, with their services.
     remote: Vec<(String, Vec<&'static str>)>,
     verbose: bool,
-    fail_on_loss: bool,
     state: std::sync::Mutex<PeerState>,
 }
 
@@ -832,14 +819,12 @@ struct PeerState {
 }
 
 impl PeerWatch {
-    /// A watch on `links` for the runner of `side` of `layout`; `fail_on_loss` for a
-    /// lockstep run (a real-time run goes on, the boat's failsafe takes over).
+    /// A watch on `links` for the runner of `side` of `layout`.
     pub(crate) fn new(
         links: sailbench_bus::link::LinkWatch,
         layout: &Layout,
         side: Side,
         verbose: bool,
-        fail_on_loss: bool,
     ) -> Self {
         let remote = layout
             .processes
@@ -855,7 +840,6 @@ impl PeerWatch {
             peers: layout_peers(layout, side),
             remote,
             verbose,
-            fail_on_loss,
             state: std::sync::Mutex::new(PeerState::default()),
         }
     }
@@ -923,9 +907,6 @@ impl PeerWatch {
         let Some((_, services)) = self.remote.iter().find(|(p, _)| p == process) else {
             return;
         };
-        if !self.fail_on_loss {
-            return;
-        }
         for s in services {
             retire.retire(s);
         }
@@ -938,7 +919,7 @@ impl PeerWatch {
         });
     }
 
-    /// The run's failure, once a remote process is lost (lockstep).
+    /// The run's failure, once a remote process is lost.
     pub(crate) fn lost(&self) -> Option<String> {
         self.state().lost.clone()
     }
