@@ -534,6 +534,7 @@ impl<'l> ProcessRun<'l> {
                 self.layout,
                 self.side,
                 env.processes.verbose,
+                !realtime,
             ))
         } else {
             None
@@ -792,9 +793,8 @@ fn retire_the_dead(
 /// supervisor to watch: when it dies (or its link does), its token is all that goes, and in
 /// lockstep the clock would wait for its services' answers until its timeout. Once the run
 /// steps, a remote process whose last token goes is a lost peer: said at once, its services
-/// retired (the clock stops waiting for them within the step) and the run fails naming it,
-/// in lockstep and in real time alike: what a real-time run sails after its Pi is lost is the
-/// failsafe's, not the controllers', so it is no record of the run. Before the run steps a token that goes is no loss: it may be the last
+/// retired (the clock stops waiting for them within the step) and, in lockstep, the run
+/// fails naming it. Before the run steps a token that goes is no loss: it may be the last
 /// run's process ending (a join that does not come is the join timeout's to name).
 pub(crate) struct PeerWatch {
     links: sailbench_bus::link::LinkWatch,
@@ -804,6 +804,7 @@ pub(crate) struct PeerWatch {
     /// The other side's processes, by bus process name, with their services.
     remote: Vec<(String, Vec<&'static str>)>,
     verbose: bool,
+    fail_on_loss: bool,
     state: std::sync::Mutex<PeerState>,
 }
 
@@ -819,12 +820,16 @@ struct PeerState {
 }
 
 impl PeerWatch {
-    /// A watch on `links` for the runner of `side` of `layout`.
+    /// A watch on `links` for the runner of `side` of `layout`; `fail_on_loss` for a
+    /// lockstep run (a real-time run goes on, the boat's failsafe takes over). Not in real
+    /// time: there the run steps before every process of the other side has its token up
+    /// (its clock waits for no one to join), so "stepping" is no proof of a peer's arrival.
     pub(crate) fn new(
         links: sailbench_bus::link::LinkWatch,
         layout: &Layout,
         side: Side,
         verbose: bool,
+        fail_on_loss: bool,
     ) -> Self {
         let remote = layout
             .processes
@@ -840,6 +845,7 @@ impl PeerWatch {
             peers: layout_peers(layout, side),
             remote,
             verbose,
+            fail_on_loss,
             state: std::sync::Mutex::new(PeerState::default()),
         }
     }
@@ -907,6 +913,9 @@ impl PeerWatch {
         let Some((_, services)) = self.remote.iter().find(|(p, _)| p == process) else {
             return;
         };
+        if !self.fail_on_loss {
+            return;
+        }
         for s in services {
             retire.retire(s);
         }
@@ -919,7 +928,7 @@ impl PeerWatch {
         });
     }
 
-    /// The run's failure, once a remote process is lost.
+    /// The run's failure, once a remote process is lost (lockstep).
     pub(crate) fn lost(&self) -> Option<String> {
         self.state().lost.clone()
     }

@@ -364,27 +364,17 @@ fn realtime_under_a_stall_or_a_cut_goes_safe_and_the_pc_names_the_lost_peer() {
         "stall-long",
     );
     assert!(o.failsafe.is_some(), "a 5 s stall: no failsafe:\n{}", o.pi);
-    assert_lost_peer_fails_the_run(&o, "a 5 s stall");
-    let o = sail(Clock::Realtime, Faults::default(), Act::Cut, "cut");
-    assert!(o.failsafe.is_some(), "a cut: no failsafe:\n{}", o.pi);
-    assert_lost_peer_fails_the_run(&o, "a cut");
-}
-
-/// A real-time run whose Pi was lost is named a failure and leaves no record: what it sailed
-/// after the loss was the failsafe's, not the controllers'.
-fn assert_lost_peer_fails_the_run(o: &Outcome, what: &str) {
     assert!(
         o.lost_peer_ms.is_some(),
-        "{what}: the PC did not name the lost peer:\n{}",
+        "a 5 s stall: the PC did not name the lost peer:\n{}",
         o.pc
     );
-    assert_eq!(o.pc_ok, Some(false), "{what}: the run succeeded:\n{}", o.pc);
-    let line = failure_line(&o.pc);
-    assert!(line.contains("lost peer 'devices'"), "{what}: {line:?}");
+    let o = sail(Clock::Realtime, Faults::default(), Act::Cut, "cut");
+    assert!(o.failsafe.is_some(), "a cut: no failsafe:\n{}", o.pi);
     assert!(
-        o.record.is_none(),
-        "{what}: a record was written: {:?}",
-        o.record
+        o.lost_peer_ms.is_some(),
+        "a cut: the PC did not name the lost peer:\n{}",
+        o.pc
     );
 }
 
