@@ -10,7 +10,7 @@ macro_rules! dispatch_topic {
         let index: usize = $index;
         $crate::dispatch_topic!(@arms index, $topic, $body,
             WIND POSE CAMERA_FIX COMPASS RUDDER_CMD RUDDER_STATE SAIL_CMD SAIL_STATE SAIL_FORCE
-            MOTOR_CMD MOTOR_STATE POWER ENERGY NAV EVENTS HEARTBEAT TICK STEP_DONE)
+            MOTOR_CMD MOTOR_STATE POWER ENERGY NAV EVENTS BOAT_EVENTS HEARTBEAT TICK STEP_DONE)
     }};
     (@arms $index:ident, $topic:ident, $body:expr, $($konst:ident)*) => {
         $(

@@ -51,6 +51,7 @@ roundtrip_all! {
     energy: EnergyTotals,
     nav: NavState,
     event: RunEvent,
+    boat_event: RunEvent,
     heartbeat: Heartbeat,
     tick: ClockTick,
     step_done: StepDone,
@@ -58,9 +59,9 @@ roundtrip_all! {
 
 #[test]
 fn every_topic_has_a_roundtrip_case() {
-    // 18 cases above; a new topic must be added to the list.
+    // 19 cases above; a new topic must be added to the list.
     assert_eq!(
-        TOPIC_COUNT, 18,
+        TOPIC_COUNT, 19,
         "add the new message type to roundtrip_all!"
     );
 }
