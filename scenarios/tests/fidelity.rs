@@ -3,7 +3,7 @@
 //! one `sailbench calibrate` fitted the two electrical powers to (scenarios/calibration.md);
 //! `out_of_sample.rs` checks runs that fit never saw.
 
-mod common;
+use crate::common;
 
 use sailbench_scenarios::fidelity::{self, energies, order_failures, rms_loop, table_best};
 

@@ -4,7 +4,7 @@
 //! tack counts within one of the paper's. Its energies are not gated: docs/model.md says where
 //! they miss (35 deg costs about what 40 does) and why the variant is not the default.
 
-mod common;
+use crate::common;
 
 use common::{root, sail};
 use sailbench_params::provenance;

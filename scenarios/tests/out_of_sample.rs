@@ -7,7 +7,7 @@
 //! - each angle left out of the fit (the powers fitted on the other four): its energy per
 //!   loop predicted within 5 %.
 
-mod common;
+use crate::common;
 
 use common::{reference, root, sail};
 use sailbench_params::provenance::{entries, SourceKind};

@@ -1,6 +1,6 @@
 //! Same seed, same scene -> bit-identical trajectories (rapier-style).
 
-mod common;
+use crate::common;
 
 use sailbench_physics::{Controls, Params, World};
 

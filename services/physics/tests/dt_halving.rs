@@ -1,7 +1,7 @@
 //! The fixed step is small enough: halving dt changes the distance sailed in
 //! 60 s by less than 1 %.
 
-mod common;
+use crate::common;
 
 use sailbench_physics::{Controls, Params, World};
 

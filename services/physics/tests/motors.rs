@@ -1,7 +1,5 @@
 //! One motor alone turns the boat in the documented direction.
 
-mod common;
-
 use sailbench_physics::{BoatState, Controls, Params, World};
 
 fn heading_change_after(params: Params, left: f64, right: f64, seconds: f64) -> f64 {

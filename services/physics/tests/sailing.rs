@@ -2,7 +2,7 @@
 //! leeway when beating, and the no-go zone near 35 deg off the wind.
 //! The wind is the default fans' wind with its gusts, without walls.
 
-mod common;
+use crate::common;
 
 use common::{best_trim, open_water, SteadyRun};
 

@@ -1,6 +1,6 @@
 //! Compass noise and bias; servo rate limit and end stops.
 
-mod common;
+use crate::common;
 use common::ns;
 use sailbench_sensors::{Compass, CompassParams, SensorsParams, Servo};
 

@@ -1,6 +1,6 @@
 //! The current-voltage module and the electrical model behind it.
 
-mod common;
+use crate::common;
 use common::ns;
 use sailbench_sensors::{ElectricalLoad, ElectricalParams, PowerModule, PowerReading};
 

@@ -1,6 +1,6 @@
 //! Camera geometry: projection round trips, noise statistics, coverage.
 
-mod common;
+use crate::common;
 use common::star;
 use proptest::prelude::*;
 use sailbench_sensors::StarEmulator;

@@ -1,6 +1,6 @@
 //! The fix stream: seams, drop-outs, latency and determinism.
 
-mod common;
+use crate::common;
 use common::{ns, star};
 use sailbench_sensors::{Fix, StarEmulator};
 
