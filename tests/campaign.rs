@@ -6,6 +6,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use common::*;
+use sailbench_params::ParamsFile;
 
 const T: Duration = Duration::from_secs(300);
 

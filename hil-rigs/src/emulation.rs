@@ -12,6 +12,7 @@ use crate::registry::{ServiceKind, EMULATED_BENCH};
 use crate::report::{ReportOptions, ReportService, RunRecord, SeriesRow};
 use sailbench_bus::LinkLoss;
 use sailbench_env::Blackout;
+use sailbench_params::ShippedFile;
 use sailbench_physics::GustEvent;
 
 /// The services of a bench with their nodes, in stepping order.
@@ -138,9 +139,9 @@ impl EmulationSetup {
         let map = sailbench_control::ForceMap::from_csv_str(&csv, "generated")?;
         Ok(Self {
             physics,
-            sensors: SensorsParams::paper_defaults(),
-            star: StarParams::paper_defaults(),
-            electrical: ElectricalParams::paper_defaults(),
+            sensors: SensorsParams::shipped(),
+            star: StarParams::shipped(),
+            electrical: ElectricalParams::shipped(),
             boat: BoatSetup {
                 controller,
                 sail: sailbench_control::SailChooser::new(map),

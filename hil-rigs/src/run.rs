@@ -37,6 +37,7 @@ use crate::registry::ServiceKind;
 use crate::rig::{ClockKind, Side};
 use crate::supervisor::{Event, ExitWatch, ProcSpec, Restart, Supervisor};
 use crate::{EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow};
+use sailbench_params::ParamsFile;
 
 /// The run record a report writes into its directory.
 pub const RECORD_FILE: &str = "record.json";

@@ -6,7 +6,7 @@ use sailbench_boat::BoatSetup;
 use sailbench_bus::LinkLoss;
 use sailbench_control::{ControllerConfig, ForceMap, SailChooser};
 use sailbench_env::Blackout;
-use sailbench_params::{parse, read, read_text, Check, ParamsError};
+use sailbench_params::{read, read_text, Check, ParamsError, ParamsFile, ShippedFile};
 use sailbench_physics::{force_map, GustEvent, Params};
 use sailbench_rigs::{
     EmulationSetup, Faults, Layout, ReportOptions, RunPlan, ServiceKind, SHIPPED_CONTROLLER_FILE,
@@ -412,19 +412,6 @@ fn invalid(file: &str, key: &str, value: impl std::fmt::Display, expected: &str)
 }
 
 impl Scenario {
-    /// Parses TOML text; `file` labels the errors.
-    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
-        let s: Scenario = parse(text, file)?;
-        s.validate(file)?;
-        Ok(s)
-    }
-
-    /// Reads and parses a scenario file.
-    pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        let text = read(path)?;
-        Self::from_toml_str(&text, &path.display().to_string())
-    }
-
     /// The seeds of the runs.
     pub fn seeds(&self) -> Vec<u64> {
         match (&self.runs.seeds, self.runs.repetitions) {
@@ -482,142 +469,6 @@ impl Scenario {
                 ),
             )),
         }
-    }
-
-    /// Checks what serde cannot; `file` labels the errors.
-    pub fn validate(&self, file: &str) -> Result<(), ParamsError> {
-        let c = Check { file };
-        let name_ok = !self.name.is_empty()
-            && self
-                .name
-                .chars()
-                .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_');
-        if !name_ok {
-            return Err(invalid(
-                file,
-                "name",
-                format!("{:?}", self.name),
-                "a non-empty name of letters, digits, '-' and '_'",
-            ));
-        }
-        if self.rig.is_empty() {
-            return Err(invalid(
-                file,
-                "rig",
-                "\"\"",
-                "a rig name or the path of a rig file",
-            ));
-        }
-        let b = &self.between_runs;
-        c.closed("between_runs.settle_s", b.settle_s, 0.0, 3600.0)?;
-        let r = &self.runs;
-        // The count first, on the lists' lengths: before anything per run is made.
-        self.run_count(file)?;
-        if r.theta_deg.is_empty() {
-            return Err(invalid(file, "runs.theta_deg", "[]", "at least one angle"));
-        }
-        for (i, t) in r.theta_deg.iter().enumerate() {
-            let key = format!("runs.theta_deg[{i}]");
-            c.finite(&key, *t, "a number in (0, 90)")?;
-            if !(*t > 0.0 && *t < 90.0) {
-                return Err(c.out(&key, *t, "a number in (0, 90)".into()));
-            }
-        }
-        // Runs are named by theta (as written), wind (to 1/100 m/s) and seed: two equal
-        // entries would be one run sailed twice into one directory.
-        unique(
-            file,
-            "runs.theta_deg",
-            r.theta_deg.iter().map(|t| format!("{t}")),
-        )?;
-        c.int("runs.loops", r.loops, 1, 1000)?;
-        match (&r.seeds, r.repetitions) {
-            (Some(_), Some(n)) => {
-                return Err(invalid(
-                    file,
-                    "runs.repetitions",
-                    n,
-                    "either `seeds` or `repetitions`, not both",
-                ))
-            }
-            (Some(s), None) if s.is_empty() => {
-                return Err(invalid(file, "runs.seeds", "[]", "at least one seed"))
-            }
-            (Some(s), None) => unique(file, "runs.seeds", s.iter().map(u64::to_string))?,
-            (None, Some(n)) => c.int("runs.repetitions", n, 1, 10_000)?,
-            _ => {}
-        }
-        if let Some(w) = &r.wind_speed_m_s {
-            if w.is_empty() {
-                return Err(invalid(
-                    file,
-                    "runs.wind_speed_m_s",
-                    "[]",
-                    "at least one speed",
-                ));
-            }
-            for (i, v) in w.iter().enumerate() {
-                c.closed(&format!("runs.wind_speed_m_s[{i}]"), *v, 0.0, 10.0)?;
-            }
-            unique(
-                file,
-                "runs.wind_speed_m_s",
-                w.iter().map(|v| format!("{v:.2}")),
-            )?;
-        }
-        if let Some(d) = &r.motor_duty {
-            if d.is_empty() {
-                return Err(invalid(file, "runs.motor_duty", "[]", "at least one duty"));
-            }
-            for (i, v) in d.iter().enumerate() {
-                // The controller file's own rule for `[motor] assist_duty`.
-                c.open(&format!("runs.motor_duty[{i}]"), *v, 0.0, 1.0)?;
-            }
-            unique(file, "runs.motor_duty", d.iter().map(|v| format!("{v:.2}")))?;
-        }
-        if let Some(b) = &r.motor_bound_deg {
-            if b.is_empty() {
-                return Err(invalid(
-                    file,
-                    "runs.motor_bound_deg",
-                    "[]",
-                    "at least one bound",
-                ));
-            }
-            for (i, v) in b.iter().enumerate() {
-                let key = format!("runs.motor_bound_deg[{i}]");
-                c.finite(&key, *v, "a number in (0, 180)")?;
-                if !(*v > 0.0 && *v < 180.0) {
-                    return Err(c.out(&key, *v, "a number in (0, 180)".into()));
-                }
-            }
-            unique(
-                file,
-                "runs.motor_bound_deg",
-                b.iter().map(|v| format!("{v}")),
-            )?;
-        }
-        if let Some(v) = self.wind.mean_speed_m_s {
-            c.closed("wind.mean_speed_m_s", v, 0.0, 10.0)?;
-        }
-        if let Some(v) = self.wind.gust_speed_sigma_m_s {
-            c.closed("wind.gust_speed_sigma_m_s", v, 0.0, 5.0)?;
-        }
-        if let Some(v) = self.wind.gust_direction_sigma_deg {
-            c.closed("wind.gust_direction_sigma_deg", v, 0.0, 90.0)?;
-        }
-        let s = &self.stop;
-        c.open("stop.time_limit_s", s.time_limit_s, 0.0, 86_400.0)?;
-        c.open("stop.stall_speed_m_s", s.stall_speed_m_s, 0.0, 5.0)?;
-        if let Some(t) = s.stall_timeout_s {
-            c.open("stop.stall_timeout_s", t, 0.0, 86_400.0)?;
-        }
-        let o = &self.outputs;
-        c.open("outputs.series_rate_hz", o.series_rate_hz, 0.0, 1000.0)?;
-        for (i, f) in self.faults.iter().enumerate() {
-            self.validate_fault(&c, i, f)?;
-        }
-        Ok(())
     }
 
     fn validate_fault(&self, c: &Check, i: usize, f: &Fault) -> Result<(), ParamsError> {
@@ -800,6 +651,144 @@ impl Scenario {
     }
 }
 
+impl ParamsFile for Scenario {
+    /// Checks what serde cannot; `file` labels the errors.
+    fn validate(&self, file: &str) -> Result<(), ParamsError> {
+        let c = Check { file };
+        let name_ok = !self.name.is_empty()
+            && self
+                .name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_');
+        if !name_ok {
+            return Err(invalid(
+                file,
+                "name",
+                format!("{:?}", self.name),
+                "a non-empty name of letters, digits, '-' and '_'",
+            ));
+        }
+        if self.rig.is_empty() {
+            return Err(invalid(
+                file,
+                "rig",
+                "\"\"",
+                "a rig name or the path of a rig file",
+            ));
+        }
+        let b = &self.between_runs;
+        c.closed("between_runs.settle_s", b.settle_s, 0.0, 3600.0)?;
+        let r = &self.runs;
+        // The count first, on the lists' lengths: before anything per run is made.
+        self.run_count(file)?;
+        if r.theta_deg.is_empty() {
+            return Err(invalid(file, "runs.theta_deg", "[]", "at least one angle"));
+        }
+        for (i, t) in r.theta_deg.iter().enumerate() {
+            let key = format!("runs.theta_deg[{i}]");
+            c.finite(&key, *t, "a number in (0, 90)")?;
+            if !(*t > 0.0 && *t < 90.0) {
+                return Err(c.out(&key, *t, "a number in (0, 90)".into()));
+            }
+        }
+        // Runs are named by theta (as written), wind (to 1/100 m/s) and seed: two equal
+        // entries would be one run sailed twice into one directory.
+        unique(
+            file,
+            "runs.theta_deg",
+            r.theta_deg.iter().map(|t| format!("{t}")),
+        )?;
+        c.int("runs.loops", r.loops, 1, 1000)?;
+        match (&r.seeds, r.repetitions) {
+            (Some(_), Some(n)) => {
+                return Err(invalid(
+                    file,
+                    "runs.repetitions",
+                    n,
+                    "either `seeds` or `repetitions`, not both",
+                ))
+            }
+            (Some(s), None) if s.is_empty() => {
+                return Err(invalid(file, "runs.seeds", "[]", "at least one seed"))
+            }
+            (Some(s), None) => unique(file, "runs.seeds", s.iter().map(u64::to_string))?,
+            (None, Some(n)) => c.int("runs.repetitions", n, 1, 10_000)?,
+            _ => {}
+        }
+        if let Some(w) = &r.wind_speed_m_s {
+            if w.is_empty() {
+                return Err(invalid(
+                    file,
+                    "runs.wind_speed_m_s",
+                    "[]",
+                    "at least one speed",
+                ));
+            }
+            for (i, v) in w.iter().enumerate() {
+                c.closed(&format!("runs.wind_speed_m_s[{i}]"), *v, 0.0, 10.0)?;
+            }
+            unique(
+                file,
+                "runs.wind_speed_m_s",
+                w.iter().map(|v| format!("{v:.2}")),
+            )?;
+        }
+        if let Some(d) = &r.motor_duty {
+            if d.is_empty() {
+                return Err(invalid(file, "runs.motor_duty", "[]", "at least one duty"));
+            }
+            for (i, v) in d.iter().enumerate() {
+                // The controller file's own rule for `[motor] assist_duty`.
+                c.open(&format!("runs.motor_duty[{i}]"), *v, 0.0, 1.0)?;
+            }
+            unique(file, "runs.motor_duty", d.iter().map(|v| format!("{v:.2}")))?;
+        }
+        if let Some(b) = &r.motor_bound_deg {
+            if b.is_empty() {
+                return Err(invalid(
+                    file,
+                    "runs.motor_bound_deg",
+                    "[]",
+                    "at least one bound",
+                ));
+            }
+            for (i, v) in b.iter().enumerate() {
+                let key = format!("runs.motor_bound_deg[{i}]");
+                c.finite(&key, *v, "a number in (0, 180)")?;
+                if !(*v > 0.0 && *v < 180.0) {
+                    return Err(c.out(&key, *v, "a number in (0, 180)".into()));
+                }
+            }
+            unique(
+                file,
+                "runs.motor_bound_deg",
+                b.iter().map(|v| format!("{v}")),
+            )?;
+        }
+        if let Some(v) = self.wind.mean_speed_m_s {
+            c.closed("wind.mean_speed_m_s", v, 0.0, 10.0)?;
+        }
+        if let Some(v) = self.wind.gust_speed_sigma_m_s {
+            c.closed("wind.gust_speed_sigma_m_s", v, 0.0, 5.0)?;
+        }
+        if let Some(v) = self.wind.gust_direction_sigma_deg {
+            c.closed("wind.gust_direction_sigma_deg", v, 0.0, 90.0)?;
+        }
+        let s = &self.stop;
+        c.open("stop.time_limit_s", s.time_limit_s, 0.0, 86_400.0)?;
+        c.open("stop.stall_speed_m_s", s.stall_speed_m_s, 0.0, 5.0)?;
+        if let Some(t) = s.stall_timeout_s {
+            c.open("stop.stall_timeout_s", t, 0.0, 86_400.0)?;
+        }
+        let o = &self.outputs;
+        c.open("outputs.series_rate_hz", o.series_rate_hz, 0.0, 1000.0)?;
+        for (i, f) in self.faults.iter().enumerate() {
+            self.validate_fault(&c, i, f)?;
+        }
+        Ok(())
+    }
+}
+
 impl Only {
     fn matches(&self, theta: f64, seed: u64) -> bool {
         self.theta_deg.as_ref().is_none_or(|t| t.contains(&theta))
@@ -935,21 +924,21 @@ impl Campaign {
                 let text = read_named("boat.electrical", v, &p)?;
                 ElectricalParams::from_toml_str(&text, &named(&p))?
             }
-            None => ElectricalParams::paper_defaults(),
+            None => ElectricalParams::shipped(),
         };
         let sensors = match resolve(base, &b.sensors) {
             Some((v, p)) => {
                 let text = read_named("boat.sensors", v, &p)?;
                 SensorsParams::from_toml_str(&text, &named(&p))?
             }
-            None => SensorsParams::paper_defaults(),
+            None => SensorsParams::shipped(),
         };
         let star = match resolve(base, &b.star) {
             Some((v, p)) => {
                 let text = read_named("boat.star", v, &p)?;
                 StarParams::from_toml_str(&text, &named(&p))?
             }
-            None => StarParams::paper_defaults(),
+            None => StarParams::shipped(),
         };
         // Course and wind overrides, checked by the same rules as their own files.
         let co = &scenario.course;
@@ -1144,6 +1133,7 @@ fn faults_for(list: &[Fault], theta: f64, seed: u64, sensors: &mut SensorsParams
 mod tests {
     use super::fingerprint;
     use super::{Campaign, Scenario};
+    use sailbench_params::ParamsFile;
 
     const RUNS: &str = "name = \"m\"\n[runs]\ntheta_deg = [40, 45]\nloops = 1\nseeds = [1, 2]\n";
 

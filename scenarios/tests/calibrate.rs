@@ -3,6 +3,7 @@
 
 use std::io::Write as _;
 
+use sailbench_params::ShippedFile;
 use sailbench_scenarios::calibrate::{fit_series, fit_table, rewrite_electrical};
 use sailbench_scenarios::campaign::{parallel_map, sail_one};
 use sailbench_scenarios::report::Reference;
@@ -113,7 +114,7 @@ fn the_shipped_electrical_file_is_the_calibrations_output() {
         first.starts_with("# calibrated: `sailbench calibrate --table"),
         "{first}"
     );
-    let p = sailbench_sensors::ElectricalParams::paper_defaults();
+    let p = sailbench_sensors::ElectricalParams::shipped();
     let entries = sailbench_params::provenance::entries(&text, "electrical.toml").unwrap();
     let source = |key: &str| {
         let a = &entries.iter().find(|e| e.key == key).expect(key).annotation;

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use sailbench_params::ParamsFile;
 use sailbench_scenarios::{Campaign, Scenario};
 
 fn shipped() -> Vec<PathBuf> {

@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 
 use bounded::{guarded, text_mutations, Broken};
 use proptest::prelude::*;
+use sailbench_params::ParamsFile;
 use sailbench_rigs::Layout;
 use sailbench_scenarios::campaign::read_result;
 use sailbench_scenarios::Scenario;

@@ -12,6 +12,7 @@ use sailbench_bus_schema::{wire, Header, PowerSample, POWER};
 use serde_json::json;
 
 use super::demo::{run_demo_in_process, run_demo_processes};
+use sailbench_params::ShippedFile;
 
 /// `sailbench bench`.
 #[derive(Args, Debug)]
@@ -63,10 +64,10 @@ fn physics_run(sim_s: f64, sensors: bool) -> (u64, f64) {
     let dt = params.env.sim.dt_s;
     let steps = (sim_s / dt).round() as u64;
     let mut world = World::with_state(params, 1, BoatState::at_rest(2.0, 2.0, 90.0));
-    let sp = SensorsParams::paper_defaults();
+    let sp = SensorsParams::shipped();
     let mut compass = Compass::new(sp.compass, 2);
-    let mut star = StarEmulator::new(StarParams::paper_defaults(), 3);
-    let mut power = PowerModule::new(&ElectricalParams::paper_defaults(), 4);
+    let mut star = StarEmulator::new(StarParams::shipped(), 3);
+    let mut power = PowerModule::new(&ElectricalParams::shipped(), 4);
     let mut sink = 0.0f64;
     let (mut fixes, mut readings) = (Vec::new(), Vec::new());
     let start = Instant::now();

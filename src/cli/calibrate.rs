@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context as _};
 use clap::Args;
+use sailbench_params::ParamsFile;
 use sailbench_scenarios::calibrate::{self, FreeParam};
 use sailbench_scenarios::report::Reference;
 use sailbench_scenarios::Campaign;

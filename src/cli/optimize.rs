@@ -7,6 +7,7 @@ use clap::Args;
 use sailbench_scenarios::optimize::{self, Request};
 
 use super::campaign::{cores, ProcessFlags};
+use sailbench_params::ParamsFile;
 
 /// `sailbench optimize`.
 #[derive(Args, Debug)]

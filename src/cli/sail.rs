@@ -18,6 +18,7 @@ use sailbench_rigs::{
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
 use anyhow::Context as _;
+use sailbench_params::ShippedFile;
 
 /// Where the shipped parameter files live, relative to the repository.
 const CONTROLLER: &str = "services/control/params/controller.toml";
@@ -57,9 +58,9 @@ impl RigArgs {
         controller.course.theta_deg = theta;
         Ok(EmulationSetup {
             physics: p,
-            sensors: SensorsParams::paper_defaults(),
-            star: StarParams::paper_defaults(),
-            electrical: ElectricalParams::paper_defaults(),
+            sensors: SensorsParams::shipped(),
+            star: StarParams::shipped(),
+            electrical: ElectricalParams::shipped(),
             boat: BoatSetup {
                 controller,
                 sail: SailChooser::load(&self.force_map)?,

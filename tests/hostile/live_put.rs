@@ -2,6 +2,7 @@
 //! subscribe of 100 000 entries), `put`'s message (unknown fields, duties out of range) and a
 //! `kill_service` fault after the run's time limit (issue 35, defects 7 and 10).
 
+use sailbench_params::ParamsFile;
 use sailbench_scenarios::Scenario;
 
 /// A scenario of one run at theta 40 with a time limit of `limit_s` s and `faults` after it.

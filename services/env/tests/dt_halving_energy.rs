@@ -3,6 +3,7 @@
 
 use sailbench_physics::angles::wrap180;
 use sailbench_physics::{Controls, Params, World};
+use sailbench_sensors::ShippedFile;
 use sailbench_sensors::{ElectricalLoad, ElectricalParams, LoadModel, SensorsParams, Servo};
 
 /// Beam reach, close-hauled at 45 degrees, then a motor-assisted tack to -45.
@@ -13,10 +14,10 @@ fn run(dt: f64) -> (f64, f64) {
     params.env.wind.gust_speed_sigma_m_s = 0.0;
     params.env.wind.gust_direction_sigma_deg = 0.0;
     let mut world = World::new(params, 3);
-    let sp = SensorsParams::paper_defaults();
+    let sp = SensorsParams::shipped();
     let mut rudder = Servo::new(sp.rudder_left);
     let mut sail = Servo::new(sp.sail);
-    let load_model = LoadModel::new(ElectricalParams::paper_defaults().load);
+    let load_model = LoadModel::new(ElectricalParams::shipped().load);
     let steps = (60.0 / dt).round() as usize;
     let (mut x, mut y) = (world.state().x, world.state().y);
     let (mut distance, mut energy) = (0.0, 0.0);

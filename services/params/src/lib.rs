@@ -6,6 +6,7 @@
 
 mod check;
 mod error;
+mod file;
 pub mod provenance;
 mod toml_keys;
 
@@ -13,4 +14,5 @@ pub use check::{
     parse, read, read_bytes, read_bytes_up_to, read_text, read_text_up_to, Check, MAX_FILE_BYTES,
 };
 pub use error::ParamsError;
+pub use file::{ParamsFile, ShippedFile};
 pub use toml_keys::deserialize_error;

@@ -6,6 +6,7 @@
 
 #[path = "../tests/common/mod.rs"]
 mod common;
+use sailbench_params::ParamsFile;
 
 fn main() {
     let mut p = common::open_water(std::env::var("POLAR_GUSTS").is_ok());

@@ -40,6 +40,8 @@ pub use error::{MapError, ParamsError};
 pub use force_map::{ForceMap, Tack};
 pub use params::{BoatParams, EnvParams, Params};
 pub use pool::WallContact;
+/// The parameter-file traits `boat.toml` and `pool.toml` implement (`load`, `shipped`, ...).
+pub use sailbench_params::{ParamsFile, ShippedFile};
 pub use sensor::ForceSensor;
 pub use state::{BoatState, Controls};
 pub use wind::{GustEvent, WindField};

@@ -15,7 +15,7 @@ use crate::rudder::RudderParams;
 use crate::sail::SailParams;
 use crate::sensor::ForceSensorParams;
 use crate::wind::WindParams;
-use sailbench_params::{parse, read, Check};
+use sailbench_params::{Check, ParamsFile, ShippedFile};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -110,14 +110,10 @@ impl Default for Params {
 
 impl Params {
     /// The shipped parameter files (the paper's boat, pool and wind).
-    ///
-    /// # Panics
-    /// Only if the embedded shipped files are invalid, which the test
-    /// `every_shipped_parameter_file_parses` rules out.
     pub fn paper_defaults() -> Self {
-        match Self::from_toml_strs(BOAT_TOML, "params/boat.toml", POOL_TOML, "params/pool.toml") {
-            Ok(p) => p,
-            Err(e) => panic!("shipped parameter files are invalid: {e}"),
+        Self {
+            boat: BoatParams::shipped(),
+            env: EnvParams::shipped(),
         }
     }
 
@@ -153,21 +149,9 @@ impl Params {
     }
 }
 
-impl BoatParams {
-    /// Parses and validates a `boat.toml` text; `file` names it in errors.
-    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
-        let p: Self = parse(text, file)?;
-        p.validate(file)?;
-        Ok(p)
-    }
-
-    /// Reads, parses and validates a `boat.toml` file.
-    pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
+impl ParamsFile for BoatParams {
     /// Range checks; `file` names the source in errors.
-    pub fn validate(&self, file: &str) -> Result<(), ParamsError> {
+    fn validate(&self, file: &str) -> Result<(), ParamsError> {
         let c = Check { file };
         let m = &self.mass;
         c.open("mass.mass_kg", m.mass_kg, 0.0, 20.0)?;
@@ -238,21 +222,14 @@ impl BoatParams {
     }
 }
 
-impl EnvParams {
-    /// Parses and validates a `pool.toml` text; `file` names it in errors.
-    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
-        let p: Self = parse(text, file)?;
-        p.validate(file)?;
-        Ok(p)
-    }
+impl ShippedFile for BoatParams {
+    const TEXT: &'static str = BOAT_TOML;
+    const NAME: &'static str = "params/boat.toml";
+}
 
-    /// Reads, parses and validates a `pool.toml` file.
-    pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
+impl ParamsFile for EnvParams {
     /// Range checks; `file` names the source in errors.
-    pub fn validate(&self, file: &str) -> Result<(), ParamsError> {
+    fn validate(&self, file: &str) -> Result<(), ParamsError> {
         let c = Check { file };
         c.open("sim.dt_s", self.sim.dt_s, 0.0, 0.1)?;
         let fl = &self.fluid;
@@ -296,6 +273,11 @@ impl EnvParams {
         c.open("force_map.phi_step_deg", m.phi_step_deg, 0.0, 90.0)?;
         Ok(())
     }
+}
+
+impl ShippedFile for EnvParams {
+    const TEXT: &'static str = POOL_TOML;
+    const NAME: &'static str = "params/pool.toml";
 }
 
 /// The range checks of a foil's coefficients, under `prefix`.

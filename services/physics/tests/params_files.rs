@@ -1,6 +1,7 @@
 //! Every shipped parameter file parses; each kind of bad value is rejected
 //! with a message naming the file, the key, the value and what was expected.
 
+use sailbench_params::ParamsFile;
 use sailbench_physics::params::{BOAT_TOML, POOL_TOML};
 use sailbench_physics::{BoatParams, EnvParams, Params, ParamsError};
 use std::path::Path;

@@ -5,9 +5,8 @@ use crate::battery::BatteryParams;
 use crate::error::ParamsError;
 use crate::ina219::Ina219Params;
 use crate::load::LoadParams;
-use sailbench_params::{parse, read, Check};
+use sailbench_params::{Check, ParamsFile, ShippedFile};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 /// The shipped `electrical.toml`.
 pub const ELECTRICAL_TOML: &str = include_str!("../params/electrical.toml");
@@ -25,39 +24,15 @@ pub struct ElectricalParams {
 }
 
 impl Default for ElectricalParams {
-    /// Same as [`ElectricalParams::paper_defaults`].
+    /// Same as [`ElectricalParams::shipped`](ShippedFile::shipped).
     fn default() -> Self {
-        Self::paper_defaults()
+        Self::shipped()
     }
 }
 
-impl ElectricalParams {
-    /// The shipped `electrical.toml` (2S battery kept within 7.8-8.4 V).
-    ///
-    /// # Panics
-    /// Only if the embedded file is invalid, which the test
-    /// `every_shipped_params_file_parses` rules out.
-    pub fn paper_defaults() -> Self {
-        match Self::from_toml_str(ELECTRICAL_TOML, "params/electrical.toml") {
-            Ok(p) => p,
-            Err(e) => panic!("shipped electrical.toml is invalid: {e}"),
-        }
-    }
-
-    /// Parses and validates an `electrical.toml` text; `file` names it in errors.
-    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
-        let p: Self = parse(text, file)?;
-        p.validate(file)?;
-        Ok(p)
-    }
-
-    /// Reads, parses and validates an `electrical.toml` file.
-    pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
+impl ParamsFile for ElectricalParams {
     /// Range checks.
-    pub fn validate(&self, file: &str) -> Result<(), ParamsError> {
+    fn validate(&self, file: &str) -> Result<(), ParamsError> {
         let c = Check { file };
         let l = &self.load;
         c.closed("load.electronics_w", l.electronics_w, 0.0, 100.0)?;
@@ -108,4 +83,10 @@ impl ElectricalParams {
         )?;
         c.closed("ina219.bus_noise_std_mv", i.bus_noise_std_mv, 0.0, 1000.0)
     }
+}
+
+/// The shipped `electrical.toml` (2S battery kept within 7.8-8.4 V).
+impl ShippedFile for ElectricalParams {
+    const TEXT: &'static str = ELECTRICAL_TOML;
+    const NAME: &'static str = "params/electrical.toml";
 }

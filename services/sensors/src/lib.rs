@@ -35,6 +35,8 @@ pub use error::ParamsError;
 pub use ina219::{Conversion, Ina219, Ina219Params};
 pub use load::{ElectricalLoad, LoadModel, LoadParams, PowerBreakdown};
 pub use power_module::{PowerModule, PowerReading};
+/// The parameter-file traits every file of this crate implements (`load`, `shipped`, ...).
+pub use sailbench_params::{ParamsFile, ShippedFile};
 pub use sensors_params::SensorsParams;
 pub use servo::{Servo, ServoParams, ServoState};
 pub use star::{Fix, StarEmulator};

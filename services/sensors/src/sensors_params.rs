@@ -3,9 +3,8 @@
 use crate::compass::CompassParams;
 use crate::error::ParamsError;
 use crate::servo::ServoParams;
-use sailbench_params::{parse, read, Check};
+use sailbench_params::{Check, ParamsFile, ShippedFile};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 /// The shipped `sensors.toml`.
 pub const SENSORS_TOML: &str = include_str!("../params/sensors.toml");
@@ -25,39 +24,15 @@ pub struct SensorsParams {
 }
 
 impl Default for SensorsParams {
-    /// Same as [`SensorsParams::paper_defaults`].
+    /// Same as [`SensorsParams::shipped`](ShippedFile::shipped).
     fn default() -> Self {
-        Self::paper_defaults()
+        Self::shipped()
     }
 }
 
-impl SensorsParams {
-    /// The shipped `sensors.toml`.
-    ///
-    /// # Panics
-    /// Only if the embedded file is invalid, which the test
-    /// `every_shipped_params_file_parses` rules out.
-    pub fn paper_defaults() -> Self {
-        match Self::from_toml_str(SENSORS_TOML, "params/sensors.toml") {
-            Ok(p) => p,
-            Err(e) => panic!("shipped sensors.toml is invalid: {e}"),
-        }
-    }
-
-    /// Parses and validates a `sensors.toml` text; `file` names it in errors.
-    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
-        let p: Self = parse(text, file)?;
-        p.validate(file)?;
-        Ok(p)
-    }
-
-    /// Reads, parses and validates a `sensors.toml` file.
-    pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
+impl ParamsFile for SensorsParams {
     /// Range checks.
-    pub fn validate(&self, file: &str) -> Result<(), ParamsError> {
+    fn validate(&self, file: &str) -> Result<(), ParamsError> {
         let c = Check { file };
         let m = &self.compass;
         c.closed("compass.noise_std_deg", m.noise_std_deg, 0.0, 45.0)?;
@@ -68,6 +43,12 @@ impl SensorsParams {
         servo(&c, "rudder_right", &self.rudder_right, 40.0)?;
         servo(&c, "sail", &self.sail, 90.0)
     }
+}
+
+/// The shipped `sensors.toml`.
+impl ShippedFile for SensorsParams {
+    const TEXT: &'static str = SENSORS_TOML;
+    const NAME: &'static str = "params/sensors.toml";
 }
 
 /// A servo's stops must lie within `+-limit` (the mechanism) and bracket

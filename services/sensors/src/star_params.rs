@@ -2,9 +2,8 @@
 
 use crate::camera::{Camera, CameraMount, Intrinsics};
 use crate::error::ParamsError;
-use sailbench_params::{parse, read, Check};
+use sailbench_params::{Check, ParamsFile, ShippedFile};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 /// The shipped `star.toml`.
 pub const STAR_TOML: &str = include_str!("../params/star.toml");
@@ -61,37 +60,13 @@ pub struct StarParams {
 }
 
 impl Default for StarParams {
-    /// Same as [`StarParams::paper_defaults`].
+    /// Same as [`StarParams::shipped`](ShippedFile::shipped).
     fn default() -> Self {
-        Self::paper_defaults()
+        Self::shipped()
     }
 }
 
 impl StarParams {
-    /// The shipped `star.toml`: 6 cameras over the paper's 8 m x 12 m pool.
-    ///
-    /// # Panics
-    /// Only if the embedded file is invalid, which the test
-    /// `every_shipped_params_file_parses` rules out.
-    pub fn paper_defaults() -> Self {
-        match Self::from_toml_str(STAR_TOML, "params/star.toml") {
-            Ok(p) => p,
-            Err(e) => panic!("shipped star.toml is invalid: {e}"),
-        }
-    }
-
-    /// Parses and validates a `star.toml` text; `file` names it in errors.
-    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamsError> {
-        let p: Self = parse(text, file)?;
-        p.validate(file)?;
-        Ok(p)
-    }
-
-    /// Reads, parses and validates a `star.toml` file.
-    pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        Self::from_toml_str(&read(path)?, &path.display().to_string())
-    }
-
     /// The cameras built from these parameters.
     pub fn build_cameras(&self) -> Vec<Camera> {
         self.cameras
@@ -100,8 +75,39 @@ impl StarParams {
             .collect()
     }
 
+    /// Every point of the pool on a 5 cm grid must be detected by a camera.
+    fn check_coverage(&self, file: &str) -> Result<(), ParamsError> {
+        let cams = self.build_cameras();
+        let step = 0.05;
+        let nx = (self.pool.width_m / step).ceil() as usize;
+        let ny = (self.pool.length_m / step).ceil() as usize;
+        for ix in 0..=nx {
+            for iy in 0..=ny {
+                let x = (ix as f64 * step).min(self.pool.width_m);
+                let y = (iy as f64 * step).min(self.pool.length_m);
+                let seen = cams.iter().any(|cam| {
+                    let (u, v) = cam.world_to_pixel(x, y);
+                    cam.detects(u, v, self.detection.edge_margin_px)
+                });
+                if !seen {
+                    return Err(ParamsError::Coverage {
+                        file: file.to_owned(),
+                        key: "cameras".to_owned(),
+                        value: format!("pool point ({x:.2}, {y:.2}) m is seen by no camera"),
+                        expected: "the camera views, less detection.edge_margin_px, to cover \
+                                   the whole pool"
+                            .to_owned(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl ParamsFile for StarParams {
     /// Range checks, then that the views (less the margin) cover the pool.
-    pub fn validate(&self, file: &str) -> Result<(), ParamsError> {
+    fn validate(&self, file: &str) -> Result<(), ParamsError> {
         let c = Check { file };
         c.open("pool.width_m", self.pool.width_m, 0.0, 100.0)?;
         c.open("pool.length_m", self.pool.length_m, 0.0, 100.0)?;
@@ -158,33 +164,10 @@ impl StarParams {
         }
         self.check_coverage(file)
     }
+}
 
-    /// Every point of the pool on a 5 cm grid must be detected by a camera.
-    fn check_coverage(&self, file: &str) -> Result<(), ParamsError> {
-        let cams = self.build_cameras();
-        let step = 0.05;
-        let nx = (self.pool.width_m / step).ceil() as usize;
-        let ny = (self.pool.length_m / step).ceil() as usize;
-        for ix in 0..=nx {
-            for iy in 0..=ny {
-                let x = (ix as f64 * step).min(self.pool.width_m);
-                let y = (iy as f64 * step).min(self.pool.length_m);
-                let seen = cams.iter().any(|cam| {
-                    let (u, v) = cam.world_to_pixel(x, y);
-                    cam.detects(u, v, self.detection.edge_margin_px)
-                });
-                if !seen {
-                    return Err(ParamsError::Coverage {
-                        file: file.to_owned(),
-                        key: "cameras".to_owned(),
-                        value: format!("pool point ({x:.2}, {y:.2}) m is seen by no camera"),
-                        expected: "the camera views, less detection.edge_margin_px, to cover \
-                                   the whole pool"
-                            .to_owned(),
-                    });
-                }
-            }
-        }
-        Ok(())
-    }
+/// The shipped `star.toml`: 6 cameras over the paper's 8 m x 12 m pool.
+impl ShippedFile for StarParams {
+    const TEXT: &'static str = STAR_TOML;
+    const NAME: &'static str = "params/star.toml";
 }

@@ -2,6 +2,7 @@
 
 use crate::common;
 use common::ns;
+use sailbench_params::ShippedFile;
 use sailbench_sensors::{Compass, CompassParams, SensorsParams, Servo};
 
 fn compass(noise: f64, bias: f64, step: f64, at_s: f64) -> Compass {
@@ -51,7 +52,7 @@ fn compass_output_is_wrapped() {
 
 #[test]
 fn servo_slews_at_the_rate_limit_and_stops_at_the_command() {
-    let p = SensorsParams::paper_defaults().rudder_left;
+    let p = SensorsParams::shipped().rudder_left;
     let mut s = Servo::new(p);
     let dt = 0.01;
     let mut t = 0.0;
@@ -70,7 +71,7 @@ fn servo_slews_at_the_rate_limit_and_stops_at_the_command() {
 
 #[test]
 fn servo_commands_are_clipped_to_the_end_stops() {
-    let sp = SensorsParams::paper_defaults();
+    let sp = SensorsParams::shipped();
     let mut r = Servo::new(sp.rudder_right);
     let mut s = Servo::new(sp.sail);
     for _ in 0..1000 {

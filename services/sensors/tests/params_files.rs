@@ -1,6 +1,7 @@
 //! Every shipped parameter file parses and matches the paper; each kind of
 //! bad value is rejected with a message naming file, key, value, expected.
 
+use sailbench_params::{ParamsFile, ShippedFile};
 use sailbench_sensors::electrical_params::ELECTRICAL_TOML;
 use sailbench_sensors::sensors_params::SENSORS_TOML;
 use sailbench_sensors::star_params::STAR_TOML;
@@ -18,20 +19,19 @@ fn every_shipped_params_file_parses() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             match path.file_name().and_then(|n| n.to_str()) {
-                Some("star.toml") => assert_eq!(
-                    StarParams::load(&path).unwrap(),
-                    StarParams::paper_defaults()
-                ),
+                Some("star.toml") => {
+                    assert_eq!(StarParams::load(&path).unwrap(), StarParams::shipped())
+                }
                 Some("sensors.toml") => {
                     assert_eq!(
                         SensorsParams::load(&path).unwrap(),
-                        SensorsParams::paper_defaults()
+                        SensorsParams::shipped()
                     )
                 }
                 Some("electrical.toml") => {
                     assert_eq!(
                         ElectricalParams::load(&path).unwrap(),
-                        ElectricalParams::paper_defaults()
+                        ElectricalParams::shipped()
                     )
                 }
                 other => panic!("unexpected parameter file {other:?}: add it to this test"),
@@ -61,13 +61,13 @@ fn every_shipped_key_has_a_comment() {
 
 #[test]
 fn defaults_match_the_paper() {
-    let s = StarParams::paper_defaults();
+    let s = StarParams::shipped();
     assert_eq!(s.cameras.len(), 6);
     assert_eq!((s.pool.width_m, s.pool.length_m), (8.0, 12.0));
-    let e = ElectricalParams::paper_defaults();
+    let e = ElectricalParams::shipped();
     assert_eq!((e.battery.empty_v, e.battery.full_v), (7.8, 8.4));
     assert_eq!((e.ina219.bus_lsb_mv, e.ina219.shunt_lsb_uv), (4.0, 10.0));
-    let n = SensorsParams::paper_defaults();
+    let n = SensorsParams::shipped();
     assert_eq!(
         (n.rudder_left.min_deg, n.rudder_left.max_deg),
         (-40.0, 40.0)

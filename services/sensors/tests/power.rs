@@ -2,6 +2,7 @@
 
 use crate::common;
 use common::ns;
+use sailbench_params::ShippedFile;
 use sailbench_sensors::{ElectricalLoad, ElectricalParams, PowerModule, PowerReading};
 
 const IDLE: ElectricalLoad = ElectricalLoad {
@@ -19,7 +20,7 @@ fn is_multiple(v: f64, lsb: f64) -> bool {
 
 #[test]
 fn readings_are_multiples_of_the_lsbs() {
-    let mut p = ElectricalParams::paper_defaults();
+    let mut p = ElectricalParams::shipped();
     p.ina219.shunt_noise_std_uv = 25.0;
     p.ina219.bus_noise_std_mv = 5.0;
     let mut m = PowerModule::new(&p, 4);
@@ -42,7 +43,7 @@ fn readings_are_multiples_of_the_lsbs() {
 
 #[test]
 fn samples_come_at_the_sample_rate() {
-    let p = ElectricalParams::paper_defaults();
+    let p = ElectricalParams::shipped();
     let mut m = PowerModule::new(&p, 0);
     let mut times = Vec::new();
     // An irregular caller clock.
@@ -63,7 +64,7 @@ fn samples_come_at_the_sample_rate() {
 
 #[test]
 fn battery_voltage_falls_with_charge_and_sags_under_load() {
-    let p = ElectricalParams::paper_defaults();
+    let p = ElectricalParams::shipped();
     let mut m = PowerModule::new(&p, 0);
     m.step(0, &IDLE);
     let v0 = m.true_bus_voltage_v();
@@ -119,7 +120,7 @@ fn paper_run(m: &mut PowerModule) -> Vec<PowerReading> {
 
 #[test]
 fn paper_length_run_stays_within_the_voltage_window() {
-    let p = ElectricalParams::paper_defaults();
+    let p = ElectricalParams::shipped();
     let mut m = PowerModule::new(&p, 0);
     let readings = paper_run(&mut m);
     let energy = m.load_energy_j();
@@ -147,7 +148,7 @@ fn paper_length_run_stays_within_the_voltage_window() {
 
 #[test]
 fn power_reading_is_within_quantisation_of_true_power() {
-    let p = ElectricalParams::paper_defaults();
+    let p = ElectricalParams::shipped();
     let mut m = PowerModule::new(&p, 0);
     let bus_lsb = 4e-3;
     let i_lsb = 10e-6 / p.ina219.shunt_ohm;
@@ -177,7 +178,7 @@ fn power_reading_is_within_quantisation_of_true_power() {
 #[test]
 fn the_energy_follows_the_battery_solved_before_every_draw() {
     use sailbench_sensors::{Battery, LoadModel};
-    let p = ElectricalParams::paper_defaults();
+    let p = ElectricalParams::shipped();
     let mut m = PowerModule::new(&p, 0);
     let loads = LoadModel::new(p.load);
     let mut battery = Battery::new(p.battery);

@@ -1,11 +1,13 @@
 //! Shared test helpers.
 #![allow(dead_code)]
 
+use sailbench_params::ParamsFile;
+use sailbench_params::ShippedFile;
 use sailbench_sensors::StarParams;
 
 /// The shipped arena with the chosen noise, seam error and drop-outs.
 pub fn star(noise_px: f64, seams: bool, dropout: f64) -> StarParams {
-    let mut p = StarParams::paper_defaults();
+    let mut p = StarParams::shipped();
     p.detection.pixel_noise_std_px = noise_px;
     p.detection.dropout_probability = dropout;
     if !seams {
