@@ -20,7 +20,8 @@
 //! - The first `settle_s` seconds are not measured.
 
 use nalgebra::Vector2;
-use sailbench_control::{angle::wrap180, PidInput, RudderBase, RudderPid};
+use sailbench_control::{PidInput, RudderBase, RudderPid};
+use sailbench_geometry::angle::wrap180;
 use sailbench_physics::{BoatState, Controls, World};
 use sailbench_rigs::registry::compass_seed;
 use sailbench_sensors::{Compass, Servo};

@@ -1,7 +1,7 @@
 use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
 use sailbench_bus_schema::*;
-use sailbench_control::angle::wrap180;
 use sailbench_control::{CourseConfig, CourseController, CourseEvent, CourseInput, Fix};
+use sailbench_geometry::angle::wrap180;
 
 use crate::codes;
 

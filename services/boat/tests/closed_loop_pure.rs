@@ -51,7 +51,7 @@ fn run(theta: f64, seed: u64, loops: u32) -> (Vec<f64>, u32, u32, f64) {
             },
             dt,
         );
-        let theta_s = sailbench_control::angle::wrap180(heading - course_cfg.wind_from_deg);
+        let theta_s = sailbench_geometry::angle::wrap180(heading - course_cfg.wind_from_deg);
         let sail = chooser
             .choose_for_heading(theta_s)
             .map(|c| c.sail_angle_deg)

@@ -11,12 +11,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::angle::{bearing_deg, wrap180};
 use crate::bar::BarLatch;
 use crate::config::CourseConfig;
 use crate::motor::MotorSide;
 use crate::pid::RudderBase;
-use crate::tack::Tack;
+use sailbench_geometry::angle::{bearing_deg, wrap180};
+use sailbench_geometry::Tack;
 
 /// The leg the course controller is on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

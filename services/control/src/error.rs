@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
-use crate::tack::Tack;
+use sailbench_geometry::Tack;
 
 /// Loading or validating a TOML parameter file failed.
 #[derive(Debug, Error)]

@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::MapError;
-use crate::tack::Tack;
+use sailbench_geometry::Tack;
 
 /// The required header line.
 pub const HEADER: &str = "tack,theta_deg,phi_deg,f_forward_n";

@@ -39,7 +39,6 @@
 //! # }
 //! ```
 
-pub mod angle;
 pub mod bar;
 pub mod config;
 pub mod course;
@@ -49,7 +48,6 @@ pub mod force_map;
 pub mod motor;
 pub mod pid;
 pub mod sail;
-pub mod tack;
 mod validate;
 
 pub use config::{ControllerConfig, CourseConfig, MotorConfig, PidConfig};
@@ -60,4 +58,4 @@ pub use force_map::{ForceMap, GridBits, MapBits, TackGrid};
 pub use motor::{MotorInput, MotorOutput, MotorSide, TackAssist};
 pub use pid::{PidInput, PidOutput, RudderBase, RudderPid};
 pub use sail::{SailChoice, SailChooser};
-pub use tack::Tack;
+pub use sailbench_geometry::Tack;

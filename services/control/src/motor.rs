@@ -3,8 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::angle::wrap180;
 use crate::config::MotorConfig;
+use sailbench_geometry::angle::wrap180;
 
 /// A bow motor. Per the top-level `CONVENTIONS.md` (section "Motors") the RIGHT motor alone
 /// turns the bow to PORT (counter-clockwise, heading decreasing) and the LEFT motor to

@@ -13,8 +13,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::angle::wrap180;
 use crate::config::PidConfig;
+use sailbench_geometry::angle::wrap180;
 
 /// Which of the paper's three rudder base angles eq. (2) starts from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

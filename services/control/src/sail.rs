@@ -4,10 +4,10 @@
 
 use std::path::Path;
 
-use crate::angle::phi_to_sail_angle;
 use crate::error::{MapError, SailError};
 use crate::force_map::ForceMap;
-use crate::tack::Tack;
+use sailbench_geometry::angle::phi_to_sail_angle;
+use sailbench_geometry::Tack;
 
 /// Reachable sail angles relative to the hull, degrees (servo range).
 pub const SAIL_LIMIT_DEG: f64 = 90.0;

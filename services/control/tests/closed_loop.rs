@@ -2,11 +2,11 @@
 //! and tack-assist rule -> a toy boat -> back, with the power fed to the energy integrator and
 //! the course events marking loops and tacks. Sim time only (no clock).
 
-use sailbench_control::angle::wrap180;
 use sailbench_control::{
     Boundary, ControllerConfig, CourseController, CourseEvent, CourseInput, EnergyIntegrator, Fix,
     MotorInput, MotorSide, PidInput, RudderPid, TackAssist,
 };
+use sailbench_geometry::angle::wrap180;
 
 const DT: f64 = 0.05;
 const DT_NS: u64 = 50_000_000;

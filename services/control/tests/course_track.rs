@@ -3,11 +3,11 @@
 //! The script is built from the bar geometry alone (corners computed here, independent of the
 //! controller), densified to 5 cm steps, with the boat turning on the spot at each corner.
 
-use sailbench_control::angle::{bearing_deg, wrap180};
 use sailbench_control::{
     CourseConfig, CourseController, CourseEvent, CourseInput, Fix, Leg, LoopEnd, MotorSide,
     RudderBase, Tack,
 };
+use sailbench_geometry::angle::{bearing_deg, wrap180};
 
 type Pt = (f64, f64, f64); // x, y, heading
 

@@ -1,7 +1,7 @@
 //! Halving the physics' dt changes a 60 s run's distance and electrical energy by less
 //! than 1 %: the world, the servos and the electrical model stepped together.
 
-use sailbench_physics::angles::wrap180;
+use sailbench_geometry::angle::wrap180;
 use sailbench_physics::{Controls, Params, World};
 use sailbench_sensors::ShippedFile;
 use sailbench_sensors::{ElectricalLoad, ElectricalParams, LoadModel, SensorsParams, Servo};

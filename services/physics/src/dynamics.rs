@@ -219,7 +219,7 @@ impl Model {
         let k4 = stage(&(s + k3 * dt));
         let next = s + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
         *state = BoatState::from_vector(&next);
-        state.heading_rad = crate::angles::wrap_pi(state.heading_rad);
+        state.heading_rad = sailbench_geometry::angle::wrap_pi(state.heading_rad);
     }
 }
 

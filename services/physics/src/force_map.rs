@@ -14,12 +14,13 @@
 //! frame: the projection depends on `theta_s - Phi`, eq. (4) on `theta + Phi`
 //! (the test `eq4_with_clockwise_theta_is_not_a_projection` shows it).
 
-use crate::angles::wrap180;
 use crate::error::MapError;
 use crate::foil::Foil;
 use crate::params::Params;
 use crate::sail::SailGeometry;
 use nalgebra::Vector2;
+use sailbench_geometry::angle::wrap180;
+pub use sailbench_geometry::Tack;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::fmt::Write as _;
@@ -74,7 +75,7 @@ pub fn sail_angle_from_phi(phi_deg: f64, theta_s_deg: f64) -> f64 {
 /// Phi (degrees, [0, 360)) of a sail angle relative to the hull.
 #[inline]
 pub fn phi_from_sail_angle(sail_deg: f64, theta_s_deg: f64) -> f64 {
-    crate::angles::wrap360(theta_s_deg + 180.0 - sail_deg)
+    sailbench_geometry::angle::wrap360(theta_s_deg + 180.0 - sail_deg)
 }
 
 /// Sail force in the sail frame `(Fx, Fy)` (N) at the map's reference
@@ -100,33 +101,6 @@ fn reference_force_body(
     let wind_body = Vector2::new(-c, s) * m.wind_speed_m_s;
     let apparent = wind_body - Vector2::new(m.boat_speed_m_s, 0.0);
     (geometry, foil.force(apparent, geometry.boom))
-}
-
-/// Right or left tacking.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Tack {
-    /// Heading +theta (right of the wind).
-    Right,
-    /// Heading -theta (left of the wind).
-    Left,
-}
-
-impl Tack {
-    /// +1 for right, -1 for left.
-    pub fn sign(self) -> f64 {
-        match self {
-            Tack::Right => 1.0,
-            Tack::Left => -1.0,
-        }
-    }
-
-    /// `"right"` or `"left"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Tack::Right => "right",
-            Tack::Left => "left",
-        }
-    }
 }
 
 /// One tack's rectangular grid, theta-major.
@@ -217,7 +191,7 @@ impl ForceMap {
             let g = self.tack(tack);
             for (i, theta) in g.theta_deg.iter().enumerate() {
                 for (j, phi) in g.phi_deg.iter().enumerate() {
-                    let _ = writeln!(out, "{},{theta},{phi},{:.6}", tack.name(), g.get(i, j));
+                    let _ = writeln!(out, "{},{theta},{phi},{:.6}", tack.as_str(), g.get(i, j));
                 }
             }
         }
@@ -337,7 +311,7 @@ pub fn read_csv(text: &str) -> Result<ForceMap, MapError> {
         if !seen.insert(key) {
             return Err(MapError::Duplicate {
                 line: line_no,
-                tack: tack.name(),
+                tack: tack.as_str(),
                 theta_deg: theta,
                 phi_deg: phi,
             });
@@ -359,7 +333,9 @@ pub fn read_csv(text: &str) -> Result<ForceMap, MapError> {
 
 fn build_grid(tack: Tack, cells: Vec<(f64, f64, f64)>) -> Result<TackGrid, MapError> {
     if cells.is_empty() {
-        return Err(MapError::EmptyTack { tack: tack.name() });
+        return Err(MapError::EmptyTack {
+            tack: tack.as_str(),
+        });
     }
     let distinct = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -370,7 +346,7 @@ fn build_grid(tack: Tack, cells: Vec<(f64, f64, f64)>) -> Result<TackGrid, MapEr
     let phis = distinct(cells.iter().map(|c| c.1).collect());
     if cells.len() != thetas.len() * phis.len() {
         return Err(MapError::NotRectangular {
-            tack: tack.name(),
+            tack: tack.as_str(),
             cells: cells.len(),
             thetas: thetas.len(),
             phis: phis.len(),

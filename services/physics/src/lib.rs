@@ -19,7 +19,6 @@
 //! assert!((world.time_s() - 50.0 * world.params().env.sim.dt_s).abs() < 1e-12);
 //! ```
 
-pub mod angles;
 pub mod dynamics;
 pub mod error;
 pub mod foil;

@@ -26,7 +26,7 @@ impl BoatState {
         Self {
             x,
             y,
-            heading_rad: crate::angles::wrap_pi(heading_deg.to_radians()),
+            heading_rad: sailbench_geometry::angle::wrap_pi(heading_deg.to_radians()),
             u: 0.0,
             v: 0.0,
             r: 0.0,
@@ -57,7 +57,7 @@ impl BoatState {
     /// Heading in degrees, (-180, 180].
     #[inline]
     pub fn heading_deg(&self) -> f64 {
-        crate::angles::wrap180(self.heading_rad.to_degrees())
+        sailbench_geometry::angle::wrap180(self.heading_rad.to_degrees())
     }
 
     /// The state as `(x, y, psi, u, v, r)`.

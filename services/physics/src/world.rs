@@ -1,13 +1,13 @@
 //! The `World`: parameters, state, wind field and clock stepped together
 //! with a fixed `dt` (the common case; [`Model`] is the lower-level API).
 
-use crate::angles::wrap180;
 use crate::dynamics::{Model, StepInputs};
 use crate::params::Params;
 use crate::pool::{enforce_walls, WallContact};
 use crate::state::{BoatState, Controls};
 use crate::wind::WindField;
 use nalgebra::Vector2;
+use sailbench_geometry::angle::wrap180;
 
 /// What a sensor layer needs after a step, all at the end-of-step state
 /// and the wind that will act during the next step.

@@ -21,7 +21,7 @@ fn distance_sailed(mut params: Params, dt: f64) -> f64 {
             _ => (-45.0, -12.5),
         };
         hold.setpoint_deg = setpoint;
-        let err = sailbench_physics::angles::wrap180(setpoint - world.state().heading_deg());
+        let err = sailbench_geometry::angle::wrap180(setpoint - world.state().heading_deg());
         let c = Controls {
             rudder_deg: hold.rudder(world.state(), dt),
             sail_deg: sail,

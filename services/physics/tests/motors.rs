@@ -14,7 +14,7 @@ fn heading_change_after(params: Params, left: f64, right: f64, seconds: f64) -> 
     let mut last = world.state().heading_deg();
     for _ in 0..(seconds / dt).round() as usize {
         let h = world.step(&c).state.heading_deg();
-        unwrapped += sailbench_physics::angles::wrap180(h - last);
+        unwrapped += sailbench_geometry::angle::wrap180(h - last);
         last = h;
     }
     unwrapped

@@ -1,8 +1,8 @@
 //! The onboard compass: true heading plus a constant bias, an optional bias
 //! step at a given time and seeded Gaussian noise, wrapped to (-180, 180].
 
-use crate::angles::wrap180;
 use crate::rng::Noise;
+use sailbench_geometry::angle::wrap180;
 use serde::{Deserialize, Serialize};
 
 /// Compass imperfections.

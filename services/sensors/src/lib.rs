@@ -12,7 +12,6 @@
 //! comes from a seed. Parameters live in `params/*.toml`, loaded with
 //! unknown keys rejected and every value range-checked.
 
-pub mod angles;
 pub mod battery;
 pub mod camera;
 pub mod compass;

@@ -1,8 +1,8 @@
 //! Emulated compass.
 
 use super::{lock, SharedDevices};
-use crate::angle::wrap180;
 use crate::{Compass, DeviceFault, HeadingReadError, SetCompassOffsetError};
+use sailbench_geometry::angle::wrap180;
 
 /// A compass reading [`super::EmulatedDevices::compass_raw_deg`] plus its offset.
 #[derive(Debug, Clone)]

@@ -15,8 +15,8 @@ use embedded_hal::i2c::I2c;
 use bno055::{BNO055OperationMode, Bno055};
 
 use super::CompassInitError;
-use crate::angle::wrap180;
 use crate::{Compass, DeviceFault, HeadingReadError, SetCompassOffsetError};
+use sailbench_geometry::angle::wrap180;
 
 const DEVICE: &str = "BNO055";
 

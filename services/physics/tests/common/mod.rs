@@ -2,7 +2,7 @@
 //! parameters, a simple heading-hold rudder law and steady-state runs.
 #![allow(dead_code)]
 
-use sailbench_physics::angles::wrap180;
+use sailbench_geometry::angle::wrap180;
 use sailbench_physics::{BoatState, Controls, Params, World};
 
 /// The paper's parameters in open water (a 2 km pool, uniform wind), with

@@ -1,6 +1,6 @@
 //! Conformance of `Compass`.
 
-use sailbench_hal::angle::wrap180;
+use sailbench_geometry::angle::wrap180;
 use sailbench_hal::{Compass, SetCompassOffsetError};
 
 /// Builds a device under test serving, read by read, the given sensor headings

@@ -1,4 +1,5 @@
-//! The close-hauled tack sides shared by the sail map and the course controller.
+//! The close-hauled side, shared by the force map of the physics, the sail map and the course
+//! controller.
 
 use serde::{Deserialize, Serialize};
 
@@ -31,7 +32,7 @@ impl Tack {
         }
     }
 
-    /// The name used in the force-map CSV: `"right"` or `"left"`.
+    /// The name used in the force-map CSV files and in errors: `"right"` or `"left"`.
     pub fn as_str(self) -> &'static str {
         match self {
             Tack::Right => "right",
@@ -43,5 +44,20 @@ impl Tack {
 impl std::fmt::Display for Tack {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.as_str())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Tack;
+
+    #[test]
+    fn sides_signs_and_names() {
+        assert_eq!(Tack::of_theta_s(40.0), Tack::Right);
+        assert_eq!(Tack::of_theta_s(0.0), Tack::Right);
+        assert_eq!(Tack::of_theta_s(-40.0), Tack::Left);
+        assert_eq!(Tack::Right.sign() * Tack::Left.sign(), -1.0);
+        assert_eq!(Tack::Left.to_string(), "left");
+        assert_eq!(Tack::Right.as_str(), "right");
     }
 }
