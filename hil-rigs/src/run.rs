@@ -855,9 +855,15 @@ impl PeerWatch {
         self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// The run steps: from now on a remote process without a live token is lost (one whose
-    /// token went while the run joined is lost now).
+    /// The run steps: from now on a remote process whose last live token goes is lost.
+    ///
+    /// A remote process with no token seen yet is not lost here: its services have just
+    /// answered the join, so it is alive, and its token is still on its way (zenoh delivers
+    /// liveliness apart from the data; in a campaign the new run's process comes up as the
+    /// last run's goes, and a PC that took the late token for a loss failed good runs).
+    /// Should it die before its token arrives, the clock's step timeout names it.
     pub(crate) fn stepping(&self, retire: &Retire) {
+        self.poll(retire);
         let mut st = self.state();
         if st.stepping || st.ended {
             return;
@@ -865,11 +871,6 @@ impl PeerWatch {
         st.stepping = true;
         if self.verbose {
             println!("rig: every participant joined, the run steps");
-        }
-        for (process, _) in &self.remote {
-            if st.live.get(process).is_none_or(|z| z.is_empty()) {
-                self.lose(&mut st, process, "no token", retire);
-            }
         }
     }
 
