@@ -207,15 +207,19 @@ fn rows(g: &crate::force_map::TackGrid, theta_deg: f64) -> (usize, usize, f64) {
 #[inline]
 fn sail_angle_in_range(phi_deg: f64, theta_s_deg: f64) -> f64 {
     let d = phi_deg - theta_s_deg - 180.0;
-    // f64::rem_euclid(d, 360) is d on [0, 360) and d + 360 on (-360, 0), exactly.
-    let w = if (0.0..360.0).contains(&d) {
+    // `wrap180` keeps d on (-180, 180]; on (180, 540) its remainder is d - 360 and on
+    // (-360, -180] it is d + 360, exactly (Sterbenz). At -360 the remainder is -0.0, whose
+    // sign the exact path keeps.
+    let w = if d > -180.0 && d <= 180.0 {
         d
-    } else if d > -360.0 && d < 0.0 {
+    } else if d > 180.0 && d < 540.0 {
+        d - 360.0
+    } else if d <= -180.0 && d > -360.0 {
         d + 360.0
     } else {
         return phi_to_sail_angle(phi_deg, theta_s_deg);
     };
-    -(if w > 180.0 { w - 360.0 } else { w })
+    -w
 }
 
 #[cfg(test)]
