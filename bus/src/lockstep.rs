@@ -1144,6 +1144,95 @@ mod tests {
         }
     }
 
+    /// A participant whose step fails at `at`: its thread ends there, unanswering.
+    struct FailsAt {
+        at: u64,
+        ctx: Vec<(u64, u64, u64)>,
+    }
+
+    impl Service for FailsAt {
+        fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+            self.ctx.push((ctx.step, ctx.now_ns, ctx.dt_ns));
+            if ctx.step == self.at {
+                return Err("the test's failure".into());
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_participant_that_stops_answering_is_named_by_the_step_timeout() {
+        let bus = Bus::in_process();
+        let wait = Duration::from_secs(10);
+        let mut clock = Clock::new(&bus, 2, wait)
+            .expect("clock")
+            .with_names(["steady", "flaky"]);
+        // The steady one gives up 2 s after the clock stops ticking.
+        let steady = join(&bus, &["steady"], Duration::from_secs(2));
+        let mut node = Node::new(&bus, "flaky").expect("node");
+        let flaky = std::thread::spawn(move || {
+            let mut svc = FailsAt {
+                at: 3,
+                ctx: Vec::new(),
+            };
+            let r = run_participant(&mut node, &mut svc, Duration::from_secs(10));
+            (r, svc.ctx)
+        });
+        let mut spec = RunSpec::new(20_000_000, 50);
+        spec.timeout = Duration::from_millis(400);
+        let e = clock
+            .run_lockstep(&spec)
+            .expect_err("flaky stopped")
+            .to_string();
+        assert!(e.contains("step-done of step 3"), "{e}");
+        assert!(e.contains("1 of 2 answered; missing 'flaky'"), "{e}");
+        let (r, ctx) = flaky.join().expect("thread");
+        let e = r.expect_err("its step failed").to_string();
+        assert!(e.contains("'flaky'") && e.contains("step 3"), "{e}");
+        // Time is the clock's: step k at k * dt, from step 0.
+        let want: Vec<(u64, u64, u64)> = (0..=3).map(|k| (k, k * 20_000_000, 20_000_000)).collect();
+        assert_eq!(ctx, want);
+        drop(clock);
+        for t in steady {
+            let _ = t.join().expect("thread");
+        }
+    }
+
+    #[test]
+    fn a_retired_participant_is_not_waited_for() {
+        let bus = Bus::in_process();
+        let wait = Duration::from_secs(10);
+        let mut clock = Clock::new(&bus, 2, wait)
+            .expect("clock")
+            .with_names(["steady", "gone"]);
+        let retire = clock.retire_handle();
+        let steady = join(&bus, &["steady"], wait);
+        let mut node = Node::new(&bus, "gone").expect("node");
+        let gone = std::thread::spawn(move || {
+            let mut svc = FailsAt {
+                at: 2,
+                ctx: Vec::new(),
+            };
+            run_participant(&mut node, &mut svc, Duration::from_secs(10))
+        });
+        // Its end is told to the clock (as the supervisor or the peer watch tells a lost
+        // process): the step it misses is not waited for to the timeout, and the run goes on
+        // without it.
+        let told = std::thread::spawn(move || {
+            let r = gone.join().expect("thread");
+            retire.retire("gone");
+            r
+        });
+        let mut spec = RunSpec::new(20_000_000, 10);
+        spec.timeout = Duration::from_secs(30);
+        let report = clock.run_lockstep(&spec).expect("the run goes on");
+        assert_eq!(report.steps, 10);
+        assert!(told.join().expect("thread").is_err(), "its step 2 failed");
+        for t in steady {
+            assert_eq!(t.join().expect("thread").expect("participant").steps, 10);
+        }
+    }
+
     #[test]
     fn every_participant_joined_runs_and_stops() {
         let bus = Bus::in_process();
