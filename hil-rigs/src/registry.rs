@@ -15,86 +15,136 @@ use sailbench_physics::BoatState;
 use crate::emulation::{EmulationSetup, Members, SailError};
 use crate::rig::Side;
 
-/// A service of the bench.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum ServiceKind {
+/// What a service is to the bench: its place in a run, from which the lists below follow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// The emulated world and its devices: physics, the emulated servos, ESCs, compass,
+    /// cameras and power module.
+    Environment,
+    /// The boat's controllers, which a replayed environment drives.
+    Boat,
+    /// The Pi's device service, which stands for the device emulators.
+    Device,
+    /// What watches a run without acting in it: the report and the recorder.
+    Observer,
+}
+
+/// One table of the services: the variant, its name, its role, in stepping order. The enum,
+/// [`ALL`], [`ServiceKind::name`] and [`ServiceKind::role`] are all made from it, so a new
+/// service is one row (and its builder arm).
+macro_rules! services {
+    ($($(#[$doc:meta])* $variant:ident = $name:literal, $role:ident;)*) => {
+        /// A service of the bench.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum ServiceKind {
+            $($(#[$doc])* $variant,)*
+        }
+
+        /// Every service, in the order an in-process runner steps them (any order gives the
+        /// same run: a step sees only earlier steps' messages; a fixed order keeps runs
+        /// comparable).
+        pub const ALL: &[ServiceKind] = &[$(ServiceKind::$variant),*];
+
+        impl ServiceKind {
+            /// Its name in rig files, scenarios, node names and the CLI.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Self::$variant => $name,)*
+                }
+            }
+
+            /// Its role in a run.
+            pub const fn role(self) -> Role {
+                match self {
+                    $(Self::$variant => Role::$role,)*
+                }
+            }
+        }
+    };
+}
+
+services! {
     /// Boat and pool physics, wind, walls (environment).
-    Physics,
+    Physics = "physics", Environment;
     /// Emulated servos and ESCs: commands to actuator states (environment).
-    Actuators,
+    Actuators = "actuators", Environment;
     /// Emulated BNO055 compass (environment).
-    Compass,
+    Compass = "compass", Environment;
     /// STAr camera emulator, or with `impl = "real"` the link to the real STAr PC.
-    Star,
+    Star = "star", Environment;
     /// Emulated current-voltage module (environment).
-    PowerModule,
+    PowerModule = "power-module", Environment;
     /// Course controller: legs, bars, tacks (the PC).
-    Course,
+    Course = "course", Boat;
     /// Rudder PID.
-    Rudder,
+    Rudder = "rudder", Boat;
     /// Sail chooser over the force map.
-    Sail,
+    Sail = "sail", Boat;
     /// Tack-assist motors.
-    Motor,
+    Motor = "motor", Boat;
     /// Power sensing and the energy integrator.
-    Power,
+    Power = "power", Boat;
     /// The Pi's device service: the servos, ESCs, INA219 and BNO055 behind the hardware
     /// traits (their emulated twins fed by the environment, or the real drivers), with the
     /// failsafe. Replaces `actuators`, `compass` and `power-module`.
-    Devices,
+    Devices = "devices", Device;
     /// The run report: loops, energy, stop rules, time series.
-    Report,
+    Report = "report", Observer;
     /// The MCAP recorder of every topic.
-    Recorder,
+    Recorder = "recorder", Observer;
 }
 
-/// Every service, in the order an in-process runner steps them (any order gives the same
-/// run: a step sees only earlier steps' messages; a fixed order keeps runs comparable).
-pub const ALL: &[ServiceKind] = &[
-    ServiceKind::Physics,
-    ServiceKind::Actuators,
-    ServiceKind::Compass,
-    ServiceKind::Star,
-    ServiceKind::PowerModule,
-    ServiceKind::Course,
-    ServiceKind::Rudder,
-    ServiceKind::Sail,
-    ServiceKind::Motor,
-    ServiceKind::Power,
-    ServiceKind::Devices,
-    ServiceKind::Report,
-    ServiceKind::Recorder,
-];
+/// How many services of [`ALL`] have a role in `roles`.
+const fn count(roles: &[Role]) -> usize {
+    let mut n = 0;
+    let mut i = 0;
+    while i < ALL.len() {
+        if has(roles, ALL[i].role()) {
+            n += 1;
+        }
+        i += 1;
+    }
+    n
+}
+
+/// The services of [`ALL`] with a role in `roles`, in stepping order (`N` is their count).
+const fn pick<const N: usize>(roles: &[Role]) -> [ServiceKind; N] {
+    let mut out = [ServiceKind::Physics; N];
+    let (mut i, mut n) = (0, 0);
+    while i < ALL.len() {
+        if has(roles, ALL[i].role()) {
+            out[n] = ALL[i];
+            n += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
+const fn has(roles: &[Role], role: Role) -> bool {
+    let mut i = 0;
+    while i < roles.len() {
+        if roles[i] as u8 == role as u8 {
+            return true;
+        }
+        i += 1;
+    }
+    false
+}
+
+const BENCH_ROLES: &[Role] = &[Role::Environment, Role::Boat];
+const BENCH_LEN: usize = count(BENCH_ROLES);
+const BOAT_LEN: usize = count(&[Role::Boat]);
 
 /// The emulated bench without the Pi's device service: environment, device emulators and
-/// boat services (what `sailbench sail` and the `emulated` rig run): the first ten of
-/// [`ALL`].
-pub const EMULATED_BENCH: &[ServiceKind] = ALL.split_at(10).0;
+/// boat services (what `sailbench sail` and the `emulated` rig run).
+pub const EMULATED_BENCH: &[ServiceKind] = &pick::<BENCH_LEN>(BENCH_ROLES);
 
-/// The boat-side controllers (course, rudder, sail, motor, power): the last five of
-/// [`EMULATED_BENCH`], the services a replayed environment drives.
-pub const BOAT: &[ServiceKind] = EMULATED_BENCH.split_at(5).1;
+/// The boat-side controllers (course, rudder, sail, motor, power), the services a replayed
+/// environment drives.
+pub const BOAT: &[ServiceKind] = &pick::<BOAT_LEN>(&[Role::Boat]);
 
 impl ServiceKind {
-    /// Its name in rig files, scenarios, node names and the CLI.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Physics => "physics",
-            Self::Actuators => "actuators",
-            Self::Compass => "compass",
-            Self::Star => "star",
-            Self::PowerModule => "power-module",
-            Self::Course => "course",
-            Self::Rudder => "rudder",
-            Self::Sail => "sail",
-            Self::Motor => "motor",
-            Self::Power => "power",
-            Self::Devices => "devices",
-            Self::Report => "report",
-            Self::Recorder => "recorder",
-        }
-    }
-
     /// The service of that name.
     pub fn from_name(name: &str) -> Option<Self> {
         ALL.iter().copied().find(|k| k.name() == name)
@@ -309,6 +359,14 @@ mod tests {
         assert_eq!(ServiceKind::Devices.home(), Side::Pi);
         let boat: Vec<&str> = BOAT.iter().map(|k| k.name()).collect();
         assert_eq!(boat, ["course", "rudder", "sail", "motor", "power"]);
+        // The lists follow the roles: every environment and boat service is on the bench,
+        // nothing else is.
+        for k in ALL {
+            let on_bench = matches!(k.role(), Role::Environment | Role::Boat);
+            assert_eq!(EMULATED_BENCH.contains(k), on_bench, "{k}");
+            assert_eq!(BOAT.contains(k), k.role() == Role::Boat, "{k}");
+        }
+        assert_eq!(EMULATED_BENCH.len(), 10);
         assert!(!ServiceKind::Star.participates(true));
         assert!(ServiceKind::Star.participates(false));
     }
