@@ -94,22 +94,9 @@ services! {
     Recorder = "recorder", Observer;
 }
 
-/// How many services of [`ALL`] have a role in `roles`.
-const fn count(roles: &[Role]) -> usize {
-    let mut n = 0;
-    let mut i = 0;
-    while i < ALL.len() {
-        if has(roles, ALL[i].role()) {
-            n += 1;
-        }
-        i += 1;
-    }
-    n
-}
-
-/// The services of [`ALL`] with a role in `roles`, in stepping order (`N` is their count).
-const fn pick<const N: usize>(roles: &[Role]) -> [ServiceKind; N] {
-    let mut out = [ServiceKind::Physics; N];
+/// The services of [`ALL`] with a role in `roles`, in stepping order: the first `.1` of `.0`.
+const fn pick(roles: &[Role]) -> ([ServiceKind; ALL.len()], usize) {
+    let mut out = [ServiceKind::Physics; ALL.len()];
     let (mut i, mut n) = (0, 0);
     while i < ALL.len() {
         if has(roles, ALL[i].role()) {
@@ -118,7 +105,7 @@ const fn pick<const N: usize>(roles: &[Role]) -> [ServiceKind; N] {
         }
         i += 1;
     }
-    out
+    (out, n)
 }
 
 const fn has(roles: &[Role], role: Role) -> bool {
@@ -132,17 +119,16 @@ const fn has(roles: &[Role], role: Role) -> bool {
     false
 }
 
-const BENCH_ROLES: &[Role] = &[Role::Environment, Role::Boat];
-const BENCH_LEN: usize = count(BENCH_ROLES);
-const BOAT_LEN: usize = count(&[Role::Boat]);
+const BENCH: ([ServiceKind; ALL.len()], usize) = pick(&[Role::Environment, Role::Boat]);
+const BOAT_ONLY: ([ServiceKind; ALL.len()], usize) = pick(&[Role::Boat]);
 
 /// The emulated bench without the Pi's device service: environment, device emulators and
 /// boat services (what `sailbench sail` and the `emulated` rig run).
-pub const EMULATED_BENCH: &[ServiceKind] = &pick::<BENCH_LEN>(BENCH_ROLES);
+pub const EMULATED_BENCH: &[ServiceKind] = BENCH.0.split_at(BENCH.1).0;
 
 /// The boat-side controllers (course, rudder, sail, motor, power), the services a replayed
 /// environment drives.
-pub const BOAT: &[ServiceKind] = &pick::<BOAT_LEN>(&[Role::Boat]);
+pub const BOAT: &[ServiceKind] = BOAT_ONLY.0.split_at(BOAT_ONLY.1).0;
 
 impl ServiceKind {
     /// The service of that name.
