@@ -26,7 +26,8 @@
 //! process, across processes over iceoryx2 or across a zenoh link.
 
 use std::collections::{HashMap, HashSet};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use sailbench_bus_schema::{
@@ -81,41 +82,113 @@ pub enum RunError {
     },
 }
 
-/// Runs services in this thread, one after the other each step. No clock messages are
-/// needed: every service sees the messages of earlier steps because `drain` hands out only
-/// what was stamped before the step.
-pub fn run_in_process(
-    members: &mut [(Node, Box<dyn Service>)],
-    spec: &RunSpec,
-) -> Result<(), RunError> {
-    for (node, _) in members.iter_mut() {
-        node.heartbeat(0, NodeStateCode::Running, true)?;
+/// How [`run_in_thread`] steps its members: for how long, which stop early, and when the
+/// run may end before its last step.
+pub struct InThread<'a> {
+    /// Step length, ns.
+    pub dt_ns: u64,
+    /// At most this many steps.
+    pub max_steps: u64,
+    /// Per member, in order: the sim time (ns) from which it is no longer stepped (a killed
+    /// service; the others go on without it). Members past the end of the list step to the
+    /// end of the run.
+    pub stop_at_ns: Vec<u64>,
+    /// A heartbeat from every member at the start and after every this many steps (the
+    /// demo's watchers see the nodes' states); `None`: no heartbeats, so that what a run puts
+    /// on the bus is only what its services publish.
+    pub heartbeat_every: Option<u64>,
+    /// Set by a member (a report's stop rule) to end the run after the step in which it was
+    /// set.
+    pub done: Option<Arc<AtomicBool>>,
+    /// Called after every step (e.g. to pace the run to the wall clock for a live view).
+    pub after_step: Option<AfterStep<'a>>,
+}
+
+/// Called after every step of an in-thread run.
+pub type AfterStep<'a> = Box<dyn FnMut(&StepCtx) + 'a>;
+
+impl std::fmt::Debug for InThread<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("InThread")
+            .field("dt_ns", &self.dt_ns)
+            .field("max_steps", &self.max_steps)
+            .field("stop_at_ns", &self.stop_at_ns)
+            .field("heartbeat_every", &self.heartbeat_every)
+            .finish_non_exhaustive()
     }
-    for step in 0..spec.steps {
+}
+
+impl InThread<'_> {
+    /// `steps` steps of `dt_ns`, every member to the end, no heartbeats.
+    pub fn new(dt_ns: u64, steps: u64) -> Self {
+        Self {
+            dt_ns,
+            max_steps: steps,
+            stop_at_ns: Vec::new(),
+            heartbeat_every: None,
+            done: None,
+            after_step: None,
+        }
+    }
+}
+
+/// The one in-thread step loop: every member in this thread, one after the other each step,
+/// then `finish` for each. No clock messages are needed: every service sees the messages of
+/// earlier steps because `drain` hands out only what was stamped before the step. Returns
+/// the steps run; a failing member is named with its step.
+pub fn run_in_thread(
+    members: &mut [(Node, Box<dyn Service>)],
+    plan: InThread<'_>,
+) -> Result<u64, RunError> {
+    let InThread {
+        dt_ns,
+        max_steps,
+        stop_at_ns,
+        heartbeat_every,
+        done,
+        mut after_step,
+    } = plan;
+    // Called only on an error: the service's name is copied then, not on every step.
+    let fail = |node: &Node, step: u64, source| RunError::Service {
+        service: node.name().to_string(),
+        step,
+        source,
+    };
+    let stop_at = |i: usize| stop_at_ns.get(i).copied().unwrap_or(u64::MAX);
+    if heartbeat_every.is_some() {
+        for (node, _) in members.iter_mut() {
+            node.heartbeat(0, NodeStateCode::Running, true)?;
+        }
+    }
+    let mut step = 0;
+    while step < max_steps {
         let ctx = StepCtx {
             step,
-            now_ns: step * spec.dt_ns,
-            dt_ns: spec.dt_ns,
+            now_ns: step * dt_ns,
+            dt_ns,
         };
-        for (node, svc) in members.iter_mut() {
-            svc.step(&ctx).map_err(|source| RunError::Service {
-                service: node.name().to_string(),
-                step,
-                source,
-            })?;
-            if step.is_multiple_of(spec.heartbeat_every) && step > 0 {
+        let beat = heartbeat_every.is_some_and(|every| step > 0 && step.is_multiple_of(every));
+        for (i, (node, svc)) in members.iter_mut().enumerate() {
+            if ctx.now_ns >= stop_at(i) {
+                continue;
+            }
+            svc.step(&ctx).map_err(|e| fail(node, step, e))?;
+            if beat {
                 node.heartbeat(ctx.now_ns, NodeStateCode::Running, true)?;
             }
         }
+        if let Some(f) = after_step.as_mut() {
+            f(&ctx);
+        }
+        step += 1;
+        if done.as_ref().is_some_and(|d| d.load(Ordering::Relaxed)) {
+            break;
+        }
     }
     for (node, svc) in members.iter_mut() {
-        svc.finish().map_err(|source| RunError::Service {
-            service: node.name().to_string(),
-            step: spec.steps,
-            source,
-        })?;
+        svc.finish().map_err(|e| fail(node, step, e))?;
     }
-    Ok(())
+    Ok(step)
 }
 
 /// What a participant did.
@@ -1142,6 +1215,165 @@ mod tests {
         for t in joined {
             let _ = t.join().expect("thread");
         }
+    }
+
+    /// What a member of the in-thread loop saw: the steps it was given and whether it
+    /// was finished.
+    #[derive(Default)]
+    struct Seen {
+        steps: Vec<(u64, u64, u64)>,
+        finished: bool,
+    }
+
+    /// An in-thread member that notes what it sees, fails at step `fail_at` and sets `done`
+    /// in step `done_at`.
+    struct Noting {
+        seen: Arc<std::sync::Mutex<Seen>>,
+        fail_at: Option<u64>,
+        done_at: Option<(u64, Arc<AtomicBool>)>,
+    }
+
+    impl Service for Noting {
+        fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
+            self.seen
+                .lock()
+                .expect("lock")
+                .steps
+                .push((ctx.step, ctx.now_ns, ctx.dt_ns));
+            if self.fail_at == Some(ctx.step) {
+                return Err("the test's failure".into());
+            }
+            if let Some((at, done)) = &self.done_at {
+                if *at == ctx.step {
+                    done.store(true, Ordering::Relaxed);
+                }
+            }
+            Ok(())
+        }
+
+        fn finish(&mut self) -> Result<(), ServiceError> {
+            self.seen.lock().expect("lock").finished = true;
+            Ok(())
+        }
+    }
+
+    type Members = Vec<(Node, Box<dyn Service>)>;
+
+    /// In-thread members `names` on `bus`, each noting what it sees.
+    fn noting(bus: &Bus, names: &[&str]) -> (Members, Vec<Arc<std::sync::Mutex<Seen>>>) {
+        let mut members: Members = Vec::new();
+        let mut seen = Vec::new();
+        for name in names {
+            let s = Arc::new(std::sync::Mutex::new(Seen::default()));
+            let svc = Noting {
+                seen: Arc::clone(&s),
+                fail_at: None,
+                done_at: None,
+            };
+            members.push((Node::new(bus, name).expect("node"), Box::new(svc)));
+            seen.push(s);
+        }
+        (members, seen)
+    }
+
+    fn steps_of(seen: &std::sync::Mutex<Seen>) -> Vec<u64> {
+        seen.lock()
+            .expect("lock")
+            .steps
+            .iter()
+            .map(|s| s.0)
+            .collect()
+    }
+
+    #[test]
+    fn in_thread_every_member_steps_on_the_loops_time_and_is_finished() {
+        let bus = Bus::in_process();
+        let (mut members, seen) = noting(&bus, &["a", "b"]);
+        let calls = std::cell::Cell::new(Vec::new());
+        let mut plan = InThread::new(20_000_000, 4);
+        plan.after_step = Some(Box::new(|ctx: &StepCtx| {
+            let mut v = calls.take();
+            v.push(ctx.step);
+            calls.set(v);
+        }));
+        assert_eq!(run_in_thread(&mut members, plan).expect("run"), 4);
+        let want: Vec<(u64, u64, u64)> = (0..4).map(|k| (k, k * 20_000_000, 20_000_000)).collect();
+        for s in &seen {
+            let s = s.lock().expect("lock");
+            assert_eq!(s.steps, want);
+            assert!(s.finished);
+        }
+        assert_eq!(calls.take(), vec![0, 1, 2, 3], "after_step once per step");
+    }
+
+    #[test]
+    fn in_thread_a_killed_member_stops_at_its_time_and_the_others_go_on() {
+        let bus = Bus::in_process();
+        let (mut members, seen) = noting(&bus, &["sail", "pid", "report"]);
+        let mut plan = InThread::new(10, 10);
+        // sail from 35 ns (steps 0..=3 run), pid never; report past the list's end.
+        plan.stop_at_ns = vec![35, u64::MAX];
+        assert_eq!(run_in_thread(&mut members, plan).expect("run"), 10);
+        assert_eq!(steps_of(&seen[0]), vec![0, 1, 2, 3]);
+        assert_eq!(steps_of(&seen[1]), (0..10).collect::<Vec<_>>());
+        assert_eq!(steps_of(&seen[2]), (0..10).collect::<Vec<_>>());
+        // A killed member is still finished (its files flushed), as before.
+        assert!(seen[0].lock().expect("lock").finished);
+    }
+
+    #[test]
+    fn in_thread_a_member_ends_the_run_after_the_step_it_says_done_in() {
+        let bus = Bus::in_process();
+        let (mut members, seen) = noting(&bus, &["physics", "report", "recorder"]);
+        let done = Arc::new(AtomicBool::new(false));
+        let s = Arc::new(std::sync::Mutex::new(Seen::default()));
+        members[1].1 = Box::new(Noting {
+            seen: Arc::clone(&s),
+            fail_at: None,
+            done_at: Some((6, Arc::clone(&done))),
+        });
+        let mut plan = InThread::new(10, 1000);
+        plan.done = Some(done);
+        assert_eq!(run_in_thread(&mut members, plan).expect("run"), 7);
+        // The step it said so in is whole: the members after it step too.
+        assert_eq!(steps_of(&seen[2]), (0..7).collect::<Vec<_>>());
+        assert_eq!(steps_of(&s), (0..7).collect::<Vec<_>>());
+        assert!(seen[0].lock().expect("lock").finished);
+    }
+
+    #[test]
+    fn in_thread_a_failing_member_is_named_with_its_step_and_the_run_stops_there() {
+        let bus = Bus::in_process();
+        let (mut members, seen) = noting(&bus, &["physics", "motor", "report"]);
+        let s = Arc::new(std::sync::Mutex::new(Seen::default()));
+        members[1].1 = Box::new(Noting {
+            seen: Arc::clone(&s),
+            fail_at: Some(3),
+            done_at: None,
+        });
+        let e = run_in_thread(&mut members, InThread::new(10, 100)).expect_err("motor fails");
+        let text = e.to_string();
+        assert!(text.contains("service 'motor' failed at step 3"), "{text}");
+        assert!(text.contains("the test's failure"), "{text}");
+        assert_eq!(steps_of(&seen[0]), vec![0, 1, 2, 3]);
+        // The member after it does not step in the failed step.
+        assert_eq!(steps_of(&seen[2]), vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn in_thread_heartbeats_only_when_asked_at_the_start_and_every_k_steps() {
+        let bus = Bus::in_process();
+        let beats = |every: Option<u64>| {
+            let (mut members, _) = noting(&bus, &["a"]);
+            let mut plan = InThread::new(10, 10);
+            plan.heartbeat_every = every;
+            run_in_thread(&mut members, plan).expect("run");
+            members[0].0.published_counts()[HEARTBEAT.index]
+        };
+        assert_eq!(beats(None), 0);
+        // At the start, then after steps 4 and 8.
+        assert_eq!(beats(Some(4)), 3);
+        assert_eq!(beats(Some(1)), 10);
     }
 
     /// A participant whose step fails at `at`: its thread ends there, unanswering.

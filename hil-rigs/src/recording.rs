@@ -2,9 +2,8 @@
 //! anything that watches; and pacing for runs a person watches.
 
 use std::path::Path;
-use std::sync::atomic::Ordering;
 
-use sailbench_bus::lockstep::RunError;
+use sailbench_bus::lockstep::{run_in_thread, InThread};
 use sailbench_bus::{Bus, Node, Service, StepCtx};
 use sailbench_bus_schema::TOPIC_COUNT;
 use sailbench_recorder::{RecorderOptions, RecorderService};
@@ -63,7 +62,7 @@ pub fn sail_on(
     let RunExtras {
         services,
         members: extra,
-        mut after_step,
+        after_step,
     } = extras;
     let (loops, time_limit_s) = (plan.loops, plan.time_limit_s);
     setup.faults.inject_losses(bus, setup.seed)?;
@@ -98,36 +97,15 @@ pub fn sail_on(
         .collect();
 
     let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
-    let max_steps = (time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
-    // Called only on an error: the service's name is copied then, not on every step.
-    let fail = |node: &Node, step: u64, source| RunError::Service {
-        service: node.name().to_string(),
-        step,
-        source,
+    let plan = InThread {
+        dt_ns,
+        max_steps: (time_limit_s * 1e9 / dt_ns as f64).ceil() as u64,
+        stop_at_ns: kill_at,
+        heartbeat_every: None,
+        done: Some(done),
+        after_step,
     };
-    let mut step = 0;
-    while step < max_steps {
-        let ctx = StepCtx {
-            step,
-            now_ns: step * dt_ns,
-            dt_ns,
-        };
-        for ((node, svc), kill) in members.iter_mut().zip(&kill_at) {
-            if ctx.now_ns < *kill {
-                svc.step(&ctx).map_err(|e| fail(node, step, e))?;
-            }
-        }
-        if let Some(f) = after_step.as_mut() {
-            f(&ctx);
-        }
-        step += 1;
-        if done.load(Ordering::Relaxed) {
-            break;
-        }
-    }
-    for (node, svc) in members.iter_mut() {
-        svc.finish().map_err(|e| fail(node, step, e))?;
-    }
+    let step = run_in_thread(&mut members, plan)?;
     let mut published = [0u64; TOPIC_COUNT];
     for (node, _) in &members {
         for (sum, n) in published.iter_mut().zip(node.published_counts()) {

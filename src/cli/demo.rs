@@ -5,10 +5,10 @@ use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::Args;
-use sailbench_bus::lockstep::{run_group, run_in_process, Clock, ClockReport, RunSpec};
+use sailbench_bus::lockstep::{run_group, run_in_thread, Clock, ClockReport, InThread, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
 use sailbench_demo::{transcript_digest, DemoOptions, SERVICES};
-use sailbench_rigs::supervisor::{ProcSpec, Supervisor};
+use sailbench_supervisor::{ProcSpec, Supervisor};
 
 use super::bus_args::BusArgs;
 
@@ -206,7 +206,10 @@ pub fn run_demo_in_process(
         members.push((node, svc));
     }
     let start = std::time::Instant::now();
-    run_in_process(&mut members, &RunSpec::new(dt_ns, steps))?;
+    let mut plan = InThread::new(dt_ns, steps);
+    // The demo's watchers see the nodes' states: a heartbeat each simulated second.
+    plan.heartbeat_every = Some(RunSpec::new(dt_ns, steps).heartbeat_every);
+    run_in_thread(&mut members, plan)?;
     Ok(start.elapsed().as_secs_f64())
 }
 
