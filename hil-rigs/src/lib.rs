@@ -1,7 +1,7 @@
 //! The run assembler of the bench: which services exist ([`registry`]), where each runs
 //! ([`layout`], from a [`rig`] file), and the one entry point that sails a run on any
 //! layout ([`sail_run`]): every service in this process, or processes over iceoryx2 on one
-//! machine and zenoh across two, started and stopped by the [`supervisor`].
+//! machine and zenoh across two, started and stopped by `sailbench_supervisor`.
 
 pub mod acl;
 pub mod certs;
@@ -14,7 +14,6 @@ pub mod registry;
 mod report;
 pub mod rig;
 mod run;
-pub mod supervisor;
 pub mod zenoh_config;
 
 pub use emulation::{

@@ -126,7 +126,7 @@ pub enum Implementation {
 /// file says `in-process`, `iceoryx2` or `zenoh`, as `--backend` does).
 pub use sailbench_bus::BackendKind as Transport;
 
-pub use crate::supervisor::Restart;
+pub use sailbench_supervisor::Restart;
 
 /// How the clock steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]

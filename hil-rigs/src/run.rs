@@ -35,9 +35,9 @@ use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 use crate::layout::{Layout, Process};
 use crate::registry::ServiceKind;
 use crate::rig::{ClockKind, Side};
-use crate::supervisor::{Event, ExitWatch, ProcSpec, Restart, Supervisor};
 use crate::{EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow};
 use sailbench_params::ParamsFile;
+use sailbench_supervisor::{Event, ExitWatch, ProcSpec, Restart, Supervisor};
 
 /// The run record a report writes into its directory.
 pub const RECORD_FILE: &str = "record.json";
