@@ -1023,7 +1023,7 @@ pub fn space_of(campaign: &Campaign, theta_step: f64, duty_step: f64) -> Result<
         " degrees",
         (lo, hi),
         theta_step,
-        90.0,
+        sailbench_geometry::THETA_MAX_DEG - sailbench_geometry::THETA_MIN_DEG,
         "runs.theta_deg",
     )?;
     let duty = match &r.motor_duty {

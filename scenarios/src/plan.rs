@@ -686,9 +686,9 @@ impl ParamsFile for Scenario {
         }
         for (i, t) in r.theta_deg.iter().enumerate() {
             let key = format!("runs.theta_deg[{i}]");
-            c.finite(&key, *t, "a number in (0, 90)")?;
-            if !(*t > 0.0 && *t < 90.0) {
-                return Err(c.out(&key, *t, "a number in (0, 90)".into()));
+            c.finite(&key, *t, sailbench_geometry::THETA_EXPECTED)?;
+            if !sailbench_geometry::theta_ok(*t) {
+                return Err(c.out(&key, *t, sailbench_geometry::THETA_EXPECTED.into()));
             }
         }
         // Runs are named by theta (as written), wind (to 1/100 m/s) and seed: two equal

@@ -55,6 +55,13 @@ impl RigArgs {
         );
         let controller_file = self.controller.display().to_string();
         sailbench_rigs::check_wind_agrees(&p, &pool_file, &controller, &controller_file)?;
+        // The one θ rule, checked on the value that overrides the file's.
+        if !sailbench_geometry::theta_ok(theta) {
+            bail!(
+                "theta {theta} (--theta, --node-theta): expected {}",
+                sailbench_geometry::THETA_EXPECTED
+            );
+        }
         controller.course.theta_deg = theta;
         Ok(EmulationSetup {
             physics: p,
@@ -250,9 +257,6 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
     // run's shared memory and files instead of leaving them to the next run of the prefix.
     let stop = (cfg.backend != BackendKind::InProcess).then(|| super::rig::stop_on_signals("sail"));
     for &theta in &a.theta {
-        if !(0.0..=90.0).contains(&theta) {
-            bail!("--theta {theta}: expected a close-hauled angle between 0 and 90 degrees");
-        }
         for &seed in &a.seeds {
             let setup = a.rig.setup_at(theta, seed)?;
             let mcap = mcap_path(theta, seed)?;

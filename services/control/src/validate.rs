@@ -129,8 +129,8 @@ pub(crate) fn validate_course(c: &Check, k: &CourseConfig) -> Result<(), ConfigE
     c.range(
         "course.theta_deg",
         k.theta_deg,
-        Bound::Excl(0.0),
-        Bound::Excl(90.0),
+        Bound::Excl(sailbench_geometry::THETA_MIN_DEG),
+        Bound::Excl(sailbench_geometry::THETA_MAX_DEG),
     )?;
     c.range(
         "course.wind_from_deg",
