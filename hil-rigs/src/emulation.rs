@@ -248,28 +248,12 @@ pub fn run_services(
     plan: &RunPlan,
     record: Option<(&std::path::Path, Option<u64>)>,
 ) -> Result<RunOutput, SailError> {
-    let bus = Bus::in_process();
-    let mut members = Vec::new();
-    if let Some((path, wall_clock_start_unix_ns)) = record {
-        members.push(crate::recorder_member(
-            &bus,
-            path,
-            sailbench_recorder::RecorderOptions {
-                wall_clock_start_unix_ns,
-                ..sailbench_recorder::RecorderOptions::default()
-            },
-        )?);
-    }
-    let extras = crate::RunExtras {
-        members,
-        services: Some(kinds.to_vec()),
-        ..crate::RunExtras::default()
+    let mut env = crate::RunEnv {
+        mcap: record.map(|(p, _)| p.to_path_buf()),
+        wall_clock_start_unix_ns: record.and_then(|(_, t)| t),
+        ..crate::RunEnv::default()
     };
-    let o = crate::sail_on(&bus, setup, plan, extras)?;
-    Ok(RunOutput {
-        record: o.record,
-        series: o.series,
-    })
+    crate::run::in_thread(kinds, setup, plan, &mut env)
 }
 
 #[cfg(test)]

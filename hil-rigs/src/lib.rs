@@ -29,6 +29,6 @@ pub use recording::{
 pub use registry::{ServiceKind, BOAT, EMULATED_BENCH};
 pub use report::{LoopRecord, ReportOptions, ReportService, RunRecord, SeriesRow, StopReason};
 pub use run::{
-    drive_pc_side, sail_run, serve_side, ProcessSettings, Progress, RunEnv, RunFile, RunnerBus,
-    PC_PROCESS, PI_PROCESS, RECORD_FILE, SERIES_FILE,
+    drive_pc_side, sail_run, serve_side, MemberMaker, ProcessSettings, Progress, RunEnv, RunFile,
+    RunnerBus, PC_PROCESS, PI_PROCESS, RECORD_FILE, SERIES_FILE,
 };

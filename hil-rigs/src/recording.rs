@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use sailbench_bus::lockstep::{run_in_thread, InThread};
-use sailbench_bus::{Bus, Node, Service, StepCtx};
+use sailbench_bus::{Bus, Node, Service};
 use sailbench_bus_schema::TOPIC_COUNT;
 use sailbench_recorder::{RecorderOptions, RecorderService};
 
@@ -12,8 +12,7 @@ use crate::emulation::{build_members, report_service, EmulationSetup, Members};
 use crate::registry::{BuildOptions, ServiceKind, EMULATED_BENCH};
 use crate::{RunPlan, RunRecord, SailError, SeriesRow};
 
-/// Called after every step of a run.
-pub type AfterStep<'a> = Box<dyn FnMut(&StepCtx) + 'a>;
+pub use sailbench_bus::lockstep::AfterStep;
 
 /// What goes into a run besides the bench's own services.
 #[derive(Default)]

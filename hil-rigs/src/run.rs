@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use sailbench_boat::BoatSetup;
 use sailbench_bus::link::LinkEvent;
 use sailbench_bus::lockstep::{Clock, Retire, RunError, RunSpec};
-use sailbench_bus::{BackendKind, Bus, BusConfig, Node, ZenohMode};
+use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
 use sailbench_bus_schema::{topics_in, EventKind, BOAT_EVENTS, EVENTS};
 use sailbench_control::{ControllerConfig, ForceMap, MapBits, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
@@ -35,7 +35,9 @@ use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 use crate::layout::{Layout, Process};
 use crate::registry::ServiceKind;
 use crate::rig::{ClockKind, Side};
-use crate::{EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow};
+use crate::{
+    AfterStep, EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow,
+};
 use sailbench_params::ParamsFile;
 use sailbench_supervisor::{Event, ExitWatch, ProcSpec, Restart, Supervisor};
 
@@ -229,7 +231,17 @@ pub struct RunEnv<'a> {
     /// Called between steps about every 50 ms with the run's progress (progress bars, the
     /// access-control watch).
     pub on_poll: Option<Box<dyn FnMut(Progress) + 'a>>,
+    /// In-process rigs: more members, each built on the run's bus when the run starts (a
+    /// live view, a probe), stepped after the bench's services and the recorder.
+    pub members: Vec<MemberMaker<'a>>,
+    /// In-process rigs: called after every step (e.g. to pace the run to the wall clock for
+    /// a live view).
+    pub after_step: Option<AfterStep<'a>>,
 }
+
+/// Builds one member of a run on the run's bus.
+pub type MemberMaker<'a> =
+    Box<dyn FnOnce(&Bus) -> Result<(Node, Box<dyn Service>), SailError> + 'a>;
 
 /// How far a run is, for a progress bar.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -268,15 +280,43 @@ pub fn sail_run(
             .map(|p| p.kind)
             .filter(|k| !matches!(k, ServiceKind::Report | ServiceKind::Recorder))
             .collect();
-        let record = env
-            .mcap
-            .as_deref()
-            .map(|p| (p, env.wall_clock_start_unix_ns));
-        return crate::run_services(&kinds, setup, plan, record);
+        return in_thread(&kinds, setup, plan, env);
     }
     ProcessRun::new(layout, Side::Pc, env)?
         .sail(setup, plan, env)?
         .ok_or_else(|| SailError::Setup("the rig has no report".into()))
+}
+
+/// The in-thread driver: `kinds` on one in-process bus with the report, the recorder when
+/// `env` asks for one, and `env`'s members, stepped by the one in-thread step loop.
+pub(crate) fn in_thread(
+    kinds: &[ServiceKind],
+    setup: &EmulationSetup,
+    plan: &RunPlan,
+    env: &mut RunEnv<'_>,
+) -> Result<RunOutput, SailError> {
+    let bus = Bus::in_process();
+    let mut members = Vec::new();
+    if let Some(path) = env.mcap.as_deref() {
+        let opts = sailbench_recorder::RecorderOptions {
+            wall_clock_start_unix_ns: env.wall_clock_start_unix_ns,
+            ..sailbench_recorder::RecorderOptions::default()
+        };
+        members.push(crate::recorder_member(&bus, path, opts)?);
+    }
+    for make in env.members.drain(..) {
+        members.push(make(&bus)?);
+    }
+    let extras = crate::RunExtras {
+        services: Some(kinds.to_vec()),
+        members,
+        after_step: env.after_step.take(),
+    };
+    let o = crate::sail_on(&bus, setup, plan, extras)?;
+    Ok(RunOutput {
+        record: o.record,
+        series: o.series,
+    })
 }
 
 /// The PC's side of one run on a process layout that need not make a record (a rig of

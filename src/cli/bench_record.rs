@@ -3,9 +3,8 @@
 use std::time::Instant;
 
 use clap::Args;
-use sailbench_bus::Bus;
-use sailbench_recorder::{read_file, RecorderOptions};
-use sailbench_rigs::{recorder_member, sail_on, EmulationSetup, RunExtras};
+use sailbench_recorder::read_file;
+use sailbench_rigs::{sail_run, EmulationSetup, Layout, RunEnv};
 
 /// `sailbench bench record`.
 #[derive(Args, Debug)]
@@ -30,19 +29,17 @@ fn one_run(
 ) -> anyhow::Result<(f64, f64, u64, usize)> {
     let dir = tempfile::tempdir()?;
     let path = dir.path().join("bench.mcap");
-    let bus = Bus::in_process();
-    let mut extras = RunExtras::default();
-    if record {
-        extras
-            .members
-            .push(recorder_member(&bus, &path, RecorderOptions::default())?);
-    }
+    let layout = Layout::per_service(sailbench_rigs::rig::Transport::InProcess, "")?;
+    let mut env = RunEnv {
+        mcap: record.then(|| path.clone()),
+        ..RunEnv::default()
+    };
     let start = Instant::now();
-    let outcome = sail_on(
-        &bus,
+    let outcome = sail_run(
+        &layout,
         setup,
         &sailbench_rigs::RunPlan::new(loops, 900.0),
-        extras,
+        &mut env,
     )?;
     let wall = start.elapsed().as_secs_f64();
     let (bytes, messages) = if record {
