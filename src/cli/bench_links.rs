@@ -222,7 +222,7 @@ fn measure(link: &str, port: u16, certs: &Path, a: &LinksBench) -> anyhow::Resul
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         echo.join().map_err(|_| anyhow!("echo thread panicked"))?;
         if !one_way.is_empty() {
-            let (p50, p99) = super::bench::percentiles(one_way);
+            let (p50, p99) = sailbench_bench::percentiles(one_way);
             out.rtt_p50_us = 2.0 * p50 / 1e3;
             out.rtt_p99_us = 2.0 * p99 / 1e3;
         }

@@ -82,27 +82,6 @@ impl BusArgs {
         cfg.validate()?;
         Ok(cfg)
     }
-
-    /// The flags that make a child process join the same bus as `cfg`.
-    pub fn child_flags(cfg: &BusConfig) -> Vec<String> {
-        let mut v = vec![
-            "--backend".to_string(),
-            cfg.backend.name().to_string(),
-            "--rig".into(),
-            cfg.rig.clone(),
-            "--iox-prefix".into(),
-            cfg.iceoryx2.prefix.clone(),
-        ];
-        if let Some(root) = &cfg.iceoryx2.root_path {
-            v.push("--iox-root".into());
-            v.push(root.display().to_string());
-        }
-        if let Some(z) = &cfg.zenoh.config_file {
-            v.push("--zenoh-config".into());
-            v.push(z.display().to_string());
-        }
-        v
-    }
 }
 
 /// The topic of this name, or an error that lists the topics there are.

@@ -3,12 +3,11 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Args;
-use sailbench_bus::lockstep::{run_group, run_in_thread, Clock, ClockReport, InThread, RunSpec};
-use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
-use sailbench_demo::{transcript_digest, DemoOptions, SERVICES};
-use sailbench_supervisor::{ProcSpec, Supervisor};
+use sailbench_bus::lockstep::{run_group, Clock, RunSpec};
+use sailbench_bus::{Bus, Node, Service};
+use sailbench_demo::DemoOptions;
 
 use super::bus_args::BusArgs;
 
@@ -164,127 +163,6 @@ pub struct ClockArgs {
     pub timeout_s: f64,
 }
 
-/// What a demo run produced.
-#[derive(Debug, serde::Serialize)]
-pub struct DemoReport {
-    pub backend: &'static str,
-    pub services: usize,
-    pub steps: u64,
-    pub wall_s: f64,
-    pub transcript_bytes: usize,
-    pub transcript_digest: String,
-    pub step_us_p50: Option<f64>,
-    pub step_us_p99: Option<f64>,
-}
-
-fn percentile_us(v: &[u64], q: f64) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    let mut s = v.to_vec();
-    s.sort_unstable();
-    let i = ((s.len() as f64 - 1.0) * q).round() as usize;
-    Some(s[i] as f64 / 1000.0)
-}
-
-/// Runs the six demo services in this process.
-pub fn run_demo_in_process(
-    steps: u64,
-    dt_ns: u64,
-    seed: u64,
-    transcript: &std::path::Path,
-) -> anyhow::Result<f64> {
-    let bus = Bus::in_process();
-    let opts = DemoOptions {
-        seed,
-        transcript: Some(transcript.to_path_buf()),
-    };
-    let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
-    for name in SERVICES {
-        let node = Node::new(&bus, name)?;
-        let svc = sailbench_demo::build(name, &node, &opts)?;
-        members.push((node, svc));
-    }
-    let start = std::time::Instant::now();
-    let mut plan = InThread::new(dt_ns, steps);
-    // The demo's watchers see the nodes' states: a heartbeat each simulated second.
-    plan.heartbeat_every = Some(RunSpec::new(dt_ns, steps).heartbeat_every);
-    run_in_thread(&mut members, plan)?;
-    Ok(start.elapsed().as_secs_f64())
-}
-
-/// Runs the six demo services as child processes of `sailbench node`, with the clock here.
-pub fn run_demo_processes(
-    cfg: &BusConfig,
-    steps: u64,
-    dt_ns: u64,
-    seed: u64,
-    transcript: &std::path::Path,
-    zenoh_port: u16,
-) -> anyhow::Result<ClockReport> {
-    let mut clock_cfg = cfg.clone();
-    let mut child_flags = BusArgs::child_flags(cfg);
-    if cfg.backend == BackendKind::Zenoh {
-        // The clock's process is the router; every service connects to it as a client, so
-        // each service's data and its step-done travel in order on one link.
-        let ep = format!("tcp/127.0.0.1:{zenoh_port}");
-        clock_cfg.zenoh.mode = ZenohMode::Router;
-        clock_cfg.zenoh.listen = vec![ep.clone()];
-        clock_cfg.zenoh.connect.clear();
-        child_flags.extend([
-            "--zenoh-mode".into(),
-            "client".into(),
-            "--connect".into(),
-            ep,
-        ]);
-    }
-    let bus = Bus::open(&clock_cfg, "clock")?;
-    let mut clock = Clock::new(&bus, SERVICES.len(), Duration::from_secs(20))?
-        .with_names(SERVICES.iter().copied());
-    let exe = std::env::current_exe().context("cannot find the sailbench executable")?;
-    let mut sup = Supervisor::new(false);
-    for name in SERVICES {
-        let mut args: Vec<String> = vec![
-            "node".into(),
-            name.to_string(),
-            "--kind".into(),
-            "demo".into(),
-        ];
-        args.extend(child_flags.iter().cloned());
-        args.extend(["--seed".into(), seed.to_string()]);
-        if *name == "recorder" {
-            args.extend(["--transcript".into(), transcript.display().to_string()]);
-        }
-        sup.add(ProcSpec {
-            args,
-            ..ProcSpec::new(*name, &exe)
-        })?;
-    }
-    sup.start_all()?;
-    let result = clock.run_lockstep(&RunSpec::new(dt_ns, steps));
-    let stopped = sup.stop_all(if result.is_ok() {
-        Duration::from_secs(10)
-    } else {
-        Duration::ZERO
-    });
-    let report = result?;
-    let mut failed: Vec<String> = stopped.crashed.clone();
-    failed.extend(
-        stopped
-            .terminated
-            .iter()
-            .chain(&stopped.killed)
-            .map(|n| format!("{n} (did not stop)")),
-    );
-    if let Some(f) = sup.failed() {
-        failed.push(f.to_string());
-    }
-    if !failed.is_empty() {
-        bail!("service processes failed: {}", failed.join(", "));
-    }
-    Ok(report)
-}
-
 /// `sailbench demo`.
 pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
     let cfg = a.bus.config()?;
@@ -294,28 +172,16 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         .transcript
         .clone()
         .unwrap_or_else(|| dir.path().join("transcript.bin"));
-    let (wall_s, step_ns) = match cfg.backend {
-        BackendKind::InProcess => (
-            run_demo_in_process(a.steps, dt_ns, a.seed, &transcript)?,
-            Vec::new(),
-        ),
-        _ => {
-            let r = run_demo_processes(&cfg, a.steps, dt_ns, a.seed, &transcript, a.zenoh_port)?;
-            (r.wall_s, r.step_ns)
-        }
-    };
-    let bytes = std::fs::read(&transcript)
-        .with_context(|| format!("cannot read the transcript {}", transcript.display()))?;
-    let report = DemoReport {
-        backend: cfg.backend.name(),
-        services: SERVICES.len(),
+    let exe = std::env::current_exe().context("cannot find the sailbench executable")?;
+    let report = sailbench_demo::run::run(&sailbench_demo::run::DemoRun {
+        cfg: &cfg,
         steps: a.steps,
-        wall_s,
-        transcript_bytes: bytes.len(),
-        transcript_digest: transcript_digest(&bytes),
-        step_us_p50: percentile_us(&step_ns, 0.5),
-        step_us_p99: percentile_us(&step_ns, 0.99),
-    };
+        dt_ns,
+        seed: a.seed,
+        transcript: &transcript,
+        zenoh_port: a.zenoh_port,
+        exe: &exe,
+    })?;
     if a.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

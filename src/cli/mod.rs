@@ -4,7 +4,6 @@ pub mod acl_watch;
 pub mod bench;
 pub mod bench_campaign;
 pub mod bench_links;
-pub mod bench_record;
 pub mod bridge;
 pub mod bus_args;
 pub mod calibrate;
@@ -23,7 +22,6 @@ pub mod put;
 pub mod replay;
 pub mod rig;
 
-pub mod rt;
 pub mod sail;
 pub mod schema;
 pub mod sensitivity;

@@ -15,6 +15,7 @@ mod monitor;
 mod plant;
 mod power;
 mod recorder;
+pub mod run;
 mod servo;
 
 pub use recorder::transcript_digest;

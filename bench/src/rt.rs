@@ -6,22 +6,23 @@
 //! deadlines. Jitter is the lateness of each wake-up against its deadline; a miss is a wake
 //! more than one period late (what the clock counts as a deadline miss).
 
+use std::io::Write;
 use std::time::{Duration, Instant};
 
-use clap::Args;
 use sailbench_bus::lockstep::wait_until;
 
 /// `sailbench bench rt`.
-#[derive(Args, Debug)]
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct RtBench {
     /// Loop rate, Hz.
-    #[arg(long, default_value_t = 50.0)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 50.0))]
     pub rate: f64,
     /// Seconds per loop kind.
-    #[arg(long, default_value_t = 5.0)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 5.0))]
     pub seconds: f64,
     /// Print one JSON object.
-    #[arg(long)]
+    #[cfg_attr(feature = "clap", arg(long))]
     pub json: bool,
 }
 
@@ -74,7 +75,8 @@ fn sleep_loop(period: Duration, n: u64) -> Vec<u64> {
     late
 }
 
-pub fn rt_bench(a: &RtBench) -> anyhow::Result<()> {
+/// Measures and writes the figures (one JSON object with `json`) to `out`.
+pub fn rt_bench(a: &RtBench, out: &mut dyn Write) -> anyhow::Result<()> {
     if !(a.rate > 0.0 && a.rate <= 10_000.0) {
         anyhow::bail!("--rate {}: expected 0 < rate <= 10000 Hz", a.rate);
     }
@@ -87,7 +89,8 @@ pub fn rt_bench(a: &RtBench) -> anyhow::Result<()> {
     let base = stats(&mut sleep_loop(period, n), period);
     let ratio = |x: f64, b: f64| if b > 0.0 { x / b } else { f64::NAN };
     if a.json {
-        println!(
+        writeln!(
+            out,
             "{}",
             serde_json::json!({
                 "rate_hz": a.rate,
@@ -105,22 +108,25 @@ pub fn rt_bench(a: &RtBench) -> anyhow::Result<()> {
                 "p50_ratio_to_baseline": ratio(clock.p50_us, base.p50_us),
                 "p99_ratio_to_baseline": ratio(clock.p99_us, base.p99_us),
             })
-        );
+        )?;
     } else {
-        println!("bench rt: {n} loops at {} Hz per kind", a.rate);
-        println!(
+        writeln!(out, "bench rt: {n} loops at {} Hz per kind", a.rate)?;
+        writeln!(
+            out,
             "  real-time clock loop: jitter p50 {:.1} us, p99 {:.1} us, max {:.1} us, missed {}",
             clock.p50_us, clock.p99_us, clock.max_us, clock.missed
-        );
-        println!(
+        )?;
+        writeln!(
+            out,
             "  plain sleep loop:     jitter p50 {:.1} us, p99 {:.1} us, max {:.1} us, missed {}",
             base.p50_us, base.p99_us, base.max_us, base.missed
-        );
-        println!(
+        )?;
+        writeln!(
+            out,
             "  ratio clock / sleep: p50 {:.3}x, p99 {:.3}x",
             ratio(clock.p50_us, base.p50_us),
             ratio(clock.p99_us, base.p99_us)
-        );
+        )?;
     }
     Ok(())
 }

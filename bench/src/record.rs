@@ -1,22 +1,23 @@
 //! `sailbench bench record`: what recording costs a run, against the same run unrecorded.
 
+use std::io::Write;
 use std::time::Instant;
 
-use clap::Args;
 use sailbench_recorder::read_file;
 use sailbench_rigs::{sail_run, EmulationSetup, Layout, RunEnv};
 
 /// `sailbench bench record`.
-#[derive(Args, Debug)]
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct RecordBench {
     /// Loops per run (theta 40, seed 1, generated force map).
-    #[arg(long, default_value_t = 5)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 5))]
     pub loops: u32,
     /// Measurements of each kind (the best is kept, against the noise of a shared machine).
-    #[arg(long, default_value_t = 5)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 5))]
     pub repeats: u32,
     /// Print one JSON object.
-    #[arg(long)]
+    #[cfg_attr(feature = "clap", arg(long))]
     pub json: bool,
 }
 
@@ -52,7 +53,8 @@ fn one_run(
 }
 
 /// `sailbench bench record`.
-pub fn record_bench(a: &RecordBench) -> anyhow::Result<()> {
+/// Measures and writes the figures (one JSON object with `json`) to `out`.
+pub fn record_bench(a: &RecordBench, out: &mut dyn Write) -> anyhow::Result<()> {
     let setup = EmulationSetup::generated(40.0, 1)?;
     let mut base = f64::INFINITY;
     let mut rec = f64::INFINITY;
@@ -69,18 +71,20 @@ pub fn record_bench(a: &RecordBench) -> anyhow::Result<()> {
             "sim_s": sim_s, "wall_s_unrecorded": base, "wall_s_recorded": rec,
             "ratio": ratio, "file_bytes": bytes, "messages": messages,
         });
-        println!("{j}");
+        writeln!(out, "{j}")?;
     } else {
-        println!(
+        writeln!(
+            out,
             "{} loops at theta 40 ({sim_s:.0} s of sim), best of {}: unrecorded {base:.3} s, recorded {rec:.3} s wall: {ratio:.2}x",
             a.loops, a.repeats
-        );
-        println!(
+        )?;
+        writeln!(
+            out,
             "recording: {messages} messages, {:.2} MB ({:.0} bytes/message, {:.0} messages/s of wall)",
             bytes as f64 / 1e6,
             bytes as f64 / messages.max(1) as f64,
             messages as f64 / rec
-        );
+        )?;
     }
     Ok(())
 }
