@@ -5,6 +5,7 @@
 //! the figures.
 
 pub mod bus;
+pub mod links;
 pub mod physics;
 pub mod record;
 pub mod rt;

@@ -2,9 +2,15 @@
 //! errors for a missing, empty or damaged PEM file name no file. Per identity (`pc`, `pi`,
 //! `router`): `<name>.pem` holds a certificate, `<name>-key.pem` its private key (the pair
 //! matches), the certificate is signed by `ca.pem`'s CA and valid now, and its common name
-//! is the one the access rules expect.
+//! is the one the access rules expect. [`make`] writes such a directory (rcgen): a CA and one
+//! certificate per identity.
 
 use std::path::{Path, PathBuf};
+
+use rcgen::{
+    BasicConstraints, CertificateParams, DnType, ExtendedKeyUsagePurpose, IsCa, Issuer, KeyPair,
+    KeyUsagePurpose,
+};
 
 use x509_parser::certificate::X509Certificate;
 use x509_parser::prelude::FromDer;
@@ -177,4 +183,149 @@ fn check_identity(dir: &Path, id: &Identity, ca: &X509Certificate<'_>) -> Result
         ));
     }
     Ok(())
+}
+
+/// Why `sailbench certs` could not make a directory of certificates.
+#[derive(Debug, thiserror::Error)]
+pub enum MakeError {
+    /// A name that cannot be an identity.
+    #[error("--name {0}")]
+    Name(String),
+    /// A file of an earlier run is there.
+    #[error("{} exists: `sailbench certs` would replace it (and a new CA makes the certificates of the old one untrusted); pass --force to replace the files in {}, or choose another --out", file.display(), dir.display())]
+    Exists {
+        /// The file.
+        file: PathBuf,
+        /// The directory.
+        dir: PathBuf,
+    },
+    /// A file or the directory cannot be written.
+    #[error("cannot write {}: {source}", file.display())]
+    Write {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The hosts are not names or addresses a certificate can hold.
+    #[error("--host {hosts:?}: expected host names or addresses ({source})")]
+    Hosts {
+        /// The hosts.
+        hosts: Vec<String>,
+        /// rcgen's reason.
+        source: rcgen::Error,
+    },
+    /// rcgen could not make a key or a certificate.
+    #[error("cannot make a certificate: {0}")]
+    Rcgen(#[from] rcgen::Error),
+}
+
+/// Writes `text` to `path`; unless `replace`, only if no file is there (checked by the open
+/// itself, so nothing is overwritten even if the file appeared after the check in `make`).
+fn write(path: &Path, text: &str, secret: bool, replace: bool) -> Result<(), MakeError> {
+    use std::io::Write as _;
+    use std::os::unix::fs::OpenOptionsExt as _;
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create(replace)
+        .create_new(!replace)
+        .truncate(replace)
+        .mode(if secret { 0o600 } else { 0o644 })
+        .open(path)
+        .and_then(|mut f| f.write_all(text.as_bytes()))
+        .map_err(|source| MakeError::Write {
+            file: path.to_path_buf(),
+            source,
+        })
+}
+
+/// Writes the CA and one certificate per name to `out`; returns a line per certificate.
+/// Unless `force`, refuses (writing nothing) when any of those files exists.
+pub fn make(
+    out: &Path,
+    hosts: &[String],
+    names: &[String],
+    force: bool,
+) -> Result<Vec<String>, MakeError> {
+    for (i, n) in names.iter().enumerate() {
+        if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
+            return Err(MakeError::Name(format!(
+                "{n:?}: expected letters, digits and '-'"
+            )));
+        }
+        if names[..i].contains(n) {
+            return Err(MakeError::Name(format!("{n} is given twice")));
+        }
+    }
+    let mut files = vec!["ca.pem".to_string(), "ca-key.pem".to_string()];
+    for n in names {
+        files.extend([format!("{n}.pem"), format!("{n}-key.pem")]);
+    }
+    if !force {
+        // symlink_metadata: a dangling link is a file that would be written through, too.
+        if let Some(f) = files
+            .iter()
+            .find(|f| out.join(f).symlink_metadata().is_ok())
+        {
+            return Err(MakeError::Exists {
+                file: out.join(f),
+                dir: out.to_path_buf(),
+            });
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|source| MakeError::Write {
+        file: out.to_path_buf(),
+        source,
+    })?;
+    let mut ca = CertificateParams::new(Vec::<String>::new())?;
+    ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    ca.distinguished_name
+        .push(DnType::CommonName, "sailbench rig CA");
+    ca.key_usages = vec![
+        KeyUsagePurpose::DigitalSignature,
+        KeyUsagePurpose::KeyCertSign,
+        KeyUsagePurpose::CrlSign,
+    ];
+    let ca_key = KeyPair::generate()?;
+    let ca_cert = ca.self_signed(&ca_key)?;
+    write(&out.join("ca.pem"), &ca_cert.pem(), false, force)?;
+    write(
+        &out.join("ca-key.pem"),
+        &ca_key.serialize_pem(),
+        true,
+        force,
+    )?;
+    let issuer = Issuer::new(ca, ca_key);
+    let mut lines = Vec::new();
+    for name in names {
+        let mut p = CertificateParams::new(hosts.to_vec()).map_err(|source| MakeError::Hosts {
+            hosts: hosts.to_vec(),
+            source,
+        })?;
+        let cn = format!("sailbench-{name}");
+        p.distinguished_name.push(DnType::CommonName, cn.as_str());
+        p.use_authority_key_identifier_extension = true;
+        p.key_usages = vec![
+            KeyUsagePurpose::DigitalSignature,
+            KeyUsagePurpose::KeyEncipherment,
+        ];
+        p.extended_key_usages = vec![
+            ExtendedKeyUsagePurpose::ServerAuth,
+            ExtendedKeyUsagePurpose::ClientAuth,
+        ];
+        let key = KeyPair::generate()?;
+        let cert = p.signed_by(&key, &issuer)?;
+        write(&out.join(format!("{name}.pem")), &cert.pem(), false, force)?;
+        write(
+            &out.join(format!("{name}-key.pem")),
+            &key.serialize_pem(),
+            true,
+            force,
+        )?;
+        lines.push(format!(
+            "{name}: common name {cn}, valid for {}",
+            hosts.join(", ")
+        ));
+    }
+    Ok(lines)
 }

@@ -3,7 +3,9 @@
 
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
-use sailbench_bench::{bus::BusBench, physics::PhysicsBench, record::RecordBench, rt::RtBench};
+use sailbench_bench::{
+    bus::BusBench, links::LinksBench, physics::PhysicsBench, record::RecordBench, rt::RtBench,
+};
 
 /// `sailbench bench`.
 #[derive(Args, Debug)]
@@ -26,7 +28,7 @@ pub enum BenchWhat {
     /// Loop jitter of the real-time scheduler at a fixed rate, against a plain sleep loop.
     Rt(RtBench),
     /// zenoh's tcp/, tls/ and quic/ links: round trip and a lockstep pattern, against tcp/.
-    Links(super::bench_links::LinksBench),
+    Links(LinksBench),
 }
 
 pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
@@ -40,6 +42,8 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         BenchWhat::Campaign(b) => super::bench_campaign::campaign_bench(&b),
         BenchWhat::Record(b) => sailbench_bench::record::record_bench(&b, &mut out),
         BenchWhat::Rt(b) => sailbench_bench::rt::rt_bench(&b, &mut out),
-        BenchWhat::Links(b) => super::bench_links::links_bench(&b),
+        BenchWhat::Links(b) => {
+            sailbench_bench::links::links_bench(&b, &mut out, &mut std::io::stderr())
+        }
     }
 }

@@ -3,7 +3,6 @@
 pub mod acl_watch;
 pub mod bench;
 pub mod bench_campaign;
-pub mod bench_links;
 pub mod bridge;
 pub mod bus_args;
 pub mod calibrate;

@@ -10,38 +10,39 @@
 //!   message back. The run of that link stops there and reports the step.
 
 use std::collections::HashMap;
+use std::io::Write;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context};
-use clap::Args;
 use serde_json::json;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
 /// `sailbench bench links`.
-#[derive(Args, Debug)]
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct LinksBench {
     /// Print one JSON object.
-    #[arg(long)]
+    #[cfg_attr(feature = "clap", arg(long))]
     pub json: bool,
     /// Round trips per link.
-    #[arg(long, default_value_t = 3000)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 3000))]
     pub rounds: usize,
     /// Lockstep-pattern steps per link.
-    #[arg(long, default_value_t = 3000)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 3000))]
     pub steps: u64,
     /// Messages each side publishes per step.
-    #[arg(long, default_value_t = 8)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 8))]
     pub burst: u32,
     /// A step not complete after this long is a stall, ms.
-    #[arg(long, default_value_t = 3000)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 3000))]
     pub step_timeout_ms: u64,
     /// First loopback port (one per link).
-    #[arg(long, default_value_t = 17480)]
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = 17480))]
     pub port: u16,
     /// Links to measure (the first is the baseline of the ratios).
-    #[arg(long, value_delimiter = ',', default_values_t = ["tcp".to_string(), "tls".to_string(), "quic".to_string()])]
+    #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', default_values_t = ["tcp".to_string(), "tls".to_string(), "quic".to_string()]))]
     pub links: Vec<String>,
 }
 
@@ -222,7 +223,7 @@ fn measure(link: &str, port: u16, certs: &Path, a: &LinksBench) -> anyhow::Resul
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         echo.join().map_err(|_| anyhow!("echo thread panicked"))?;
         if !one_way.is_empty() {
-            let (p50, p99) = sailbench_bench::percentiles(one_way);
+            let (p50, p99) = crate::percentiles(one_way);
             out.rtt_p50_us = 2.0 * p50 / 1e3;
             out.rtt_p99_us = 2.0 * p99 / 1e3;
         }
@@ -263,7 +264,13 @@ fn measure(link: &str, port: u16, certs: &Path, a: &LinksBench) -> anyhow::Resul
     Ok(out)
 }
 
-pub fn links_bench(a: &LinksBench) -> anyhow::Result<()> {
+/// Measures and writes the figures (one JSON object with `json`) to `out`; each link's end
+/// is told on `progress`.
+pub fn links_bench(
+    a: &LinksBench,
+    out: &mut dyn Write,
+    progress: &mut dyn Write,
+) -> anyhow::Result<()> {
     if a.links.is_empty() {
         anyhow::bail!("--links: expected at least one of tcp, tls, quic");
     }
@@ -276,7 +283,7 @@ pub fn links_bench(a: &LinksBench) -> anyhow::Result<()> {
         anyhow::bail!("--rounds, --steps and --burst: expected at least 1");
     }
     let dir = tempfile::tempdir().context("a temporary directory for the certificates")?;
-    super::certs::make(
+    sailbench_rigs::certs::make(
         dir.path(),
         &["127.0.0.1".to_string()],
         &["a".to_string(), "b".to_string()],
@@ -287,7 +294,7 @@ pub fn links_bench(a: &LinksBench) -> anyhow::Result<()> {
         let port = a.port + i as u16;
         let f = measure(link, port, dir.path(), a)?;
         if !a.json {
-            eprintln!("bench links: {link} measured");
+            writeln!(progress, "bench links: {link} measured")?;
         }
         rows.push((link.clone(), f));
     }
@@ -312,26 +319,28 @@ pub fn links_bench(a: &LinksBench) -> anyhow::Result<()> {
                 })
             })
             .collect();
-        println!(
+        writeln!(
+            out,
             "{}",
             json!({ "baseline": rows[0].0, "burst": a.burst, "links": v })
-        );
+        )?;
         return Ok(());
     }
-    println!(
+    writeln!(
+        out,
         "zenoh links on loopback, two peer sessions, mutual TLS on tls/ and quic/ (baseline {}):",
         rows[0].0
-    );
-    println!(
-        "{:<6} {:>12} {:>12} {:>8} {:>6} {:>16} {:>8}  lockstep pattern ({} steps, {} messages each way per step)",
+    )?;
+    writeln!(out, "{:<6} {:>12} {:>12} {:>8} {:>6} {:>16} {:>8}  lockstep pattern ({} steps, {} messages each way per step)",
         "link", "rtt p50 µs", "rtt p99 µs", "×base", "lost", "steps/s", "×base", a.steps, a.burst
-    );
+    )?;
     for (l, f) in &rows {
         let state = match f.stalled_at {
             Some(k) => format!("STALLED at step {k}: {}", f.stall_detail),
             None => format!("all {} steps", f.steps_done),
         };
-        println!(
+        writeln!(
+            out,
             "{:<6} {:>12.1} {:>12.1} {:>8.2} {:>6} {:>16.0} {:>8.2}  {state}",
             l,
             f.rtt_p50_us,
@@ -340,7 +349,7 @@ pub fn links_bench(a: &LinksBench) -> anyhow::Result<()> {
             f.lost_rounds,
             f.steps_per_s,
             ratio(f.steps_per_s, base.steps_per_s),
-        );
+        )?;
     }
     Ok(())
 }
