@@ -26,6 +26,7 @@ mod error;
 mod fault;
 pub mod fault_link;
 mod inproc;
+pub mod inspect;
 mod iox;
 pub mod link;
 pub mod lockstep;
