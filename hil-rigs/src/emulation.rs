@@ -176,6 +176,9 @@ pub enum SailError {
     /// The rig file.
     #[error(transparent)]
     Rig(#[from] crate::rig::RigError),
+    /// The live view.
+    #[error(transparent)]
+    Live(#[from] sailbench_recorder::live::LiveError),
 }
 
 /// Steps between two reads of the power module: 10 Hz, as on the boat.

@@ -8,6 +8,7 @@ pub mod certs;
 pub mod devices;
 mod emulation;
 pub mod layout;
+pub mod node;
 pub mod put;
 mod recording;
 pub mod registry;

@@ -10,6 +10,7 @@ use sailbench_bus::{Bus, Node, Service};
 use sailbench_demo::DemoOptions;
 
 use super::bus_args::BusArgs;
+use sailbench_rigs::node::{DeviceOptions, NodeOptions, RealDevices};
 
 /// `sailbench demo`.
 #[derive(Args, Debug)]
@@ -102,43 +103,6 @@ pub struct NodeArgs {
     /// `devices --hal real`: the pin table.
     #[arg(long, default_value = "services/hal/rigs/hybrid-sailboat-ii.toml")]
     pub pin_table: PathBuf,
-}
-
-/// The boat's device service for `sailbench node devices`.
-fn devices_service(
-    a: &NodeArgs,
-    node: &Node,
-    setup: &sailbench_rigs::EmulationSetup,
-) -> anyhow::Result<Box<dyn Service>> {
-    let timeout_ns = a.failsafe_timeout_ms.saturating_mul(1_000_000);
-    let watch = match &a.link_peer {
-        Some(peer) => Some((node.bus().link_watch_of(&[peer])?, peer.clone())),
-        None => None,
-    };
-    if a.hal == "real" {
-        #[cfg(feature = "pi")]
-        {
-            let svc = sailbench_rigs::devices::real_devices(
-                node,
-                setup,
-                timeout_ns,
-                &a.i2c,
-                &a.pin_table,
-            )
-            .map_err(|e| anyhow::anyhow!("cannot open the real devices: {e}"))?;
-            return Ok(match watch {
-                Some((w, p)) => Box::new(svc.watch_link(w, &p)),
-                None => Box::new(svc),
-            });
-        }
-        #[cfg(not(feature = "pi"))]
-        bail!("--hal real: this sailbench was built without the real drivers (build with --features pi)");
-    }
-    let svc = sailbench_rigs::devices::emulated_devices(node, setup, timeout_ns)?;
-    Ok(match watch {
-        Some((w, p)) => Box::new(svc.watch_link(w, &p)),
-        None => Box::new(svc),
-    })
 }
 
 /// `sailbench clock`.
@@ -244,8 +208,7 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
             sailbench_rigs::RunPlan::new(a.rig.loops, 900.0),
         ),
     };
-    setup.faults.inject_losses(&bus, setup.seed)?;
-    let opts = sailbench_rigs::registry::BuildOptions {
+    let build = sailbench_rigs::registry::BuildOptions {
         failsafe_timeout_ns: Some(a.failsafe_timeout_ms.saturating_mul(1_000_000)),
         report_dir: a.report_dir.clone(),
         mcap: a.mcap.clone(),
@@ -254,8 +217,14 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
                 .unwrap_or_else(super::wall_clock_unix_ns)
         }),
     };
-    // Kept alive while the `live` service runs.
-    let mut _live_server = None;
+    let devices = DeviceOptions {
+        failsafe_timeout_ns: a.failsafe_timeout_ms.saturating_mul(1_000_000),
+        link_peer: a.link_peer.clone(),
+        real: (a.hal == "real").then(|| RealDevices {
+            i2c: a.i2c.clone(),
+            pin_table: a.pin_table.clone(),
+        }),
+    };
     let mut kinds: Vec<sailbench_rigs::ServiceKind> = Vec::new();
     let mut live = false;
     for name in &names {
@@ -264,22 +233,17 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
             n => kinds.push(n.parse()?),
         }
     }
-    let mut members = sailbench_rigs::registry::build_process::<anyhow::Error>(
-        &bus,
-        &kinds,
-        &setup,
-        &plan,
-        &opts,
-        |node| devices_service(&a, node, &setup),
-    )?;
-    if live {
-        let node = Node::new(&bus, "live")?;
-        let server = super::live::start(&a.live, &setup)?;
-        let svc = super::live::paced_service(&server, &node, a.live_speed)?;
-        _live_server = Some(server);
-        members.push((node, Box::new(svc)));
-    }
-    run_group(&mut members, timeout)?;
+    // Kept alive while the `live` service runs.
+    let server = live
+        .then(|| super::live::start(&a.live, &setup))
+        .transpose()?;
+    let opts = NodeOptions {
+        build,
+        devices,
+        live: server.as_ref().map(|s| (s, a.live_speed)),
+        timeout,
+    };
+    sailbench_rigs::node::serve(&bus, &kinds, &setup, &plan, &opts)?;
     Ok(())
 }
 

@@ -183,7 +183,7 @@ fn sail_one(
                 .map_err(|e| sailbench_rigs::SailError::Setup(format!("live view: {e}")))?;
             Ok((node, Box::new(svc) as Box<dyn sailbench_bus::Service>))
         }));
-        let mut pacer = super::live::Pacer::new(a.live_speed)?;
+        let mut pacer = sailbench_recorder::live::Pacer::new(a.live_speed)?;
         env.after_step = Some(Box::new(move |ctx| pacer.pace(ctx.now_ns)));
     }
     let plan = RunPlan::new(a.rig.loops, a.time_limit_s);

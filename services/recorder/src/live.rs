@@ -30,11 +30,13 @@ use crate::cdr::JSON_MESSAGE_ENCODING;
 use crate::schema::{json_schema, JSON_SCHEMA_ENCODING};
 
 mod front;
+mod pace;
 
 pub use front::{
     HANDSHAKE_TIMEOUT, MAX_BAD_MESSAGES, MAX_CLIENTS, MAX_CLIENT_MESSAGE, MAX_ENTRIES, SDK_V1,
     WEBSOCKET_V1,
 };
+pub use pace::{paced_service, Paced, Pacer};
 
 /// Topics streamed as JSON, on channels named like the bus topics.
 pub const LIVE_TOPICS: &[usize] = &[
@@ -75,6 +77,9 @@ pub enum LiveError {
     /// The bus failed.
     #[error(transparent)]
     Bus(#[from] BusError),
+    /// A pacing speed that is not a positive factor.
+    #[error("--live-speed {0}: expected a positive factor (1 = real time)")]
+    Speed(f64),
 }
 
 /// The pool and the course drawn in the 3D panel.
