@@ -256,7 +256,7 @@ pub fn run_services(
         wall_clock_start_unix_ns: record.and_then(|(_, t)| t),
         ..crate::RunEnv::default()
     };
-    crate::run::in_thread(kinds, setup, plan, &mut env)
+    crate::sail_run(&crate::Layout::in_process_of(kinds)?, setup, plan, &mut env)
 }
 
 #[cfg(test)]

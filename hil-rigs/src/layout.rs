@@ -103,6 +103,28 @@ impl Layout {
     /// `transport` (`sailbench sail --backend`); on zenoh the runner is the router at
     /// `endpoint` (plain TCP on loopback).
     pub fn per_service(transport: Transport, endpoint: &str) -> Result<Self, crate::rig::RigError> {
+        let mut kinds = crate::registry::EMULATED_BENCH.to_vec();
+        kinds.push(ServiceKind::Report);
+        Self::of_services(transport, endpoint, &kinds, "(--backend)")
+    }
+
+    /// The services `kinds` (with the report, which every run has) in this process: what a
+    /// scenario's runs without a rig file sail on.
+    pub fn in_process_of(kinds: &[ServiceKind]) -> Result<Self, crate::rig::RigError> {
+        let mut kinds = kinds.to_vec();
+        if !kinds.contains(&ServiceKind::Report) {
+            kinds.push(ServiceKind::Report);
+        }
+        Self::of_services(Transport::InProcess, "", &kinds, "(the run's services)")
+    }
+
+    /// `kinds`, each its own process over `transport` (all in one for the in-process one).
+    fn of_services(
+        transport: Transport,
+        endpoint: &str,
+        kinds: &[ServiceKind],
+        label: &str,
+    ) -> Result<Self, crate::rig::RigError> {
         let mut text = format!(
             "name = \"per-service-{}\"\nbus_rig = \"pool\"\n",
             transport.name()
@@ -110,20 +132,15 @@ impl Layout {
         if transport == Transport::Zenoh {
             text.push_str(&format!("[zenoh]\nendpoint = {endpoint:?}\n"));
         }
-        for k in crate::registry::EMULATED_BENCH
-            .iter()
-            .chain([&ServiceKind::Report])
-        {
+        for k in kinds {
             text.push_str(&format!(
-                "[services.{}]\nside = \"pc\"\ntransport = \"{}\"\n",
+                "[services.{}]\nside = \"{}\"\ntransport = \"{}\"\n",
                 k.name(),
+                "pc",
                 transport.name()
             ));
         }
-        Ok(Self::of(Rig::parse(
-            &text,
-            std::path::Path::new("(--backend)"),
-        )?))
+        Ok(Self::of(Rig::parse(&text, std::path::Path::new(label))?))
     }
 
     /// The same placement over `transport` between its processes (a benchmark's like-for-like
