@@ -147,3 +147,32 @@ fn a_full_standard_output_is_a_named_error_not_a_panic() {
         "one named line, no panic"
     );
 }
+
+#[test]
+fn a_theta_outside_the_close_hauled_range_is_refused_by_every_flag_before_a_run() {
+    // 0 and 90 were taken by `sail --theta` while the controller file and the scenario
+    // refused them; the one range (geometry::theta) now rules every door.
+    for (flag, value) in [
+        ("--theta", "0"),
+        ("--theta", "90"),
+        ("--theta", "-5"),
+        ("--theta", "NaN"),
+        ("--node-theta", "90"),
+    ] {
+        let given = format!("{flag}={value}");
+        let mut args = vec!["sail", &given, "--loops", "1", "--time-limit-s", "5"];
+        if flag == "--node-theta" {
+            // `sail` builds its setups at --theta; `--node-theta` is what a node reads.
+            args = vec!["node", "physics", &given, "--timeout-s", "1"];
+        }
+        let out = run(&s(&args), Duration::from_secs(60));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} was taken: {err}");
+        assert!(
+            err.contains(&format!("theta {}", value.parse::<f64>().unwrap()))
+                && err.contains("expected a close-hauled angle in (0, 90) degrees"),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
