@@ -117,6 +117,12 @@ impl RunPlan {
             report: ReportOptions::default(),
         }
     }
+
+    /// The most steps of `dt_ns` the run may take: its time limit, rounded up to a whole
+    /// step (both drivers stop there).
+    pub fn max_steps(&self, dt_ns: u64) -> u64 {
+        (self.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64
+    }
 }
 
 /// What one run leaves.

@@ -63,7 +63,7 @@ pub fn sail_on(
         members: extra,
         after_step,
     } = extras;
-    let (loops, time_limit_s) = (plan.loops, plan.time_limit_s);
+    let loops = plan.loops;
     setup.faults.inject_losses(bus, setup.seed)?;
     let kinds = services.unwrap_or_else(|| EMULATED_BENCH.to_vec());
     let opts = BuildOptions::default();
@@ -95,10 +95,10 @@ pub fn sail_on(
         })
         .collect();
 
-    let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
+    let dt_ns = setup.physics.env.sim.dt_ns();
     let plan = InThread {
         dt_ns,
-        max_steps: (time_limit_s * 1e9 / dt_ns as f64).ceil() as u64,
+        max_steps: plan.max_steps(dt_ns),
         stop_at_ns: kill_at,
         heartbeat_every: None,
         done: Some(done),

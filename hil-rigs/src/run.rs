@@ -580,7 +580,7 @@ impl<'l> ProcessRun<'l> {
         } else {
             None
         };
-        let dt_ns = (setup.physics.env.sim.dt_s * 1e9).round() as u64;
+        let dt_ns = setup.physics.env.sim.dt_ns();
         let mut kills: Vec<(String, u64, bool)> = setup
             .faults
             .kills
@@ -626,7 +626,7 @@ impl<'l> ProcessRun<'l> {
         let mut on_poll = env.on_poll.take();
         let mut loops_done = 0u32;
         let duration = env.duration;
-        let steps = (plan.time_limit_s * 1e9 / dt_ns as f64).ceil() as u64;
+        let steps = plan.max_steps(dt_ns);
         let mut check = |step: u64| -> Result<bool, sailbench_bus::BusError> {
             let mut done = false;
             // The boat's own events: its failsafe trips, nothing that ends or counts a run.

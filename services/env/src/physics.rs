@@ -30,7 +30,7 @@ impl std::fmt::Debug for PhysicsService {
 impl PhysicsService {
     /// Physics on `node`, the boat starting at rest at `start`.
     pub fn new(node: &Node, params: Params, seed: u64, start: BoatState) -> Result<Self, BusError> {
-        let dt_ns = (params.env.sim.dt_s * 1e9).round() as u64;
+        let dt_ns = params.env.sim.dt_ns();
         Ok(Self {
             rudder: node.subscriber(RUDDER_STATE)?,
             sail: node.subscriber(SAIL_STATE)?,

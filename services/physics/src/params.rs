@@ -66,6 +66,14 @@ pub struct SimParams {
     pub dt_s: f64,
 }
 
+impl SimParams {
+    /// The step in whole nanoseconds, as the clock ticks it: the one conversion of `dt_s`
+    /// that every runner and service uses, so that they count the same steps.
+    pub fn dt_ns(&self) -> u64 {
+        (self.dt_s * 1e9).round() as u64
+    }
+}
+
 /// Fluid densities.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -295,6 +303,18 @@ fn check_foil(c: &Check<'_>, prefix: &str, f: &FoilParams) -> Result<(), ParamsE
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_step_in_nanoseconds_is_the_nearest_whole_one() {
+        for (dt_s, ns) in [
+            (0.02, 20_000_000),
+            (0.001, 1_000_000),
+            (1.0 / 3.0, 333_333_333),
+        ] {
+            assert_eq!(SimParams { dt_s }.dt_ns(), ns, "{dt_s}");
+        }
+        assert_eq!(Params::paper_defaults().env.sim.dt_ns(), 20_000_000);
+    }
 
     #[test]
     fn defaults_are_valid() {
