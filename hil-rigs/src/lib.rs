@@ -18,9 +18,9 @@ mod run;
 pub mod zenoh_config;
 
 pub use emulation::{
-    build_members, check_wind_agrees, report_service, run, run_recorded, run_services, sail,
-    EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError, SHIPPED_CONTROLLER_FILE,
-    SHIPPED_POOL_FILE,
+    build_members, check_wind_agrees, load_physics, report_service, run, run_recorded,
+    run_services, sail, EmulationSetup, Faults, Members, RunOutput, RunPlan, SailError, SetupFiles,
+    SHIPPED_CONTROLLER_FILE, SHIPPED_FORCE_MAP_FILE, SHIPPED_POOL_FILE,
 };
 pub use layout::{Layout, Placed, Process};
 pub use recording::{
