@@ -11,7 +11,8 @@
 //! [0, 1] (default 1), `frame_id` the camera frame counter (default: counted by the link),
 //! `camera` 0-5 (default 255, unknown). `sailbench star-link` publishes each datagram as
 //! `star/fix`. A STAr PC that speaks zenoh can instead put the `CameraFix` envelope of
-//! docs/wire-format.md on `sailbench/<rig>/star/fix` directly.
+//! docs/wire-format.md on `sailbench/<rig>/star/fix` directly. [`relay`] is the link's I/O
+//! loop: datagrams in, fixes on the bus.
 
 /// One parsed datagram.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,6 +122,103 @@ pub fn parse_star_datagram(bytes: &[u8]) -> Result<StarDatagram, StarParseError>
     })
 }
 
+/// What a relay did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RelayCounts {
+    /// Fixes published on `star/fix`.
+    pub published: u64,
+    /// Datagrams that did not parse (counted on the bus's statistics too).
+    pub dropped: u64,
+}
+
+/// Why the relay stopped short.
+#[derive(Debug, thiserror::Error)]
+pub enum RelayError {
+    /// The bus failed.
+    #[error(transparent)]
+    Bus(#[from] sailbench_bus::BusError),
+    /// The socket failed.
+    #[error("receiving STAr datagrams: {0}")]
+    Receive(#[from] std::io::Error),
+}
+
+/// Relays the STAr PC's datagrams from `socket` onto `bus` as `star/fix`, as the node
+/// `star-link`, until `count` fixes are published or `stop` resolves (a time limit, a
+/// signal). An I/O loop, so it is written with tokio: the UDP receive, the rig clock's ticks
+/// and the stop are one `select!`.
+///
+/// Fixes are stamped in the rig's time: the newest clock tick's time plus the wall time
+/// since that tick arrived (0 before the clock starts). The subscribers take messages
+/// stamped before their step, so a fix stamped by a clock of its own (one that started
+/// earlier than the rig's) would wait for the rig to catch up, and the course would steer
+/// on a stale position. A datagram that does not parse is counted, by its sender, and
+/// dropped.
+// An adapter of real I/O, not a service: it reads the wall clock to carry the rig's time
+// from one tick to the next fix.
+#[allow(clippy::disallowed_methods)]
+pub async fn relay(
+    bus: &sailbench_bus::Bus,
+    socket: &tokio::net::UdpSocket,
+    count: Option<u64>,
+    stop: impl std::future::Future<Output = ()>,
+) -> Result<RelayCounts, RelayError> {
+    use sailbench_bus::{DropReason, Node};
+    use sailbench_bus_schema::{CameraFix, Header, CAMERA_FIX, STOP_STEP, TICK};
+    use std::time::{Duration, Instant};
+
+    let node = Node::new(bus, "star-link")?;
+    let mut publisher = node.publisher(CAMERA_FIX)?;
+    let mut ticks = node.subscriber(TICK)?;
+    // (rig time of the newest tick, when it arrived); none before the clock starts.
+    let mut rig_time: Option<(u64, Instant)> = None;
+    let mut poll = tokio::time::interval(Duration::from_millis(2));
+    poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    tokio::pin!(stop);
+    let (mut published, mut frame) = (0u64, 0u32);
+    let mut buf = [0u8; 512];
+    while count.is_none_or(|c| published < c) {
+        let (n, from) = tokio::select! {
+            r = socket.recv_from(&mut buf) => r?,
+            _ = poll.tick() => {
+                while let Some(t) = ticks.try_recv()? {
+                    if t.step != STOP_STEP {
+                        rig_time = Some((t.header.time_ns, Instant::now()));
+                    }
+                }
+                continue;
+            }
+            _ = &mut stop => break,
+        };
+        match parse_star_datagram(&buf[..n]) {
+            Ok(d) => {
+                frame = d.frame_id.unwrap_or(frame.wrapping_add(1));
+                let now = rig_time.map_or(0, |(t, at)| t + at.elapsed().as_nanos() as u64);
+                publisher.publish(
+                    now,
+                    CameraFix {
+                        header: Header::at(now),
+                        x_m: d.x_m as f32,
+                        y_m: d.y_m as f32,
+                        quality: d.quality as f32,
+                        frame_id: frame,
+                        camera: d.camera,
+                        valid: true,
+                    },
+                )?;
+                published += 1;
+            }
+            Err(e) => bus.stats().record(
+                DropReason::Undecodable,
+                "star/fix",
+                &format!("udp {from}"),
+                &e.to_string(),
+            ),
+        }
+    }
+    let dropped = bus.stats().count(DropReason::Undecodable, "star/fix");
+    Ok(RelayCounts { published, dropped })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -163,5 +261,44 @@ mod tests {
             parse_star_datagram(&[0xff, 0xfe]).unwrap_err(),
             StarParseError::NotText
         );
+    }
+
+    #[test]
+    fn the_relay_publishes_good_datagrams_counts_bad_ones_and_stops_at_its_count() {
+        use sailbench_bus::{Bus, Node};
+        use sailbench_bus_schema::CAMERA_FIX;
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_io()
+            .enable_time()
+            .build()
+            .unwrap();
+        let bus = Bus::in_process();
+        let watcher = Node::new(&bus, "course").unwrap();
+        let mut fixes = watcher.subscriber(CAMERA_FIX).unwrap();
+        let counts = rt.block_on(async {
+            let socket = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+            let to = socket.local_addr().unwrap();
+            let sender = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+            for d in [&b"1.0,2.0,0.9,7,3"[..], b"garbage", b"3.0,4.0"] {
+                sender.send_to(d, to).await.unwrap();
+            }
+            // Stops at its count; the limit is only reached on failure.
+            let limit = tokio::time::sleep(std::time::Duration::from_secs(10));
+            relay(&bus, &socket, Some(2), limit).await.unwrap()
+        });
+        assert_eq!(
+            counts,
+            RelayCounts {
+                published: 2,
+                dropped: 1
+            }
+        );
+        let a = fixes.try_recv().unwrap().expect("first fix");
+        let b = fixes.try_recv().unwrap().expect("second fix");
+        assert_eq!((a.x_m, a.y_m, a.frame_id, a.camera), (1.0, 2.0, 7, 3));
+        // No frame counter in the datagram: the link counts on from the last.
+        assert_eq!((b.x_m, b.y_m, b.frame_id), (3.0, 4.0, 8));
+        // Before the rig's clock ticks, a fix is stamped at the rig's time 0.
+        assert_eq!(a.header.time_ns, 0);
     }
 }
