@@ -113,7 +113,10 @@ fn recorded_run_reads_back_with_an_independent_reader() {
     }
     for t in TOPICS {
         let n = counts.get(t.name).copied().unwrap_or(0);
-        assert_eq!(n, outcome.published[t.index], "messages on {}", t.name);
+        let published = outcome
+            .published
+            .expect("an in-process run counts what it put on the bus");
+        assert_eq!(n, published[t.index], "messages on {}", t.name);
     }
     assert!(counts["env/pose"] >= 999, "{counts:?}");
     // The summary's statistics agree with what the records hold.

@@ -196,6 +196,9 @@ pub struct RunOutput {
     pub record: RunRecord,
     /// The time series (empty unless the plan asks for one).
     pub series: Vec<SeriesRow>,
+    /// Messages published per topic index by every member, when the run was in this
+    /// process (a run of processes counts in each process, not here).
+    pub published: Option<[u64; sailbench_bus_schema::TOPIC_COUNT]>,
 }
 
 impl EmulationSetup {

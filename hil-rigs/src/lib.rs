@@ -23,10 +23,7 @@ pub use emulation::{
     SHIPPED_CONTROLLER_FILE, SHIPPED_FORCE_MAP_FILE, SHIPPED_POOL_FILE,
 };
 pub use layout::{Layout, Placed, Process};
-pub use recording::{
-    kill_notes, recorder_member, recording_name, sail_on, sail_recorded, AfterStep, RunExtras,
-    RunOutcome,
-};
+pub use recording::{kill_notes, recording_name, sail_recorded, AfterStep};
 pub use registry::{ServiceKind, BOAT, EMULATED_BENCH};
 pub use report::{LoopRecord, ReportOptions, ReportService, RunRecord, SeriesRow, StopReason};
 pub use run::{

@@ -148,19 +148,14 @@ pub fn recorder_member(
 }
 
 /// As [`crate::sail`], recording every topic of the run to the MCAP file at `path` (one
-/// file per run; created or truncated).
+/// file per run; created or truncated), through [`crate::sail_run`].
 pub fn sail_recorded(
     setup: &EmulationSetup,
     loops: u32,
     time_limit_s: f64,
     path: &Path,
-) -> Result<RunOutcome, SailError> {
-    let bus = Bus::in_process();
-    let extras = RunExtras {
-        members: vec![recorder_member(&bus, path, RecorderOptions::default())?],
-        ..RunExtras::default()
-    };
-    sail_on(&bus, setup, &RunPlan::new(loops, time_limit_s), extras)
+) -> Result<crate::RunOutput, SailError> {
+    crate::run_recorded(setup, &RunPlan::new(loops, time_limit_s), Some(path))
 }
 
 /// File name of a run's recording in a directory of runs: `theta<θ>-seed<s>.mcap`.

@@ -302,20 +302,21 @@ pub(crate) fn in_thread(
             wall_clock_start_unix_ns: env.wall_clock_start_unix_ns,
             ..sailbench_recorder::RecorderOptions::default()
         };
-        members.push(crate::recorder_member(&bus, path, opts)?);
+        members.push(crate::recording::recorder_member(&bus, path, opts)?);
     }
     for make in env.members.drain(..) {
         members.push(make(&bus)?);
     }
-    let extras = crate::RunExtras {
+    let extras = crate::recording::RunExtras {
         services: Some(kinds.to_vec()),
         members,
         after_step: env.after_step.take(),
     };
-    let o = crate::sail_on(&bus, setup, plan, extras)?;
+    let o = crate::recording::sail_on(&bus, setup, plan, extras)?;
     Ok(RunOutput {
         record: o.record,
         series: o.series,
+        published: Some(o.published),
     })
 }
 
@@ -1031,7 +1032,11 @@ fn read_outputs(dir: &Path) -> Result<RunOutput, SailError> {
             )))
         }
     };
-    Ok(RunOutput { record, series })
+    Ok(RunOutput {
+        record,
+        series,
+        published: None,
+    })
 }
 
 /// The side's bus configs: this process's (router or client) and the children's file.
