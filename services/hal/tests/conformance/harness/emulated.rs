@@ -11,30 +11,44 @@ use crate::suite::motors::{MotorHarness, MotorOutput};
 use crate::suite::power::PowerHarness;
 use crate::suite::rudder::RudderHarness;
 use crate::suite::sail::SailHarness;
+use crate::suite::Harness;
+
+/// An emulated device on a fresh shared state, with what each step must show in it.
+pub struct Emulated<D, T> {
+    shared: SharedDevices,
+    dut: D,
+    expected: Vec<T>,
+}
+
+impl<D, T: Clone> Emulated<D, T> {
+    fn build(new: fn(SharedDevices) -> D, expected: &[T]) -> Self {
+        let shared = EmulatedDevices::shared();
+        Self {
+            dut: new(shared.clone()),
+            shared,
+            expected: expected.to_vec(),
+        }
+    }
+}
+
+impl<D, T> Harness for Emulated<D, T> {
+    type Dut = D;
+    fn dut(&mut self) -> &mut D {
+        &mut self.dut
+    }
+    fn finish(self) {}
+}
 
 fn state(s: &SharedDevices) -> std::sync::MutexGuard<'_, EmulatedDevices> {
     s.lock().unwrap()
 }
 
-pub struct Rudders {
-    shared: SharedDevices,
-    dut: EmulatedRudders,
-    expected: Vec<RudderAngles>,
-}
+pub type Rudders = Emulated<EmulatedRudders, RudderAngles>;
 
 impl RudderHarness for Rudders {
-    type Dut = EmulatedRudders;
     const ACTUAL_TOLERANCE_DEG: f64 = 0.0;
     fn new(expected: &[RudderAngles]) -> Self {
-        let shared = EmulatedDevices::shared();
-        Self {
-            dut: EmulatedRudders::new(shared.clone()),
-            shared,
-            expected: expected.to_vec(),
-        }
-    }
-    fn dut(&mut self) -> &mut EmulatedRudders {
-        &mut self.dut
+        Self::build(EmulatedRudders::new, expected)
     }
     fn check_step(&mut self, i: usize) {
         assert_eq!(state(&self.shared).rudders.commanded, self.expected[i]);
@@ -42,28 +56,14 @@ impl RudderHarness for Rudders {
     fn settle(&mut self) {
         state(&self.shared).advance(10.0);
     }
-    fn finish(self) {}
 }
 
-pub struct Sail {
-    shared: SharedDevices,
-    dut: EmulatedSail,
-    expected: Vec<f64>,
-}
+pub type Sail = Emulated<EmulatedSail, f64>;
 
 impl SailHarness for Sail {
-    type Dut = EmulatedSail;
     const ACTUAL_TOLERANCE_DEG: f64 = 0.0;
     fn new(expected: &[f64]) -> Self {
-        let shared = EmulatedDevices::shared();
-        Self {
-            dut: EmulatedSail::new(shared.clone()),
-            shared,
-            expected: expected.to_vec(),
-        }
-    }
-    fn dut(&mut self) -> &mut EmulatedSail {
-        &mut self.dut
+        Self::build(EmulatedSail::new, expected)
     }
     fn check_step(&mut self, i: usize) {
         assert_eq!(state(&self.shared).sail.commanded, self.expected[i]);
@@ -71,27 +71,13 @@ impl SailHarness for Sail {
     fn settle(&mut self) {
         state(&self.shared).advance(10.0);
     }
-    fn finish(self) {}
 }
 
-pub struct Motors {
-    shared: SharedDevices,
-    dut: EmulatedMotors,
-    expected: Vec<MotorOutput>,
-}
+pub type Motors = Emulated<EmulatedMotors, MotorOutput>;
 
 impl MotorHarness for Motors {
-    type Dut = EmulatedMotors;
     fn new(expected: &[MotorOutput]) -> Self {
-        let shared = EmulatedDevices::shared();
-        Self {
-            dut: EmulatedMotors::new(shared.clone()),
-            shared,
-            expected: expected.to_vec(),
-        }
-    }
-    fn dut(&mut self) -> &mut EmulatedMotors {
-        &mut self.dut
+        Self::build(EmulatedMotors::new, expected)
     }
     fn check_step(&mut self, i: usize) {
         let m = state(&self.shared).motors;
@@ -100,57 +86,28 @@ impl MotorHarness for Motors {
             MotorOutput::Off => assert!(!m.armed && m.duty == Default::default(), "{m:?}"),
         }
     }
-    fn finish(self) {}
 }
 
-pub struct Power {
-    shared: SharedDevices,
-    dut: EmulatedPower,
-    truths: Vec<PowerTruth>,
-}
+pub type Power = Emulated<EmulatedPower, PowerTruth>;
 
 impl PowerHarness for Power {
-    type Dut = EmulatedPower;
     const TOLERANCE: (f64, f64, f64) = (1e-12, 1e-12, 1e-12);
     fn new(truths: &[PowerTruth]) -> Self {
-        let shared = EmulatedDevices::shared();
-        Self {
-            dut: EmulatedPower::new(shared.clone()),
-            shared,
-            truths: truths.to_vec(),
-        }
+        Self::build(EmulatedPower::new, truths)
     }
     fn before_read(&mut self, i: usize) {
-        state(&self.shared).power = self.truths[i];
+        state(&self.shared).power = self.expected[i];
     }
-    fn dut(&mut self) -> &mut EmulatedPower {
-        &mut self.dut
-    }
-    fn finish(self) {}
 }
 
-pub struct Compass {
-    shared: SharedDevices,
-    dut: EmulatedCompass,
-    raws: Vec<f64>,
-}
+pub type Compass = Emulated<EmulatedCompass, f64>;
 
 impl CompassHarness for Compass {
-    type Dut = EmulatedCompass;
     const TOLERANCE_DEG: f64 = 1e-9;
     fn new(raws: &[f64]) -> Self {
-        let shared = EmulatedDevices::shared();
-        Self {
-            dut: EmulatedCompass::new(shared.clone()),
-            shared,
-            raws: raws.to_vec(),
-        }
+        Self::build(EmulatedCompass::new, raws)
     }
     fn before_read(&mut self, i: usize) {
-        state(&self.shared).compass_raw_deg = self.raws[i];
+        state(&self.shared).compass_raw_deg = self.expected[i];
     }
-    fn dut(&mut self) -> &mut EmulatedCompass {
-        &mut self.dut
-    }
-    fn finish(self) {}
 }

@@ -16,7 +16,24 @@ use crate::suite::motors::{MotorHarness, MotorOutput};
 use crate::suite::power::PowerHarness;
 use crate::suite::rudder::RudderHarness;
 use crate::suite::sail::SailHarness;
+use crate::suite::Harness;
 use crate::wire;
+
+/// A real driver over a mock; `finish` checks the mock saw every expected transaction.
+pub struct Real<D> {
+    mock: Mock,
+    dut: D,
+}
+
+impl<D> Harness for Real<D> {
+    type Dut = D;
+    fn dut(&mut self) -> &mut D {
+        &mut self.dut
+    }
+    fn finish(mut self) {
+        self.mock.done();
+    }
+}
 
 pub fn table() -> PinTable {
     PinTable::hybrid_sailboat_ii().expect("shipped table")
@@ -55,13 +72,9 @@ fn board(t: &PinTable, then: Vec<Transaction>) -> (Mock, PwmBoard<Mock>) {
     (mock, b)
 }
 
-pub struct Rudders {
-    mock: Mock,
-    dut: Pca9685Rudders<Mock>,
-}
+pub type Rudders = Real<Pca9685Rudders<Mock>>;
 
 impl RudderHarness for Rudders {
-    type Dut = Pca9685Rudders<Mock>;
     /// 4.88 us ticks over 12.5 us per degree: half a tick is 0.2 degrees.
     const ACTUAL_TOLERANCE_DEG: f64 = 0.2;
     fn new(expected: &[RudderAngles]) -> Self {
@@ -82,25 +95,15 @@ impl RudderHarness for Rudders {
             (p.left_rudder.channel, p.left_rudder.pulse_map()),
             (p.right_rudder.channel, p.right_rudder.pulse_map()),
         );
-        Self { mock, dut }
-    }
-    fn dut(&mut self) -> &mut Self::Dut {
-        &mut self.dut
+        Real { mock, dut }
     }
     fn check_step(&mut self, _: usize) {}
     fn settle(&mut self) {}
-    fn finish(mut self) {
-        self.mock.done();
-    }
 }
 
-pub struct Sail {
-    mock: Mock,
-    dut: Pca9685Sail<Mock>,
-}
+pub type Sail = Real<Pca9685Sail<Mock>>;
 
 impl SailHarness for Sail {
-    type Dut = Pca9685Sail<Mock>;
     /// 4.88 us ticks over 5.56 us per degree.
     const ACTUAL_TOLERANCE_DEG: f64 = 0.45;
     fn new(expected: &[f64]) -> Self {
@@ -112,25 +115,15 @@ impl SailHarness for Sail {
             .collect();
         let (mock, b) = board(&t, tx);
         let dut = Pca9685Sail::new(b, p.sail.channel, p.sail.pulse_map());
-        Self { mock, dut }
-    }
-    fn dut(&mut self) -> &mut Self::Dut {
-        &mut self.dut
+        Real { mock, dut }
     }
     fn check_step(&mut self, _: usize) {}
     fn settle(&mut self) {}
-    fn finish(mut self) {
-        self.mock.done();
-    }
 }
 
-pub struct Motors {
-    mock: Mock,
-    dut: Pca9685Motors<Mock>,
-}
+pub type Motors = Real<Pca9685Motors<Mock>>;
 
 impl MotorHarness for Motors {
-    type Dut = Pca9685Motors<Mock>;
     fn new(expected: &[MotorOutput]) -> Self {
         let t = table();
         let p = &t.pca9685;
@@ -159,15 +152,9 @@ impl MotorHarness for Motors {
             .collect();
         let (mock, b) = board(&t, tx);
         let dut = Pca9685Motors::new(b, (l.channel, l.pulse_map()), (r.channel, r.pulse_map()));
-        Self { mock, dut }
-    }
-    fn dut(&mut self) -> &mut Self::Dut {
-        &mut self.dut
+        Real { mock, dut }
     }
     fn check_step(&mut self, _: usize) {}
-    fn finish(mut self) {
-        self.mock.done();
-    }
 }
 
 /// Current LSB of the shipped table: ceil(3.2 A / 2^15) in whole microamperes.
@@ -175,13 +162,9 @@ pub fn current_lsb_a(t: &PinTable) -> f64 {
     (t.ina219.max_expected_current_a * 1e6 / 32768.0).ceil() * 1e-6
 }
 
-pub struct Power {
-    mock: Mock,
-    dut: Ina219Power<Mock>,
-}
+pub type Power = Real<Ina219Power<Mock>>;
 
 impl PowerHarness for Power {
-    type Dut = Ina219Power<Mock>;
     /// 4 mV bus LSB; 98 uA current LSB; power LSB 20 x 98 uW plus truncation.
     const TOLERANCE: (f64, f64, f64) = (0.002, 0.000_05, 0.004);
     fn new(truths: &[PowerTruth]) -> Self {
@@ -201,24 +184,14 @@ impl PowerHarness for Power {
         let mock = Mock::new(&tx);
         let dut =
             Ina219Power::init(mock.clone(), a, t.ina219.calibration().unwrap()).expect("init");
-        Self { mock, dut }
+        Real { mock, dut }
     }
     fn before_read(&mut self, _: usize) {}
-    fn dut(&mut self) -> &mut Self::Dut {
-        &mut self.dut
-    }
-    fn finish(mut self) {
-        self.mock.done();
-    }
 }
 
-pub struct Compass {
-    mock: Mock,
-    dut: Bno055Compass<Mock>,
-}
+pub type Compass = Real<Bno055Compass<Mock>>;
 
 impl CompassHarness for Compass {
-    type Dut = Bno055Compass<Mock>;
     /// Half of the 1/16 degree LSB.
     const TOLERANCE_DEG: f64 = 1.0 / 32.0;
     fn new(raws: &[f64]) -> Self {
@@ -231,13 +204,7 @@ impl CompassHarness for Compass {
         let mock = Mock::new(&tx);
         let dut = Bno055Compass::init(mock.clone(), a, t.compass.offset_deg, &mut NoopDelay::new())
             .expect("init");
-        Self { mock, dut }
+        Real { mock, dut }
     }
     fn before_read(&mut self, _: usize) {}
-    fn dut(&mut self) -> &mut Self::Dut {
-        &mut self.dut
-    }
-    fn finish(mut self) {
-        self.mock.done();
-    }
 }

@@ -1,5 +1,6 @@
 //! Conformance of `Motors`.
 
+use crate::suite::Harness;
 use sailbench_hal::{MotorDuty, Motors, SetDutyError};
 
 /// What the ESC outputs must show after a step.
@@ -12,12 +13,9 @@ pub enum MotorOutput {
 }
 
 /// Builds a device under test expecting, in order, the given outputs.
-pub trait MotorHarness {
-    type Dut: Motors;
+pub trait MotorHarness: Harness<Dut: Motors> {
     fn new(expected: &[MotorOutput]) -> Self;
-    fn dut(&mut self) -> &mut Self::Dut;
     fn check_step(&mut self, i: usize);
-    fn finish(self);
 }
 
 const fn duty(left: f64, right: f64) -> MotorDuty {
@@ -115,32 +113,13 @@ pub fn non_finite_duty_is_rejected<H: MotorHarness>() {
 
 macro_rules! instantiate_motor_conformance {
     ($module:ident, $harness:ty) => {
-        mod $module {
-            use $crate::suite::motors as s;
-            #[test]
-            fn starts_disarmed_and_ignores_duty() {
-                s::starts_disarmed_and_ignores_duty::<$harness>();
-            }
-            #[test]
-            fn arm_starts_at_zero_and_duty_is_clipped() {
-                s::arm_starts_at_zero_and_duty_is_clipped::<$harness>();
-            }
-            #[test]
-            fn safe_state_zeroes_the_motors_and_keeps_them_armed() {
-                s::safe_state_zeroes_the_motors_and_keeps_them_armed::<$harness>();
-            }
-            #[test]
-            fn safe_state_when_disarmed_keeps_them_off() {
-                s::safe_state_when_disarmed_keeps_them_off::<$harness>();
-            }
-            #[test]
-            fn disarm_stops_and_later_duty_is_ignored() {
-                s::disarm_stops_and_later_duty_is_ignored::<$harness>();
-            }
-            #[test]
-            fn non_finite_duty_is_rejected() {
-                s::non_finite_duty_is_rejected::<$harness>();
-            }
-        }
+        stamp_conformance!($module, $harness, motors:
+            starts_disarmed_and_ignores_duty,
+            arm_starts_at_zero_and_duty_is_clipped,
+            safe_state_zeroes_the_motors_and_keeps_them_armed,
+            safe_state_when_disarmed_keeps_them_off,
+            disarm_stops_and_later_duty_is_ignored,
+            non_finite_duty_is_rejected,
+        );
     };
 }

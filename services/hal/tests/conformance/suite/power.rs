@@ -1,16 +1,14 @@
 //! Conformance of `PowerMonitor`.
 
+use crate::suite::Harness;
 use sailbench_hal::emulated::PowerTruth;
 use sailbench_hal::PowerMonitor;
 
 /// Builds a device under test serving, read by read, the given battery truths.
-pub trait PowerHarness {
-    type Dut: PowerMonitor;
+pub trait PowerHarness: Harness<Dut: PowerMonitor> {
     fn new(truths: &[PowerTruth]) -> Self;
     /// Makes the i-th truth the next one read.
     fn before_read(&mut self, i: usize);
-    fn dut(&mut self) -> &mut Self::Dut;
-    fn finish(self);
     /// Quantisation of voltage (V), current (A) and power (W).
     const TOLERANCE: (f64, f64, f64);
 }
@@ -58,16 +56,9 @@ pub fn power_is_voltage_times_current<H: PowerHarness>() {
 
 macro_rules! instantiate_power_conformance {
     ($module:ident, $harness:ty) => {
-        mod $module {
-            use $crate::suite::power as s;
-            #[test]
-            fn reads_are_finite_and_match_the_truth() {
-                s::reads_are_finite_and_match_the_truth::<$harness>();
-            }
-            #[test]
-            fn power_is_voltage_times_current() {
-                s::power_is_voltage_times_current::<$harness>();
-            }
-        }
+        stamp_conformance!($module, $harness, power:
+            reads_are_finite_and_match_the_truth,
+            power_is_voltage_times_current,
+        );
     };
 }

@@ -1,21 +1,25 @@
 //! Conformance of `RudderServos`.
 
+use crate::suite::Harness;
 use sailbench_hal::{RudderAngles, RudderServos, SetRudderError};
 
 /// Builds a device under test expecting, in order, the given physical outputs.
-pub trait RudderHarness {
-    type Dut: RudderServos;
+pub trait RudderHarness: Harness<Dut: RudderServos> {
     /// `expected[i]` is what the i-th accepted command must put on the rudders.
     fn new(expected: &[RudderAngles]) -> Self;
-    fn dut(&mut self) -> &mut Self::Dut;
     /// Checks the output side after the i-th accepted command.
     fn check_step(&mut self, i: usize);
     /// Lets the servos reach their command (emulation: advance its time).
     fn settle(&mut self);
-    /// Checks that nothing else happened.
-    fn finish(self);
     /// How far `actual()` may sit from `commanded()` once settled, degrees.
     const ACTUAL_TOLERANCE_DEG: f64;
+}
+
+const fn angles(left_deg: f64, right_deg: f64) -> RudderAngles {
+    RudderAngles {
+        left_deg,
+        right_deg,
+    }
 }
 
 fn run<H: RudderHarness>(cmds: &[RudderAngles], expected: &[RudderAngles]) -> H {
@@ -31,18 +35,12 @@ fn run<H: RudderHarness>(cmds: &[RudderAngles], expected: &[RudderAngles]) -> H 
 
 pub fn out_of_range_commands_are_clipped_to_40<H: RudderHarness>() {
     let cmds = [
-        RudderAngles {
-            left_deg: 55.0,
-            right_deg: -70.0,
-        },
+        angles(55.0, -70.0),
         RudderAngles::both(1e9),
         RudderAngles::both(-40.0001),
     ];
     let exp = [
-        RudderAngles {
-            left_deg: 40.0,
-            right_deg: -40.0,
-        },
+        angles(40.0, -40.0),
         RudderAngles::both(40.0),
         RudderAngles::both(-40.0),
     ];
@@ -51,10 +49,7 @@ pub fn out_of_range_commands_are_clipped_to_40<H: RudderHarness>() {
 
 pub fn in_range_commands_keep_their_sign<H: RudderHarness>() {
     let cmds = [
-        RudderAngles {
-            left_deg: 12.5,
-            right_deg: -7.0,
-        },
+        angles(12.5, -7.0),
         RudderAngles::both(-33.0),
         RudderAngles::both(0.0),
     ];
@@ -62,10 +57,7 @@ pub fn in_range_commands_keep_their_sign<H: RudderHarness>() {
 }
 
 pub fn actual_follows_commanded_once_settled<H: RudderHarness>() {
-    let cmds = [RudderAngles {
-        left_deg: 25.0,
-        right_deg: -18.0,
-    }];
+    let cmds = [angles(25.0, -18.0)];
     let mut h = run::<H>(&cmds, &cmds);
     h.settle();
     let a = h.dut().actual();
@@ -82,16 +74,7 @@ pub fn actual_follows_commanded_once_settled<H: RudderHarness>() {
 
 pub fn non_finite_commands_are_rejected_and_not_sent<H: RudderHarness>() {
     let mut h = H::new(&[]);
-    for bad in [
-        RudderAngles {
-            left_deg: f64::NAN,
-            right_deg: 0.0,
-        },
-        RudderAngles {
-            left_deg: 0.0,
-            right_deg: f64::INFINITY,
-        },
-    ] {
+    for bad in [angles(f64::NAN, 0.0), angles(0.0, f64::INFINITY)] {
         let e = h.dut().set_angles(bad).unwrap_err();
         assert!(matches!(e, SetRudderError::NotFinite { .. }), "{e}");
     }
@@ -101,24 +84,11 @@ pub fn non_finite_commands_are_rejected_and_not_sent<H: RudderHarness>() {
 
 macro_rules! instantiate_rudder_conformance {
     ($module:ident, $harness:ty) => {
-        mod $module {
-            use $crate::suite::rudder as s;
-            #[test]
-            fn out_of_range_commands_are_clipped_to_40() {
-                s::out_of_range_commands_are_clipped_to_40::<$harness>();
-            }
-            #[test]
-            fn in_range_commands_keep_their_sign() {
-                s::in_range_commands_keep_their_sign::<$harness>();
-            }
-            #[test]
-            fn actual_follows_commanded_once_settled() {
-                s::actual_follows_commanded_once_settled::<$harness>();
-            }
-            #[test]
-            fn non_finite_commands_are_rejected_and_not_sent() {
-                s::non_finite_commands_are_rejected_and_not_sent::<$harness>();
-            }
-        }
+        stamp_conformance!($module, $harness, rudder:
+            out_of_range_commands_are_clipped_to_40,
+            in_range_commands_keep_their_sign,
+            actual_follows_commanded_once_settled,
+            non_finite_commands_are_rejected_and_not_sent,
+        );
     };
 }

@@ -1,15 +1,13 @@
 //! Conformance of `SailServo`.
 
+use crate::suite::Harness;
 use sailbench_hal::{SailServo, SetSailError};
 
 /// Builds a device under test expecting, in order, the given sail angles.
-pub trait SailHarness {
-    type Dut: SailServo;
+pub trait SailHarness: Harness<Dut: SailServo> {
     fn new(expected: &[f64]) -> Self;
-    fn dut(&mut self) -> &mut Self::Dut;
     fn check_step(&mut self, i: usize);
     fn settle(&mut self);
-    fn finish(self);
     const ACTUAL_TOLERANCE_DEG: f64;
 }
 
@@ -49,20 +47,10 @@ pub fn non_finite_commands_are_rejected_and_not_sent<H: SailHarness>() {
 
 macro_rules! instantiate_sail_conformance {
     ($module:ident, $harness:ty) => {
-        mod $module {
-            use $crate::suite::sail as s;
-            #[test]
-            fn out_of_range_commands_are_clipped_to_90() {
-                s::out_of_range_commands_are_clipped_to_90::<$harness>();
-            }
-            #[test]
-            fn starboard_positive_port_negative_pass_through() {
-                s::starboard_positive_port_negative_pass_through::<$harness>();
-            }
-            #[test]
-            fn non_finite_commands_are_rejected_and_not_sent() {
-                s::non_finite_commands_are_rejected_and_not_sent::<$harness>();
-            }
-        }
+        stamp_conformance!($module, $harness, sail:
+            out_of_range_commands_are_clipped_to_90,
+            starboard_positive_port_negative_pass_through,
+            non_finite_commands_are_rejected_and_not_sent,
+        );
     };
 }
