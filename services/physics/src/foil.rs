@@ -119,23 +119,25 @@ impl Foil {
     }
 }
 
+/// Coefficients like the sail's, for the unit tests of the foil and of the sail.
+#[cfg(test)]
+pub(crate) fn sail_like_params() -> FoilParams {
+    FoilParams {
+        lift_slope_per_rad: 3.5,
+        stall_angle_deg: 20.0,
+        stall_width_deg: 8.0,
+        cd0: 0.04,
+        induced_drag_factor: 0.16,
+        cd90: 1.2,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn sail_like() -> Foil {
-        Foil::new(
-            &FoilParams {
-                lift_slope_per_rad: 3.5,
-                stall_angle_deg: 20.0,
-                stall_width_deg: 8.0,
-                cd0: 0.04,
-                induced_drag_factor: 0.16,
-                cd90: 1.2,
-            },
-            1.0,
-            2.0,
-        )
+        Foil::new(&sail_like_params(), 1.0, 2.0)
     }
 
     #[test]

@@ -42,42 +42,40 @@ pub fn enforce_walls(pool: &PoolParams, radius_m: f64, s: &mut BoatState) -> Opt
     let (y_lo, y_hi) = (r, pool.length_m - r);
     let mut c = WallContact::default();
     let (mut vx, mut vy) = s.world_velocity();
-    if s.x <= x_lo {
-        s.x = x_lo;
-        c.left = true;
-        if vx < 0.0 {
-            c.impact_speed_m_s = c.impact_speed_m_s.max(-vx);
-            vx = 0.0;
-        }
-    } else if s.x >= x_hi {
-        s.x = x_hi;
-        c.right = true;
-        if vx > 0.0 {
-            c.impact_speed_m_s = c.impact_speed_m_s.max(vx);
-            vx = 0.0;
-        }
-    }
-    if s.y <= y_lo {
-        s.y = y_lo;
-        c.bottom = true;
-        if vy < 0.0 {
-            c.impact_speed_m_s = c.impact_speed_m_s.max(-vy);
-            vy = 0.0;
-        }
-    } else if s.y >= y_hi {
-        s.y = y_hi;
-        c.top = true;
-        if vy > 0.0 {
-            c.impact_speed_m_s = c.impact_speed_m_s.max(vy);
-            vy = 0.0;
-        }
-    }
+    let impact = &mut c.impact_speed_m_s;
+    (c.left, c.right) = clamp_axis(&mut s.x, &mut vx, (x_lo, x_hi), impact);
+    (c.bottom, c.top) = clamp_axis(&mut s.y, &mut vy, (y_lo, y_hi), impact);
     if c.left || c.right || c.bottom || c.top {
         s.set_world_velocity(vx, vy);
         Some(c)
     } else {
         None
     }
+}
+
+/// One axis of [`enforce_walls`]: puts `pos` back on the wall at `lo` or `hi` it touched or
+/// crossed and removes the part of `vel` into that wall, raising `impact` to its speed.
+/// Returns which wall was touched, `(low, high)`.
+fn clamp_axis(
+    pos: &mut f64,
+    vel: &mut f64,
+    (lo, hi): (f64, f64),
+    impact: &mut f64,
+) -> (bool, bool) {
+    let (touched, into) = if *pos <= lo {
+        *pos = lo;
+        ((true, false), *vel < 0.0)
+    } else if *pos >= hi {
+        *pos = hi;
+        ((false, true), *vel > 0.0)
+    } else {
+        return (false, false);
+    };
+    if into {
+        *impact = impact.max(vel.abs());
+        *vel = 0.0;
+    }
+    touched
 }
 
 #[cfg(test)]
@@ -120,5 +118,24 @@ mod tests {
         let mut s = BoatState::at_rest(f64::NAN, 6.0, 0.0);
         let _ = enforce_walls(&POOL, 0.25, &mut s);
         assert!(s.x.is_finite());
+    }
+
+    #[test]
+    fn an_axis_is_clamped_to_the_wall_it_crossed_keeping_the_largest_impact() {
+        let walls = (0.25, 7.75);
+        let mut impact = 0.3;
+        let (mut pos, mut vel) = (-0.1, -0.5);
+        let touched = clamp_axis(&mut pos, &mut vel, walls, &mut impact);
+        assert_eq!((touched, pos, vel, impact), ((true, false), 0.25, 0.0, 0.5));
+        // On the high wall moving away from it: put back, its velocity kept.
+        let (mut pos, mut vel) = (7.8, -0.2);
+        let touched = clamp_axis(&mut pos, &mut vel, walls, &mut impact);
+        assert_eq!(
+            (touched, pos, vel, impact),
+            ((false, true), 7.75, -0.2, 0.5)
+        );
+        let (mut pos, mut vel) = (4.0, 1.0);
+        let touched = clamp_axis(&mut pos, &mut vel, walls, &mut impact);
+        assert_eq!((touched, pos, vel, impact), ((false, false), 4.0, 1.0, 0.5));
     }
 }

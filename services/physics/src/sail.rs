@@ -79,14 +79,7 @@ mod tests {
             mast_x_m: 0.06,
             ce_along_boom_m: 0.08,
             max_angle_deg: 90.0,
-            aero: FoilParams {
-                lift_slope_per_rad: 3.5,
-                stall_angle_deg: 20.0,
-                stall_width_deg: 8.0,
-                cd0: 0.04,
-                induced_drag_factor: 0.16,
-                cd90: 1.2,
-            },
+            aero: crate::foil::sail_like_params(),
         }
     }
 

@@ -119,15 +119,19 @@ impl Controls {
 mod tests {
     use super::*;
 
+    /// The world-frame velocity of `s` is `(vx, vy)`, to 1e-12.
+    fn world_velocity_is(s: &BoatState, (vx, vy): (f64, f64)) -> bool {
+        let (x, y) = s.world_velocity();
+        (x - vx).abs() < 1e-12 && (y - vy).abs() < 1e-12
+    }
+
     #[test]
     fn world_velocity_round_trip_and_frames() {
         let mut s = BoatState::at_rest(1.0, 1.0, 90.0);
         s.u = 1.0;
-        let (vx, vy) = s.world_velocity();
-        assert!((vx - 1.0).abs() < 1e-12 && vy.abs() < 1e-12);
+        assert!(world_velocity_is(&s, (1.0, 0.0)));
         s.set_world_velocity(0.3, -0.2);
-        let (vx, vy) = s.world_velocity();
-        assert!((vx - 0.3).abs() < 1e-12 && (vy + 0.2).abs() < 1e-12);
+        assert!(world_velocity_is(&s, (0.3, -0.2)));
     }
 
     #[test]
@@ -135,8 +139,7 @@ mod tests {
         // Heading +y: starboard is +x.
         let mut s = BoatState::at_rest(1.0, 1.0, 0.0);
         s.v = 1.0;
-        let (vx, vy) = s.world_velocity();
-        assert!((vx - 1.0).abs() < 1e-12 && vy.abs() < 1e-12);
+        assert!(world_velocity_is(&s, (1.0, 0.0)));
     }
 
     #[test]

@@ -37,14 +37,21 @@ fn distance_sailed(mut params: Params, dt: f64) -> f64 {
     distance
 }
 
+/// The distance sailed at the parameters' dt and at half of it, and their relative
+/// difference.
+fn at_dt_and_half(params: Params) -> (f64, f64, f64) {
+    let dt = params.env.sim.dt_s;
+    let d1 = distance_sailed(params, dt);
+    let d2 = distance_sailed(params, dt / 2.0);
+    (d1, d2, (d1 - d2).abs() / d2)
+}
+
 #[test]
 fn halving_dt_changes_60_s_distance_by_less_than_one_percent() {
     // Gusts off: their random sequence depends on dt by construction.
     let params = common::open_water(false);
     let dt = params.env.sim.dt_s;
-    let d1 = distance_sailed(params, dt);
-    let d2 = distance_sailed(params, dt / 2.0);
-    let rel = (d1 - d2).abs() / d2;
+    let (d1, d2, rel) = at_dt_and_half(params);
     eprintln!(
         "dt={dt}: {d1:.4} m, dt={}: {d2:.4} m, difference {:.4} %",
         dt / 2.0,
@@ -61,9 +68,7 @@ fn halving_dt_in_the_pool_with_walls_stays_close() {
     params.env.wind.gust_speed_sigma_m_s = 0.0;
     params.env.wind.gust_direction_sigma_deg = 0.0;
     let dt = params.env.sim.dt_s;
-    let d1 = distance_sailed(params, dt);
-    let d2 = distance_sailed(params, dt / 2.0);
-    let rel = (d1 - d2).abs() / d2;
+    let (d1, d2, rel) = at_dt_and_half(params);
     eprintln!(
         "pool: dt={dt}: {d1:.4} m, dt/2: {d2:.4} m, difference {:.4} %",
         rel * 100.0
