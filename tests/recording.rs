@@ -15,7 +15,8 @@ use common::*;
 use sailbench_bus::{node_id, Bus, Node, Service, StepCtx};
 use sailbench_bus_schema::{topic_by_name, TOPICS, TOPIC_COUNT};
 use sailbench_recorder::{read_file, RecorderOptions, RecorderService, ReplayFilter, Replayer};
-use sailbench_rigs::{registry, sail_recorded, EmulationSetup, RunPlan, BOAT};
+use sailbench_rigs::{registry, EmulationSetup, RunPlan, BOAT};
+use sailbench_runner::{sail_recorded};
 use serde_json::Value;
 
 fn setup(theta: f64, seed: u64) -> EmulationSetup {

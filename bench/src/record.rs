@@ -4,7 +4,8 @@ use std::io::Write;
 use std::time::Instant;
 
 use sailbench_recorder::read_file;
-use sailbench_rigs::{sail_run, EmulationSetup, Layout, RunEnv};
+use sailbench_rigs::{EmulationSetup, Layout};
+use sailbench_runner::{sail_run, RunEnv};
 
 /// `sailbench bench record`.
 #[derive(Debug, Clone)]

@@ -197,8 +197,8 @@ pub fn roles(layout: &Layout, acl: &AclSpec) -> Result<Vec<Role>, SailError> {
             Side::Pi => {
                 role.processes.insert(PI_PROCESS.to_string());
                 role.watches
-                    .extend(crate::run::layout_peers(layout, Side::Pi));
-                role.fetches.insert(crate::run::RUN_OFFER);
+                    .extend(crate::layout::layout_peers(layout, Side::Pi));
+                role.fetches.insert(crate::layout::RUN_OFFER);
             }
         }
         for (kind, real) in services {

@@ -8,7 +8,7 @@ use sailbench_bus::{Bus, BusError, Node, Service};
 use sailbench_physics::Params;
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
-use crate::registry::{ServiceKind, EMULATED_BENCH};
+use crate::registry::ServiceKind;
 use crate::report::{ReportOptions, ReportService, RunRecord, SeriesRow};
 use sailbench_bus::LinkLoss;
 use sailbench_env::Blackout;
@@ -293,43 +293,6 @@ pub fn report_service(
         setup.seed,
         out,
     )
-}
-
-/// Sails `loops` loops (at most `time_limit_s`) on the emulated bench in this process;
-/// stops after the step in which the last loop ended.
-pub fn sail(setup: &EmulationSetup, loops: u32, time_limit_s: f64) -> Result<RunRecord, SailError> {
-    Ok(run(setup, &RunPlan::new(loops, time_limit_s))?.record)
-}
-
-/// Runs one plan on the emulated bench in this process with the setup's faults; stops after
-/// the step in which the report's stop rule fired (loops done, stall, wall) or at the limit.
-pub fn run(setup: &EmulationSetup, plan: &RunPlan) -> Result<RunOutput, SailError> {
-    run_recorded(setup, plan, None)
-}
-
-/// As [`run`], with every topic recorded to the MCAP file at `record` (if any).
-pub fn run_recorded(
-    setup: &EmulationSetup,
-    plan: &RunPlan,
-    record: Option<&std::path::Path>,
-) -> Result<RunOutput, SailError> {
-    run_services(EMULATED_BENCH, setup, plan, record.map(|p| (p, None)))
-}
-
-/// As [`run_recorded`] with the services `kinds` in this process; `record` is the recording's
-/// file and the run's wall-clock start (Unix ns) for its metadata.
-pub fn run_services(
-    kinds: &[ServiceKind],
-    setup: &EmulationSetup,
-    plan: &RunPlan,
-    record: Option<(&std::path::Path, Option<u64>)>,
-) -> Result<RunOutput, SailError> {
-    let mut env = crate::RunEnv {
-        mcap: record.map(|(p, _)| p.to_path_buf()),
-        wall_clock_start_unix_ns: record.and_then(|(_, t)| t),
-        ..crate::RunEnv::default()
-    };
-    crate::sail_run(&crate::Layout::in_process_of(kinds)?, setup, plan, &mut env)
 }
 
 #[cfg(test)]

@@ -297,6 +297,24 @@ impl Layout {
     }
 }
 
+/// The name of the PC's runner process on the bus (the clock, and the router).
+pub const PC_PROCESS: &str = "rig-pc";
+/// The name of the Pi's `rig up` process on the bus.
+pub const PI_PROCESS: &str = "rig-pi";
+/// The name under which the PC's runner offers each run's file to the Pi.
+pub const RUN_OFFER: &str = "run";
+
+/// The bus process names of the other side's processes (and the PC's runner).
+pub fn layout_peers(layout: &Layout, side: Side) -> Vec<String> {
+    layout
+        .processes
+        .iter()
+        .filter(|p| p.side != side)
+        .map(|p| p.service_list().replace(',', "+"))
+        .chain([PC_PROCESS.to_string()])
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

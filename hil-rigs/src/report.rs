@@ -7,6 +7,11 @@ use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, S
 use sailbench_bus_schema::*;
 use serde::{Deserialize, Serialize};
 
+/// The run record a report writes into its directory.
+pub const RECORD_FILE: &str = "record.json";
+/// The time series a report writes next to its record (when the plan asks for one).
+pub const SERIES_FILE: &str = "series.json";
+
 /// One completed loop.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct LoopRecord {

@@ -7,5 +7,4 @@
 //! temporary directories, so they run side by side on the harness's threads.
 
 mod acl_matching;
-mod course;
 mod hostile_rig_files;

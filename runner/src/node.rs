@@ -9,8 +9,8 @@ use sailbench_bus::lockstep::run_group;
 use sailbench_bus::{Bus, Node, Service};
 use sailbench_recorder::live::LiveServer;
 
-use crate::registry::{build_process, BuildOptions, ServiceKind};
-use crate::{EmulationSetup, RunPlan, SailError};
+use sailbench_rigs::registry::{build_process, BuildOptions, ServiceKind};
+use sailbench_rigs::{EmulationSetup, RunPlan, SailError};
 
 /// How the Pi's device service of a process is made.
 #[derive(Debug, Clone, Default)]
@@ -49,7 +49,7 @@ pub fn device_service(
         #[cfg(feature = "pi")]
         {
             let svc =
-                crate::devices::real_devices(node, setup, timeout_ns, &real.i2c, &real.pin_table)
+                sailbench_rigs::devices::real_devices(node, setup, timeout_ns, &real.i2c, &real.pin_table)
                     .map_err(|e| SailError::Setup(format!("cannot open the real devices: {e}")))?;
             return Ok(match watch {
                 Some((w, p)) => Box::new(svc.watch_link(w, &p)),
@@ -65,7 +65,7 @@ pub fn device_service(
             ));
         }
     }
-    let svc = crate::devices::emulated_devices(node, setup, timeout_ns)?;
+    let svc = sailbench_rigs::devices::emulated_devices(node, setup, timeout_ns)?;
     Ok(match watch {
         Some((w, p)) => Box::new(svc.watch_link(w, &p)),
         None => Box::new(svc),

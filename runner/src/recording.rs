@@ -8,9 +8,9 @@ use sailbench_bus::{Bus, Node, Service};
 use sailbench_bus_schema::TOPIC_COUNT;
 use sailbench_recorder::{RecorderOptions, RecorderService};
 
-use crate::emulation::{build_members, report_service, EmulationSetup, Members};
-use crate::registry::{BuildOptions, ServiceKind, EMULATED_BENCH};
-use crate::{RunPlan, RunRecord, SailError, SeriesRow};
+use sailbench_rigs::{build_members, report_service, EmulationSetup, Members};
+use sailbench_rigs::registry::{BuildOptions, ServiceKind, EMULATED_BENCH};
+use sailbench_rigs::{RunPlan, RunRecord, SailError, SeriesRow};
 
 pub use sailbench_bus::lockstep::AfterStep;
 
@@ -154,7 +154,7 @@ pub fn sail_recorded(
     loops: u32,
     time_limit_s: f64,
     path: &Path,
-) -> Result<crate::RunOutput, SailError> {
+) -> Result<sailbench_rigs::RunOutput, SailError> {
     crate::run_recorded(setup, &RunPlan::new(loops, time_limit_s), Some(path))
 }
 

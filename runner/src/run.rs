@@ -32,23 +32,18 @@ use sailbench_control::{ControllerConfig, ForceMap, MapBits, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
-use crate::layout::{Layout, Process};
-use crate::registry::ServiceKind;
-use crate::rig::{ClockKind, Side};
-use crate::{
-    AfterStep, EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow,
+use sailbench_rigs::layout::{Layout, Process};
+use sailbench_rigs::registry::ServiceKind;
+use sailbench_rigs::rig::{ClockKind, Side};
+use crate::AfterStep;
+use sailbench_rigs::layout::{layout_peers, PC_PROCESS, PI_PROCESS, RUN_OFFER};
+use sailbench_rigs::{
+    EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow, RECORD_FILE,
+    SERIES_FILE,
 };
 use sailbench_params::ParamsFile;
 use sailbench_supervisor::{Event, ExitWatch, ProcSpec, Restart, Supervisor};
 
-/// The run record a report writes into its directory.
-pub const RECORD_FILE: &str = "record.json";
-/// The time series a report writes next to its record (when the plan asks for one).
-pub const SERIES_FILE: &str = "series.json";
-/// The name of the PC's runner process on the bus (the clock, and the router).
-pub const PC_PROCESS: &str = "rig-pc";
-/// The name of the Pi's `rig up` process on the bus.
-pub const PI_PROCESS: &str = "rig-pi";
 
 /// A run's setup and plan as a file: what each process of a rig builds its services from.
 /// JSON, every number in its round-trip form (the force map as the bits of its values), so a
@@ -487,7 +482,7 @@ impl<'l> ProcessRun<'l> {
         setup: &EmulationSetup,
         plan: &RunPlan,
         env: &RunEnv<'_>,
-    ) -> Result<(Bus, crate::emulation::Members), SailError> {
+    ) -> Result<(Bus, sailbench_rigs::Members), SailError> {
         let name = p.service_list().replace(',', "+");
         // On zenoh the runner's session is the rig's router: the services share it.
         let bus = match runner.kind() {
@@ -495,7 +490,7 @@ impl<'l> ProcessRun<'l> {
             _ => Bus::open_keeping_local(&self.bus.own, &name, kept)?,
         };
         setup.faults.inject_losses(&bus, setup.seed)?;
-        let opts = crate::registry::BuildOptions {
+        let opts = sailbench_rigs::registry::BuildOptions {
             failsafe_timeout_ns: None,
             report_dir: Some(self.dir.path().to_path_buf()),
             mcap: env.mcap.clone(),
@@ -503,7 +498,7 @@ impl<'l> ProcessRun<'l> {
         };
         let kinds: Vec<ServiceKind> = p.services.iter().map(|s| s.kind).collect();
         // `hosted` admits no device service.
-        let members = crate::registry::build_process(&bus, &kinds, setup, plan, &opts, |_| {
+        let members = sailbench_rigs::registry::build_process(&bus, &kinds, setup, plan, &opts, |_| {
             Err(SailError::Setup(format!(
                 "process '{}': the runner does not host the device service",
                 p.name
@@ -1001,16 +996,6 @@ fn report_events(sup: &Supervisor, events: Vec<Event>, verbose: bool) {
     }
 }
 
-/// The bus process names of the other side's processes (and the PC's runner).
-pub(crate) fn layout_peers(layout: &Layout, side: Side) -> Vec<String> {
-    layout
-        .processes
-        .iter()
-        .filter(|p| p.side != side)
-        .map(|p| p.service_list().replace(',', "+"))
-        .chain([PC_PROCESS.to_string()])
-        .collect()
-}
 
 /// The record and series a report left in `dir`.
 fn read_outputs(dir: &Path) -> Result<RunOutput, SailError> {
@@ -1089,7 +1074,7 @@ fn side_bus(
             let child_z = dir.join(format!("{ident}-zenoh.json5"));
             write(
                 &child_z,
-                &crate::zenoh_config::session_json5(&z, certs.as_deref(), ident, None, connect_ms)?,
+                &sailbench_rigs::zenoh_config::session_json5(&z, certs.as_deref(), ident, None, connect_ms)?,
             )?;
             child.zenoh.config_file = Some(child_z.clone());
             child.zenoh.mode = if router {
@@ -1101,13 +1086,13 @@ fn side_bus(
             if side == Side::Pc {
                 let own_z = dir.join("router-zenoh.json5");
                 let acl = match &z.acl {
-                    Some(acl) => Some(crate::acl::AccessRules::of(layout, acl, &own.rig)?.json5()),
+                    Some(acl) => Some(sailbench_rigs::acl::AccessRules::of(layout, acl, &own.rig)?.json5()),
                     None => None,
                 };
                 let who = if router { "router" } else { "pc" };
                 write(
                     &own_z,
-                    &crate::zenoh_config::session_json5(
+                    &sailbench_rigs::zenoh_config::session_json5(
                         &z,
                         certs.as_deref(),
                         who,
@@ -1148,8 +1133,6 @@ fn write(path: &Path, text: &str) -> Result<(), SailError> {
         .map_err(|e| SailError::Setup(format!("cannot write {}: {e}", path.display())))
 }
 
-/// The name under which the PC's runner offers each run's file to the Pi.
-pub const RUN_OFFER: &str = "run";
 
 /// The offer of a run: a line with a nonce unique to this run, then the run file.
 fn run_offer(run_file: &Path) -> Result<Vec<u8>, SailError> {
@@ -1329,7 +1312,7 @@ mod tests {
     fn a_rig_that_cannot_sail_a_run_is_refused_before_anything_starts() {
         let text =
             "name = \"thin\"\n[services.physics]\nside = \"pc\"\ntransport = \"in-process\"\n";
-        let rig = crate::rig::Rig::parse(text, Path::new("thin.toml")).expect("valid file");
+        let rig = sailbench_rigs::rig::Rig::parse(text, Path::new("thin.toml")).expect("valid file");
         let setup = EmulationSetup::generated(40.0, 1).expect("setup");
         let e = sail_run(
             &Layout::of(rig),

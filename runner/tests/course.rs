@@ -1,7 +1,8 @@
 //! The fully emulated bench sails the paper's course: every service on the bus, emulated
 //! sensors with their noise, the boat services and the course controller.
 
-use sailbench_rigs::{sail, EmulationSetup, RunRecord};
+use sailbench_rigs::{EmulationSetup, RunRecord};
+use sailbench_runner::sail;
 
 fn setup(theta: f64, seed: u64) -> EmulationSetup {
     EmulationSetup::generated(theta, seed).expect("generated map")
@@ -47,11 +48,11 @@ fn the_course_sails_with_the_devices_behind_the_hardware_traits() {
     // The Pi's device service over the emulated twins of the real drivers replaces the
     // actuator, compass and power-module emulators.
     let layout = sailbench_rigs::Layout::resolve("hal-emulated").expect("shipped rig");
-    let r = sailbench_rigs::sail_run(
+    let r = sailbench_runner::sail_run(
         &layout,
         &setup(40.0, 2),
         &sailbench_rigs::RunPlan::new(2, 400.0),
-        &mut sailbench_rigs::RunEnv::default(),
+        &mut sailbench_runner::RunEnv::default(),
     )
     .expect("run")
     .record;

@@ -21,7 +21,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use sailbench_rigs::rig::Transport;
-use sailbench_rigs::{Layout, RunEnv, SeriesRow};
+use sailbench_rigs::{Layout, SeriesRow};
+use sailbench_runner::{RunEnv};
 use serde::Serialize;
 
 use crate::campaign::{self, sail_one, sail_one_on, Options};
@@ -213,13 +214,13 @@ fn on_layout(
 ) -> Result<(f64, (RunResult, Vec<SeriesRow>)), BenchError> {
     let root = iox_root()?;
     let mut env = RunEnv {
-        processes: sailbench_rigs::ProcessSettings {
+        processes: sailbench_runner::ProcessSettings {
             exe: Some(opts.exe.clone()),
             iox_prefix: Some(format!("bc{}{tag}_", std::process::id())),
             iox_root: Some(root.path().to_path_buf()),
             bus_rig: Some(format!("bench{}{tag}", std::process::id())),
             timeout: opts.timeout,
-            ..sailbench_rigs::ProcessSettings::default()
+            ..sailbench_runner::ProcessSettings::default()
         },
         ..RunEnv::default()
     };

@@ -197,7 +197,7 @@ pub struct Options {
     /// Stop after this many new runs (the rest stay for a resume); None: all.
     pub max_runs: Option<usize>,
     /// The processes of a process rig.
-    pub processes: sailbench_rigs::ProcessSettings,
+    pub processes: sailbench_runner::ProcessSettings,
     /// Set by Ctrl-C: the campaign stops between or inside runs (an interrupted run is
     /// reported, not kept).
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
@@ -325,7 +325,7 @@ pub fn parallel_map<T: Sync, R: Send>(
 /// Sails one run with the rig's services in this process, catching a panic as a failure
 /// so the campaign goes on.
 pub fn sail_one(spec: &RunSpec) -> Result<(RunResult, Vec<sailbench_rigs::SeriesRow>), String> {
-    sail_one_on(spec, None, &mut sailbench_rigs::RunEnv::default())
+    sail_one_on(spec, None, &mut sailbench_runner::RunEnv::default())
 }
 
 /// Sails one run on `layout` (None: the rig's services in this process), with `env`
@@ -333,11 +333,11 @@ pub fn sail_one(spec: &RunSpec) -> Result<(RunResult, Vec<sailbench_rigs::Series
 pub fn sail_one_on(
     spec: &RunSpec,
     layout: Option<&sailbench_rigs::Layout>,
-    env: &mut sailbench_rigs::RunEnv<'_>,
+    env: &mut sailbench_runner::RunEnv<'_>,
 ) -> Result<(RunResult, Vec<sailbench_rigs::SeriesRow>), String> {
     let out = std::panic::catch_unwind(AssertUnwindSafe(|| match layout {
-        Some(l) => sailbench_rigs::sail_run(l, &spec.setup, &spec.plan, env),
-        None => sailbench_rigs::run_services(
+        Some(l) => sailbench_runner::sail_run(l, &spec.setup, &spec.plan, env),
+        None => sailbench_runner::run_services(
             &spec.services,
             &spec.setup,
             &spec.plan,
@@ -463,19 +463,19 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         if real_hw && !first_new.swap(false, Ordering::SeqCst) {
             between_runs(&campaign.scenario.between_runs, &spec.id, &bar);
         }
-        let mut env = sailbench_rigs::RunEnv {
+        let mut env = sailbench_runner::RunEnv {
             processes: opts.processes.clone(),
             // For the recording's metadata only: nothing the run computes reads it.
             wall_clock_start_unix_ns: record.as_ref().and(opts.wall_clock).map(|now| now()),
             mcap: record,
             stop: opts.stop.clone(),
-            ..sailbench_rigs::RunEnv::default()
+            ..sailbench_runner::RunEnv::default()
         };
         let loops = spec.plan.loops;
         if !layout.in_process() {
             let bar = bar.clone();
             let id = spec.id.clone();
-            env.on_poll = Some(Box::new(move |p: sailbench_rigs::Progress| {
+            env.on_poll = Some(Box::new(move |p: sailbench_runner::Progress| {
                 bar.set_message(format!(
                     "{id}: loop {} of {loops}, t = {:.0} s",
                     (p.loops_done + 1).min(loops),

@@ -157,8 +157,8 @@ impl ProcessFlags {
     pub fn settings(
         self,
         bus_rig: Option<String>,
-    ) -> anyhow::Result<sailbench_rigs::ProcessSettings> {
-        Ok(sailbench_rigs::ProcessSettings {
+    ) -> anyhow::Result<sailbench_runner::ProcessSettings> {
+        Ok(sailbench_runner::ProcessSettings {
             exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
             iox_prefix: self.iox_prefix,
             iox_root: self.iox_root,
@@ -167,7 +167,7 @@ impl ProcessFlags {
             bus_rig,
             timeout: std::time::Duration::from_secs_f64(self.timeout_s),
             verbose: false,
-            runner_bus: sailbench_rigs::RunnerBus::default(),
+            runner_bus: sailbench_runner::RunnerBus::default(),
         })
     }
 }
@@ -233,7 +233,7 @@ pub fn campaign_on(
     file: &std::path::Path,
     out: &std::path::Path,
     layout: &sailbench_rigs::Layout,
-    process: sailbench_rigs::ProcessSettings,
+    process: sailbench_runner::ProcessSettings,
 ) -> anyhow::Result<()> {
     let c = Campaign::load_for(file, layout.clone())?;
     let flags = RunFlags {
@@ -289,7 +289,7 @@ fn run_campaign(
     c: &Campaign,
     out: &std::path::Path,
     flags: RunFlags,
-    processes: sailbench_rigs::ProcessSettings,
+    processes: sailbench_runner::ProcessSettings,
 ) -> anyhow::Result<(sailbench_scenarios::summary::Summary, Option<anyhow::Error>)> {
     let start = std::time::Instant::now();
     let stop = super::rig::stop_on_signals("campaign");

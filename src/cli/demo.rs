@@ -10,7 +10,7 @@ use sailbench_bus::{Bus, Node, Service};
 use sailbench_demo::DemoOptions;
 
 use super::bus_args::BusArgs;
-use sailbench_rigs::node::{DeviceOptions, NodeOptions, RealDevices};
+use sailbench_runner::node::{DeviceOptions, NodeOptions, RealDevices};
 
 /// `sailbench demo`.
 #[derive(Args, Debug)]
@@ -202,7 +202,7 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let (setup, plan) = match &a.run_file {
-        Some(f) => sailbench_rigs::RunFile::read(f)?,
+        Some(f) => sailbench_runner::RunFile::read(f)?,
         None => (
             a.rig.setup(a.seed)?,
             sailbench_rigs::RunPlan::new(a.rig.loops, 900.0),
@@ -243,7 +243,7 @@ pub fn node(a: NodeArgs) -> anyhow::Result<()> {
         live: server.as_ref().map(|s| (s, a.live_speed)),
         timeout,
     };
-    sailbench_rigs::node::serve(&bus, &kinds, &setup, &plan, &opts)?;
+    sailbench_runner::node::serve(&bus, &kinds, &setup, &plan, &opts)?;
     Ok(())
 }
 

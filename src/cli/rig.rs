@@ -1,5 +1,5 @@
 //! `rig up` and `rig check`: arguments and printing; what they do is the run assembler's
-//! (`sailbench_rigs::sail_run`, `serve_side`).
+//! (`sailbench_runner::sail_run`, `serve_side`).
 //!
 //! The PC side runs the clock in the `rig up` process; on zenoh rigs that process is also
 //! the router every service connects to (the enforcement point of the access rules). The Pi
@@ -14,7 +14,8 @@ use std::time::Duration;
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand};
 use sailbench_rigs::rig::{Implementation, Rig, Side};
-use sailbench_rigs::{Layout, RunEnv, RunPlan};
+use sailbench_rigs::{Layout, RunPlan};
+use sailbench_runner::{RunEnv};
 
 /// `sailbench rig`.
 #[derive(Args, Debug)]
@@ -227,7 +228,7 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
     let stop = stop_on_signals("rig");
     let realtime = layout.clock() == sailbench_rigs::rig::ClockKind::Realtime;
     let mut last_print = std::time::Instant::now();
-    let processes = sailbench_rigs::ProcessSettings {
+    let processes = sailbench_runner::ProcessSettings {
         verbose: true,
         ..a.process.clone().settings(a.bus_rig.clone())?
     };
@@ -235,7 +236,7 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
         processes,
         duration: Some(Duration::from_secs_f64(a.duration_s)),
         stop: Some(stop),
-        on_poll: Some(Box::new(move |p: sailbench_rigs::Progress| {
+        on_poll: Some(Box::new(move |p: sailbench_runner::Progress| {
             let now_ns = p.now_ns;
             super::acl_watch::report_new();
             if realtime && last_print.elapsed() > Duration::from_secs(1) {
@@ -263,9 +264,9 @@ fn up(a: UpArgs) -> anyhow::Result<()> {
         // The PC decides the run; the Pi builds its processes from the run the PC offers.
         let setup = a.bench.setup_at(a.bench.node_theta, a.seed)?;
         let plan = RunPlan::new(a.bench.loops, a.time_limit_s);
-        sailbench_rigs::drive_pc_side(&layout, &setup, &plan, &mut env)
+        sailbench_runner::drive_pc_side(&layout, &setup, &plan, &mut env)
     } else {
-        sailbench_rigs::serve_side(&layout, side, &mut env).map(|()| None)
+        sailbench_runner::serve_side(&layout, side, &mut env).map(|()| None)
     };
     super::acl_watch::report_new();
     super::acl_watch::summary();

@@ -8,7 +8,8 @@ use anyhow::bail;
 use clap::Args;
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node};
 use sailbench_physics::{force_map, Params};
-use sailbench_rigs::{sail_run, EmulationSetup, Layout, RunEnv, RunPlan, RunRecord, SetupFiles};
+use sailbench_rigs::{EmulationSetup, Layout, RunPlan, RunRecord, SetupFiles};
+use sailbench_runner::{sail_run, RunEnv};
 
 use anyhow::Context as _;
 
@@ -136,12 +137,12 @@ fn sail_one(
         ..RunEnv::default()
     };
     if !in_process {
-        env.processes = sailbench_rigs::ProcessSettings {
+        env.processes = sailbench_runner::ProcessSettings {
             exe: Some(std::env::current_exe().context("cannot find the sailbench executable")?),
             iox_prefix: Some(cfg.iceoryx2.prefix.clone()),
             iox_root: cfg.iceoryx2.root_path.clone(),
             bus_rig: Some(cfg.rig.clone()),
-            ..sailbench_rigs::ProcessSettings::default()
+            ..sailbench_runner::ProcessSettings::default()
         };
     }
     if let Some(server) = live {
@@ -192,7 +193,7 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
             std::fs::create_dir_all(p).with_context(|| {
                 format!("--record {}: cannot create the directory", p.display())
             })?;
-            Ok(Some(p.join(sailbench_rigs::recording_name(theta, seed))))
+            Ok(Some(p.join(sailbench_runner::recording_name(theta, seed))))
         } else {
             Ok(Some(p.clone()))
         }
