@@ -35,8 +35,8 @@ pub use error::{
     ArmError, DeviceFault, DisarmError, HeadingReadError, PowerReadError, SafeStateError,
     SetCompassOffsetError, SetDutyError, SetRudderError, SetSailError,
 };
-pub use traits::compass::Compass;
+pub use traits::compass::{Compass, HeadingOffset};
 pub use traits::motors::{clip_duty, MotorDuty, Motors, MOTOR_DUTY_RANGE};
 pub use traits::power::{PowerMonitor, PowerReading};
 pub use traits::rudder::{RudderAngles, RudderServos, RUDDER_LIMIT_DEG};
-pub use traits::sail::{SailServo, SAIL_LIMIT_DEG};
+pub use traits::sail::{clipped_sail_command, SailServo, SAIL_LIMIT_DEG};

@@ -25,6 +25,26 @@ pub use sail::EmulatedSail;
 
 use crate::DeviceFault;
 
+/// Reads the shared state through `f`. A poisoned lock still holds the last written
+/// state; reading it is harmless.
+fn peek<T>(shared: &SharedDevices, f: impl FnOnce(&EmulatedDevices) -> T) -> T {
+    f(&shared.lock().unwrap_or_else(|p| p.into_inner()))
+}
+
+/// Locks the shared state for a sensor read: poisoning, or the sensor switched offline
+/// (`offline` says which flag), is a [`DeviceFault`] naming `device`.
+fn online<'a>(
+    shared: &'a SharedDevices,
+    device: &'static str,
+    offline: impl FnOnce(&EmulatedDevices) -> bool,
+) -> Result<std::sync::MutexGuard<'a, EmulatedDevices>, DeviceFault> {
+    let d = lock(shared)?;
+    if offline(&d) {
+        return Err(DeviceFault::Offline { device });
+    }
+    Ok(d)
+}
+
 /// Locks the shared state, mapping poisoning to a [`DeviceFault`].
 fn lock(shared: &SharedDevices) -> Result<std::sync::MutexGuard<'_, EmulatedDevices>, DeviceFault> {
     shared.lock().map_err(|_| DeviceFault::Poisoned {

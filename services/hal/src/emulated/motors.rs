@@ -1,6 +1,6 @@
 //! Emulated bow motors.
 
-use super::{lock, SharedDevices};
+use super::{lock, peek, SharedDevices};
 use crate::{ArmError, DisarmError, MotorDuty, Motors, SafeStateError, SetDutyError};
 
 /// Motors that write [`super::EmulatedDevices::motors`]. Duty applies at once (an ESC
@@ -33,34 +33,21 @@ impl Motors for EmulatedMotors {
     }
 
     fn is_armed(&self) -> bool {
-        self.shared
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .motors
-            .armed
+        peek(&self.shared, |d| d.motors.armed)
     }
 
     fn set_duty(&mut self, duty: MotorDuty) -> Result<MotorDuty, SetDutyError> {
-        for (which, value) in [("left", duty.left), ("right", duty.right)] {
-            if !value.is_finite() {
-                return Err(SetDutyError::NotFinite { which, value });
-            }
-        }
+        let clipped = duty.clipped_command()?;
         let mut d = lock(&self.shared).map_err(SetDutyError::Device)?;
         if !d.motors.armed {
             return Ok(MotorDuty::ZERO);
         }
-        let clipped = duty.clipped();
         d.motors.duty = clipped;
         Ok(clipped)
     }
 
     fn duty(&self) -> MotorDuty {
-        self.shared
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .motors
-            .duty
+        peek(&self.shared, |d| d.motors.duty)
     }
 
     fn safe_state(&mut self) -> Result<(), SafeStateError> {

@@ -1,7 +1,7 @@
 //! Emulated power monitor.
 
-use super::{lock, SharedDevices};
-use crate::{DeviceFault, PowerMonitor, PowerReadError, PowerReading};
+use super::{online, SharedDevices};
+use crate::{PowerMonitor, PowerReadError, PowerReading};
 
 /// A power monitor reading [`super::EmulatedDevices::power`]; power = voltage x current.
 #[derive(Debug, Clone)]
@@ -18,12 +18,8 @@ impl EmulatedPower {
 
 impl PowerMonitor for EmulatedPower {
     fn read_power(&mut self) -> Result<PowerReading, PowerReadError> {
-        let d = lock(&self.shared).map_err(PowerReadError::Device)?;
-        if d.power_offline {
-            return Err(PowerReadError::Device(DeviceFault::Offline {
-                device: "emulated power monitor",
-            }));
-        }
+        let d = online(&self.shared, "emulated power monitor", |d| d.power_offline)
+            .map_err(PowerReadError::Device)?;
         let t = d.power;
         let reading = PowerReading {
             bus_voltage_v: t.bus_voltage_v,

@@ -1,8 +1,7 @@
 //! Emulated sail servo.
 
-use super::{lock, SharedDevices};
-use crate::angle::clip_symmetric;
-use crate::{SailServo, SetSailError, SAIL_LIMIT_DEG};
+use super::{lock, peek, SharedDevices};
+use crate::{clipped_sail_command, SailServo, SetSailError};
 
 /// A sail servo that writes [`super::EmulatedDevices::sail`]; the position slews there.
 #[derive(Debug, Clone)]
@@ -19,10 +18,7 @@ impl EmulatedSail {
 
 impl SailServo for EmulatedSail {
     fn set_angle(&mut self, deg: f64) -> Result<f64, SetSailError> {
-        if !deg.is_finite() {
-            return Err(SetSailError::NotFinite { value: deg });
-        }
-        let cmd = clip_symmetric(deg, SAIL_LIMIT_DEG);
+        let cmd = clipped_sail_command(deg)?;
         lock(&self.shared)
             .map_err(SetSailError::Device)?
             .sail
@@ -31,18 +27,10 @@ impl SailServo for EmulatedSail {
     }
 
     fn commanded(&self) -> f64 {
-        self.shared
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .sail
-            .commanded
+        peek(&self.shared, |d| d.sail.commanded)
     }
 
     fn actual(&self) -> f64 {
-        self.shared
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .sail
-            .actual
+        peek(&self.shared, |d| d.sail.actual)
     }
 }

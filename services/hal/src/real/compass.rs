@@ -15,8 +15,7 @@ use embedded_hal::i2c::I2c;
 use bno055::{BNO055OperationMode, Bno055};
 
 use super::CompassInitError;
-use crate::{Compass, DeviceFault, HeadingReadError, SetCompassOffsetError};
-use sailbench_geometry::angle::wrap180;
+use crate::{Compass, DeviceFault, HeadingOffset, HeadingReadError, SetCompassOffsetError};
 
 const DEVICE: &str = "BNO055";
 
@@ -33,7 +32,7 @@ fn fault<E: embedded_hal::i2c::Error>(e: bno055::Error<E>) -> DeviceFault {
 /// (chip flat, default axis map); heading = wrap180(register / 16 + offset).
 pub struct Bno055Compass<I2C> {
     dev: Bno055<I2C>,
-    offset_deg: f64,
+    offset: HeadingOffset,
 }
 
 impl<I2C: I2c> Bno055Compass<I2C> {
@@ -63,7 +62,7 @@ impl<I2C: I2c> Bno055Compass<I2C> {
             .map_err(|e| err(fault(e)))?;
         let mut compass = Self {
             dev,
-            offset_deg: 0.0,
+            offset: HeadingOffset::default(),
         };
         compass.set_offset_deg(offset_deg).map_err(|e| {
             err(DeviceFault::Driver {
@@ -88,18 +87,14 @@ impl<I2C: I2c> Compass for Bno055Compass<I2C> {
             .map_err(|e| HeadingReadError::Device(fault(e)))?;
         // mint::EulerAngles from [roll, pitch, heading]: c is the heading.
         let raw = f64::from(e.c);
-        Ok(wrap180(raw + self.offset_deg))
+        Ok(self.offset.apply(raw))
     }
 
     fn set_offset_deg(&mut self, offset_deg: f64) -> Result<(), SetCompassOffsetError> {
-        if !offset_deg.is_finite() {
-            return Err(SetCompassOffsetError::NotFinite { value: offset_deg });
-        }
-        self.offset_deg = wrap180(offset_deg);
-        Ok(())
+        self.offset.set(offset_deg)
     }
 
     fn offset_deg(&self) -> f64 {
-        self.offset_deg
+        self.offset.deg()
     }
 }

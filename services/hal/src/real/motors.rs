@@ -63,15 +63,10 @@ impl<I2C: I2c> Motors for Pca9685Motors<I2C> {
     }
 
     fn set_duty(&mut self, duty: MotorDuty) -> Result<MotorDuty, SetDutyError> {
-        for (which, value) in [("left", duty.left), ("right", duty.right)] {
-            if !value.is_finite() {
-                return Err(SetDutyError::NotFinite { which, value });
-            }
-        }
+        let clipped = duty.clipped_command()?;
         if !self.armed {
             return Ok(MotorDuty::ZERO);
         }
-        let clipped = duty.clipped();
         self.output(clipped).map_err(SetDutyError::Device)?;
         self.duty = clipped;
         Ok(clipped)

@@ -3,9 +3,8 @@
 use embedded_hal::i2c::I2c;
 
 use super::PwmBoard;
-use crate::angle::clip_symmetric;
 use crate::pulse::ServoPulseMap;
-use crate::{RudderAngles, RudderServos, SetRudderError, RUDDER_LIMIT_DEG};
+use crate::{RudderAngles, RudderServos, SetRudderError};
 
 /// The two rudder servos of the real rig.
 pub struct Pca9685Rudders<I2C> {
@@ -44,18 +43,7 @@ impl<I2C: I2c> Pca9685Rudders<I2C> {
 
 impl<I2C: I2c> RudderServos for Pca9685Rudders<I2C> {
     fn set_angles(&mut self, angles: RudderAngles) -> Result<RudderAngles, SetRudderError> {
-        for (which, value) in [
-            ("left_deg", angles.left_deg),
-            ("right_deg", angles.right_deg),
-        ] {
-            if !value.is_finite() {
-                return Err(SetRudderError::NotFinite { which, value });
-            }
-        }
-        let cmd = RudderAngles {
-            left_deg: clip_symmetric(angles.left_deg, RUDDER_LIMIT_DEG),
-            right_deg: clip_symmetric(angles.right_deg, RUDDER_LIMIT_DEG),
-        };
+        let cmd = angles.clipped_command()?;
         self.commanded = cmd;
         self.actual.left_deg = self.drive(self.left, cmd.left_deg)?;
         self.actual.right_deg = self.drive(self.right, cmd.right_deg)?;

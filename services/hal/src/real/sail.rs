@@ -3,9 +3,8 @@
 use embedded_hal::i2c::I2c;
 
 use super::PwmBoard;
-use crate::angle::clip_symmetric;
 use crate::pulse::ServoPulseMap;
-use crate::{SailServo, SetSailError, SAIL_LIMIT_DEG};
+use crate::{clipped_sail_command, SailServo, SetSailError};
 
 /// The sail servo of the real rig.
 pub struct Pca9685Sail<I2C> {
@@ -31,10 +30,7 @@ impl<I2C: I2c> Pca9685Sail<I2C> {
 
 impl<I2C: I2c> SailServo for Pca9685Sail<I2C> {
     fn set_angle(&mut self, deg: f64) -> Result<f64, SetSailError> {
-        if !deg.is_finite() {
-            return Err(SetSailError::NotFinite { value: deg });
-        }
-        let cmd = clip_symmetric(deg, SAIL_LIMIT_DEG);
+        let cmd = clipped_sail_command(deg)?;
         self.commanded = cmd;
         let ticks = self
             .board

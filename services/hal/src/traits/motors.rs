@@ -32,6 +32,17 @@ impl MotorDuty {
             right: clip_duty(self.right),
         }
     }
+
+    /// The duty [`Motors::set_duty`] applies while armed: [`MotorDuty::clipped`]; a NaN or
+    /// infinite duty is an error.
+    pub fn clipped_command(self) -> Result<Self, SetDutyError> {
+        for (which, value) in [("left", self.left), ("right", self.right)] {
+            if !value.is_finite() {
+                return Err(SetDutyError::NotFinite { which, value });
+            }
+        }
+        Ok(self.clipped())
+    }
 }
 
 /// A duty clipped to [`MOTOR_DUTY_RANGE`].
@@ -63,4 +74,32 @@ pub trait Motors {
 
     /// Sets duty 0 on both motors whatever the state; arming is left as it was.
     fn safe_state(&mut self) -> Result<(), SafeStateError>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn command_is_clipped_and_non_finite_named() {
+        let d = MotorDuty {
+            left: 1.5,
+            right: -0.2,
+        };
+        assert_eq!(
+            d.clipped_command(),
+            Ok(MotorDuty {
+                left: 1.0,
+                right: 0.0
+            })
+        );
+        let bad = MotorDuty {
+            left: f64::NAN,
+            right: 0.0,
+        };
+        assert!(matches!(
+            bad.clipped_command(),
+            Err(SetDutyError::NotFinite { which: "left", .. })
+        ));
+    }
 }

@@ -1,5 +1,6 @@
 //! The two rudder servos.
 
+use crate::angle::clip_symmetric;
 use crate::error::SetRudderError;
 
 /// Mechanical rudder limit (degrees); commands beyond it are clipped.
@@ -23,6 +24,20 @@ impl RudderAngles {
             right_deg: deg,
         }
     }
+
+    /// The command [`RudderServos::set_angles`] applies: each angle clipped to
+    /// +-[`RUDDER_LIMIT_DEG`]; a NaN or infinite angle is an error.
+    pub fn clipped_command(self) -> Result<Self, SetRudderError> {
+        for (which, value) in [("left_deg", self.left_deg), ("right_deg", self.right_deg)] {
+            if !value.is_finite() {
+                return Err(SetRudderError::NotFinite { which, value });
+            }
+        }
+        Ok(Self {
+            left_deg: clip_symmetric(self.left_deg, RUDDER_LIMIT_DEG),
+            right_deg: clip_symmetric(self.right_deg, RUDDER_LIMIT_DEG),
+        })
+    }
 }
 
 /// Two rudder servos steered together or apart.
@@ -38,4 +53,35 @@ pub trait RudderServos {
     /// emulation's slew-limited position, or for the real servos (which have no
     /// feedback) the angle encoded by the quantised pulse on the wire.
     fn actual(&self) -> RudderAngles;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn command_is_clipped_per_side_and_non_finite_named() {
+        let c = RudderAngles {
+            left_deg: 55.0,
+            right_deg: -12.5,
+        };
+        assert_eq!(
+            c.clipped_command(),
+            Ok(RudderAngles {
+                left_deg: 40.0,
+                right_deg: -12.5
+            })
+        );
+        let bad = RudderAngles {
+            left_deg: 0.0,
+            right_deg: f64::NAN,
+        };
+        assert!(matches!(
+            bad.clipped_command(),
+            Err(SetRudderError::NotFinite {
+                which: "right_deg",
+                ..
+            })
+        ));
+    }
 }
