@@ -61,6 +61,30 @@ impl Checker<'_> {
         }
     }
 
+    /// A PWM output `key`: its channel, and its two pulse widths (`low` below `high`), each
+    /// in [`PULSE_RANGE_US`] and within the PWM period.
+    fn output(
+        &self,
+        key: &str,
+        channel: u8,
+        [(low_key, low), (high_key, high)]: [(&str, f64); 2],
+        period_us: f64,
+    ) -> Result<(), RigTableError> {
+        self.channel(&format!("{key}.channel"), channel)?;
+        let (lo, hi) = PULSE_RANGE_US;
+        let hi = hi.min(period_us);
+        self.range(&format!("{key}.{low_key}"), low, lo, hi)?;
+        self.range(&format!("{key}.{high_key}"), high, lo, hi)?;
+        if high <= low {
+            return Err(self.invalid(
+                &format!("{key}.{high_key}"),
+                high,
+                format!("more than {key}.{low_key} = {low}"),
+            ));
+        }
+        Ok(())
+    }
+
     fn servo(
         &self,
         key: &str,
@@ -68,18 +92,11 @@ impl Checker<'_> {
         command_limit: f64,
         period_us: f64,
     ) -> Result<(), RigTableError> {
-        self.channel(&format!("{key}.channel"), s.channel)?;
-        let (lo, hi) = PULSE_RANGE_US;
-        let hi = hi.min(period_us);
-        self.range(&format!("{key}.min_pulse_us"), s.min_pulse_us, lo, hi)?;
-        self.range(&format!("{key}.max_pulse_us"), s.max_pulse_us, lo, hi)?;
-        if s.max_pulse_us <= s.min_pulse_us {
-            return Err(self.invalid(
-                &format!("{key}.max_pulse_us"),
-                s.max_pulse_us,
-                format!("more than {key}.min_pulse_us = {}", s.min_pulse_us),
-            ));
-        }
+        let pulses = [
+            ("min_pulse_us", s.min_pulse_us),
+            ("max_pulse_us", s.max_pulse_us),
+        ];
+        self.output(key, s.channel, pulses, period_us)?;
         self.range(
             &format!("{key}.travel_deg"),
             s.travel_deg,
@@ -95,19 +112,11 @@ impl Checker<'_> {
     }
 
     fn esc(&self, key: &str, e: &EscChannel, period_us: f64) -> Result<(), RigTableError> {
-        self.channel(&format!("{key}.channel"), e.channel)?;
-        let (lo, hi) = PULSE_RANGE_US;
-        let hi = hi.min(period_us);
-        self.range(&format!("{key}.stop_pulse_us"), e.stop_pulse_us, lo, hi)?;
-        self.range(&format!("{key}.full_pulse_us"), e.full_pulse_us, lo, hi)?;
-        if e.full_pulse_us <= e.stop_pulse_us {
-            return Err(self.invalid(
-                &format!("{key}.full_pulse_us"),
-                e.full_pulse_us,
-                format!("more than {key}.stop_pulse_us = {}", e.stop_pulse_us),
-            ));
-        }
-        Ok(())
+        let pulses = [
+            ("stop_pulse_us", e.stop_pulse_us),
+            ("full_pulse_us", e.full_pulse_us),
+        ];
+        self.output(key, e.channel, pulses, period_us)
     }
 }
 
