@@ -66,9 +66,7 @@ pub fn offset_is_stored_wrapped_and_non_finite_rejected<H: CompassHarness>() {
 macro_rules! instantiate_compass_conformance {
     ($module:ident, $harness:ty) => {
         stamp_conformance!($module, $harness, compass:
-            heading_is_wrapped_to_half_open_180,
-            offset_is_added_then_wrapped,
-            offset_is_stored_wrapped_and_non_finite_rejected,
-        );
+            heading_is_wrapped_to_half_open_180, offset_is_added_then_wrapped,
+            offset_is_stored_wrapped_and_non_finite_rejected);
     };
 }

@@ -114,12 +114,9 @@ pub fn non_finite_duty_is_rejected<H: MotorHarness>() {
 macro_rules! instantiate_motor_conformance {
     ($module:ident, $harness:ty) => {
         stamp_conformance!($module, $harness, motors:
-            starts_disarmed_and_ignores_duty,
-            arm_starts_at_zero_and_duty_is_clipped,
+            starts_disarmed_and_ignores_duty, arm_starts_at_zero_and_duty_is_clipped,
             safe_state_zeroes_the_motors_and_keeps_them_armed,
-            safe_state_when_disarmed_keeps_them_off,
-            disarm_stops_and_later_duty_is_ignored,
-            non_finite_duty_is_rejected,
-        );
+            safe_state_when_disarmed_keeps_them_off, disarm_stops_and_later_duty_is_ignored,
+            non_finite_duty_is_rejected);
     };
 }

@@ -57,8 +57,6 @@ pub fn power_is_voltage_times_current<H: PowerHarness>() {
 macro_rules! instantiate_power_conformance {
     ($module:ident, $harness:ty) => {
         stamp_conformance!($module, $harness, power:
-            reads_are_finite_and_match_the_truth,
-            power_is_voltage_times_current,
-        );
+            reads_are_finite_and_match_the_truth, power_is_voltage_times_current);
     };
 }

@@ -85,10 +85,7 @@ pub fn non_finite_commands_are_rejected_and_not_sent<H: RudderHarness>() {
 macro_rules! instantiate_rudder_conformance {
     ($module:ident, $harness:ty) => {
         stamp_conformance!($module, $harness, rudder:
-            out_of_range_commands_are_clipped_to_40,
-            in_range_commands_keep_their_sign,
-            actual_follows_commanded_once_settled,
-            non_finite_commands_are_rejected_and_not_sent,
-        );
+            out_of_range_commands_are_clipped_to_40, in_range_commands_keep_their_sign,
+            actual_follows_commanded_once_settled, non_finite_commands_are_rejected_and_not_sent);
     };
 }

@@ -48,9 +48,7 @@ pub fn non_finite_commands_are_rejected_and_not_sent<H: SailHarness>() {
 macro_rules! instantiate_sail_conformance {
     ($module:ident, $harness:ty) => {
         stamp_conformance!($module, $harness, sail:
-            out_of_range_commands_are_clipped_to_90,
-            starboard_positive_port_negative_pass_through,
-            non_finite_commands_are_rejected_and_not_sent,
-        );
+            out_of_range_commands_are_clipped_to_90, starboard_positive_port_negative_pass_through,
+            non_finite_commands_are_rejected_and_not_sent);
     };
 }
