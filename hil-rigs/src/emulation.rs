@@ -144,11 +144,69 @@ pub struct Faults {
     pub gusts: Vec<GustEvent>,
     /// Message loss on a topic (by name), at every subscriber of it.
     pub losses: Vec<(String, LinkLoss)>,
-    /// A service (by name) that stops stepping at a sim time, ns: killed.
-    pub kills: Vec<(String, u64)>,
+    /// Services killed at a sim time (the scenario's `kill_service` faults).
+    pub kills: Vec<KillAt>,
+}
+
+/// A `kill_service` fault, the one form both drivers apply: the in-thread driver stops
+/// stepping the service from the first step that ends at or after `at_ns`, the process
+/// driver SIGKILLs the service's process then and retires it from the clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct KillAt {
+    /// The service killed (by name in a run file).
+    #[serde(with = "kind_by_name")]
+    pub service: ServiceKind,
+    /// When, sim ns.
+    pub at_ns: u64,
+}
+
+impl KillAt {
+    /// The kill in words, as a run's record notes it: "sail killed at 120 s".
+    pub fn note(&self) -> String {
+        let s = format!("{:.3}", self.at_ns as f64 * 1e-9);
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        format!("{} killed at {s} s", self.service.name())
+    }
+}
+
+/// A service kind in a file as its name (`"sail"`); an unknown name is refused by name.
+mod kind_by_name {
+    use super::ServiceKind;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(k: &ServiceKind, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(k.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<ServiceKind, D::Error> {
+        let name = String::deserialize(d)?;
+        ServiceKind::from_name(&name).ok_or_else(|| {
+            serde::de::Error::custom(format!(
+                "service {name:?}: expected one of {}",
+                ServiceKind::names()
+            ))
+        })
+    }
 }
 
 impl Faults {
+    /// When `kind` is first killed, sim ns (`None`: never).
+    pub fn kill_time(&self, kind: ServiceKind) -> Option<u64> {
+        self.kills
+            .iter()
+            .filter(|k| k.service == kind)
+            .map(|k| k.at_ns)
+            .min()
+    }
+
+    /// The kills that happened before `end_ns`, in words, earliest first ("sail killed at
+    /// 120 s"): what a run's record notes.
+    pub fn kill_notes(&self, end_ns: u64) -> Vec<String> {
+        let mut v: Vec<&KillAt> = self.kills.iter().filter(|k| k.at_ns < end_ns).collect();
+        v.sort_by_key(|k| k.at_ns);
+        v.iter().map(|k| k.note()).collect()
+    }
+
     /// Loses messages on `bus` as the message-loss faults say, at every subscriber made on it
     /// from now on (each process of a rig calls it on its own bus, with the run's seed).
     pub fn inject_losses(&self, bus: &Bus, seed: u64) -> Result<(), SailError> {
@@ -353,6 +411,44 @@ mod tests {
             "controller.toml: key `course.wind_from_deg` = 30; expected the direction \
              pool.toml sets in `wind.from_deg` = 0 (the wind the physics blows; both files \
              must name the same direction)"
+        );
+    }
+
+    #[test]
+    fn a_kill_is_noted_in_words_and_read_back_by_name() {
+        let faults = Faults {
+            kills: vec![
+                KillAt {
+                    service: ServiceKind::Sail,
+                    at_ns: 120_000_000_000,
+                },
+                KillAt {
+                    service: ServiceKind::Motor,
+                    at_ns: 2_500_000_000,
+                },
+                KillAt {
+                    service: ServiceKind::Sail,
+                    at_ns: 90_000_000_000,
+                },
+            ],
+            ..Faults::default()
+        };
+        assert_eq!(faults.kill_time(ServiceKind::Sail), Some(90_000_000_000));
+        assert_eq!(faults.kill_time(ServiceKind::Rudder), None);
+        // Earliest first; a kill at or after the run's end did not happen.
+        assert_eq!(
+            faults.kill_notes(120_000_000_000),
+            ["motor killed at 2.5 s", "sail killed at 90 s"]
+        );
+        let text = serde_json::to_string(&faults).expect("json");
+        assert!(text.contains(r#""service":"motor""#), "{text}");
+        let back: Faults = serde_json::from_str(&text).expect("read back");
+        assert_eq!(back, faults);
+        let bad = text.replace(r#""service":"motor""#, r#""service":"warp""#);
+        let e = serde_json::from_str::<Faults>(&bad).expect_err("unknown service");
+        assert!(
+            e.to_string().contains("\"warp\"") && e.to_string().contains("power-module"),
+            "{e}"
         );
     }
 }

@@ -15,7 +15,7 @@ pub mod rig;
 pub mod zenoh_config;
 
 pub use emulation::{
-    build_members, check_wind_agrees, load_physics, report_service, EmulationSetup, Faults,
+    build_members, check_wind_agrees, load_physics, report_service, EmulationSetup, Faults, KillAt,
     Members, RunOutput, RunPlan, SailError, SetupFiles, SHIPPED_CONTROLLER_FILE,
     SHIPPED_FORCE_MAP_FILE, SHIPPED_POOL_FILE,
 };

@@ -13,9 +13,11 @@ pub mod node;
 mod recording;
 mod run;
 
-use sailbench_rigs::{EmulationSetup, Layout, RunOutput, RunPlan, RunRecord, SailError, ServiceKind, EMULATED_BENCH};
+use sailbench_rigs::{
+    EmulationSetup, Layout, RunOutput, RunPlan, RunRecord, SailError, ServiceKind, EMULATED_BENCH,
+};
 
-pub use recording::{kill_notes, recording_name, sail_recorded, AfterStep};
+pub use recording::{recording_name, sail_recorded, AfterStep};
 pub use run::{
     drive_pc_side, sail_run, serve_side, MemberMaker, ProcessSettings, Progress, RunEnv, RunFile,
     RunnerBus,
@@ -57,4 +59,3 @@ pub fn run_services(
     };
     sail_run(&Layout::in_process_of(kinds)?, setup, plan, &mut env)
 }
-

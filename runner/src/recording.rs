@@ -8,8 +8,8 @@ use sailbench_bus::{Bus, Node, Service};
 use sailbench_bus_schema::TOPIC_COUNT;
 use sailbench_recorder::{RecorderOptions, RecorderService};
 
-use sailbench_rigs::{build_members, report_service, EmulationSetup, Members};
 use sailbench_rigs::registry::{BuildOptions, ServiceKind, EMULATED_BENCH};
+use sailbench_rigs::{build_members, report_service, EmulationSetup, Members};
 use sailbench_rigs::{RunPlan, RunRecord, SailError, SeriesRow};
 
 pub use sailbench_bus::lockstep::AfterStep;
@@ -68,10 +68,13 @@ pub fn sail_on(
     let kinds = services.unwrap_or_else(|| EMULATED_BENCH.to_vec());
     let opts = BuildOptions::default();
     let mut members = build_members(bus, &kinds, setup, plan, &opts)?;
-    for (name, _) in &setup.faults.kills {
-        if !members.iter().any(|(n, _)| n.name() == name) {
-            return Err(SailError::Unknown(name.clone()));
-        }
+    if let Some(k) = setup
+        .faults
+        .kills
+        .iter()
+        .find(|k| !kinds.contains(&k.service))
+    {
+        return Err(SailError::Unknown(k.service.name().to_string()));
     }
     let node = Node::new(bus, "report")?;
     let report = report_service(&node, setup, loops, None)?.with_options(plan.report);
@@ -84,13 +87,8 @@ pub fn sail_on(
     let kill_at: Vec<u64> = members
         .iter()
         .map(|(node, _)| {
-            setup
-                .faults
-                .kills
-                .iter()
-                .filter(|k| k.0 == node.name())
-                .map(|k| k.1)
-                .min()
+            ServiceKind::from_name(node.name())
+                .and_then(|k| setup.faults.kill_time(k))
                 .unwrap_or(u64::MAX)
         })
         .collect();
@@ -113,7 +111,7 @@ pub fn sail_on(
     }
     let r = record.lock().unwrap_or_else(|p| p.into_inner()).take();
     let mut record = r.ok_or_else(|| SailError::Unknown("report".into()))?;
-    record.faults = kill_notes(&setup.faults.kills, step * dt_ns);
+    record.faults = setup.faults.kill_notes(step * dt_ns);
     let series = std::mem::take(&mut *series.lock().unwrap_or_else(|p| p.into_inner()));
     Ok(RunOutcome {
         record,
@@ -121,19 +119,6 @@ pub fn sail_on(
         steps: step,
         series,
     })
-}
-
-/// The kills that happened before `end_ns`, in words ("sail killed at 120 s").
-pub fn kill_notes(kills: &[(String, u64)], end_ns: u64) -> Vec<String> {
-    let mut v: Vec<&(String, u64)> = kills.iter().filter(|k| k.1 < end_ns).collect();
-    v.sort_by_key(|k| k.1);
-    v.iter()
-        .map(|(name, at)| {
-            let s = format!("{:.3}", *at as f64 * 1e-9);
-            let s = s.trim_end_matches('0').trim_end_matches('.');
-            format!("{name} killed at {s} s")
-        })
-        .collect()
 }
 
 /// The recorder member of a run: every topic of `bus` into the MCAP file at `path`.

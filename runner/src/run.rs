@@ -32,18 +32,17 @@ use sailbench_control::{ControllerConfig, ForceMap, MapBits, SailChooser};
 use sailbench_physics::{BoatParams, EnvParams, Params};
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
+use crate::AfterStep;
+use sailbench_params::ParamsFile;
+use sailbench_rigs::layout::{layout_peers, PC_PROCESS, PI_PROCESS, RUN_OFFER};
 use sailbench_rigs::layout::{Layout, Process};
 use sailbench_rigs::registry::ServiceKind;
 use sailbench_rigs::rig::{ClockKind, Side};
-use crate::AfterStep;
-use sailbench_rigs::layout::{layout_peers, PC_PROCESS, PI_PROCESS, RUN_OFFER};
 use sailbench_rigs::{
-    EmulationSetup, Faults, RunOutput, RunPlan, RunRecord, SailError, SeriesRow, RECORD_FILE,
-    SERIES_FILE,
+    EmulationSetup, Faults, KillAt, RunOutput, RunPlan, RunRecord, SailError, SeriesRow,
+    RECORD_FILE, SERIES_FILE,
 };
-use sailbench_params::ParamsFile;
 use sailbench_supervisor::{Event, ExitWatch, ProcSpec, Restart, Supervisor};
-
 
 /// A run's setup and plan as a file: what each process of a rig builds its services from.
 /// JSON, every number in its round-trip form (the force map as the bits of its values), so a
@@ -463,11 +462,7 @@ impl<'l> ProcessRun<'l> {
                 && p.services
                     .iter()
                     .all(|s| !s.is_real() && s.kind != ServiceKind::Devices)
-                && !setup
-                    .faults
-                    .kills
-                    .iter()
-                    .any(|(n, _)| p.services.iter().any(|s| s.kind.name() == n))
+                && !setup.faults.kills.iter().any(|k| p.holds(k.service))
         })
     }
 
@@ -498,12 +493,13 @@ impl<'l> ProcessRun<'l> {
         };
         let kinds: Vec<ServiceKind> = p.services.iter().map(|s| s.kind).collect();
         // `hosted` admits no device service.
-        let members = sailbench_rigs::registry::build_process(&bus, &kinds, setup, plan, &opts, |_| {
-            Err(SailError::Setup(format!(
-                "process '{}': the runner does not host the device service",
-                p.name
-            )))
-        })?;
+        let members =
+            sailbench_rigs::registry::build_process(&bus, &kinds, setup, plan, &opts, |_| {
+                Err(SailError::Setup(format!(
+                    "process '{}': the runner does not host the device service",
+                    p.name
+                )))
+            })?;
         Ok((bus, members))
     }
 
@@ -577,12 +573,8 @@ impl<'l> ProcessRun<'l> {
             None
         };
         let dt_ns = setup.physics.env.sim.dt_ns();
-        let mut kills: Vec<(String, u64, bool)> = setup
-            .faults
-            .kills
-            .iter()
-            .map(|(n, at)| (n.clone(), *at, false))
-            .collect();
+        let mut kills: Vec<(KillAt, bool)> =
+            setup.faults.kills.iter().map(|k| (*k, false)).collect();
         sup.start_all()
             .map_err(|e| SailError::Setup(e.to_string()))?;
         let mut local = match hosted {
@@ -643,17 +635,20 @@ impl<'l> ProcessRun<'l> {
                 loops_done += u32::from(e.kind == EventKind::LoopDone.code());
             }
             let next_ns = (step + 1) * dt_ns;
-            for (name, at, fired) in kills.iter_mut().filter(|k| !k.2) {
-                if next_ns >= *at {
+            for (kill, fired) in kills.iter_mut().filter(|k| !k.1) {
+                if next_ns >= kill.at_ns {
                     *fired = true;
-                    if let Some(p) = ServiceKind::from_name(name).and_then(|k| layout.process_of(k))
-                    {
+                    if let Some(p) = layout.process_of(kill.service) {
                         for s in &p.services {
                             retire.retire(s.kind.name());
                         }
                         let _ = sup.kill(&p.name, libc::SIGKILL);
                         if verbose {
-                            println!("rig: fault: killed '{}' at {} s", p.name, *at as f64 * 1e-9);
+                            println!(
+                                "rig: fault: killed '{}' at {} s",
+                                p.name,
+                                kill.at_ns as f64 * 1e-9
+                            );
                         }
                     }
                 }
@@ -779,7 +774,7 @@ impl<'l> ProcessRun<'l> {
             return Ok(None);
         }
         let mut out = read_outputs(self.dir.path())?;
-        out.record.faults = crate::kill_notes(&setup.faults.kills, report.steps * dt_ns);
+        out.record.faults = setup.faults.kill_notes(report.steps * dt_ns);
         Ok(Some(out))
     }
 }
@@ -996,7 +991,6 @@ fn report_events(sup: &Supervisor, events: Vec<Event>, verbose: bool) {
     }
 }
 
-
 /// The record and series a report left in `dir`.
 fn read_outputs(dir: &Path) -> Result<RunOutput, SailError> {
     let path = dir.join(RECORD_FILE);
@@ -1074,7 +1068,13 @@ fn side_bus(
             let child_z = dir.join(format!("{ident}-zenoh.json5"));
             write(
                 &child_z,
-                &sailbench_rigs::zenoh_config::session_json5(&z, certs.as_deref(), ident, None, connect_ms)?,
+                &sailbench_rigs::zenoh_config::session_json5(
+                    &z,
+                    certs.as_deref(),
+                    ident,
+                    None,
+                    connect_ms,
+                )?,
             )?;
             child.zenoh.config_file = Some(child_z.clone());
             child.zenoh.mode = if router {
@@ -1086,7 +1086,9 @@ fn side_bus(
             if side == Side::Pc {
                 let own_z = dir.join("router-zenoh.json5");
                 let acl = match &z.acl {
-                    Some(acl) => Some(sailbench_rigs::acl::AccessRules::of(layout, acl, &own.rig)?.json5()),
+                    Some(acl) => {
+                        Some(sailbench_rigs::acl::AccessRules::of(layout, acl, &own.rig)?.json5())
+                    }
                     None => None,
                 };
                 let who = if router { "router" } else { "pc" };
@@ -1132,7 +1134,6 @@ fn write(path: &Path, text: &str) -> Result<(), SailError> {
     std::fs::write(path, text)
         .map_err(|e| SailError::Setup(format!("cannot write {}: {e}", path.display())))
 }
-
 
 /// The offer of a run: a line with a nonce unique to this run, then the run file.
 fn run_offer(run_file: &Path) -> Result<Vec<u8>, SailError> {
@@ -1257,7 +1258,10 @@ mod tests {
     #[test]
     fn a_run_file_gives_back_the_setup_bit_for_bit() {
         let mut setup = EmulationSetup::generated(40.0, 7).expect("setup");
-        setup.faults.kills.push(("sail".into(), 3_000_000_000));
+        setup.faults.kills.push(KillAt {
+            service: ServiceKind::Sail,
+            at_ns: 3_000_000_000,
+        });
         setup.faults.gusts.push(sailbench_physics::GustEvent {
             start_s: 1.25,
             duration_s: 0.1 + 0.2,
@@ -1312,7 +1316,8 @@ mod tests {
     fn a_rig_that_cannot_sail_a_run_is_refused_before_anything_starts() {
         let text =
             "name = \"thin\"\n[services.physics]\nside = \"pc\"\ntransport = \"in-process\"\n";
-        let rig = sailbench_rigs::rig::Rig::parse(text, Path::new("thin.toml")).expect("valid file");
+        let rig =
+            sailbench_rigs::rig::Rig::parse(text, Path::new("thin.toml")).expect("valid file");
         let setup = EmulationSetup::generated(40.0, 1).expect("setup");
         let e = sail_run(
             &Layout::of(rig),

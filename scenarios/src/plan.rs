@@ -9,8 +9,8 @@ use sailbench_env::Blackout;
 use sailbench_params::{read, read_text, Check, ParamsError, ParamsFile, ShippedFile};
 use sailbench_physics::{force_map, GustEvent, Params};
 use sailbench_rigs::{
-    EmulationSetup, Faults, Layout, ReportOptions, RunPlan, ServiceKind, SHIPPED_CONTROLLER_FILE,
-    SHIPPED_POOL_FILE,
+    EmulationSetup, Faults, KillAt, Layout, ReportOptions, RunPlan, ServiceKind,
+    SHIPPED_CONTROLLER_FILE, SHIPPED_POOL_FILE,
 };
 use sailbench_sensors::{ElectricalParams, SensorsParams, StarParams};
 
@@ -1121,8 +1121,13 @@ fn faults_for(list: &[Fault], theta: f64, seed: u64, sensors: &mut SensorsParams
                     until_ns: until_s.map_or(u64::MAX, secs),
                 },
             )),
+            // `validate` refused a name that is no service, so every kill is kept.
             Fault::KillService { service, at_s, .. } => {
-                f.kills.push((service.clone(), secs(*at_s)))
+                f.kills
+                    .extend(ServiceKind::from_name(service).map(|service| KillAt {
+                        service,
+                        at_ns: secs(*at_s),
+                    }))
             }
         }
     }
