@@ -4,22 +4,17 @@ use sailbench_control::{CourseConfig, CourseController, CourseEvent, CourseInput
 use sailbench_geometry::angle::wrap180;
 
 use crate::codes;
+use crate::held::Held;
 
 /// The PC program of the paper: the course state machine on the camera fix and the compass.
+#[derive(Debug)]
 pub struct CourseService {
     fix: Subscriber<CameraFix>,
-    compass: Subscriber<CompassHeading>,
+    compass: Held<CompassHeading>,
     nav: Publisher<NavState>,
     events: Publisher<RunEvent>,
     course: CourseController,
     last_fix: Option<Fix>,
-    heading: Option<f64>,
-}
-
-impl std::fmt::Debug for CourseService {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CourseService").finish_non_exhaustive()
-    }
 }
 
 impl CourseService {
@@ -27,12 +22,11 @@ impl CourseService {
     pub fn new(node: &Node, cfg: CourseConfig) -> Result<Self, BusError> {
         Ok(Self {
             fix: node.subscriber(CAMERA_FIX)?,
-            compass: node.subscriber(COMPASS)?,
+            compass: Held::new(node, COMPASS)?,
             nav: node.publisher(NAV)?,
             events: node.publisher(EVENTS)?,
             course: CourseController::new(cfg),
             last_fix: None,
-            heading: None,
         })
     }
 }
@@ -48,12 +42,10 @@ impl Service for CourseService {
                 y_m: f64::from(f.y_m),
             });
         }
-        if let Some(c) = self.compass.latest(now)? {
-            self.heading = Some(f64::from(c.heading_deg));
-        }
+        let heading = self.compass.update(now)?.map(|c| f64::from(c.heading_deg));
         let out = self.course.step(&CourseInput {
             fix: self.last_fix,
-            heading_deg: self.heading,
+            heading_deg: heading,
         });
         for e in &out.events {
             let (kind, tack) = match *e {
@@ -77,7 +69,7 @@ impl Service for CourseService {
                 },
             )?;
         }
-        let error = self.heading.map_or(0.0, |h| wrap180(out.setpoint_deg - h));
+        let error = heading.map_or(0.0, |h| wrap180(out.setpoint_deg - h));
         self.nav.publish(
             now,
             NavState {

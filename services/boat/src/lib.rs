@@ -12,6 +12,7 @@
 
 mod codes;
 mod course;
+mod held;
 mod motor;
 mod power;
 mod rudder;

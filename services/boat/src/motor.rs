@@ -1,36 +1,28 @@
-use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
+use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx};
 use sailbench_bus_schema::*;
 use sailbench_control::{MotorConfig, MotorInput, TackAssist};
 
 use crate::codes;
+use crate::held::Held;
 
 /// Tack assist: one bow motor while a tack's heading error is above the bound; off otherwise,
 /// and off without a fresh heading or course state.
+#[derive(Debug)]
 pub struct MotorService {
-    compass: Subscriber<CompassHeading>,
-    nav: Subscriber<NavState>,
+    compass: Held<CompassHeading>,
+    nav: Held<NavState>,
     cmd: Publisher<MotorCommand>,
     rule: TackAssist,
-    heading: Option<(f64, u64)>,
-    nav_state: Option<NavState>,
-}
-
-impl std::fmt::Debug for MotorService {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("MotorService").finish_non_exhaustive()
-    }
 }
 
 impl MotorService {
     /// A motor service on `node`.
     pub fn new(node: &Node, cfg: MotorConfig) -> Result<Self, BusError> {
         Ok(Self {
-            compass: node.subscriber(COMPASS)?,
-            nav: node.subscriber(NAV)?,
+            compass: Held::new(node, COMPASS)?,
+            nav: Held::new(node, NAV)?,
             cmd: node.publisher(MOTOR_CMD)?,
             rule: TackAssist::new(cfg),
-            heading: None,
-            nav_state: None,
         })
     }
 }
@@ -38,20 +30,15 @@ impl MotorService {
 impl Service for MotorService {
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
         let now = ctx.now_ns;
-        if let Some(c) = self.compass.latest(now)? {
-            self.heading = Some((f64::from(c.heading_deg), c.header.time_ns));
-        }
-        if let Some(n) = self.nav.latest(now)? {
-            self.nav_state = Some(n);
-        }
-        let out = match self.nav_state {
+        let heading = self.compass.update(now)?;
+        let out = match self.nav.update(now)? {
             Some(nav) => self.rule.step(&MotorInput {
                 tack: codes::side_from_code(nav.tack_side).filter(|_| nav.tack_in_progress),
                 setpoint_deg: f64::from(nav.heading_setpoint_deg),
-                heading_deg: self.heading.map(|h| h.0),
-                heading_age_s: self
-                    .heading
-                    .map_or(f64::INFINITY, |h| now.saturating_sub(h.1) as f64 * 1e-9),
+                heading_deg: heading.map(|c| f64::from(c.heading_deg)),
+                heading_age_s: heading.map_or(f64::INFINITY, |c| {
+                    now.saturating_sub(c.header.time_ns) as f64 * 1e-9
+                }),
                 fault: false,
             }),
             None => Default::default(),

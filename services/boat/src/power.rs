@@ -4,6 +4,7 @@ use sailbench_control::{Boundary, EnergyIntegrator};
 
 /// Power sensing: integrates the current-voltage module's samples into energy, overall, per
 /// loop and per tack, from the sample times (not the step times).
+#[derive(Debug)]
 pub struct PowerService {
     samples: Subscriber<PowerSample>,
     events: Subscriber<RunEvent>,
@@ -13,12 +14,6 @@ pub struct PowerService {
     tacks: u32,
     tack_j: f64,
     started: bool,
-}
-
-impl std::fmt::Debug for PowerService {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("PowerService").finish_non_exhaustive()
-    }
 }
 
 impl PowerService {

@@ -4,18 +4,13 @@ use sailbench_control::SailChooser;
 use sailbench_geometry::angle::wrap180;
 
 /// Sets the sail from the forward-force map for the heading relative to the wind.
+#[derive(Debug)]
 pub struct SailService {
     compass: Subscriber<CompassHeading>,
     cmd: Publisher<SailCommand>,
     chooser: SailChooser,
     wind_from_deg: f64,
     last: Option<f32>,
-}
-
-impl std::fmt::Debug for SailService {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SailService").finish_non_exhaustive()
-    }
 }
 
 impl SailService {
