@@ -5,6 +5,7 @@ use sailbench_sensors::{SensorsParams, Servo};
 /// The boat's actuators, emulated: rate-limited servos for the two rudders and the sail
 /// (`sailbench-sensors`' servo model), ESCs that apply the commanded duty. Publishes what the
 /// hardware reports back.
+#[derive(Debug)]
 pub struct ActuatorService {
     rudder_cmd: Subscriber<RudderCommand>,
     sail_cmd: Subscriber<SailCommand>,
@@ -15,12 +16,6 @@ pub struct ActuatorService {
     servos: [Servo; 3],
     target: [f64; 3],
     duty: [f32; 2],
-}
-
-impl std::fmt::Debug for ActuatorService {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ActuatorService").finish_non_exhaustive()
-    }
 }
 
 impl ActuatorService {

@@ -12,10 +12,13 @@
 //! The real STAr PC replaces the `star` service through [`star_link`] (`sailbench star-link`).
 
 mod actuators;
+mod emulated;
+mod feedback;
 mod onboard;
 mod physics;
 pub mod star_link;
 
 pub use actuators::ActuatorService;
+pub use emulated::{sensor, BuildSensor, EmulatedSensor, SensorSetup, SENSORS};
 pub use onboard::{Blackout, CompassService, PowerModuleService, StarService};
 pub use physics::PhysicsService;

@@ -5,6 +5,8 @@ use sailbench_sensors::{
     StarEmulator, StarParams,
 };
 
+use crate::feedback::Feedback;
+
 /// The boat's compass, emulated from the true heading.
 #[derive(Debug)]
 pub struct CompassService {
@@ -101,20 +103,31 @@ impl Service for StarService {
             if self.blackouts.iter().any(|b| b.hides(now, f.camera)) {
                 continue;
             }
-            self.out.publish(
-                now,
-                CameraFix {
-                    header: Header::at(now),
-                    x_m: f.x_m as f32,
-                    y_m: f.y_m as f32,
-                    quality: f.quality as f32,
-                    frame_id: f.frame_id,
-                    camera: f.camera,
-                    valid: true,
-                },
-            )?;
+            let fix = camera_fix(now, f.x_m, f.y_m, f.quality, f.frame_id, f.camera);
+            self.out.publish(now, fix)?;
         }
         Ok(())
+    }
+}
+
+/// A camera's fix of the boat at `x_m`, `y_m` seen at `now` (sim ns), as `star/fix` carries
+/// it: what the emulated cameras and the link to the real STAr PC publish.
+pub(crate) fn camera_fix(
+    now: u64,
+    x_m: f64,
+    y_m: f64,
+    quality: f64,
+    frame_id: u32,
+    camera: u8,
+) -> CameraFix {
+    CameraFix {
+        header: Header::at(now),
+        x_m: x_m as f32,
+        y_m: y_m as f32,
+        quality: quality as f32,
+        frame_id,
+        camera,
+        valid: true,
     }
 }
 
@@ -122,9 +135,7 @@ impl Service for StarService {
 /// and motors (by duty) plus the electronics, through the battery and the INA219.
 #[derive(Debug)]
 pub struct PowerModuleService {
-    rudder: Subscriber<RudderFeedback>,
-    sail: Subscriber<SailFeedback>,
-    motor: Subscriber<MotorFeedback>,
+    feedback: Feedback,
     out: Publisher<PowerSample>,
     module: PowerModule,
     last: Option<(u64, [f64; 3])>,
@@ -137,9 +148,7 @@ impl PowerModuleService {
     /// The module on `node`.
     pub fn new(node: &Node, params: &ElectricalParams, seed: u64) -> Result<Self, BusError> {
         Ok(Self {
-            rudder: node.subscriber(RUDDER_STATE)?,
-            sail: node.subscriber(SAIL_STATE)?,
-            motor: node.subscriber(MOTOR_STATE)?,
+            feedback: Feedback::new(node)?,
             out: node.publisher(POWER)?,
             module: PowerModule::new(params, seed),
             last: None,
@@ -170,13 +179,12 @@ impl Service for PowerModuleService {
                 },
             )?;
         }
-        let rudder = self.rudder.latest(now)?;
-        let sail = self.sail.latest(now)?;
-        if let Some(m) = self.motor.latest(now)? {
+        let feedback = self.feedback.latest(now)?;
+        if let Some(m) = feedback.motor {
             self.load.motor_left_duty = f64::from(m.left_duty);
             self.load.motor_right_duty = f64::from(m.right_duty);
         }
-        if let (Some(r), Some(s)) = (rudder, sail) {
+        if let (Some(r), Some(s)) = (feedback.rudder, feedback.sail) {
             let angles = [
                 f64::from(r.left_deg),
                 f64::from(r.right_deg),

@@ -1,14 +1,15 @@
-use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
+use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx};
 use sailbench_bus_schema::*;
 use sailbench_physics::{BoatState, Controls, ForceSensor, Params, World};
+
+use crate::feedback::Feedback;
 
 /// The wind/pool physics: steps the 3-DOF world with the actuator positions the boat reports,
 /// publishes the true pose and wind and the sail force sensor's reading; a wall contact is a
 /// `LeftPool` event.
+#[derive(Debug)]
 pub struct PhysicsService {
-    rudder: Subscriber<RudderFeedback>,
-    sail: Subscriber<SailFeedback>,
-    motor: Subscriber<MotorFeedback>,
+    feedback: Feedback,
     pose: Publisher<TruePose>,
     wind: Publisher<TrueWind>,
     events: Publisher<RunEvent>,
@@ -21,20 +22,12 @@ pub struct PhysicsService {
     substeps_done: u64,
 }
 
-impl std::fmt::Debug for PhysicsService {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("PhysicsService").finish_non_exhaustive()
-    }
-}
-
 impl PhysicsService {
     /// Physics on `node`, the boat starting at rest at `start`.
     pub fn new(node: &Node, params: Params, seed: u64, start: BoatState) -> Result<Self, BusError> {
         let dt_ns = params.env.sim.dt_ns();
         Ok(Self {
-            rudder: node.subscriber(RUDDER_STATE)?,
-            sail: node.subscriber(SAIL_STATE)?,
-            motor: node.subscriber(MOTOR_STATE)?,
+            feedback: Feedback::new(node)?,
             pose: node.publisher(POSE)?,
             wind: node.publisher(WIND)?,
             events: node.publisher(EVENTS)?,
@@ -63,13 +56,14 @@ impl PhysicsService {
 impl Service for PhysicsService {
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
         let now = ctx.now_ns;
-        if let Some(r) = self.rudder.latest(now)? {
+        let feedback = self.feedback.latest(now)?;
+        if let Some(r) = feedback.rudder {
             self.controls.rudder_deg = f64::from(r.left_deg + r.right_deg) / 2.0;
         }
-        if let Some(s) = self.sail.latest(now)? {
+        if let Some(s) = feedback.sail {
             self.controls.sail_deg = f64::from(s.angle_deg);
         }
-        if let Some(m) = self.motor.latest(now)? {
+        if let Some(m) = feedback.motor {
             self.controls.motor_left = f64::from(m.left_duty);
             self.controls.motor_right = f64::from(m.right_duty);
         }

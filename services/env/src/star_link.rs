@@ -163,7 +163,7 @@ pub async fn relay(
     stop: impl std::future::Future<Output = ()>,
 ) -> Result<RelayCounts, RelayError> {
     use sailbench_bus::{DropReason, Node};
-    use sailbench_bus_schema::{CameraFix, Header, CAMERA_FIX, STOP_STEP, TICK};
+    use sailbench_bus_schema::{CAMERA_FIX, STOP_STEP, TICK};
     use std::time::{Duration, Instant};
 
     let node = Node::new(bus, "star-link")?;
@@ -193,18 +193,8 @@ pub async fn relay(
             Ok(d) => {
                 frame = d.frame_id.unwrap_or(frame.wrapping_add(1));
                 let now = rig_time.map_or(0, |(t, at)| t + at.elapsed().as_nanos() as u64);
-                publisher.publish(
-                    now,
-                    CameraFix {
-                        header: Header::at(now),
-                        x_m: d.x_m as f32,
-                        y_m: d.y_m as f32,
-                        quality: d.quality as f32,
-                        frame_id: frame,
-                        camera: d.camera,
-                        valid: true,
-                    },
-                )?;
+                let fix = crate::onboard::camera_fix(now, d.x_m, d.y_m, d.quality, frame, d.camera);
+                publisher.publish(now, fix)?;
                 published += 1;
             }
             Err(e) => bus.stats().record(
