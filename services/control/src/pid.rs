@@ -208,6 +208,17 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// A PID of the derivative alone (kd 1), its low-pass at `filter_s`.
+    fn derivative_only(filter_s: f64) -> PidConfig {
+        PidConfig {
+            kp: 0.0,
+            ki: 0.0,
+            kd: 1.0,
+            derivative_filter_s: filter_s,
+            ..PidConfig::default()
+        }
+    }
+
     fn input(sp: f64, hd: f64, base: RudderBase) -> PidInput {
         PidInput {
             setpoint_deg: sp,
@@ -266,13 +277,7 @@ mod tests {
 
     #[test]
     fn derivative_sees_no_spike_across_180() {
-        let cfg = PidConfig {
-            kp: 0.0,
-            ki: 0.0,
-            kd: 1.0,
-            derivative_filter_s: 0.0,
-            ..PidConfig::default()
-        };
+        let cfg = derivative_only(0.0);
         let mut pid = RudderPid::new(cfg);
         pid.step(&input(180.0, 179.0, RudderBase::Middle), 0.1);
         // Heading moved +2 deg clockwise through 180 in 0.1 s: D = -20 deg/s.
@@ -282,13 +287,7 @@ mod tests {
 
     #[test]
     fn filtered_derivative_follows_a_steady_turn_and_damps_noise() {
-        let cfg = PidConfig {
-            kp: 0.0,
-            ki: 0.0,
-            kd: 1.0,
-            derivative_filter_s: 0.1,
-            ..PidConfig::default()
-        };
+        let cfg = derivative_only(0.1);
         // A steady turn at 10 deg/s: the filtered derivative settles on -10 deg/s.
         let mut pid = RudderPid::new(cfg.clone());
         let mut u = 0.0;

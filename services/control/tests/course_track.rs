@@ -368,6 +368,19 @@ fn step(ctl: &mut CourseController, x: f64, y: f64, h: f64) -> sailbench_control
     })
 }
 
+/// The events of a step that ends tack `tack_number`, completed.
+fn tack_ended(tack_number: u32) -> Vec<CourseEvent> {
+    vec![CourseEvent::TackEnd {
+        tack_number,
+        completed: true,
+    }]
+}
+
+/// The events of a step that changes the leg `from` -> `to`.
+fn leg_changed(from: Leg, to: Leg) -> Vec<CourseEvent> {
+    vec![CourseEvent::LegChange { from, to }]
+}
+
 #[test]
 fn first_turn_from_beam_reach_counts_as_a_tack() {
     let mut ctl = CourseController::new(track_course());
@@ -385,13 +398,7 @@ fn first_turn_from_beam_reach_counts_as_a_tack() {
     assert!(step(&mut ctl, 7.0, 2.0, -9.0).tack_in_progress);
     let o = step(&mut ctl, 7.0, 2.0, -11.0);
     assert!(!o.tack_in_progress);
-    assert_eq!(
-        o.events,
-        vec![CourseEvent::TackEnd {
-            tack_number: 1,
-            completed: true
-        }]
-    );
+    assert_eq!(o.events, tack_ended(1));
 }
 
 #[test]
@@ -446,10 +453,7 @@ fn upper_bar_during_a_tack_turns_its_motor_toward_the_return_bearing() {
     assert_eq!(o.leg, Leg::ReturnToLeftBar);
     assert_eq!(
         o.events,
-        vec![CourseEvent::LegChange {
-            from: Leg::CloseHauledRight,
-            to: Leg::ReturnToLeftBar
-        }]
+        leg_changed(Leg::CloseHauledRight, Leg::ReturnToLeftBar)
     );
     // alpha1: from (3.95, 11) toward (1, 6).
     let want = bearing_deg((3.95, 11.0), (1.0, 6.0));
@@ -458,13 +462,7 @@ fn upper_bar_during_a_tack_turns_its_motor_toward_the_return_bearing() {
     assert_eq!((o.tack_count, o.assist_side), (2, Some(MotorSide::Right)));
     // It ends, completed, once within 30 deg of alpha1.
     let o = step(&mut ctl, 3.9, 11.0, want + 20.0);
-    assert_eq!(
-        o.events,
-        vec![CourseEvent::TackEnd {
-            tack_number: 2,
-            completed: true
-        }]
-    );
+    assert_eq!(o.events, tack_ended(2));
 }
 
 /// Two tacks in, on +40 just below the upper bar at x 6.5, the second tack completed.
@@ -492,10 +490,7 @@ fn upper_bar_on_the_right_tack_turns_through_the_wind_assisted_not_counted() {
     assert_eq!(o.setpoint_deg, want);
     assert_eq!(
         o.events,
-        vec![CourseEvent::LegChange {
-            from: Leg::CloseHauledRight,
-            to: Leg::ReturnToLeftBar
-        }]
+        leg_changed(Leg::CloseHauledRight, Leg::ReturnToLeftBar)
     );
     assert_eq!((o.tack_count, o.assist_side), (2, Some(MotorSide::Right)));
     // Assisted until within 30 deg of alpha1, like a tack, and no tack event.
@@ -533,20 +528,11 @@ fn upper_bar_mid_tack_through_the_wind_carries_the_tack_on() {
     let o = step(&mut ctl, 7.0, 11.0, 15.0);
     assert_eq!(
         o.events,
-        vec![CourseEvent::LegChange {
-            from: Leg::CloseHauledLeft,
-            to: Leg::ReturnToLeftBar
-        }]
+        leg_changed(Leg::CloseHauledLeft, Leg::ReturnToLeftBar)
     );
     assert_eq!((o.tack_count, o.assist_side), (3, Some(MotorSide::Right)));
     let o = step(&mut ctl, 7.0, 11.0, o.setpoint_deg + 29.0);
-    assert_eq!(
-        o.events,
-        vec![CourseEvent::TackEnd {
-            tack_number: 3,
-            completed: true
-        }]
-    );
+    assert_eq!(o.events, tack_ended(3));
 }
 
 #[test]
