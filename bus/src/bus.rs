@@ -3,32 +3,25 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use sailbench_bus_schema::{Message, Topic, STEP_DONE, TICK};
+use sailbench_bus_schema::{Message, Topic};
 
 use crate::config::{BackendKind, BusConfig};
 use crate::fault::{LinkLoss, LossState};
-use crate::inproc::{self, Hub};
-use crate::iox::IoxBus;
-use crate::port::{Others, PubInner, SubInner};
+use crate::inproc::InProcess;
+use crate::port::PubInner;
 use crate::stats::BusStats;
-use crate::zenoh_backend::{AnySubPort, RawMessage, ZenohBus};
+use crate::transport::{refuse, AnySub, Backend, Transport};
+use crate::zenoh_backend::{AnySubPort, RawMessage};
 use crate::BusError;
-
-enum Backend {
-    /// Every topic in `Inner::hub`.
-    InProcess,
-    Iceoryx2(Mutex<IoxBus>),
-    Zenoh(ZenohBus),
-}
 
 struct Inner {
     config: BusConfig,
     backend: Backend,
     /// Topics (bits by index) kept in this handle (see [`Bus::open_keeping_local`]): its
-    /// ports on them meet in `hub`, and the backend carries them only to other processes'
-    /// subscribers. In one process, all: the hub is the backend.
+    /// ports on them meet in `queues`, and the transport carries them only to other
+    /// processes' subscribers. None on a transport of one process, which is all queues.
     local: u32,
-    hub: Arc<Hub>,
+    queues: InProcess,
     stats: Arc<BusStats>,
     /// Injected loss per topic index, with its seed and the subscribers made so far.
     losses: Mutex<Vec<(usize, LinkLoss, u64)>>,
@@ -47,11 +40,6 @@ impl std::fmt::Debug for Bus {
             .field("rig", &self.inner.config.rig)
             .finish()
     }
-}
-
-/// Topics whose subscribers block on a wake event instead of polling (the lockstep pair).
-pub(crate) fn wakes(topic: usize) -> bool {
-    topic == TICK.index || topic == STEP_DONE.index
 }
 
 impl Bus {
@@ -80,31 +68,25 @@ impl Bus {
         local: u32,
     ) -> Result<Self, BusError> {
         config.validate()?;
-        let backend = match config.backend {
-            BackendKind::InProcess => Backend::InProcess,
-            BackendKind::Iceoryx2 => Backend::Iceoryx2(Mutex::new(IoxBus::open(
-                &config.iceoryx2,
-                &config.rig,
-                process,
-            )?)),
-            BackendKind::Zenoh => Backend::Zenoh(ZenohBus::open(config, process)?),
-        };
+        let backend = Backend::open(config, process)?;
         Ok(Self::with_backend(config.clone(), backend, local))
     }
 
-    /// A handle on `backend` keeping the topics of `local` (all in one process; never the
-    /// lockstep topics), with a hub, statistics and losses of its own.
+    /// A handle on `backend` keeping the topics of `local` (none on a transport of one
+    /// process, which keeps them all; never the lockstep topics), with queues, statistics
+    /// and losses of its own.
     fn with_backend(config: BusConfig, backend: Backend, local: u32) -> Self {
-        let local = match backend {
-            Backend::InProcess => u32::MAX,
-            _ => local & !sailbench_bus_schema::sys_mask(),
+        let local = if backend.one_process() {
+            0
+        } else {
+            local & !sailbench_bus_schema::sys_mask()
         };
         Self {
             inner: Arc::new(Inner {
                 config,
                 backend,
                 local,
-                hub: Arc::new(Hub::new()),
+                queues: InProcess::new(),
                 stats: Arc::new(BusStats::default()),
                 losses: Mutex::new(Vec::new()),
             }),
@@ -118,30 +100,27 @@ impl Bus {
     /// runner's own subscribers at once. Its ports, hub and statistics are its own. Only
     /// on zenoh: an iceoryx2 handle opens a node of its own ([`Bus::open_keeping_local`]).
     pub fn sharing_session(&self, process: &str, local: u32) -> Result<Self, BusError> {
-        let Backend::Zenoh(z) = &self.inner.backend else {
-            return Err(self.needs_zenoh(&format!(
-                "process '{process}' can share only a zenoh session"
-            )));
+        let Some(shared) = self.inner.backend.share() else {
+            return Err(refuse(
+                self.kind(),
+                &format!("zenoh (process '{process}' can share only a zenoh session)"),
+            ));
         };
-        Ok(Self::with_backend(
-            self.inner.config.clone(),
-            Backend::Zenoh(z.clone()),
-            local,
-        ))
+        Ok(Self::with_backend(self.inner.config.clone(), shared, local))
     }
 
     /// A fresh in-process bus.
     pub fn in_process() -> Self {
-        Self::with_backend(BusConfig::default(), Backend::InProcess, u32::MAX)
+        Self::with_backend(
+            BusConfig::default(),
+            Backend::InProcess(InProcess::new()),
+            0,
+        )
     }
 
     /// The backend in use.
     pub fn kind(&self) -> BackendKind {
-        match self.inner.backend {
-            Backend::InProcess => BackendKind::InProcess,
-            Backend::Iceoryx2(_) => BackendKind::Iceoryx2,
-            Backend::Zenoh(_) => BackendKind::Zenoh,
-        }
+        self.inner.backend.kind()
     }
 
     /// The configuration it was opened with.
@@ -179,10 +158,7 @@ impl Bus {
 
     /// zenoh session id, when on zenoh.
     pub fn zenoh_id(&self) -> Option<String> {
-        match &self.inner.backend {
-            Backend::Zenoh(z) => Some(z.zid()),
-            _ => None,
-        }
+        self.inner.backend.session_id()
     }
 
     /// Whether this handle keeps topic `index` (see [`Bus::open_keeping_local`]).
@@ -192,68 +168,38 @@ impl Bus {
 
     pub(crate) fn pub_port<M: Message>(&self, topic: Topic<M>) -> Result<PubInner<M>, BusError> {
         let info = topic.info();
-        let queues = || inproc::PubPort::new(&self.inner.hub, info.index);
-        Ok(match &self.inner.backend {
-            Backend::InProcess => PubInner::InProcess(queues()),
-            Backend::Iceoryx2(iox) => {
-                let iox = iox.lock().unwrap_or_else(|p| p.into_inner());
-                if self.keeps(info.index) {
-                    PubInner::Local(queues(), Others::Iceoryx2(iox.publisher::<M>(info, false)?))
-                } else {
-                    PubInner::Iceoryx2(iox.publisher::<M>(info, wakes(info.index))?)
-                }
-            }
-            Backend::Zenoh(z) if self.keeps(info.index) => {
-                let mut port = z.publisher(info)?;
-                let listened = port.watch_listeners()?;
-                PubInner::Local(queues(), Others::Zenoh(port, listened))
-            }
-            Backend::Zenoh(z) => PubInner::Zenoh(z.publisher(info)?),
-        })
+        let kept = self.keeps(info.index);
+        let port = self.inner.backend.publisher::<M>(info, kept)?;
+        let queues = if kept {
+            Some(self.inner.queues.publisher::<M>(info, false)?)
+        } else {
+            None
+        };
+        Ok(PubInner::new(port, queues))
     }
 
     pub(crate) fn sub_port<M: Message>(
         &self,
         topic: Topic<M>,
         remote_only: bool,
-    ) -> Result<SubInner<M>, BusError> {
+    ) -> Result<AnySub<M>, BusError> {
         let info = topic.info();
-        let kept = self.keeps(info.index);
-        Ok(match &self.inner.backend {
-            Backend::Iceoryx2(iox) if !kept => SubInner::Iceoryx2(
-                iox.lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .subscriber::<M>(info, wakes(info.index))?,
-            ),
-            Backend::Zenoh(z) if !kept => SubInner::Zenoh(z.subscriber(info, remote_only)?),
-            // In one process every topic is kept.
-            _ => SubInner::InProcess(inproc::SubPort::new(&self.inner.hub, info.index)),
-        })
+        if self.keeps(info.index) {
+            return Ok(AnySub::InProcess(self.inner.queues.subscriber::<M>(info)?));
+        }
+        self.inner.backend.subscriber::<M>(info, remote_only)
     }
 
     /// Publishers and subscribers on a topic, where the backend can tell (iceoryx2).
     pub fn port_counts<M: Message>(&self, topic: Topic<M>) -> Option<(usize, usize)> {
-        match &self.inner.backend {
-            Backend::Iceoryx2(iox) => iox
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .port_counts::<M>(topic.info()),
-            _ => None,
-        }
+        self.inner.backend.port_counts::<M>(topic.info())
     }
 
     /// A subscriber on every key of the rig (zenoh only): tools that look at all topics.
     pub fn any_subscriber(&self) -> Result<AnySubscriber, BusError> {
-        match &self.inner.backend {
-            Backend::Zenoh(z) => Ok(AnySubscriber {
-                port: z.any_subscriber(Arc::clone(&self.inner.stats))?,
-            }),
-            _ => Err(BusError::Config {
-                key: "backend".into(),
-                value: self.kind().name().into(),
-                expected: "zenoh (wildcard subscriptions need key expressions)".into(),
-            }),
-        }
+        self.inner
+            .backend
+            .any_subscriber(Arc::clone(&self.inner.stats))
     }
 
     /// Watches the liveliness of the rig's processes (zenoh): who is up, whose link is lost.
@@ -264,10 +210,7 @@ impl Bus {
     /// Watches the liveliness tokens of the processes named only (zenoh): what a process
     /// that follows its peers asks for, and all its access rules need allow.
     pub fn link_watch_of(&self, processes: &[&str]) -> Result<crate::link::LinkWatch, BusError> {
-        match &self.inner.backend {
-            Backend::Zenoh(z) => z.link_watch(processes),
-            _ => Err(self.needs_zenoh("link state travels with zenoh's liveliness tokens")),
-        }
+        self.inner.backend.link_watch(processes)
     }
 
     /// Pings every process of the rig (zenoh); each reply with its round trip.
@@ -275,47 +218,23 @@ impl Bus {
         &self,
         timeout: Duration,
     ) -> Result<Vec<(crate::link::PingReply, Duration)>, BusError> {
-        match &self.inner.backend {
-            Backend::Zenoh(z) => z.ping_all(timeout),
-            _ => Err(self.needs_zenoh("pings are zenoh queries")),
-        }
+        self.inner.backend.ping_all(timeout)
     }
 
     /// Offers a document (zenoh) to the rig's other processes while the offer is held.
     pub fn offer(&self, name: &str, bytes: Vec<u8>) -> Result<crate::link::Offer, BusError> {
-        match &self.inner.backend {
-            Backend::Zenoh(z) => z.offer(name, bytes),
-            _ => Err(self.needs_zenoh("offers are zenoh queryables")),
-        }
+        self.inner.backend.offer(name, bytes)
     }
 
     /// The document another process offers under `name` (zenoh), if any within `timeout`.
     pub fn fetch(&self, name: &str, timeout: Duration) -> Result<Option<Vec<u8>>, BusError> {
-        match &self.inner.backend {
-            Backend::Zenoh(z) => z.fetch(name, timeout),
-            _ => Err(self.needs_zenoh("offers are zenoh queryables")),
-        }
-    }
-
-    fn needs_zenoh(&self, why: &str) -> BusError {
-        BusError::Config {
-            key: "backend".into(),
-            value: self.kind().name().into(),
-            expected: format!("zenoh ({why})"),
-        }
+        self.inner.backend.fetch(name, timeout)
     }
 
     /// Puts raw bytes on the zenoh key of `topic_name` (which need not be a schema topic).
     /// For tests and tools that play a foreign or broken peer.
     pub fn put_raw(&self, topic_name: &str, bytes: Vec<u8>) -> Result<(), BusError> {
-        match &self.inner.backend {
-            Backend::Zenoh(z) => z.put_raw(&z.key(topic_name), bytes),
-            _ => Err(BusError::Config {
-                key: "backend".into(),
-                value: self.kind().name().into(),
-                expected: "zenoh (raw bytes only travel on byte transports)".into(),
-            }),
-        }
+        self.inner.backend.put_raw(topic_name, bytes)
     }
 }
 
@@ -326,6 +245,10 @@ pub struct AnySubscriber {
 }
 
 impl AnySubscriber {
+    pub(crate) fn new(port: AnySubPort) -> Self {
+        Self { port }
+    }
+
     /// The next message on a known topic within `timeout`; unknown keys are counted and dropped.
     pub fn recv_timeout(&self, timeout: Duration) -> Result<Option<RawMessage>, BusError> {
         self.port.recv_timeout(timeout)
@@ -335,18 +258,12 @@ impl AnySubscriber {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::transport::{Iceoryx2, Zenoh};
     use crate::Node;
-    use sailbench_bus_schema::{NavState, COMPASS, NAV};
+    use sailbench_bus_schema::{NavState, COMPASS, NAV, STEP_DONE, TICK};
 
     fn iox_config(root: &std::path::Path) -> BusConfig {
-        let mut c = BusConfig {
-            backend: BackendKind::Iceoryx2,
-            rig: "keep".into(),
-            ..BusConfig::default()
-        };
-        c.iceoryx2.prefix = format!("kl{}_", std::process::id());
-        c.iceoryx2.root_path = Some(root.to_path_buf());
-        c
+        Iceoryx2::local_pair(&format!("keep{}", std::process::id()), root).0
     }
 
     fn nav(heading_error_deg: f32) -> NavState {
@@ -400,19 +317,9 @@ mod tests {
 
     #[test]
     fn over_zenoh_a_kept_topic_is_put_only_once_another_process_subscribes() {
-        let port = std::net::TcpListener::bind("127.0.0.1:0")
-            .and_then(|l| l.local_addr())
-            .expect("free port")
-            .port();
-        let endpoint = format!("tcp/127.0.0.1:{port}");
-        let mut pc_cfg = BusConfig {
-            backend: BackendKind::Zenoh,
-            rig: format!("keep{port}"),
-            ..BusConfig::default()
-        };
-        let mut boat_cfg = pc_cfg.clone();
-        pc_cfg.zenoh.listen = vec![endpoint.clone()];
-        boat_cfg.zenoh.connect = vec![endpoint];
+        let scratch = tempfile::tempdir().expect("tempdir");
+        let (pc_cfg, boat_cfg) =
+            Zenoh::local_pair(&format!("keep{}", std::process::id()), scratch.path());
         let kept = Bus::open_keeping_local(&pc_cfg, "pc", 1 << NAV.index).expect("open pc");
         let other = Bus::open(&boat_cfg, "boat").expect("open boat");
         let course = Node::new(&kept, "course").expect("node");
@@ -455,11 +362,7 @@ mod tests {
     fn a_shared_session_hands_its_messages_to_the_runners_subscribers_at_once() {
         // The runner's stop check reads what the services it hosts published in the step
         // just run: on the shared session that is there when the put returns.
-        let runner_cfg = BusConfig {
-            backend: BackendKind::Zenoh,
-            rig: format!("share{}", std::process::id()),
-            ..BusConfig::default()
-        };
+        let runner_cfg = BusConfig::of(BackendKind::Zenoh, &format!("share{}", std::process::id()));
         let runner = Bus::open(&runner_cfg, "runner").expect("open runner");
         let hosted = runner.sharing_session("pc", 0).expect("share");
         let watch = Node::new(&runner, "rig-watch").expect("node");

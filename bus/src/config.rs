@@ -19,32 +19,8 @@ pub enum BackendKind {
     Zenoh,
 }
 
-impl BackendKind {
-    /// Name as written in config files and flags.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::InProcess => "in-process",
-            Self::Iceoryx2 => "iceoryx2",
-            Self::Zenoh => "zenoh",
-        }
-    }
-}
-
-impl std::str::FromStr for BackendKind {
-    type Err = BusError;
-    fn from_str(s: &str) -> Result<Self, BusError> {
-        match s {
-            "in-process" | "inprocess" | "local" => Ok(Self::InProcess),
-            "iceoryx2" | "iox2" => Ok(Self::Iceoryx2),
-            "zenoh" => Ok(Self::Zenoh),
-            other => Err(BusError::Config {
-                key: "backend".into(),
-                value: other.into(),
-                expected: "one of in-process, iceoryx2, zenoh".into(),
-            }),
-        }
-    }
-}
+// Its names (`BackendKind::name`, `FromStr`) come from the transports' own
+// (`crate::transport`).
 
 /// iceoryx2 settings. Tests give each run its own prefix and root path.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -219,6 +195,15 @@ impl Default for BusConfig {
 }
 
 impl BusConfig {
+    /// The defaults of `backend` for the rig `rig`.
+    pub fn of(backend: BackendKind, rig: &str) -> Self {
+        Self {
+            backend,
+            rig: rig.into(),
+            ..Self::default()
+        }
+    }
+
     /// Checks the values serde cannot.
     pub fn validate(&self) -> Result<(), BusError> {
         let rig_ok = !self.rig.is_empty()

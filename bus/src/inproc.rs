@@ -14,12 +14,16 @@
 //! seq) as on every backend.
 
 use std::any::Any;
-use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use rtrb::{Consumer, Producer, PushError, RingBuffer};
-use sailbench_bus_schema::{Message, TOPIC_SLOTS};
+use sailbench_bus_schema::{Message, TopicInfo, TOPIC_SLOTS};
+
+use crate::config::{BackendKind, BusConfig};
+use crate::stats::BusStats;
+use crate::transport::{self, Transport};
+use crate::BusError;
 
 /// A ring grows up to this many messages. A subscriber that does not read that many falls
 /// behind by up to twice this: then its oldest ring is dropped, oldest messages first.
@@ -93,6 +97,83 @@ impl Hub {
     }
 }
 
+/// The in-process transport: every port of one bus handle (and of its clones) meets in one
+/// hub. Also the queues through which a process's own subscribers read the topics it keeps
+/// (`Bus::open_keeping_local`) on the other transports.
+#[derive(Debug, Clone)]
+pub struct InProcess {
+    hub: Arc<Hub>,
+}
+
+impl InProcess {
+    pub(crate) fn new() -> Self {
+        Self {
+            hub: Arc::new(Hub::new()),
+        }
+    }
+}
+
+impl Transport for InProcess {
+    const KIND: BackendKind = BackendKind::InProcess;
+    const NAME: &'static str = "in-process";
+    const ALIASES: &'static [&'static str] = &["inprocess", "local"];
+    const ONE_PROCESS: bool = true;
+    const CARRIES_BYTES: bool = false;
+    type Pub<M: Message> = PubPort<M>;
+    type Sub<M: Message> = SubPort<M>;
+
+    fn open(_: &BusConfig, _: &str) -> Result<Self, BusError> {
+        Ok(Self::new())
+    }
+
+    fn local_pair(rig: &str, _: &std::path::Path) -> (BusConfig, BusConfig) {
+        let c = BusConfig::of(BackendKind::InProcess, rig);
+        (c.clone(), c)
+    }
+
+    /// In one process there is no other process to hear from: a remote subscriber hears
+    /// what every subscriber hears.
+    fn subscriber<M: Message>(&self, topic: &'static TopicInfo) -> Result<SubPort<M>, BusError> {
+        Ok(SubPort::new(&self.hub, topic.index))
+    }
+
+    fn publisher<M: Message>(
+        &self,
+        topic: &'static TopicInfo,
+        _: bool,
+    ) -> Result<PubPort<M>, BusError> {
+        Ok(PubPort::new(&self.hub, topic.index))
+    }
+}
+
+impl<M: Message> transport::PubPort<M> for PubPort<M> {
+    #[inline]
+    fn send(&mut self, msg: &M, _: bool) -> Result<(), BusError> {
+        self.send(msg);
+        Ok(())
+    }
+}
+
+impl<M: Message> transport::SubPort<M> for SubPort<M> {
+    const QUEUED: bool = true;
+
+    #[inline]
+    fn try_recv(&mut self, _: &BusStats) -> Result<Option<M>, BusError> {
+        Ok(self.try_recv())
+    }
+
+    /// Returns at once: an in-process publisher's send is a plain push with nothing to
+    /// block on, and the caller polls again.
+    fn wait(&mut self, _: std::time::Duration, _: &BusStats) -> Result<Option<M>, BusError> {
+        Ok(None)
+    }
+
+    #[inline]
+    fn take_with(&mut self, f: impl FnMut(M), _: &BusStats) -> Result<usize, BusError> {
+        Ok(self.take_with(f))
+    }
+}
+
 /// A publisher's ring to one subscriber.
 struct Link<M> {
     mailbox: Arc<Mailbox<M>>,
@@ -100,7 +181,7 @@ struct Link<M> {
 }
 
 /// Publishing end on one topic.
-pub(crate) struct PubPort<M> {
+pub struct PubPort<M> {
     hub: Arc<Hub>,
     topic: usize,
     id: u64,
@@ -196,7 +277,7 @@ impl<M: Message> PubPort<M> {
 }
 
 /// Receiving end on one topic.
-pub(crate) struct SubPort<M: Message> {
+pub struct SubPort<M: Message> {
     hub: Arc<Hub>,
     topic: usize,
     mailbox: Arc<Mailbox<M>>,
@@ -251,7 +332,8 @@ impl<M: Message> SubPort<M> {
     }
 
     /// Moves every queued message to the end of `into`.
-    pub(crate) fn take_all(&mut self, into: &mut VecDeque<M>) -> usize {
+    #[cfg(test)]
+    pub(crate) fn take_all(&mut self, into: &mut std::collections::VecDeque<M>) -> usize {
         self.take_with(|m| into.push_back(m))
     }
 
@@ -332,6 +414,7 @@ impl<M: Message> Drop for SubPort<M> {
 mod tests {
     use super::*;
     use sailbench_bus_schema::{Header, TrueWind, WIND};
+    use std::collections::VecDeque;
 
     fn wind(t: u64) -> TrueWind {
         TrueWind {

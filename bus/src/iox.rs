@@ -24,7 +24,9 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use iceoryx2::service::port_factory::PortFactory as _;
 use sailbench_bus_schema::{Message, TopicInfo, SCHEMA_FINGERPRINT};
 
-use crate::config::IceoryxSettings;
+use crate::config::{BackendKind, BusConfig, IceoryxSettings};
+use crate::stats::BusStats;
+use crate::transport::{self, Transport};
 use crate::BusError;
 
 pub(crate) type Svc = ipc_threadsafe::Service;
@@ -77,6 +79,104 @@ pub fn iceoryx_config(settings: &IceoryxSettings) -> Result<Config, BusError> {
         config.global.set_root_path(&path);
     }
     Ok(config)
+}
+
+/// The iceoryx2 transport: one node per bus handle, a publish-subscribe service per topic.
+#[derive(Debug)]
+pub struct Iceoryx2 {
+    // Ports are made under the lock, from any thread holding the handle.
+    bus: std::sync::Mutex<IoxBus>,
+}
+
+impl Iceoryx2 {
+    fn bus(&self) -> std::sync::MutexGuard<'_, IoxBus> {
+        self.bus.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// Topics whose subscribers block on a wake event instead of polling (the lockstep pair).
+fn wakes(topic: &TopicInfo) -> bool {
+    topic.index == sailbench_bus_schema::TICK.index
+        || topic.index == sailbench_bus_schema::STEP_DONE.index
+}
+
+impl Transport for Iceoryx2 {
+    const KIND: BackendKind = BackendKind::Iceoryx2;
+    const NAME: &'static str = NAME;
+    const ALIASES: &'static [&'static str] = &["iox2"];
+    const ONE_PROCESS: bool = false;
+    const CARRIES_BYTES: bool = false;
+    type Pub<M: Message> = PubPort<M>;
+    type Sub<M: Message> = SubPort<M>;
+
+    fn open(config: &BusConfig, process: &str) -> Result<Self, BusError> {
+        Ok(Self {
+            bus: std::sync::Mutex::new(IoxBus::open(&config.iceoryx2, &config.rig, process)?),
+        })
+    }
+
+    /// Both processes on one prefix (made of `rig`) with their files under `scratch`.
+    fn local_pair(rig: &str, scratch: &std::path::Path) -> (BusConfig, BusConfig) {
+        let mut c = BusConfig::of(BackendKind::Iceoryx2, rig);
+        c.iceoryx2.prefix = format!("tc{rig}_");
+        c.iceoryx2.root_path = Some(scratch.to_path_buf());
+        (c.clone(), c)
+    }
+
+    /// A kept topic is never a lockstep topic (`sys/`), so it never wakes; whether another
+    /// process listens is the service's subscriber count (none is of this process).
+    fn publisher<M: Message>(
+        &self,
+        topic: &'static TopicInfo,
+        _: bool,
+    ) -> Result<PubPort<M>, BusError> {
+        self.bus().publisher(topic, wakes(topic))
+    }
+
+    /// iceoryx2 cannot tell a sample's process, so a remote subscriber hears its own
+    /// process too; the bridge ignores its own publisher's samples instead
+    /// ([`Transport::ignore_own`]).
+    fn subscriber<M: Message>(&self, topic: &'static TopicInfo) -> Result<SubPort<M>, BusError> {
+        self.bus().subscriber(topic, wakes(topic))
+    }
+
+    fn ignore_own<M: Message>(sub: &mut SubPort<M>, publisher: &PubPort<M>) {
+        sub.ignore(publisher.id());
+    }
+
+    fn port_counts<M: Message>(&self, topic: &'static TopicInfo) -> Option<(usize, usize)> {
+        self.bus().port_counts::<M>(topic)
+    }
+}
+
+impl<M: Message> transport::PubPort<M> for PubPort<M> {
+    #[inline]
+    fn send(&mut self, msg: &M, wake: bool) -> Result<(), BusError> {
+        PubPort::send(self, msg, wake)
+    }
+
+    fn wake(&self) -> Result<(), BusError> {
+        PubPort::wake(self)
+    }
+
+    #[inline]
+    fn listened(&self) -> bool {
+        self.subscribers() > 0
+    }
+}
+
+impl<M: Message> transport::SubPort<M> for SubPort<M> {
+    #[inline]
+    fn try_recv(&mut self, _: &BusStats) -> Result<Option<M>, BusError> {
+        SubPort::try_recv(self)
+    }
+
+    /// Blocks on the wake event (on the lockstep topics; elsewhere it yields), then takes
+    /// what came.
+    fn wait(&mut self, timeout: Duration, _: &BusStats) -> Result<Option<M>, BusError> {
+        SubPort::wait(self, timeout)?;
+        SubPort::try_recv(self)
+    }
 }
 
 /// One iceoryx2 node per bus handle.
@@ -276,7 +376,7 @@ impl IoxBus {
 
 /// Publishing end.
 #[derive(Debug)]
-pub(crate) struct PubPort<M: Message> {
+pub struct PubPort<M: Message> {
     publisher: Publisher<Svc, M, ()>,
     notifier: Option<Notifier<Svc>>,
     service: PortFactory<Svc, M, ()>,
@@ -324,7 +424,7 @@ impl<M: Message> PubPort<M> {
 
 /// Receiving end.
 #[derive(Debug)]
-pub(crate) struct SubPort<M: Message> {
+pub struct SubPort<M: Message> {
     subscriber: Subscriber<Svc, M, ()>,
     listener: Option<Listener<Svc>>,
     ignore: Vec<iceoryx2::identifiers::UniquePublisherId>,

@@ -1,6 +1,7 @@
 //! The sailbench bus: one publish/subscribe API that service code is written against, over
-//! three backends chosen at start-up (in-process, iceoryx2, zenoh), the lockstep clock that
-//! makes runs bit-identical on all of them, and the iceoryx2 <-> zenoh bridge.
+//! three transports chosen at start-up (in-process, iceoryx2, zenoh: [`transport`]), the
+//! lockstep clock that makes runs bit-identical on all of them, and the iceoryx2 <-> zenoh
+//! bridge.
 //!
 //! ```
 //! use sailbench_bus::{Bus, Node};
@@ -34,6 +35,7 @@ mod node;
 mod port;
 mod service;
 pub mod stats;
+pub mod transport;
 pub mod unfinished;
 mod zenoh_backend;
 

@@ -135,16 +135,11 @@ impl Node {
         self.shared
             .pub_mask
             .fetch_or(1 << topic.index, Ordering::Relaxed);
-        match &mut inner {
-            // zenoh routes a message only to subscribers its tables already hold; the
-            // lockstep clock starts once every publisher has seen its subscribers.
-            crate::port::PubInner::Zenoh(p) => {
-                p.watch_matching(Arc::clone(&self.shared), topic.index)?
-            }
-            // In-process and iceoryx2 publishers reach every subscriber that exists when
-            // they send.
-            _ => self.shared.set_matched(topic.index, true),
-        }
+        // zenoh routes a message only to subscribers its tables already hold; the lockstep
+        // clock starts once every publisher has seen its subscribers.
+        let shared = Arc::clone(&self.shared);
+        let index = topic.index;
+        inner.watch_routes(move |routed| shared.set_matched(index, routed))?;
         Ok(Publisher::new(
             topic,
             inner,

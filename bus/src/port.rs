@@ -9,46 +9,51 @@ use sailbench_bus_schema::{Message, Topic, HEARTBEAT, STEP_DONE, TICK};
 use crate::fault::LossState;
 use crate::node::NodeShared;
 use crate::stats::BusStats;
-use crate::{inproc, iox, zenoh_backend, BusError};
+use crate::transport::{AnyPub, AnySub};
+use crate::{inproc, BusError};
 
-// Ports are few and live long; boxing the large iceoryx2 variant would add an indirection
-// to every send for no gain.
-#[allow(clippy::large_enum_variant)]
-pub(crate) enum PubInner<M: Message> {
-    InProcess(inproc::PubPort<M>),
-    Iceoryx2(iox::PubPort<M>),
-    /// A topic kept in its process (`Bus::open_keeping_local`): in-process queues for the
-    /// process's own subscribers, the backend for any other process's.
-    Local(inproc::PubPort<M>, Others<M>),
-    Zenoh(zenoh_backend::PubPort),
+/// A publisher's ends: its transport's port and, for a topic kept in its process
+/// (`Bus::open_keeping_local`), the in-process queues of the process's own subscribers;
+/// the transport's port then carries it to other processes', while one listens.
+pub(crate) struct PubInner<M: Message> {
+    port: AnyPub<M>,
+    kept: Option<inproc::PubPort<M>>,
 }
 
-/// How a kept topic reaches other processes.
-#[allow(clippy::large_enum_variant)]
-pub(crate) enum Others<M: Message> {
-    /// Sent while the topic's service has a subscriber (none is of this process).
-    Iceoryx2(iox::PubPort<M>),
-    /// Put while zenoh knows a matching subscriber (none is of this process).
-    Zenoh(zenoh_backend::PubPort, Arc<std::sync::atomic::AtomicBool>),
-}
+impl<M: Message> PubInner<M> {
+    pub(crate) fn new(port: AnyPub<M>, kept: Option<inproc::PubPort<M>>) -> Self {
+        Self { port, kept }
+    }
 
-impl<M: Message> Others<M> {
-    fn send(&mut self, msg: &M) -> Result<(), BusError> {
-        match self {
-            Self::Iceoryx2(p) if p.subscribers() > 0 => p.send(msg, false),
-            Self::Zenoh(p, listened) if listened.load(std::sync::atomic::Ordering::Relaxed) => {
-                p.send(msg)
+    /// Calls `routed` with whether a message sent now reaches every subscriber (see
+    /// [`crate::transport::PubPort::watch_routes`]). A kept topic counts as routed at
+    /// once: no participant elsewhere waits for it.
+    pub(crate) fn watch_routes(
+        &mut self,
+        routed: impl Fn(bool) + Send + Sync + 'static,
+    ) -> Result<(), BusError> {
+        match self.kept {
+            Some(_) => {
+                routed(true);
+                Ok(())
             }
-            _ => Ok(()),
+            None => self.port.watch_routes(routed),
         }
     }
-}
 
-#[allow(clippy::large_enum_variant)]
-pub(crate) enum SubInner<M: Message> {
-    InProcess(inproc::SubPort<M>),
-    Iceoryx2(iox::SubPort<M>),
-    Zenoh(zenoh_backend::SubPort),
+    #[inline]
+    fn send(&mut self, msg: &M, wake: bool) -> Result<(), BusError> {
+        match &mut self.kept {
+            None => self.port.send(msg, wake),
+            Some(queues) => {
+                queues.send(msg);
+                if self.port.listened() {
+                    self.port.send(msg, false)?;
+                }
+                Ok(())
+            }
+        }
+    }
 }
 
 /// Publishes messages of type `M` on one topic.
@@ -137,10 +142,7 @@ impl<M: Message> Publisher<M> {
 
     /// Wakes the subscribers blocked on this topic (a no-op but on iceoryx2's wake topics).
     pub(crate) fn wake(&self) -> Result<(), BusError> {
-        match &self.inner {
-            PubInner::Iceoryx2(p) => p.wake(),
-            _ => Ok(()),
-        }
+        self.inner.port.wake()
     }
 
     fn send(&mut self, msg: &M) -> Result<(), BusError> {
@@ -148,25 +150,7 @@ impl<M: Message> Publisher<M> {
     }
 
     fn send_as(&mut self, msg: &M, wake: bool) -> Result<(), BusError> {
-        match &mut self.inner {
-            PubInner::InProcess(p) => {
-                p.send(msg);
-                Ok(())
-            }
-            PubInner::Iceoryx2(p) => p.send(msg, wake),
-            PubInner::Local(p, others) => {
-                p.send(msg);
-                others.send(msg)
-            }
-            PubInner::Zenoh(p) => p.send(msg),
-        }
-    }
-
-    pub(crate) fn iox_id(&self) -> Option<iceoryx2::identifiers::UniquePublisherId> {
-        match &self.inner {
-            PubInner::Iceoryx2(p) => Some(p.id()),
-            _ => None,
-        }
+        self.inner.send(msg, wake)
     }
 }
 
@@ -178,7 +162,7 @@ impl<M: Message> Publisher<M> {
 ///   step's time, in a deterministic order, after all messages of earlier steps have arrived.
 pub struct Subscriber<M: Message> {
     topic: Topic<M>,
-    inner: SubInner<M>,
+    inner: AnySub<M>,
     stats: Arc<BusStats>,
     node: Arc<NodeShared>,
     /// Messages taken from the backend so far.
@@ -204,7 +188,7 @@ impl<M: Message> std::fmt::Debug for Subscriber<M> {
 impl<M: Message> Subscriber<M> {
     pub(crate) fn new(
         topic: Topic<M>,
-        inner: SubInner<M>,
+        inner: AnySub<M>,
         stats: Arc<BusStats>,
         node: Arc<NodeShared>,
     ) -> Self {
@@ -241,11 +225,7 @@ impl<M: Message> Subscriber<M> {
     }
 
     fn poll(&mut self) -> Result<Option<M>, BusError> {
-        let m = match &mut self.inner {
-            SubInner::InProcess(s) => s.try_recv(),
-            SubInner::Iceoryx2(s) => s.try_recv()?,
-            SubInner::Zenoh(s) => s.try_recv(&self.stats)?,
-        };
+        let m = self.inner.try_recv(&self.stats)?;
         if m.is_some() {
             self.received += 1;
         }
@@ -254,13 +234,10 @@ impl<M: Message> Subscriber<M> {
 
     /// Moves everything the backend holds into `pending`.
     fn poll_all(&mut self) -> Result<(), BusError> {
-        if let SubInner::InProcess(s) = &mut self.inner {
-            self.received += s.take_all(&mut self.pending) as u64;
-            return Ok(());
-        }
-        while let Some(m) = self.poll()? {
-            self.pending.push_back(m);
-        }
+        let pending = &mut self.pending;
+        self.received += self
+            .inner
+            .take_with(|m| pending.push_back(m), &self.stats)? as u64;
         Ok(())
     }
 
@@ -268,20 +245,9 @@ impl<M: Message> Subscriber<M> {
         if let Some(m) = self.poll()? {
             return Ok(Some(m));
         }
-        match &self.inner {
-            SubInner::InProcess(_) => Ok(None),
-            SubInner::Iceoryx2(s) => {
-                s.wait(timeout)?;
-                self.poll()
-            }
-            SubInner::Zenoh(s) => {
-                let m = s.recv_timeout(timeout, &self.stats)?;
-                if m.is_some() {
-                    self.received += 1;
-                }
-                Ok(m)
-            }
-        }
+        let m = self.inner.wait(timeout, &self.stats)?;
+        self.received += u64::from(m.is_some());
+        Ok(m)
     }
 
     fn early(&self, now_ns: u64) -> u64 {
@@ -341,13 +307,14 @@ impl<M: Message> Subscriber<M> {
         // clock's own, and any no participant has published on yet: what only a
         // non-participant sends must not pile up in a zenoh queue), and a last drain of
         // everything (`u64::MAX`, a recorder closing).
+        let queued = self.inner.queued();
         let settled = want > 0
             && now_ns != u64::MAX
-            && !matches!(self.inner, SubInner::InProcess(_))
+            && !queued
             && self.delivered + self.early(now_ns) >= want;
         // In process without watermarks the rings are read straight into the step's
         // messages and the kept ones, after what was received before (one copy each).
-        let direct = want == 0 && matches!(self.inner, SubInner::InProcess(_));
+        let direct = want == 0 && queued;
         if !settled && !direct {
             self.poll_all()?;
         }
@@ -389,16 +356,17 @@ impl<M: Message> Subscriber<M> {
             }
         }
         if direct {
-            if let SubInner::InProcess(s) = &mut self.inner {
-                let (out, pending) = (&mut self.out, &mut self.pending);
-                self.received += s.take_with(|m| {
+            let (out, pending) = (&mut self.out, &mut self.pending);
+            self.received += self.inner.take_with(
+                |m| {
                     if m.header().time_ns < now_ns {
                         out.push(m);
                     } else {
                         pending.push_back(m);
                     }
-                }) as u64;
-            }
+                },
+                &self.stats,
+            )? as u64;
         }
         self.delivered += self.out.len() as u64;
         if self.out.len() > 1 {
@@ -419,8 +387,8 @@ impl<M: Message> Subscriber<M> {
     /// Ignore what this publisher (of the same process) sends; the bridge uses it against
     /// echo loops on iceoryx2.
     pub(crate) fn ignore_publisher(&mut self, publisher: &Publisher<M>) {
-        if let (SubInner::Iceoryx2(s), Some(id)) = (&mut self.inner, publisher.iox_id()) {
-            s.ignore(id);
+        if publisher.inner.kept.is_none() {
+            self.inner.ignore_own(&publisher.inner.port);
         }
     }
 }

@@ -17,8 +17,9 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::{Locality, Sample};
 use zenoh::{Session, Wait};
 
-use crate::config::BusConfig;
+use crate::config::{BackendKind, BusConfig};
 use crate::stats::{BusStats, DropReason};
+use crate::transport::{self, Transport};
 use crate::BusError;
 
 const NAME: &str = "zenoh";
@@ -51,15 +52,16 @@ pub fn prefer_one_zenoh_thread() {
 
 const CHANNEL: usize = 4096;
 
-/// One zenoh session per bus handle.
+/// The zenoh transport: one session per bus handle (or shared by several,
+/// [`crate::Bus::sharing_session`]), each topic a key, each payload an envelope.
 #[derive(Debug, Clone)]
-pub(crate) struct ZenohBus {
+pub struct Zenoh {
     session: Session,
     rig: String,
     _presence: Arc<crate::link::Presence>,
 }
 
-impl ZenohBus {
+impl Zenoh {
     pub(crate) fn open(config: &BusConfig, process: &str) -> Result<Self, BusError> {
         let zc = config.zenoh.to_zenoh_config()?;
         let session = zenoh::open(zc)
@@ -126,6 +128,7 @@ impl ZenohBus {
             buf: Vec::with_capacity(64),
             topic,
             matching: None,
+            listened: None,
         })
     }
 
@@ -192,6 +195,125 @@ impl ZenohBus {
     }
 }
 
+impl Transport for Zenoh {
+    const KIND: BackendKind = BackendKind::Zenoh;
+    const NAME: &'static str = NAME;
+    const ALIASES: &'static [&'static str] = &[];
+    const ONE_PROCESS: bool = false;
+    const CARRIES_BYTES: bool = true;
+    type Pub<M: Message> = PubPort;
+    type Sub<M: Message> = SubPort;
+
+    fn open(config: &BusConfig, process: &str) -> Result<Self, BusError> {
+        Zenoh::open(config, process)
+    }
+
+    /// The first listens on a loopback port the kernel just handed out, the second
+    /// connects to it. (Another may take the port before the first binds it: a caller that
+    /// cannot open the first asks again.)
+    fn local_pair(rig: &str, _: &std::path::Path) -> (BusConfig, BusConfig) {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map_or(0, |a| a.port());
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let mut first = BusConfig::of(BackendKind::Zenoh, rig);
+        let mut second = first.clone();
+        first.zenoh.listen = vec![endpoint.clone()];
+        second.zenoh.connect = vec![endpoint];
+        (first, second)
+    }
+
+    fn publisher<M: Message>(
+        &self,
+        topic: &'static TopicInfo,
+        kept: bool,
+    ) -> Result<PubPort, BusError> {
+        let mut port = Zenoh::publisher(self, topic)?;
+        if kept {
+            port.watch_listeners()?;
+        }
+        Ok(port)
+    }
+
+    fn subscriber<M: Message>(&self, topic: &'static TopicInfo) -> Result<SubPort, BusError> {
+        Zenoh::subscriber(self, topic, false)
+    }
+
+    fn remote_subscriber<M: Message>(
+        &self,
+        topic: &'static TopicInfo,
+    ) -> Result<SubPort, BusError> {
+        Zenoh::subscriber(self, topic, true)
+    }
+
+    fn share(&self) -> Option<Self> {
+        Some(self.clone())
+    }
+
+    fn session_id(&self) -> Option<String> {
+        Some(self.zid())
+    }
+
+    fn link_watch(&self, processes: &[&str]) -> Result<crate::link::LinkWatch, BusError> {
+        Zenoh::link_watch(self, processes)
+    }
+
+    fn ping_all(
+        &self,
+        timeout: Duration,
+    ) -> Result<Vec<(crate::link::PingReply, Duration)>, BusError> {
+        Zenoh::ping_all(self, timeout)
+    }
+
+    fn offer(&self, name: &str, bytes: Vec<u8>) -> Result<crate::link::Offer, BusError> {
+        Zenoh::offer(self, name, bytes)
+    }
+
+    fn fetch(&self, name: &str, timeout: Duration) -> Result<Option<Vec<u8>>, BusError> {
+        Zenoh::fetch(self, name, timeout)
+    }
+
+    fn put_raw(&self, topic_name: &str, bytes: Vec<u8>) -> Result<(), BusError> {
+        Zenoh::put_raw(self, &self.key(topic_name), bytes)
+    }
+
+    fn any_subscriber(&self, stats: Arc<BusStats>) -> Result<crate::AnySubscriber, BusError> {
+        Zenoh::any_subscriber(self, stats).map(crate::AnySubscriber::new)
+    }
+}
+
+impl<M: Message> transport::PubPort<M> for PubPort {
+    #[inline]
+    fn send(&mut self, msg: &M, _: bool) -> Result<(), BusError> {
+        PubPort::send(self, msg)
+    }
+
+    fn watch_routes(
+        &mut self,
+        routed: impl Fn(bool) + Send + Sync + 'static,
+    ) -> Result<(), BusError> {
+        self.on_matching(routed)
+    }
+
+    #[inline]
+    fn listened(&self) -> bool {
+        self.listened
+            .as_ref()
+            .is_some_and(|l| l.load(Ordering::Relaxed))
+    }
+}
+
+impl<M: Message> transport::SubPort<M> for SubPort {
+    #[inline]
+    fn try_recv(&mut self, stats: &BusStats) -> Result<Option<M>, BusError> {
+        SubPort::try_recv(self, stats)
+    }
+
+    fn wait(&mut self, timeout: Duration, stats: &BusStats) -> Result<Option<M>, BusError> {
+        self.recv_timeout(timeout, stats)
+    }
+}
+
 /// Whether a topic's messages leave at once (zenoh's express) or may wait in the link's
 /// batch. Only the clock's tick is express: every participant waits for it, and it pushes
 /// out the batch of its priority with it, so the data of the clock's process go in the same
@@ -207,36 +329,30 @@ fn express(topic: &TopicInfo) -> bool {
 
 /// Publishing end.
 #[derive(Debug)]
-pub(crate) struct PubPort {
+pub struct PubPort {
     // Before the publisher: fields drop in order, and the listener must go first (after
     // the publisher it is already gone, and zenoh logs an error).
     matching: Option<zenoh::matching::MatchingListener<()>>,
+    /// For a kept topic: whether zenoh knows a matching subscriber (of another process).
+    listened: Option<Arc<AtomicBool>>,
     publisher: Publisher<'static>,
     buf: Vec<u8>,
     topic: &'static TopicInfo,
 }
 
 impl PubPort {
-    /// Keeps `node`'s matched bit of `topic` equal to whether this publisher knows a
-    /// matching subscriber (zenoh calls back on every change, and at once if it matches).
-    pub(crate) fn watch_matching(
-        &mut self,
-        node: Arc<crate::node::NodeShared>,
-        topic: usize,
-    ) -> Result<(), BusError> {
-        self.on_matching(move |matching| node.set_matched(topic, matching))
-    }
-
-    /// A flag that follows whether this publisher knows a matching subscriber, for a
-    /// kept topic's publisher (`Bus::open_keeping_local`), which puts only then.
-    pub(crate) fn watch_listeners(&mut self) -> Result<Arc<AtomicBool>, BusError> {
+    /// Keeps a flag that follows whether this publisher knows a matching subscriber, for
+    /// a kept topic's publisher (`Bus::open_keeping_local`), which puts only then.
+    fn watch_listeners(&mut self) -> Result<(), BusError> {
         let listened = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&listened);
         self.on_matching(move |matching| flag.store(matching, Ordering::Relaxed))?;
-        Ok(listened)
+        self.listened = Some(listened);
+        Ok(())
     }
 
-    /// Calls `f` with whether this publisher knows a matching subscriber, on every change.
+    /// Calls `f` with whether this publisher knows a matching subscriber, on every change
+    /// (and at once if it matches).
     fn on_matching(&mut self, f: impl Fn(bool) + Send + Sync + 'static) -> Result<(), BusError> {
         let listener = self
             .publisher
@@ -267,7 +383,7 @@ impl PubPort {
 
 /// Receiving end.
 #[derive(Debug)]
-pub(crate) struct SubPort {
+pub struct SubPort {
     subscriber: Subscriber<FifoChannelHandler<Sample>>,
     topic: &'static TopicInfo,
     /// The topic's own key: a sample on any other key (a wildcard put matching it) is

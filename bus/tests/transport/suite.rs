@@ -129,26 +129,28 @@ pub fn is_refused_naming_the_backend<T: std::fmt::Debug>(
     );
 }
 
-/// Stamps every conformance test out for one harness, as a module named `$name`.
+/// Stamps every conformance test out for one transport (a `Transport` impl), as a module
+/// named `$name`.
 #[macro_export]
 macro_rules! instantiate_transport_conformance {
-    ($name:ident, $harness:ty) => {
+    ($name:ident, $transport:ty) => {
         mod $name {
             use std::time::Duration;
 
             use sailbench_bus::lockstep::{run_participant, Clock, RunSpec};
+            use sailbench_bus::transport::Transport;
             use sailbench_bus::{node_id, DropReason, Node};
             use sailbench_bus_schema::{wire, COMPASS};
 
-            use $crate::harness::Harness;
+            use $crate::harness::open;
             use $crate::suite::*;
 
-            type H = $harness;
+            type T = $transport;
 
             #[test]
             fn a_message_crosses_whole_with_its_stamp_and_source() {
-                let (_h, pc, boat) = H::open("whole");
-                assert_eq!(pc.kind(), H::KIND);
+                let (_h, pc, boat) = open::<T>("whole");
+                assert_eq!(pc.kind(), T::KIND);
                 let (_a, mut publisher, _b, mut sub) = compass_pair(&pc, &boat);
                 publisher.publish(1_000, compass(42.5)).expect("publish");
                 let m = recv(&mut sub);
@@ -160,7 +162,7 @@ macro_rules! instantiate_transport_conformance {
 
             #[test]
             fn messages_keep_their_order_and_none_is_lost() {
-                let (_h, pc, boat) = H::open("order");
+                let (_h, pc, boat) = open::<T>("order");
                 let (_a, mut publisher, _b, mut sub) = compass_pair(&pc, &boat);
                 // Headings a compass may read ((-180, 180]), each a distinct value.
                 let heading = |i: u64| i as f32 * 0.5 - 50.0;
@@ -182,7 +184,7 @@ macro_rules! instantiate_transport_conformance {
 
             #[test]
             fn drain_hands_out_only_what_was_stamped_before_now() {
-                let (_h, pc, boat) = H::open("drain");
+                let (_h, pc, boat) = open::<T>("drain");
                 let (_a, mut publisher, _b, mut sub) = compass_pair(&pc, &boat);
                 for t in [1_000, 2_000, 3_000] {
                     publisher.publish(t, compass(1.0)).expect("publish");
@@ -195,7 +197,7 @@ macro_rules! instantiate_transport_conformance {
 
             #[test]
             fn a_clock_in_one_process_steps_the_participants_of_another() {
-                let (_h, pc, boat) = H::open("lockstep");
+                let (_h, pc, boat) = open::<T>("lockstep");
                 let mut clock = Clock::new(&pc, 2, LIMIT)
                     .expect("clock")
                     .with_names(["physics", "pid"]);
@@ -232,10 +234,10 @@ macro_rules! instantiate_transport_conformance {
 
             #[test]
             fn bytes_from_another_schema_or_garbage_are_dropped_and_counted_by_name() {
-                let (_h, pc, boat) = H::open("bytes");
+                let (_h, pc, boat) = open::<T>("bytes");
                 let (_a, mut publisher, _b, mut sub) = compass_pair(&pc, &boat);
                 let topic = COMPASS.name();
-                if !H::CARRIES_BYTES {
+                if !T::CARRIES_BYTES {
                     let r = pc.put_raw(topic, vec![1, 2, 3]);
                     is_refused_naming_the_backend(r, pc.kind().name());
                     return;
@@ -261,8 +263,8 @@ macro_rules! instantiate_transport_conformance {
 
             #[test]
             fn a_peer_that_ends_is_seen_to_go_or_liveliness_is_refused_by_name() {
-                let (_h, pc, boat) = H::open("live");
-                if !H::CARRIES_BYTES {
+                let (_h, pc, boat) = open::<T>("live");
+                if !T::CARRIES_BYTES {
                     is_refused_naming_the_backend(boat.link_watch(), boat.kind().name());
                     return;
                 }
@@ -285,7 +287,7 @@ macro_rules! instantiate_transport_conformance {
 
             #[test]
             fn when_the_publishing_process_ends_its_subscribers_wait_and_do_not_fail() {
-                let (_h, pc, boat) = H::open("end");
+                let (_h, pc, boat) = open::<T>("end");
                 let (a, mut publisher, _b, mut sub) = compass_pair(&pc, &boat);
                 publisher.publish(1_000, compass(3.0)).expect("publish");
                 assert_eq!(recv(&mut sub).heading_deg, 3.0);
