@@ -192,10 +192,7 @@ pub struct PubPort<M> {
 
 impl<M> std::fmt::Debug for PubPort<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("PubPort")
-            .field("topic", &self.topic)
-            .field("subscribers", &self.links.len())
-            .finish()
+        crate::port::fmt_port(f, "PubPort", &self.topic, ("subscribers", self.links.len() as u64))
     }
 }
 
@@ -288,10 +285,7 @@ pub struct SubPort<M: Message> {
 
 impl<M: Message> std::fmt::Debug for SubPort<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SubPort")
-            .field("topic", &self.topic)
-            .field("rings", &self.rings.len())
-            .finish()
+        crate::port::fmt_port(f, "SubPort", &self.topic, ("rings", self.rings.len() as u64))
     }
 }
 

@@ -195,6 +195,20 @@ impl Drop for IoxBus {
     }
 }
 
+/// What iceoryx2 answered when a `port` on `topic` could not be made, after `what`.
+fn port_error(
+    port: &'static str,
+    topic: &'static TopicInfo,
+    what: &'static str,
+) -> impl Fn(&dyn std::fmt::Debug) -> BusError {
+    move |e| BusError::Port {
+        port,
+        topic: topic.name,
+        backend: NAME,
+        reason: format!("{what}{e:?}"),
+    }
+}
+
 fn schema_attribute() -> Result<(AttributeKey, AttributeValue), BusError> {
     let key = AttributeKey::new(SCHEMA_KEY.as_bytes())
         .map_err(|e| BusError::backend(NAME, format!("{e:?}")))?;
@@ -267,33 +281,33 @@ impl IoxBus {
                         detail: format!("iceoryx2 refused to open the service: {open:?}"),
                     }
                 }
-                other => BusError::Port {
-                    port,
-                    topic: topic.name,
-                    backend: NAME,
-                    reason: format!("{other:?}"),
-                },
+                other => port_error(port, topic, "")(&other),
             })
     }
 
-    fn event(
+    /// The topic's wake end for a `port` (a notifier or a listener on its event service,
+    /// made by `make`) if the topic `wakes`.
+    fn wake_end<T, E: std::fmt::Debug>(
         &self,
         topic: &'static TopicInfo,
         port: &'static str,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, BusError> {
-        self.node
+        wakes: bool,
+        make: impl FnOnce(&iceoryx2::service::port_factory::event::PortFactory<Svc>) -> Result<T, E>,
+    ) -> Result<Option<T>, BusError> {
+        if !wakes {
+            return Ok(None);
+        }
+        let err = port_error(port, topic, "wake event: ");
+        let event = self
+            .node
             .service_builder(&self.service_name(topic.name, "/wake")?)
             .event()
             .max_nodes(MAX_NODES)
             .max_listeners(64)
             .max_notifiers(64)
             .open_or_create()
-            .map_err(|e| BusError::Port {
-                port,
-                topic: topic.name,
-                backend: NAME,
-                reason: format!("wake event: {e:?}"),
-            })
+            .map_err(|e| err(&e))?;
+        make(&event).map(Some).map_err(|e| err(&e))
     }
 
     pub(crate) fn publisher<M: Message>(
@@ -301,24 +315,14 @@ impl IoxBus {
         topic: &'static TopicInfo,
         wakes: bool,
     ) -> Result<PubPort<M>, BusError> {
-        let err = |e: &dyn std::fmt::Debug| BusError::Port {
-            port: "publisher",
-            topic: topic.name,
-            backend: NAME,
-            reason: format!("{e:?}"),
-        };
         let service = self.pubsub::<M>(topic, "publisher")?;
-        let publisher = service.publisher_builder().create().map_err(|e| err(&e))?;
-        let notifier = if wakes {
-            Some(
-                self.event(topic, "publisher")?
-                    .notifier_builder()
-                    .create()
-                    .map_err(|e| err(&e))?,
-            )
-        } else {
-            None
-        };
+        let publisher = service
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_error("publisher", topic, "")(&e))?;
+        let notifier = self.wake_end(topic, "publisher", wakes, |ev| {
+            ev.notifier_builder().create()
+        })?;
         Ok(PubPort {
             publisher,
             notifier,
@@ -332,28 +336,15 @@ impl IoxBus {
         topic: &'static TopicInfo,
         wakes: bool,
     ) -> Result<SubPort<M>, BusError> {
-        let err = |e: &dyn std::fmt::Debug| BusError::Port {
-            port: "subscriber",
-            topic: topic.name,
-            backend: NAME,
-            reason: format!("{e:?}"),
-        };
         let service = self.pubsub::<M>(topic, "subscriber")?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(SUBSCRIBER_BUFFER)
             .create()
-            .map_err(|e| err(&e))?;
-        let listener = if wakes {
-            Some(
-                self.event(topic, "subscriber")?
-                    .listener_builder()
-                    .create()
-                    .map_err(|e| err(&e))?,
-            )
-        } else {
-            None
-        };
+            .map_err(|e| port_error("subscriber", topic, "")(&e))?;
+        let listener = self.wake_end(topic, "subscriber", wakes, |ev| {
+            ev.listener_builder().create()
+        })?;
         Ok(SubPort {
             subscriber,
             listener,

@@ -56,6 +56,19 @@ impl<M: Message> PubInner<M> {
     }
 }
 
+/// How a port shows in `{:?}`: what it is, its topic and one count.
+pub(crate) fn fmt_port(
+    f: &mut std::fmt::Formatter<'_>,
+    what: &str,
+    topic: &dyn std::fmt::Debug,
+    count: (&str, u64),
+) -> std::fmt::Result {
+    f.debug_struct(what)
+        .field("topic", topic)
+        .field(count.0, &count.1)
+        .finish()
+}
+
 /// Publishes messages of type `M` on one topic.
 ///
 /// [`Publisher::publish`] stamps the header: the time the caller gives (the step's sim time),
@@ -70,10 +83,7 @@ pub struct Publisher<M: Message> {
 
 impl<M: Message> std::fmt::Debug for Publisher<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Publisher")
-            .field("topic", &self.topic.name())
-            .field("seq", &self.seq)
-            .finish()
+        fmt_port(f, "Publisher", &self.topic.name(), ("seq", self.seq))
     }
 }
 
@@ -178,10 +188,7 @@ pub struct Subscriber<M: Message> {
 
 impl<M: Message> std::fmt::Debug for Subscriber<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Subscriber")
-            .field("topic", &self.topic.name())
-            .field("received", &self.received)
-            .finish()
+        fmt_port(f, "Subscriber", &self.topic.name(), ("received", self.received))
     }
 }
 
