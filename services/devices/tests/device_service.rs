@@ -14,6 +14,22 @@ fn ctx(step: u64) -> StepCtx {
     }
 }
 
+fn rudder_cmd(left_deg: f32, right_deg: f32) -> RudderCommand {
+    RudderCommand {
+        header: Header::default(),
+        left_deg,
+        right_deg,
+    }
+}
+
+fn motor_cmd(left_duty: f32, right_duty: f32) -> MotorCommand {
+    MotorCommand {
+        header: Header::default(),
+        left_duty,
+        right_duty,
+    }
+}
+
 #[test]
 fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
     let bus = Bus::in_process();
@@ -31,26 +47,8 @@ fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
     let mut motors = pc.subscriber(MOTOR_STATE).expect("sub");
 
     shared.lock().expect("lock").compass_raw_deg = 30.0;
-    rudder
-        .publish(
-            0,
-            RudderCommand {
-                header: Header::default(),
-                left_deg: 55.0,
-                right_deg: -10.0,
-            },
-        )
-        .expect("pub");
-    motor
-        .publish(
-            0,
-            MotorCommand {
-                header: Header::default(),
-                left_duty: 0.5,
-                right_duty: 2.0,
-            },
-        )
-        .expect("pub");
+    rudder.publish(0, rudder_cmd(55.0, -10.0)).expect("pub");
+    motor.publish(0, motor_cmd(0.5, 2.0)).expect("pub");
     svc.step(&ctx(1)).expect("step");
     let d = shared.lock().expect("lock").clone();
     assert_eq!(
@@ -79,14 +77,7 @@ fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
     // The compass dies: it is counted, the rudders keep being driven and reported.
     shared.lock().expect("lock").compass_offline = true;
     rudder
-        .publish(
-            ctx(2).now_ns,
-            RudderCommand {
-                header: Header::default(),
-                left_deg: 5.0,
-                right_deg: 5.0,
-            },
-        )
+        .publish(ctx(2).now_ns, rudder_cmd(5.0, 5.0))
         .expect("pub");
     svc.step(&ctx(3))
         .expect("a dead compass must not fail the step");
@@ -100,14 +91,7 @@ fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
 
     // A command the ESCs reject (NaN) puts the motors into their safe state.
     motor
-        .publish(
-            ctx(3).now_ns,
-            MotorCommand {
-                header: Header::default(),
-                left_duty: f32::NAN,
-                right_duty: 0.3,
-            },
-        )
+        .publish(ctx(3).now_ns, motor_cmd(f32::NAN, 0.3))
         .expect("pub");
     svc.step(&ctx(4)).expect("step");
     let d = shared.lock().expect("lock").clone();
@@ -128,24 +112,11 @@ fn commands_from_a_source_that_is_not_the_controller_are_ignored_and_counted() {
     let mut good = motor_ctl.publisher(MOTOR_CMD).expect("pub");
     let mut bad = intruder.publisher(MOTOR_CMD).expect("pub");
     let mut bad_rudder = intruder.publisher(RUDDER_CMD).expect("pub");
-    let cmd = |duty: f32| MotorCommand {
-        header: Header::default(),
-        left_duty: duty,
-        right_duty: 0.0,
-    };
+    let cmd = |duty: f32| motor_cmd(duty, 0.0);
     for _ in 0..3 {
         bad.publish(0, cmd(0.777)).expect("pub");
     }
-    bad_rudder
-        .publish(
-            0,
-            RudderCommand {
-                header: Header::default(),
-                left_deg: 30.0,
-                right_deg: 30.0,
-            },
-        )
-        .expect("pub");
+    bad_rudder.publish(0, rudder_cmd(30.0, 30.0)).expect("pub");
     svc.step(&ctx(1)).expect("step");
     let d = shared.lock().expect("lock").clone();
     assert!(!d.motors.armed, "a foreign command armed the motors");

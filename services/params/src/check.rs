@@ -140,37 +140,38 @@ impl Check<'_> {
         }
     }
 
-    /// `lo <= v <= hi`.
-    pub fn closed(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
-        let expected = format!("a number in [{lo}, {hi}]");
+    /// A finite `v` for which `inside` holds, or an error saying `expected`.
+    fn within(
+        &self,
+        key: &str,
+        v: f64,
+        expected: String,
+        inside: impl FnOnce(f64) -> bool,
+    ) -> Result<(), ParamsError> {
         self.finite(key, v, &expected)?;
-        if (lo..=hi).contains(&v) {
+        if inside(v) {
             Ok(())
         } else {
             Err(self.out(key, v, expected))
         }
+    }
+
+    /// `lo <= v <= hi`.
+    pub fn closed(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
+        let expected = format!("a number in [{lo}, {hi}]");
+        self.within(key, v, expected, |v| (lo..=hi).contains(&v))
     }
 
     /// `lo < v <= hi`.
     pub fn open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
         let expected = format!("a number in ({lo}, {hi}]");
-        self.finite(key, v, &expected)?;
-        if v > lo && v <= hi {
-            Ok(())
-        } else {
-            Err(self.out(key, v, expected))
-        }
+        self.within(key, v, expected, |v| v > lo && v <= hi)
     }
 
     /// `lo <= v < hi` (a probability that must leave some frames, say).
     pub fn half_open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
         let expected = format!("a number in [{lo}, {hi})");
-        self.finite(key, v, &expected)?;
-        if v >= lo && v < hi {
-            Ok(())
-        } else {
-            Err(self.out(key, v, expected))
-        }
+        self.within(key, v, expected, |v| v >= lo && v < hi)
     }
 
     /// An integer in `[lo, hi]`.

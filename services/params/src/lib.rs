@@ -8,6 +8,8 @@ mod check;
 mod error;
 mod file;
 pub mod provenance;
+#[doc(hidden)]
+pub mod testing;
 mod toml_keys;
 
 pub use check::{

@@ -1,7 +1,10 @@
 //! Every shipped parameter file parses; each kind of bad value is rejected
 //! with a message naming the file, the key, the value and what was expected.
 
-use sailbench_params::ParamsFile;
+use sailbench_params::testing::{
+    assert_dir_holds_shipped, assert_keys_commented, assert_mentions, assert_missing_file_named,
+    rejection, replace_key, shipped,
+};
 use sailbench_physics::params::{BOAT_TOML, POOL_TOML};
 use sailbench_physics::{BoatParams, EnvParams, Params, ParamsError};
 use std::path::Path;
@@ -12,23 +15,10 @@ fn params_dir() -> &'static Path {
 
 #[test]
 fn every_shipped_parameter_file_parses() {
-    let mut seen = 0;
-    for entry in std::fs::read_dir(params_dir()).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml") {
-            match path.file_name().and_then(|n| n.to_str()) {
-                Some("boat.toml") => {
-                    BoatParams::load(&path).unwrap();
-                }
-                Some("pool.toml") => {
-                    EnvParams::load(&path).unwrap();
-                }
-                other => panic!("unexpected parameter file {other:?}: add it to this test"),
-            }
-            seen += 1;
-        }
-    }
-    assert_eq!(seen, 2);
+    assert_dir_holds_shipped(
+        params_dir(),
+        &[shipped::<BoatParams>(), shipped::<EnvParams>()],
+    );
     let from_disk = Params::load_dir(params_dir()).unwrap();
     assert_eq!(
         from_disk,
@@ -40,13 +30,7 @@ fn every_shipped_parameter_file_parses() {
 #[test]
 fn every_shipped_key_has_a_comment() {
     for (name, text) in [("boat.toml", BOAT_TOML), ("pool.toml", POOL_TOML)] {
-        for line in text.lines() {
-            let t = line.trim();
-            if t.is_empty() || t.starts_with('#') || t.starts_with('[') {
-                continue;
-            }
-            assert!(t.contains('#'), "{name}: key without a comment: {t}");
-        }
+        assert_keys_commented(name, text);
     }
 }
 
@@ -60,33 +44,10 @@ fn defaults_match_the_paper() {
     assert_eq!(p.boat.rudder.max_angle_deg, 40.0);
 }
 
-fn replace_line(text: &str, key: &str, new_line: &str) -> String {
-    let mut done = false;
-    let out: Vec<String> = text
-        .lines()
-        .map(|l| {
-            if !done && l.trim_start().starts_with(&format!("{key} ")) {
-                done = true;
-                new_line.to_owned()
-            } else {
-                l.to_owned()
-            }
-        })
-        .collect();
-    assert!(done, "key {key} not found");
-    out.join("\n")
-}
-
 fn boat_error(text: &str) -> (ParamsError, String) {
-    let e = BoatParams::from_toml_str(text, "params/boat.toml").unwrap_err();
+    let e = rejection::<BoatParams>(text);
     let msg = e.to_string();
     (e, msg)
-}
-
-fn assert_mentions(msg: &str, parts: &[&str]) {
-    for p in parts {
-        assert!(msg.contains(p), "message {msg:?} does not mention {p:?}");
-    }
 }
 
 #[test]
@@ -115,7 +76,7 @@ fn unknown_table_is_rejected() {
 
 #[test]
 fn nan_is_rejected_with_the_expected_range() {
-    let text = replace_line(BOAT_TOML, "mass_kg", "mass_kg = nan");
+    let text = replace_key(BOAT_TOML, "", "mass_kg", "mass_kg = nan");
     let (e, msg) = boat_error(&text);
     assert!(matches!(e, ParamsError::NotFinite { .. }), "{e:?}");
     assert_mentions(
@@ -126,7 +87,7 @@ fn nan_is_rejected_with_the_expected_range() {
 
 #[test]
 fn infinity_is_rejected() {
-    let text = replace_line(BOAT_TOML, "area_m2", "area_m2 = inf");
+    let text = replace_key(BOAT_TOML, "", "area_m2", "area_m2 = inf");
     let (e, msg) = boat_error(&text);
     assert!(matches!(e, ParamsError::NotFinite { .. }), "{e:?}");
     assert_mentions(&msg, &["params/boat.toml", "sail.area_m2", "inf", "(0, 1]"]);
@@ -134,7 +95,7 @@ fn infinity_is_rejected() {
 
 #[test]
 fn wrong_type_is_rejected_with_key_value_and_type() {
-    let text = replace_line(BOAT_TOML, "max_thrust_n", "max_thrust_n = \"strong\"");
+    let text = replace_key(BOAT_TOML, "", "max_thrust_n", "max_thrust_n = \"strong\"");
     let (e, msg) = boat_error(&text);
     assert!(matches!(e, ParamsError::WrongType { .. }), "{e:?}");
     assert_mentions(
@@ -150,7 +111,7 @@ fn wrong_type_is_rejected_with_key_value_and_type() {
 
 #[test]
 fn out_of_range_is_rejected_with_key_value_and_range() {
-    let text = replace_line(BOAT_TOML, "max_angle_deg", "max_angle_deg = 120.0");
+    let text = replace_key(BOAT_TOML, "", "max_angle_deg", "max_angle_deg = 120.0");
     let (e, msg) = boat_error(&text);
     assert!(matches!(e, ParamsError::OutOfRange { .. }), "{e:?}");
     assert_mentions(
@@ -158,8 +119,8 @@ fn out_of_range_is_rejected_with_key_value_and_range() {
         &["params/boat.toml", "sail.max_angle_deg", "120", "(0, 90]"],
     );
 
-    let text = replace_line(POOL_TOML, "dt_s", "dt_s = -0.01");
-    let e = EnvParams::from_toml_str(&text, "params/pool.toml").unwrap_err();
+    let text = replace_key(POOL_TOML, "", "dt_s", "dt_s = -0.01");
+    let e = rejection::<EnvParams>(&text);
     assert_mentions(
         &e.to_string(),
         &["params/pool.toml", "sim.dt_s", "-0.01", "(0, 0.1]"],
@@ -168,7 +129,7 @@ fn out_of_range_is_rejected_with_key_value_and_range() {
 
 #[test]
 fn nested_key_out_of_range_names_the_full_path() {
-    let text = replace_line(BOAT_TOML, "stall_angle_deg", "stall_angle_deg = 75.0");
+    let text = replace_key(BOAT_TOML, "", "stall_angle_deg", "stall_angle_deg = 75.0");
     let (_, msg) = boat_error(&text);
     assert_mentions(&msg, &["sail.aero.stall_angle_deg", "75", "(0, 60]"]);
 }
@@ -187,15 +148,13 @@ fn missing_key_is_rejected() {
 
 #[test]
 fn syntax_error_names_file_and_line() {
-    let text = replace_line(POOL_TOML, "width_m", "width_m = = 8");
-    let e = EnvParams::from_toml_str(&text, "params/pool.toml").unwrap_err();
+    let text = replace_key(POOL_TOML, "", "width_m", "width_m = = 8");
+    let e = rejection::<EnvParams>(&text);
     assert!(matches!(e, ParamsError::Syntax { .. }), "{e:?}");
     assert_mentions(&e.to_string(), &["params/pool.toml", "line"]);
 }
 
 #[test]
 fn missing_file_is_an_error_not_a_panic() {
-    let e = BoatParams::load(Path::new("/nonexistent/boat.toml")).unwrap_err();
-    assert!(matches!(e, ParamsError::Read { .. }));
-    assert_mentions(&e.to_string(), &["/nonexistent/boat.toml"]);
+    assert_missing_file_named::<BoatParams>();
 }

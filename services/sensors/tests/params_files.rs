@@ -1,6 +1,10 @@
 //! Every shipped parameter file parses and matches the paper; each kind of
 //! bad value is rejected with a message naming file, key, value, expected.
 
+use sailbench_params::testing::{
+    assert_dir_holds_shipped, assert_keys_commented, assert_mentions, assert_missing_file_named,
+    rejection, replace_key, shipped,
+};
 use sailbench_params::{ParamsFile, ShippedFile};
 use sailbench_sensors::electrical_params::ELECTRICAL_TOML;
 use sailbench_sensors::sensors_params::SENSORS_TOML;
@@ -14,32 +18,14 @@ fn params_dir() -> &'static Path {
 
 #[test]
 fn every_shipped_params_file_parses() {
-    let mut seen = 0;
-    for entry in std::fs::read_dir(params_dir()).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml") {
-            match path.file_name().and_then(|n| n.to_str()) {
-                Some("star.toml") => {
-                    assert_eq!(StarParams::load(&path).unwrap(), StarParams::shipped())
-                }
-                Some("sensors.toml") => {
-                    assert_eq!(
-                        SensorsParams::load(&path).unwrap(),
-                        SensorsParams::shipped()
-                    )
-                }
-                Some("electrical.toml") => {
-                    assert_eq!(
-                        ElectricalParams::load(&path).unwrap(),
-                        ElectricalParams::shipped()
-                    )
-                }
-                other => panic!("unexpected parameter file {other:?}: add it to this test"),
-            }
-            seen += 1;
-        }
-    }
-    assert_eq!(seen, 3);
+    assert_dir_holds_shipped(
+        params_dir(),
+        &[
+            shipped::<StarParams>(),
+            shipped::<SensorsParams>(),
+            shipped::<ElectricalParams>(),
+        ],
+    );
 }
 
 #[test]
@@ -49,13 +35,7 @@ fn every_shipped_key_has_a_comment() {
         ("sensors.toml", SENSORS_TOML),
         ("electrical.toml", ELECTRICAL_TOML),
     ] {
-        for line in text.lines() {
-            let t = line.trim();
-            if t.is_empty() || t.starts_with('#') || (t.starts_with('[') && !t.starts_with("[[")) {
-                continue;
-            }
-            assert!(t.contains('#'), "{name}: key without a comment: {t}");
-        }
+        assert_keys_commented(name, text);
     }
 }
 
@@ -75,45 +55,13 @@ fn defaults_match_the_paper() {
     assert_eq!((n.sail.min_deg, n.sail.max_deg), (-90.0, 90.0));
 }
 
-/// Replaces the first line whose key is `key` (inside `[section]` if given,
-/// or the `nth` `[[cameras]]` entry for camera keys).
-fn replace(text: &str, section: &str, key: &str, new_line: &str) -> String {
-    let mut in_section = section.is_empty();
-    let mut done = false;
-    let out: Vec<String> = text
-        .lines()
-        .map(|l| {
-            let t = l.trim_start();
-            if t.starts_with('[') {
-                in_section = t.starts_with(section);
-            }
-            if !done && in_section && t.starts_with(&format!("{key} ")) {
-                done = true;
-                new_line.to_owned()
-            } else {
-                l.to_owned()
-            }
-        })
-        .collect();
-    assert!(done, "key {key} not found");
-    out.join("\n")
-}
-
-fn assert_names(e: &ParamsError, parts: &[&str]) {
-    let msg = e.to_string();
-    println!("{msg}");
-    for p in parts {
-        assert!(msg.contains(p), "`{msg}` lacks `{p}`");
-    }
-}
-
 #[test]
 fn out_of_range_value_is_rejected() {
-    let t = replace(ELECTRICAL_TOML, "[battery]", "empty_v", "empty_v = 8.6");
-    let e = ElectricalParams::from_toml_str(&t, "params/electrical.toml").unwrap_err();
+    let t = replace_key(ELECTRICAL_TOML, "[battery]", "empty_v", "empty_v = 8.6");
+    let e = rejection::<ElectricalParams>(&t);
     assert!(matches!(e, ParamsError::OutOfRange { .. }), "{e:?}");
-    assert_names(
-        &e,
+    assert_mentions(
+        &e.to_string(),
         &[
             "params/electrical.toml",
             "battery.empty_v",
@@ -121,10 +69,10 @@ fn out_of_range_value_is_rejected() {
             "[0, 8.4)",
         ],
     );
-    let t = replace(SENSORS_TOML, "[rudder_left]", "max_deg", "max_deg = 45.0");
-    let e = SensorsParams::from_toml_str(&t, "params/sensors.toml").unwrap_err();
-    assert_names(
-        &e,
+    let t = replace_key(SENSORS_TOML, "[rudder_left]", "max_deg", "max_deg = 45.0");
+    let e = rejection::<SensorsParams>(&t);
+    assert_mentions(
+        &e.to_string(),
         &[
             "params/sensors.toml",
             "rudder_left.max_deg",
@@ -132,15 +80,15 @@ fn out_of_range_value_is_rejected() {
             "[0, 40]",
         ],
     );
-    let t = replace(
+    let t = replace_key(
         STAR_TOML,
         "[detection]",
         "dropout_probability",
         "dropout_probability = 1.0",
     );
-    let e = StarParams::from_toml_str(&t, "params/star.toml").unwrap_err();
-    assert_names(
-        &e,
+    let e = rejection::<StarParams>(&t);
+    assert_mentions(
+        &e.to_string(),
         &[
             "params/star.toml",
             "detection.dropout_probability",
@@ -167,30 +115,33 @@ fn camera_key_errors_name_the_array_entry() {
         }
     }
     let e = StarParams::from_toml_str(&t, "star.toml").unwrap_err();
-    assert_names(
-        &e,
+    assert_mentions(
+        &e.to_string(),
         &["star.toml", "cameras[2].yaw_deg", "200", "[-180, 180]"],
     );
     // Wrong type inside an array entry.
     let t = t.replace("yaw_deg = 200.0", "yaw_deg = \"north\"");
     let e = StarParams::from_toml_str(&t, "star.toml").unwrap_err();
     assert!(matches!(e, ParamsError::WrongType { .. }), "{e:?}");
-    assert_names(&e, &["star.toml", "cameras[2].yaw_deg", "\"north\"", "f64"]);
+    assert_mentions(
+        &e.to_string(),
+        &["star.toml", "cameras[2].yaw_deg", "\"north\"", "f64"],
+    );
 }
 
 #[test]
 fn non_finite_values_are_rejected() {
     for bad in ["nan", "inf", "-inf"] {
-        let t = replace(
+        let t = replace_key(
             SENSORS_TOML,
             "[compass]",
             "noise_std_deg",
             &format!("noise_std_deg = {bad}"),
         );
-        let e = SensorsParams::from_toml_str(&t, "params/sensors.toml").unwrap_err();
+        let e = rejection::<SensorsParams>(&t);
         assert!(matches!(e, ParamsError::NotFinite { .. }), "{e:?}");
-        assert_names(
-            &e,
+        assert_mentions(
+            &e.to_string(),
             &["params/sensors.toml", "compass.noise_std_deg", "[0, 45]"],
         );
     }
@@ -198,16 +149,16 @@ fn non_finite_values_are_rejected() {
 
 #[test]
 fn wrong_type_is_rejected() {
-    let t = replace(
+    let t = replace_key(
         ELECTRICAL_TOML,
         "[ina219]",
         "shunt_ohm",
         "shunt_ohm = \"0.1\"",
     );
-    let e = ElectricalParams::from_toml_str(&t, "params/electrical.toml").unwrap_err();
+    let e = rejection::<ElectricalParams>(&t);
     assert!(matches!(e, ParamsError::WrongType { .. }), "{e:?}");
-    assert_names(
-        &e,
+    assert_mentions(
+        &e.to_string(),
         &[
             "params/electrical.toml",
             "ina219.shunt_ohm",
@@ -215,24 +166,27 @@ fn wrong_type_is_rejected() {
             "f64",
         ],
     );
-    let t = replace(STAR_TOML, "[intrinsics]", "width_px", "width_px = 1280.5");
-    let e = StarParams::from_toml_str(&t, "params/star.toml").unwrap_err();
+    let t = replace_key(STAR_TOML, "[intrinsics]", "width_px", "width_px = 1280.5");
+    let e = rejection::<StarParams>(&t);
     assert!(matches!(e, ParamsError::WrongType { .. }), "{e:?}");
-    assert_names(&e, &["params/star.toml", "intrinsics.width_px", "1280.5"]);
+    assert_mentions(
+        &e.to_string(),
+        &["params/star.toml", "intrinsics.width_px", "1280.5"],
+    );
 }
 
 #[test]
 fn unknown_and_missing_keys_are_rejected() {
-    let t = replace(
+    let t = replace_key(
         ELECTRICAL_TOML,
         "[load]",
         "motor_exponent",
         "motor_exponent = 1.5\nmotor_exponnent = 1.5",
     );
-    let e = ElectricalParams::from_toml_str(&t, "params/electrical.toml").unwrap_err();
+    let e = rejection::<ElectricalParams>(&t);
     assert!(matches!(e, ParamsError::UnknownKey { .. }), "{e:?}");
-    assert_names(
-        &e,
+    assert_mentions(
+        &e.to_string(),
         &[
             "params/electrical.toml",
             "load.motor_exponnent",
@@ -240,25 +194,24 @@ fn unknown_and_missing_keys_are_rejected() {
             "motor_exponent",
         ],
     );
-    let t = replace(SENSORS_TOML, "[sail]", "initial_deg", "");
-    let e = SensorsParams::from_toml_str(&t, "params/sensors.toml").unwrap_err();
+    let t = replace_key(SENSORS_TOML, "[sail]", "initial_deg", "");
+    let e = rejection::<SensorsParams>(&t);
     assert!(matches!(e, ParamsError::MissingKey { .. }), "{e:?}");
-    assert_names(&e, &["params/sensors.toml", "initial_deg"]);
+    assert_mentions(&e.to_string(), &["params/sensors.toml", "initial_deg"]);
 }
 
 #[test]
 fn views_that_leave_the_pool_uncovered_are_rejected() {
-    let t = replace(STAR_TOML, "[intrinsics]", "focal_px", "focal_px = 1000.0");
-    let e = StarParams::from_toml_str(&t, "params/star.toml").unwrap_err();
+    let t = replace_key(STAR_TOML, "[intrinsics]", "focal_px", "focal_px = 1000.0");
+    let e = rejection::<StarParams>(&t);
     assert!(matches!(e, ParamsError::Coverage { .. }), "{e:?}");
-    assert_names(
-        &e,
+    assert_mentions(
+        &e.to_string(),
         &["params/star.toml", "cameras", "seen by no camera", "cover"],
     );
 }
 
 #[test]
 fn a_missing_file_names_the_path() {
-    let e = StarParams::load(Path::new("/nonexistent/star.toml")).unwrap_err();
-    assert_names(&e, &["/nonexistent/star.toml"]);
+    assert_missing_file_named::<StarParams>();
 }
