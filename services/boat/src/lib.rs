@@ -13,6 +13,7 @@
 mod codes;
 mod course;
 mod held;
+mod helm;
 mod motor;
 mod power;
 mod rudder;
@@ -21,6 +22,7 @@ mod sail;
 use std::path::Path;
 
 pub use course::CourseService;
+pub use helm::{HelmRule, HelmService};
 pub use motor::MotorService;
 pub use power::PowerService;
 pub use rudder::RudderService;

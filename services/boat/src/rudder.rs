@@ -1,38 +1,33 @@
-use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx};
+use sailbench_bus::{BusError, Node, StepCtx};
 use sailbench_bus_schema::*;
 use sailbench_control::{PidConfig, PidInput, RudderPid};
 
 use crate::codes;
-use crate::held::Held;
+use crate::helm::{HelmRule, HelmService};
 
 /// Rudder PID (eq. 1-2) on the compass toward the course controller's setpoint.
-#[derive(Debug)]
-pub struct RudderService {
-    compass: Held<CompassHeading>,
-    nav: Held<NavState>,
-    cmd: Publisher<RudderCommand>,
-    pid: RudderPid,
-}
+pub type RudderService = HelmService<RudderPid>;
 
 impl RudderService {
     /// A rudder service on `node`.
     pub fn new(node: &Node, cfg: PidConfig) -> Result<Self, BusError> {
-        Ok(Self {
-            compass: Held::new(node, COMPASS)?,
-            nav: Held::new(node, NAV)?,
-            cmd: node.publisher(RUDDER_CMD)?,
-            pid: RudderPid::new(cfg),
-        })
+        Self::with_rule(node, RudderPid::new(cfg))
     }
 }
 
-impl Service for RudderService {
-    fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
-        let now = ctx.now_ns;
-        let (Some(compass), Some(nav)) = (self.compass.update(now)?, self.nav.update(now)?) else {
-            return Ok(());
-        };
-        let out = self.pid.step(
+impl HelmRule for RudderPid {
+    type Command = RudderCommand;
+    const TOPIC: Topic<RudderCommand> = RUDDER_CMD;
+
+    /// Nothing until both a heading and a course state have arrived.
+    fn command(
+        &mut self,
+        compass: Option<CompassHeading>,
+        nav: Option<NavState>,
+        ctx: &StepCtx,
+    ) -> Option<RudderCommand> {
+        let (compass, nav) = (compass?, nav?);
+        let out = self.step(
             &PidInput {
                 setpoint_deg: f64::from(nav.heading_setpoint_deg),
                 heading_deg: f64::from(compass.heading_deg),
@@ -41,14 +36,10 @@ impl Service for RudderService {
             ctx.dt_s(),
         );
         let angle = out.rudder_deg as f32;
-        self.cmd.publish(
-            now,
-            RudderCommand {
-                header: Header::at(now),
-                left_deg: angle,
-                right_deg: angle,
-            },
-        )?;
-        Ok(())
+        Some(RudderCommand {
+            header: Header::at(ctx.now_ns),
+            left_deg: angle,
+            right_deg: angle,
+        })
     }
 }
