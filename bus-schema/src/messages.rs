@@ -7,21 +7,27 @@
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
+use crate::plausible::{
+    bad, finite32, finite64, heading, mask, slots, within, Implausible, Plausible,
+    MAX_BUS_VOLTAGE_V, MAX_CURRENT_A, RUDDER_LIMIT_DEG, SAIL_LIMIT_DEG,
+};
 use crate::topic::{FieldInfo, Message, Topic, TopicInfo};
-use crate::{Header, TOPIC_SLOTS};
+use crate::{Header, TOPIC_COUNT, TOPIC_SLOTS};
 
 mod codes;
 pub use codes::*;
 
-/// Defines message structs and their [`Message`] impls from one description, so the field
-/// table that feeds the schema fingerprint and the wire documentation cannot drift from the
-/// struct itself.
+/// Defines message structs, their [`Message`] impls and their [`Plausible`] checks from one
+/// description, so the field table that feeds the schema fingerprint and the wire
+/// documentation cannot drift from the struct itself, and a message's check is written
+/// beside it (`check(m) { ... }`: `Ok` when a working publisher could have sent `m`).
 macro_rules! messages {
     ($(
         $(#[doc = $doc:literal])*
         struct $name:ident {
             $( #[doc = $fdoc:literal] $field:ident : $fty:ty ),* $(,)?
         }
+        check($m:ident) $check:block
     )*) => {$(
         $(#[doc = $doc])*
         #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -52,6 +58,13 @@ macro_rules! messages {
             fn header(&self) -> &Header { &self.header }
             fn header_mut(&mut self) -> &mut Header { &mut self.header }
         }
+
+        impl Plausible for $name {
+            fn check(&self) -> Result<(), Implausible> {
+                let $m = self;
+                $check
+            }
+        }
     )*};
 }
 
@@ -64,6 +77,10 @@ messages! {
         speed_m_s: f32,
         /// Direction the wind blows FROM, degrees, pool frame (0 = +y, clockwise).
         from_deg: f32,
+    }
+    check(m) {
+        within("speed_m_s", m.speed_m_s, 0.0, 100.0, "speed in m/s")?;
+        heading("from_deg", f64::from(m.from_deg))
     }
 
     /// True pose and velocity of the boat, from the physics (truth log).
@@ -83,6 +100,14 @@ messages! {
         /// Yaw rate, degrees/s, clockwise positive.
         yaw_rate_deg_s: f64,
     }
+    check(m) {
+        finite64("x_m", m.x_m)?;
+        finite64("y_m", m.y_m)?;
+        heading("heading_deg", m.heading_deg)?;
+        finite64("surge_m_s", m.surge_m_s)?;
+        finite64("sway_m_s", m.sway_m_s)?;
+        finite64("yaw_rate_deg_s", m.yaw_rate_deg_s)
+    }
 
     /// Position fix of the boat from the STAr ceiling cameras (stitched world coordinates).
     struct CameraFix {
@@ -101,6 +126,21 @@ messages! {
         /// False when no camera sees the boat; x and y are then meaningless.
         valid: bool,
     }
+    check(m) {
+        within("quality", m.quality, 0.0, 1.0, "quality")?;
+        if m.camera > 5 && m.camera != 255 {
+            return Err(bad(
+                "camera",
+                m.camera,
+                "a camera from 0 to 5, or 255 for none",
+            ));
+        }
+        if m.valid {
+            finite32("x_m", m.x_m)?;
+            finite32("y_m", m.y_m)?;
+        }
+        Ok(())
+    }
 
     /// Compass heading measured on the boat.
     struct CompassHeading {
@@ -108,6 +148,9 @@ messages! {
         header: Header,
         /// Heading, degrees, 0 = +y (upwind), clockwise positive, (-180, 180].
         heading_deg: f32,
+    }
+    check(m) {
+        heading("heading_deg", f64::from(m.heading_deg))
     }
 
     /// Rudder angle command for the two rudders.
@@ -119,6 +162,11 @@ messages! {
         /// Right rudder, degrees; positive turns the bow to port. Limit +-40.
         right_deg: f32,
     }
+    check(m) {
+        let l = RUDDER_LIMIT_DEG;
+        within("left_deg", m.left_deg, -l, l, "angle in degrees")?;
+        within("right_deg", m.right_deg, -l, l, "angle in degrees")
+    }
 
     /// Rudder angles the servos report.
     struct RudderFeedback {
@@ -129,6 +177,11 @@ messages! {
         /// Right rudder, degrees.
         right_deg: f32,
     }
+    check(m) {
+        let l = RUDDER_LIMIT_DEG;
+        within("left_deg", m.left_deg, -l, l, "angle in degrees")?;
+        within("right_deg", m.right_deg, -l, l, "angle in degrees")
+    }
 
     /// Sail angle command.
     struct SailCommand {
@@ -137,6 +190,10 @@ messages! {
         /// Sail angle relative to the hull, degrees, positive = boom out to starboard, [-90, 90].
         angle_deg: f32,
     }
+    check(m) {
+        let l = SAIL_LIMIT_DEG;
+        within("angle_deg", m.angle_deg, -l, l, "angle in degrees")
+    }
 
     /// Sail servo position.
     struct SailFeedback {
@@ -144,6 +201,10 @@ messages! {
         header: Header,
         /// Sail angle relative to the hull, degrees.
         angle_deg: f32,
+    }
+    check(m) {
+        let l = SAIL_LIMIT_DEG;
+        within("angle_deg", m.angle_deg, -l, l, "angle in degrees")
     }
 
     /// The force sensor on the sail (paper Fig. 4): the wind's force in the sail frame.
@@ -155,6 +216,10 @@ messages! {
         /// Force along the sail frame's y axis (the paper's Fy), N.
         fy_n: f32,
     }
+    check(m) {
+        finite32("fx_n", m.fx_n)?;
+        finite32("fy_n", m.fy_n)
+    }
 
     /// Duty command for the two bow motors.
     struct MotorCommand {
@@ -164,6 +229,10 @@ messages! {
         left_duty: f32,
         /// Right motor duty, 0 to 1.
         right_duty: f32,
+    }
+    check(m) {
+        within("left_duty", m.left_duty, 0.0, 1.0, "duty")?;
+        within("right_duty", m.right_duty, 0.0, 1.0, "duty")
     }
 
     /// Motor state as the ESCs run it.
@@ -177,6 +246,21 @@ messages! {
         /// False while the boat side holds its failsafe (motors off).
         armed: bool,
     }
+    check(m) {
+        within("left_duty", m.left_duty, 0.0, 1.0, "duty")?;
+        within("right_duty", m.right_duty, 0.0, 1.0, "duty")?;
+        if !m.armed && (m.left_duty != 0.0 || m.right_duty != 0.0) {
+            return Err(bad(
+                "armed",
+                format!(
+                    "false with duties {} and {}",
+                    m.left_duty, m.right_duty
+                ),
+                "duties 0 while disarmed (the failsafe holds the motors off)",
+            ));
+        }
+        Ok(())
+    }
 
     /// One reading of the current-voltage module.
     struct PowerSample {
@@ -188,6 +272,19 @@ messages! {
         current_a: f32,
         /// Power, W.
         power_w: f32,
+    }
+    check(m) {
+        within(
+            "bus_voltage_v",
+            m.bus_voltage_v,
+            0.0,
+            MAX_BUS_VOLTAGE_V,
+            "voltage in V",
+        )?;
+        let c = MAX_CURRENT_A;
+        within("current_a", m.current_a, -c, c, "current in A")?;
+        let p = MAX_BUS_VOLTAGE_V * MAX_CURRENT_A;
+        within("power_w", m.power_w, -p, p, "power in W")
     }
 
     /// Energy integrated from the power samples.
@@ -204,6 +301,11 @@ messages! {
         loop_index: u32,
         /// Tacks ended (completed or cut short) since the run started.
         tacks: u32,
+    }
+    check(m) {
+        finite64("total_j", m.total_j)?;
+        finite64("loop_j", m.loop_j)?;
+        finite64("tack_j", m.tack_j)
     }
 
     /// State of the course controller.
@@ -227,6 +329,20 @@ messages! {
         /// Tacks started since the run started.
         tack_count: u32,
     }
+    check(m) {
+        finite32("heading_setpoint_deg", m.heading_setpoint_deg)?;
+        finite32("heading_error_deg", m.heading_error_deg)?;
+        if Leg::from_code(m.leg).is_none() {
+            return Err(bad("leg", m.leg, "a Leg code"));
+        }
+        if RudderBase::from_code(m.rudder_base).is_none() {
+            return Err(bad("rudder_base", m.rudder_base, "a RudderBase code"));
+        }
+        if !(-1..=1).contains(&m.tack_side) {
+            return Err(bad("tack_side", m.tack_side, "-1, 0 or 1"));
+        }
+        Ok(())
+    }
 
     /// Something that happened in a run.
     struct RunEvent {
@@ -240,6 +356,20 @@ messages! {
         tack_index: u32,
         /// Extra value, meaning depends on `kind` (see `EventKind`); 0 when the kind carries none.
         value: f32,
+    }
+    check(m) {
+        let Some(kind) = EventKind::from_code(m.kind) else {
+            return Err(bad("kind", m.kind, "an EventKind code"));
+        };
+        finite32("value", m.value)?;
+        if kind == EventKind::Failsafe && m.value != 1.0 && m.value != 2.0 {
+            return Err(bad(
+                "value",
+                m.value,
+                "a failsafe trip code: 1 (command timeout) or 2 (link lost)",
+            ));
+        }
+        Ok(())
     }
 
     /// Sent by every node about once a second, and once when it starts.
@@ -259,6 +389,26 @@ messages! {
         /// True when the node steps under the lockstep clock.
         lockstep: bool,
     }
+    check(m) {
+        let end = m
+            .node_name
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(m.node_name.len());
+        let padded = m.node_name[end..].iter().all(|&b| b == 0);
+        if end == 0 || !padded || std::str::from_utf8(&m.node_name[..end]).is_err() {
+            return Err(bad(
+                "node_name",
+                format!("{:?}", String::from_utf8_lossy(&m.node_name)),
+                "a UTF-8 name, zero padded",
+            ));
+        }
+        if NodeStateCode::from_code(m.state).is_none() {
+            return Err(bad("state", m.state, "a NodeStateCode"));
+        }
+        mask("publishes", m.publishes)?;
+        mask("subscribes", m.subscribes)
+    }
 
     /// The clock's tick: every lockstep participant runs one step for it.
     struct ClockTick {
@@ -272,6 +422,15 @@ messages! {
         mode: u8,
         /// Per topic index, messages all participants had published up to the previous step.
         watermarks: [u64; TOPIC_SLOTS],
+    }
+    check(m) {
+        if ClockMode::from_code(m.mode).is_none() {
+            return Err(bad("mode", m.mode, "a ClockMode code"));
+        }
+        if m.dt_ns == 0 {
+            return Err(bad("dt_ns", 0, "a step longer than 0 ns"));
+        }
+        slots("watermarks", &m.watermarks)
     }
 
     /// A participant's answer to a tick.
@@ -290,6 +449,23 @@ messages! {
         subscribes: u32,
         /// Bit per topic index: published topics whose publisher knows a subscriber.
         matched: u32,
+    }
+    check(m) {
+        mask("publishes", m.publishes)?;
+        mask("subscribes", m.subscribes)?;
+        mask("matched", m.matched)?;
+        slots("published", &m.published)?;
+        // A topic the node does not publish has no count.
+        if let Some(i) =
+            (0..TOPIC_COUNT).find(|&i| m.published[i] != 0 && m.publishes & (1 << i) == 0)
+        {
+            return Err(bad(
+                "published",
+                format!("{} on topic {i}", m.published[i]),
+                "0 on a topic the node does not publish (bit unset in `publishes`)",
+            ));
+        }
+        Ok(())
     }
 }
 

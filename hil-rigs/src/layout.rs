@@ -381,7 +381,11 @@ mod tests {
         );
         assert!(l.processes[0].holds(ServiceKind::Report));
         let per = Layout::resolve("local-processes-per-service").expect("shipped");
-        assert_eq!(per.processes.len(), 11);
+        // The eleven services the file names, and each environment sensor it carries unnamed.
+        assert_eq!(
+            per.processes.len(),
+            11 + crate::rig::unnamed_sensors().count()
+        );
         assert!(per
             .processes
             .iter()

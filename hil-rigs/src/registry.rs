@@ -2,14 +2,14 @@
 //! or `sailbench node` may name, how it is built, which machine it belongs on, and whether
 //! it has a real counterpart.
 //!
-//! Adding a service means adding a variant here (and its builder arm): the rig files, the
-//! layouts, the in-process runner and `sailbench node` all read this table.
+//! The environment's emulated sensors come from its table (`sailbench_env::SENSORS`: name,
+//! noise stream, builder); every other service is a row of the `services!` table here
+//! (and its builder arm). The rig files, the layouts, the in-process runner and
+//! `sailbench node` all read these two tables, so a new emulated sensor needs no edit here.
 
 use sailbench_boat::{CourseService, MotorService, PowerService, RudderService, SailService};
 use sailbench_bus::{Node, Service};
-use sailbench_env::{
-    ActuatorService, CompassService, PhysicsService, PowerModuleService, StarService,
-};
+use sailbench_env::{ActuatorService, EmulatedSensor, PhysicsService, SensorSetup, SENSORS};
 use sailbench_physics::BoatState;
 
 use crate::emulation::{EmulationSetup, Members, SailError};
@@ -29,69 +29,154 @@ pub enum Role {
     Observer,
 }
 
-/// One table of the services: the variant, its name, its role, in stepping order. The enum,
-/// [`ALL`], [`ServiceKind::name`] and [`ServiceKind::role`] are all made from it, so a new
-/// service is one row (and its builder arm).
+/// A service of the bench: its place in the stepping order ([`ALL`]), which runs through
+/// the services before the sensors, the environment's sensors (`sailbench_env::SENSORS`,
+/// in their table's order) and the services after them. Ordered by that rank.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ServiceKind(u8);
+
+/// One table of the services other than the environment's sensors: the constant, its
+/// name, its role, in stepping order, before (`head`) and after (`tail`) the sensors; with
+/// the constants of the sensors the bench names in code. [`ALL`], [`ServiceKind::name`]
+/// and [`ServiceKind::role`] are made from it and the sensor table, so a new service is
+/// one row (and its builder arm), a new sensor one row of the sensor table.
 macro_rules! services {
-    ($($(#[$doc:meta])* $variant:ident = $name:literal, $role:ident;)*) => {
-        /// A service of the bench.
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-        pub enum ServiceKind {
-            $($(#[$doc])* $variant,)*
-        }
+    (
+        head { $($(#[$hdoc:meta])* $head:ident = $hname:literal, $hrole:ident;)* }
+        sensors { $($(#[$sdoc:meta])* $sensor:ident = $sname:literal;)* }
+        tail { $($(#[$tdoc:meta])* $tail:ident = $tname:literal, $trole:ident;)* }
+    ) => {
+        const HEAD: &[(&str, Role)] = &[$(($hname, Role::$hrole)),*];
+        const TAIL: &[(&str, Role)] = &[$(($tname, Role::$trole)),*];
 
-        /// Every service, in the order an in-process runner steps them (any order gives the
-        /// same run: a step sees only earlier steps' messages; a fixed order keeps runs
-        /// comparable).
-        pub const ALL: &[ServiceKind] = &[$(ServiceKind::$variant),*];
-
+        // The constants stand for what were the variants of an enum; code across the bench
+        // matches on them by those names.
+        #[allow(non_upper_case_globals)]
         impl ServiceKind {
-            /// Its name in rig files, scenarios, node names and the CLI.
-            pub fn name(self) -> &'static str {
-                match self {
-                    $(Self::$variant => $name,)*
-                }
-            }
-
-            /// Its role in a run.
-            pub const fn role(self) -> Role {
-                match self {
-                    $(Self::$variant => Role::$role,)*
-                }
-            }
+            $($(#[$hdoc])* pub const $head: Self = Self::named($hname);)*
+            $($(#[$sdoc])* pub const $sensor: Self = Self::named($sname);)*
+            $($(#[$tdoc])* pub const $tail: Self = Self::named($tname);)*
         }
     };
 }
 
 services! {
-    /// Boat and pool physics, wind, walls (environment).
-    Physics = "physics", Environment;
-    /// Emulated servos and ESCs: commands to actuator states (environment).
-    Actuators = "actuators", Environment;
-    /// Emulated BNO055 compass (environment).
-    Compass = "compass", Environment;
-    /// STAr camera emulator, or with `impl = "real"` the link to the real STAr PC.
-    Star = "star", Environment;
-    /// Emulated current-voltage module (environment).
-    PowerModule = "power-module", Environment;
-    /// Course controller: legs, bars, tacks (the PC).
-    Course = "course", Boat;
-    /// Rudder PID.
-    Rudder = "rudder", Boat;
-    /// Sail chooser over the force map.
-    Sail = "sail", Boat;
-    /// Tack-assist motors.
-    Motor = "motor", Boat;
-    /// Power sensing and the energy integrator.
-    Power = "power", Boat;
-    /// The Pi's device service: the servos, ESCs, INA219 and BNO055 behind the hardware
-    /// traits (their emulated twins fed by the environment, or the real drivers), with the
-    /// failsafe. Replaces `actuators`, `compass` and `power-module`.
-    Devices = "devices", Device;
-    /// The run report: loops, energy, stop rules, time series.
-    Report = "report", Observer;
-    /// The MCAP recorder of every topic.
-    Recorder = "recorder", Observer;
+    head {
+        /// Boat and pool physics, wind, walls (environment).
+        Physics = "physics", Environment;
+        /// Emulated servos and ESCs: commands to actuator states (environment).
+        Actuators = "actuators", Environment;
+    }
+    sensors {
+        /// Emulated BNO055 compass (environment).
+        Compass = "compass";
+        /// STAr camera emulator, or with `impl = "real"` the link to the real STAr PC.
+        Star = "star";
+        /// Emulated current-voltage module (environment).
+        PowerModule = "power-module";
+    }
+    tail {
+        /// Course controller: legs, bars, tacks (the PC).
+        Course = "course", Boat;
+        /// Rudder PID.
+        Rudder = "rudder", Boat;
+        /// Sail chooser over the force map.
+        Sail = "sail", Boat;
+        /// Tack-assist motors.
+        Motor = "motor", Boat;
+        /// Power sensing and the energy integrator.
+        Power = "power", Boat;
+        /// The Pi's device service: the servos, ESCs, INA219 and BNO055 behind the hardware
+        /// traits (their emulated twins fed by the environment, or the real drivers), with
+        /// the failsafe. Replaces `actuators`, `compass` and `power-module`.
+        Devices = "devices", Device;
+        /// The run report: loops, energy, stop rules, time series.
+        Report = "report", Observer;
+        /// The MCAP recorder of every topic.
+        Recorder = "recorder", Observer;
+    }
+}
+
+/// How many services there are.
+const COUNT: usize = HEAD.len() + SENSORS.len() + TAIL.len();
+const _: () = assert!(COUNT <= u8::MAX as usize);
+
+/// Every service's name and role, in stepping order.
+const TABLE: [(&str, Role); COUNT] = {
+    let mut t = [("", Role::Observer); COUNT];
+    let mut i = 0;
+    while i < COUNT {
+        t[i] = if i < HEAD.len() {
+            HEAD[i]
+        } else if i - HEAD.len() < SENSORS.len() {
+            (SENSORS[i - HEAD.len()].name, Role::Environment)
+        } else {
+            TAIL[i - HEAD.len() - SENSORS.len()]
+        };
+        i += 1;
+    }
+    t
+};
+
+/// Every service, in the order an in-process runner steps them (any order gives the same
+/// run: a step sees only earlier steps' messages; a fixed order keeps runs comparable).
+pub const ALL: &[ServiceKind] = &{
+    let mut a = [ServiceKind(0); COUNT];
+    let mut i = 0;
+    while i < COUNT {
+        a[i] = ServiceKind(i as u8);
+        i += 1;
+    }
+    a
+};
+
+impl ServiceKind {
+    /// The service of that name, at compile time (a name no table holds does not compile).
+    const fn named(name: &str) -> Self {
+        let mut i = 0;
+        while i < COUNT {
+            if eq(TABLE[i].0.as_bytes(), name.as_bytes()) {
+                return Self(i as u8);
+            }
+            i += 1;
+        }
+        panic!("a service name that no table of the registry holds")
+    }
+
+    /// Its name in rig files, scenarios, node names and the CLI.
+    pub fn name(self) -> &'static str {
+        TABLE[usize::from(self.0)].0
+    }
+
+    /// Its role in a run.
+    pub const fn role(self) -> Role {
+        TABLE[self.0 as usize].1
+    }
+
+    /// The environment's emulated sensor it is, if it is one.
+    pub fn sensor(self) -> Option<&'static EmulatedSensor> {
+        SENSORS.get(usize::from(self.0).checked_sub(HEAD.len())?)
+    }
+}
+
+const fn eq(a: &[u8], b: &[u8]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
+impl std::fmt::Debug for ServiceKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// The services of [`ALL`] with a role in `roles`, in stepping order: the first `.1` of `.0`.
@@ -151,12 +236,12 @@ impl ServiceKind {
 
     /// Whether it has a real counterpart (`impl = "real"` in a rig file).
     pub fn has_real(self) -> bool {
-        matches!(self, Self::Devices | Self::Star)
+        self == Self::Devices || self.sensor().is_some_and(|s| s.has_real)
     }
 
     /// The emulators the device service replaces (they would drive the same hardware).
     pub fn replaced_by_devices(self) -> bool {
-        matches!(self, Self::Actuators | Self::Compass | Self::PowerModule)
+        self == Self::Actuators || self.sensor().is_some_and(|s| s.replaced_by_devices)
     }
 
     /// Whether it steps with the lockstep clock (the real STAr link publishes as datagrams
@@ -167,7 +252,7 @@ impl ServiceKind {
 
     /// Its rank in [`ALL`], the stepping order.
     pub fn rank(self) -> usize {
-        ALL.iter().position(|k| *k == self).unwrap_or(usize::MAX)
+        usize::from(self.0)
     }
 }
 
@@ -229,14 +314,17 @@ pub fn build_process<E: From<SailError> + From<sailbench_bus::BusError>>(
     Ok(members)
 }
 
-/// Builds the emulated (or, for `report`/`recorder`, the only) implementation of `kind`
-/// on `node` for the run `setup`. The real device service and the real STAr link are built
 /// The seed of a run's compass noise, from the run's seed (what `sailbench polar` uses too,
 /// so its legs hear the compass a run of the same seed hears).
 pub fn compass_seed(run_seed: u64) -> u64 {
-    run_seed.wrapping_add(1)
+    ServiceKind::Compass
+        .sensor()
+        .map_or(run_seed, |c| c.seed(run_seed))
 }
 
+/// Builds the emulated (or, for `report`/`recorder`, the only) implementation of `kind`
+/// on `node` for the run `setup`; an environment sensor through its row of the sensor
+/// table, with its own seed. The real device service and the real STAr link are built
 /// by their own entry points (`devices::real_devices`, `sailbench star-link`).
 pub fn build(
     kind: ServiceKind,
@@ -246,6 +334,15 @@ pub fn build(
     opts: &BuildOptions,
 ) -> Result<Box<dyn Service>, SailError> {
     let s = setup.seed;
+    if let Some(sensor) = kind.sensor() {
+        let env = SensorSetup {
+            sensors: &setup.sensors,
+            star: &setup.star,
+            electrical: &setup.electrical,
+            camera_blackouts: &setup.faults.camera_blackouts,
+        };
+        return Ok((sensor.build)(node, &env, sensor.seed(s))?);
+    }
     let c = &setup.boat.controller;
     Ok(match kind {
         ServiceKind::Physics => {
@@ -257,20 +354,6 @@ pub fn build(
             )
         }
         ServiceKind::Actuators => Box::new(ActuatorService::new(node, &setup.sensors)?),
-        ServiceKind::Compass => Box::new(CompassService::new(
-            node,
-            setup.sensors.compass,
-            compass_seed(s),
-        )?),
-        ServiceKind::Star => Box::new(
-            StarService::new(node, setup.star.clone(), s.wrapping_add(2))?
-                .with_blackouts(setup.faults.camera_blackouts.clone()),
-        ),
-        ServiceKind::PowerModule => Box::new(PowerModuleService::new(
-            node,
-            &setup.electrical,
-            s.wrapping_add(3),
-        )?),
         ServiceKind::Course => Box::new(CourseService::new(node, c.course.clone())?),
         ServiceKind::Rudder => Box::new(RudderService::new(node, c.pid.clone())?),
         ServiceKind::Sail => Box::new(SailService::new(
@@ -307,6 +390,11 @@ pub fn build(
                     ..sailbench_recorder::RecorderOptions::default()
                 },
             )?)
+        }
+        _ => {
+            return Err(SailError::Setup(format!(
+                "the service `{kind}` has no builder"
+            )))
         }
     })
 }
@@ -352,7 +440,20 @@ mod tests {
             assert_eq!(EMULATED_BENCH.contains(k), on_bench, "{k}");
             assert_eq!(BOAT.contains(k), k.role() == Role::Boat, "{k}");
         }
-        assert_eq!(EMULATED_BENCH.len(), 10);
+        // Physics and actuators, every environment sensor, the five boat services.
+        assert_eq!(EMULATED_BENCH.len(), 2 + SENSORS.len() + BOAT.len());
+        assert_eq!(
+            EMULATED_BENCH[..5]
+                .iter()
+                .map(|k| k.name())
+                .collect::<Vec<_>>(),
+            ["physics", "actuators", "compass", "star", "power-module"]
+        );
+        for (k, s) in EMULATED_BENCH[2..].iter().zip(SENSORS) {
+            assert_eq!(k.sensor().map(|x| x.name), Some(s.name));
+            assert_eq!(k.role(), Role::Environment);
+        }
+        assert_eq!(compass_seed(10), 11);
         assert!(!ServiceKind::Star.participates(true));
         assert!(ServiceKind::Star.participates(false));
     }

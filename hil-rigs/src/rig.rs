@@ -315,8 +315,22 @@ pub struct RigFile {
     /// zenoh between the machines (needed when a service uses zenoh).
     #[serde(default)]
     pub zenoh: Option<ZenohSpec>,
-    /// The services by name.
+    /// The services by name. The environment's sensors a rig carries without naming them
+    /// ([`unnamed_sensors`]) are added beside the physics when the file is read.
     pub services: BTreeMap<String, ServiceSpec>,
+    /// Environment sensors of [`unnamed_sensors`] this rig leaves out.
+    #[serde(default)]
+    pub without: Vec<String>,
+}
+
+/// The environment's sensors every rig with the physics carries without naming them: those
+/// with no other counterpart (`sailbench_env::EmulatedSensor::in_every_rig`). A file may
+/// place one itself (`[services.<name>]`) or leave it out (`without = ["<name>"]`).
+pub fn unnamed_sensors() -> impl Iterator<Item = &'static str> {
+    sailbench_env::SENSORS
+        .iter()
+        .filter(|s| s.in_every_rig())
+        .map(|s| s.name)
 }
 
 /// A loaded, checked rig.
@@ -366,10 +380,11 @@ impl Rig {
     /// Parses and checks `text` as if read from `path`.
     pub fn parse(text: &str, path: &Path) -> Result<Self, RigError> {
         let file = path.display().to_string();
-        let spec: RigFile = toml::from_str(text).map_err(|e| RigError::Parse {
+        let mut spec: RigFile = toml::from_str(text).map_err(|e| RigError::Parse {
             file: file.clone(),
             message: e.to_string(),
         })?;
+        spec.place_beside_physics(unnamed_sensors());
         spec.validate(&file)?;
         Ok(Self {
             file: path.to_path_buf(),
@@ -473,6 +488,24 @@ impl Rig {
 }
 
 impl RigFile {
+    /// Places each of `sensors` that the file neither names nor leaves out (`without`) as
+    /// the physics is placed: its side, transport, process and restart policy, emulated. A
+    /// rig without the physics gets none of them (they read what the physics publishes).
+    fn place_beside_physics(&mut self, sensors: impl IntoIterator<Item = &'static str>) {
+        let Some(physics) = self.services.get(ServiceKind::Physics.name()).cloned() else {
+            return;
+        };
+        for name in sensors {
+            if !self.services.contains_key(name) && !self.without.iter().any(|w| w == name) {
+                let spec = ServiceSpec {
+                    implementation: Implementation::Emulated,
+                    ..physics.clone()
+                };
+                self.services.insert(name.to_string(), spec);
+            }
+        }
+    }
+
     /// The checks serde cannot make.
     pub fn validate(&self, file: &str) -> Result<(), RigError> {
         let bad = |key: &str, value: &dyn std::fmt::Display, expected: &str| RigError::Invalid {
@@ -509,6 +542,23 @@ impl RigFile {
         let t = self.failsafe.command_timeout_ms;
         if !(10..=10_000).contains(&t) {
             return Err(bad("failsafe.command_timeout_ms", &t, "10 to 10000 ms"));
+        }
+        for (i, w) in self.without.iter().enumerate() {
+            let unnamed: Vec<&str> = unnamed_sensors().collect();
+            if !unnamed.contains(&w.as_str()) || self.services.contains_key(w) {
+                return Err(bad(
+                    &format!("without[{i}]"),
+                    &format!("{w:?}"),
+                    &format!(
+                        "an environment sensor the rig does not place itself, of: {}",
+                        if unnamed.is_empty() {
+                            "(none)".to_string()
+                        } else {
+                            unnamed.join(", ")
+                        }
+                    ),
+                ));
+            }
         }
         let first = self.services.values().next().map(|s| s.transport);
         for (name, s) in &self.services {
@@ -842,5 +892,51 @@ restart = "on-failure"
             .replace("quic/", "tcp/")
             .replace("[zenoh.tls]\ncerts_dir = \"certs\"\n[zenoh.acl]\n", "");
         Rig::parse(&tcp, Path::new("rig.toml")).expect("lockstep over tcp/ is allowed");
+    }
+
+    #[test]
+    fn an_unnamed_sensor_is_placed_as_the_physics_is_unless_left_out() {
+        let text = "name = \"u\"\n[services.physics]\nside = \"pc\"\ntransport = \"iceoryx2\"\n\
+                    process = \"pc\"\nrestart = \"on-failure\"\nmax_restarts = 2\n\
+                    [services.report]\nside = \"pc\"\ntransport = \"iceoryx2\"\nprocess = \"pc\"\n\
+                    restart = \"on-failure\"\nmax_restarts = 2\n";
+        let mut spec: RigFile = toml::from_str(text).expect("toml");
+        // The mechanism, with the compass standing for a sensor no rig names.
+        spec.place_beside_physics(["compass"]);
+        let c = &spec.services["compass"];
+        let p = &spec.services["physics"];
+        assert_eq!(c.process.as_deref(), Some("pc"));
+        assert_eq!((c.side, c.transport), (p.side, p.transport));
+        assert_eq!((c.restart, c.max_restarts), (Restart::OnFailure, 2));
+        assert_eq!(c.implementation, Implementation::Emulated);
+        spec.validate("u.toml").expect("a valid rig");
+        // Left out, or on a rig without the physics, it is not placed.
+        let mut out: RigFile =
+            toml::from_str(&format!("without = [\"compass\"]\n{text}")).expect("toml");
+        out.place_beside_physics(["compass"]);
+        assert!(!out.services.contains_key("compass"));
+        let mut thin: RigFile = toml::from_str(
+            "name = \"t\"\n[services.report]\nside = \"pc\"\ntransport = \"in-process\"\n",
+        )
+        .expect("toml");
+        thin.place_beside_physics(["compass"]);
+        assert_eq!(thin.services.len(), 1);
+        // What the file reads: every sensor of the table without a counterpart is there.
+        let r = Rig::parse(text, Path::new("u.toml")).expect("valid");
+        for name in unnamed_sensors() {
+            assert_eq!(
+                r.spec.services[name].process.as_deref(),
+                Some("pc"),
+                "{name}"
+            );
+        }
+        // `without` names only such a sensor.
+        let e = err(&format!("without = [\"compass\"]\n{text}"));
+        assert!(e.contains("u.toml") || e.contains("rig.toml"), "{e}");
+        assert!(
+            e.contains("`without[0]` = \"compass\"")
+                && e.contains("expected an environment sensor"),
+            "{e}"
+        );
     }
 }
