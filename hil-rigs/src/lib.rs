@@ -4,6 +4,7 @@
 //! (`sailbench_runner::sail_run`), one layer up.
 
 pub mod acl;
+mod bring_up;
 pub mod certs;
 pub mod devices;
 mod emulation;

@@ -12,6 +12,7 @@
 pub mod node;
 mod recording;
 mod run;
+pub mod sweep;
 
 use sailbench_rigs::{
     EmulationSetup, Layout, RunOutput, RunPlan, RunRecord, SailError, ServiceKind, EMULATED_BENCH,

@@ -48,9 +48,14 @@ pub fn device_service(
     if let Some(real) = &opts.real {
         #[cfg(feature = "pi")]
         {
-            let svc =
-                sailbench_rigs::devices::real_devices(node, setup, timeout_ns, &real.i2c, &real.pin_table)
-                    .map_err(|e| SailError::Setup(format!("cannot open the real devices: {e}")))?;
+            let svc = sailbench_rigs::devices::real_devices(
+                node,
+                setup,
+                timeout_ns,
+                &real.i2c,
+                &real.pin_table,
+            )
+            .map_err(|e| SailError::Setup(format!("cannot open the real devices: {e}")))?;
             return Ok(match watch {
                 Some((w, p)) => Box::new(svc.watch_link(w, &p)),
                 None => Box::new(svc),

@@ -272,7 +272,7 @@ pub fn sail_run(
         let kinds: Vec<ServiceKind> = layout
             .services()
             .map(|p| p.kind)
-            .filter(|k| !matches!(k, ServiceKind::Report | ServiceKind::Recorder))
+            .filter(|k| !matches!(*k, ServiceKind::Report | ServiceKind::Recorder))
             .collect();
         return in_thread(&kinds, setup, plan, env);
     }

@@ -11,11 +11,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::{Args, Subcommand};
-use sailbench_rigs::rig::{Implementation, Rig, Side};
+use sailbench_rigs::rig::{Rig, Side};
 use sailbench_rigs::{Layout, RunPlan};
-use sailbench_runner::{RunEnv};
+use sailbench_runner::RunEnv;
 
 /// `sailbench rig`.
 #[derive(Args, Debug)]
@@ -95,42 +95,11 @@ fn check(a: CheckArgs) -> anyhow::Result<()> {
     rig.check_files(a.certs.as_deref(), None)?;
     let layout = Layout::of(rig);
     for side in [Side::Pc, Side::Pi] {
-        let procs: Vec<String> = layout
-            .processes_of(side)
-            .map(|p| {
-                let names: Vec<String> = p
-                    .services
-                    .iter()
-                    .map(|s| {
-                        let real = if s.implementation == Implementation::Real {
-                            " (real)"
-                        } else {
-                            ""
-                        };
-                        format!("{}{real}", s.kind)
-                    })
-                    .collect();
-                if p.services.len() > 1 || layout.in_process() {
-                    format!("[{}: {}]", p.name, names.join(", "))
-                } else {
-                    names.join(", ")
-                }
-            })
-            .collect();
-        if !procs.is_empty() {
-            println!("{}: {}", side.name(), procs.join(", "));
+        if let Some(line) = layout.side_summary(side) {
+            println!("{line}");
         }
     }
-    let rig = &layout.rig;
-    println!(
-        "rig '{}' ok: {} services in {} processes over {}, clock {:?}, failsafe {} ms",
-        rig.spec.name,
-        rig.spec.services.len(),
-        layout.processes.len(),
-        rig.transport().name(),
-        rig.spec.clock,
-        rig.spec.failsafe.command_timeout_ms
-    );
+    println!("{}", layout.summary());
     Ok(())
 }
 
@@ -176,47 +145,20 @@ pub fn stop_on_signals(who: &'static str) -> Arc<AtomicBool> {
     stop
 }
 
-/// The rig with the command line's overrides, checked again with them.
-pub fn load_rig(
-    name: &str,
-    endpoint: Option<&str>,
-    bus_rig: Option<&str>,
-    certs: Option<&std::path::Path>,
-    side: Side,
-) -> anyhow::Result<Rig> {
-    let mut rig = Rig::resolve(name)?;
-    if let (Some(ep), Some(z)) = (endpoint, rig.spec.zenoh.as_mut()) {
-        z.endpoint = ep.to_string();
-    }
-    if let Some(b) = bus_rig {
-        rig.spec.bus_rig = Some(b.to_string());
-    }
-    let file = rig.file.display().to_string();
-    rig.spec.validate(&file)?;
-    rig.check_files(certs, Some(side))?;
-    Ok(rig)
-}
-
 fn up(a: UpArgs) -> anyhow::Result<()> {
     let side: Side = a.side.parse().map_err(anyhow::Error::msg)?;
-    let rig = load_rig(
+    let rig = Rig::with_overrides(
         &a.rig,
         a.process.endpoint.as_deref(),
         a.bus_rig.as_deref(),
         a.process.certs.as_deref(),
         side,
     )?;
-    let file = rig.file.display().to_string();
     if let Some(acl) = rig.spec.zenoh.as_ref().and_then(|z| z.acl.as_ref()) {
         super::acl_watch::set_known(&acl.common_names());
     }
     let layout = Layout::of(rig);
-    if layout.processes_of(side).next().is_none() && side == Side::Pi {
-        bail!("{file}: no service of the rig runs on the pi");
-    }
-    if layout.in_process() && side != Side::Pc {
-        bail!("{file}: an in-process rig runs on the pc only");
-    }
+    layout.check_side(side)?;
     if let (Some(scenario), Some(out), Side::Pc) = (&a.scenario, &a.out, side) {
         return super::campaign::campaign_on(
             scenario,
