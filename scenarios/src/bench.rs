@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 use sailbench_rigs::rig::Transport;
 use sailbench_rigs::{Layout, SeriesRow};
-use sailbench_runner::{RunEnv};
+use sailbench_runner::RunEnv;
 use serde::Serialize;
 
 use crate::campaign::{self, sail_one, sail_one_on, Options};
@@ -107,30 +107,48 @@ pub struct CampaignBench {
     pub iceoryx2_per_service: Figure,
 }
 
-/// Why a benchmark could not finish.
-#[derive(Debug, thiserror::Error)]
-pub enum BenchError {
-    /// Loading the scenario failed.
-    #[error(transparent)]
-    Scenario(#[from] crate::ScenarioError),
-    /// The campaign could not run.
-    #[error(transparent)]
-    Campaign(#[from] campaign::CampaignError),
-    /// A layout could not be made.
-    #[error(transparent)]
-    Rig(#[from] sailbench_rigs::rig::RigError),
-    /// A run failed.
-    #[error("{what}: {reason}")]
-    Run {
-        /// Which figure.
-        what: String,
-        /// Why.
-        reason: String,
-    },
-    /// A temporary directory or a port could not be had.
-    #[error("{0}")]
-    Io(#[from] std::io::Error),
+impl Figure {
+    /// The figure as a line of `sailbench bench campaign`, `name` first.
+    pub fn line(&self, name: &str) -> String {
+        let mut l = format!(
+            "{name:<22} {:>2} runs {:>2} proc {:>8.0} s sim in {:>7.3} s: {:>7.0}x real time",
+            self.runs, self.processes, self.sim_s, self.wall_s, self.real_time_factor
+        );
+        if let (Some(s), Some(same)) = (self.slowdown_vs_in_process, self.same_record) {
+            l.push_str(&format!(
+                "; {s:.2}x the baseline's wall; same record: {}",
+                if same { "yes" } else { "NO" }
+            ));
+        }
+        l
+    }
 }
+
+impl CampaignBench {
+    /// The figures of campaign `scenario` as `sailbench bench campaign` prints them.
+    pub fn text(&self, scenario: &Path) -> String {
+        let mut t = format!(
+            "campaign {} on {} threads; the process layouts sail {} (baseline: the same run in one process)\n",
+            scenario.display(),
+            self.jobs,
+            self.run
+        );
+        for (name, f) in [
+            ("in one process", &self.in_process),
+            ("recorded (series+MCAP)", &self.recorded),
+            ("iceoryx2, 2 processes", &self.iceoryx2_two_process),
+            ("zenoh, 2 processes", &self.zenoh_two_process),
+            ("iceoryx2, per service", &self.iceoryx2_per_service),
+        ] {
+            t.push_str(&f.line(name));
+            t.push('\n');
+        }
+        t
+    }
+}
+
+/// Why a benchmark could not finish.
+pub type BenchError = crate::study::StudyError;
 
 fn run_error(what: &str, reason: impl std::fmt::Display) -> BenchError {
     BenchError::Run {
@@ -299,6 +317,23 @@ pub fn campaign_bench(scenario: &Path, opts: &BenchOptions) -> Result<CampaignBe
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_figure_against_its_baseline_says_how_much_slower_and_whether_the_record_is_the_same() {
+        let f = Figure::new(2, 1, 1000.0, 0.5);
+        assert_eq!(
+            f.line("in one process"),
+            "in one process          2 runs  1 proc     1000 s sim in   0.500 s:    2000x real time"
+        );
+        let g = Figure::new(1, 2, 100.0, 1.0).against(0.5, false);
+        assert!(
+            g.line("x")
+                .ends_with("; 2.00x the baseline's wall; same record: NO"),
+            "{}",
+            g.line("x")
+        );
+    }
+
     use sailbench_rigs::RunRecord;
 
     fn result(energy: f64) -> (RunResult, Vec<SeriesRow>) {

@@ -15,6 +15,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::campaign::{parallel_map, sail_one};
+use crate::fidelity::Residuals;
 use crate::plan::{Campaign, RunSpec};
 use crate::report::Reference;
 use crate::summary::{RunResult, Summary};
@@ -41,6 +42,22 @@ pub enum CalibrateError {
         /// What went wrong.
         message: String,
     },
+    /// A parameter file or the measured table.
+    #[error(transparent)]
+    Params(#[from] sailbench_params::ParamsError),
+    /// A scenario file.
+    #[error(transparent)]
+    Scenario(#[from] crate::plan::ScenarioError),
+}
+
+impl CalibrateError {
+    /// An error of the file at `path`.
+    fn file(path: &Path, message: impl std::fmt::Display) -> Self {
+        CalibrateError::File {
+            path: path.display().to_string(),
+            message: message.to_string(),
+        }
+    }
 }
 
 /// Per heading angle: the measured values and what the calibrated model gives.
@@ -58,15 +75,12 @@ pub struct Residual {
     pub model_tack_j: f64,
 }
 
-impl Residual {
-    /// Relative residual of the energy per loop, model over measured minus 1.
-    pub fn loop_residual(&self) -> f64 {
-        (self.model_loop_j - self.loop_j) / self.loop_j
-    }
-
-    /// Relative residual of the energy per tack.
-    pub fn tack_residual(&self) -> f64 {
-        (self.model_tack_j - self.tack_j) / self.tack_j
+impl Residuals for Residual {
+    fn energies(&self) -> [(f64, f64); 2] {
+        [
+            (self.model_loop_j, self.loop_j),
+            (self.model_tack_j, self.tack_j),
+        ]
     }
 }
 
@@ -712,6 +726,269 @@ pub fn rewrite_physics(
     Ok(doc.to_string())
 }
 
+/// What `sailbench calibrate` is asked: a table fit (`table` with `scenario`) or a series
+/// fit (`series`), the electrical file it starts from, and where the results go.
+#[derive(Debug, Clone, Default)]
+pub struct Request {
+    /// The measured table (Table I's format); needs `scenario`.
+    pub table: Option<std::path::PathBuf>,
+    /// The campaign whose runs are fitted to the table.
+    pub scenario: Option<std::path::PathBuf>,
+    /// A recorded run's series CSV.
+    pub series: Option<std::path::PathBuf>,
+    /// The electrical file to start from and rewrite.
+    pub electrical: std::path::PathBuf,
+    /// Where the calibrated electrical file goes (none: only returned).
+    pub out: Option<std::path::PathBuf>,
+    /// Physics parameters fitted too (table fits only).
+    pub fit: Vec<FreeParam>,
+    /// Directory of the rewritten boat.toml / pool.toml when `fit` is given.
+    pub out_physics: Option<std::path::PathBuf>,
+    /// Campaigns sailed with the fitted values after a table fit (out of sample).
+    pub check_on: Vec<std::path::PathBuf>,
+    /// Runs at once.
+    pub jobs: usize,
+    /// The report as JSON instead of text.
+    pub json: bool,
+}
+
+/// What a calibration gives: the calibrated electrical file and the fit's report.
+#[derive(Debug, Clone)]
+pub struct Calibrated {
+    /// The calibrated electrical file's text (written to `out` when one was given).
+    pub electrical: String,
+    /// The fit: powers, residuals, checks (text or JSON).
+    pub report: String,
+    /// Why the calibrated file's annotations do not pass the provenance check, if they do not.
+    pub warning: Option<String>,
+}
+
+/// The fitted powers and where they came from.
+struct Powers {
+    base: f64,
+    motor: f64,
+    note: String,
+    fitted: String,
+    report: String,
+}
+
+/// `sailbench calibrate`: fits the powers (and `fit`'s physics parameters) to the table or
+/// the series, rewrites the electrical file (and the physics files into `out_physics`) and
+/// checks the result. `progress` hears what is being sailed.
+pub fn calibrate(req: &Request, progress: &dyn Fn(&str)) -> Result<Calibrated, CalibrateError> {
+    let text = sailbench_params::read_text(&req.electrical).map_err(|e| {
+        CalibrateError::file(
+            &req.electrical,
+            format!("cannot read the electrical file: {e}"),
+        )
+    })?;
+    let electrical =
+        <sailbench_sensors::ElectricalParams as sailbench_params::ParamsFile>::from_toml_str(
+            &text,
+            &req.electrical.display().to_string(),
+        )?;
+    let p = match (&req.table, &req.series) {
+        (Some(table), None) => table_powers(req, table, progress)?,
+        (None, Some(series)) => series_powers(req, series, electrical.load.motor_exponent)?,
+        _ => {
+            return Err(CalibrateError::Input(
+                "give --table <file> --scenario <file>, or --series <file>".into(),
+            ))
+        }
+    };
+    let (base, motor) = (p.base, p.motor);
+    if !(base.is_finite() && motor.is_finite() && base >= 0.0 && motor >= 0.0) {
+        return Err(CalibrateError::Input(format!(
+            "the fit gives unphysical powers: electronics_w = {base}, motor_full_duty_w = {motor} (expected both >= 0)"
+        )));
+    }
+    let new = rewrite_electrical(&text, base, motor, &p.note, &p.fitted)
+        .map_err(|e| CalibrateError::file(&req.electrical, e))?;
+    <sailbench_sensors::ElectricalParams as sailbench_params::ParamsFile>::from_toml_str(
+        &new,
+        "calibrated electrical file",
+    )?;
+    let warning = sailbench_params::provenance::check(&new, "calibrated electrical file")
+        .err()
+        .map(|e| e.to_string());
+    if let Some(out) = &req.out {
+        std::fs::write(out, &new).map_err(|e| CalibrateError::file(out, e))?;
+    }
+    Ok(Calibrated {
+        electrical: new,
+        report: p.report,
+        warning,
+    })
+}
+
+/// The table fit of `calibrate`, with its physics files, report and out-of-sample checks.
+fn table_powers(
+    req: &Request,
+    table: &Path,
+    progress: &dyn Fn(&str),
+) -> Result<Powers, CalibrateError> {
+    let Some(scenario) = &req.scenario else {
+        return Err(CalibrateError::Input(
+            "--table needs --scenario: the campaign whose runs are fitted".into(),
+        ));
+    };
+    let reference = Reference::load(table)?;
+    let campaign = Campaign::load(scenario)?;
+    let free: String = req
+        .fit
+        .iter()
+        .map(|p| format!(" --fit {}={}:{}", p.key, p.lo, p.hi))
+        .collect();
+    let command = format!(
+        "sailbench calibrate --table {} --scenario {}{free}",
+        table.display(),
+        scenario.display(),
+    );
+    let fitted = table_provenance(&command, &campaign);
+    let fit = fit_table(&campaign, &reference, &req.fit, req.jobs, progress)?;
+    if let (Some(dir), false) = (&req.out_physics, fit.physics.is_empty()) {
+        write_physics(dir, &campaign, &fit, &fitted)?;
+    }
+    let report = if req.json {
+        serde_json::to_string_pretty(&fit).map_err(|e| CalibrateError::Input(e.to_string()))?
+    } else {
+        let mut checks = Vec::new();
+        for path in &req.check_on {
+            let c = Campaign::load(path)?;
+            progress(&format!(
+                "checking on {} ({} runs)",
+                path.display(),
+                c.runs.len()
+            ));
+            for (wind, rows) in check_on(&c, &fit, &reference, req.jobs)? {
+                checks.push((format!("{} @{wind} m/s", c.scenario.name), rows));
+            }
+        }
+        table_text(&fit, &checks)
+    };
+    let keys: String = fit.physics.iter().map(|(k, _)| format!(", {k}")).collect();
+    let note = format!(
+        "`{command}` fitted electronics_w and motor_full_duty_w{keys} \
+         (in-sample rms residual: {:.2} % per loop, {:.2} % per tack)",
+        100.0 * fit.rms_loop,
+        100.0 * fit.rms_tack
+    );
+    Ok(Powers {
+        base: fit.electronics_w,
+        motor: fit.motor_full_duty_w,
+        note,
+        fitted,
+        report,
+    })
+}
+
+/// Writes the campaign's boat.toml and pool.toml (its own or the shipped ones) into `dir`
+/// with the fitted physics values.
+fn write_physics(
+    dir: &Path,
+    campaign: &Campaign,
+    fit: &Fit,
+    fitted: &str,
+) -> Result<(), CalibrateError> {
+    std::fs::create_dir_all(dir).map_err(|e| CalibrateError::file(dir, e))?;
+    let src = campaign
+        .scenario
+        .boat
+        .physics_dir
+        .as_ref()
+        .map(|d| campaign.file.parent().unwrap_or(Path::new(".")).join(d));
+    for (file, shipped) in [
+        ("boat", sailbench_physics::params::BOAT_TOML),
+        ("pool", sailbench_physics::params::POOL_TOML),
+    ] {
+        let text = match &src {
+            Some(d) => sailbench_params::read(&d.join(format!("{file}.toml")))?,
+            None => shipped.to_string(),
+        };
+        let out = dir.join(format!("{file}.toml"));
+        let new = rewrite_physics(&text, file, &fit.physics, fitted)
+            .map_err(|e| CalibrateError::Input(format!("{file}.toml: {e}")))?;
+        std::fs::write(&out, new).map_err(|e| CalibrateError::file(&out, e))?;
+    }
+    Ok(())
+}
+
+/// A table fit as text: the powers, the residual per angle, their RMS, the in-sample
+/// fidelity, the side-by-side table and each out-of-sample check.
+pub fn table_text(fit: &Fit, checks: &[(String, Vec<crate::fidelity::Row>)]) -> String {
+    use std::fmt::Write as _;
+    let mut r = String::new();
+    let physics: String = fit
+        .physics
+        .iter()
+        .map(|(k, v)| format!(", {k} = {v:.6}"))
+        .collect();
+    let _ = writeln!(
+        r,
+        "electronics_w = {:.4} W, motor_full_duty_w = {:.4} W{physics}",
+        fit.electronics_w, fit.motor_full_duty_w
+    );
+    r.push_str(
+        "theta  loop J (table)  loop J (model)  resid    tack J (table)  tack J (model)  resid\n",
+    );
+    for x in &fit.residuals {
+        let _ = writeln!(
+            r,
+            "{:>5}  {:>14.1}  {:>14.1}  {:>+5.1} %  {:>14.2}  {:>14.2}  {:>+5.1} %",
+            x.theta_deg,
+            x.loop_j,
+            x.model_loop_j,
+            100.0 * (x.model_loop_j - x.loop_j) / x.loop_j,
+            x.tack_j,
+            x.model_tack_j,
+            100.0 * (x.model_tack_j - x.tack_j) / x.tack_j
+        );
+    }
+    let _ = writeln!(
+        r,
+        "rms residual: energy per loop {:.2} %, energy per tack {:.2} %",
+        100.0 * fit.rms_loop,
+        100.0 * fit.rms_tack
+    );
+    r.push_str("\nin sample:\n");
+    r.push_str(&crate::fidelity::text(&fit.in_sample));
+    r.push('\n');
+    r.push_str(&side_by_side(fit, checks));
+    for (label, rows) in checks {
+        let _ = write!(r, "\n{label} (out of sample):\n");
+        r.push_str(&crate::fidelity::text(rows));
+    }
+    r
+}
+
+/// The series fit of `calibrate`.
+fn series_powers(req: &Request, series: &Path, exponent: f64) -> Result<Powers, CalibrateError> {
+    let fit = fit_series(series, exponent)?;
+    let report = if req.json {
+        serde_json::to_string_pretty(&fit).map_err(|e| CalibrateError::Input(e.to_string()))?
+    } else {
+        format!(
+            "electronics_w = {:.4} W, motor_full_duty_w = {:.4} W from {} samples; rms residual {:.4} W\n",
+            fit.electronics_w, fit.motor_full_duty_w, fit.samples, fit.rms_w
+        )
+    };
+    Ok(Powers {
+        base: fit.electronics_w,
+        motor: fit.motor_full_duty_w,
+        note: format!(
+            "`sailbench calibrate --series {}` fitted electronics_w and motor_full_duty_w (rms residual {:.4} W)",
+            series.display(),
+            fit.rms_w
+        ),
+        fitted: format!(
+            "`sailbench calibrate --series {}` on the {} samples of that recorded run (power against motor duty)",
+            series.display(),
+            fit.samples
+        ),
+        report,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -747,5 +1024,75 @@ mod tests {
         );
         assert!("boat.x=1".parse::<FreeParam>().is_err());
         assert!("boat.x=2:1".parse::<FreeParam>().is_err());
+    }
+
+    /// A request on the shipped electrical file (copied into `dir`).
+    fn request(dir: &Path) -> Request {
+        let electrical = dir.join("electrical.toml");
+        let shipped = <sailbench_sensors::ElectricalParams as sailbench_params::ShippedFile>::TEXT;
+        std::fs::write(&electrical, shipped).expect("write");
+        Request {
+            electrical,
+            jobs: 1,
+            ..Request::default()
+        }
+    }
+
+    #[test]
+    fn a_series_calibration_writes_the_fitted_powers_with_their_source() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let series = tmp.path().join("series.csv");
+        let mut text = String::from("t_s,motor_left,motor_right,power_w\n");
+        for i in 0..100 {
+            let d = if i % 4 == 0 { 0.6 } else { 0.0 };
+            text.push_str(&format!("{i},{d},0,{}\n", 3.0 + 12.0 * f64::powf(d, 1.5)));
+        }
+        std::fs::write(&series, text).expect("write");
+        let out = tmp.path().join("calibrated.toml");
+        let req = Request {
+            series: Some(series),
+            out: Some(out.clone()),
+            ..request(tmp.path())
+        };
+        let c = calibrate(&req, &|_| {}).expect("calibrate");
+        assert_eq!(std::fs::read_to_string(&out).expect("read"), c.electrical);
+        assert!(c
+            .electrical
+            .starts_with("# calibrated: `sailbench calibrate --series"));
+        assert!(c.report.contains("from 100 samples"), "{}", c.report);
+        let e =
+            <sailbench_sensors::ElectricalParams as sailbench_params::ParamsFile>::from_toml_str(
+                &c.electrical,
+                "calibrated",
+            )
+            .expect("valid");
+        assert!((e.load.electronics_w - 3.0).abs() < 1e-3, "{e:?}");
+        assert!((e.load.motor_full_duty_w - 12.0).abs() < 1e-3, "{e:?}");
+    }
+
+    #[test]
+    fn a_calibration_without_its_inputs_says_which_are_missing() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let e = calibrate(&request(tmp.path()), &|_| {}).expect_err("nothing to fit");
+        assert_eq!(
+            e.to_string(),
+            "give --table <file> --scenario <file>, or --series <file>"
+        );
+        let req = Request {
+            table: Some(tmp.path().join("table.toml")),
+            ..request(tmp.path())
+        };
+        let e = calibrate(&req, &|_| {}).expect_err("no scenario");
+        assert!(e.to_string().starts_with("--table needs --scenario"), "{e}");
+        let req = Request {
+            electrical: tmp.path().join("missing.toml"),
+            ..request(tmp.path())
+        };
+        let e = calibrate(&req, &|_| {}).expect_err("no electrical file");
+        assert!(
+            e.to_string()
+                .contains("missing.toml: cannot read the electrical file: "),
+            "{e}"
+        );
     }
 }

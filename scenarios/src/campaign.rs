@@ -110,6 +110,15 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
     }
 }
 
+/// Writes `value` to `path` as pretty JSON, atomically ([`write_atomic`]).
+fn write_json(path: &Path, value: &impl Serialize) -> Result<(), CampaignError> {
+    let json = serde_json::to_vec_pretty(value).map_err(|e| CampaignError::Corrupt {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_atomic(path, &json)
+}
+
 /// Writes `bytes` to `path` through a temporary file and a rename, so a reader (or a resumed
 /// campaign) never sees half a file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
@@ -185,6 +194,82 @@ pub struct Outcome {
     pub sim_s: f64,
     /// The summary written.
     pub summary: Summary,
+}
+
+impl Outcome {
+    /// The closing lines of `sailbench campaign`: what was sailed of `campaign` into `out`
+    /// (shard `shard` of it) in `wall_s` seconds, then each failed run.
+    pub fn text(
+        &self,
+        campaign: &Campaign,
+        shard: Option<crate::shard::Shard>,
+        wall_s: f64,
+        out: &Path,
+    ) -> String {
+        let share = shard.map_or(String::new(), |s| format!(" shard {s}"));
+        format!(
+            "campaign '{}'{share} on rig '{}': {} runs sailed now, {} kept from before, {} failed; {:.0} s sim \
+             in {:.2} s ({:.0}x real time); results in {}\n{}",
+            campaign.scenario.name,
+            campaign.layout.name(),
+            self.ran,
+            self.skipped,
+            self.summary.failed.len(),
+            self.sim_s,
+            wall_s,
+            if wall_s > 0.0 { self.sim_s / wall_s } else { 0.0 },
+            out.display(),
+            self.summary.failed_lines()
+        )
+    }
+
+    /// Whether the campaign succeeded: `Err` with why not (stopped by a signal, failed
+    /// runs), `Ok` with a note for a shard whose failed runs are recorded for the merge.
+    pub fn verdict(&self, shard: bool, stopped: bool) -> Result<Option<String>, String> {
+        if stopped {
+            Err("stopped by a signal: the finished runs are kept, `campaign` again resumes".into())
+        } else if !self.errors.is_empty() && shard {
+            // The shard's task succeeds: its failed runs are recorded and the merge reports
+            // them, as one machine's campaign would.
+            Ok(Some(format!(
+                "{} runs failed; recorded for `campaign merge`, which reports them",
+                self.errors.len()
+            )))
+        } else if !self.errors.is_empty() {
+            Err(failed_runs(self.errors.len()))
+        } else {
+            Ok(None)
+        }
+    }
+}
+
+/// The error of a campaign (or a merge) with `n` failed runs, listed before it.
+pub fn failed_runs(n: usize) -> String {
+    format!("{n} runs failed (listed above)")
+}
+
+/// `sailbench scenario check`'s line: the scenario `file`'s campaign, its runs and its
+/// fingerprint.
+pub fn check_text(c: &Campaign, file: &Path) -> String {
+    let s = &c.scenario;
+    let faults: Vec<&str> = s.faults.iter().map(|f| f.kind()).collect();
+    format!(
+        "{}: ok: scenario '{}' on {}, {} runs ({} theta x {} wind x {} duty x {} bound x {} seeds), \
+         {} loops each, time limit {} s, faults: {}; fingerprint {}",
+        file.display(),
+        s.name,
+        s.rig,
+        c.runs.len(),
+        s.runs.theta_deg.len(),
+        s.runs.wind_speed_m_s.as_ref().map_or(1, Vec::len),
+        s.runs.motor_duty.as_ref().map_or(1, Vec::len),
+        s.runs.motor_bound_deg.as_ref().map_or(1, Vec::len),
+        s.seeds().len(),
+        s.runs.loops,
+        s.stop.time_limit_s,
+        if faults.is_empty() { "none".to_string() } else { faults.join(", ") },
+        c.fingerprint
+    )
 }
 
 /// Options of [`run`].
@@ -395,20 +480,11 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
             if found.runs != meta.runs {
                 // The same inputs with other runs: `sailbench optimize` adds the points it
                 // chooses to its directory as it goes. The runs kept stay valid.
-                let json =
-                    serde_json::to_vec_pretty(&meta).map_err(|e| CampaignError::Corrupt {
-                        path: meta_path.clone(),
-                        message: e.to_string(),
-                    })?;
-                write_atomic(&meta_path, &json)?;
+                write_json(&meta_path, &meta)?;
             }
         }
         None => {
-            let json = serde_json::to_vec_pretty(&meta).map_err(|e| CampaignError::Corrupt {
-                path: meta_path.clone(),
-                message: e.to_string(),
-            })?;
-            write_atomic(&meta_path, &json)?;
+            write_json(&meta_path, &meta)?;
         }
     }
 
@@ -617,11 +693,7 @@ fn select_shard(
             })
         }
         None => {
-            let json = serde_json::to_vec_pretty(&file).map_err(|e| CampaignError::Corrupt {
-                path: path.clone(),
-                message: e.to_string(),
-            })?;
-            write_atomic(&path, &json)?;
+            write_json(&path, &file)?;
         }
     }
     let mine: std::collections::HashSet<&str> = file.assignment.shards[shard.index]

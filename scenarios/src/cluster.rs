@@ -36,6 +36,9 @@ pub enum ClusterError {
         #[source]
         source: std::io::Error,
     },
+    /// A path given that cannot be made absolute, or a default that cannot be derived.
+    #[error("{0}")]
+    Path(String),
     /// `sbatch` failed or said something else than a job id.
     #[error("{command}: {message}")]
     Submit {
@@ -159,6 +162,25 @@ pub struct SlurmOptions {
     pub time: Option<String>,
     /// The sailbench binary, absolute, as the nodes see it.
     pub sailbench: PathBuf,
+}
+
+/// `p` as an absolute path (a relative one from the working directory).
+pub fn absolute_path(p: &Path) -> Result<PathBuf, ClusterError> {
+    std::path::absolute(p)
+        .map_err(|e| ClusterError::Path(format!("{}: cannot make it absolute: {e}", p.display())))
+}
+
+impl SlurmOptions {
+    /// The same options with the binary, the shared directory and the scenario absolute
+    /// (the nodes run them from elsewhere).
+    pub fn absolute(self) -> Result<Self, ClusterError> {
+        Ok(SlurmOptions {
+            sailbench: absolute_path(&self.sailbench)?,
+            out: absolute_path(&self.out)?,
+            scenario: absolute_path(&self.scenario)?,
+            ..self
+        })
+    }
 }
 
 /// The two Slurm batch scripts.
@@ -285,6 +307,68 @@ pub struct SlurmFiles {
     pub shards: PathBuf,
     /// The merge script.
     pub merge: PathBuf,
+}
+
+impl SlurmFiles {
+    /// What `cluster slurm` wrote for campaign `c` in `tasks` array tasks.
+    pub fn text(&self, c: &Campaign, tasks: usize) -> String {
+        format!(
+            "campaign '{}': {} runs in {tasks} array tasks: {} and {}",
+            c.scenario.name,
+            c.runs.len(),
+            self.shards.display(),
+            self.merge.display()
+        )
+    }
+
+    /// How to submit the scripts by hand.
+    pub fn submit_hint(&self) -> String {
+        format!(
+            "submit: jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:$jid {}",
+            self.shards.display(),
+            self.merge.display()
+        )
+    }
+}
+
+/// How to follow a submitted campaign sailing into `out`.
+pub fn watch_hint(out: &Path) -> String {
+    format!(
+        "watch: sailbench campaign status {}; the merge writes {}/summary.json",
+        out.display(),
+        out.display()
+    )
+}
+
+/// Where the volume is mounted when `--mount` is not given: the parent of `out`.
+pub fn default_mount(out: &Path) -> Result<PathBuf, ClusterError> {
+    out.parent()
+        .filter(|p| p.parent().is_some())
+        .map(Path::to_path_buf)
+        .ok_or_else(|| {
+            ClusterError::Path(format!(
+                "--out {}: expected a directory inside the volume's mount point (or give --mount)",
+                out.display()
+            ))
+        })
+}
+
+/// The scenario as the containers see it when `--scenario-in-image` is not given: `file`.
+pub fn default_scenario_in_image(file: &Path) -> Result<String, ClusterError> {
+    file.to_str()
+        .map(str::to_string)
+        .ok_or_else(|| ClusterError::Path(format!("{}: expected a path in UTF-8", file.display())))
+}
+
+/// What `cluster k8s` wrote into `manifest` for campaign `c` in `tasks` indexes.
+pub fn k8s_text(c: &Campaign, tasks: usize, manifest: &Path) -> String {
+    format!(
+        "campaign '{}': {} runs in {tasks} indexes: {} (kubectl apply -f {})",
+        c.scenario.name,
+        c.runs.len(),
+        manifest.display(),
+        manifest.display()
+    )
 }
 
 /// Writes the scripts into `out/slurm/` (and makes `out/slurm/logs/`, which Slurm does not).
@@ -737,15 +821,18 @@ mod tests {
         );
     }
 
+    /// The error of the manifest of `c` with the options `f` makes of [`k8s_opts`].
+    fn k8s_error(c: &Campaign, f: &dyn Fn(&mut K8sOptions)) -> String {
+        let mut o = k8s_opts();
+        f(&mut o);
+        k8s_manifest(c, &o).unwrap_err().to_string()
+    }
+
     #[test]
     fn bad_k8s_options_are_refused_naming_them() {
         let tmp = tempfile::tempdir().unwrap();
         let c = campaign(tmp.path());
-        let bad = |f: &dyn Fn(&mut K8sOptions)| {
-            let mut o = k8s_opts();
-            f(&mut o);
-            k8s_manifest(&c, &o).unwrap_err().to_string()
-        };
+        let bad = |f: &dyn Fn(&mut K8sOptions)| k8s_error(&c, f);
         assert!(bad(&|o| o.tasks = 0).contains("--tasks"));
         assert!(bad(&|o| o.out = "/elsewhere/x".into()).contains("mounted at /campaigns"));
         assert!(bad(&|o| o.out = "/campaigns".into()).contains("--out"));
@@ -797,11 +884,7 @@ mod tests {
     fn a_line_break_in_any_value_is_refused_by_both_engines_naming_it() {
         let tmp = tempfile::tempdir().unwrap();
         let c = campaign(tmp.path());
-        let k8s = |f: &dyn Fn(&mut K8sOptions)| {
-            let mut o = k8s_opts();
-            f(&mut o);
-            k8s_manifest(&c, &o).unwrap_err().to_string()
-        };
+        let k8s = |f: &dyn Fn(&mut K8sOptions)| k8s_error(&c, f);
         let injected = format!("/campaigns/x{POD}");
         for (flag, e) in [
             ("--out", k8s(&|o| o.out = injected.clone().into())),
@@ -905,5 +988,26 @@ mod tests {
             m.contains(&format!("<out> = {}", serde_json::Value::from(out))),
             "{m}"
         );
+    }
+
+    #[test]
+    fn the_defaults_of_the_k8s_paths_come_from_out_and_the_file() {
+        assert_eq!(
+            default_mount(Path::new("/campaigns/small")).unwrap(),
+            Path::new("/campaigns")
+        );
+        for out in ["/campaigns", "small"] {
+            let e = default_mount(Path::new(out)).unwrap_err().to_string();
+            assert_eq!(
+                e,
+                format!("--out {out}: expected a directory inside the volume's mount point (or give --mount)")
+            );
+        }
+        assert_eq!(
+            default_scenario_in_image(Path::new("scenarios/c.toml")).unwrap(),
+            "scenarios/c.toml"
+        );
+        let a = absolute_path(Path::new("x/y")).unwrap();
+        assert!(a.is_absolute() && a.ends_with("x/y"), "{}", a.display());
     }
 }

@@ -43,15 +43,30 @@ pub struct Row {
     pub left_pool: u32,
 }
 
-impl Row {
-    /// Relative residual of the energy per loop.
-    pub fn loop_residual(&self) -> f64 {
-        (self.loop_j - self.table_loop_j) / self.table_loop_j
+/// A model's energies beside the measured ones, and their relative residuals.
+pub trait Residuals {
+    /// `[(model, measured)]` energy per loop, then per tack, J.
+    fn energies(&self) -> [(f64, f64); 2];
+
+    /// Relative residual of the energy per loop, model over measured minus 1.
+    fn loop_residual(&self) -> f64 {
+        let [(model, measured), _] = self.energies();
+        (model - measured) / measured
     }
 
-    /// Relative residual of the energy per tack.
-    pub fn tack_residual(&self) -> f64 {
-        (self.tack_j - self.table_tack_j) / self.table_tack_j
+    /// Relative residual of the energy per tack, model over measured minus 1.
+    fn tack_residual(&self) -> f64 {
+        let [_, (model, measured)] = self.energies();
+        (model - measured) / measured
+    }
+}
+
+impl Residuals for Row {
+    fn energies(&self) -> [(f64, f64); 2] {
+        [
+            (self.loop_j, self.table_loop_j),
+            (self.tack_j, self.table_tack_j),
+        ]
     }
 }
 

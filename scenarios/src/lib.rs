@@ -19,6 +19,7 @@
 //!   on the order of the energies.
 //! - [`polar`]: the boat's steady speed, VMG and leeway at each heading off the wind.
 //! - [`sensitivity`]: how the energies and the cheapest angle move with the bars and wind.
+//! - [`study`]: the one error of the studies that sail a scenario's runs.
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
 //!   parameters) to a measured table or a recorded run.
 
@@ -26,6 +27,7 @@ pub mod bench;
 pub mod build;
 pub mod calibrate;
 pub mod campaign;
+mod chart;
 pub mod cluster;
 pub mod fidelity;
 pub mod format;
@@ -39,6 +41,7 @@ pub mod report;
 mod report_motor;
 pub mod sensitivity;
 pub mod shard;
+pub mod study;
 pub mod summary;
 
 pub use format::Scenario;

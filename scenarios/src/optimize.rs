@@ -1152,22 +1152,35 @@ pub struct Report {
     pub written: Vec<PathBuf>,
 }
 
-/// Why `optimize` could not run.
-#[derive(Debug, thiserror::Error)]
-pub enum OptimizeError {
-    /// The scenario.
-    #[error(transparent)]
-    Scenario(#[from] crate::ScenarioError),
-    /// The directory of runs.
-    #[error(transparent)]
-    Campaign(#[from] campaign::CampaignError),
-    /// The plot or a file of the result.
-    #[error(transparent)]
-    Report(#[from] crate::report::ReportError),
-    /// The search itself (space, a run, a stop).
-    #[error("{0}")]
-    Search(String),
+impl Report {
+    /// The search's closing lines: its runs, why it stopped, where its results are, then
+    /// each failed run.
+    pub fn closing_text(&self) -> String {
+        format!(
+            "optimize: {} runs ({} sailed now, {:.0} s sim), stopped: {}; plot and results in {}\n{}",
+            self.outcome.runs,
+            self.sailed,
+            self.sim_s,
+            self.outcome.stop,
+            self.dir.display(),
+            crate::summary::failed_lines(self.failed.iter().map(|(id, why)| (id, why)))
+        )
+    }
 }
+
+/// The rig a search of `file` (on `rig`, when given) sails on, as far as it resolves; a rig
+/// that does not resolve is the search's error to report.
+pub fn rig_of(file: &Path, rig: Option<&str>) -> Option<sailbench_rigs::rig::Rig> {
+    match rig {
+        Some(r) => sailbench_rigs::rig::Rig::resolve(r).ok(),
+        None => <crate::Scenario as sailbench_params::ParamsFile>::load(file)
+            .ok()
+            .and_then(|s| sailbench_rigs::rig::Rig::resolve(&s.rig).ok()),
+    }
+}
+
+/// Why `optimize` could not run (the search's own errors are [`crate::study::StudyError::Input`]).
+pub type OptimizeError = crate::study::StudyError;
 
 /// One search of `req` with the gusts' sigmas scaled by `gust_scale`, into `dir`.
 fn search_one(
@@ -1181,7 +1194,7 @@ fn search_one(
         .runs
         .get(0)
         .map(|r| r.setup.physics.env.wind)
-        .ok_or_else(|| OptimizeError::Search("the scenario has no runs".into()))?;
+        .ok_or_else(|| crate::study::StudyError::Input("the scenario has no runs".into()))?;
     let sigma = (
         w0.gust_speed_sigma_m_s * gust_scale,
         w0.gust_direction_sigma_deg * gust_scale,
@@ -1194,7 +1207,8 @@ fn search_one(
             s.wind.gust_direction_sigma_deg = Some(sigma.1);
         })?
     };
-    let space = space_of(&c, req.theta_step, req.duty_step).map_err(OptimizeError::Search)?;
+    let space =
+        space_of(&c, req.theta_step, req.duty_step).map_err(crate::study::StudyError::Input)?;
     let settings = Settings {
         seeds: c.scenario.seeds(),
         first_seeds: req.first_seeds,
@@ -1209,7 +1223,8 @@ fn search_one(
         ..req.campaign.clone()
     };
     let mut sailor = CampaignSailor::new(&c, dir, opts);
-    let outcome = search(&space, &settings, &mut sailor, log).map_err(OptimizeError::Search)?;
+    let outcome =
+        search(&space, &settings, &mut sailor, log).map_err(crate::study::StudyError::Input)?;
     sailor.finish()?;
     let title = format!(
         "{}: energy per loop, gusts x{gust_scale} (σ {:.3} m/s, {:.1}°)",
@@ -1246,7 +1261,7 @@ pub fn optimize(
     let mut reports = Vec::new();
     for &g in gust_scales {
         if !(g.is_finite() && g >= 0.0) {
-            return Err(OptimizeError::Search(format!(
+            return Err(crate::study::StudyError::Input(format!(
                 "--gust-scales: {g}: expected factors >= 0 on the scenario's gust sigmas"
             )));
         }

@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
+use crate::chart::{color, colour_bar, e2s, heat, legend, line_key, plot_both, Frame};
 use crate::optimize::{Outcome, Report};
-use crate::report::{color, e2s, ensure_font, file_err, legend, plot_both, ReportError};
-use crate::report_motor::{colour_bar, heat};
+use crate::report::{file_err, ReportError};
 
 /// The search as Markdown: the optimum with its intervals, the runs, the stop, the points.
 pub fn markdown(r: &Report) -> String {
@@ -155,18 +155,11 @@ fn plot_1d(
         (0.0, 1.0)
     };
     plot_both!(dir, "optimize", (900, 520), written, |root| {
-        let mut ch = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, lo..hi)
-            .map_err(e2s)?;
-        ch.configure_mesh()
-            .x_desc("θ (deg)")
-            .y_desc("energy per loop (J)")
-            .draw()
-            .map_err(e2s)?;
+        let mut ch = Frame::new(title, 18, 60, ("θ (deg)", "energy per loop (J)")).on(
+            &root,
+            x0..x1,
+            lo..hi,
+        )?;
         for ((a, b), rgb, alpha, label) in [
             (
                 o.noise_theta_interval,
@@ -231,7 +224,7 @@ fn plot_1d(
             ch.draw_series(LineSeries::new(curve, color(1).stroke_width(2)))
                 .map_err(e2s)?
                 .label("fitted quadratic (in-sample)")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color(1)));
+                .legend(line_key(color(1)));
         }
         if let Some(b) = &o.best {
             ch.draw_series([Cross::new(
@@ -273,19 +266,9 @@ fn plot_2d(
     let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
     plot_both!(dir, "optimize", (860, 560), written, |root| {
         let (main, bar) = root.split_horizontally(760);
-        let mut ch = ChartBuilder::on(&main)
-            .caption(title, ("sans-serif", 16))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(50)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e2s)?;
-        ch.configure_mesh()
-            .disable_mesh()
-            .x_desc("θ (deg)")
-            .y_desc("motor duty")
-            .draw()
-            .map_err(e2s)?;
+        let mut ch = Frame::new(title, 16, 50, ("θ (deg)", "motor duty"))
+            .without_mesh()
+            .on(&main, x0..x1, y0..y1)?;
         if let Some(f) = &o.fit {
             let (mut a0, mut a1, mut b0, mut b1) = (
                 f64::INFINITY,
@@ -382,18 +365,13 @@ pub fn write_robustness(out: &Path, reports: &[Report]) -> Result<Vec<PathBuf>, 
         )
     });
     plot_both!(out, "robustness", (700, 460), written, |root| {
-        let mut ch = ChartBuilder::on(&root)
-            .caption("Optimum θ against the gust strength", ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(50)
-            .build_cartesian_2d(-0.1..g1, t0..t1)
-            .map_err(e2s)?;
-        ch.configure_mesh()
-            .x_desc("gust strength (factor on the gust sigmas)")
-            .y_desc("θ (deg)")
-            .draw()
-            .map_err(e2s)?;
+        let mut ch = Frame::new(
+            "Optimum θ against the gust strength",
+            18,
+            50,
+            ("gust strength (factor on the gust sigmas)", "θ (deg)"),
+        )
+        .on(&root, -0.1..g1, t0..t1)?;
         ch.draw_series(
             pts.iter()
                 .map(|p| ErrorBar::new_vertical(p.0, p.2, p.1, p.3, color(4).filled(), 8)),

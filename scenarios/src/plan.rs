@@ -1016,7 +1016,7 @@ impl Campaign {
         let services: Vec<ServiceKind> = layout
             .services()
             .map(|p| p.kind)
-            .filter(|k| !matches!(k, ServiceKind::Report | ServiceKind::Recorder))
+            .filter(|k| !matches!(*k, ServiceKind::Report | ServiceKind::Recorder))
             .collect();
         let axis = |v: &Option<Vec<f64>>| -> Vec<Option<f64>> {
             match v {

@@ -259,6 +259,80 @@ fn leg(run: &RunSpec, opts: &PolarOptions, theta: f64, seed: u64, acc: &mut Sums
     }
 }
 
+/// `sailbench polar`'s request: the scenario whose first run sails the legs, and the options
+/// given (an empty list or `None`: [`PolarOptions::default`]'s).
+#[derive(Debug, Clone, Default)]
+pub struct Request {
+    /// The scenario file.
+    pub scenario: std::path::PathBuf,
+    /// Headings off the wind, degrees.
+    pub thetas_deg: Vec<f64>,
+    /// Seeds, one leg per seed and heading.
+    pub seeds: Vec<u64>,
+    /// Time before measuring, s.
+    pub settle_s: Option<f64>,
+    /// Time measured, s.
+    pub measure_s: Option<f64>,
+}
+
+/// The polar of a scenario's first run.
+#[derive(Debug, Clone)]
+pub struct Polar {
+    /// One row per heading.
+    pub rows: Vec<PolarRow>,
+    /// The run's mean wind speed, m/s.
+    pub wind_m_s: f64,
+    /// What was sailed.
+    pub opts: PolarOptions,
+}
+
+/// `sailbench polar`: the options completed from the defaults and the scenario's stall
+/// speed, then [`polar`] on the scenario's first run.
+pub fn run(req: &Request) -> Result<Polar, crate::study::StudyError> {
+    let campaign = crate::Campaign::load(&req.scenario)?;
+    let run = campaign.runs.get(0).ok_or_else(|| {
+        crate::study::StudyError::Input(format!("{}: no runs", req.scenario.display()))
+    })?;
+    let d = PolarOptions::default();
+    let opts = PolarOptions {
+        thetas_deg: or_default(&req.thetas_deg, d.thetas_deg),
+        seeds: or_default(&req.seeds, d.seeds),
+        settle_s: req.settle_s.unwrap_or(d.settle_s),
+        measure_s: req.measure_s.unwrap_or(d.measure_s),
+        stall_speed_m_s: run.plan.report.stall_speed_m_s,
+    };
+    Ok(Polar {
+        rows: polar(&run, &opts)
+            .map_err(|e| crate::study::StudyError::Input(format!("polar: {e}")))?,
+        wind_m_s: run.wind_m_s,
+        opts,
+    })
+}
+
+/// A list given, or `default` when none was.
+fn or_default<T: Clone>(given: &[T], default: Vec<T>) -> Vec<T> {
+    if given.is_empty() {
+        default
+    } else {
+        given.to_vec()
+    }
+}
+
+impl Polar {
+    /// The polar of scenario `file` as text: what was sailed, then the [`markdown`] table.
+    pub fn text(&self, file: &std::path::Path) -> String {
+        format!(
+            "polar of {} (wind {:.2} m/s, {} seed(s), {} s measured after {} s):\n\n{}",
+            file.display(),
+            self.wind_m_s,
+            self.opts.seeds.len(),
+            self.opts.measure_s,
+            self.opts.settle_s,
+            markdown(&self.rows)
+        )
+    }
+}
+
 /// The rows as a Markdown table, with the heading of the best VMG under it.
 pub fn markdown(rows: &[PolarRow]) -> String {
     let mut s = String::from(
@@ -374,5 +448,34 @@ mod tests {
             md.ends_with("best VMG: 0.330 m/s at theta 45.0 deg\n"),
             "{md}"
         );
+    }
+
+    #[test]
+    fn a_request_takes_the_defaults_it_does_not_give_and_the_scenarios_stall_speed() {
+        let req = Request {
+            scenario: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("paper-theta-sweep.toml"),
+            thetas_deg: vec![45.0],
+            settle_s: Some(1.0),
+            measure_s: Some(2.0),
+            ..Request::default()
+        };
+        let p = super::run(&req).expect("polar");
+        assert_eq!(p.opts.seeds, PolarOptions::default().seeds);
+        assert_eq!(p.opts.stall_speed_m_s, 0.2);
+        assert_eq!(p.rows.len(), 1);
+        assert!(
+            p.text(&req.scenario).starts_with("polar of "),
+            "{}",
+            p.text(&req.scenario)
+        );
+        let bad = Request {
+            measure_s: Some(-1.0),
+            ..req.clone()
+        };
+        assert!(super::run(&bad)
+            .unwrap_err()
+            .to_string()
+            .starts_with("polar: measure_s"));
     }
 }

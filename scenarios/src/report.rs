@@ -9,6 +9,7 @@ use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::{read_result, run_dir, CampaignFile};
+use crate::chart::{color, e2s, labelled_lines, legend, plot_both, Frame};
 use crate::summary::{RunResult, Stat, Summary};
 use sailbench_rigs::SeriesRow;
 
@@ -111,7 +112,7 @@ impl Reference {
 }
 
 fn pm(s: &Stat) -> String {
-    format!("{:.1} ± {:.1}", s.mean, s.sd)
+    s.pm(1)
 }
 
 fn thetas(summary: &Summary) -> Vec<(f64, &crate::summary::ThetaSummary)> {
@@ -150,18 +151,16 @@ pub fn table_markdown(summary: &Summary, reference: Option<&Reference>) -> Strin
         let per = |r: &Reference, i: usize| r.energy_per_loop_j.get(i).copied();
         let tack = |r: &Reference, i: usize| r.tacking_energy_j.get(i).copied();
         let tpl = |r: &Reference, i: usize| r.tacks_per_loop.get(i).copied();
-        let _ =
-            writeln!(
+        let _ = writeln!(
             s,
-            "| {t} | {} | {} | {} | {} | {} | {} | {:.2} ± {:.2} | {} | {} | {} | {} | {:.1} | {:.1} | {} |",
+            "| {t} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {} |",
             th.runs,
             pm(&th.total_energy_j),
             paper(&tot),
             pm(&th.energy_per_loop_j),
             paper(&per),
             delta(th.energy_per_loop_j.mean, &per),
-            th.tacking_energy_j.mean,
-            th.tacking_energy_j.sd,
+            th.tacking_energy_j.pm(2),
             paper(&tack),
             delta(th.tacking_energy_j.mean, &tack),
             th.tacks_per_loop_mode,
@@ -304,22 +303,19 @@ pub fn cruise_markdown(preds: &[CruisePrediction], cruise_s: f64) -> String {
         if s.n == 0 {
             "-".to_string()
         } else {
-            format!("{:.digits$} ± {:.digits$}", s.mean, s.sd)
+            s.pm(digits)
         }
     };
     for p in preds {
         let _ = writeln!(
             md,
-            "| {} | {} | {:.3} ± {:.3} | {:.1} ± {:.1} | {:.4} | {:.0} ± {:.0} | {} | {} |",
+            "| {} | {} | {} | {} | {:.4} | {} | {} | {} |",
             p.theta_deg,
             p.runs,
-            p.a_w.mean,
-            p.a_w.sd,
-            p.b_j.mean,
-            p.b_j.sd,
+            p.a_w.pm(3),
+            p.b_j.pm(1),
             p.r2.mean,
-            p.energy_j.mean,
-            p.energy_j.sd,
+            p.energy_j.pm(0),
             or_dash(&p.energy_per_loop_j, 1),
             or_dash(&p.energy_per_m_j, 2),
         );
@@ -378,108 +374,10 @@ pub fn load_dir(dir: &Path) -> Result<(CampaignFile, Vec<RunResult>, Summary), R
     Ok((meta, results, summary))
 }
 
-const COLORS: [RGBColor; 6] = [
-    RGBColor(0, 170, 200),
-    RGBColor(220, 40, 160),
-    RGBColor(200, 30, 30),
-    RGBColor(30, 150, 40),
-    RGBColor(20, 60, 220),
-    RGBColor(120, 120, 120),
-];
-
-pub(crate) fn color(i: usize) -> RGBColor {
-    COLORS[i % COLORS.len()]
-}
-
-pub(crate) fn ensure_font() -> Result<(), String> {
-    use std::sync::OnceLock;
-    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
-    FONT.get_or_init(|| {
-        // Both backends lay text out with ab_glyph and need a TrueType font; the
-        // machine's DejaVu Sans (or the one SAILBENCH_FONT names) is registered once.
-        let candidates: Vec<PathBuf> = std::env::var_os("SAILBENCH_FONT")
-            .map(PathBuf::from)
-            .into_iter()
-            .chain(
-                [
-                    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-                    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-                    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-                ]
-                .map(PathBuf::from),
-            )
-            .collect();
-        for c in &candidates {
-            if let Ok(bytes) = std::fs::read(c) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-                    .map_err(|_| format!("{}: not a usable TrueType font", c.display()));
-            }
-        }
-        Err(format!(
-            "no TrueType font found for the figures (tried {}); install DejaVu Sans \
-             (Debian: fonts-dejavu-core) or set SAILBENCH_FONT",
-            candidates
-                .iter()
-                .map(|c| c.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))
-    })
-    .clone()
-}
-
-/// Draws a figure as `<stem>.svg` and `<stem>.png` with the same drawing code.
-macro_rules! plot_both {
-    ($out:expr, $stem:expr, $size:expr, $written:expr, |$root:ident| $body:block) => {{
-        let stem: &str = $stem;
-        let svg = $out.join(format!("{stem}.svg"));
-        ensure_font().map_err(|message| ReportError::Plot { figure: svg.display().to_string(), message })?;
-        {
-            let $root = SVGBackend::new(&svg, $size).into_drawing_area();
-            let r: Result<(), String> = (|| {
-                $root.fill(&WHITE).map_err(|e| e.to_string())?;
-                $body
-                $root.present().map_err(|e| e.to_string())
-            })();
-            r.map_err(|message| ReportError::Plot { figure: svg.display().to_string(), message })?;
-        }
-        $written.push(svg);
-        let png = $out.join(format!("{stem}.png"));
-        {
-            let $root = BitMapBackend::new(&png, $size).into_drawing_area();
-            let r: Result<(), String> = (|| {
-                $root.fill(&WHITE).map_err(|e| e.to_string())?;
-                $body
-                $root.present().map_err(|e| e.to_string())
-            })();
-            r.map_err(|message| ReportError::Plot { figure: png.display().to_string(), message })?;
-        }
-        $written.push(png);
-    }};
-}
-pub(crate) use plot_both;
-
-pub(crate) fn e2s<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
-}
-
-/// The figures' legend: white, framed, at `at` (plotters' default is `MiddleRight`).
-pub(crate) fn legend<'a, DB, CT>(
-    ch: &mut ChartContext<'a, DB, CT>,
-    at: SeriesLabelPosition,
-) -> Result<(), String>
-where
-    DB: DrawingBackend + 'a,
-    DB::ErrorType: 'static,
-    CT: plotters::coord::CoordTranslate,
-{
-    ch.configure_series_labels()
-        .position(at)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(e2s)
+/// The loop of a run the figures show: the second, clear of the start (the first when it has
+/// one only).
+fn shown_loop(run: &RunResult) -> u32 {
+    u32::from(run.record.loops.len() > 1)
 }
 
 /// A line between two points of the pool, m.
@@ -500,18 +398,12 @@ fn pool_chart<'a, DB: DrawingBackend>(
     >,
     String,
 > {
-    let mut ch = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", font))
-        .margin(8)
-        .x_label_area_size(32)
-        .y_label_area_size(36)
-        .build_cartesian_2d(0.0..width, 0.0..length)
-        .map_err(e2s)?;
-    ch.configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .draw()
-        .map_err(e2s)?;
+    let frame = Frame {
+        margin: 8,
+        label_areas: (32, 36),
+        ..Frame::new(caption, font, 36, ("x (m)", "y (m)"))
+    };
+    let mut ch = frame.on(area, 0.0..width, 0.0..length)?;
     let style = ShapeStyle::from(&RGBColor(150, 150, 150)).stroke_width(1);
     for b in bars {
         ch.draw_series(LineSeries::new([b.0, b.1], style))
@@ -702,25 +594,27 @@ pub fn write(
         }
     );
 
+    // One line per theta through its first run's series: `pick` keeps a row as a point.
+    type Pick<'p> = &'p dyn Fn(&RunResult, &SeriesRow) -> Option<(f64, f64)>;
+    let lines = |pick: Pick<'_>| {
+        angles
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &t)| {
+                let run = first_run(t)?;
+                let pts = series[&run.id].iter().filter_map(|r| pick(run, r));
+                Some((format!("θ = {t}°"), color(i), pts.collect()))
+            })
+            .collect::<Vec<_>>()
+    };
+
     // Fig. 9: one loop per theta overlaid (the second loop, clear of the start).
     plot_both!(out, "fig9_one_loop", (520, 720), written, |root| {
         let mut ch = pool_chart(&root, "One loop per heading angle", 20, (pw, pl), &bars)?;
-        for (i, &t) in angles.iter().enumerate() {
-            if let Some(run) = first_run(t) {
-                let want = if run.record.loops.len() > 1 { 1 } else { 0 };
-                let pts: Vec<(f64, f64)> = series[&run.id]
-                    .iter()
-                    .filter(|r| r.loop_index == want)
-                    .map(|r| (r.x_m, r.y_m))
-                    .collect();
-                let col = color(i);
-                ch.draw_series(LineSeries::new(pts, &col))
-                    .map_err(e2s)?
-                    .label(format!("θ = {t}°"))
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
-            }
-        }
-        legend(&mut ch, SeriesLabelPosition::MiddleRight)?;
+        let one_loop = |run: &RunResult, r: &SeriesRow| {
+            (r.loop_index == shown_loop(run)).then_some((r.x_m, r.y_m))
+        };
+        labelled_lines(&mut ch, lines(&one_loop), SeriesLabelPosition::MiddleRight)?;
         Ok::<(), String>(())?;
     });
 
@@ -741,31 +635,13 @@ pub fn write(
         (800, 500),
         written,
         |root| {
-            let mut ch = ChartBuilder::on(&root)
-                .caption("Cumulative energy", ("sans-serif", 20))
-                .margin(10)
-                .x_label_area_size(35)
-                .y_label_area_size(55)
-                .build_cartesian_2d(0.0..t_max * 1.02, 0.0..e_max * 1.05)
-                .map_err(e2s)?;
-            ch.configure_mesh()
-                .x_desc("time (s)")
-                .y_desc("energy (J)")
-                .draw()
-                .map_err(e2s)?;
-            for (i, &t) in angles.iter().enumerate() {
-                if let Some(run) = first_run(t) {
-                    let col = color(i);
-                    ch.draw_series(LineSeries::new(
-                        series[&run.id].iter().map(|r| (r.t_s, r.energy_j)),
-                        &col,
-                    ))
-                    .map_err(e2s)?
-                    .label(format!("θ = {t}°"))
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
-                }
-            }
-            legend(&mut ch, SeriesLabelPosition::UpperLeft)?;
+            let mut ch = Frame::new("Cumulative energy", 20, 55, ("time (s)", "energy (J)")).on(
+                &root,
+                0.0..t_max * 1.02,
+                0.0..e_max * 1.05,
+            )?;
+            let energy = |_: &RunResult, r: &SeriesRow| Some((r.t_s, r.energy_j));
+            labelled_lines(&mut ch, lines(&energy), SeriesLabelPosition::UpperLeft)?;
             Ok::<(), String>(())?;
         }
     );
@@ -776,7 +652,7 @@ pub fn write(
         .copied()
         .min_by(|a, b| (a - 40.0).abs().total_cmp(&(b - 40.0).abs()));
     if let Some(run) = t40.and_then(first_run) {
-        let want = if run.record.loops.len() > 1 { 1 } else { 0 };
+        let want = shown_loop(run);
         let rows: Vec<&SeriesRow> = series[&run.id]
             .iter()
             .filter(|r| r.loop_index == want)
@@ -786,21 +662,13 @@ pub fn write(
             let p_max = rows.iter().map(|r| r.power_w).fold(1.0, f64::max);
             let theta = run.record.theta_deg;
             plot_both!(out, "fig11_power_one_loop", (800, 400), written, |root| {
-                let mut ch = ChartBuilder::on(&root)
-                    .caption(
-                        format!("Power over one loop, θ = {theta}°"),
-                        ("sans-serif", 20),
-                    )
-                    .margin(10)
-                    .x_label_area_size(35)
-                    .y_label_area_size(45)
-                    .build_cartesian_2d(0.0..(t1 - t0), 0.0..p_max * 1.1)
-                    .map_err(e2s)?;
-                ch.configure_mesh()
-                    .x_desc("time in loop (s)")
-                    .y_desc("power (W)")
-                    .draw()
-                    .map_err(e2s)?;
+                let mut ch = Frame::new(
+                    &format!("Power over one loop, θ = {theta}°"),
+                    20,
+                    45,
+                    ("time in loop (s)", "power (W)"),
+                )
+                .on(&root, 0.0..(t1 - t0), 0.0..p_max * 1.1)?;
                 ch.draw_series(LineSeries::new(
                     rows.iter().map(|r| (r.t_s - t0, r.power_w)),
                     &color(1),
@@ -838,18 +706,13 @@ pub fn write(
     let tk_hi = by.iter().map(|b| b.2.mean + b.2.sd).fold(1.0, f64::max);
     plot_both!(out, "fig12_energy_vs_theta", (1000, 420), written, |root| {
         let (left, right) = root.split_horizontally(500);
-        let mut ch = ChartBuilder::on(&left)
-            .caption("Energy per loop", ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(50)
-            .build_cartesian_2d(lo..hi, 0f32..(e_hi * 1.1) as f32)
-            .map_err(e2s)?;
-        ch.configure_mesh()
-            .x_desc("θ (deg)")
-            .y_desc("energy per loop (J)")
-            .draw()
-            .map_err(e2s)?;
+        let mut ch = Frame::new(
+            "Energy per loop",
+            20,
+            50,
+            ("θ (deg)", "energy per loop (J)"),
+        )
+        .on(&left, lo..hi, 0f32..(e_hi * 1.1) as f32)?;
         for (i, (t, e, _)) in by.iter().enumerate() {
             if e.is_empty() {
                 continue;
@@ -869,18 +732,11 @@ pub fn write(
             .legend(|(x, y)| Cross::new((x, y), 6, BLACK));
             legend(&mut ch, SeriesLabelPosition::LowerRight)?;
         }
-        let mut ch = ChartBuilder::on(&right)
-            .caption("Tacking energy", ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(50)
-            .build_cartesian_2d(lo..hi, 0.0..tk_hi * 1.2)
-            .map_err(e2s)?;
-        ch.configure_mesh()
-            .x_desc("θ (deg)")
-            .y_desc("energy per tack (J)")
-            .draw()
-            .map_err(e2s)?;
+        let mut ch = Frame::new("Tacking energy", 20, 50, ("θ (deg)", "energy per tack (J)")).on(
+            &right,
+            lo..hi,
+            0.0..tk_hi * 1.2,
+        )?;
         ch.draw_series(by.iter().enumerate().map(|(i, (t, _, s))| {
             ErrorBar::new_vertical(
                 *t,

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use crate::report::{color, e2s, ensure_font, legend, plot_both, ReportError};
+use crate::chart::{color, colour_bar, e2s, heat, legend, line_key, plot_both, Frame};
+use crate::report::ReportError;
 use crate::summary::{parse_motor_key, Summary};
 
 /// Mean energy per loop and its sd per (theta, duty), for one bound.
@@ -79,16 +80,6 @@ fn axis(v: impl Iterator<Item = f64>) -> Vec<f64> {
     v
 }
 
-/// A colour from blue (low) to red (high) for `v` in [lo, hi].
-pub(crate) fn heat(v: f64, lo: f64, hi: f64) -> HSLColor {
-    let x = if hi > lo {
-        ((v - lo) / (hi - lo)).clamp(0.0, 1.0)
-    } else {
-        0.5
-    };
-    HSLColor((1.0 - x) * 240.0 / 360.0, 0.75, 0.5)
-}
-
 /// Writes `fig13_energy_theta_duty[_b<bound>]` (heat map) and
 /// `fig12_energy_vs_theta_per_duty[_b<bound>]` into `out`.
 pub(crate) fn figures(
@@ -134,22 +125,14 @@ pub(crate) fn figures(
             written,
             |root| {
                 let (main, bar) = root.split_horizontally(660);
-                let mut ch = ChartBuilder::on(&main)
-                    .caption(
-                        format!("Energy per loop (J) by θ and motor duty, bound {b}°"),
-                        ("sans-serif", 18),
-                    )
-                    .margin(10)
-                    .x_label_area_size(35)
-                    .y_label_area_size(50)
-                    .build_cartesian_2d(t0..t1, d0..d1)
-                    .map_err(e2s)?;
-                ch.configure_mesh()
-                    .disable_mesh()
-                    .x_desc("θ (deg)")
-                    .y_desc("motor duty")
-                    .draw()
-                    .map_err(e2s)?;
+                let mut ch = Frame::new(
+                    &format!("Energy per loop (J) by θ and motor duty, bound {b}°"),
+                    18,
+                    50,
+                    ("θ (deg)", "motor duty"),
+                )
+                .without_mesh()
+                .on(&main, t0..t1, d0..d1)?;
                 ch.draw_series(g.values().map(|v| {
                     Rectangle::new(
                         [
@@ -178,21 +161,13 @@ pub(crate) fn figures(
             (800, 480),
             written,
             |root| {
-                let mut ch = ChartBuilder::on(&root)
-                    .caption(
-                        format!("Energy per loop against θ per motor duty, bound {b}°"),
-                        ("sans-serif", 18),
-                    )
-                    .margin(10)
-                    .x_label_area_size(35)
-                    .y_label_area_size(55)
-                    .build_cartesian_2d(t0 - dt..t1 + dt, 0.0..e_hi * 1.1)
-                    .map_err(e2s)?;
-                ch.configure_mesh()
-                    .x_desc("θ (deg)")
-                    .y_desc("energy per loop (J)")
-                    .draw()
-                    .map_err(e2s)?;
+                let mut ch = Frame::new(
+                    &format!("Energy per loop against θ per motor duty, bound {b}°"),
+                    18,
+                    55,
+                    ("θ (deg)", "energy per loop (J)"),
+                )
+                .on(&root, t0 - dt..t1 + dt, 0.0..e_hi * 1.1)?;
                 for (i, d) in duties.iter().enumerate() {
                     let col = color(i);
                     let pts: Vec<&(f64, f64, f64, f64)> =
@@ -204,45 +179,12 @@ pub(crate) fn figures(
                     ch.draw_series(LineSeries::new(pts.iter().map(|v| (v.0, v.2)), col))
                         .map_err(e2s)?
                         .label(format!("duty {d}"))
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
+                        .legend(line_key(col));
                 }
                 legend(&mut ch, SeriesLabelPosition::LowerRight)?;
                 Ok::<(), String>(())?;
             }
         );
     }
-    Ok(())
-}
-
-/// A vertical colour bar from `lo` (bottom) to `hi` (top), J.
-pub(crate) fn colour_bar<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    lo: f64,
-    hi: f64,
-) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
-    let hi = if hi > lo { hi } else { lo + 1.0 };
-    let mut ch = ChartBuilder::on(area)
-        .margin_top(40)
-        .margin_bottom(45)
-        .margin_right(5)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
-        .map_err(e2s)?;
-    ch.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_labels(6)
-        .draw()
-        .map_err(e2s)?;
-    let n = 60;
-    ch.draw_series((0..n).map(|i| {
-        let a = lo + (hi - lo) * i as f64 / n as f64;
-        let b = lo + (hi - lo) * (i + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], heat((a + b) / 2.0, lo, hi).filled())
-    }))
-    .map_err(e2s)?;
     Ok(())
 }

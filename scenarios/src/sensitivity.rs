@@ -9,6 +9,7 @@ use serde::Serialize;
 use crate::campaign::{parallel_map, sail_one};
 use crate::fidelity::{argmin, order_failures};
 use crate::plan::{Campaign, RunSpec};
+use crate::study::StudyError;
 use crate::summary::{theta_key, Summary};
 
 /// One change to every run.
@@ -83,6 +84,50 @@ pub struct Outcome {
     pub argmin: Option<f64>,
     /// The paper's order claims this variant breaks (see [`order_failures`]).
     pub broken: Vec<String>,
+}
+
+/// `sailbench sensitivity`'s request.
+#[derive(Debug, Clone)]
+pub struct Request {
+    /// The campaign varied.
+    pub scenario: std::path::PathBuf,
+    /// Each bar moved by minus and plus this, m.
+    pub delta: f64,
+    /// The wind speeds sailed, m/s.
+    pub winds: Vec<f64>,
+    /// Only the runs of these seeds (all when empty).
+    pub seeds: Vec<u64>,
+    /// The table whose cheapest angle the claims are checked against.
+    pub reference: std::path::PathBuf,
+    /// Runs at once.
+    pub jobs: usize,
+}
+
+/// `sailbench sensitivity`: checks the request, loads the campaign and the table, and
+/// [`sweep`]s every change of [`changes`].
+pub fn run(req: &Request, progress: &dyn Fn(&str)) -> Result<Vec<Outcome>, StudyError> {
+    let input = StudyError::Input;
+    if !(req.delta.is_finite() && req.delta > 0.0 && req.delta <= 2.0) {
+        return Err(input(format!(
+            "--delta {}: expected a distance in (0, 2] m",
+            req.delta
+        )));
+    }
+    if let Some(w) = req
+        .winds
+        .iter()
+        .find(|w| !(w.is_finite() && **w > 0.0 && **w <= 10.0))
+    {
+        return Err(input(format!(
+            "--winds: {w} is not a wind speed in (0, 10] m/s"
+        )));
+    }
+    let campaign = Campaign::load(&req.scenario)?;
+    let reference = crate::report::Reference::load(&req.reference)?;
+    let best = crate::fidelity::table_best(&reference)
+        .ok_or_else(|| input(format!("{}: no energies", req.reference.display())))?;
+    let changes = changes(req.delta, &req.winds);
+    sweep(&campaign, &changes, &req.seeds, best, req.jobs, progress).map_err(input)
 }
 
 /// Sails every change on the runs of `campaign` whose seed is in `seeds` (all when empty),
@@ -232,5 +277,34 @@ mod tests {
         assert_eq!(c.len(), 1 + 10 + 2);
         assert_eq!(c[1].label(), "left bar -0.2 m");
         assert_eq!(c[12].label(), "wind 1.4 m/s");
+    }
+
+    #[test]
+    fn a_request_out_of_range_is_refused_before_sailing() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let req = Request {
+            scenario: dir.join("paper-theta-sweep.toml"),
+            delta: 0.0,
+            winds: vec![1.3],
+            seeds: vec![1],
+            reference: dir.join("reference/paper-table1.toml"),
+            jobs: 1,
+        };
+        let e = run(&req, &|_| {}).unwrap_err().to_string();
+        assert_eq!(e, "--delta 0: expected a distance in (0, 2] m");
+        let winds = Request {
+            delta: 0.2,
+            winds: vec![1.3, 11.0],
+            ..req.clone()
+        };
+        let e = run(&winds, &|_| {}).unwrap_err().to_string();
+        assert_eq!(e, "--winds: 11 is not a wind speed in (0, 10] m/s");
+        let missing = Request {
+            delta: 0.2,
+            reference: dir.join("no-such-table.toml"),
+            ..req
+        };
+        let e = run(&missing, &|_| {}).unwrap_err().to_string();
+        assert!(e.contains("no-such-table.toml"), "{e}");
     }
 }

@@ -898,6 +898,30 @@ pub struct Merged {
     pub summary: Summary,
 }
 
+impl Merged {
+    /// `campaign merge`'s closing lines: the shards merged into `out`, then each failed run.
+    pub fn text(&self, out: &Path) -> String {
+        format!(
+            "campaign '{}': {} shards merged, {} runs with a record, {} failed; results in {}\n{}",
+            self.summary.scenario,
+            self.shards,
+            self.results,
+            self.summary.failed.len(),
+            out.display(),
+            self.summary.failed_lines()
+        )
+    }
+
+    /// The merge's verdict: `Err` (as [`crate::campaign::failed_runs`]) when runs failed.
+    pub fn verdict(&self) -> Result<(), String> {
+        if self.errors.is_empty() {
+            Ok(())
+        } else {
+            Err(crate::campaign::failed_runs(self.errors.len()))
+        }
+    }
+}
+
 /// Hard-links (or, across file systems, copies) the files of run directory `src` into
 /// `dst`, which is emptied first.
 fn link_run(src: &Path, dst: &Path) -> Result<(), ShardError> {

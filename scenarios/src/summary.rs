@@ -31,6 +31,11 @@ impl Stat {
         };
         Self { mean, sd, n }
     }
+
+    /// `mean ± sd`, both with `digits` decimals (the tables' way of writing a statistic).
+    pub fn pm(&self, digits: usize) -> String {
+        format!("{:.digits$} ± {:.digits$}", self.mean, self.sd)
+    }
 }
 
 /// One theta's aggregate.
@@ -182,6 +187,17 @@ fn aggregate(records: &[&RunRecord]) -> ThetaSummary {
     }
 }
 
+/// Failed runs `(id, reason)` as the commands print them: `  failed: <id>: <reason>`, a
+/// line each.
+pub fn failed_lines<I: std::fmt::Display, R: std::fmt::Display>(
+    failed: impl IntoIterator<Item = (I, R)>,
+) -> String {
+    failed
+        .into_iter()
+        .map(|(id, reason)| format!("  failed: {id}: {reason}\n"))
+        .collect()
+}
+
 /// A run's record with the campaign's labels.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
@@ -201,6 +217,11 @@ pub struct RunResult {
 }
 
 impl Summary {
+    /// The failed runs as the commands print them: `  failed: <id>: <reason>`, a line each.
+    pub fn failed_lines(&self) -> String {
+        failed_lines(self.failed.iter().map(|f| (&f.id, &f.reason)))
+    }
+
     /// Aggregates `results` (and lists `errors`, runs that produced no record).
     pub fn of(
         scenario: &str,

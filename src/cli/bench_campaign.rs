@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
-use sailbench_scenarios::bench::{campaign_bench as run_bench, BenchOptions, Figure};
+use sailbench_scenarios::bench::{campaign_bench as run_bench, BenchOptions};
 
 /// `sailbench bench campaign`.
 #[derive(Args, Debug)]
@@ -14,9 +14,8 @@ pub struct CampaignBench {
     /// The campaign timed in one process.
     #[arg(long, default_value = "scenarios/paper-theta-sweep.toml")]
     pub scenario: PathBuf,
-    /// Runs at once (default: the cores).
-    #[arg(long)]
-    pub jobs: Option<usize>,
+    #[command(flatten)]
+    pub jobs: super::campaign::Jobs,
     /// Keep the time series in the unrecorded campaign too (the recorded one always has them,
     /// as `sailbench campaign` runs by default).
     #[arg(long)]
@@ -29,20 +28,6 @@ pub struct CampaignBench {
     pub json: bool,
 }
 
-fn line(name: &str, f: &Figure) {
-    print!(
-        "{name:<22} {:>2} runs {:>2} proc {:>8.0} s sim in {:>7.3} s: {:>7.0}x real time",
-        f.runs, f.processes, f.sim_s, f.wall_s, f.real_time_factor
-    );
-    if let (Some(s), Some(same)) = (f.slowdown_vs_in_process, f.same_record) {
-        print!(
-            "; {s:.2}x the baseline's wall; same record: {}",
-            if same { "yes" } else { "NO" }
-        );
-    }
-    println!();
-}
-
 /// `sailbench bench campaign`.
 pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
     if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
@@ -52,7 +37,7 @@ pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
         );
     }
     let opts = BenchOptions {
-        jobs: a.jobs.unwrap_or_else(super::campaign::cores),
+        jobs: a.jobs.get(),
         series: a.series,
         exe: std::env::current_exe().context("cannot find the sailbench executable")?,
         timeout: std::time::Duration::from_secs_f64(a.timeout_s),
@@ -62,16 +47,6 @@ pub fn campaign_bench(a: &CampaignBench) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&b)?);
         return Ok(());
     }
-    println!(
-        "campaign {} on {} threads; the process layouts sail {} (baseline: the same run in one process)",
-        a.scenario.display(),
-        b.jobs,
-        b.run
-    );
-    line("in one process", &b.in_process);
-    line("recorded (series+MCAP)", &b.recorded);
-    line("iceoryx2, 2 processes", &b.iceoryx2_two_process);
-    line("zenoh, 2 processes", &b.zenoh_two_process);
-    line("iceoryx2, per service", &b.iceoryx2_per_service);
+    print!("{}", b.text(&a.scenario));
     Ok(())
 }

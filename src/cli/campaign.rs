@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
 use sailbench_scenarios::shard::{self, Shard};
-use sailbench_scenarios::{campaign, Campaign, Scenario};
+use sailbench_scenarios::{campaign, report, Campaign};
 
 /// `sailbench scenario`.
 #[derive(Args, Debug)]
@@ -37,25 +37,7 @@ pub fn scenario(a: ScenarioArgs) -> anyhow::Result<()> {
         }
         ScenarioCmd::Check { file, rig } => {
             let c = Campaign::load_on(&file, rig.as_deref())?;
-            let s: &Scenario = &c.scenario;
-            let faults: Vec<&str> = s.faults.iter().map(|f| f.kind()).collect();
-            println!(
-                "{}: ok: scenario '{}' on {}, {} runs ({} theta x {} wind x {} duty x {} bound x {} seeds), \
-                 {} loops each, time limit {} s, faults: {}; fingerprint {}",
-                file.display(),
-                s.name,
-                s.rig,
-                c.runs.len(),
-                s.runs.theta_deg.len(),
-                s.runs.wind_speed_m_s.as_ref().map_or(1, Vec::len),
-                s.runs.motor_duty.as_ref().map_or(1, Vec::len),
-                s.runs.motor_bound_deg.as_ref().map_or(1, Vec::len),
-                s.seeds().len(),
-                s.runs.loops,
-                s.stop.time_limit_s,
-                if faults.is_empty() { "none".to_string() } else { faults.join(", ") },
-                c.fingerprint
-            );
+            println!("{}", campaign::check_text(&c, &file));
             Ok(())
         }
     }
@@ -78,9 +60,8 @@ pub struct CampaignArgs {
     /// is recorded for the merge and does not fail the shard.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
-    /// Runs at once (default: the cores).
-    #[arg(long)]
-    pub jobs: Option<usize>,
+    #[command(flatten)]
+    pub jobs: Jobs,
     /// Sail at most this many new runs, then stop (the rest stay for a resume).
     #[arg(long)]
     pub max_runs: Option<usize>,
@@ -172,9 +153,20 @@ impl ProcessFlags {
     }
 }
 
-/// The machine's cores, for `--jobs`.
-pub fn cores() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
+/// `--jobs`, the runs sailed at once, of every verb that sails a campaign's runs.
+#[derive(Args, Debug, Clone, Copy, Default)]
+pub struct Jobs {
+    /// Runs at once (default: the cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+impl Jobs {
+    /// The runs at once: as given, or the machine's cores.
+    pub fn get(self) -> usize {
+        self.jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    }
 }
 
 /// `sailbench campaign <file> --out <dir>`, `campaign merge`, `campaign status`.
@@ -200,29 +192,18 @@ pub fn campaign_cmd(a: CampaignArgs) -> anyhow::Result<()> {
         &c,
         &out,
         RunFlags {
-            jobs: a.jobs,
+            jobs: a.jobs.jobs,
             max_runs: a.max_runs,
             quiet: a.quiet,
             shard: a.shard,
         },
         a.process.clone().settings(None)?,
     )?;
-    let reference = a
-        .reference
-        .as_ref()
-        .map(|r| sailbench_scenarios::report::Reference::load(r))
-        .transpose()?;
+    let reference = load_reference(a.reference.as_deref())?;
     if a.report {
-        let dir = out.join("report");
-        let files = sailbench_scenarios::report::write(&out, &dir, reference.as_ref(), 3600.0)
-            .with_context(|| format!("report of {}", out.display()))?;
-        print!("{}", files.markdown);
-        eprintln!("report: {} files in {}", files.written.len(), dir.display());
+        write_report(&out, &out.join("report"), reference.as_ref(), 3600.0)?;
     } else if let Some(reference) = &reference {
-        print!(
-            "{}",
-            sailbench_scenarios::report::table_markdown(&summary, Some(reference))
-        );
+        print!("{}", report::table_markdown(&summary, Some(reference)));
     }
     failed.map_or(Ok(()), Err)
 }
@@ -258,22 +239,8 @@ fn merge_cmd(
         std::time::Duration::from_secs(wait_s),
         std::time::Duration::from_secs(2),
     )?;
-    eprintln!(
-        "campaign '{}': {} shards merged, {} runs with a record, {} failed; results in {}",
-        m.summary.scenario,
-        m.shards,
-        m.results,
-        m.summary.failed.len(),
-        out.display()
-    );
-    for f in &m.summary.failed {
-        eprintln!("  failed: {}: {}", f.id, f.reason);
-    }
-    if m.errors.is_empty() {
-        Ok(())
-    } else {
-        anyhow::bail!("{} runs failed (listed above)", m.errors.len())
-    }
+    eprint!("{}", m.text(out));
+    m.verdict().map_err(anyhow::Error::msg)
 }
 
 /// How `run_campaign` sails.
@@ -299,7 +266,7 @@ fn run_campaign(
         c,
         out,
         campaign::Options {
-            jobs: flags.jobs.unwrap_or_else(cores),
+            jobs: Jobs { jobs: flags.jobs }.get(),
             progress: !flags.quiet,
             max_runs: flags.max_runs,
             processes,
@@ -309,43 +276,19 @@ fn run_campaign(
         },
     )?;
     drop(denials);
-    let wall = start.elapsed().as_secs_f64();
-    let share = flags.shard.map_or(String::new(), |s| format!(" shard {s}"));
-    eprintln!(
-        "campaign '{}'{share} on rig '{}': {} runs sailed now, {} kept from before, {} failed; {:.0} s sim \
-         in {:.2} s ({:.0}x real time); results in {}",
-        c.scenario.name,
-        c.layout.name(),
-        o.ran,
-        o.skipped,
-        o.summary.failed.len(),
-        o.sim_s,
-        wall,
-        if wall > 0.0 { o.sim_s / wall } else { 0.0 },
-        out.display()
+    eprint!(
+        "{}",
+        o.text(c, flags.shard, start.elapsed().as_secs_f64(), out)
     );
-    for f in &o.summary.failed {
-        eprintln!("  failed: {}: {}", f.id, f.reason);
-    }
-    let failed = if stop.load(std::sync::atomic::Ordering::SeqCst) {
-        Some(anyhow::anyhow!(
-            "stopped by a signal: the finished runs are kept, `campaign` again resumes"
-        ))
-    } else if !o.errors.is_empty() && flags.shard.is_some() {
-        // The shard's task succeeds: its failed runs are recorded and the merge reports
-        // them, as one machine's campaign would.
-        eprintln!(
-            "{} runs failed; recorded for `campaign merge`, which reports them",
-            o.errors.len()
-        );
-        None
-    } else if !o.errors.is_empty() {
-        Some(anyhow::anyhow!(
-            "{} runs failed (listed above)",
-            o.errors.len()
-        ))
-    } else {
-        None
+    let stopped = stop.load(std::sync::atomic::Ordering::SeqCst);
+    let failed = match o.verdict(flags.shard.is_some(), stopped) {
+        Ok(note) => {
+            if let Some(note) = note {
+                eprintln!("{note}");
+            }
+            None
+        }
+        Err(e) => Some(anyhow::Error::msg(e)),
     };
     Ok((o.summary, failed))
 }
@@ -368,14 +311,25 @@ pub struct ReportArgs {
 
 /// `sailbench report <dir>`.
 pub fn report_cmd(a: ReportArgs) -> anyhow::Result<()> {
-    let reference = a
-        .reference
-        .as_ref()
-        .map(|r| sailbench_scenarios::report::Reference::load(r))
-        .transpose()?;
+    let reference = load_reference(a.reference.as_deref())?;
     let out = a.out.clone().unwrap_or_else(|| a.dir.join("report"));
-    let files = sailbench_scenarios::report::write(&a.dir, &out, reference.as_ref(), a.cruise_s)
-        .with_context(|| format!("report of {}", a.dir.display()))?;
+    write_report(&a.dir, &out, reference.as_ref(), a.cruise_s)
+}
+
+/// The paper's table, when one was given.
+fn load_reference(path: Option<&std::path::Path>) -> anyhow::Result<Option<report::Reference>> {
+    Ok(path.map(report::Reference::load).transpose()?)
+}
+
+/// Writes the report of campaign `dir` into `out` and prints it.
+fn write_report(
+    dir: &std::path::Path,
+    out: &std::path::Path,
+    reference: Option<&report::Reference>,
+    cruise_s: f64,
+) -> anyhow::Result<()> {
+    let files = report::write(dir, out, reference, cruise_s)
+        .with_context(|| format!("report of {}", dir.display()))?;
     print!("{}", files.markdown);
     eprintln!("report: {} files in {}", files.written.len(), out.display());
     Ok(())

@@ -1,7 +1,7 @@
 //! `cluster slurm|k8s`: a campaign's shards as a Slurm job array or a Kubernetes Indexed
 //! Job, each with the job that merges them.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
@@ -98,10 +98,6 @@ struct K8sArgs {
     manifest: Option<PathBuf>,
 }
 
-fn absolute(p: &Path) -> anyhow::Result<PathBuf> {
-    std::path::absolute(p).with_context(|| format!("{}: cannot make it absolute", p.display()))
-}
-
 /// `sailbench cluster ...`.
 pub fn cluster(a: ClusterArgs) -> anyhow::Result<()> {
     match a.cmd {
@@ -113,46 +109,28 @@ pub fn cluster(a: ClusterArgs) -> anyhow::Result<()> {
 fn slurm(a: SlurmArgs) -> anyhow::Result<()> {
     let c = Campaign::load(&a.file)?;
     let sailbench = match a.sailbench {
-        Some(p) => absolute(&p)?,
+        Some(p) => p,
         None => std::env::current_exe().context("cannot find the sailbench executable")?,
     };
-    let out = absolute(&a.out)?;
-    let scripts = cluster::slurm_scripts(
-        &c,
-        &cluster::SlurmOptions {
-            scenario: absolute(&a.file)?,
-            out: out.clone(),
-            tasks: a.tasks,
-            partition: a.partition,
-            cpus_per_task: a.cpus_per_task,
-            time: a.time,
-            sailbench,
-        },
-    )?;
-    let files = cluster::write_slurm(&out, &scripts)?;
-    eprintln!(
-        "campaign '{}': {} runs in {} array tasks: {} and {}",
-        c.scenario.name,
-        c.runs.len(),
-        a.tasks,
-        files.shards.display(),
-        files.merge.display()
-    );
+    let o = cluster::SlurmOptions {
+        scenario: a.file,
+        out: a.out,
+        tasks: a.tasks,
+        partition: a.partition,
+        cpus_per_task: a.cpus_per_task,
+        time: a.time,
+        sailbench,
+    }
+    .absolute()?;
+    let files = cluster::write_slurm(&o.out, &cluster::slurm_scripts(&c, &o)?)?;
+    eprintln!("{}", files.text(&c, o.tasks));
     if a.submit {
         let (array, merge) = cluster::submit_slurm("sbatch", &files)?;
         println!("array job {array}");
         println!("merge job {merge}");
-        eprintln!(
-            "watch: sailbench campaign status {}; the merge writes {}/summary.json",
-            out.display(),
-            out.display()
-        );
+        eprintln!("{}", cluster::watch_hint(&o.out));
     } else {
-        eprintln!(
-            "submit: jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:$jid {}",
-            files.shards.display(),
-            files.merge.display()
-        );
+        eprintln!("{}", files.submit_hint());
     }
     Ok(())
 }
@@ -161,25 +139,11 @@ fn k8s(a: K8sArgs) -> anyhow::Result<()> {
     let c = Campaign::load(&a.file)?;
     let mount = match a.mount {
         Some(m) => m,
-        None => a
-            .out
-            .parent()
-            .filter(|p| p.parent().is_some())
-            .map(Path::to_path_buf)
-            .with_context(|| {
-                format!(
-                    "--out {}: expected a directory inside the volume's mount point (or give --mount)",
-                    a.out.display()
-                )
-            })?,
+        None => cluster::default_mount(&a.out)?,
     };
     let scenario = match a.scenario_in_image {
         Some(s) => s,
-        None => a
-            .file
-            .to_str()
-            .map(str::to_string)
-            .with_context(|| format!("{}: expected a path in UTF-8", a.file.display()))?,
+        None => cluster::default_scenario_in_image(&a.file)?,
     };
     let manifest = cluster::k8s_manifest(
         &c,
@@ -201,14 +165,7 @@ fn k8s(a: K8sArgs) -> anyhow::Result<()> {
     match a.manifest {
         Some(p) => {
             std::fs::write(&p, &manifest).with_context(|| format!("{}", p.display()))?;
-            eprintln!(
-                "campaign '{}': {} runs in {} indexes: {} (kubectl apply -f {})",
-                c.scenario.name,
-                c.runs.len(),
-                a.tasks,
-                p.display(),
-                p.display()
-            );
+            eprintln!("{}", cluster::k8s_text(&c, a.tasks, &p));
         }
         None => print!("{manifest}"),
     }

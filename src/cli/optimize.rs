@@ -6,8 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use sailbench_scenarios::optimize::{self, Request};
 
-use super::campaign::{cores, ProcessFlags};
-use sailbench_params::ParamsFile;
+use super::campaign::ProcessFlags;
 
 /// `sailbench optimize`.
 #[derive(Args, Debug)]
@@ -46,9 +45,8 @@ pub struct OptimizeArgs {
     /// (speed and direction), e.g. 0,1,2,4; each search goes to <out>/gusts-x<factor>.
     #[arg(long, value_delimiter = ',')]
     pub gust_scales: Vec<f64>,
-    /// Runs at once (default: the cores; process rigs sail one at a time).
-    #[arg(long)]
-    pub jobs: Option<usize>,
+    #[command(flatten)]
+    pub jobs: super::campaign::Jobs,
     #[command(flatten)]
     pub process: ProcessFlags,
 }
@@ -57,21 +55,14 @@ pub struct OptimizeArgs {
 pub fn optimize_cmd(a: OptimizeArgs) -> anyhow::Result<()> {
     let stop = super::rig::stop_on_signals("optimize");
     // On a secured rig the router runs here: its denials are printed as `rig up` prints them.
-    // (The rig is resolved here as the search resolves it; a rig it cannot resolve is the
-    // search's error to report.)
-    let rig = match &a.rig {
-        Some(r) => sailbench_rigs::rig::Rig::resolve(r).ok(),
-        None => sailbench_scenarios::Scenario::load(&a.file)
-            .ok()
-            .and_then(|s| sailbench_rigs::rig::Rig::resolve(&s.rig).ok()),
-    };
+    let rig = optimize::rig_of(&a.file, a.rig.as_deref());
     let _denials = rig.as_ref().and_then(super::acl_watch::watch);
     let req = Request {
         file: a.file,
         rig: a.rig,
         out: a.out,
         campaign: sailbench_scenarios::campaign::Options {
-            jobs: a.jobs.unwrap_or_else(cores),
+            jobs: a.jobs.get(),
             processes: a.process.settings(None)?,
             stop: Some(stop),
             ..Default::default()
@@ -89,19 +80,9 @@ pub fn optimize_cmd(a: OptimizeArgs) -> anyhow::Result<()> {
     })?;
     let wall = start.elapsed().as_secs_f64();
     for r in &reports {
-        print!("{}", sailbench_scenarios::optimize::markdown(r));
+        print!("{}", optimize::markdown(r));
         println!();
-        eprintln!(
-            "optimize: {} runs ({} sailed now, {:.0} s sim), stopped: {}; plot and results in {}",
-            r.outcome.runs,
-            r.sailed,
-            r.sim_s,
-            r.outcome.stop,
-            r.dir.display()
-        );
-        for (id, why) in &r.failed {
-            eprintln!("  failed: {id}: {why}");
-        }
+        eprint!("{}", r.closing_text());
     }
     if reports.len() > 1 {
         print!("{}", optimize::robustness_markdown(&reports));

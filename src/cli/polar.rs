@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use sailbench_scenarios::{polar, Campaign};
+use sailbench_scenarios::polar;
 
 /// `sailbench polar`.
 #[derive(Args, Debug)]
@@ -31,41 +31,17 @@ pub struct PolarArgs {
 
 /// `sailbench polar ...`.
 pub fn polar_cmd(a: PolarArgs) -> anyhow::Result<()> {
-    let campaign = Campaign::load(&a.scenario)?;
-    let run = campaign
-        .runs
-        .get(0)
-        .ok_or_else(|| anyhow::anyhow!("{}: no runs", a.scenario.display()))?;
-    let d = polar::PolarOptions::default();
-    let opts = polar::PolarOptions {
-        thetas_deg: or_default(a.theta, d.thetas_deg),
-        seeds: or_default(a.seeds, d.seeds),
-        settle_s: a.settle_s.unwrap_or(d.settle_s),
-        measure_s: a.measure_s.unwrap_or(d.measure_s),
-        stall_speed_m_s: run.plan.report.stall_speed_m_s,
-    };
-    let rows = polar::polar(&run, &opts).map_err(|e| anyhow::anyhow!("polar: {e}"))?;
+    let p = polar::run(&polar::Request {
+        scenario: a.scenario.clone(),
+        thetas_deg: a.theta,
+        seeds: a.seeds,
+        settle_s: a.settle_s,
+        measure_s: a.measure_s,
+    })?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        println!("{}", serde_json::to_string_pretty(&p.rows)?);
     } else {
-        println!(
-            "polar of {} (wind {:.2} m/s, {} seed(s), {} s measured after {} s):\n",
-            a.scenario.display(),
-            run.wind_m_s,
-            opts.seeds.len(),
-            opts.measure_s,
-            opts.settle_s
-        );
-        print!("{}", polar::markdown(&rows));
+        print!("{}", p.text(&a.scenario));
     }
     Ok(())
-}
-
-/// A list given on the command line, or the default when none was.
-fn or_default<T>(given: Vec<T>, default: Vec<T>) -> Vec<T> {
-    if given.is_empty() {
-        default
-    } else {
-        given
-    }
 }

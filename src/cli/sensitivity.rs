@@ -4,9 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use sailbench_scenarios::fidelity::table_best;
-use sailbench_scenarios::report::Reference;
-use sailbench_scenarios::{sensitivity, Campaign};
+use sailbench_scenarios::sensitivity;
 
 /// `sailbench sensitivity`.
 #[derive(Args, Debug)]
@@ -26,33 +24,21 @@ pub struct SensitivityArgs {
     /// The table whose cheapest angle the order claims are checked against.
     #[arg(long, default_value = "scenarios/reference/paper-table1.toml")]
     pub reference: PathBuf,
-    /// Runs at once.
-    #[arg(long)]
-    pub jobs: Option<usize>,
+    #[command(flatten)]
+    pub jobs: super::campaign::Jobs,
 }
 
 /// `sailbench sensitivity ...`.
 pub fn sensitivity_cmd(a: SensitivityArgs) -> anyhow::Result<()> {
-    if !(a.delta.is_finite() && a.delta > 0.0 && a.delta <= 2.0) {
-        anyhow::bail!("--delta {}: expected a distance in (0, 2] m", a.delta);
-    }
-    if let Some(w) = a
-        .winds
-        .iter()
-        .find(|w| !(w.is_finite() && **w > 0.0 && **w <= 10.0))
-    {
-        anyhow::bail!("--winds: {w} is not a wind speed in (0, 10] m/s");
-    }
-    let campaign = Campaign::load(&a.scenario)?;
-    let reference = Reference::load(&a.reference)?;
-    let best = table_best(&reference)
-        .ok_or_else(|| anyhow::anyhow!("{}: no energies", a.reference.display()))?;
-    let jobs = a.jobs.unwrap_or_else(super::campaign::cores);
-    let changes = sensitivity::changes(a.delta, &a.winds);
-    let out = sensitivity::sweep(&campaign, &changes, &a.seeds, best, jobs, &|m| {
-        eprintln!("sensitivity: {m}")
-    })
-    .map_err(anyhow::Error::msg)?;
+    let req = sensitivity::Request {
+        scenario: a.scenario,
+        delta: a.delta,
+        winds: a.winds,
+        seeds: a.seeds,
+        reference: a.reference,
+        jobs: a.jobs.get(),
+    };
+    let out = sensitivity::run(&req, &|m| eprintln!("sensitivity: {m}"))?;
     print!("{}", sensitivity::markdown(&out));
     Ok(())
 }
