@@ -11,8 +11,7 @@ use sailbench_bus_schema::{wire, CompassHeading, Header, COMPASS, SCHEMA_FINGERP
 
 #[test]
 fn garbage_and_foreign_fingerprint_on_zenoh_are_counted_and_dropped() {
-    let (rx_bus, port) = open_listening(|p| zenoh_config("bad", Some(p), None), "rx");
-    let tx_bus = Bus::open(&zenoh_config("bad", None, Some(port)), "tx").expect("tx");
+    let (rx_bus, tx_bus) = zenoh_pair("bad");
     let rx = Node::new(&rx_bus, "rx").expect("node");
     let tx = Node::new(&tx_bus, "tx").expect("node");
     let mut sub = rx.subscriber(COMPASS).expect("sub");
@@ -20,21 +19,12 @@ fn garbage_and_foreign_fingerprint_on_zenoh_are_counted_and_dropped() {
     let mut publisher = tx.publisher(COMPASS).expect("pub");
 
     // Wait until the link carries data.
-    let mut k = 0u64;
-    let first = wait_for(Duration::from_secs(10), || {
-        k += 1;
-        publisher
-            .publish(
-                k,
-                CompassHeading {
-                    header: Header::default(),
-                    heading_deg: 0.0,
-                },
-            )
-            .ok()?;
-        std::thread::sleep(Duration::from_millis(30));
-        sub.try_recv().ok().flatten()
-    });
+    let first = publish_until_heard(
+        Duration::from_secs(10),
+        Duration::from_millis(30),
+        |k| publisher.publish(k, CompassHeading::default()),
+        || sub.try_recv().ok().flatten(),
+    );
     assert!(first.is_some());
     while sub.try_recv().expect("recv").is_some() {}
 
@@ -127,8 +117,7 @@ fn foreign_schema_on_iceoryx2_is_refused_with_both_fingerprints() {
 #[test]
 fn a_put_on_a_wildcard_key_is_dropped_and_counted_by_the_topic_subscriber() {
     use sailbench_bus_schema::{MotorCommand, MOTOR_CMD};
-    let (rx_bus, port) = open_listening(|p| zenoh_config("wild", Some(p), None), "rx");
-    let tx_bus = Bus::open(&zenoh_config("wild", None, Some(port)), "tx").expect("tx");
+    let (rx_bus, tx_bus) = zenoh_pair("wild");
     let rx = Node::new(&rx_bus, "rx").expect("node");
     let tx = Node::new(&tx_bus, "motor").expect("node");
     let mut sub = rx.subscriber(MOTOR_CMD).expect("sub");
@@ -139,11 +128,12 @@ fn a_put_on_a_wildcard_key_is_dropped_and_counted_by_the_topic_subscriber() {
         right_duty: 0.0,
     };
     // Wait until the link carries data.
-    let first = wait_for(Duration::from_secs(10), || {
-        publisher.publish(1, cmd(0.0)).ok()?;
-        std::thread::sleep(Duration::from_millis(30));
-        sub.try_recv().ok().flatten()
-    });
+    let first = publish_until_heard(
+        Duration::from_secs(10),
+        Duration::from_millis(30),
+        |_| publisher.publish(1, cmd(0.0)),
+        || sub.try_recv().ok().flatten(),
+    );
     assert!(first.is_some());
     while sub.try_recv().expect("recv").is_some() {}
 
@@ -174,14 +164,9 @@ fn a_put_on_a_wildcard_key_is_dropped_and_counted_by_the_topic_subscriber() {
 
 #[test]
 fn a_process_asked_to_keep_an_unknown_topic_names_it_and_does_not_start() {
-    let out = run(
+    run_refused(
         &s(&["node", "course", "--keep-local", "nav/state,nav/nope"]),
         Duration::from_secs(30),
-    );
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("--keep-local \"nav/nope\"") && err.contains("not a topic of the schema"),
-        "{err}"
+        &["--keep-local \"nav/nope\"", "not a topic of the schema"],
     );
 }

@@ -52,21 +52,16 @@ fn topic_crosses_two_bridges_exactly_once() {
     let mut near = pc_node.subscriber(RUDDER_CMD).expect("sub");
 
     // Warm up on another topic until the whole path forwards.
-    let mut i = 0u64;
-    let ready = wait_for(Duration::from_secs(20), || {
-        i += 1;
-        sail_pub
-            .publish(
-                i,
-                SailCommand {
-                    header: Header::default(),
-                    angle_deg: 1.0,
-                },
-            )
-            .ok()?;
-        std::thread::sleep(Duration::from_millis(40));
-        sail_sub.try_recv().ok().flatten()
-    });
+    let warm = SailCommand {
+        angle_deg: 1.0,
+        ..SailCommand::default()
+    };
+    let ready = publish_until_heard(
+        Duration::from_secs(20),
+        Duration::from_millis(40),
+        |i| sail_pub.publish(i, warm),
+        || sail_sub.try_recv().ok().flatten(),
+    );
     assert!(ready.is_some(), "the bridges never forwarded sail/cmd");
 
     const N: u64 = 200;

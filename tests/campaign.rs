@@ -11,40 +11,23 @@ use sailbench_params::ParamsFile;
 const T: Duration = Duration::from_secs(300);
 
 fn scenario(dir: &Path, name: &str, body: &str) -> String {
-    let p = dir.join(format!("{name}.toml"));
-    std::fs::write(&p, format!("name = \"{name}\"\n{body}")).expect("write scenario");
-    p.display().to_string()
+    let text = format!("name = \"{name}\"\n{body}");
+    write_file(dir, &format!("{name}.toml"), &text)
+        .display()
+        .to_string()
 }
 
 const SMALL: &str =
     "[runs]\ntheta_deg = [40, 50]\nloops = 2\nseeds = [1, 2, 3]\n[outputs]\nseries_rate_hz = 2.0\n";
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
 
 #[test]
 fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
     let tmp = tempfile::tempdir().expect("tmp");
     let sc = scenario(tmp.path(), "small", SMALL);
     let clean = tmp.path().join("clean");
-    let out = run(
-        &s(&[
-            "campaign",
-            &sc,
-            "--out",
-            &clean.display().to_string(),
-            "--quiet",
-        ]),
-        T,
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded(campaign(&sc, &clean, &[]));
     let summary: serde_json::Value =
-        serde_json::from_str(&read(&clean.join("summary.json"))).expect("json");
+        serde_json::from_str(&read_text(&clean.join("summary.json"))).expect("json");
     assert_eq!(summary["runs"], 6);
     for t in ["40", "50"] {
         let th = &summary["by_theta"][t];
@@ -59,21 +42,21 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         assert!(th["left_pool"].as_u64().is_some());
     }
     let run_dir = clean.join("runs/theta40_s1");
-    let loops = read(&run_dir.join("loops.csv"));
+    let loops = read_text(&run_dir.join("loops.csv"));
     assert!(
         loops.starts_with("index,time_s,energy_j,tacks,stall_s,distance_m,motor_s"),
         "{loops}"
     );
     assert_eq!(loops.lines().count(), 3, "header and two loops");
-    let series = read(&run_dir.join("series.csv"));
+    let series = read_text(&run_dir.join("series.csv"));
     assert!(series
         .lines()
         .next()
         .unwrap()
         .contains("x_m,y_m,heading_deg"));
     assert!(series.lines().count() > 50);
-    assert!(read(&run_dir.join("tacks.csv")).starts_with("index,energy_j"));
-    assert!(read(&clean.join("results.csv")).lines().count() == 7);
+    assert!(read_text(&run_dir.join("tacks.csv")).starts_with("index,energy_j"));
+    assert!(read_text(&clean.join("results.csv")).lines().count() == 7);
     // Every run leaves its MCAP recording, readable to the end.
     let mcap = run_dir.join("run.mcap").display().to_string();
     let out = run(&s(&["log", "check", &mcap]), T);
@@ -112,7 +95,7 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         })
     })
     .expect("a first run finished");
-    let kept = read(&first.join("record.json"));
+    let kept = read_text(&first.join("record.json"));
     if let Some(c) = g.0.as_mut() {
         c.kill().expect("kill");
         c.wait().expect("wait");
@@ -125,45 +108,36 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         "the finished run must be kept: {err}"
     );
     assert_eq!(
-        read(&first.join("record.json")),
+        read_text(&first.join("record.json")),
         kept,
         "a kept run is not sailed again"
     );
     assert_eq!(
-        read(&resumed.join("summary.json")).replace("resumed", "clean"),
-        read(&clean.join("summary.json"))
+        read_text(&resumed.join("summary.json")).replace("resumed", "clean"),
+        read_text(&clean.join("summary.json"))
     );
     assert_eq!(
-        read(&resumed.join("results.json")),
-        read(&clean.join("results.json"))
+        read_text(&resumed.join("results.json")),
+        read_text(&clean.join("results.json"))
     );
 
     // A directory of another campaign is refused, naming both.
     let other = scenario(tmp.path(), "other", "[runs]\ntheta_deg = [45]\nloops = 1\n");
-    let out = run(
-        &s(&[
-            "campaign",
-            &other,
-            "--out",
-            &clean.display().to_string(),
-            "--quiet",
-        ]),
-        T,
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
+    let out = campaign(&other, &clean, &[]);
     assert!(
-        !out.status.success()
-            && err.contains("campaign.json")
-            && err.contains("'small'")
-            && err.contains("'other'"),
-        "{err}"
+        !out.status.success(),
+        "another campaign's directory was taken"
+    );
+    assert_names(
+        &String::from_utf8_lossy(&out.stderr),
+        &["campaign.json", "'small'", "'other'"],
     );
 
     // The report: Table I next to the paper, the figures in SVG and PNG, the fits.
     let reference = repo_path("scenarios/reference/paper-table1.toml")
         .display()
         .to_string();
-    let out = run(
+    let out = run_ok(
         &s(&[
             "report",
             &clean.display().to_string(),
@@ -173,11 +147,6 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         T,
     );
     let md = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert!(md.contains("| 40 | 3 |") && md.contains("| 234 |"), "{md}");
     assert!(md.contains("R²") && md.contains("cruise energy"), "{md}");
     for f in [
@@ -187,7 +156,7 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         "fig11_power_one_loop",
         "fig12_energy_vs_theta",
     ] {
-        let svg = read(&clean.join(format!("report/{f}.svg")));
+        let svg = read_text(&clean.join(format!("report/{f}.svg")));
         assert!(
             svg.contains("<svg") && (svg.contains("<polyline") || svg.contains("<path")),
             "{f}.svg"
@@ -196,7 +165,7 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{f}.png");
     }
     // Fig. 12 marks the paper's values on both panels: energy per loop and per tack.
-    let fig12 = read(&clean.join("report/fig12_energy_vs_theta.svg"));
+    let fig12 = read_text(&clean.join("report/fig12_energy_vs_theta.svg"));
     assert_eq!(
         fig12.matches("\npaper\n</text>").count(),
         2,
@@ -207,13 +176,13 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         md.contains("| per loop (J) | per metre (J/m) |") && md.contains("answered per loop"),
         "{md}"
     );
-    let table = read(&clean.join("report/table1.csv"));
+    let table = read_text(&clean.join("report/table1.csv"));
     assert!(
         table.starts_with("theta_deg,runs,total_energy_j_mean"),
         "{table}"
     );
     assert_eq!(table.lines().count(), 3);
-    let fits = read(&clean.join("report/fits.csv"));
+    let fits = read_text(&clean.join("report/fits.csv"));
     assert_eq!(fits.lines().count(), 3, "{fits}");
 }
 
@@ -224,20 +193,11 @@ fn a_failed_run_is_reported_while_the_others_finish() {
                 [[faults]]\nkind = \"kill_service\"\nservice = \"course\"\nat_s = 5.0\nonly = { seeds = [2] }\n";
     let sc = scenario(tmp.path(), "killed", body);
     let dir = tmp.path().join("out");
-    let out = run(
-        &s(&[
-            "campaign",
-            &sc,
-            "--out",
-            &dir.display().to_string(),
-            "--quiet",
-        ]),
-        T,
-    );
+    let out = campaign(&sc, &dir, &[]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("failed: theta40_s2"), "{err}");
     let summary: serde_json::Value =
-        serde_json::from_str(&read(&dir.join("summary.json"))).unwrap();
+        serde_json::from_str(&read_text(&dir.join("summary.json"))).unwrap();
     assert_eq!(summary["by_theta"]["40"]["finished"], 1, "{summary}");
     assert_eq!(summary["failed"][0]["id"], "theta40_s2");
     assert!(dir.join("runs/theta40_s1/record.json").exists());
@@ -259,14 +219,10 @@ fn scenario_check_and_schema_speak_to_the_operator() {
     assert!(out.status.success() && text.contains("40 runs"), "{text}");
     let tmp = tempfile::tempdir().expect("tmp");
     let bad = scenario(tmp.path(), "bad", "[runs]\ntheta_deg = [40]\nloops = 0\n");
-    let out = run(&s(&["scenario", "check", &bad]), T);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success()
-            && err.contains("bad.toml")
-            && err.contains("runs.loops")
-            && err.contains('0'),
-        "{err}"
+    run_refused(
+        &s(&["scenario", "check", &bad]),
+        T,
+        &["bad.toml", "runs.loops", "0"],
     );
     let out = run(&s(&["scenario", "schema"]), T);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("schema is JSON");
@@ -284,7 +240,7 @@ fn calibrate_from_a_series_writes_a_valid_electrical_file() {
     }
     std::fs::write(&series, text).unwrap();
     let out_file = tmp.path().join("electrical.toml");
-    let out = run(
+    run_ok(
         &s(&[
             "calibrate",
             "--series",
@@ -298,17 +254,12 @@ fn calibrate_from_a_series_writes_a_valid_electrical_file() {
         ]),
         T,
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let e = sailbench_sensors::ElectricalParams::load(&out_file).expect("valid electrical file");
     assert!(
         (e.load.electronics_w - 3.0).abs() < 1e-3 && (e.load.motor_full_duty_w - 12.0).abs() < 1e-3,
         "{e:?}"
     );
-    assert!(read(&out_file).starts_with("# calibrated: `sailbench calibrate --series"));
+    assert!(read_text(&out_file).starts_with("# calibrated: `sailbench calibrate --series"));
 }
 
 #[test]
@@ -317,13 +268,11 @@ fn a_check_of_fifty_thousand_runs_fits_in_a_hundred_megabytes() {
     // check needs some 20 MB; a run's built setup is ~220 kB, so building them all would
     // need 11 GB. The child's data segment is capped at 100 MiB: over it, allocation fails
     // and the check aborts.
-    let dir = tempfile::tempdir().expect("tmp");
-    let f = scenario(
-        dir.path(),
-        "many",
-        "[runs]\ntheta_deg = [35, 40, 45, 50, 55]\nloops = 5\nrepetitions = 10000\n",
+    let (_dir, f) = temp_file(
+        "many.toml",
+        "name = \"many\"\n[runs]\ntheta_deg = [35, 40, 45, 50, 55]\nloops = 5\nrepetitions = 10000\n",
     );
-    let mut cmd = sailbench(&s(&["scenario", "check", &f]));
+    let mut cmd = sailbench(&s(&["scenario", "check", &f.display().to_string()]));
     // SAFETY: the closure runs in the forked child before exec and only calls setrlimit,
     // which is async-signal-safe.
     unsafe {

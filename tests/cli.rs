@@ -22,47 +22,34 @@ fn every_subcommand_has_help() {
 
 #[test]
 fn unknown_topic_and_backend_are_named_in_the_error() {
-    let out = run(&s(&["echo", "no/such"]), Duration::from_secs(20));
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("no/such") && err.contains("rudder/cmd"),
-        "{err}"
-    );
-
-    let out = run(
-        &s(&["nodes", "--backend", "carrier-pigeon"]),
-        Duration::from_secs(20),
-    );
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("carrier-pigeon") && err.contains("iceoryx2"),
-        "{err}"
-    );
+    for (args, names) in [
+        (&["echo", "no/such"][..], &["no/such", "rudder/cmd"]),
+        (
+            &["nodes", "--backend", "carrier-pigeon"],
+            &["carrier-pigeon", "iceoryx2"],
+        ),
+    ] {
+        run_refused(&s(args), Duration::from_secs(20), names);
+    }
 }
 
 #[test]
 fn bad_bus_config_file_names_file_and_key() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let path = dir.path().join("bus.toml");
-    std::fs::write(&path, "backend = \"iceoryx2\"\nrig = \"lab\"\nspeed = 3\n").expect("write");
-    let out = run(
-        &s(&["nodes", "--bus-config", &path.display().to_string()]),
-        Duration::from_secs(20),
-    );
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bus.toml") && err.contains("speed"), "{err}");
-
-    std::fs::write(&path, "rig = \"bad rig!\"\n").expect("write");
-    let out = run(
-        &s(&["nodes", "--bus-config", &path.display().to_string()]),
-        Duration::from_secs(20),
-    );
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("rig") && err.contains("bad rig!"), "{err}");
+    for (text, names) in [
+        (
+            "backend = \"iceoryx2\"\nrig = \"lab\"\nspeed = 3\n",
+            &["bus.toml", "speed"],
+        ),
+        ("rig = \"bad rig!\"\n", &["rig", "bad rig!"]),
+    ] {
+        let path = write_file(dir.path(), "bus.toml", text);
+        run_refused(
+            &s(&["nodes", "--bus-config", &path.display().to_string()]),
+            Duration::from_secs(20),
+            names,
+        );
+    }
 }
 
 #[test]
@@ -70,15 +57,9 @@ fn nodes_and_topics_show_a_running_bridge() {
     let space = IoxSpace::new("live");
     let (_bridge, _port) = spawn_listening(
         |port| {
-            let mut args = s(&[
-                "bridge",
-                "--duration-s",
-                "30",
-                "--name",
-                "bridge-live",
-                "--listen",
-            ]);
-            args.push(format!("tcp/127.0.0.1:{port}"));
+            let listen = format!("tcp/127.0.0.1:{port}");
+            let mut args = s(&["bridge", "--duration-s", "30", "--name", "bridge-live"]);
+            args.extend(s(&["--listen", &listen]));
             args.extend(space.flags("live"));
             sailbench(&args)
         },
@@ -88,12 +69,7 @@ fn nodes_and_topics_show_a_running_bridge() {
     let mut nodes = s(&["nodes", "--json", "--window-s", "2.5"]);
     nodes.extend(space.flags("live"));
     let listed = wait_for(Duration::from_secs(20), || {
-        let out = run(&nodes, Duration::from_secs(20));
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = run_ok(&nodes, Duration::from_secs(20));
         let rows: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
         rows.as_array()?
             .iter()
@@ -113,22 +89,18 @@ fn nodes_and_topics_show_a_running_bridge() {
     let out = run(&topics, Duration::from_secs(20));
     assert!(out.status.success());
     let rows: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    let hb = rows
-        .as_array()
-        .expect("rows")
-        .iter()
-        .find(|r| r["topic"] == "sys/heartbeat")
-        .expect("heartbeat row")
-        .clone();
+    let row = |topic: &str| {
+        rows.as_array()
+            .expect("rows")
+            .iter()
+            .find(|r| r["topic"] == topic)
+            .unwrap_or_else(|| panic!("no {topic} row: {rows}"))
+            .clone()
+    };
+    let hb = row("sys/heartbeat");
     assert!(hb["publishers"].as_u64().expect("pubs") >= 1);
     assert!(hb["rate_hz"].as_f64().expect("rate") > 0.0, "{hb}");
-    let cmd = rows
-        .as_array()
-        .expect("rows")
-        .iter()
-        .find(|r| r["topic"] == "rudder/cmd")
-        .expect("rudder row")
-        .clone();
+    let cmd = row("rudder/cmd");
     assert!(cmd["subscribers"].as_u64().expect("subs") >= 1, "{cmd}");
 }
 
@@ -146,12 +118,7 @@ fn wire_format_doc_is_current() {
 
 #[test]
 fn parameters_doc_is_current_and_names_every_parameter_file() {
-    let out = run(&s(&["params", "doc"]), Duration::from_secs(20));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&s(&["params", "doc"]), Duration::from_secs(20));
     let generated = String::from_utf8_lossy(&out.stdout);
     let doc = std::fs::read_to_string(repo_path("docs/parameters.md")).expect("docs/parameters.md");
     assert!(
@@ -181,35 +148,29 @@ fn parameters_doc_is_current_and_names_every_parameter_file() {
 
 #[test]
 fn every_shipped_bus_config_parses() {
-    let dir = repo_path("hil-rigs/bus");
-    let mut seen = 0;
-    for entry in std::fs::read_dir(&dir).expect("hil-rigs/bus") {
-        let path = entry.expect("entry").path();
-        if path.extension().is_some_and(|e| e == "toml") {
-            let text = std::fs::read_to_string(&path).expect("read");
-            let cfg: sailbench_bus::BusConfig =
-                toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            cfg.validate()
-                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            // Shipped files never point beyond loopback.
-            for ep in cfg.zenoh.listen.iter().chain(&cfg.zenoh.connect) {
-                assert!(ep.contains("127.0.0.1") || ep.contains("[::1]"), "{ep}");
-            }
-            seen += 1;
+    let files = shipped_toml_files("hil-rigs/bus");
+    for path in &files {
+        let text = read_text(path);
+        let cfg: sailbench_bus::BusConfig =
+            toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        cfg.validate()
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        // Shipped files never point beyond loopback.
+        for ep in cfg.zenoh.listen.iter().chain(&cfg.zenoh.connect) {
+            assert!(ep.contains("127.0.0.1") || ep.contains("[::1]"), "{ep}");
         }
     }
-    assert!(seen >= 3);
+    assert!(files.len() >= 3);
 }
 
 #[test]
 fn shipped_force_map_is_what_the_generator_writes() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("map.csv");
-    let r = run(
+    run_ok(
         &s(&["forcemap", "--out", &out.display().to_string()]),
         Duration::from_secs(60),
     );
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let fresh = std::fs::read_to_string(&out).expect("generated map");
     let shipped =
         std::fs::read_to_string(repo_path("hil-rigs/maps/forward-force.csv")).expect("shipped map");
@@ -239,12 +200,7 @@ fn sail_runs_the_course_fully_emulated() {
             .display()
             .to_string(),
     ]);
-    let out = run(&args, Duration::from_secs(120));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&args, Duration::from_secs(120));
     let run: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
     assert_eq!(run["finished"], true, "{run}");
     assert_eq!(run["left_pool"], 0, "{run}");
@@ -260,7 +216,7 @@ fn sail_runs_the_course_fully_emulated() {
 
 #[test]
 fn a_missing_parameter_file_is_named_once_with_its_cause() {
-    let out = run(
+    let err = run_refused(
         &s(&[
             "sail",
             "--controller",
@@ -268,12 +224,7 @@ fn a_missing_parameter_file_is_named_once_with_its_cause() {
             "--json",
         ]),
         Duration::from_secs(20),
-    );
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("/nonexistent/controller.toml") && err.contains("cannot read"),
-        "{err}"
+        &["/nonexistent/controller.toml", "cannot read"],
     );
     assert_eq!(
         err.matches("No such file or directory").count(),
@@ -301,12 +252,7 @@ fn polar_prints_the_best_vmg_and_names_a_bad_theta() {
             "20",
         ])
     };
-    let out = run(&legs("45,90"), Duration::from_secs(60));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&legs("45,90"), Duration::from_secs(60));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("| 45.0 |") && text.contains("| 90.0 |"),
@@ -317,11 +263,9 @@ fn polar_prints_the_best_vmg_and_names_a_bad_theta() {
         "{text}"
     );
 
-    let out = run(&legs("45,200"), Duration::from_secs(60));
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("theta 200 deg") && err.contains("(0, 180)"),
-        "{err}"
+    run_refused(
+        &legs("45,200"),
+        Duration::from_secs(60),
+        &["theta 200 deg", "(0, 180)"],
     );
 }

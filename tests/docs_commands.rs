@@ -285,18 +285,16 @@ impl Scratch {
             runs.remove("repetitions");
             runs.insert("seeds".into(), seeds.into());
             runs.insert("loops".into(), 1.into());
-            let stop = v
-                .entry("stop")
-                .or_insert_with(|| toml::Table::new().into())
-                .as_table_mut()
-                .expect("[stop]");
-            stop.insert("time_limit_s".into(), 150.0.into());
-            let outputs = v
-                .entry("outputs")
-                .or_insert_with(|| toml::Table::new().into())
-                .as_table_mut()
-                .expect("[outputs]");
-            outputs.insert("record".into(), false.into());
+            for (table, key, value) in [
+                ("stop", "time_limit_s", toml::Value::from(150.0)),
+                ("outputs", "record", false.into()),
+            ] {
+                v.entry(table)
+                    .or_insert_with(|| toml::Table::new().into())
+                    .as_table_mut()
+                    .unwrap_or_else(|| panic!("[{table}]"))
+                    .insert(key.into(), value);
+            }
             std::fs::write(&copy, toml::to_string(&v).expect("toml")).expect("write");
         }
         copy.display().to_string()

@@ -11,17 +11,12 @@ use common::*;
 #[test]
 fn quic_with_mutual_tls_carries_the_lockstep_pattern_like_tcp() {
     let port = free_port().to_string();
-    let out = run(
+    let out = run_ok(
         &s(&[
             "bench", "links", "--json", "--links", "tcp,quic", "--rounds", "200", "--steps", "400",
             "--port", &port,
         ]),
         Duration::from_secs(120),
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     let links = v["links"].as_array().expect("links");
@@ -38,14 +33,9 @@ fn quic_with_mutual_tls_carries_the_lockstep_pattern_like_tcp() {
 
 #[test]
 fn an_unknown_link_is_named() {
-    let out = run(
+    run_refused(
         &s(&["bench", "links", "--links", "tcp,carrier-pigeon"]),
         Duration::from_secs(30),
-    );
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("carrier-pigeon") && err.contains("expected tcp, tls or quic"),
-        "{err}"
+        &["carrier-pigeon", "expected tcp, tls or quic"],
     );
 }

@@ -7,24 +7,17 @@ use std::time::Duration;
 
 use common::*;
 
-fn demo(extra: &[String], transcript: &std::path::Path) -> (serde_json::Value, Vec<u8>) {
-    let mut args = s(&[
-        "demo",
-        "--json",
-        "--steps",
-        "1500",
-        "--seed",
-        "7",
-        "--transcript",
-    ]);
+/// The report and transcript of the 1500-step demo of `seed`, then `extra`.
+fn demo(
+    seed: &str,
+    extra: &[String],
+    transcript: &std::path::Path,
+) -> (serde_json::Value, Vec<u8>) {
+    let mut args = s(&["demo", "--json", "--steps", "1500", "--seed", seed]);
+    args.push("--transcript".into());
     args.push(transcript.display().to_string());
     args.extend_from_slice(extra);
-    let out = run(&args, Duration::from_secs(120));
-    assert!(
-        out.status.success(),
-        "demo {extra:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&args, Duration::from_secs(120));
     let report: serde_json::Value =
         serde_json::from_slice(&out.stdout).expect("demo --json prints JSON");
     (report, std::fs::read(transcript).expect("transcript"))
@@ -33,12 +26,12 @@ fn demo(extra: &[String], transcript: &std::path::Path) -> (serde_json::Value, V
 #[test]
 fn lockstep_exchange_is_byte_identical_on_all_three_backends() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let (r_in, t_in) = demo(&[], &dir.path().join("in.bin"));
+    let (r_in, t_in) = demo("7", &[], &dir.path().join("in.bin"));
     let space = IoxSpace::new("lockstep");
-    let (r_iox, t_iox) = demo(&space.flags("ls"), &dir.path().join("iox.bin"));
+    let (r_iox, t_iox) = demo("7", &space.flags("ls"), &dir.path().join("iox.bin"));
     let mut zflags = s(&["--backend", "zenoh", "--rig", "ls", "--zenoh-port"]);
     zflags.push(free_port().to_string());
-    let (r_z, t_z) = demo(&zflags, &dir.path().join("z.bin"));
+    let (r_z, t_z) = demo("7", &zflags, &dir.path().join("z.bin"));
 
     assert_eq!(r_in["backend"], "in-process");
     assert_eq!(r_iox["backend"], "iceoryx2");
@@ -54,21 +47,8 @@ fn lockstep_exchange_is_byte_identical_on_all_three_backends() {
 fn another_seed_gives_another_transcript() {
     // Guards the test above against a transcript that ignores its inputs.
     let dir = tempfile::tempdir().expect("tempdir");
-    let (_, a) = demo(&[], &dir.path().join("a.bin"));
-    let mut args = s(&[
-        "demo",
-        "--json",
-        "--steps",
-        "1500",
-        "--seed",
-        "8",
-        "--transcript",
-    ]);
-    let path = dir.path().join("b.bin");
-    args.push(path.display().to_string());
-    let out = run(&args, Duration::from_secs(60));
-    assert!(out.status.success());
-    let b = std::fs::read(&path).expect("transcript");
+    let (_, a) = demo("7", &[], &dir.path().join("a.bin"));
+    let (_, b) = demo("8", &[], &dir.path().join("b.bin"));
     assert_eq!(a.len(), b.len());
     assert!(a != b);
 }

@@ -209,27 +209,33 @@ fn hosted_steps(
     (result, got, ran)
 }
 
+/// A hosted run of 50 steps, the host talking and then listening (`tag` names its rigs),
+/// hears exactly the messages of steps 0..k-1 at step k: 49 messages, in order.
+fn assert_hosted_runs_hear_every_earlier_step(one_hop: bool, tag: &str) {
+    let want: Vec<f32> = (0..49).map(|k| k as f32).collect();
+    for host_talker in [true, false] {
+        let rig = format!("{tag}{}", if host_talker { "ht" } else { "hl" });
+        let (result, got) = hosted_run(host_talker, one_hop, &rig);
+        assert_eq!(
+            result,
+            Ok(50),
+            "one_hop {one_hop}, host_talker {host_talker}"
+        );
+        assert_eq!(got, want, "one_hop {one_hop}, host_talker {host_talker}");
+    }
+}
+
 #[test]
 fn services_stepped_on_the_clocks_thread_see_and_are_seen_as_in_one_process() {
     // Step k hears what was published in steps 0..k-1: 49 messages over 50 steps, in order.
-    let want: Vec<f32> = (0..49).map(|k| k as f32).collect();
-    for host_talker in [true, false] {
-        let (result, got) = hosted_run(host_talker, false, if host_talker { "ht" } else { "hl" });
-        assert_eq!(result, Ok(50), "host_talker {host_talker}");
-        assert_eq!(got, want, "host_talker {host_talker}");
-    }
+    assert_hosted_runs_hear_every_earlier_step(false, "");
 }
 
 #[test]
 fn one_hop_steps_see_what_the_star_sees() {
     // Each process runs step k on the other's counts of step k-1 only: still exactly the
     // messages of steps 0..k-1, in order, whichever side talks.
-    let want: Vec<f32> = (0..49).map(|k| k as f32).collect();
-    for host_talker in [true, false] {
-        let (result, got) = hosted_run(host_talker, true, if host_talker { "1ht" } else { "1hl" });
-        assert_eq!(result, Ok(50), "host_talker {host_talker}");
-        assert_eq!(got, want, "host_talker {host_talker}");
-    }
+    assert_hosted_runs_hear_every_earlier_step(true, "1");
     // A run of no steps ticks none, in one hop as in the star.
     for one_hop in [false, true] {
         let (result, got, ran) = hosted_steps(true, one_hop, 0, if one_hop { "1h0" } else { "h0" });

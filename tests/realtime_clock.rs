@@ -36,12 +36,7 @@ fn realtime_clock_steps_six_processes_and_counts_misses() {
         }
         services.push(Guard::spawn(sailbench(&args)));
     }
-    let out = clock.wait_output(Duration::from_secs(60));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(clock.wait_output(Duration::from_secs(60)));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("50 steps"), "{text}");
     let missed: u64 = text
@@ -51,8 +46,7 @@ fn realtime_clock_steps_six_processes_and_counts_misses() {
         .expect("missed count");
     assert!(missed <= 51, "{text}");
     for svc in services {
-        let o = svc.wait_output(Duration::from_secs(20));
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        succeeded(svc.wait_output(Duration::from_secs(20)));
     }
     // The recorder ran its steps and wrote what it saw.
     let bytes = std::fs::read(&transcript).expect("transcript");

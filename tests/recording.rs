@@ -16,7 +16,7 @@ use sailbench_bus::{node_id, Bus, Node, Service, StepCtx};
 use sailbench_bus_schema::{topic_by_name, TOPICS, TOPIC_COUNT};
 use sailbench_recorder::{read_file, RecorderOptions, RecorderService, ReplayFilter, Replayer};
 use sailbench_rigs::{registry, EmulationSetup, RunPlan, BOAT};
-use sailbench_runner::{sail_recorded};
+use sailbench_runner::sail_recorded;
 use serde_json::Value;
 
 fn setup(theta: f64, seed: u64) -> EmulationSetup {
@@ -693,15 +693,12 @@ fn export_writes_one_csv_row_per_message() {
     let path = dir.path().join("run.mcap");
     sail_recorded(&setup(40.0, 1), 1, 5.0, &path).expect("run");
     let csv = dir.path().join("rudder.csv");
-    let (ok, text) = sb(&[
-        "log",
-        "export",
-        path.to_str().unwrap(),
-        "--topic",
-        "rudder/cmd",
-        "--out",
-        csv.to_str().unwrap(),
-    ]);
+    let export = |topic: &str, out: &[&str]| {
+        let mut args = vec!["log", "export", path.to_str().unwrap(), "--topic", topic];
+        args.extend(out);
+        sb(&args)
+    };
+    let (ok, text) = export("rudder/cmd", &["--out", csv.to_str().unwrap()]);
     assert!(ok, "{text}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
@@ -722,13 +719,7 @@ fn export_writes_one_csv_row_per_message() {
             v["left_deg"].as_f64().unwrap() as f32
         );
     }
-    let (ok, err) = sb(&[
-        "log",
-        "export",
-        path.to_str().unwrap(),
-        "--topic",
-        "no/such",
-    ]);
+    let (ok, err) = export("no/such", &[]);
     assert!(
         !ok && err.contains("no/such") && err.contains("rudder/cmd"),
         "{err}"

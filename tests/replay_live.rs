@@ -9,20 +9,24 @@ use common::*;
 use sailbench_recorder::read_file;
 use serde_json::{json, Value};
 
-#[test]
-fn lockstep_replay_drives_a_rudder_process_to_the_recorded_commands() {
+/// A temporary directory holding `original.mcap`, a `sail` run of `limit_s` recorded.
+fn recorded(limit_s: &str) -> (tempfile::TempDir, std::path::PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let original = dir.path().join("original.mcap");
-    sail_recording("10", &original);
+    sail_recording(limit_s, &original);
+    (dir, original)
+}
+
+#[test]
+fn lockstep_replay_drives_a_rudder_process_to_the_recorded_commands() {
+    let (dir, original) = recorded("10");
 
     let space = IoxSpace::new("replay");
     let flags = space.flags("replay");
     let replayed = dir.path().join("replayed.mcap");
     let with = |mut args: Vec<String>| {
         args.extend(flags.clone());
-        let mut c = sailbench(&args);
-        c.current_dir(repo_path("."));
-        Guard::spawn(c)
+        Guard::spawn(sailbench(&args))
     };
     let clock = with(s(&[
         "clock",
@@ -371,9 +375,7 @@ fn the_foxglove_layout_plots_fields_the_bench_streams() {
 #[test]
 fn free_running_replay_publishes_the_recorded_messages_with_their_headers() {
     use sailbench_bus::{Bus, Node};
-    let dir = tempfile::tempdir().unwrap();
-    let original = dir.path().join("original.mcap");
-    sail_recording("4", &original);
+    let (_dir, original) = recorded("4");
     let space = IoxSpace::new("rtreplay");
     let bus = Bus::open(&space.config("rtreplay"), "probe").unwrap();
     let node = Node::new(&bus, "probe").unwrap();

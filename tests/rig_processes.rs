@@ -26,12 +26,7 @@ fn sail_args(theta: &str, extra: &[&str]) -> Vec<String> {
 fn sail(extra: &[String]) -> String {
     let mut args = sail_args("45", &["--loops", "1", "--seeds", "3"]);
     args.extend_from_slice(extra);
-    let out = run(&args, Duration::from_secs(180));
-    assert!(
-        out.status.success(),
-        "sail {extra:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&args, Duration::from_secs(180));
     String::from_utf8(out.stdout).expect("utf-8")
 }
 

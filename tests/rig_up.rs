@@ -4,10 +4,7 @@
 
 use crate::common;
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::Stdio;
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use common::*;
@@ -16,14 +13,10 @@ use sailbench_rigs::rig::Rig;
 #[test]
 fn every_shipped_rig_file_loads() {
     let dir = repo_path("hil-rigs/rigs");
-    let mut n = 0;
-    for entry in std::fs::read_dir(&dir).expect("hil-rigs/rigs") {
-        let path = entry.expect("entry").path();
-        if path.extension().is_some_and(|e| e == "toml") {
-            let rig = Rig::load(&path).unwrap_or_else(|e| panic!("{e}"));
-            assert!(!rig.spec.services.is_empty());
-            n += 1;
-        }
+    let files = shipped_toml_files("hil-rigs/rigs");
+    for path in &files {
+        let rig = Rig::load(path).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!rig.spec.services.is_empty());
     }
     for name in [
         "emulated",
@@ -39,59 +32,30 @@ fn every_shipped_rig_file_loads() {
             "{name} is not shipped"
         );
     }
-    assert!(n >= 4);
+    assert!(files.len() >= 4);
 }
 
 #[test]
 fn rig_check_names_file_key_and_value() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let p = dir.path().join("bad.toml");
-    std::fs::write(
-        &p,
+    let (_dir, p) = temp_file(
+        "bad.toml",
         "name = \"bad\"\n[failsafe]\ncommand_timeout_ms = 99999\n[services.physics]\nside = \"pc\"\ntransport = \"in-process\"\n",
-    )
-    .expect("write");
-    let out = run(
+    );
+    run_refused(
         &s(&["rig", "check", &p.display().to_string()]),
         Duration::from_secs(30),
-    );
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("bad.toml")
-            && err.contains("failsafe.command_timeout_ms")
-            && err.contains("99999")
-            && err.contains("expected 10 to 10000 ms"),
-        "{err}"
+        &[
+            "bad.toml",
+            "failsafe.command_timeout_ms",
+            "99999",
+            "expected 10 to 10000 ms",
+        ],
     );
     // A shipped rig's name works from any directory.
-    let ok = run(
+    run_ok(
         &s(&["rig", "check", "hal-emulated"]),
         Duration::from_secs(30),
     );
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
-}
-
-struct Lines(Arc<Mutex<Vec<String>>>);
-
-impl Lines {
-    fn find(&self, needle: &str, timeout: Duration) -> Option<String> {
-        wait_for(timeout, || {
-            self.0
-                .lock()
-                .unwrap()
-                .iter()
-                .find(|l| l.contains(needle))
-                .cloned()
-        })
-    }
-    fn text(&self) -> String {
-        self.0.lock().unwrap().join("\n")
-    }
 }
 
 fn pid_of(line: &str) -> i32 {
@@ -114,72 +78,45 @@ fn a_killed_service_is_reported_restarted_and_sigterm_stops_the_side() {
     let dir = tempfile::tempdir().expect("tempdir");
     let rig = dir.path().join("rt.toml");
     // The emulated bench in real time, one process per service; physics restarts once.
-    let mut text = String::from("name = \"rt\"\nclock = \"realtime\"\n[services.physics]\nside = \"pc\"\ntransport = \"iceoryx2\"\nrestart = \"on-failure\"\nmax_restarts = 1\n");
-    for n in [
-        "actuators",
-        "compass",
-        "star",
-        "power-module",
-        "course",
-        "rudder",
-        "sail",
-        "motor",
-        "power",
-        "report",
-    ] {
+    let mut text = String::from("name = \"rt\"\nclock = \"realtime\"\n");
+    for n in BENCH_SERVICES {
         text.push_str(&format!(
             "[services.{n}]\nside = \"pc\"\ntransport = \"iceoryx2\"\n"
         ));
+        if n == "physics" {
+            text.push_str("restart = \"on-failure\"\nmax_restarts = 1\n");
+        }
     }
     std::fs::write(&rig, text).expect("rig");
-    let mut cmd = sailbench(&s(&[
+    let mut args = s(&[
         "rig",
         "up",
         &rig.display().to_string(),
         "--duration-s",
         "120",
-        "--iox-prefix",
-        &space.prefix,
-        "--iox-root",
-        &space.root.path().display().to_string(),
-    ]));
-    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
-    cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
-    let mut guard = Guard(Some(cmd.spawn().expect("rig up")));
-    let child = guard.0.as_mut().expect("child");
-    let out = child.stdout.take().expect("stdout");
-    let lines = Lines(Arc::new(Mutex::new(Vec::new())));
-    let sink = Arc::clone(&lines.0);
-    std::thread::spawn(move || {
-        for l in BufReader::new(out).lines().map_while(Result::ok) {
-            sink.lock().unwrap().push(l);
-        }
-    });
-    let started = lines
-        .find("started 'physics'", Duration::from_secs(30))
-        .unwrap_or_else(|| panic!("no start:\n{}", lines.text()));
-    let compass = pid_of(
-        &lines
-            .find("started 'compass'", Duration::from_secs(30))
-            .expect("compass"),
-    );
-    lines
-        .find("rig: t = ", Duration::from_secs(30))
-        .unwrap_or_else(|| panic!("the clock does not run:\n{}", lines.text()));
+    ]);
+    args.extend(space.space_flags());
+    let mut lines = Live::spawn(sailbench(&args));
+    let find = |needle: &str| {
+        lines
+            .wait_line(&[needle], Duration::from_secs(30))
+            .map(|(_, l)| l)
+    };
+    let started =
+        find("started 'physics'").unwrap_or_else(|| panic!("no start:\n{}", lines.text()));
+    let compass = pid_of(&find("started 'compass'").expect("compass"));
+    find("rig: t = ").unwrap_or_else(|| panic!("the clock does not run:\n{}", lines.text()));
     kill(pid_of(&started), libc::SIGKILL);
-    let restarted = lines
-        .find("restart 1 of 1", Duration::from_secs(30))
-        .unwrap_or_else(|| panic!("no restart:\n{}", lines.text()));
+    let restarted =
+        find("restart 1 of 1").unwrap_or_else(|| panic!("no restart:\n{}", lines.text()));
     assert!(
         restarted.contains("'physics' crashed (killed by signal 9 (SIGKILL))"),
         "{restarted}"
     );
     // SIGTERM: rig up stops its children and ends.
-    let rig_pid = i32::try_from(guard.0.as_ref().expect("child").id()).expect("pid");
+    let rig_pid = i32::try_from(lines.id().expect("child")).expect("pid");
     kill(rig_pid, libc::SIGTERM);
-    let status = wait_for(Duration::from_secs(30), || {
-        guard.0.as_mut().expect("child").try_wait().ok().flatten()
-    });
+    let status = lines.wait(Duration::from_secs(30));
     assert!(status.is_some(), "rig up did not stop:\n{}", lines.text());
     // Its compass child is gone too (kill with signal 0 probes the pid).
     let gone = wait_for(Duration::from_secs(10), || {
@@ -192,39 +129,19 @@ fn a_killed_service_is_reported_restarted_and_sigterm_stops_the_side() {
 #[test]
 fn local_processes_rig_gives_the_record_of_sail() {
     let space = IoxSpace::new("riglp");
-    let mut args = s(&[
-        "rig",
-        "up",
-        "local-processes",
-        "--json",
-        "--node-theta",
-        "45",
-        "--loops",
-        "1",
-        "--seed",
-        "3",
-        "--iox-prefix",
-        &space.prefix,
-        "--iox-root",
-        &space.root.path().display().to_string(),
-    ]);
+    let mut args = s(&["rig", "up", "local-processes", "--json"]);
+    args.extend(s(&RECORD_RUN));
+    args.extend(space.space_flags());
     args.extend(s(&["--bus-rig", "riglp"]));
-    let mut cmd = sailbench(&args);
-    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
-    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(180));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&args, Duration::from_secs(180));
     let text = String::from_utf8(out.stdout).expect("utf-8");
     let rig = text.lines().last().expect("record").to_string();
-    let mut cmd = sailbench(&s(&[
-        "sail", "--theta", "45", "--loops", "1", "--seeds", "3", "--json",
-    ]));
-    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
-    let sail = Guard::spawn(cmd).wait_output(Duration::from_secs(60));
-    assert!(sail.status.success());
+    let sail = run_ok(
+        &s(&[
+            "sail", "--theta", "45", "--loops", "1", "--seeds", "3", "--json",
+        ]),
+        Duration::from_secs(60),
+    );
     assert_eq!(rig, String::from_utf8(sail.stdout).expect("utf-8").trim());
 }
 
@@ -233,11 +150,10 @@ fn rig_check_names_the_certificate_file_that_cannot_serve() {
     let dir = tempfile::tempdir().expect("tempdir");
     let make = |name: &str| {
         let out = dir.path().join(name);
-        let o = run(
+        run_ok(
             &s(&["certs", "--out", &out.display().to_string()]),
             Duration::from_secs(30),
         );
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         out
     };
     let good = make("good");

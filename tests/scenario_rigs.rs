@@ -6,14 +6,12 @@
 
 use crate::common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 use sailbench_bus_schema::TOPICS;
 
 use common::*;
-
-const T: Duration = Duration::from_secs(300);
 
 /// The files of the runs of a campaign directory that must agree, by name.
 fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
@@ -32,20 +30,11 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
     v
 }
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).expect("write");
-    p
-}
-
-fn campaign(scenario: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = s(&["campaign", &scenario.display().to_string(), "--out"]);
-    args.push(out.display().to_string());
-    args.extend(s(&["--quiet"]));
-    args.extend(s(extra));
-    let mut cmd = sailbench(&args);
-    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
-    Guard::spawn(cmd).wait_output(T)
+/// The flags of a run on rig `rig` (a name or a file) in the iceoryx2 space `space`.
+fn on_rig(rig: &str, space: &IoxSpace) -> Vec<String> {
+    let mut f = s(&["--rig", rig]);
+    f.extend(space.space_flags());
+    f
 }
 
 const SMALL: &str = r#"
@@ -61,21 +50,16 @@ time_limit_s = 200
 #[test]
 fn a_campaign_on_local_processes_equals_one_process_in_every_layout() {
     let dir = tempfile::tempdir().expect("dir");
-    let sc = write(dir.path(), "small.toml", SMALL);
+    let sc = write_file(dir.path(), "small.toml", SMALL);
     let one = dir.path().join("one");
-    let out = campaign(&sc, &one, &[]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded(campaign(&sc, &one, &[]));
     let reference = outputs(&one);
     assert_eq!(reference.len(), 16, "4 runs x 4 files");
     // The two processes over zenoh on loopback too: the runner hosts the PC's process on
     // its router session and steps one hop a step (`Clock::run_lockstep_hosting`).
     let shipped = std::fs::read_to_string(repo_path("hil-rigs/rigs/local-processes.toml"))
         .expect("local-processes.toml");
-    let zenoh_rig = write(
+    let zenoh_rig = write_file(
         dir.path(),
         "local-zenoh.toml",
         &format!(
@@ -94,19 +78,7 @@ fn a_campaign_on_local_processes_equals_one_process_in_every_layout() {
     ] {
         let space = IoxSpace::new(&format!("sc{}", rig.len()));
         let d = dir.path().join(format!("rig{}", rig.len()));
-        let root = space.root.path().display().to_string();
-        let out = campaign(
-            &sc,
-            &d,
-            &[
-                "--rig",
-                rig,
-                "--iox-prefix",
-                &space.prefix,
-                "--iox-root",
-                &root,
-            ],
-        );
+        let out = campaign(&sc, &d, &on_rig(rig, &space));
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{rig}: {err}");
         let name = Path::new(rig)
@@ -270,7 +242,7 @@ fn assert_fault_effects(dir: &Path, label: &str) {
 #[test]
 fn every_fault_kind_acts_on_one_process_and_on_a_process_rig_alike() {
     let dir = tempfile::tempdir().expect("dir");
-    let sc = write(dir.path(), "faults.toml", FAULTS);
+    let sc = write_file(dir.path(), "faults.toml", FAULTS);
     let one = dir.path().join("one");
     let out = campaign(&sc, &one, &[]);
     // The killed sail leaves the loop unfinished: the campaign names the fault.
@@ -283,19 +255,7 @@ fn every_fault_kind_acts_on_one_process_and_on_a_process_rig_alike() {
 
     let space = IoxSpace::new("scfault");
     let per = dir.path().join("per");
-    let root = space.root.path().display().to_string();
-    let out = campaign(
-        &sc,
-        &per,
-        &[
-            "--rig",
-            "local-processes-per-service",
-            "--iox-prefix",
-            &space.prefix,
-            "--iox-root",
-            &root,
-        ],
-    );
+    let out = campaign(&sc, &per, &on_rig("local-processes-per-service", &space));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("sail killed at 60 s"), "{err}");
     assert_fault_effects(&per, "process rig");
@@ -306,7 +266,7 @@ fn every_fault_kind_acts_on_one_process_and_on_a_process_rig_alike() {
         outputs(&per),
         "the faulted run differs between the rigs"
     );
-    let clean = write(
+    let clean = write_file(
         dir.path(),
         "drop-only.toml",
         &FAULTS[..FAULTS
@@ -315,7 +275,7 @@ fn every_fault_kind_acts_on_one_process_and_on_a_process_rig_alike() {
             .replace("at_s = 60.0", "at_s = 69.0")
             .replace("rate = 0.5", "rate = 0.0"),
     );
-    let lossy = write(
+    let lossy = write_file(
         dir.path(),
         "drop.toml",
         &FAULTS[..FAULTS
@@ -338,58 +298,59 @@ fn every_fault_kind_acts_on_one_process_and_on_a_process_rig_alike() {
 fn faults_that_cannot_act_on_a_rig_and_bad_rigs_are_refused_by_name() {
     let dir = tempfile::tempdir().expect("dir");
     let check = |text: &str, rig: Option<&str>| {
-        let p = write(dir.path(), "s.toml", text);
+        let p = write_file(dir.path(), "s.toml", text);
         let mut args = s(&["scenario", "check", &p.display().to_string()]);
         if let Some(r) = rig {
             args.extend(s(&["--rig", r]));
         }
-        let out = run(&args, Duration::from_secs(60));
-        assert!(!out.status.success(), "accepted: {text}");
-        String::from_utf8_lossy(&out.stderr).to_string()
+        run_fails(&args, Duration::from_secs(60))
     };
     let base = "name = \"t\"\n[runs]\ntheta_deg = [40]\n";
     let bias =
         format!("{base}[[faults]]\nkind = \"compass_bias_step\"\nat_s = 1.0\nbias_deg = 5.0\n");
-    let e = check(&bias, Some("pi-hil"));
-    assert!(
-        e.contains("s.toml")
-            && e.contains("faults[0].kind")
-            && e.contains("compass_bias_step")
-            && e.contains("pi-hil")
-            && e.contains("real BNO055"),
-        "{e}"
-    );
-    let e = check(&bias, Some("hal-emulated"));
-    assert!(e.contains("no compass emulator"), "{e}");
     let blackout =
         format!("{base}[[faults]]\nkind = \"camera_blackout\"\nfrom_s = 1.0\nuntil_s = 2.0\n");
-    let e = check(&blackout, Some("camera-real"));
-    assert!(
-        e.contains("faults[0].kind") && e.contains("real STAr PC"),
-        "{e}"
-    );
     let kill =
         format!("{base}[[faults]]\nkind = \"kill_service\"\nservice = \"compass\"\nat_s = 1.0\n");
-    let e = check(&kill, Some("local-processes"));
-    assert!(
-        e.contains("faults[0].service")
-            && e.contains("\"compass\"")
-            && e.contains("shares process 'boat'"),
-        "{e}"
-    );
-    let e = check(&kill, Some("hal-emulated"));
-    assert!(
-        e.contains("faults[0].service") && e.contains("one of the services of rig 'hal-emulated'"),
-        "{e}"
-    );
-    let e = check(&format!("rig = \"moon\"\n{base}"), None);
-    assert!(
-        e.contains("`rig`") && e.contains("\"moon\"") && e.contains("unknown rig"),
-        "{e}"
-    );
-    let e = check(base, Some("moon"));
-    assert!(e.contains("`--rig`") && e.contains("moon"), "{e}");
-    let thin = write(
+    let moon = format!("rig = \"moon\"\n{base}");
+    let cases: [(&str, Option<&str>, &[&str]); 7] = [
+        (
+            &bias,
+            Some("pi-hil"),
+            &[
+                "s.toml",
+                "faults[0].kind",
+                "compass_bias_step",
+                "pi-hil",
+                "real BNO055",
+            ],
+        ),
+        (&bias, Some("hal-emulated"), &["no compass emulator"]),
+        (
+            &blackout,
+            Some("camera-real"),
+            &["faults[0].kind", "real STAr PC"],
+        ),
+        (
+            &kill,
+            Some("local-processes"),
+            &["faults[0].service", "\"compass\"", "shares process 'boat'"],
+        ),
+        (
+            &kill,
+            Some("hal-emulated"),
+            &[
+                "faults[0].service",
+                "one of the services of rig 'hal-emulated'",
+            ],
+        ),
+        (&moon, None, &["`rig`", "\"moon\"", "unknown rig"]),
+        (base, Some("moon"), &["`--rig`", "moon"]),
+    ];
+    for (text, rig, names) in cases {
+        assert_names(&check(text, rig), names);
+    }
+    let thin = write_file(
         dir.path(),
         "thin.toml",
         "name = \"thin\"\n[services.physics]\nside = \"pc\"\ntransport = \"in-process\"\n[services.report]\nside = \"pc\"\ntransport = \"in-process\"\n",
@@ -401,22 +362,10 @@ fn faults_that_cannot_act_on_a_rig_and_bad_rigs_are_refused_by_name() {
         "{e}"
     );
     // And they are fine where they can act.
-    let p = write(dir.path(), "ok.toml", &bias);
-    let out = run(
-        &s(&[
-            "scenario",
-            "check",
-            &p.display().to_string(),
-            "--rig",
-            "local-processes",
-        ]),
-        Duration::from_secs(60),
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let p = write_file(dir.path(), "ok.toml", &bias);
+    let mut args = s(&["scenario", "check", &p.display().to_string()]);
+    args.extend(s(&["--rig", "local-processes"]));
+    run_ok(&args, Duration::from_secs(60));
 }
 
 #[test]
@@ -424,19 +373,7 @@ fn a_real_time_rig_campaign_of_one_short_run_writes_every_output() {
     let dir = tempfile::tempdir().expect("dir");
     let mut rig =
         String::from("name = \"rt-short\"\nclock = \"realtime\"\nbus_rig = \"rtshort\"\n");
-    for n in [
-        "physics",
-        "actuators",
-        "compass",
-        "star",
-        "power-module",
-        "course",
-        "rudder",
-        "sail",
-        "motor",
-        "power",
-        "report",
-    ] {
+    for n in BENCH_SERVICES {
         let process = if matches!(n, "actuators" | "compass" | "power-module") {
             "boat"
         } else {
@@ -446,28 +383,15 @@ fn a_real_time_rig_campaign_of_one_short_run_writes_every_output() {
             "[services.{n}]\nside = \"pc\"\ntransport = \"iceoryx2\"\nprocess = \"{process}\"\n"
         ));
     }
-    let rig = write(dir.path(), "rt-short.toml", &rig);
-    let sc = write(
+    let rig = write_file(dir.path(), "rt-short.toml", &rig);
+    let sc = write_file(
         dir.path(),
         "short.toml",
         "name = \"short\"\n[runs]\ntheta_deg = [40]\nloops = 1\n[stop]\ntime_limit_s = 3\n",
     );
     let space = IoxSpace::new("scrt");
     let out_dir = dir.path().join("out");
-    let root = space.root.path().display().to_string();
-    let rig_arg = rig.display().to_string();
-    let out = campaign(
-        &sc,
-        &out_dir,
-        &[
-            "--rig",
-            &rig_arg,
-            "--iox-prefix",
-            &space.prefix,
-            "--iox-root",
-            &root,
-        ],
-    );
+    let out = campaign(&sc, &out_dir, &on_rig(&rig.display().to_string(), &space));
     // Three seconds cannot finish a loop: the run is reported as unfinished, with outputs.
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -503,23 +427,18 @@ fn a_real_time_rig_campaign_of_one_short_run_writes_every_output() {
 /// asks for, and gets, what it gets in one process.
 #[test]
 fn optimize_on_a_process_rig_searches_as_in_one_process() {
-    let dir = tempfile::tempdir().expect("dir");
-    let sc = write(
-        dir.path(),
+    let (dir, sc) = temp_file(
         "search.toml",
         "name = \"search\"\n[runs]\ntheta_deg = [38, 42]\nseeds = [1, 2]\nloops = 1\n\
          [stop]\ntime_limit_s = 200\n[outputs]\nseries = false\nrecord = false\n",
     );
-    let search = |out: &Path, extra: &[&str]| {
+    let search = |out: &Path, extra: &[String]| {
         let mut args = s(&["optimize", &sc.display().to_string(), "--out"]);
         args.push(out.display().to_string());
         args.extend(s(&["--max-runs", "6"]));
-        args.extend(s(extra));
-        let mut cmd = sailbench(&args);
-        cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
-        let o = Guard::spawn(cmd).wait_output(T);
+        args.extend_from_slice(extra);
+        let o = run_ok(&args, CAMPAIGN_T);
         let err = String::from_utf8_lossy(&o.stderr).to_string();
-        assert!(o.status.success(), "{err}");
         let json: serde_json::Value = serde_json::from_slice(
             &std::fs::read(out.join("optimize.json")).expect("optimize.json"),
         )
@@ -528,17 +447,9 @@ fn optimize_on_a_process_rig_searches_as_in_one_process() {
     };
     let (one, _) = search(&dir.path().join("one"), &[]);
     let space = IoxSpace::new("opt");
-    let root = space.root.path().display().to_string();
     let (procs, err) = search(
         &dir.path().join("procs"),
-        &[
-            "--rig",
-            "local-processes",
-            "--iox-prefix",
-            &space.prefix,
-            "--iox-root",
-            &root,
-        ],
+        &on_rig("local-processes", &space),
     );
     assert_eq!(procs["rig"], "local-processes", "{err}");
     assert_eq!(one["rig"], "emulated");

@@ -20,40 +20,42 @@ const TINY: &str = "name = \"tiny\"\n[runs]\ntheta_deg = [40, 50]\nloops = 1\nse
                     only = { theta_deg = [40], seeds = [2] }\n";
 
 fn scenario(dir: &Path, name: &str, body: &str) -> String {
-    let p = dir.join(format!("{name}.toml"));
-    std::fs::write(&p, body).expect("write scenario");
-    p.display().to_string()
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    p(&write_file(dir, &format!("{name}.toml"), body))
 }
 
 pub(crate) fn ok(args: &[String]) -> std::process::Output {
-    let out = run(args, T);
-    assert!(
-        out.status.success(),
-        "sailbench {}: {}",
-        args.join(" "),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
+    run_ok(args, T)
 }
 
 pub(crate) fn fails(args: &[String]) -> String {
-    let out = run(args, T);
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!out.status.success(), "sailbench {}: {err}", args.join(" "));
-    err
+    run_fails(args, T)
 }
 
 fn p(path: &Path) -> String {
     path.display().to_string()
 }
 
-/// The one-machine campaign of `sc` into `dir`.
-fn one_machine(sc: &str, dir: &Path) {
-    ok(&s(&["campaign", sc, "--out", &p(dir), "--quiet"]));
+/// A temporary directory with the TINY scenario in it and that scenario's campaign on one
+/// machine in `one` of it: what the shards, merged, must give.
+fn tiny_and_one_machine() -> (tempfile::TempDir, String, PathBuf) {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let sc = scenario(tmp.path(), "tiny", TINY);
+    let one = tmp.path().join("one");
+    ok(&s(&["campaign", &sc, "--out", &p(&one), "--quiet"]));
+    (tmp, sc, one)
+}
+
+/// The arguments of shard `shard` ("K/N") of the campaign of `sc` into `dir`.
+fn shard_args(sc: &str, dir: &Path, shard: &str) -> Vec<String> {
+    s(&[
+        "campaign",
+        sc,
+        "--out",
+        &p(dir),
+        "--shard",
+        shard,
+        "--quiet",
+    ])
 }
 
 /// The merged campaign `merged` holds what one machine wrote into `one`.
@@ -64,7 +66,7 @@ fn assert_same_campaign(merged: &Path, one: &Path) {
         "results.json",
         "campaign.json",
     ] {
-        let (a, b) = (read(&merged.join(f)), read(&one.join(f)));
+        let (a, b) = (read_text(&merged.join(f)), read_text(&one.join(f)));
         let (a, b) = if f == "campaign.json" {
             // The scenario's path is the only field that may differ.
             let strip = |t: &str| {
@@ -79,36 +81,25 @@ fn assert_same_campaign(merged: &Path, one: &Path) {
         assert_eq!(a, b, "{f} of the merge differs from one machine's");
     }
     let meta: serde_json::Value =
-        serde_json::from_str(&read(&one.join("campaign.json"))).expect("json");
+        serde_json::from_str(&read_text(&one.join("campaign.json"))).expect("json");
     for id in meta["runs"].as_array().expect("runs") {
         let id = id.as_str().expect("id");
         let rec = merged.join("runs").join(id).join("record.json");
         assert_eq!(
-            read(&rec),
-            read(&one.join("runs").join(id).join("record.json"))
+            read_text(&rec),
+            read_text(&one.join("runs").join(id).join("record.json"))
         );
     }
 }
 
 #[test]
 fn three_shards_merge_into_the_one_machine_campaign() {
-    let tmp = tempfile::tempdir().expect("tmp");
-    let sc = scenario(tmp.path(), "tiny", TINY);
-    let one = tmp.path().join("one");
-    one_machine(&sc, &one);
+    let (tmp, sc, one) = tiny_and_one_machine();
     let shared = tmp.path().join("shared");
     let shard = |k: usize| shared.join("shards").join(k.to_string());
 
     // Shard 0 only: the status shows it done and the others missing; a merge is refused.
-    let out = ok(&s(&[
-        "campaign",
-        &sc,
-        "--out",
-        &p(&shard(0)),
-        "--shard",
-        "0/3",
-        "--quiet",
-    ]));
+    let out = ok(&shard_args(&sc, &shard(0), "0/3"));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("shard 0/3") && err.contains("2 runs sailed now"),
@@ -135,15 +126,7 @@ fn three_shards_merge_into_the_one_machine_campaign() {
 
     // The other two: the failed run in shard 1 neither fails its task nor stops it.
     for k in [1, 2] {
-        let out = ok(&s(&[
-            "campaign",
-            &sc,
-            "--out",
-            &p(&shard(k)),
-            "--shard",
-            &format!("{k}/3"),
-            "--quiet",
-        ]));
+        let out = ok(&shard_args(&sc, &shard(k), &format!("{k}/3")));
         assert!(String::from_utf8_lossy(&out.stderr).contains("2 runs sailed now"));
     }
     let status =
@@ -186,7 +169,7 @@ fn three_shards_merge_into_the_one_machine_campaign() {
     );
     assert_same_campaign(&shared, &one);
     let summary: serde_json::Value =
-        serde_json::from_str(&read(&shared.join("summary.json"))).expect("json");
+        serde_json::from_str(&read_text(&shared.join("summary.json"))).expect("json");
     assert_eq!(summary["failed"][0]["id"], "theta40_s2", "{summary}");
     // The merged directory is a campaign directory: the report reads it.
     let out = ok(&s(&[
@@ -204,15 +187,7 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
     let sc = scenario(tmp.path(), "tiny", TINY);
     let dir = |k: usize| tmp.path().join(format!("s{k}"));
     for k in 0..3 {
-        ok(&s(&[
-            "campaign",
-            &sc,
-            "--out",
-            &p(&dir(k)),
-            "--shard",
-            &format!("{k}/3"),
-            "--quiet",
-        ]));
+        ok(&shard_args(&sc, &dir(k), &format!("{k}/3")));
     }
     let merged = tmp.path().join("merged");
     let merge = |dirs: &[PathBuf]| {
@@ -222,7 +197,7 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
         a
     };
     let shard_file: serde_json::Value =
-        serde_json::from_str(&read(&dir(0).join("shard.json"))).expect("json");
+        serde_json::from_str(&read_text(&dir(0).join("shard.json"))).expect("json");
     let owed = |k: usize| -> Vec<String> {
         shard_file["assignment"]["shards"][k]
             .as_array()
@@ -278,15 +253,7 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
         &TINY.replace("time_limit_s = 150.0", "time_limit_s = 140.0"),
     );
     let foreign = tmp.path().join("foreign");
-    ok(&s(&[
-        "campaign",
-        &other,
-        "--out",
-        &p(&foreign),
-        "--shard",
-        "2/3",
-        "--quiet",
-    ]));
+    ok(&shard_args(&other, &foreign, "2/3"));
     let err = fails(&merge(&[dir(0), dir(1), foreign.clone()]));
     assert!(
         err.contains(&p(&foreign)) && err.contains("fingerprint") && err.contains("same scenario"),
@@ -296,9 +263,10 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
 
     // Bad shard values.
     for (bad, says) in [
-        ("3/3", "K = 3 is not below N = 3"),
-        ("x/y", "\"x\" is not a whole number"),
-        ("1/0", "N = 0"),
+        ("3/3", &["--shard", "K = 3 is not below N = 3"]),
+        ("x/y", &["--shard", "\"x\" is not a whole number"]),
+        ("1/0", &["--shard", "N = 0"]),
+        ("0/7", &["7 shards", "6 runs"]),
     ] {
         let err = fails(&s(&[
             "campaign",
@@ -308,20 +276,10 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
             "--shard",
             bad,
         ]));
-        assert!(
-            err.contains("--shard") && err.contains(says),
-            "{bad}: {err}"
-        );
+        for n in says {
+            assert!(err.contains(n), "{bad}: {n:?} not in {err}");
+        }
     }
-    let err = fails(&s(&[
-        "campaign",
-        &sc,
-        "--out",
-        &p(&tmp.path().join("bad")),
-        "--shard",
-        "0/7",
-    ]));
-    assert!(err.contains("7 shards") && err.contains("6 runs"), "{err}");
     let err = fails(&s(&[
         "cluster",
         "slurm",
@@ -472,10 +430,7 @@ fn run_container(c: &job_schema::Container, env: &[(&str, String)]) -> std::proc
 
 #[test]
 fn the_kubernetes_indexed_job_sails_the_shards_and_its_merge_joins_them() {
-    let tmp = tempfile::tempdir().expect("tmp");
-    let sc = scenario(tmp.path(), "tiny", TINY);
-    let one = tmp.path().join("one");
-    one_machine(&sc, &one);
+    let (tmp, sc, one) = tiny_and_one_machine();
     let volume = tmp.path().join("volume");
     let out = volume.join("tiny");
     let manifest = tmp.path().join("campaign.yaml");
@@ -499,7 +454,7 @@ fn the_kubernetes_indexed_job_sails_the_shards_and_its_merge_joins_them() {
         "--manifest",
         &p(&manifest),
     ]));
-    let text = read(&manifest);
+    let text = read_text(&manifest);
     let docs: Vec<job_schema::Job> = serde_yaml::Deserializer::from_str(&text)
         .map(|d| serde::Deserialize::deserialize(d).expect("a batch/v1 Job"))
         .collect();
@@ -568,7 +523,7 @@ fn the_kubernetes_indexed_job_sails_the_shards_and_its_merge_joins_them() {
             String::from_utf8_lossy(&res.stderr)
         );
         let sf: serde_json::Value =
-            serde_json::from_str(&read(&out.join(format!("shards/{index}/shard.json"))))
+            serde_json::from_str(&read_text(&out.join(format!("shards/{index}/shard.json"))))
                 .expect("json");
         assert_eq!(sf["shard"]["index"], index);
         sizes.insert(

@@ -47,10 +47,6 @@ fn mkdir(p: &Path) -> PathBuf {
     p.to_path_buf()
 }
 
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
 /// The cluster's daemons; dropping it cancels the cluster's jobs and stops each daemon by
 /// its pid (SIGTERM, then SIGKILL after a bounded wait), so a failing test leaves none.
 struct Cluster {
@@ -162,7 +158,7 @@ fn daemon(name: &str) -> Command {
 }
 
 fn hostname() -> String {
-    let h = read(Path::new("/proc/sys/kernel/hostname"));
+    let h = read_text(Path::new("/proc/sys/kernel/hostname"));
     h.trim().to_string()
 }
 
@@ -314,30 +310,15 @@ fn a_four_task_slurm_array_and_its_merge_give_the_one_machine_campaign() {
         return;
     }
     let tmp = tempfile::tempdir().expect("tmp");
-    let sc = tmp.path().join("tiny.toml");
-    std::fs::write(
-        &sc,
+    let sc = write_file(
+        tmp.path(),
+        "tiny.toml",
         "name = \"slurm-tiny\"\n[runs]\ntheta_deg = [40, 50]\nloops = 1\nseeds = [1, 2, 3, 4]\n\
          [stop]\ntime_limit_s = 150.0\n[outputs]\nseries_rate_hz = 1.0\n",
-    )
-    .expect("scenario");
-    let sc = sc.display().to_string();
+    );
     let one = tmp.path().join("one");
-    let out = run(
-        &s(&[
-            "campaign",
-            &sc,
-            "--out",
-            &one.display().to_string(),
-            "--quiet",
-        ]),
-        T,
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded(campaign(&sc, &one, &[]));
+    let sc = sc.display().to_string();
 
     // munged runs as munge: the temp dir must be traversable.
     chmod(tmp.path(), 0o755);
@@ -371,7 +352,7 @@ fn a_four_task_slurm_array_and_its_merge_give_the_one_machine_campaign() {
             .unwrap_or_else(|| panic!("no {what:?} in {text}"))
     };
     let (array, merge) = (id("array job "), id("merge job "));
-    let script = read(&shared.join("slurm/shards.sbatch"));
+    let script = read_text(&shared.join("slurm/shards.sbatch"));
     assert!(
         script.contains("#SBATCH --array=0-3") && script.contains(BIN),
         "{script}"
@@ -412,8 +393,8 @@ fn a_four_task_slurm_array_and_its_merge_give_the_one_machine_campaign() {
     }
     for f in ["summary.json", "results.csv", "results.json"] {
         assert_eq!(
-            read(&shared.join(f)),
-            read(&one.join(f)),
+            read_text(&shared.join(f)),
+            read_text(&one.join(f)),
             "{f} of the Slurm campaign differs from one machine's\n{}",
             logs()
         );

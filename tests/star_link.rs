@@ -40,12 +40,7 @@ fn star_datagrams_become_camera_fixes() {
         (f.x_m, f.y_m, f.quality, f.frame_id, f.camera, f.valid),
         (2.5, 6.25, 0.8, 77, 4, true)
     );
-    let out = link.wait_output(Duration::from_secs(20));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(link.wait_output(Duration::from_secs(20)));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("published 3 fixes"), "{text}");
     assert!(

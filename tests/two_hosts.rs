@@ -125,6 +125,19 @@ impl Hosts {
         c
     }
 
+    /// Runs `sailbench args` inside namespace `ns` to its end within 30 s.
+    fn output(&self, ns: &str, args: &[String]) -> std::process::Output {
+        Guard::spawn(self.sailbench(ns, args)).wait_output(Duration::from_secs(30))
+    }
+
+    /// A temporary directory with certificates for the PC's address in it, and the PC's
+    /// QUIC endpoint.
+    fn certified(&self) -> (tempfile::TempDir, std::path::PathBuf, String) {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let certs = make_certs(dir.path(), &self.pc_ip);
+        (dir, certs, format!("quic/{}:7447", self.pc_ip))
+    }
+
     /// Brings the boat's end of the link down.
     fn cut(&self) {
         ip(&["-n", &self.pi, "link", "set", &self.pi_if, "down"]).expect("veth down");
@@ -139,20 +152,14 @@ impl Drop for Hosts {
     }
 }
 
-fn bench_flags() -> Vec<String> {
-    s(&["--node-theta", "45", "--loops", "1", "--seed", "3"])
-}
-
 #[test]
 fn lockstep_over_two_hosts_gives_the_record_of_one_process() {
     let Some(hosts) = Hosts::new() else { return };
-    let dir = tempfile::tempdir().expect("tempdir");
-    let certs = make_certs(dir.path(), &hosts.pc_ip);
-    let ep = format!("quic/{}:7447", hosts.pc_ip);
+    let (_dir, certs, ep) = hosts.certified();
     let rig = format!("two{}", NEXT.fetch_add(1, Ordering::Relaxed));
     let mut common = s(&["pi-emulated", "--endpoint", &ep, "--bus-rig", &rig]);
     common.extend(s(&["--certs", &certs.display().to_string()]));
-    common.extend(bench_flags());
+    common.extend(s(&RECORD_RUN));
     let mut pi_args = s(&["rig", "up"]);
     pi_args.extend(common.clone());
     pi_args.extend(s(&["--side", "pi"]));
@@ -173,20 +180,10 @@ fn lockstep_over_two_hosts_gives_the_record_of_one_process() {
         .unwrap_or_else(|| panic!("no run record:\n{text}"))
         .to_string();
 
-    let mut args = s(&["rig", "up", "hal-emulated", "--json"]);
-    args.extend(bench_flags());
-    let mut cmd = sailbench(&args);
-    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
-    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(120));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let one = String::from_utf8(out.stdout).expect("utf-8");
-    let record: serde_json::Value = serde_json::from_str(one.trim()).expect("json");
+    let one = one_process_record();
+    let record: serde_json::Value = serde_json::from_str(&one).expect("json");
     assert_eq!(record["finished"], true, "{record}");
-    assert_eq!(two_hosts, one.trim(), "two hosts differ from one process");
+    assert_eq!(two_hosts, one, "two hosts differ from one process");
 }
 
 /// The per-run files of a campaign directory, by name.
@@ -206,15 +203,12 @@ fn run_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn a_scenario_campaign_on_pi_emulated_across_two_hosts_equals_one_process() {
     let Some(hosts) = Hosts::new() else { return };
-    let dir = tempfile::tempdir().expect("tempdir");
-    let certs = make_certs(dir.path(), &hosts.pc_ip);
-    let ep = format!("quic/{}:7447", hosts.pc_ip);
-    let scenario = dir.path().join("small.toml");
-    std::fs::write(
-        &scenario,
+    let (dir, certs, ep) = hosts.certified();
+    let scenario = write_file(
+        dir.path(),
+        "small.toml",
         "name = \"small\"\n[runs]\ntheta_deg = [40, 45]\nseeds = [1, 2]\nloops = 1\n[stop]\ntime_limit_s = 200\n",
-    )
-    .expect("scenario");
+    );
     let sc = scenario.display().to_string();
     let cert_dir = certs.display().to_string();
     let pi = Live::spawn(hosts.sailbench(
@@ -257,23 +251,7 @@ fn a_scenario_campaign_on_pi_emulated_across_two_hosts_equals_one_process() {
         pi.text()
     );
     let one = dir.path().join("one");
-    let out = run(
-        &s(&[
-            "campaign",
-            &sc,
-            "--rig",
-            "hal-emulated",
-            "--out",
-            &one.display().to_string(),
-            "--quiet",
-        ]),
-        Duration::from_secs(120),
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded(campaign(&scenario, &one, &s(&["--rig", "hal-emulated"])));
     let (a, b) = (run_files(&one), run_files(&two));
     assert_eq!(a.len(), 16, "4 runs x 4 files");
     assert_eq!(a.len(), b.len());
@@ -282,115 +260,74 @@ fn a_scenario_campaign_on_pi_emulated_across_two_hosts_equals_one_process() {
     }
 }
 
-/// Left duties the boat's motors ran during about a second.
-fn motor_duties(hosts: &Hosts, flags: &[String]) -> Vec<f64> {
+/// The boat's motor states during about a second, seen from namespace `ns` with `flags`.
+fn motor_states(hosts: &Hosts, ns: &str, flags: &[String]) -> Vec<serde_json::Value> {
     let mut args = s(&["echo", "motor/state", "--json", "--duration-s", "1.5"]);
     args.extend_from_slice(flags);
-    let mut c = hosts.sailbench(&hosts.pi, &args);
-    c.stdout(Stdio::piped()).stderr(Stdio::piped());
-    let out = Guard(Some(c.spawn().expect("echo"))).wait_output(Duration::from_secs(30));
-    String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .filter_map(|v| v["left_duty"].as_f64())
-        .collect()
+    json_lines(&hosts.output(ns, &args).stdout)
 }
 
 /// The secured real-time rig of [`write_rig`] up on both hosts, the boat joined.
-struct Secured {
-    certs: std::path::PathBuf,
-    ep: String,
-    rig: String,
-    pc: Live,
-    pi: Live,
-}
-
-impl Secured {
-    fn up(hosts: &Hosts, dir: &Path, tag: &str) -> Self {
-        let certs = make_certs(dir, &hosts.pc_ip);
-        let ep = format!("quic/{}:7447", hosts.pc_ip);
-        let rig = format!("{tag}{}", NEXT.fetch_add(1, Ordering::Relaxed));
-        let file = write_rig(dir, &certs, &ep, &rig);
-        let f = file.display().to_string();
-        let pc = Live::spawn(hosts.sailbench(
-            &hosts.pc,
-            &s(&["rig", "up", &f, "--side", "pc", "--duration-s", "120"]),
-        ));
-        let pi = Live::spawn(hosts.sailbench(&hosts.pi, &s(&["rig", "up", &f, "--side", "pi"])));
-        assert!(
-            pc.wait_line(&["peer 'devices' up"], Duration::from_secs(60))
-                .is_some(),
-            "the boat never joined over QUIC:\n{}\n---\n{}",
-            pc.text(),
-            pi.text()
-        );
-        Self {
-            certs,
-            ep,
-            rig,
-            pc,
-            pi,
-        }
-    }
+fn secured(hosts: &Hosts, tag: &str) -> Secured {
+    let rig = format!("{tag}{}", NEXT.fetch_add(1, Ordering::Relaxed));
+    Secured::up(&hosts.pc_ip, 7447, rig, |pc, args| {
+        hosts.sailbench(if pc { &hosts.pc } else { &hosts.pi }, args)
+    })
 }
 
 #[test]
 fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
     let Some(hosts) = Hosts::new() else { return };
-    let dir = tempfile::tempdir().expect("tempdir");
-    let Secured {
-        certs,
-        ep,
-        rig,
-        pc,
-        pi,
-    } = Secured::up(&hosts, dir.path(), "sec");
+    let sec = secured(&hosts, "sec");
 
     // The boat's own identity may not command the motors: the router drops and reports it.
-    let boat_id = identity(dir.path(), &certs, "pi");
+    let boat_id = identity(sec.dir.path(), &sec.certs, "pi");
     let mut attack = s(&["put", "motor/cmd", r#"{"left_duty":0.37,"right_duty":0.0}"#]);
     attack.extend(s(&["--count", "40", "--interval-ms", "20"]));
-    attack.extend(client(&rig, &ep, &boat_id));
-    let mut c = hosts.sailbench(&hosts.pi, &attack);
-    c.stdout(Stdio::piped()).stderr(Stdio::piped());
-    let attacker = Guard(Some(c.spawn().expect("put")));
+    attack.extend(client(&sec.rig, &sec.ep, &boat_id));
+    let attacker = Guard::spawn(hosts.sailbench(&hosts.pi, &attack));
     // The operator watches with the PC's identity: the boat's may not subscribe to what it
     // does not need (motor/state is the boat's own output).
-    let pc_id = identity(dir.path(), &certs, "pc");
-    let during = motor_duties(&hosts, &client(&rig, &ep, &pc_id));
+    let pc_id = identity(sec.dir.path(), &sec.certs, "pc");
+    let during: Vec<f64> = motor_states(&hosts, &hosts.pi, &client(&sec.rig, &sec.ep, &pc_id))
+        .iter()
+        .filter_map(|v| v["left_duty"].as_f64())
+        .collect();
     let out = attacker.wait_output(Duration::from_secs(30));
     assert!(
         out.status.success(),
         "PC:\n{}\nPi:\n{}\nput: {}",
-        pc.text(),
-        pi.text(),
+        sec.pc.text(),
+        sec.pi.text(),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(!during.is_empty(), "no motor state seen:\n{}", pi.text());
+    assert!(
+        !during.is_empty(),
+        "no motor state seen:\n{}",
+        sec.pi.text()
+    );
     assert!(
         during.iter().all(|&d| (d - 0.37).abs() > 1e-6),
         "an unauthorised peer moved the motors: {during:?}"
     );
-    let denied = refused(&pc, "sailbench-pi", &format!("sailbench/{rig}/motor/cmd"));
-    assert!(denied, "the attempt was not reported:\n{}", pc.text());
+    let denied = refused(
+        &sec.pc,
+        "sailbench-pi",
+        &format!("sailbench/{}/motor/cmd", sec.rig),
+    );
+    assert!(denied, "the attempt was not reported:\n{}", sec.pc.text());
 
     // The controller's identity may: the rig's motor controller (on the PC, with the PC's
     // certificate) commands the motors, and its commands arm them; it keeps commanding
     // while the link is cut.
-    let mut args = s(&["echo", "motor/state", "--json", "--duration-s", "1.5"]);
-    args.extend(client(&rig, &ep, &pc_id));
-    let mut c = hosts.sailbench(&hosts.pc, &args);
-    c.stdout(Stdio::piped()).stderr(Stdio::piped());
-    let out = Guard(Some(c.spawn().expect("echo"))).wait_output(Duration::from_secs(30));
-    let armed: Vec<bool> = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+    let armed: Vec<bool> = motor_states(&hosts, &hosts.pc, &client(&sec.rig, &sec.ep, &pc_id))
+        .iter()
         .filter_map(|v| v["armed"].as_bool())
         .collect();
     assert!(
         !armed.is_empty() && armed.iter().all(|&a| a),
         "the controller's commands did not reach the motors: {armed:?}\n{}",
-        pi.text()
+        sec.pi.text()
     );
 
     // `nodes` shows the boat's device service with its link and the ping round trip. Its
@@ -399,10 +336,8 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
     let mut devices = serde_json::Value::Null;
     for _ in 0..3 {
         let mut args = s(&["nodes", "--json", "--window-s", "2.5"]);
-        args.extend(client(&rig, &ep, &pc_id));
-        let mut c = hosts.sailbench(&hosts.pi, &args);
-        c.stdout(Stdio::piped()).stderr(Stdio::piped());
-        let out = Guard(Some(c.spawn().expect("nodes"))).wait_output(Duration::from_secs(30));
+        args.extend(client(&sec.rig, &sec.ep, &pc_id));
+        let out = hosts.output(&hosts.pi, &args);
         let rows: serde_json::Value =
             serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("nodes --json: {e}"));
         devices = rows
@@ -422,9 +357,10 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
     let cut = Instant::now();
     hosts.cut();
     let timeout_ms = 200.0;
-    let (at, line) = pi
+    let (at, line) = sec
+        .pi
         .wait_line(&["failsafe engaged"], Duration::from_secs(20))
-        .unwrap_or_else(|| panic!("no failsafe after the cut:\n{}", pi.text()));
+        .unwrap_or_else(|| panic!("no failsafe after the cut:\n{}", sec.pi.text()));
     let stale_ms: f64 = line
         .split(") ")
         .nth(1)
@@ -448,10 +384,11 @@ fn only_the_controller_moves_the_motors_and_a_cut_link_engages_the_failsafe() {
         "engaged {stale_ms} ms after the last command, over 5x the {timeout_ms} ms timeout"
     );
     assert!(
-        pc.wait_line(&["lost peer 'devices'"], Duration::from_secs(20))
+        sec.pc
+            .wait_line(&["lost peer 'devices'"], Duration::from_secs(20))
             .is_some(),
         "the PC did not report the lost peer:\n{}",
-        pc.text()
+        sec.pc.text()
     );
 }
 
@@ -478,7 +415,7 @@ fn refused(pc: &Live, who: &str, key: &str) -> bool {
 
 /// One `sailbench put` of a motor command with duty `duty` as `args` say, from the Pi's
 /// host with the identity `id`; waits for it.
-fn attack(hosts: &Hosts, rig: &str, ep: &str, id: &Path, duty: f64, args: &[&str]) -> String {
+fn attack(hosts: &Hosts, sec: &Secured, id: &Path, duty: f64, args: &[&str]) -> String {
     let mut a = s(&[
         "put",
         "motor/cmd",
@@ -489,10 +426,8 @@ fn attack(hosts: &Hosts, rig: &str, ep: &str, id: &Path, duty: f64, args: &[&str
         "20",
     ]);
     a.extend(s(args));
-    a.extend(client(rig, ep, id));
-    let mut c = hosts.sailbench(&hosts.pi, &a);
-    c.stdout(Stdio::piped()).stderr(Stdio::piped());
-    let out = Guard(Some(c.spawn().expect("put"))).wait_output(Duration::from_secs(30));
+    a.extend(client(&sec.rig, &sec.ep, id));
+    let out = hosts.output(&hosts.pi, &a);
     assert!(
         out.status.success(),
         "put {args:?}: {}",
@@ -504,24 +439,17 @@ fn attack(hosts: &Hosts, rig: &str, ep: &str, id: &Path, duty: f64, args: &[&str
 #[test]
 fn wildcard_keys_the_routers_certificate_and_forged_sources_move_no_motor_and_are_reported() {
     let Some(hosts) = Hosts::new() else { return };
-    let dir = tempfile::tempdir().expect("tempdir");
-    let Secured {
-        certs,
-        ep,
-        rig,
-        pc,
-        pi,
-    } = Secured::up(&hosts, dir.path(), "atk");
-    let pi_id = identity(dir.path(), &certs, "pi");
-    let router_id = identity(dir.path(), &certs, "router");
-    let pc_id = identity(dir.path(), &certs, "pc");
+    let sec = secured(&hosts, "atk");
+    let pi_id = identity(sec.dir.path(), &sec.certs, "pi");
+    let router_id = identity(sec.dir.path(), &sec.certs, "router");
+    let pc_id = identity(sec.dir.path(), &sec.certs, "pc");
 
     // The operator watches the motors (and what reaches a motor/state subscriber) with the
     // PC's identity for the whole attack, into files (no pipe to fill).
-    let echo_out = dir.path().join("echo.out");
-    let echo_err = dir.path().join("echo.err");
+    let echo_out = sec.dir.path().join("echo.out");
+    let echo_err = sec.dir.path().join("echo.err");
     let mut args = s(&["echo", "motor/state", "--json", "--duration-s", "25"]);
-    args.extend(client(&rig, &ep, &pc_id));
+    args.extend(client(&sec.rig, &sec.ep, &pc_id));
     let mut c = hosts.sailbench(&hosts.pc, &args);
     c.stdout(std::fs::File::create(&echo_out).expect("file"))
         .stderr(std::fs::File::create(&echo_err).expect("file"));
@@ -533,44 +461,40 @@ fn wildcard_keys_the_routers_certificate_and_forged_sources_move_no_motor_and_ar
     for key in wild {
         attack(
             &hosts,
-            &rig,
-            &ep,
+            &sec,
             &pi_id,
             0.777,
             &["--as", "motor", "--key", key],
         );
     }
     // 2. The router's certificate (signed by the CA, named in no rule).
-    attack(&hosts, &rig, &ep, &router_id, 0.777, &["--as", "motor"]);
+    attack(&hosts, &sec, &router_id, 0.777, &["--as", "motor"]);
     attack(
         &hosts,
-        &rig,
-        &ep,
+        &sec,
         &router_id,
         0.777,
         &["--as", "motor", "--key", "motor/*"],
     );
     // 3. The controller's source id forged by the Pi: on motor/cmd, and on a key the Pi
     //    may put (its own motor/state).
-    attack(&hosts, &rig, &ep, &pi_id, 0.777, &["--as", "motor"]);
+    attack(&hosts, &sec, &pi_id, 0.777, &["--as", "motor"]);
     attack(
         &hosts,
-        &rig,
-        &ep,
+        &sec,
         &pi_id,
         0.777,
         &["--as", "motor", "--key", "motor/state"],
     );
     // 4. A well-formed command from a source that is not the rig's controller, through
     //    the PC's own identity.
-    attack(&hosts, &rig, &ep, &pc_id, 0.555, &[]);
+    attack(&hosts, &sec, &pc_id, 0.555, &[]);
 
     let out = echo.wait_output(Duration::from_secs(60));
     let states = std::fs::read_to_string(&echo_out).expect("echo output");
     let echo_log = std::fs::read_to_string(&echo_err).expect("echo log");
-    let duties: Vec<f64> = states
-        .lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+    let duties: Vec<f64> = json_lines(states.as_bytes())
+        .iter()
         .filter_map(|v| v["left_duty"].as_f64())
         .collect();
     let moved = duties
@@ -586,22 +510,23 @@ fn wildcard_keys_the_routers_certificate_and_forged_sources_move_no_motor_and_ar
         !duties.is_empty(),
         "no motor state seen ({:?}):\n{echo_log}\n{}",
         out.status,
-        pi.text()
+        sec.pi.text()
     );
     assert_eq!(moved, 0, "forged commands moved the motors: {duties:?}");
 
     // Every denial is reported by the router with the identity's name.
-    let prefix = format!("Put (ingress) on sailbench/{rig}/");
+    let prefix = format!("Put (ingress) on sailbench/{}/", sec.rig);
     for key in wild {
         let on = format!("{prefix}{key}");
         assert!(
-            pc.wait_line(
-                &["access denied", "sailbench-pi", &on],
-                Duration::from_secs(10)
-            )
-            .is_some(),
+            sec.pc
+                .wait_line(
+                    &["access denied", "sailbench-pi", &on],
+                    Duration::from_secs(10)
+                )
+                .is_some(),
             "the wildcard put on {key} was not reported:\n{}",
-            pc.text()
+            sec.pc.text()
         );
     }
     for (who, key) in [
@@ -610,9 +535,9 @@ fn wildcard_keys_the_routers_certificate_and_forged_sources_move_no_motor_and_ar
         ("sailbench-pi", "motor/cmd"),
     ] {
         assert!(
-            refused(&pc, who, &format!("sailbench/{rig}/{key}")),
+            refused(&sec.pc, who, &format!("sailbench/{}/{key}", sec.rig)),
             "{who}'s put on {key} was not reported:\n{}",
-            pc.text()
+            sec.pc.text()
         );
     }
     // The forgery on the Pi's own key passes the router and is dropped by the subscriber,
@@ -625,25 +550,27 @@ fn wildcard_keys_the_routers_certificate_and_forged_sources_move_no_motor_and_ar
     // may count more than one: commands that arrive in the same step are counted together.
     let put_source = format!("{:08x}", sailbench_bus::node_id("sailbench-put"));
     assert!(
-        pi.wait_line(
-            &[
-                "devices: ignored",
-                "motor/cmd command(s) from source",
-                &put_source
-            ],
-            Duration::from_secs(10)
-        )
-        .is_some(),
+        sec.pi
+            .wait_line(
+                &[
+                    "devices: ignored",
+                    "motor/cmd command(s) from source",
+                    &put_source
+                ],
+                Duration::from_secs(10)
+            )
+            .is_some(),
         "the boat did not report source {put_source}:\n{}",
-        pi.text()
+        sec.pi.text()
     );
-    let counted = pi
+    let counted = sec
+        .pi
         .wait_line(
             &["devices: ignored", "so far", &put_source],
             Duration::from_secs(5),
         )
         .into_iter()
-        .chain(pi.lines.lock().unwrap().iter().cloned())
+        .chain(sec.pi.lines.lock().unwrap().iter().cloned())
         .filter(|(_, l)| l.contains(&put_source))
         .filter_map(|(_, l)| {
             l.split("ignored ")
@@ -657,6 +584,6 @@ fn wildcard_keys_the_routers_certificate_and_forged_sources_move_no_motor_and_ar
     assert!(
         counted.is_some_and(|n| n >= 10),
         "the count of the foreign source's commands did not show ({counted:?}):\n{}",
-        pi.text()
+        sec.pi.text()
     );
 }

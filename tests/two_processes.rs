@@ -33,12 +33,7 @@ fn exchange(bus: &Bus, mut echo: Guard, count: usize) -> Vec<f64> {
         i += 1;
         std::thread::sleep(Duration::from_millis(20));
     }
-    let out = echo.wait_output(Duration::from_secs(5));
-    assert!(
-        out.status.success(),
-        "echo failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(echo.wait_output(Duration::from_secs(5)));
     let text = String::from_utf8_lossy(&out.stdout);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), count, "{text}");
@@ -103,15 +98,9 @@ fn a_segment_a_killed_process_left_unsized_does_not_hang_the_next_node() {
     // Two processes connected by a topic: the STAr link publishes the fixes sent to it,
     // the echo prints them.
     let port = free_port();
-    let mut link = s(&[
-        "star-link",
-        "--count",
-        "1000000",
-        "--duration-s",
-        "30",
-        "--udp",
-    ]);
-    link.push(format!("127.0.0.1:{port}"));
+    let udp = format!("127.0.0.1:{port}");
+    let mut link = s(&["star-link", "--count", "1000000", "--duration-s", "30"]);
+    link.extend(s(&["--udp", &udp]));
     link.extend(space.flags("lab"));
     let mut echo = s(&["echo", "star/fix", "--json", "--count", "1000000"]);
     echo.extend(s(&["--duration-s", "30"]));

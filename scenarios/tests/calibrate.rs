@@ -3,6 +3,7 @@
 
 use std::io::Write as _;
 
+use crate::common;
 use sailbench_params::ShippedFile;
 use sailbench_scenarios::calibrate::{fit_series, fit_table, rewrite_electrical};
 use sailbench_scenarios::campaign::{parallel_map, sail_one};
@@ -164,19 +165,11 @@ fn the_shipped_electrical_file_is_the_calibrations_output() {
 fn a_named_physics_parameter_is_fitted_within_its_bounds() {
     use sailbench_scenarios::calibrate::FreeParam;
     let dir = tempfile::tempdir().expect("tmp");
-    let f = dir.path().join("s.toml");
-    std::fs::write(
-        &f,
-        "name = \"fit\"\n[runs]\ntheta_deg = [40, 50]\nloops = 1\nseeds = [2]\n[outputs]\nseries = false\nrecord = false\n",
-    )
-    .unwrap();
+    let scenario = "name = \"fit\"\n[runs]\ntheta_deg = [40, 50]\nloops = 1\nseeds = [2]\n[outputs]\nseries = false\nrecord = false\n";
+    let f = common::write(dir.path(), "s.toml", scenario);
     let c = Campaign::load(&f).expect("scenario");
-    let tf = dir.path().join("table.toml");
-    std::fs::write(
-        &tf,
-        "heading_angle_deg = [40, 50]\ntotal_energy_5_loops_j = [1200, 1400]\nenergy_per_loop_j = [240, 280]\ntacking_energy_j = [12, 15]\n",
-    )
-    .unwrap();
+    let table = "heading_angle_deg = [40, 50]\ntotal_energy_5_loops_j = [1200, 1400]\nenergy_per_loop_j = [240, 280]\ntacking_energy_j = [12, 15]\n";
+    let tf = common::write(dir.path(), "table.toml", table);
     let table = Reference::load(&tf).expect("table");
     let free: FreeParam = "boat.hull.yaw_linear_n_m_s=0.015:0.03".parse().unwrap();
     let evals = std::sync::atomic::AtomicUsize::new(0);

@@ -5,7 +5,9 @@
 
 use crate::common;
 
-use sailbench_scenarios::fidelity::{self, energies, order_failures, rms_loop, table_best};
+use sailbench_scenarios::fidelity::{
+    self, energies, order_failures, rms_loop, table_best, Residuals,
+};
 
 #[test]
 fn the_emulated_theta_sweep_reproduces_table_one() {
@@ -34,16 +36,7 @@ fn the_emulated_theta_sweep_reproduces_table_one() {
             "tacking energy at {} deg off by more than 10 %:\n{report}",
             r.theta_deg
         );
-        let paper_tacks = r
-            .table_tacks_per_loop
-            .expect("the table gives tacks per loop");
-        assert!(
-            (f64::from(r.tacks_per_loop) - paper_tacks).abs() <= 1.0,
-            "tacks per loop at {} deg more than 1 from the paper's:\n{report}",
-            r.theta_deg
-        );
-        assert_eq!(r.left_pool, 0, "a run left the pool:\n{report}");
-        assert_eq!(r.finished, r.runs, "every run sails its loops:\n{report}");
+        common::assert_sails_like_the_paper(r, &report);
     }
     let rms = rms_loop(&rows);
     assert!(

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::common;
 use sailbench_params::ParamsFile;
 use sailbench_scenarios::{Campaign, Scenario};
 
@@ -77,58 +78,69 @@ const GOOD: &str = "name = \"t\"\n[runs]\ntheta_deg = [40]\n";
 #[test]
 fn bad_scenarios_name_file_key_value_and_expectation() {
     assert!(Scenario::from_toml_str(GOOD, "good.toml").is_ok());
-    let e = err("name = \"t\"\nthetas = 3\n[runs]\ntheta_deg = [40]\n");
-    assert!(
-        e.contains("bad.toml") && e.contains("thetas") && e.contains("expected"),
-        "{e}"
-    );
-    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40, 95]\n");
-    assert!(
-        e.contains("runs.theta_deg[1]") && e.contains("95") && e.contains("(0, 90)"),
-        "{e}"
-    );
-    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\nseeds = [1]\nrepetitions = 3\n");
-    assert!(
-        e.contains("runs.repetitions") && e.contains("not both"),
-        "{e}"
-    );
-    let e = err(&format!(
-        "{GOOD}[[faults]]\nkind = \"message_drop\"\ntopic = \"sensors/compas\"\nrate = 0.1\n"
-    ));
-    assert!(
-        e.contains("faults[0].topic")
-            && e.contains("sensors/compas")
-            && e.contains("sensors/compass"),
-        "{e}"
-    );
-    let e = err(&format!(
-        "{GOOD}[[faults]]\nkind = \"kill_service\"\nservice = \"helm\"\nat_s = 3.0\n"
-    ));
-    assert!(
-        e.contains("faults[0].service") && e.contains("helm") && e.contains("rudder"),
-        "{e}"
-    );
-    let e = err(&format!(
-        "{GOOD}[[faults]]\nkind = \"camera_blackout\"\nfrom_s = 20.0\nuntil_s = 10.0\n"
-    ));
-    assert!(
-        e.contains("faults[0].until_s") && e.contains("10") && e.contains("after"),
-        "{e}"
-    );
-    let e = err(&format!("{GOOD}[[faults]]\nkind = \"meteor\"\n"));
-    assert!(e.contains("bad.toml") && e.contains("meteor"), "{e}");
-    let e = err(&format!("{GOOD}[[faults]]\nkind = \"gust\"\nstart_s = 1.0\nduration_s = 2.0\nonly = {{ theta_deg = [45] }}\n"));
-    assert!(
-        e.contains("faults[0].only.theta_deg") && e.contains("45"),
-        "{e}"
-    );
+    let fault = |body: &str| format!("{GOOD}[[faults]]\n{body}");
+    let gust = "kind = \"gust\"\nstart_s = 1.0\nduration_s = 2.0\n";
+    // Each bad file, and what its error must name.
+    let cases: Vec<(String, &[&str])> = vec![
+        (
+            "name = \"t\"\nthetas = 3\n[runs]\ntheta_deg = [40]\n".into(),
+            &["bad.toml", "thetas", "expected"],
+        ),
+        (
+            "name = \"t\"\n[runs]\ntheta_deg = [40, 95]\n".into(),
+            &["runs.theta_deg[1]", "95", "(0, 90)"],
+        ),
+        (
+            "name = \"t\"\n[runs]\ntheta_deg = [40]\nseeds = [1]\nrepetitions = 3\n".into(),
+            &["runs.repetitions", "not both"],
+        ),
+        (
+            fault("kind = \"message_drop\"\ntopic = \"sensors/compas\"\nrate = 0.1\n"),
+            &["faults[0].topic", "sensors/compas", "sensors/compass"],
+        ),
+        (
+            fault("kind = \"kill_service\"\nservice = \"helm\"\nat_s = 3.0\n"),
+            &["faults[0].service", "helm", "rudder"],
+        ),
+        (
+            fault("kind = \"camera_blackout\"\nfrom_s = 20.0\nuntil_s = 10.0\n"),
+            &["faults[0].until_s", "10", "after"],
+        ),
+        (fault("kind = \"meteor\"\n"), &["bad.toml", "meteor"]),
+        (
+            fault(&format!("{gust}only = {{ theta_deg = [45] }}\n")),
+            &["faults[0].only.theta_deg", "45"],
+        ),
+        // Two entries naming one run: it would be sailed twice into one directory.
+        (
+            "name = \"t\"\n[runs]\ntheta_deg = [35, 40, 40.0]\n".into(),
+            &["runs.theta_deg[2]", "runs.theta_deg[1] is 40"],
+        ),
+        (
+            "name = \"t\"\n[runs]\ntheta_deg = [40]\nseeds = [1, 2, 1]\n".into(),
+            &["runs.seeds[2]", "runs.seeds[0] is 1"],
+        ),
+        (
+            "name = \"t\"\n[runs]\ntheta_deg = [40]\nwind_speed_m_s = [1.3, 1.301]\n".into(),
+            &["runs.wind_speed_m_s[1]", "1.30"],
+        ),
+        // An unknown key inside a fault names that key and its value, not the whole table.
+        (
+            fault(&format!("{gust}[[faults]]\n{gust}speed_delta = 0.4\n")),
+            &["faults[1].speed_delta", "0.4", "speed_delta_m_s"],
+        ),
+        (
+            "name = \"t\"\n[runs]\ntheta_deg = [40]\n[stop]\ntime_limit_s = -1.0\n".into(),
+            &["stop.time_limit_s", "-1"],
+        ),
+    ];
+    for (text, names) in &cases {
+        let e = err(text);
+        assert!(names.iter().all(|n| e.contains(n)), "{names:?} in {e}");
+    }
     let dir = tempfile::tempdir().expect("dir");
-    let moon = dir.path().join("moon.toml");
-    std::fs::write(
-        &moon,
-        "name = \"t\"\nrig = \"moon\"\n[runs]\ntheta_deg = [40]\n",
-    )
-    .expect("write");
+    let scenario = "name = \"t\"\nrig = \"moon\"\n[runs]\ntheta_deg = [40]\n";
+    let moon = common::write(dir.path(), "moon.toml", scenario);
     let e = sailbench_scenarios::Campaign::load(&moon)
         .expect_err("unknown rig")
         .to_string();
@@ -139,43 +151,13 @@ fn bad_scenarios_name_file_key_value_and_expectation() {
             && e.contains("local-processes"),
         "{e}"
     );
-    // Two entries naming one run: it would be sailed twice into one directory.
-    let e = err("name = \"t\"\n[runs]\ntheta_deg = [35, 40, 40.0]\n");
-    assert!(
-        e.contains("runs.theta_deg[2]") && e.contains("runs.theta_deg[1] is 40"),
-        "{e}"
-    );
-    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\nseeds = [1, 2, 1]\n");
-    assert!(
-        e.contains("runs.seeds[2]") && e.contains("runs.seeds[0] is 1"),
-        "{e}"
-    );
-    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\nwind_speed_m_s = [1.3, 1.301]\n");
-    assert!(
-        e.contains("runs.wind_speed_m_s[1]") && e.contains("1.30"),
-        "{e}"
-    );
-    // An unknown key inside a fault names that key and its value, not the whole table.
-    let e = err(&format!(
-        "{GOOD}[[faults]]\nkind = \"gust\"\nstart_s = 1.0\nduration_s = 2.0\n[[faults]]\nkind = \"gust\"\nstart_s = 1.0\nduration_s = 2.0\nspeed_delta = 0.4\n"
-    ));
-    assert!(
-        e.contains("faults[1].speed_delta") && e.contains("0.4") && e.contains("speed_delta_m_s"),
-        "{e}"
-    );
-    let e = err("name = \"t\"\n[runs]\ntheta_deg = [40]\n[stop]\ntime_limit_s = -1.0\n");
-    assert!(e.contains("stop.time_limit_s") && e.contains("-1"), "{e}");
 }
 
 #[test]
 fn a_missing_parameter_file_is_named_relative_to_the_scenario() {
     let dir = tempfile::tempdir().expect("tmp");
-    let f = dir.path().join("s.toml");
-    std::fs::write(
-        &f,
-        format!("{GOOD}[boat]\nelectrical = \"nope/electrical.toml\"\n"),
-    )
-    .unwrap();
+    let scenario = format!("{GOOD}[boat]\nelectrical = \"nope/electrical.toml\"\n");
+    let f = common::write(dir.path(), "s.toml", &scenario);
     let e = Campaign::load(&f).expect_err("missing file").to_string();
     assert!(
         e.contains("s.toml")

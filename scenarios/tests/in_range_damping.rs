@@ -65,13 +65,6 @@ fn on_in_range_physics_forty_degrees_is_cheapest_in_the_papers_order() {
     let broken = order_failures(&energies(&rows), 40.0);
     assert!(broken.is_empty(), "{broken:?}\n{report}");
     for r in &rows {
-        let paper = r.table_tacks_per_loop.expect("tacks in the table");
-        assert!(
-            (f64::from(r.tacks_per_loop) - paper).abs() <= 1.0,
-            "tacks per loop at {} deg more than 1 from the paper's:\n{report}",
-            r.theta_deg
-        );
-        assert_eq!(r.left_pool, 0, "a run met the walls:\n{report}");
-        assert_eq!(r.finished, r.runs, "every run sails its loops:\n{report}");
+        common::assert_sails_like_the_paper(r, &report);
     }
 }

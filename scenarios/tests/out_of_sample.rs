@@ -11,7 +11,9 @@ use crate::common;
 
 use common::{reference, root, sail};
 use sailbench_params::provenance::{entries, SourceKind};
-use sailbench_scenarios::fidelity::{self, argmin, energies, order_failures, table_best};
+use sailbench_scenarios::fidelity::{
+    self, argmin, energies, order_failures, table_best, Residuals,
+};
 use sailbench_scenarios::Campaign;
 
 /// The seeds and the wind the shipped powers were fitted on, from their annotation.

@@ -85,12 +85,16 @@ impl IoxSpace {
             .collect()
     }
 
+    /// The bus flags of rig `rig` on iceoryx2 in this space.
     pub fn flags(&self, rig: &str) -> Vec<String> {
+        let mut f = s(&["--backend", "iceoryx2", "--rig", rig]);
+        f.extend(self.space_flags());
+        f
+    }
+
+    /// `--iox-prefix` and `--iox-root` of this space (for a rig file that names its backend).
+    pub fn space_flags(&self) -> Vec<String> {
         vec![
-            "--backend".into(),
-            "iceoryx2".into(),
-            "--rig".into(),
-            rig.into(),
             "--iox-prefix".into(),
             self.prefix.clone(),
             "--iox-root".into(),
@@ -190,10 +194,171 @@ pub fn zenoh_config(rig: &str, listen: Option<u16>, connect: Option<u16>) -> Bus
     c
 }
 
+/// Two zenoh buses of rig `rig` on loopback: `rx` listening, `tx` connected to it.
+pub fn zenoh_pair(rig: &str) -> (sailbench_bus::Bus, sailbench_bus::Bus) {
+    let (rx, port) = open_listening(|p| zenoh_config(rig, Some(p), None), "rx");
+    let tx = sailbench_bus::Bus::open(&zenoh_config(rig, None, Some(port)), "tx").expect("tx");
+    (rx, tx)
+}
+
+/// Calls `publish(k)` for k = 1, 2, ... every `pace` until `heard` gives a message or
+/// `timeout` passes: a link that is still joining loses what is sent before it is up.
+pub fn publish_until_heard<T, R, E>(
+    timeout: Duration,
+    pace: Duration,
+    mut publish: impl FnMut(u64) -> Result<R, E>,
+    mut heard: impl FnMut() -> Option<T>,
+) -> Option<T> {
+    let mut k = 0u64;
+    wait_for(timeout, || {
+        k += 1;
+        publish(k).ok()?;
+        std::thread::sleep(pace);
+        heard()
+    })
+}
+
+/// `sailbench args`, from the repository root (where the rig, parameter and map files
+/// that commands name by relative path are).
 pub fn sailbench(args: &[String]) -> Command {
     let mut c = Command::new(BIN);
-    c.args(args).stdin(Stdio::null());
+    c.args(args)
+        .stdin(Stdio::null())
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
     c
+}
+
+/// `out` of a command that must have succeeded: panics with its status and error output
+/// otherwise.
+pub fn succeeded(out: Output) -> Output {
+    assert!(
+        out.status.success(),
+        "the command failed ({}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Runs sailbench to completion within `timeout` and asserts it succeeded (naming the
+/// command and its error output otherwise).
+pub fn run_ok(args: &[String], timeout: Duration) -> Output {
+    let out = run(args, timeout);
+    assert!(
+        out.status.success(),
+        "sailbench {}: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Runs sailbench to completion within `timeout`, asserts it failed, and returns its
+/// error output.
+pub fn run_fails(args: &[String], timeout: Duration) -> String {
+    let out = run(args, timeout);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "sailbench {}: {err}", args.join(" "));
+    err
+}
+
+/// Asserts that the error output `err` names every one of `names`.
+pub fn assert_names(err: &str, names: &[&str]) {
+    for n in names {
+        assert!(err.contains(n), "{n:?} is not named in: {err}");
+    }
+}
+
+/// `run_fails`, then `assert_names`: a refusal that names each of `names`.
+pub fn run_refused(args: &[String], timeout: Duration, names: &[&str]) -> String {
+    let err = run_fails(args, timeout);
+    assert_names(&err, names);
+    err
+}
+
+/// The JSON values of the lines of `text` that are JSON (a command's `--json` output).
+pub fn json_lines(text: &[u8]) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(text)
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
+
+/// The text of file `p`; panics naming it when it cannot be read.
+pub fn read_text(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Writes `text` to `dir/name` and returns its path.
+pub fn write_file(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    p
+}
+
+/// A fresh temporary directory holding the file `name` with `text`, and that file's path.
+pub fn temp_file(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = write_file(dir.path(), name, text);
+    (dir, p)
+}
+
+/// The `.toml` files of the repository's directory `rel`, sorted.
+pub fn shipped_toml_files(rel: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(repo_path(rel))
+        .unwrap_or_else(|e| panic!("{rel}: {e}"))
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// The services of the fully emulated bench (what `sailbench sail` runs), in stepping order,
+/// as rig files name them.
+pub const BENCH_SERVICES: [&str; 11] = [
+    "physics",
+    "actuators",
+    "compass",
+    "star",
+    "power-module",
+    "course",
+    "rudder",
+    "sail",
+    "motor",
+    "power",
+    "report",
+];
+
+/// The run the one-process and two-sided record comparisons sail: theta 45, one loop, seed 3.
+pub const RECORD_RUN: [&str; 6] = ["--node-theta", "45", "--loops", "1", "--seed", "3"];
+
+/// The run record (one JSON line) of [`RECORD_RUN`] on `hal-emulated`, in one process:
+/// what the same run over any rig and link must give.
+pub fn one_process_record() -> String {
+    let mut args = s(&["rig", "up", "hal-emulated", "--json"]);
+    args.extend(s(&RECORD_RUN));
+    let out = run_ok(&args, Duration::from_secs(120));
+    String::from_utf8(out.stdout)
+        .expect("utf-8")
+        .trim()
+        .to_string()
+}
+
+/// The time a campaign may take in these tests.
+pub const CAMPAIGN_T: Duration = Duration::from_secs(300);
+
+/// `sailbench campaign <scenario> --out <out> --quiet`, then `extra`, to its end.
+pub fn campaign(scenario: impl AsRef<Path>, out: &Path, extra: &[String]) -> Output {
+    let mut args = s(&[
+        "campaign",
+        &scenario.as_ref().display().to_string(),
+        "--out",
+    ]);
+    args.push(out.display().to_string());
+    args.push("--quiet".into());
+    args.extend_from_slice(extra);
+    run(&args, CAMPAIGN_T)
 }
 
 /// `sailbench sail` at theta 40 for one loop or `limit_s`, from the repository root.
@@ -208,20 +373,13 @@ pub fn sail_cmd(limit_s: &str, extra: &[&str]) -> std::process::Command {
         limit_s,
     ]);
     args.extend(s(extra));
-    let mut cmd = sailbench(&args);
-    cmd.current_dir(repo_path("."));
-    cmd
+    sailbench(&args)
 }
 
 /// Records one `sail_cmd` run of `limit_s` to `path`; panics with its error output if it fails.
 pub fn sail_recording(limit_s: &str, path: &Path) {
     let cmd = sail_cmd(limit_s, &["--record", path.to_str().expect("UTF-8 path")]);
-    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(120));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded(Guard::spawn(cmd).wait_output(Duration::from_secs(120)));
 }
 
 /// Kills the child when dropped, so a failing test leaves no process behind.
@@ -408,6 +566,11 @@ impl Live {
         })
     }
 
+    /// The child's pid while it has not been waited for.
+    pub fn id(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
     pub fn text(&self) -> String {
         let l = self.lines.lock().unwrap();
         l.iter()
@@ -447,21 +610,10 @@ impl Drop for Live {
 /// A CA and the pc, pi and router certificates for `host`, in `dir/certs`.
 pub fn make_certs(dir: &Path, host: &str) -> PathBuf {
     let certs = dir.join("certs");
-    let out = run(
-        &s(&[
-            "certs",
-            "--out",
-            &certs.display().to_string(),
-            "--host",
-            host,
-        ]),
-        Duration::from_secs(30),
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let mut args = s(&["certs", "--out"]);
+    args.push(certs.display().to_string());
+    args.extend(s(&["--host", host]));
+    run_ok(&args, Duration::from_secs(30));
     certs
 }
 
@@ -495,6 +647,57 @@ transport = "zenoh"
     let p = dir.join("secured.toml");
     std::fs::write(&p, text).expect("rig file");
     p
+}
+
+/// The secured real-time rig of [`write_rig`] with QUIC at `host:port`, both sides up and
+/// the boat joined; its files in `dir`.
+pub struct Secured {
+    pub dir: tempfile::TempDir,
+    pub certs: PathBuf,
+    pub ep: String,
+    /// The bus rig.
+    pub rig: String,
+    pub pc: Live,
+    pub pi: Live,
+}
+
+impl Secured {
+    /// `side(pc, args)` is the command of one side's `rig up` (`pc`: the PC's side).
+    pub fn up(
+        host: &str,
+        port: u16,
+        rig: String,
+        side: impl Fn(bool, &[String]) -> Command,
+    ) -> Self {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let certs = make_certs(dir.path(), host);
+        let ep = format!("quic/{host}:{port}");
+        let file = write_rig(dir.path(), &certs, &ep, &rig)
+            .display()
+            .to_string();
+        let up = |side_args: &[&str]| {
+            let mut a = s(&["rig", "up", &file]);
+            a.extend(s(side_args));
+            a
+        };
+        let pc = Live::spawn(side(true, &up(&["--side", "pc", "--duration-s", "120"])));
+        let pi = Live::spawn(side(false, &up(&["--side", "pi"])));
+        assert!(
+            pc.wait_line(&["peer 'devices' up"], Duration::from_secs(60))
+                .is_some(),
+            "the boat never joined over QUIC at {ep}:\n{}\n---\n{}",
+            pc.text(),
+            pi.text()
+        );
+        Self {
+            dir,
+            certs,
+            ep,
+            rig,
+            pc,
+            pi,
+        }
+    }
 }
 
 /// A zenoh client config with the TLS identity `who` (as an operator's tool would use).

@@ -22,16 +22,11 @@ const POD: &str = "\n---\napiVersion: v1\nkind: Pod\nmetadata:\n  name: root\nsp
 
 /// A small scenario of two runs in `dir` (`extra` goes into `[runs]`).
 fn scenario(dir: &Path, extra: &str) -> PathBuf {
-    let p = dir.join("small.toml");
-    std::fs::write(
-        &p,
-        format!(
-            "name = \"small\"\n[runs]\ntheta_deg = [40, 44]\nloops = 1\nseeds = [1, 2]\n{extra}\n\
-             [outputs]\nseries = false\nrecord = false\n"
-        ),
-    )
-    .expect("write scenario");
-    p
+    let text = format!(
+        "name = \"small\"\n[runs]\ntheta_deg = [40, 44]\nloops = 1\nseeds = [1, 2]\n{extra}\n\
+         [outputs]\nseries = false\nrecord = false\n"
+    );
+    write_file(dir, "small.toml", &text)
 }
 
 fn text(b: &[u8]) -> String {
@@ -153,8 +148,8 @@ fn an_odd_but_legitimate_out_gives_a_manifest_of_exactly_the_two_jobs() {
     );
 }
 
-/// Runs `optimize` with `args` on `sc` within [`HUNG`] (killed and failed past it).
-fn optimize(sc: &Path, out: &Path, args: &[&str]) -> std::process::Output {
+/// The arguments of `optimize` on `sc` into `out` with one job, then `args`.
+fn optimize_args(sc: &Path, out: &Path, args: &[&str]) -> Vec<String> {
     let mut a = s(&[
         "optimize",
         sc.to_str().expect("UTF-8"),
@@ -164,7 +159,12 @@ fn optimize(sc: &Path, out: &Path, args: &[&str]) -> std::process::Output {
         "1",
     ]);
     a.extend(s(args));
-    run(&a, HUNG)
+    a
+}
+
+/// Runs `optimize` with `args` on `sc` within [`HUNG`] (killed and failed past it).
+fn optimize(sc: &Path, out: &Path, args: &[&str]) -> std::process::Output {
+    run(&optimize_args(sc, out, args), HUNG)
 }
 
 #[test]
@@ -229,24 +229,14 @@ fn an_optimize_step_that_gives_no_bounded_lattice_ends_with_a_named_error() {
 
 #[test]
 fn optimize_stopped_by_sigterm_ends() {
-    let tmp = tempfile::tempdir().expect("tmp");
     // Enough runs that the signal comes while it sails.
-    let p = tmp.path().join("long.toml");
-    std::fs::write(
-        &p,
+    let (tmp, p) = temp_file(
+        "long.toml",
         "name = \"long\"\n[runs]\ntheta_deg = [30, 55]\nloops = 30\nrepetitions = 8\n\
          [outputs]\nseries = false\nrecord = false\n",
-    )
-    .expect("write");
+    );
     let out = tmp.path().join("out");
-    let g = Guard::spawn(sailbench(&s(&[
-        "optimize",
-        p.to_str().expect("UTF-8"),
-        "--out",
-        out.to_str().expect("UTF-8"),
-        "--jobs",
-        "1",
-    ])));
+    let g = Guard::spawn(sailbench(&optimize_args(&p, &out, &[])));
     let started = wait_for(HUNG, || out.join("runs").exists().then_some(()));
     assert!(started.is_some(), "optimize never began sailing");
     let pid = g.0.as_ref().expect("child").id() as libc::pid_t;

@@ -102,7 +102,7 @@ fn sail(clock: Clock, faults: Faults, act: Act, tag: &str) -> Outcome {
         "--record",
         &record.display().to_string(),
     ]));
-    pc_args.extend(s(&["--node-theta", "45", "--loops", "1", "--seed", "3"]));
+    pc_args.extend(s(&RECORD_RUN));
     if clock == Clock::Realtime {
         pc_args.extend(s(&["--duration-s", "14"]));
     }
@@ -206,18 +206,18 @@ fn failure_line(text: &str) -> String {
 
 /// The record of the same run in one process (`hal-emulated`): what a lockstep run over
 /// any link must give.
-fn one_process_record() -> serde_json::Value {
-    let mut args = s(&["rig", "up", "hal-emulated", "--json"]);
-    args.extend(s(&["--node-theta", "45", "--loops", "1", "--seed", "3"]));
-    let mut cmd = sailbench(&args);
-    cmd.current_dir(env!("CARGO_MANIFEST_DIR"));
-    let out = Guard::spawn(cmd).wait_output(Duration::from_secs(120));
+fn reference_record() -> serde_json::Value {
+    serde_json::from_str(&one_process_record()).expect("json")
+}
+
+/// After a fault the Pi went safe and the PC named the lost peer.
+fn assert_safe_and_lost(o: &Outcome, what: &str) {
+    assert!(o.failsafe.is_some(), "{what}: no failsafe:\n{}", o.pi);
     assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        o.lost_peer_ms.is_some(),
+        "{what}: the PC did not name the lost peer:\n{}",
+        o.pc
     );
-    serde_json::from_slice(&out.stdout).expect("json")
 }
 
 fn assert_good(o: &Outcome, what: &str) {
@@ -259,7 +259,7 @@ fn assert_failed_safe(o: &Outcome, what: &str, names: &[&str]) {
 
 #[test]
 fn lockstep_under_delay_jitter_and_a_short_stall_gives_the_record_of_one_process() {
-    let reference = one_process_record();
+    let reference = reference_record();
     let delay = Faults {
         delay: Duration::from_millis(5),
         jitter: Duration::from_millis(5),
@@ -284,7 +284,7 @@ fn lockstep_under_delay_jitter_and_a_short_stall_gives_the_record_of_one_process
 
 #[test]
 fn lockstep_under_a_throttled_link_gives_the_record_of_one_process() {
-    let reference = one_process_record();
+    let reference = reference_record();
     let rate = Faults {
         rate_bytes_s: Some(RATE),
         ..Faults::default()
@@ -363,79 +363,42 @@ fn realtime_under_a_stall_or_a_cut_goes_safe_and_the_pc_names_the_lost_peer() {
         Act::Stall(Duration::from_secs(5)),
         "stall-long",
     );
-    assert!(o.failsafe.is_some(), "a 5 s stall: no failsafe:\n{}", o.pi);
-    assert!(
-        o.lost_peer_ms.is_some(),
-        "a 5 s stall: the PC did not name the lost peer:\n{}",
-        o.pc
-    );
+    assert_safe_and_lost(&o, "a 5 s stall");
     let o = sail(Clock::Realtime, Faults::default(), Act::Cut, "cut");
-    assert!(o.failsafe.is_some(), "a cut: no failsafe:\n{}", o.pi);
-    assert!(
-        o.lost_peer_ms.is_some(),
-        "a cut: the PC did not name the lost peer:\n{}",
-        o.pc
-    );
+    assert_safe_and_lost(&o, "a cut");
 }
 
 /// `sailbench link-proxy` refuses to start without both addresses, names a bad one, and
 /// forwards what it is given.
 #[test]
 fn the_link_proxy_verb_wants_both_addresses_and_forwards() {
-    let out = run(
-        &s(&["link-proxy", "--listen", "127.0.0.1:1"]),
-        Duration::from_secs(30),
-    );
-    assert!(!out.status.success());
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("--to"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = run(
-        &s(&[
-            "link-proxy",
-            "--listen",
-            "lab-pi:7447",
-            "--to",
-            "127.0.0.1:7447",
-        ]),
-        Duration::from_secs(30),
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("\"lab-pi:7447\"") && err.contains("IP:PORT"),
-        "{err}"
-    );
-    let out = run(
-        &s(&[
-            "link-proxy",
-            "--listen",
-            "127.0.0.1:1",
-            "--to",
-            "127.0.0.1:7447",
-        ]),
-        Duration::from_secs(30),
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("--proto"), "{err}");
-    let out = run(
-        &s(&[
-            "link-proxy",
-            "--listen",
-            "tcp/127.0.0.1:1",
-            "--to",
-            "127.0.0.1:2",
-            "--reorder",
-            "0.1",
-        ]),
-        Duration::from_secs(30),
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("reorder") && err.contains("udp"),
-        "{err}"
-    );
+    let refusals: [(&[&str], &[&str]); 4] = [
+        (&["--listen", "127.0.0.1:1"], &["--to"]),
+        (
+            &["--listen", "lab-pi:7447", "--to", "127.0.0.1:7447"],
+            &["\"lab-pi:7447\"", "IP:PORT"],
+        ),
+        (
+            &["--listen", "127.0.0.1:1", "--to", "127.0.0.1:7447"],
+            &["--proto"],
+        ),
+        (
+            &[
+                "--listen",
+                "tcp/127.0.0.1:1",
+                "--to",
+                "127.0.0.1:2",
+                "--reorder",
+                "0.1",
+            ],
+            &["reorder", "udp"],
+        ),
+    ];
+    for (args, names) in refusals {
+        let mut a = s(&["link-proxy"]);
+        a.extend(s(args));
+        run_refused(&a, Duration::from_secs(30), names);
+    }
 
     // A datagram through the verb, delayed, and its stats printed at the end.
     let server = std::net::UdpSocket::bind("127.0.0.1:0").expect("server");

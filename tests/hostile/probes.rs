@@ -38,51 +38,11 @@ fn rig_name(tag: &str) -> String {
 
 /// The secured real-time rig of [`write_rig`] on loopback: QUIC on a free port of
 /// 127.0.0.1 with mutual TLS and the access list; both sides up, the boat joined.
-struct Loopback {
-    dir: tempfile::TempDir,
-    certs: PathBuf,
-    ep: String,
-    rig: String,
-    pc: Live,
-    _pi: Live,
-}
-
-impl Loopback {
-    fn up(tag: &str) -> Self {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let certs = make_certs(dir.path(), "127.0.0.1");
-        // The port must be free for UDP (QUIC) too, which `free_port` checks.
-        let ep = format!("quic/127.0.0.1:{}", free_port());
-        let rig = rig_name(tag);
-        let file = write_rig(dir.path(), &certs, &ep, &rig)
-            .display()
-            .to_string();
-        let pc = Live::spawn(sailbench(&s(&[
-            "rig",
-            "up",
-            &file,
-            "--side",
-            "pc",
-            "--duration-s",
-            "120",
-        ])));
-        let pi = Live::spawn(sailbench(&s(&["rig", "up", &file, "--side", "pi"])));
-        assert!(
-            pc.wait_line(&["peer 'devices' up"], Duration::from_secs(60))
-                .is_some(),
-            "the boat never joined over QUIC on loopback:\n{}\n---\n{}",
-            pc.text(),
-            pi.text()
-        );
-        Self {
-            dir,
-            certs,
-            ep,
-            rig,
-            pc,
-            _pi: pi,
-        }
-    }
+fn loopback(tag: &str) -> Secured {
+    // The port must be free for UDP (QUIC) too, which `free_port` checks.
+    Secured::up("127.0.0.1", free_port(), rig_name(tag), |_, args| {
+        sailbench(args)
+    })
 }
 
 /// A zenoh client session of this process at `ep` with the identity `who` of `certs`.
@@ -112,7 +72,7 @@ fn denied(pc: &Live, who: &str, action: &str, key: &str) -> bool {
 #[test]
 fn a_dollar_star_put_delete_get_queryable_and_liveliness_from_the_pis_certificate_are_denied_by_name(
 ) {
-    let rig = Loopback::up("probe");
+    let rig = loopback("probe");
     let key = |rest: &str| format!("sailbench/{}/{rest}", rig.rig);
     let pi = session(&rig.certs, &rig.ep, "pi");
     // 1. A put on a `$*` chunk that matches motor/cmd.
@@ -395,12 +355,11 @@ fn a_campaign_on_a_secured_rig_prints_the_routers_denials_as_rig_up_does() {
     let dir = tempfile::tempdir().expect("tempdir");
     let certs = make_certs(dir.path(), "127.0.0.1");
     let ep = format!("quic/127.0.0.1:{}", free_port());
-    let scenario = dir.path().join("small.toml");
-    std::fs::write(
-        &scenario,
+    let scenario = write_file(
+        dir.path(),
+        "small.toml",
         "name = \"small\"\n[runs]\ntheta_deg = [40]\nseeds = [1, 2]\nloops = 1\n[stop]\ntime_limit_s = 200\n[outputs]\nrecord = false\nseries = false\n",
-    )
-    .expect("scenario");
+    );
     let cert_dir = certs.display().to_string();
     let secured = |side: &[&str]| {
         let mut a = s(side);
@@ -480,7 +439,7 @@ fn a_campaign_on_a_secured_rig_prints_the_routers_denials_as_rig_up_does() {
 
 #[test]
 fn topics_works_on_a_secured_rig_with_the_controllers_identity() {
-    let rig = Loopback::up("topics");
+    let rig = loopback("topics");
     let id = identity(rig.dir.path(), &rig.certs, "pc");
     let mut args = s(&["topics", "--json", "--window-s", "3"]);
     args.extend(client(&rig.rig, &rig.ep, &id));
