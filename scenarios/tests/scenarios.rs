@@ -8,11 +8,6 @@
 
 mod common;
 
-mod calibrate;
-mod fidelity;
 mod files;
 mod hostile_inputs;
-mod in_range_damping;
-mod optimize;
-mod out_of_sample;
 mod shards;

@@ -1,5 +1,5 @@
 //! `sailbench bench`: the benchmarks of `sailbench-bench` (and the campaign's of
-//! `sailbench-scenarios`), each against a baseline measured in the same run.
+//! `sailbench-studies`), each against a baseline measured in the same run.
 
 use anyhow::Context as _;
 use clap::{Args, Subcommand};

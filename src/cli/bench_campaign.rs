@@ -1,12 +1,12 @@
 //! `sailbench bench campaign`: real-time factors of a campaign in one process and recorded,
 //! and of one of its runs on the process layouts, each against its baseline measured in the
-//! same invocation (the work is in [`sailbench_scenarios::bench`]).
+//! same invocation (the work is in [`sailbench_studies::bench`]).
 
 use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
-use sailbench_scenarios::bench::{campaign_bench as run_bench, BenchOptions};
+use sailbench_studies::bench::{campaign_bench as run_bench, BenchOptions};
 
 /// `sailbench bench campaign`.
 #[derive(Args, Debug)]

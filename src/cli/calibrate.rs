@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use sailbench_scenarios::calibrate::{self, FreeParam};
+use sailbench_studies::calibrate::{self, FreeParam};
 
 /// `sailbench calibrate`.
 #[derive(Args, Debug)]

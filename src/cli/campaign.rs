@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
 use sailbench_scenarios::shard::{self, Shard};
-use sailbench_scenarios::{campaign, report, Campaign};
+use sailbench_scenarios::{campaign, Campaign};
+use sailbench_studies::report;
 
 /// `sailbench scenario`.
 #[derive(Args, Debug)]

@@ -1,10 +1,10 @@
 //! `sailbench optimize <scenario>`: the theta (and motor duty) of the lowest energy per loop,
-//! from few runs (the search: `sailbench_scenarios::optimize`).
+//! from few runs (the search: `sailbench_studies::optimize`).
 
 use std::path::PathBuf;
 
 use clap::Args;
-use sailbench_scenarios::optimize::{self, Request};
+use sailbench_studies::optimize::{self, Request};
 
 use super::campaign::ProcessFlags;
 

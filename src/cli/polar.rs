@@ -1,10 +1,10 @@
 //! `sailbench polar`: the boat's steady speed, VMG and leeway at each heading off the wind,
-//! with a scenario's boat, wind and controllers (the work is in `sailbench_scenarios::polar`).
+//! with a scenario's boat, wind and controllers (the work is in `sailbench_studies::polar`).
 
 use std::path::PathBuf;
 
 use clap::Args;
-use sailbench_scenarios::polar;
+use sailbench_studies::polar;
 
 /// `sailbench polar`.
 #[derive(Args, Debug)]

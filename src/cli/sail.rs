@@ -126,7 +126,7 @@ pub fn sail_cmd(a: SailArgs) -> anyhow::Result<()> {
     let reference = a
         .reference
         .as_deref()
-        .map(sailbench_scenarios::report::Reference::load)
+        .map(sailbench_studies::report::Reference::load)
         .transpose()?;
     let in_process = cfg.backend == BackendKind::InProcess;
     if a.live.is_some() && !in_process {

@@ -1,10 +1,10 @@
 //! `sailbench sensitivity`: how the energies and the cheapest angle of a campaign move with
-//! the course bars and the wind (the work is in `sailbench_scenarios::sensitivity`).
+//! the course bars and the wind (the work is in `sailbench_studies::sensitivity`).
 
 use std::path::PathBuf;
 
 use clap::Args;
-use sailbench_scenarios::sensitivity;
+use sailbench_studies::sensitivity;
 
 /// `sailbench sensitivity`.
 #[derive(Args, Debug)]

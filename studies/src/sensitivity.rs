@@ -6,11 +6,11 @@
 
 use serde::Serialize;
 
-use crate::campaign::{parallel_map, sail_one};
 use crate::fidelity::{argmin, order_failures};
-use crate::plan::{Campaign, RunSpec};
 use crate::study::StudyError;
-use crate::summary::{theta_key, Summary};
+use sailbench_scenarios::campaign::{parallel_map, sail_one};
+use sailbench_scenarios::plan::{Campaign, RunSpec};
+use sailbench_scenarios::summary::{theta_key, Summary};
 
 /// One change to every run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -281,7 +281,8 @@ mod tests {
 
     #[test]
     fn a_request_out_of_range_is_refused_before_sailing() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        // The shipped scenario and table are scenarios/'s.
+        let dir = &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
         let req = Request {
             scenario: dir.join("paper-theta-sweep.toml"),
             delta: 0.0,

@@ -8,8 +8,8 @@ use crate::common;
 
 use common::{root, sail};
 use sailbench_params::provenance;
-use sailbench_scenarios::fidelity::{self, energies, order_failures};
 use sailbench_scenarios::Campaign;
+use sailbench_studies::fidelity::{self, energies, order_failures};
 
 #[test]
 fn every_value_of_the_variant_lies_in_its_plausible_range() {

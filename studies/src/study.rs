@@ -6,10 +6,10 @@
 pub enum StudyError {
     /// A scenario file.
     #[error(transparent)]
-    Scenario(#[from] crate::ScenarioError),
+    Scenario(#[from] sailbench_scenarios::ScenarioError),
     /// A campaign directory or a campaign that could not run.
     #[error(transparent)]
-    Campaign(#[from] crate::campaign::CampaignError),
+    Campaign(#[from] sailbench_scenarios::campaign::CampaignError),
     /// A parameter file or a measured table.
     #[error(transparent)]
     Params(#[from] sailbench_params::ParamsError),

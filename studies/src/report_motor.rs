@@ -11,7 +11,7 @@ use plotters::prelude::*;
 
 use crate::chart::{color, colour_bar, e2s, heat, legend, line_key, plot_both, Frame};
 use crate::report::ReportError;
-use crate::summary::{parse_motor_key, Summary};
+use sailbench_scenarios::summary::{parse_motor_key, Summary};
 
 /// Mean energy per loop and its sd per (theta, duty), for one bound.
 type Grid = BTreeMap<(u64, u64), (f64, f64, f64, f64)>;

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::{read_result, run_dir, CampaignFile};
 use crate::chart::{color, e2s, labelled_lines, legend, plot_both, Frame};
-use crate::summary::{RunResult, Stat, Summary};
 use sailbench_rigs::SeriesRow;
+use sailbench_scenarios::campaign::{read_result, run_dir, CampaignFile};
+use sailbench_scenarios::summary::{RunResult, Stat, Summary};
 
 /// Why a report could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -37,7 +37,7 @@ pub enum ReportError {
     },
     /// The campaign directory.
     #[error(transparent)]
-    Campaign(#[from] crate::campaign::CampaignError),
+    Campaign(#[from] sailbench_scenarios::campaign::CampaignError),
     /// An argument out of its range.
     #[error("{key} = {value}: expected {expected}")]
     Invalid {
@@ -115,7 +115,7 @@ fn pm(s: &Stat) -> String {
     s.pm(1)
 }
 
-fn thetas(summary: &Summary) -> Vec<(f64, &crate::summary::ThetaSummary)> {
+fn thetas(summary: &Summary) -> Vec<(f64, &sailbench_scenarios::summary::ThetaSummary)> {
     let mut v: Vec<(f64, _)> = summary
         .by_theta
         .iter()
@@ -356,7 +356,7 @@ fn read_series(path: &Path) -> Result<Vec<SeriesRow>, ReportError> {
 /// Loads a campaign directory's results.
 pub fn load_dir(dir: &Path) -> Result<(CampaignFile, Vec<RunResult>, Summary), ReportError> {
     let meta_path = dir.join("campaign.json");
-    let max = crate::campaign::MAX_CAMPAIGN_FILE_BYTES;
+    let max = sailbench_scenarios::campaign::MAX_CAMPAIGN_FILE_BYTES;
     let text = sailbench_params::read_text_up_to(&meta_path, max)
         .map_err(|e| file_err(&meta_path)(format!("not a campaign directory: {e}")))?;
     let meta: CampaignFile =

@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use sailbench_scenarios::campaign::{self, Options};
-use sailbench_scenarios::optimize::{optimize, Request, StopReason};
 use sailbench_scenarios::summary::Summary;
 use sailbench_scenarios::Campaign;
+use sailbench_studies::optimize::{optimize, Request, StopReason};
 
 /// A small campaign: few seeds and one loop, no series or recording (they change nothing
 /// the search reads).
@@ -121,7 +121,7 @@ fn optimize_finds_the_grids_theta_minimum_in_a_third_of_its_runs_and_resumes() {
         assert!(out.join(f).is_file(), "{f}");
     }
     // The directory is a campaign's: the report reads it.
-    let (meta, results, _) = sailbench_scenarios::report::load_dir(&out).expect("campaign dir");
+    let (meta, results, _) = sailbench_studies::report::load_dir(&out).expect("campaign dir");
     assert_eq!((meta.runs.len(), results.len()), (o.runs, o.runs));
 
     // Again into the same directory: every run is read back, none sailed, same answer.
@@ -180,7 +180,7 @@ fn searches_at_several_gust_strengths_sail_different_winds_and_report_how_the_op
         assert!(r.outcome.best.is_some());
     }
     // The same point on the same seed sails another wind under other gusts.
-    let energy = |r: &sailbench_scenarios::optimize::Report, theta: f64| {
+    let energy = |r: &sailbench_studies::optimize::Report, theta: f64| {
         r.outcome
             .samples
             .iter()

@@ -14,11 +14,11 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::campaign::{parallel_map, sail_one};
 use crate::fidelity::Residuals;
-use crate::plan::{Campaign, RunSpec};
 use crate::report::Reference;
-use crate::summary::{RunResult, Summary};
+use sailbench_scenarios::campaign::{parallel_map, sail_one};
+use sailbench_scenarios::plan::{Campaign, RunSpec};
+use sailbench_scenarios::summary::{RunResult, Summary};
 
 /// Why a calibration failed.
 #[derive(Debug, thiserror::Error)]
@@ -47,7 +47,7 @@ pub enum CalibrateError {
     Params(#[from] sailbench_params::ParamsError),
     /// A scenario file.
     #[error(transparent)]
-    Scenario(#[from] crate::plan::ScenarioError),
+    Scenario(#[from] sailbench_scenarios::plan::ScenarioError),
 }
 
 impl CalibrateError {
@@ -148,7 +148,7 @@ fn per_theta(results: &[RunResult], table: &Reference) -> Vec<(f64, f64, f64)> {
         .iter()
         .filter_map(|t| {
             s.by_theta
-                .get(&crate::summary::theta_key(*t))
+                .get(&sailbench_scenarios::summary::theta_key(*t))
                 .map(|th| (*t, th.energy_per_loop_j.mean, th.tacking_energy_j.mean))
         })
         .collect()

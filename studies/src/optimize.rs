@@ -34,18 +34,19 @@
 //! numerical part, the least-squares fit, is nalgebra's SVD.
 //!
 //! [`search`] is the algorithm over any [`Sailor`] (unit tests use a synthetic noisy
-//! function); [`CampaignSailor`] sails the runs through [`crate::campaign::run`], on any rig
-//! the campaign runs on, into a directory that a second call resumes; [`optimize`] is the
-//! command's work (one search, or one per gust strength).
+//! function); [`CampaignSailor`] sails the runs through
+//! [`sailbench_scenarios::campaign::run`], on any rig the campaign runs on, into a directory
+//! that a second call resumes; [`optimize`] is the command's work (one search, or one per gust
+//! strength).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::campaign;
 pub use crate::optimize_report::{markdown, robustness_markdown};
-use crate::plan::{Campaign, RunKey};
+use sailbench_scenarios::campaign;
+use sailbench_scenarios::plan::{Campaign, RunKey};
 
 /// One axis of the search: the lattice `lo, lo + step, ..., <= hi`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -935,7 +936,9 @@ impl<'a> CampaignSailor<'a> {
 
     /// Writes the directory's `campaign.json`, `results.*` and `summary.json` over every run
     /// the search sailed (sailing none).
-    pub fn finish(&mut self) -> Result<crate::summary::Summary, campaign::CampaignError> {
+    pub fn finish(
+        &mut self,
+    ) -> Result<sailbench_scenarios::summary::Summary, campaign::CampaignError> {
         let c = self.with(self.keys.clone());
         let opts = campaign::Options {
             max_runs: Some(0),
@@ -1163,7 +1166,7 @@ impl Report {
             self.sim_s,
             self.outcome.stop,
             self.dir.display(),
-            crate::summary::failed_lines(self.failed.iter().map(|(id, why)| (id, why)))
+            sailbench_scenarios::summary::failed_lines(self.failed.iter().map(|(id, why)| (id, why)))
         )
     }
 }
@@ -1173,7 +1176,7 @@ impl Report {
 pub fn rig_of(file: &Path, rig: Option<&str>) -> Option<sailbench_rigs::rig::Rig> {
     match rig {
         Some(r) => sailbench_rigs::rig::Rig::resolve(r).ok(),
-        None => <crate::Scenario as sailbench_params::ParamsFile>::load(file)
+        None => <sailbench_scenarios::Scenario as sailbench_params::ParamsFile>::load(file)
             .ok()
             .and_then(|s| sailbench_rigs::rig::Rig::resolve(&s.rig).ok()),
     }

@@ -25,9 +25,9 @@ use sailbench_rigs::{Layout, SeriesRow};
 use sailbench_runner::RunEnv;
 use serde::Serialize;
 
-use crate::campaign::{self, sail_one, sail_one_on, Options};
-use crate::summary::RunResult;
-use crate::{Campaign, RunSpec};
+use sailbench_scenarios::campaign::{self, sail_one, sail_one_on, Options};
+use sailbench_scenarios::summary::RunResult;
+use sailbench_scenarios::{Campaign, RunSpec};
 
 /// What `campaign_bench` needs besides the scenario.
 #[derive(Debug, Clone)]

@@ -5,7 +5,7 @@
 
 use crate::common;
 
-use sailbench_scenarios::fidelity::{
+use sailbench_studies::fidelity::{
     self, energies, order_failures, rms_loop, table_best, Residuals,
 };
 

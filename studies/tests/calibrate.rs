@@ -5,11 +5,11 @@ use std::io::Write as _;
 
 use crate::common;
 use sailbench_params::ShippedFile;
-use sailbench_scenarios::calibrate::{fit_series, fit_table, rewrite_electrical};
 use sailbench_scenarios::campaign::{parallel_map, sail_one};
-use sailbench_scenarios::report::Reference;
 use sailbench_scenarios::summary::{theta_key, Summary};
 use sailbench_scenarios::Campaign;
+use sailbench_studies::calibrate::{fit_series, fit_table, rewrite_electrical};
+use sailbench_studies::report::Reference;
 
 #[test]
 fn the_table_fit_recovers_the_powers_a_campaign_was_sailed_with() {
@@ -163,7 +163,7 @@ fn the_shipped_electrical_file_is_the_calibrations_output() {
 
 #[test]
 fn a_named_physics_parameter_is_fitted_within_its_bounds() {
-    use sailbench_scenarios::calibrate::FreeParam;
+    use sailbench_studies::calibrate::FreeParam;
     let dir = tempfile::tempdir().expect("tmp");
     let scenario = "name = \"fit\"\n[runs]\ntheta_deg = [40, 50]\nloops = 1\nseeds = [2]\n[outputs]\nseries = false\nrecord = false\n";
     let f = common::write(dir.path(), "s.toml", scenario);
@@ -181,13 +181,13 @@ fn a_named_physics_parameter_is_fitted_within_its_bounds() {
     assert_eq!(key, "boat.hull.yaw_linear_n_m_s");
     assert!((0.015..=0.03).contains(v), "{v}");
     // The boat file written with the fitted value says where the value came from.
-    let source = sailbench_scenarios::calibrate::table_provenance("sailbench calibrate ...", &c);
+    let source = sailbench_studies::calibrate::table_provenance("sailbench calibrate ...", &c);
     assert_eq!(
         source,
         "`sailbench calibrate ...` on fit (theta 40, 50 deg; seeds 2; wind 1.3 m/s; 1 loops) \
          against the table's energy per loop and per tack"
     );
-    let boat = sailbench_scenarios::calibrate::rewrite_physics(
+    let boat = sailbench_studies::calibrate::rewrite_physics(
         sailbench_physics::params::BOAT_TOML,
         "boat",
         &fit.physics,

@@ -27,7 +27,7 @@ use sailbench_rigs::registry::compass_seed;
 use sailbench_sensors::{Compass, Servo};
 use serde::Serialize;
 
-use crate::RunSpec;
+use sailbench_scenarios::RunSpec;
 
 /// What to sail.
 #[derive(Debug, Clone, PartialEq)]
@@ -289,7 +289,7 @@ pub struct Polar {
 /// `sailbench polar`: the options completed from the defaults and the scenario's stall
 /// speed, then [`polar`] on the scenario's first run.
 pub fn run(req: &Request) -> Result<Polar, crate::study::StudyError> {
-    let campaign = crate::Campaign::load(&req.scenario)?;
+    let campaign = sailbench_scenarios::Campaign::load(&req.scenario)?;
     let run = campaign.runs.get(0).ok_or_else(|| {
         crate::study::StudyError::Input(format!("{}: no runs", req.scenario.display()))
     })?;
@@ -361,10 +361,11 @@ pub fn markdown(rows: &[PolarRow]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Campaign;
+    use sailbench_scenarios::Campaign;
 
     fn run() -> RunSpec {
-        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("paper-theta-sweep.toml");
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../scenarios/paper-theta-sweep.toml");
         Campaign::load(&file)
             .expect("the shipped campaign")
             .runs
@@ -454,7 +455,7 @@ mod tests {
     fn a_request_takes_the_defaults_it_does_not_give_and_the_scenarios_stall_speed() {
         let req = Request {
             scenario: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("paper-theta-sweep.toml"),
+                .join("../scenarios/paper-theta-sweep.toml"),
             thetas_deg: vec![45.0],
             settle_s: Some(1.0),
             measure_s: Some(2.0),

@@ -11,10 +11,8 @@ use crate::common;
 
 use common::{reference, root, sail};
 use sailbench_params::provenance::{entries, SourceKind};
-use sailbench_scenarios::fidelity::{
-    self, argmin, energies, order_failures, table_best, Residuals,
-};
 use sailbench_scenarios::Campaign;
+use sailbench_studies::fidelity::{self, argmin, energies, order_failures, table_best, Residuals};
 
 /// The seeds and the wind the shipped powers were fitted on, from their annotation.
 fn fitted_on() -> (Vec<u64>, String) {
@@ -109,7 +107,7 @@ fn each_angle_left_out_of_the_fit_is_predicted_within_five_percent() {
     let mut c = Campaign::load(&root().join("scenarios/paper-theta-sweep.toml")).expect("scenario");
     c.runs.edit(|r| r.plan.report.series_every_steps = None);
     let fit =
-        sailbench_scenarios::calibrate::fit_table(&c, &reference, &[], 2, &|_| {}).expect("fit");
+        sailbench_studies::calibrate::fit_table(&c, &reference, &[], 2, &|_| {}).expect("fit");
     assert_eq!(fit.leave_one_out.len(), reference.heading_angle_deg.len());
     let off: Vec<String> = fit
         .leave_one_out

@@ -10,7 +10,7 @@
 use serde::Serialize;
 
 use crate::report::Reference;
-use crate::summary::{theta_key, RunResult, Summary};
+use sailbench_scenarios::summary::{theta_key, RunResult, Summary};
 
 /// One angle of a campaign next to the table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
