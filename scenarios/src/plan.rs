@@ -1067,9 +1067,65 @@ fn read_ref(file: &str, key: &str, value: &str, path: &Path) -> Result<String, P
             file,
             key,
             format!("{value:?}"),
-            &format!("a readable regular file ({}: {e})", path.display()),
+            &format!("a readable regular file (cannot read {}: {e})", path.display()),
         )
     })
+}
+
+/// What the setup of a run outside a scenario file is read from (`sail`, `node` without a
+/// run file, `rig up`): the command line's files, relative to the working directory.
+pub const COMMAND_LINE: &str = "the command line (--controller, --force-map, --physics)";
+
+/// The setup of one run at close-hauled angle `theta_deg` and `seed`, read from `files`
+/// (each path as given, relative to the working directory; `None`: the shipped file) by the
+/// same reading, checks and θ rule as a scenario's runs: a scenario of that one run on the
+/// emulated rig, built as every campaign builds its runs. What `sail`, `node` without a run
+/// file and `rig up` sail outside a scenario; its errors name [`COMMAND_LINE`] and the key.
+pub fn setup_from_files(
+    files: &crate::format::BoatFiles,
+    theta_deg: f64,
+    seed: u64,
+) -> Result<EmulationSetup, ScenarioError> {
+    if !sailbench_geometry::theta_ok(theta_deg) {
+        return Err(ParamsError::Invalid {
+            file: COMMAND_LINE.into(),
+            key: "--theta, --node-theta".into(),
+            value: format!("theta {theta_deg}"),
+            expected: sailbench_geometry::THETA_EXPECTED.into(),
+        }
+        .into());
+    }
+    let scenario = Scenario {
+        name: "command-line".into(),
+        description: String::new(),
+        rig: "emulated".into(),
+        between_runs: Default::default(),
+        boat: files.clone(),
+        course: Default::default(),
+        wind: Default::default(),
+        runs: crate::format::Runs {
+            theta_deg: vec![theta_deg],
+            loops: 1,
+            seeds: Some(vec![seed]),
+            repetitions: None,
+            wind_speed_m_s: None,
+            motor_duty: None,
+            motor_bound_deg: None,
+        },
+        stop: Default::default(),
+        faults: Vec::new(),
+        outputs: Default::default(),
+    };
+    scenario.validate(COMMAND_LINE)?;
+    let layout = Layout::resolve(&scenario.rig)
+        .map_err(|e| invalid(COMMAND_LINE, "rig", &scenario.rig, &e.to_string()))?;
+    // The paths are the command line's, relative to the working directory: a "file" in it.
+    let here = Path::new(".").join(COMMAND_LINE);
+    let campaign = Campaign::expand(&here, String::new(), scenario, layout, "rig")?;
+    let run = campaign.runs.iter().next().ok_or_else(|| {
+        ScenarioError::from(invalid(COMMAND_LINE, "runs", "none", "one run"))
+    })?;
+    Ok(run.setup)
 }
 
 fn secs(s: f64) -> u64 {
@@ -1141,6 +1197,60 @@ mod tests {
     use sailbench_params::ParamsFile;
 
     const RUNS: &str = "name = \"m\"\n[runs]\ntheta_deg = [40, 45]\nloops = 1\nseeds = [1, 2]\n";
+
+    /// The shipped controller and force map, by absolute path, and the shipped physics.
+    fn shipped_files() -> crate::format::BoatFiles {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let path = |f: &str| Some(root.join(f).display().to_string());
+        crate::format::BoatFiles {
+            controller: path(sailbench_rigs::SHIPPED_CONTROLLER_FILE),
+            force_map: path(sailbench_rigs::SHIPPED_FORCE_MAP_FILE),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_shipped_files_give_a_setup_at_the_theta_asked_and_refuse_one_outside_its_range() {
+        let setup = super::setup_from_files(&shipped_files(), 45.0, 3).expect("setup");
+        assert_eq!(setup.boat.controller.course.theta_deg, 45.0);
+        assert_eq!(setup.seed, 3);
+        for theta in [0.0, 90.0, -1.0, f64::NAN] {
+            let e = super::setup_from_files(&shipped_files(), theta, 1)
+                .expect_err("refused")
+                .to_string();
+            assert!(e.contains(&format!("theta {theta}")), "{e}");
+            assert!(e.contains("(0, 90)"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_missing_controller_file_is_named() {
+        let mut files = shipped_files();
+        files.controller = Some("/nonexistent/controller.toml".into());
+        let e = super::setup_from_files(&files, 40.0, 1)
+            .expect_err("missing")
+            .to_string();
+        assert!(e.contains("/nonexistent/controller.toml"), "{e}");
+        assert!(e.contains(super::COMMAND_LINE), "{e}");
+    }
+
+    #[test]
+    fn a_setup_from_files_is_the_one_a_scenario_of_the_same_files_builds() {
+        // The same files named by a scenario of one run: the same setup, bit for bit.
+        let files = shipped_files();
+        let from_files = super::setup_from_files(&files, 45.0, 3).expect("setup");
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("one.toml");
+        let text = format!(
+            "name = \"one\"\n[boat]\ncontroller = {:?}\nforce_map = {:?}\n[runs]\ntheta_deg = [45]\nloops = 1\nseeds = [3]\n",
+            files.controller.as_deref().unwrap_or_default(),
+            files.force_map.as_deref().unwrap_or_default(),
+        );
+        std::fs::write(&path, text).expect("write");
+        let campaign = Campaign::load(&path).expect("scenario");
+        let run = campaign.runs.iter().next().expect("one run");
+        assert_eq!(format!("{:?}", run.setup), format!("{from_files:?}"));
+    }
 
     #[test]
     fn motor_axes_are_checked_naming_key_and_value() {

@@ -6,7 +6,8 @@ use anyhow::bail;
 use clap::Args;
 use sailbench_bus::BackendKind;
 use sailbench_physics::{force_map, Params};
-use sailbench_rigs::{EmulationSetup, Layout, RunPlan, RunRecord, SetupFiles};
+use sailbench_rigs::{EmulationSetup, Layout, RunPlan, RunRecord};
+use sailbench_scenarios::format::BoatFiles;
 use sailbench_runner::sweep::{self, Sweep};
 use sailbench_runner::ProcessSettings;
 
@@ -37,18 +38,24 @@ pub struct RigArgs {
 }
 
 impl RigArgs {
-    /// The files the setup is read from.
-    pub fn files(&self) -> SetupFiles {
-        SetupFiles {
-            controller: self.controller.clone(),
-            force_map: self.force_map.clone(),
-            physics: self.physics.clone(),
+    /// The files the setup is read from, as a scenario names them.
+    pub fn files(&self) -> BoatFiles {
+        let path = |p: &PathBuf| Some(p.display().to_string());
+        BoatFiles {
+            controller: path(&self.controller),
+            force_map: path(&self.force_map),
+            physics_dir: self.physics.as_ref().and_then(path),
+            ..BoatFiles::default()
         }
     }
 
-    /// The bench setup at this theta and seed.
+    /// The bench setup at this theta and seed, read as a scenario's runs are.
     pub fn setup_at(&self, theta: f64, seed: u64) -> anyhow::Result<EmulationSetup> {
-        Ok(self.files().setup_at(theta, seed)?)
+        Ok(sailbench_scenarios::plan::setup_from_files(
+            &self.files(),
+            theta,
+            seed,
+        )?)
     }
 
     /// The bench setup at `--node-theta`.
