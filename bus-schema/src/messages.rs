@@ -477,7 +477,32 @@ pub const STOP_STEP: u64 = u64::MAX - 1;
 
 /// Defines the topic constants and the [`TOPICS`] table.
 macro_rules! topics {
+    // `dispatch_topic!` over every topic the list names: a new topic needs no edit there.
+    // `$d` is a `$` passed in, so that this arm can write the new macro's own `$`s.
+    (@dispatch ($d:tt) $($konst:ident)*) => {
+        /// `dispatch_topic!(index, |topic| expr)` evaluates `expr` with `topic` bound to the
+        /// typed [`Topic`](crate::Topic) constant of that index, and gives `Some(result)`, or
+        /// `None` for an index beyond the schema. Tools (echo, bridge, recorder) use it to
+        /// instantiate their generic code once per message type. It is written by the
+        /// `topics!` list itself, so it covers every topic.
+        #[macro_export]
+        macro_rules! dispatch_topic {
+            ($d index:expr, |$d topic:ident| $d body:expr) => {{
+                let index: usize = $d index;
+                $(
+                    if index == $d crate::$konst.index {
+                        let $d topic = $d crate::$konst;
+                        Some($d body)
+                    } else
+                )* {
+                    None
+                }
+            }};
+        }
+    };
     ($( $(#[doc = $doc:literal])* $konst:ident : $ty:ident = $name:literal @ $rate:literal; )*) => {
+        topics!(@dispatch ($) $($konst)*);
+
         #[allow(non_camel_case_types, clippy::upper_case_acronyms)]
         #[repr(usize)]
         enum Index { $($konst),* }

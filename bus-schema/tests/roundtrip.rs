@@ -16,54 +16,30 @@ fn roundtrip<M: Message>(seed: &[u8]) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-macro_rules! roundtrip_all {
-    ($($name:ident: $ty:ty),* $(,)?) => {
-        proptest! {
-            #![proptest_config(ProptestConfig::with_cases(2000))]
-            $(
-                #[test]
-                fn $name(seed in proptest::collection::vec(any::<u8>(), 0..600)) {
-                    roundtrip::<$ty>(&seed)?;
-                    // Arbitrary bytes behind a valid prefix never panic the decoder.
-                    let mut framed = SCHEMA_FINGERPRINT.to_le_bytes().to_vec();
-                    framed.extend_from_slice(&seed);
-                    let _ = wire::decode::<$ty>(&framed);
-                    let _ = wire::decode::<$ty>(&seed);
-                }
-            )*
+/// The checks of one topic's message on `seed`: the roundtrip, and arbitrary bytes (alone and
+/// behind a valid prefix) never panic its decoder.
+fn check_topic<M: Message>(_: Topic<M>, seed: &[u8]) -> Result<(), TestCaseError> {
+    roundtrip::<M>(seed)?;
+    let mut framed = SCHEMA_FINGERPRINT.to_le_bytes().to_vec();
+    framed.extend_from_slice(seed);
+    let _ = wire::decode::<M>(&framed);
+    let _ = wire::decode::<M>(seed);
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+    // Every topic of the schema, through `dispatch_topic!` (written from the topic list), so
+    // a new topic is checked without an edit here.
+    #[test]
+    fn every_topic_s_message_roundtrips_and_no_bytes_panic_its_decoder(
+        seed in proptest::collection::vec(any::<u8>(), 0..600)
+    ) {
+        for t in TOPICS {
+            dispatch_topic!(t.index, |topic| check_topic(topic, &seed))
+                .unwrap_or_else(|| panic!("{}: no dispatch arm", t.name))?;
         }
-    };
-}
-
-roundtrip_all! {
-    true_wind: TrueWind,
-    true_pose: TruePose,
-    camera_fix: CameraFix,
-    compass: CompassHeading,
-    rudder_cmd: RudderCommand,
-    rudder_state: RudderFeedback,
-    sail_cmd: SailCommand,
-    sail_state: SailFeedback,
-    sail_force: SailForce,
-    motor_cmd: MotorCommand,
-    motor_state: MotorFeedback,
-    power: PowerSample,
-    energy: EnergyTotals,
-    nav: NavState,
-    event: RunEvent,
-    boat_event: RunEvent,
-    heartbeat: Heartbeat,
-    tick: ClockTick,
-    step_done: StepDone,
-}
-
-#[test]
-fn every_topic_has_a_roundtrip_case() {
-    // 19 cases above; a new topic must be added to the list.
-    assert_eq!(
-        TOPIC_COUNT, 19,
-        "add the new message type to roundtrip_all!"
-    );
+    }
 }
 
 #[test]
