@@ -153,6 +153,17 @@ messages! {
         heading("heading_deg", f64::from(m.heading_deg))
     }
 
+    /// Apparent wind angle from the masthead wind vane.
+    struct WindVaneAngle {
+        /// Header.
+        header: Header,
+        /// Apparent wind from, relative to the bow, degrees, clockwise (+ = starboard), (-180, 180].
+        angle_deg: f32,
+    }
+    check(m) {
+        heading("angle_deg", f64::from(m.angle_deg))
+    }
+
     /// Rudder angle command for the two rudders.
     struct RudderCommand {
         /// Header.
@@ -567,4 +578,6 @@ topics! {
     /// The boat's own events (its failsafe trips): a key apart from `run/event`, so that the
     /// access rules keep the Pi's certificate off the run's loops, tacks and end.
     BOAT_EVENTS: RunEvent = "boat/event" @ 0.0;
+    /// Wind vane (apparent wind angle).
+    WIND_VANE: WindVaneAngle = "sensors/wind_vane" @ 10.0;
 }

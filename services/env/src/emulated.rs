@@ -94,6 +94,17 @@ pub const SENSORS: &[EmulatedSensor] = &[
         replaced_by_devices: true,
         build: |node, s, seed| Ok(Box::new(PowerModuleService::new(node, s.electrical, seed)?)),
     },
+    EmulatedSensor {
+        name: "wind-vane",
+        doc: "Emulated masthead wind vane (apparent wind angle)",
+        stream: 4,
+        has_real: false,
+        replaced_by_devices: false,
+        build: |node, _, seed| {
+            let vane = sailbench_sensors::wind_vane::WindVaneParams::default();
+            Ok(Box::new(crate::WindVaneService::new(node, vane, seed)?))
+        },
+    },
 ];
 
 /// The sensor of that name.

@@ -17,8 +17,10 @@ mod feedback;
 mod onboard;
 mod physics;
 pub mod star_link;
+mod wind_vane;
 
 pub use actuators::ActuatorService;
 pub use emulated::{sensor, BuildSensor, EmulatedSensor, SensorSetup, SENSORS};
 pub use onboard::{Blackout, CompassService, PowerModuleService, StarService};
 pub use physics::PhysicsService;
+pub use wind_vane::WindVaneService;

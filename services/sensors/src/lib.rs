@@ -25,6 +25,7 @@ pub mod sensors_params;
 pub mod servo;
 pub mod star;
 pub mod star_params;
+pub mod wind_vane;
 
 pub use battery::{Battery, BatteryParams, Operating};
 pub use camera::{Camera, CameraMount, Intrinsics};
