@@ -12,7 +12,7 @@ use sailbench_bus_schema::{wire, Header, PowerSample, POWER};
 use serde_json::json;
 
 use crate::percentiles;
-use sailbench_demo::run::DemoRun;
+use sailbench_runner::demo::DemoRun;
 
 /// `sailbench bench bus`.
 #[derive(Debug, Clone)]
@@ -460,7 +460,7 @@ pub fn bus_bench(a: &BusBench, exe: &std::path::Path, out: &mut dyn Write) -> an
 
     let tick_in_process = {
         let t = tempfile::NamedTempFile::new()?;
-        let wall = sailbench_demo::run::in_process(&DemoRun {
+        let wall = sailbench_runner::demo::in_process(&DemoRun {
             cfg: &BusConfig::default(),
             steps: a.steps,
             dt_ns: 20_000_000,
@@ -474,7 +474,7 @@ pub fn bus_bench(a: &BusBench, exe: &std::path::Path, out: &mut dyn Write) -> an
     let tick_iox = {
         let t = tempfile::NamedTempFile::new()?;
         let cfg = icfg("tick", &prefix, root);
-        let rep = sailbench_demo::run::processes(&DemoRun {
+        let rep = sailbench_runner::demo::processes(&DemoRun {
             cfg: &cfg,
             steps: a.steps,
             dt_ns: 20_000_000,

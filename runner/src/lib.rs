@@ -9,7 +9,9 @@
 //! `sailbench_supervisor` (child processes), `sailbench_bus` (the transports and the
 //! lockstep loop).
 
+pub mod demo;
 pub mod node;
+pub mod processes;
 mod recording;
 mod run;
 pub mod sweep;

@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use sailbench_boat::BoatSetup;
 use sailbench_bus::link::LinkEvent;
-use sailbench_bus::lockstep::{Clock, Retire, RunError, RunSpec};
+use sailbench_bus::lockstep::{Clock, Retire, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
 use sailbench_bus_schema::{topics_in, EventKind, BOAT_EVENTS, EVENTS};
 use sailbench_control::{ControllerConfig, ForceMap, MapBits, SailChooser};
@@ -42,7 +42,9 @@ use sailbench_rigs::{
     EmulationSetup, Faults, KillAt, RunOutput, RunPlan, RunRecord, SailError, SeriesRow,
     RECORD_FILE, SERIES_FILE,
 };
-use sailbench_supervisor::{Event, ExitWatch, ProcSpec, Restart, Supervisor};
+use sailbench_supervisor::{ProcSpec, Restart, Supervisor};
+
+use crate::processes::{Children, ProcessPlan, Stepping};
 
 /// A run's setup and plan as a file: what each process of a rig builds its services from.
 /// JSON, every number in its round-trip form (the force map as the bits of its values), so a
@@ -504,25 +506,28 @@ impl<'l> ProcessRun<'l> {
     }
 
     /// The side's processes but the hosted one, each with the topics it keeps (`kept`, of
-    /// [`Layout::kept_local`]).
-    fn supervisor(
+    /// [`Layout::kept_local`]), as the process driver's plan.
+    fn plan(
         &self,
         run_file: &Path,
         kept: &BTreeMap<&str, u32>,
         env: &RunEnv<'_>,
-        realtime: bool,
         hosted: Option<&Process>,
-    ) -> Result<Supervisor, SailError> {
-        let mut sup = Supervisor::new(realtime);
-        for p in self.layout.processes_of(self.side) {
-            if hosted.is_some_and(|h| h.name == p.name) {
-                continue;
-            }
-            let kept = kept.get(p.name.as_str()).copied().unwrap_or(0);
-            sup.add(self.proc_spec(p, run_file, env, kept))
-                .map_err(|e| SailError::Setup(e.to_string()))?;
+    ) -> ProcessPlan {
+        let children = self
+            .layout
+            .processes_of(self.side)
+            .filter(|p| hosted.is_none_or(|h| h.name != p.name))
+            .map(|p| {
+                let kept = kept.get(p.name.as_str()).copied().unwrap_or(0);
+                self.proc_spec(p, run_file, env, kept)
+            })
+            .collect();
+        ProcessPlan {
+            children,
+            realtime: self.layout.clock() == ClockKind::Realtime,
+            verbose: env.processes.verbose,
         }
-        Ok(sup)
     }
 
     /// The PC's side of one run: children, clock, kills, the record back.
@@ -537,7 +542,7 @@ impl<'l> ProcessRun<'l> {
         let realtime = self.layout.clock() == ClockKind::Realtime;
         let hosted = self.hosted(setup);
         let kept = self.layout.kept_local(setup)?;
-        let mut sup = self.supervisor(&run_file, &kept, env, realtime, hosted)?;
+        let children_plan = self.plan(&run_file, &kept, env, hosted);
         let bus = if self.layout.transport() == BackendKind::Zenoh {
             env.processes.runner_bus.get_or_open(&self.bus.own)?
         } else {
@@ -575,8 +580,7 @@ impl<'l> ProcessRun<'l> {
         let dt_ns = setup.physics.env.sim.dt_ns();
         let mut kills: Vec<(KillAt, bool)> =
             setup.faults.kills.iter().map(|k| (*k, false)).collect();
-        sup.start_all()
-            .map_err(|e| SailError::Setup(e.to_string()))?;
+        let mut children = Children::start(children_plan)?;
         let mut local = match hosted {
             Some(p) => {
                 let k = kept.get(p.name.as_str()).copied().unwrap_or(0);
@@ -596,11 +600,10 @@ impl<'l> ProcessRun<'l> {
                 println!(
                     "rig: started '{}' (pid {})",
                     p.name,
-                    sup.pid(&p.name).map_or("?".into(), |p| p.to_string())
+                    children.pid(&p.name).map_or("?".into(), |p| p.to_string())
                 );
             }
         }
-        let watch = sup.exit_watch();
         // One hop a step when one process is left to tick and no fault retires it at a
         // given step (`Clock::run_lockstep_hosting`).
         let one_hop =
@@ -615,7 +618,7 @@ impl<'l> ProcessRun<'l> {
         let mut loops_done = 0u32;
         let duration = env.duration;
         let steps = plan.max_steps(dt_ns);
-        let mut check = |step: u64| -> Result<bool, sailbench_bus::BusError> {
+        let check = |step: u64, sup: &mut Supervisor| -> Result<bool, sailbench_bus::BusError> {
             let mut done = false;
             // The boat's own events: its failsafe trips, nothing that ends or counts a run.
             while let Some(e) = boat_events.try_recv()? {
@@ -670,13 +673,6 @@ impl<'l> ProcessRun<'l> {
                         failure.get_or_insert(lost);
                     }
                 }
-                match sup.poll() {
-                    Ok(evs) => report_events(&sup, evs, verbose),
-                    Err(e) => failure = Some(e.to_string()),
-                }
-                if let Some(f) = sup.failed() {
-                    failure.get_or_insert_with(|| f.to_string());
-                }
                 if failure.is_some() {
                     done = true;
                 }
@@ -693,68 +689,20 @@ impl<'l> ProcessRun<'l> {
         };
         let mut spec = RunSpec::new(dt_ns, steps);
         spec.timeout = env.processes.timeout;
-        let result = if realtime {
-            clock
-                .run_realtime_until(&spec, &mut check)
-                .map_err(RunError::from)
+        let stepping = if realtime {
+            Stepping::Realtime
         } else {
-            // A child that dies unasked is seen at once: its services are retired, so the
-            // step ends without them and the next check reports the crash by name, instead
-            // of the clock waiting for them until its timeout.
-            let services: Vec<(String, Vec<&'static str>)> = self
-                .layout
-                .processes_of(self.side)
-                .filter(|p| hosted.is_none_or(|h| h.name != p.name))
-                .map(|p| {
-                    let names = p.services.iter().map(|s| s.kind.name()).collect();
-                    (p.name.clone(), names)
-                })
-                .collect();
-            let ran = AtomicBool::new(true);
-            let prefix = (self.bus.own.backend == BackendKind::Iceoryx2)
-                .then_some(self.bus.own.iceoryx2.prefix.as_str());
-            std::thread::scope(|scope| {
-                let watcher = scope.spawn(|| {
-                    retire_the_dead(&watch, &services, &retire, links.as_ref(), prefix, &ran)
-                });
-                let result = match local.as_mut() {
-                    Some((_, members)) => {
-                        clock.run_lockstep_hosting(&spec, members, one_hop, &mut check)
-                    }
-                    None => clock
-                        .run_lockstep_until(&spec, &mut check)
-                        .map_err(RunError::from),
-                };
-                ran.store(false, Ordering::SeqCst);
-                watcher.thread().unpark();
-                result
-            })
+            Stepping::Lockstep {
+                hosted: local.as_mut().map(|(_, m)| (&mut m[..], one_hop)),
+            }
         };
+        let prefix = (self.bus.own.backend == BackendKind::Iceoryx2)
+            .then_some(self.bus.own.iceoryx2.prefix.as_str());
+        let result = children.step(&mut clock, &spec, stepping, links.as_ref(), prefix, check);
         let interrupted = stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
-        // A child that died while the clock waited is reported by name, before the clock's
-        // own error.
-        match sup.poll() {
-            Ok(evs) => report_events(&sup, evs, verbose),
-            Err(e) => failure = failure.or(Some(e.to_string())),
-        }
-        if let Some(f) = sup.failed() {
-            failure.get_or_insert_with(|| f.to_string());
-        }
-        // After a clean end the children stop by themselves (the clock's stop tick), and so
-        // after a signal that stopped the clock: ending by themselves they drop their buses,
-        // and iceoryx2 removes their shared memory and files (which a SIGTERM would leave
-        // behind). After a crash they are told to at once; when the clock gave up, a short
-        // grace lets the participant it waited for say what it was waiting for.
-        let grace = if failure.is_some() || (interrupted && result.is_err()) {
-            Duration::ZERO
-        } else if interrupted || result.is_err() {
-            Duration::from_secs(2)
-        } else {
-            Duration::from_secs(10)
-        };
-        let stopped = sup.stop_all(grace);
+        let stopped = children.stop(result.is_ok(), interrupted, failure.is_some());
         env.on_poll = on_poll;
-        if let Some(f) = failure.or_else(|| sup.failed().map(str::to_string)) {
+        if let Some(f) = failure.or(stopped.failure) {
             return Err(SailError::Setup(f));
         }
         let report = result?;
@@ -764,10 +712,10 @@ impl<'l> ProcessRun<'l> {
                 (report.steps * dt_ns) as f64 * 1e-9
             )));
         }
-        if !stopped.killed.is_empty() && env.processes.verbose {
+        if !stopped.report.killed.is_empty() && env.processes.verbose {
             println!(
                 "rig: did not stop by themselves: {}",
-                stopped.killed.join(", ")
+                stopped.report.killed.join(", ")
             );
         }
         if self.layout.service(ServiceKind::Report).is_none() {
@@ -776,47 +724,6 @@ impl<'l> ProcessRun<'l> {
         let mut out = read_outputs(self.dir.path())?;
         out.record.faults = setup.faults.kill_notes(report.steps * dt_ns);
         Ok(Some(out))
-    }
-}
-
-/// Until `ran` goes false: retires the services of every watched process that has ended,
-/// and of every remote process `links` sees lost, and, on iceoryx2 prefix `iox_prefix`,
-/// removes the shared memory it left unfinished.
-fn retire_the_dead(
-    watch: &ExitWatch,
-    services: &[(String, Vec<&'static str>)],
-    retire: &Retire,
-    links: Option<&PeerWatch>,
-    iox_prefix: Option<&str>,
-    ran: &AtomicBool,
-) {
-    let mut retired: Vec<String> = Vec::new();
-    while ran.load(Ordering::SeqCst) {
-        if let Some(l) = links {
-            l.poll(retire);
-        }
-        let mut died = false;
-        for name in watch.ended() {
-            if retired.iter().any(|r| r == name) {
-                continue;
-            }
-            retired.push(name.to_string());
-            died = true;
-            for (_, kinds) in services.iter().filter(|(p, _)| p == name) {
-                for k in kinds {
-                    retire.retire(k);
-                }
-            }
-        }
-        // A process killed while it made a segment leaves it unsized, and every live
-        // process that connects to it waits for it for ever (`unfinished`): after the
-        // retirements, so that the clock stops waiting for the dead first.
-        if let Some(prefix) = iox_prefix.filter(|_| died) {
-            sailbench_bus::unfinished::remove_unfinished_segments(prefix);
-        }
-        // Woken at once when the run ends (`ran` cleared, then unparked): the run's scope
-        // waits for this thread, and a plain sleep held every run's end up to 10 ms.
-        std::thread::park_timeout(Duration::from_millis(10));
     }
 }
 
@@ -964,30 +871,6 @@ impl PeerWatch {
     /// The run's failure, once a remote process is lost (lockstep).
     pub(crate) fn lost(&self) -> Option<String> {
         self.state().lost.clone()
-    }
-}
-
-/// Prints what the supervisor saw: a crash always (with its restart, if any), the rest
-/// with `verbose`.
-fn report_events(sup: &Supervisor, events: Vec<Event>, verbose: bool) {
-    for ev in events {
-        match ev {
-            Event::Crashed {
-                name,
-                how,
-                restart: Some((n, max)),
-            } if verbose => println!(
-                "rig: {}; restart {n} of {max}",
-                sup.crash_words(&name, &how)
-            ),
-            Event::Crashed {
-                name,
-                how,
-                restart: None,
-            } => println!("rig: {}", sup.crash_words(&name, &how)),
-            Event::Exited { name, .. } if verbose => println!("rig: '{name}' finished"),
-            _ => {}
-        }
     }
 }
 
@@ -1180,7 +1063,6 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
             }
         }
     };
-    let realtime = layout.clock() == ClockKind::Realtime;
     let mut last: Option<Vec<u8>> = None;
     let mut served = 0u32;
     println!("rig: waiting for the PC's runs");
@@ -1211,38 +1093,26 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
         served += 1;
         println!("rig: run {served} from the PC");
         let kept = layout.kept_local(&setup)?;
-        let mut sup = run.supervisor(&run_file, &kept, env, realtime, None)?;
-        sup.start_all()
-            .map_err(|e| SailError::Setup(e.to_string()))?;
+        // The Pi side says every start, exit and restart: nothing else reports them there.
+        let mut children_plan = run.plan(&run_file, &kept, env, None);
+        children_plan.verbose = true;
+        let mut children = Children::start(children_plan)?;
         for p in layout.processes_of(side) {
             println!(
                 "rig: started '{}' (pid {})",
                 p.name,
-                sup.pid(&p.name).map_or("?".into(), |p| p.to_string())
+                children.pid(&p.name).map_or("?".into(), |p| p.to_string())
             );
         }
-        let mut failure = None;
-        loop {
+        // No clock on this side: the children end with the PC's run (its stop tick).
+        while !children.poll() && children.supervisor().running() > 0 && !stopped(env) {
             watch_links();
             if let Some(f) = env.on_poll.as_mut() {
                 f(Progress::default());
             }
-            let events = sup.poll().map_err(|e| SailError::Setup(e.to_string()))?;
-            report_events(&sup, events, true);
-            if let Some(f) = sup.failed() {
-                failure = Some(f.to_string());
-                break;
-            }
-            if sup.running() == 0 || stopped(env) {
-                break;
-            }
             std::thread::sleep(Duration::from_millis(20));
         }
-        sup.stop_all(if failure.is_some() {
-            Duration::ZERO
-        } else {
-            Duration::from_secs(2)
-        });
+        let failure = children.stop(true, true, false).failure;
         if let Some(f) = failure {
             return Err(SailError::Setup(f));
         }

@@ -137,7 +137,7 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| dir.path().join("transcript.bin"));
     let exe = std::env::current_exe().context("cannot find the sailbench executable")?;
-    let report = sailbench_demo::run::run(&sailbench_demo::run::DemoRun {
+    let report = sailbench_runner::demo::run(&sailbench_runner::demo::DemoRun {
         cfg: &cfg,
         steps: a.steps,
         dt_ns,

@@ -15,7 +15,6 @@ mod monitor;
 mod plant;
 mod power;
 mod recorder;
-pub mod run;
 mod servo;
 
 pub use recorder::transcript_digest;

@@ -1,15 +1,17 @@
-//! Running the exchange: every service in this thread, or each service its own `sailbench
-//! node --kind demo` process under the lockstep clock of this process; what `sailbench demo`
-//! and the bus benchmark sail.
+//! Running the demo exchange (`sailbench_demo`): every service in this thread (the one
+//! in-thread step loop), or each service its own `sailbench node --kind demo` process,
+//! started and stepped by the process driver ([`crate::processes`]) as a rig's processes
+//! are; what `sailbench demo` and the bus benchmark sail.
 
 use std::time::Duration;
 
-use anyhow::{bail, Context};
 use sailbench_bus::lockstep::{run_in_thread, Clock, ClockReport, InThread, RunSpec};
 use sailbench_bus::{BackendKind, Bus, BusConfig, Node, Service, ZenohMode};
-use sailbench_supervisor::{ProcSpec, Supervisor};
+use sailbench_demo::{transcript_digest, DemoOptions, SERVICES};
+use sailbench_rigs::SailError;
+use sailbench_supervisor::ProcSpec;
 
-use crate::{transcript_digest, DemoOptions, SERVICES};
+use crate::processes::{Children, ProcessPlan, Stepping};
 
 /// The flags that make a child process join the same bus as `cfg`.
 pub fn child_flags(cfg: &BusConfig) -> Vec<String> {
@@ -87,7 +89,7 @@ pub struct DemoRun<'a> {
 // A runner, not a service: it times the whole run for its report (the benchmark's figure);
 // the services it steps take their time from the step only.
 #[allow(clippy::disallowed_methods)]
-pub fn in_process(r: &DemoRun<'_>) -> anyhow::Result<f64> {
+pub fn in_process(r: &DemoRun<'_>) -> Result<f64, SailError> {
     let DemoRun {
         steps,
         dt_ns,
@@ -103,7 +105,7 @@ pub fn in_process(r: &DemoRun<'_>) -> anyhow::Result<f64> {
     let mut members: Vec<(Node, Box<dyn Service>)> = Vec::new();
     for name in SERVICES {
         let node = Node::new(&bus, name)?;
-        let svc = crate::build(name, &node, &opts)?;
+        let svc = sailbench_demo::build(name, &node, &opts)?;
         members.push((node, svc));
     }
     let start = std::time::Instant::now();
@@ -114,17 +116,46 @@ pub fn in_process(r: &DemoRun<'_>) -> anyhow::Result<f64> {
     Ok(start.elapsed().as_secs_f64())
 }
 
+/// The demo's children: one `exe node --kind demo` process per service, joining the bus
+/// with `child_flags`.
+pub fn process_plan(r: &DemoRun<'_>, child_flags: &[String]) -> ProcessPlan {
+    let children = SERVICES
+        .iter()
+        .map(|name| {
+            let mut args: Vec<String> = vec![
+                "node".into(),
+                name.to_string(),
+                "--kind".into(),
+                "demo".into(),
+            ];
+            args.extend(child_flags.iter().cloned());
+            args.extend(["--seed".into(), r.seed.to_string()]);
+            if *name == "recorder" {
+                args.extend(["--transcript".into(), r.transcript.display().to_string()]);
+            }
+            ProcSpec {
+                args,
+                hosts: vec![name.to_string()],
+                ..ProcSpec::new(*name, r.exe)
+            }
+        })
+        .collect();
+    ProcessPlan {
+        children,
+        realtime: false,
+        verbose: false,
+    }
+}
+
 /// Runs the six demo services as child processes of `exe node --kind demo` (the `sailbench`
-/// program), with the clock here.
-pub fn processes(r: &DemoRun<'_>) -> anyhow::Result<ClockReport> {
+/// program), with the clock here: the process driver's plan of [`process_plan`].
+pub fn processes(r: &DemoRun<'_>) -> Result<ClockReport, SailError> {
     let DemoRun {
         cfg,
         steps,
         dt_ns,
-        seed,
-        transcript,
         zenoh_port,
-        exe,
+        ..
     } = *r;
     let mut clock_cfg = cfg.clone();
     let mut child_flags = child_flags(cfg);
@@ -145,52 +176,41 @@ pub fn processes(r: &DemoRun<'_>) -> anyhow::Result<ClockReport> {
     let bus = Bus::open(&clock_cfg, "clock")?;
     let mut clock = Clock::new(&bus, SERVICES.len(), Duration::from_secs(20))?
         .with_names(SERVICES.iter().copied());
-    let mut sup = Supervisor::new(false);
-    for name in SERVICES {
-        let mut args: Vec<String> = vec![
-            "node".into(),
-            name.to_string(),
-            "--kind".into(),
-            "demo".into(),
-        ];
-        args.extend(child_flags.iter().cloned());
-        args.extend(["--seed".into(), seed.to_string()]);
-        if *name == "recorder" {
-            args.extend(["--transcript".into(), transcript.display().to_string()]);
-        }
-        sup.add(ProcSpec {
-            args,
-            ..ProcSpec::new(*name, exe)
-        })?;
-    }
-    sup.start_all()?;
-    let result = clock.run_lockstep(&RunSpec::new(dt_ns, steps));
-    let stopped = sup.stop_all(if result.is_ok() {
-        Duration::from_secs(10)
-    } else {
-        Duration::ZERO
-    });
+    let mut children = Children::start(process_plan(r, &child_flags))?;
+    let prefix = (cfg.backend == BackendKind::Iceoryx2).then_some(cfg.iceoryx2.prefix.as_str());
+    let result = children.step(
+        &mut clock,
+        &RunSpec::new(dt_ns, steps),
+        Stepping::Lockstep { hosted: None },
+        None,
+        prefix,
+        |_, _| Ok(false),
+    );
+    let stopped = children.stop(result.is_ok(), false, false);
     let report = result?;
-    let mut failed: Vec<String> = stopped.crashed.clone();
+    // Every child must end by itself after the clock's stop tick.
+    let mut failed: Vec<String> = stopped.report.crashed.clone();
     failed.extend(
         stopped
+            .report
             .terminated
             .iter()
-            .chain(&stopped.killed)
+            .chain(&stopped.report.killed)
             .map(|n| format!("{n} (did not stop)")),
     );
-    if let Some(f) = sup.failed() {
-        failed.push(f.to_string());
-    }
+    failed.extend(stopped.failure);
     if !failed.is_empty() {
-        bail!("service processes failed: {}", failed.join(", "));
+        return Err(SailError::Setup(format!(
+            "service processes failed: {}",
+            failed.join(", ")
+        )));
     }
     Ok(report)
 }
 
 /// Sails the exchange on `cfg`'s backend (in this thread for the in-process one, else as
 /// processes of `exe`) and reads back its transcript.
-pub fn run(r: &DemoRun<'_>) -> anyhow::Result<DemoReport> {
+pub fn run(r: &DemoRun<'_>) -> Result<DemoReport, SailError> {
     let (wall_s, step_ns) = match r.cfg.backend {
         BackendKind::InProcess => (in_process(r)?, Vec::new()),
         _ => {
@@ -199,8 +219,12 @@ pub fn run(r: &DemoRun<'_>) -> anyhow::Result<DemoReport> {
         }
     };
     let (cfg, steps, transcript) = (r.cfg, r.steps, r.transcript);
-    let bytes = std::fs::read(transcript)
-        .with_context(|| format!("cannot read the transcript {}", transcript.display()))?;
+    let bytes = std::fs::read(transcript).map_err(|e| {
+        SailError::Setup(format!(
+            "cannot read the transcript {}: {e}",
+            transcript.display()
+        ))
+    })?;
     Ok(DemoReport {
         backend: cfg.backend.name(),
         services: SERVICES.len(),
