@@ -43,14 +43,7 @@ fn run(theta: f64, seed: u64, loops: u32) -> (Vec<f64>, u32, u32, f64) {
         if out.loops_completed >= loops {
             break;
         }
-        let p = pid.step(
-            &PidInput {
-                setpoint_deg: out.setpoint_deg,
-                heading_deg: heading,
-                base: out.rudder_base,
-            },
-            dt,
-        );
+        let p = pid.step(&PidInput::following(&out, heading), dt);
         let theta_s = sailbench_geometry::angle::wrap180(heading - course_cfg.wind_from_deg);
         let sail = chooser
             .choose_for_heading(theta_s)

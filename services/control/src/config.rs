@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
+use crate::error::{read_then, ConfigError};
 use crate::validate::{parse_error, validate_course, validate_motor, validate_pid, Check};
 
 /// Pool extent (top-level `CONVENTIONS.md`, section "Pool and course"), metres: x in [0, 8].
@@ -169,12 +169,8 @@ impl ControllerConfig {
 
     /// Reads, parses and validates a parameter file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
-        let path = path.as_ref();
-        let text = sailbench_params::read_text(path).map_err(|source| ConfigError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_toml_str(&text, path)
+        let io = |file, source| ConfigError::Io { file, source };
+        read_then(path.as_ref(), io, Self::from_toml_str)
     }
 
     /// Parses and validates TOML text; `file` only labels error messages.

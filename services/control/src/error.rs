@@ -1,7 +1,7 @@
 //! Error enums, one per operation. Every message names where the problem is (file, line or key),
 //! the offending value and what was expected.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
@@ -209,4 +209,16 @@ pub enum EnergyError {
         /// Its timestamp.
         t_ns: u64,
     },
+}
+
+/// Reads the text file `path` and gives the text to `parse`, with `path` for its messages;
+/// a read error becomes `io`'s error for the path and the cause.
+pub(crate) fn read_then<'p, T, E>(
+    path: &'p Path,
+    io: impl FnOnce(PathBuf, std::io::Error) -> E,
+    parse: impl FnOnce(&str, &'p Path) -> Result<T, E>,
+) -> Result<T, E> {
+    let text =
+        sailbench_params::read_text(path).map_err(|source| io(path.to_path_buf(), source))?;
+    parse(&text, path)
 }

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::error::MapError;
+use crate::error::{read_then, MapError};
 use sailbench_geometry::Tack;
 
 /// The required header line.
@@ -45,12 +45,8 @@ pub struct ForceMap {
 impl ForceMap {
     /// Reads and validates a map file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, MapError> {
-        let path = path.as_ref();
-        let text = sailbench_params::read_text(path).map_err(|source| MapError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_csv_str(&text, path)
+        let io = |file, source| MapError::Io { file, source };
+        read_then(path.as_ref(), io, Self::from_csv_str)
     }
 
     /// Parses and validates CSV text; `file` labels error messages.
@@ -64,12 +60,7 @@ impl ForceMap {
         // Sized for the text's lines at once, not grown by rehashing.
         let lines = text.bytes().filter(|b| *b == b'\n').count() + 1;
         let mut cells: HashMap<(Tack, u64, u64), (f64, usize)> = HashMap::with_capacity(lines);
-        for (idx, raw) in text.lines().enumerate() {
-            let line = idx + 1;
-            let l = raw.trim();
-            if l.is_empty() || l.starts_with('#') {
-                continue;
-            }
+        for (line, l) in sailbench_params::content_lines(text) {
             if !header_seen {
                 let normalized: Vec<&str> = l.split(',').map(str::trim).collect();
                 if normalized.join(",") != HEADER {

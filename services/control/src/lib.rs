@@ -30,10 +30,7 @@
 //!     fix: Some(Fix { x_m: 2.0, y_m: 2.0 }),
 //!     heading_deg: Some(90.0),
 //! });
-//! let rudder = pid.step(
-//!     &PidInput { setpoint_deg: out.setpoint_deg, heading_deg: 90.0, base: out.rudder_base },
-//!     0.05,
-//! );
+//! let rudder = pid.step(&PidInput::following(&out, 90.0), 0.05);
 //! assert_eq!(rudder.rudder_deg, 0.0);
 //! # Ok(())
 //! # }

@@ -39,6 +39,18 @@ pub struct PidInput {
     pub base: RudderBase,
 }
 
+impl PidInput {
+    /// The input that steers from `heading_deg` as the course controller's output `out`
+    /// says: toward its setpoint, from its rudder base.
+    pub fn following(out: &crate::course::CourseOutput, heading_deg: f64) -> Self {
+        Self {
+            setpoint_deg: out.setpoint_deg,
+            heading_deg,
+            base: out.rudder_base,
+        }
+    }
+}
+
 /// One PID step's output, with its terms for logging.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PidOutput {

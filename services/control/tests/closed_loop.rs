@@ -54,14 +54,7 @@ fn two_loops_with_energy_per_loop_and_per_tack() {
         if done == 2 {
             break;
         }
-        let rud = pid.step(
-            &PidInput {
-                setpoint_deg: out.setpoint_deg,
-                heading_deg: psi,
-                base: out.rudder_base,
-            },
-            DT,
-        );
+        let rud = pid.step(&PidInput::following(&out, psi), DT);
         let m = assist.step(&MotorInput {
             tack: out.assist_side,
             setpoint_deg: out.setpoint_deg,

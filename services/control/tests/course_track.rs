@@ -435,11 +435,18 @@ fn lost_fix_holds_the_setpoint_and_heading_still_ends_the_tack() {
     assert!(o.tack_in_progress);
 }
 
-#[test]
-fn upper_bar_during_a_tack_turns_its_motor_toward_the_return_bearing() {
+/// Released on the beam reach at (2, 2), then at the right bar, where the first tack
+/// (onto -40) begins.
+fn tacking_at_the_right_bar() -> CourseController {
     let mut ctl = CourseController::new(track_course());
     step(&mut ctl, 2.0, 2.0, 90.0);
     step(&mut ctl, 7.05, 2.0, 90.0);
+    ctl
+}
+
+#[test]
+fn upper_bar_during_a_tack_turns_its_motor_toward_the_return_bearing() {
+    let mut ctl = tacking_at_the_right_bar();
     step(&mut ctl, 7.0, 2.0, -40.0);
     // Tack 2 onto +40 at the middle bar, assisted by the left motor (bow to starboard).
     let o = step(&mut ctl, 3.95, 10.9, -40.0);
@@ -467,9 +474,7 @@ fn upper_bar_during_a_tack_turns_its_motor_toward_the_return_bearing() {
 
 /// Two tacks in, on +40 just below the upper bar at x 6.5, the second tack completed.
 fn on_the_right_tack_below_the_upper_bar() -> CourseController {
-    let mut ctl = CourseController::new(track_course());
-    step(&mut ctl, 2.0, 2.0, 90.0);
-    step(&mut ctl, 7.05, 2.0, 90.0);
+    let mut ctl = tacking_at_the_right_bar();
     step(&mut ctl, 3.95, 5.0, -40.0);
     let o = step(&mut ctl, 6.5, 10.9, 40.0);
     assert_eq!(
@@ -517,9 +522,7 @@ fn upper_bar_on_the_right_tack_turns_through_the_wind_assisted_not_counted() {
 
 #[test]
 fn upper_bar_mid_tack_through_the_wind_carries_the_tack_on() {
-    let mut ctl = CourseController::new(track_course());
-    step(&mut ctl, 2.0, 2.0, 90.0);
-    step(&mut ctl, 7.05, 2.0, 90.0);
+    let mut ctl = tacking_at_the_right_bar();
     step(&mut ctl, 3.95, 5.0, -40.0);
     // Tack 3, onto -40 at the right bar, assisted by the right motor; the heading is still
     // right of the wind when the upper bar comes.
@@ -537,9 +540,7 @@ fn upper_bar_mid_tack_through_the_wind_carries_the_tack_on() {
 
 #[test]
 fn lower_bar_ends_the_loop_too() {
-    let mut ctl = CourseController::new(track_course());
-    step(&mut ctl, 2.0, 2.0, 90.0);
-    step(&mut ctl, 7.05, 2.0, 90.0);
+    let mut ctl = tacking_at_the_right_bar();
     step(&mut ctl, 6.0, 11.05, -40.0);
     step(&mut ctl, 0.95, 6.0, -140.0);
     let o = step(&mut ctl, 4.0, 0.99, 160.0);

@@ -363,31 +363,13 @@ where
             }
         }
         let r = self.devices.rudders.actual();
-        self.rudder_state.publish(
-            now,
-            RudderFeedback {
-                header: Header::at(now),
-                left_deg: r.left_deg as f32,
-                right_deg: r.right_deg as f32,
-            },
-        )?;
-        self.sail_state.publish(
-            now,
-            SailFeedback {
-                header: Header::at(now),
-                angle_deg: self.devices.sail.actual() as f32,
-            },
-        )?;
-        let d = self.devices.motors.duty();
-        self.motor_state.publish(
-            now,
-            MotorFeedback {
-                header: Header::at(now),
-                left_duty: d.left as f32,
-                right_duty: d.right as f32,
-                armed: self.devices.motors.is_armed(),
-            },
-        )?;
+        let rudder = RudderFeedback::at(now, r.left_deg as f32, r.right_deg as f32);
+        self.rudder_state.publish(now, rudder)?;
+        let sail = SailFeedback::at(now, self.devices.sail.actual() as f32);
+        self.sail_state.publish(now, sail)?;
+        let (d, armed) = (self.devices.motors.duty(), self.devices.motors.is_armed());
+        let motor = MotorFeedback::at(now, d.left as f32, d.right as f32, armed);
+        self.motor_state.publish(now, motor)?;
         match self.devices.compass.heading_deg() {
             Ok(h) => self.compass_out.publish(
                 now,

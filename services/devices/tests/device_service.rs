@@ -4,7 +4,10 @@
 use sailbench_bus::{Bus, Node, Service, StepCtx};
 use sailbench_bus_schema::*;
 use sailbench_devices::{CommandSources, DeviceService, Devices};
-use sailbench_hal::emulated::EmulatedRig;
+use sailbench_hal::emulated::{
+    EmulatedCompass, EmulatedMotors, EmulatedPower, EmulatedRig, EmulatedRudders, EmulatedSail,
+    SharedDevices,
+};
 
 fn ctx(step: u64) -> StepCtx {
     StepCtx {
@@ -30,15 +33,23 @@ fn motor_cmd(left_duty: f32, right_duty: f32) -> MotorCommand {
     }
 }
 
+type EmulatedService =
+    DeviceService<EmulatedRudders, EmulatedSail, EmulatedMotors, EmulatedPower, EmulatedCompass>;
+
+/// A device service (node "devices", power every 5 steps) over a fresh emulated rig that
+/// obeys `sources`, with its node and the rig's shared state.
+fn emulated_service(bus: &Bus, sources: CommandSources) -> (Node, EmulatedService, SharedDevices) {
+    let rig = EmulatedRig::new();
+    let shared = rig.shared.clone();
+    let node = Node::new(bus, "devices").expect("node");
+    let svc = DeviceService::new(&node, Devices::from(rig), 5, sources).expect("service");
+    (node, svc, shared)
+}
+
 #[test]
 fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
     let bus = Bus::in_process();
-    let rig = EmulatedRig::new();
-    let shared = rig.shared.clone();
-    let node = Node::new(&bus, "devices").expect("node");
-    let devices = Devices::from(rig);
-    let sources = CommandSources::named("pc", "pc", "pc");
-    let mut svc = DeviceService::new(&node, devices, 5, sources).expect("service");
+    let (_node, mut svc, shared) = emulated_service(&bus, CommandSources::named("pc", "pc", "pc"));
     let pc = Node::new(&bus, "pc").expect("node");
     let mut rudder = pc.publisher(RUDDER_CMD).expect("pub");
     let mut motor = pc.publisher(MOTOR_CMD).expect("pub");
@@ -102,11 +113,8 @@ fn commands_reach_devices_and_a_dead_compass_does_not_stop_the_rudders() {
 #[test]
 fn commands_from_a_source_that_is_not_the_controller_are_ignored_and_counted() {
     let bus = Bus::in_process();
-    let rig = EmulatedRig::new();
-    let shared = rig.shared.clone();
-    let node = Node::new(&bus, "devices").expect("node");
     let sources = CommandSources::named("rudder", "sail", "motor");
-    let mut svc = DeviceService::new(&node, Devices::from(rig), 5, sources).expect("service");
+    let (_node, mut svc, shared) = emulated_service(&bus, sources);
     let motor_ctl = Node::new(&bus, "motor").expect("node");
     let intruder = Node::new(&bus, "sailbench-put").expect("node");
     let mut good = motor_ctl.publisher(MOTOR_CMD).expect("pub");

@@ -64,30 +64,12 @@ impl Service for ActuatorService {
         for (i, servo) in self.servos.iter_mut().enumerate() {
             angle[i] = servo.step(dt, self.target[i]).angle_deg;
         }
-        self.rudder_state.publish(
-            now,
-            RudderFeedback {
-                header: Header::at(now),
-                left_deg: angle[0] as f32,
-                right_deg: angle[1] as f32,
-            },
-        )?;
-        self.sail_state.publish(
-            now,
-            SailFeedback {
-                header: Header::at(now),
-                angle_deg: angle[2] as f32,
-            },
-        )?;
-        self.motor_state.publish(
-            now,
-            MotorFeedback {
-                header: Header::at(now),
-                left_duty: self.duty[0],
-                right_duty: self.duty[1],
-                armed: true,
-            },
-        )?;
+        let rudder = RudderFeedback::at(now, angle[0] as f32, angle[1] as f32);
+        self.rudder_state.publish(now, rudder)?;
+        let sail = SailFeedback::at(now, angle[2] as f32);
+        self.sail_state.publish(now, sail)?;
+        let motor = MotorFeedback::at(now, self.duty[0], self.duty[1], true);
+        self.motor_state.publish(now, motor)?;
         Ok(())
     }
 }

@@ -7,11 +7,28 @@ use sailbench_sensors::{
 
 use crate::feedback::Feedback;
 
+/// The ports of an emulated sensor of the boat's true pose: the pose it reads, and where
+/// its readings go.
+#[derive(Debug)]
+pub(crate) struct PoseSensorPorts<M: Message> {
+    pub(crate) pose: Subscriber<TruePose>,
+    pub(crate) out: Publisher<M>,
+}
+
+impl<M: Message> PoseSensorPorts<M> {
+    /// The true pose in, readings out on `out`, on `node`.
+    pub(crate) fn new(node: &Node, out: Topic<M>) -> Result<Self, BusError> {
+        Ok(Self {
+            pose: node.subscriber(POSE)?,
+            out: node.publisher(out)?,
+        })
+    }
+}
+
 /// The boat's compass, emulated from the true heading.
 #[derive(Debug)]
 pub struct CompassService {
-    pose: Subscriber<TruePose>,
-    out: Publisher<CompassHeading>,
+    ports: PoseSensorPorts<CompassHeading>,
     compass: Compass,
 }
 
@@ -19,8 +36,7 @@ impl CompassService {
     /// A compass on `node`.
     pub fn new(node: &Node, params: CompassParams, seed: u64) -> Result<Self, BusError> {
         Ok(Self {
-            pose: node.subscriber(POSE)?,
-            out: node.publisher(COMPASS)?,
+            ports: PoseSensorPorts::new(node, COMPASS)?,
             compass: Compass::new(params, seed),
         })
     }
@@ -29,9 +45,9 @@ impl CompassService {
 impl Service for CompassService {
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
         let now = ctx.now_ns;
-        if let Some(p) = self.pose.latest(now)? {
+        if let Some(p) = self.ports.pose.latest(now)? {
             let heading = self.compass.step(now, p.heading_deg);
-            self.out.publish(
+            self.ports.out.publish(
                 now,
                 CompassHeading {
                     header: Header::at(now),
@@ -65,8 +81,7 @@ impl Blackout {
 /// seams, latency and drop-outs; nothing while the boat is outside every view.
 #[derive(Debug)]
 pub struct StarService {
-    pose: Subscriber<TruePose>,
-    out: Publisher<CameraFix>,
+    ports: PoseSensorPorts<CameraFix>,
     star: StarEmulator,
     blackouts: Vec<Blackout>,
     /// This step's fixes (kept from step to step: no allocation a step).
@@ -77,8 +92,7 @@ impl StarService {
     /// The cameras on `node`.
     pub fn new(node: &Node, params: StarParams, seed: u64) -> Result<Self, BusError> {
         Ok(Self {
-            pose: node.subscriber(POSE)?,
-            out: node.publisher(CAMERA_FIX)?,
+            ports: PoseSensorPorts::new(node, CAMERA_FIX)?,
             star: StarEmulator::new(params, seed),
             blackouts: Vec::new(),
             fixes: Vec::new(),
@@ -95,7 +109,7 @@ impl StarService {
 impl Service for StarService {
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
         let now = ctx.now_ns;
-        let Some(p) = self.pose.latest(now)? else {
+        let Some(p) = self.ports.pose.latest(now)? else {
             return Ok(());
         };
         self.star.step_into(now, p.x_m, p.y_m, &mut self.fixes);
@@ -104,7 +118,7 @@ impl Service for StarService {
                 continue;
             }
             let fix = camera_fix(now, f.x_m, f.y_m, f.quality, f.frame_id, f.camera);
-            self.out.publish(now, fix)?;
+            self.ports.out.publish(now, fix)?;
         }
         Ok(())
     }

@@ -24,11 +24,7 @@ fn run(dt: f64) -> (f64, f64) {
     let mut integral = 0.0;
     for k in 0..steps {
         let t = k as f64 * dt;
-        let (setpoint, sail_cmd) = match t {
-            t if t < 20.0 => (90.0, 42.5),
-            t if t < 40.0 => (45.0, 12.5),
-            _ => (-45.0, -12.5),
-        };
+        let (setpoint, sail_cmd) = sailbench_physics::testing::reach_then_tack(t);
         let s = *world.state();
         let e = wrap180(setpoint - s.heading_deg());
         integral = (integral + e * dt).clamp(-40.0, 40.0);

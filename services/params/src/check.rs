@@ -94,6 +94,15 @@ fn regular(meta: &std::fs::Metadata, max: u64) -> std::io::Result<()> {
     Ok(())
 }
 
+/// The lines of a line-based text file (a CSV map, say) that carry content, each trimmed
+/// and with its 1-based line number: empty lines and lines that start with `#` are skipped.
+pub fn content_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.lines()
+        .enumerate()
+        .map(|(idx, raw)| (idx + 1, raw.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
+}
+
 /// Reads a file with [`read_text`], naming it in the error.
 pub fn read(path: &Path) -> Result<String, ParamsError> {
     read_text(path).map_err(|source| ParamsError::Read {

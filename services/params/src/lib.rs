@@ -13,7 +13,8 @@ pub mod testing;
 mod toml_keys;
 
 pub use check::{
-    parse, read, read_bytes, read_bytes_up_to, read_text, read_text_up_to, Check, MAX_FILE_BYTES,
+    content_lines, parse, read, read_bytes, read_bytes_up_to, read_text, read_text_up_to, Check,
+    MAX_FILE_BYTES,
 };
 pub use error::ParamsError;
 pub use file::{ParamsFile, ShippedFile};

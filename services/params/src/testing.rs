@@ -146,6 +146,40 @@ pub fn assert_missing_file_named<T: ShippedFile + Debug>() {
     assert_mentions(&e.to_string(), &[&path]);
 }
 
+/// Stamps out the tests of a crate's shipped parameter files, for the files of the types
+/// given (each a [`ShippedFile`]) in the crate's `params` folder:
+/// `every_shipped_params_file_parses` ([`assert_dir_holds_shipped`]),
+/// `every_shipped_key_has_a_comment` ([`assert_keys_commented`]) and
+/// `a_missing_file_names_the_path` ([`assert_missing_file_named`]).
+#[macro_export]
+#[doc(hidden)]
+macro_rules! shipped_params_tests {
+    ($($file:ty),+ $(,)?) => {
+        #[test]
+        fn every_shipped_params_file_parses() {
+            $crate::testing::assert_dir_holds_shipped(
+                &::std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("params"),
+                &[$($crate::testing::shipped::<$file>()),+],
+            );
+        }
+
+        #[test]
+        fn every_shipped_key_has_a_comment() {
+            $(
+                $crate::testing::assert_keys_commented(
+                    <$file as $crate::ShippedFile>::NAME,
+                    <$file as $crate::ShippedFile>::TEXT,
+                );
+            )+
+        }
+
+        #[test]
+        fn a_missing_file_names_the_path() {
+            $($crate::testing::assert_missing_file_named::<$file>();)+
+        }
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

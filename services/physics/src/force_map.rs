@@ -253,12 +253,7 @@ pub fn read_csv(text: &str) -> Result<ForceMap, MapError> {
     let mut header_seen = false;
     let mut cells: [Vec<(f64, f64, f64)>; 2] = [Vec::new(), Vec::new()];
     let mut seen = HashSet::new();
-    for (idx, raw) in text.lines().enumerate() {
-        let line_no = idx + 1;
-        let line = raw.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
+    for (line_no, line) in sailbench_params::content_lines(text) {
         if !header_seen {
             let normalized: String = line.split(',').map(str::trim).collect::<Vec<_>>().join(",");
             if normalized != "tack,theta_deg,phi_deg,f_forward_n" {

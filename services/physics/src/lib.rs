@@ -31,6 +31,8 @@ pub mod rudder;
 pub mod sail;
 pub mod sensor;
 pub mod state;
+#[doc(hidden)]
+pub mod testing;
 pub mod wind;
 pub mod world;
 

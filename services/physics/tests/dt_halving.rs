@@ -15,11 +15,7 @@ fn distance_sailed(mut params: Params, dt: f64) -> f64 {
     let mut distance = 0.0;
     for k in 0..steps {
         let t = k as f64 * dt;
-        let (setpoint, sail) = match t {
-            t if t < 20.0 => (90.0, 42.5),
-            t if t < 40.0 => (45.0, 12.5),
-            _ => (-45.0, -12.5),
-        };
+        let (setpoint, sail) = sailbench_physics::testing::reach_then_tack(t);
         hold.setpoint_deg = setpoint;
         let err = sailbench_geometry::angle::wrap180(setpoint - world.state().heading_deg());
         let c = Controls {

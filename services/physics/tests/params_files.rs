@@ -1,37 +1,22 @@
 //! Every shipped parameter file parses; each kind of bad value is rejected
 //! with a message naming the file, the key, the value and what was expected.
 
-use sailbench_params::testing::{
-    assert_dir_holds_shipped, assert_keys_commented, assert_mentions, assert_missing_file_named,
-    rejection, replace_key, shipped,
-};
+use sailbench_params::testing::{assert_mentions, rejection, replace_key};
 use sailbench_physics::params::{BOAT_TOML, POOL_TOML};
 use sailbench_physics::{BoatParams, EnvParams, Params, ParamsError};
 use std::path::Path;
 
-fn params_dir() -> &'static Path {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/params"))
-}
+sailbench_params::shipped_params_tests!(BoatParams, EnvParams);
 
 #[test]
-fn every_shipped_parameter_file_parses() {
-    assert_dir_holds_shipped(
-        params_dir(),
-        &[shipped::<BoatParams>(), shipped::<EnvParams>()],
-    );
-    let from_disk = Params::load_dir(params_dir()).unwrap();
+fn the_params_folder_loads_as_the_compiled_in_copy() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("params");
+    let from_disk = Params::load_dir(&dir).unwrap();
     assert_eq!(
         from_disk,
         Params::paper_defaults(),
         "embedded copy differs from the file"
     );
-}
-
-#[test]
-fn every_shipped_key_has_a_comment() {
-    for (name, text) in [("boat.toml", BOAT_TOML), ("pool.toml", POOL_TOML)] {
-        assert_keys_commented(name, text);
-    }
 }
 
 #[test]
@@ -152,9 +137,4 @@ fn syntax_error_names_file_and_line() {
     let e = rejection::<EnvParams>(&text);
     assert!(matches!(e, ParamsError::Syntax { .. }), "{e:?}");
     assert_mentions(&e.to_string(), &["params/pool.toml", "line"]);
-}
-
-#[test]
-fn missing_file_is_an_error_not_a_panic() {
-    assert_missing_file_named::<BoatParams>();
 }

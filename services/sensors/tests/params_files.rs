@@ -1,43 +1,14 @@
 //! Every shipped parameter file parses and matches the paper; each kind of
 //! bad value is rejected with a message naming file, key, value, expected.
 
-use sailbench_params::testing::{
-    assert_dir_holds_shipped, assert_keys_commented, assert_mentions, assert_missing_file_named,
-    rejection, replace_key, shipped,
-};
+use sailbench_params::testing::{assert_mentions, rejection, replace_key};
 use sailbench_params::{ParamsFile, ShippedFile};
 use sailbench_sensors::electrical_params::ELECTRICAL_TOML;
 use sailbench_sensors::sensors_params::SENSORS_TOML;
 use sailbench_sensors::star_params::STAR_TOML;
 use sailbench_sensors::{ElectricalParams, ParamsError, SensorsParams, StarParams};
-use std::path::Path;
 
-fn params_dir() -> &'static Path {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/params"))
-}
-
-#[test]
-fn every_shipped_params_file_parses() {
-    assert_dir_holds_shipped(
-        params_dir(),
-        &[
-            shipped::<StarParams>(),
-            shipped::<SensorsParams>(),
-            shipped::<ElectricalParams>(),
-        ],
-    );
-}
-
-#[test]
-fn every_shipped_key_has_a_comment() {
-    for (name, text) in [
-        ("star.toml", STAR_TOML),
-        ("sensors.toml", SENSORS_TOML),
-        ("electrical.toml", ELECTRICAL_TOML),
-    ] {
-        assert_keys_commented(name, text);
-    }
-}
+sailbench_params::shipped_params_tests!(StarParams, SensorsParams, ElectricalParams);
 
 #[test]
 fn defaults_match_the_paper() {
@@ -209,9 +180,4 @@ fn views_that_leave_the_pool_uncovered_are_rejected() {
         &e.to_string(),
         &["params/star.toml", "cameras", "seen by no camera", "cover"],
     );
-}
-
-#[test]
-fn a_missing_file_names_the_path() {
-    assert_missing_file_named::<StarParams>();
 }

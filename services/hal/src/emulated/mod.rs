@@ -25,6 +25,20 @@ pub use sail::EmulatedSail;
 
 use crate::DeviceFault;
 
+/// Records `cmd` as the command of the servo `servo` picks from the shared state (the
+/// rudders', the sail's), where [`EmulatedDevices::advance`] slews it; gives `cmd` back.
+fn command_servo<T>(
+    shared: &SharedDevices,
+    servo: impl FnOnce(&mut EmulatedDevices) -> &mut ServoState<T>,
+    cmd: T,
+) -> Result<T, DeviceFault>
+where
+    T: Copy,
+{
+    servo(&mut *lock(shared)?).commanded = cmd;
+    Ok(cmd)
+}
+
 /// Reads the shared state through `f`. A poisoned lock still holds the last written
 /// state; reading it is harmless.
 fn peek<T>(shared: &SharedDevices, f: impl FnOnce(&EmulatedDevices) -> T) -> T {

@@ -1,6 +1,6 @@
 //! Emulated rudder servos.
 
-use super::{lock, peek, SharedDevices};
+use super::{command_servo, peek, SharedDevices};
 use crate::{RudderAngles, RudderServos, SetRudderError};
 
 /// Rudder servos that write [`super::EmulatedDevices::rudders`]; the position slews there.
@@ -19,11 +19,7 @@ impl EmulatedRudders {
 impl RudderServos for EmulatedRudders {
     fn set_angles(&mut self, angles: RudderAngles) -> Result<RudderAngles, SetRudderError> {
         let cmd = angles.clipped_command()?;
-        lock(&self.shared)
-            .map_err(SetRudderError::Device)?
-            .rudders
-            .commanded = cmd;
-        Ok(cmd)
+        command_servo(&self.shared, |d| &mut d.rudders, cmd).map_err(SetRudderError::Device)
     }
 
     fn commanded(&self) -> RudderAngles {

@@ -1,6 +1,6 @@
 //! Emulated sail servo.
 
-use super::{lock, peek, SharedDevices};
+use super::{command_servo, peek, SharedDevices};
 use crate::{clipped_sail_command, SailServo, SetSailError};
 
 /// A sail servo that writes [`super::EmulatedDevices::sail`]; the position slews there.
@@ -19,11 +19,7 @@ impl EmulatedSail {
 impl SailServo for EmulatedSail {
     fn set_angle(&mut self, deg: f64) -> Result<f64, SetSailError> {
         let cmd = clipped_sail_command(deg)?;
-        lock(&self.shared)
-            .map_err(SetSailError::Device)?
-            .sail
-            .commanded = cmd;
-        Ok(cmd)
+        command_servo(&self.shared, |d| &mut d.sail, cmd).map_err(SetSailError::Device)
     }
 
     fn commanded(&self) -> f64 {

@@ -43,35 +43,30 @@ fn state(s: &SharedDevices) -> std::sync::MutexGuard<'_, EmulatedDevices> {
     s.lock().unwrap()
 }
 
-pub type Rudders = Emulated<EmulatedRudders, RudderAngles>;
+/// The harness `$name` of an emulated servo driver `$dut` (the `$servo` of the shared
+/// state, positions of type `$angle`): each step's command is checked as the state holds
+/// it, exactly, and the servo settles by slewing for 10 s.
+macro_rules! servo_harness {
+    ($name:ident: $harness:ident for $dut:ident, $angle:ty, $servo:ident) => {
+        pub type $name = Emulated<$dut, $angle>;
 
-impl RudderHarness for Rudders {
-    const ACTUAL_TOLERANCE_DEG: f64 = 0.0;
-    fn new(expected: &[RudderAngles]) -> Self {
-        Self::build(EmulatedRudders::new, expected)
-    }
-    fn check_step(&mut self, i: usize) {
-        assert_eq!(state(&self.shared).rudders.commanded, self.expected[i]);
-    }
-    fn settle(&mut self) {
-        state(&self.shared).advance(10.0);
-    }
+        impl $harness for $name {
+            const ACTUAL_TOLERANCE_DEG: f64 = 0.0;
+            fn new(expected: &[$angle]) -> Self {
+                Self::build($dut::new, expected)
+            }
+            fn check_step(&mut self, i: usize) {
+                assert_eq!(state(&self.shared).$servo.commanded, self.expected[i]);
+            }
+            fn settle(&mut self) {
+                state(&self.shared).advance(10.0);
+            }
+        }
+    };
 }
 
-pub type Sail = Emulated<EmulatedSail, f64>;
-
-impl SailHarness for Sail {
-    const ACTUAL_TOLERANCE_DEG: f64 = 0.0;
-    fn new(expected: &[f64]) -> Self {
-        Self::build(EmulatedSail::new, expected)
-    }
-    fn check_step(&mut self, i: usize) {
-        assert_eq!(state(&self.shared).sail.commanded, self.expected[i]);
-    }
-    fn settle(&mut self) {
-        state(&self.shared).advance(10.0);
-    }
-}
+servo_harness!(Rudders: RudderHarness for EmulatedRudders, RudderAngles, rudders);
+servo_harness!(Sail: SailHarness for EmulatedSail, f64, sail);
 
 pub type Motors = Emulated<EmulatedMotors, MotorOutput>;
 

@@ -8,7 +8,7 @@ use sailbench_hal::emulated::PowerTruth;
 use sailbench_hal::real::{
     Bno055Compass, Ina219Power, Pca9685Motors, Pca9685Rudders, Pca9685Sail, PwmBoard,
 };
-use sailbench_hal::rig::{PinTable, ServoChannel};
+use sailbench_hal::rig::{Pca9685Table, PinTable, ServoChannel};
 use sailbench_hal::RudderAngles;
 
 use crate::suite::compass::CompassHarness;
@@ -62,14 +62,19 @@ fn servo_pulse(addr: u8, s: &ServoChannel, deg: f64) -> Transaction {
     )
 }
 
-/// A PWM board over a mock expecting its init and then `then`.
-fn board(t: &PinTable, then: Vec<Transaction>) -> (Mock, PwmBoard<Mock>) {
+/// The shipped table, and a PWM board over a mock expecting its init and then, step by
+/// step, the transactions `step` gives for each of `expected` on the table's PCA9685.
+fn board<E>(
+    expected: &[E],
+    step: impl Fn(&Pca9685Table, &E) -> Vec<Transaction>,
+) -> (PinTable, Mock, PwmBoard<Mock>) {
+    let t = table();
     let p = &t.pca9685;
-    let mut tx = wire::pca_init(p.address, &channels(t));
-    tx.extend(then);
+    let mut tx = wire::pca_init(p.address, &channels(&t));
+    tx.extend(expected.iter().flat_map(|e| step(p, e)));
     let mock = Mock::new(&tx);
-    let b = PwmBoard::init(mock.clone(), p.address, p.timing(), &channels(t)).expect("init");
-    (mock, b)
+    let b = PwmBoard::init(mock.clone(), p.address, p.timing(), &channels(&t)).expect("init");
+    (t, mock, b)
 }
 
 pub type Rudders = Real<Pca9685Rudders<Mock>>;
@@ -78,18 +83,13 @@ impl RudderHarness for Rudders {
     /// 4.88 us ticks over 12.5 us per degree: half a tick is 0.2 degrees.
     const ACTUAL_TOLERANCE_DEG: f64 = 0.2;
     fn new(expected: &[RudderAngles]) -> Self {
-        let t = table();
+        let (t, mock, b) = board(expected, |p, e| {
+            vec![
+                servo_pulse(p.address, &p.left_rudder, e.left_deg),
+                servo_pulse(p.address, &p.right_rudder, e.right_deg),
+            ]
+        });
         let p = &t.pca9685;
-        let tx = expected
-            .iter()
-            .flat_map(|e| {
-                [
-                    servo_pulse(p.address, &p.left_rudder, e.left_deg),
-                    servo_pulse(p.address, &p.right_rudder, e.right_deg),
-                ]
-            })
-            .collect();
-        let (mock, b) = board(&t, tx);
         let dut = Pca9685Rudders::new(
             b,
             (p.left_rudder.channel, p.left_rudder.pulse_map()),
@@ -107,13 +107,8 @@ impl SailHarness for Sail {
     /// 4.88 us ticks over 5.56 us per degree.
     const ACTUAL_TOLERANCE_DEG: f64 = 0.45;
     fn new(expected: &[f64]) -> Self {
-        let t = table();
+        let (t, mock, b) = board(expected, |p, e| vec![servo_pulse(p.address, &p.sail, *e)]);
         let p = &t.pca9685;
-        let tx = expected
-            .iter()
-            .map(|e| servo_pulse(p.address, &p.sail, *e))
-            .collect();
-        let (mock, b) = board(&t, tx);
         let dut = Pca9685Sail::new(b, p.sail.channel, p.sail.pulse_map());
         Real { mock, dut }
     }
@@ -125,14 +120,11 @@ pub type Motors = Real<Pca9685Motors<Mock>>;
 
 impl MotorHarness for Motors {
     fn new(expected: &[MotorOutput]) -> Self {
-        let t = table();
-        let p = &t.pca9685;
-        let (l, r) = (p.left_esc, p.right_esc);
         let esc_us = |stop: f64, full: f64, d: f64| stop + d * (full - stop);
-        let tx = expected
-            .iter()
-            .flat_map(|e| match e {
-                MotorOutput::Duty(d) => [
+        let (t, mock, b) = board(expected, |p, e| {
+            let (l, r) = (p.left_esc, p.right_esc);
+            match e {
+                MotorOutput::Duty(d) => vec![
                     wire::pca_pulse(
                         p.address,
                         l.channel,
@@ -144,13 +136,13 @@ impl MotorHarness for Motors {
                         esc_us(r.stop_pulse_us, r.full_pulse_us, d.right),
                     ),
                 ],
-                MotorOutput::Off => [
+                MotorOutput::Off => vec![
                     wire::pca_off(p.address, l.channel),
                     wire::pca_off(p.address, r.channel),
                 ],
-            })
-            .collect();
-        let (mock, b) = board(&t, tx);
+            }
+        });
+        let (l, r) = (t.pca9685.left_esc, t.pca9685.right_esc);
         let dut = Pca9685Motors::new(b, (l.channel, l.pulse_map()), (r.channel, r.pulse_map()));
         Real { mock, dut }
     }

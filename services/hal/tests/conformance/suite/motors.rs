@@ -22,6 +22,21 @@ const fn duty(left: f64, right: f64) -> MotorDuty {
     MotorDuty { left, right }
 }
 
+/// A device under test armed (step 0: at zero) and then driven at `d` (step 1), whose
+/// third output must be `last`.
+fn armed_and_driven<H: MotorHarness>(d: MotorDuty, last: MotorOutput) -> H {
+    let mut h = H::new(&[
+        MotorOutput::Duty(MotorDuty::ZERO),
+        MotorOutput::Duty(d),
+        last,
+    ]);
+    h.dut().arm().unwrap();
+    h.check_step(0);
+    h.dut().set_duty(d).unwrap();
+    h.check_step(1);
+    h
+}
+
 pub fn starts_disarmed_and_ignores_duty<H: MotorHarness>() {
     let mut h = H::new(&[]);
     assert!(!h.dut().is_armed());
@@ -53,16 +68,7 @@ pub fn arm_starts_at_zero_and_duty_is_clipped<H: MotorHarness>() {
 }
 
 pub fn safe_state_zeroes_the_motors_and_keeps_them_armed<H: MotorHarness>() {
-    let exp = [
-        MotorOutput::Duty(MotorDuty::ZERO),
-        MotorOutput::Duty(duty(0.6, 0.3)),
-        MotorOutput::Duty(MotorDuty::ZERO),
-    ];
-    let mut h = H::new(&exp);
-    h.dut().arm().unwrap();
-    h.check_step(0);
-    h.dut().set_duty(duty(0.6, 0.3)).unwrap();
-    h.check_step(1);
+    let mut h: H = armed_and_driven(duty(0.6, 0.3), MotorOutput::Duty(MotorDuty::ZERO));
     h.dut().safe_state().unwrap();
     assert_eq!(h.dut().duty(), MotorDuty::ZERO);
     assert!(h.dut().is_armed());
@@ -79,16 +85,7 @@ pub fn safe_state_when_disarmed_keeps_them_off<H: MotorHarness>() {
 }
 
 pub fn disarm_stops_and_later_duty_is_ignored<H: MotorHarness>() {
-    let exp = [
-        MotorOutput::Duty(MotorDuty::ZERO),
-        MotorOutput::Duty(duty(0.9, 0.9)),
-        MotorOutput::Off,
-    ];
-    let mut h = H::new(&exp);
-    h.dut().arm().unwrap();
-    h.check_step(0);
-    h.dut().set_duty(duty(0.9, 0.9)).unwrap();
-    h.check_step(1);
+    let mut h: H = armed_and_driven(duty(0.9, 0.9), MotorOutput::Off);
     h.dut().disarm().unwrap();
     assert!(!h.dut().is_armed());
     h.check_step(2);
