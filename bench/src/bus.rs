@@ -56,6 +56,29 @@ struct Figures {
     msgs_per_s: f64,
 }
 
+/// The figures of a measurement without a throughput burst: latency only.
+fn latency_only(lat: anyhow::Result<Vec<u64>>) -> anyhow::Result<Figures> {
+    let (p50, p99) = percentiles(lat?);
+    Ok(Figures {
+        p50_ns: p50,
+        p99_ns: p99,
+        msgs_per_s: f64::NAN,
+    })
+}
+
+/// A helper thread of a measurement (echo, bridge), run until told to stop.
+type Helper = std::thread::JoinHandle<anyhow::Result<()>>;
+
+/// Tells the helper threads to stop and waits for each in turn, failing on the first that
+/// failed or panicked (named).
+fn stop_and_join(stop: &AtomicBool, helpers: Vec<(&str, Helper)>) -> anyhow::Result<()> {
+    stop.store(true, Ordering::Relaxed);
+    for (name, h) in helpers {
+        h.join().map_err(|_| anyhow::anyhow!("{name} panicked"))??;
+    }
+    Ok(())
+}
+
 fn best(a: Figures, b: Figures) -> Figures {
     if a.p50_ns <= b.p50_ns {
         a
@@ -109,13 +132,13 @@ fn zcfg(rig: &str, listen: Option<u16>, connect: Option<u16>) -> BusConfig {
         rig: rig.into(),
         ..BusConfig::default()
     };
+    let loopback = |port: Option<u16>| {
+        port.map(|p| vec![format!("tcp/127.0.0.1:{p}")])
+            .unwrap_or_default()
+    };
     c.zenoh.mode = ZenohMode::Peer;
-    c.zenoh.listen = listen
-        .map(|p| vec![format!("tcp/127.0.0.1:{p}")])
-        .unwrap_or_default();
-    c.zenoh.connect = connect
-        .map(|p| vec![format!("tcp/127.0.0.1:{p}")])
-        .unwrap_or_default();
+    c.zenoh.listen = loopback(listen);
+    c.zenoh.connect = loopback(connect);
     c
 }
 
@@ -159,9 +182,7 @@ fn ours(a: Bus, b: Bus, a2: Bus, b2: Bus, rounds: usize, burst: usize) -> anyhow
         || Ok(sub.try_recv()?.map(|m| m.header.time_ns)),
         rounds,
     );
-    stop.store(true, Ordering::Relaxed);
-    echo.join()
-        .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    stop_and_join(&stop, vec![("echo thread", echo)])?;
     let (p50, p99) = percentiles(lat?);
     // Throughput: a burst from this thread, counted by a receiving thread.
     let rx_node = Node::new(&a, "bench-rx")?;
@@ -263,19 +284,36 @@ fn raw_iceoryx2<S: iceoryx2::service::Service>(
         || Ok(sub.receive()?.map(|s| s.payload().header.time_ns)),
         rounds,
     );
-    stop.store(true, Ordering::Relaxed);
-    echo.join()
-        .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
-    let (p50, p99) = percentiles(lat?);
-    Ok(Figures {
-        p50_ns: p50,
-        p99_ns: p99,
-        msgs_per_s: f64::NAN,
-    })
+    stop_and_join(&stop, vec![("echo thread", echo)])?;
+    latency_only(lat)
+}
+
+type RawZenohSub =
+    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
+
+/// One end of the raw zenoh baseline on `session`: a subscriber on `hear` and a blocking,
+/// express publisher on `say`, plain zenoh otherwise.
+fn raw_zenoh_ends(
+    session: &zenoh::Session,
+    hear: &'static str,
+    say: &'static str,
+) -> anyhow::Result<(RawZenohSub, zenoh::pubsub::Publisher<'static>)> {
+    use zenoh::qos::CongestionControl;
+    use zenoh::Wait;
+    let sub = session
+        .declare_subscriber(hear)
+        .wait()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let publ = session
+        .declare_publisher(say)
+        .congestion_control(CongestionControl::Block)
+        .express(true)
+        .wait()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok((sub, publ))
 }
 
 fn raw_zenoh(port: u16, rounds: usize) -> anyhow::Result<Figures> {
-    use zenoh::qos::CongestionControl;
     use zenoh::Wait;
     let open = |listen: bool| -> anyhow::Result<zenoh::Session> {
         let c = zcfg("raw", listen.then_some(port), (!listen).then_some(port));
@@ -287,16 +325,7 @@ fn raw_zenoh(port: u16, rounds: usize) -> anyhow::Result<Figures> {
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = Arc::clone(&stop);
     let echo = std::thread::spawn(move || -> anyhow::Result<()> {
-        let sub = other
-            .declare_subscriber("raw/ping")
-            .wait()
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        let publ = other
-            .declare_publisher("raw/pong")
-            .congestion_control(CongestionControl::Block)
-            .express(true)
-            .wait()
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let (sub, publ) = raw_zenoh_ends(&other, "raw/ping", "raw/pong")?;
         while !stop2.load(Ordering::Relaxed) {
             match sub.try_recv() {
                 Ok(Some(s)) => publ
@@ -308,16 +337,7 @@ fn raw_zenoh(port: u16, rounds: usize) -> anyhow::Result<Figures> {
         }
         Ok(())
     });
-    let publ = main
-        .declare_publisher("raw/ping")
-        .congestion_control(CongestionControl::Block)
-        .express(true)
-        .wait()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let sub = main
-        .declare_subscriber("raw/pong")
-        .wait()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (sub, publ) = raw_zenoh_ends(&main, "raw/pong", "raw/ping")?;
     std::thread::sleep(Duration::from_millis(500));
     let mut buf = Vec::new();
     let lat = pingpong(
@@ -335,15 +355,8 @@ fn raw_zenoh(port: u16, rounds: usize) -> anyhow::Result<Figures> {
         },
         rounds,
     );
-    stop.store(true, Ordering::Relaxed);
-    echo.join()
-        .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
-    let (p50, p99) = percentiles(lat?);
-    Ok(Figures {
-        p50_ns: p50,
-        p99_ns: p99,
-        msgs_per_s: f64::NAN,
-    })
+    stop_and_join(&stop, vec![("echo thread", echo)])?;
+    latency_only(lat)
 }
 
 /// iceoryx2 -> bridge -> zenoh -> echo -> zenoh -> bridge -> iceoryx2; one-way = half.
@@ -398,18 +411,11 @@ fn bridge_path(
         },
         rounds,
     );
-    stop.store(true, Ordering::Relaxed);
-    bridge
-        .join()
-        .map_err(|_| anyhow::anyhow!("bridge thread panicked"))??;
-    echo.join()
-        .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
-    let (p50, p99) = percentiles(lat?);
-    Ok(Figures {
-        p50_ns: p50,
-        p99_ns: p99,
-        msgs_per_s: f64::NAN,
-    })
+    stop_and_join(
+        &stop,
+        vec![("bridge thread", bridge), ("echo thread", echo)],
+    )?;
+    latency_only(lat)
 }
 
 /// Measures and writes the figures (one JSON object with `json`) to `out`; `exe` is the

@@ -206,12 +206,7 @@ impl BusConfig {
 
     /// Checks the values serde cannot.
     pub fn validate(&self) -> Result<(), BusError> {
-        let rig_ok = !self.rig.is_empty()
-            && self
-                .rig
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-        if !rig_ok {
+        if !is_plain_name(&self.rig, &['-', '_']) {
             return Err(BusError::Config {
                 key: "rig".into(),
                 value: self.rig.clone(),
@@ -219,12 +214,7 @@ impl BusConfig {
             });
         }
         let prefix = &self.iceoryx2.prefix;
-        if prefix.is_empty()
-            || prefix.len() > 32
-            || !prefix
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
-        {
+        if prefix.len() > 32 || !is_plain_name(prefix, &['_', '-', '.']) {
             return Err(BusError::Config {
                 key: "iceoryx2.prefix".into(),
                 value: prefix.clone(),
@@ -238,6 +228,15 @@ impl BusConfig {
     pub fn zenoh_key(&self, topic: &str) -> String {
         format!("sailbench/{}/{}", self.rig, topic)
     }
+}
+
+/// `s` is not empty and is made only of ASCII letters, digits and the characters of `also`:
+/// the rule for the names that become part of keys and file names (a rig's, an iceoryx2
+/// prefix).
+pub fn is_plain_name(s: &str, also: &[char]) -> bool {
+    !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || also.contains(&c))
 }
 
 #[cfg(test)]

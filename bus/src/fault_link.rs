@@ -1056,43 +1056,32 @@ mod tests {
             down: Faults::default(),
             seed: 1,
         };
+        // The message a link of `protocol` whose upstream has `up` is refused with.
+        let refusal = |protocol, up| cfg(protocol, up).validate().unwrap_err().to_string();
         let reorder = Faults {
             reorder: 0.1,
             ..Faults::default()
         };
-        let e = cfg(Protocol::Tcp, reorder)
-            .validate()
-            .unwrap_err()
-            .to_string();
+        let e = refusal(Protocol::Tcp, reorder);
         assert!(
             e.contains("up.reorder = 0.1") && e.contains("needs udp"),
             "{e}"
         );
         assert!(cfg(Protocol::Udp, reorder).validate().is_ok());
-        let e = cfg(
-            Protocol::Udp,
-            Faults {
-                drop: f64::NAN,
-                ..Faults::default()
-            },
-        )
-        .validate()
-        .unwrap_err()
-        .to_string();
+        let nan_drop = Faults {
+            drop: f64::NAN,
+            ..Faults::default()
+        };
+        let e = refusal(Protocol::Udp, nan_drop);
         assert!(
             e.contains("up.drop = NaN") && e.contains("probability"),
             "{e}"
         );
-        let e = cfg(
-            Protocol::Udp,
-            Faults {
-                rate_bytes_s: Some(0),
-                ..Faults::default()
-            },
-        )
-        .validate()
-        .unwrap_err()
-        .to_string();
+        let no_rate = Faults {
+            rate_bytes_s: Some(0),
+            ..Faults::default()
+        };
+        let e = refusal(Protocol::Udp, no_rate);
         assert!(e.contains("up.rate = 0"), "{e}");
     }
 
@@ -1117,17 +1106,28 @@ mod tests {
         }
     }
 
-    fn tcp_link(up: Faults, down: Faults) -> (FaultLink, std::net::TcpListener) {
-        let server = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-        let link = FaultLink::start(LinkConfig {
-            protocol: Protocol::Tcp,
+    /// A link of `protocol` listening on a free loopback port, forwarding to `to`.
+    fn loopback_link(
+        protocol: Protocol,
+        to: std::net::SocketAddr,
+        up: Faults,
+        down: Faults,
+        seed: u64,
+    ) -> FaultLink {
+        FaultLink::start(LinkConfig {
+            protocol,
             listen: "127.0.0.1:0".parse().unwrap(),
-            to: server.local_addr().unwrap(),
+            to,
             up,
             down,
-            seed: 3,
+            seed,
         })
-        .unwrap();
+        .unwrap()
+    }
+
+    fn tcp_link(up: Faults, down: Faults) -> (FaultLink, std::net::TcpListener) {
+        let server = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let link = loopback_link(Protocol::Tcp, server.local_addr().unwrap(), up, down, 3);
         (link, server)
     }
 
@@ -1234,15 +1234,13 @@ mod tests {
 
     fn udp_link(up: Faults) -> (FaultLink, std::net::UdpSocket, std::net::UdpSocket) {
         let server = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-        let link = FaultLink::start(LinkConfig {
-            protocol: Protocol::Udp,
-            listen: "127.0.0.1:0".parse().unwrap(),
-            to: server.local_addr().unwrap(),
+        let link = loopback_link(
+            Protocol::Udp,
+            server.local_addr().unwrap(),
             up,
-            down: Faults::default(),
-            seed: 5,
-        })
-        .unwrap();
+            Faults::default(),
+            5,
+        );
         let client = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
         client.connect(link.local_addr()).unwrap();
         for x in [&client, &server] {

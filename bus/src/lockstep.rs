@@ -532,6 +532,26 @@ impl Retire {
     }
 }
 
+/// What the steps of one lockstep run build up: its report, when they began, and the
+/// answers of the step in progress (reused from step to step).
+struct RunSteps {
+    report: ClockReport,
+    run_start: Instant,
+    local_answers: Vec<(u32, [u64; TOPIC_SLOTS])>,
+    answered: HashSet<u32>,
+}
+
+impl RunSteps {
+    fn begin(spec: &RunSpec, participants: usize) -> Self {
+        Self {
+            local_answers: Vec::new(),
+            report: ClockReport::for_steps(spec),
+            run_start: Instant::now(),
+            answered: HashSet::with_capacity(participants),
+        }
+    }
+}
+
 impl std::fmt::Debug for Clock {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Clock")
@@ -916,36 +936,29 @@ impl Clock {
         mut done: impl FnMut(u64) -> Result<bool, BusError>,
         mut local: impl FnMut(&ClockTick, &mut Vec<(u32, [u64; TOPIC_SLOTS])>) -> Result<(), E>,
     ) -> Result<ClockReport, E> {
-        let mut local_answers = Vec::new();
-        let mut report = ClockReport::for_steps(spec);
-        let run_start = Instant::now();
-        let mut answered: HashSet<u32> = HashSet::with_capacity(self.participants);
+        let mut run = RunSteps::begin(spec, self.participants);
         for step in 0..spec.steps {
             let now_ns = step * spec.dt_ns;
             let sent = Instant::now();
             self.take_retired();
             let tick = self.send_tick(step, now_ns, spec.dt_ns, ClockMode::Lockstep)?;
-            answered.clear();
-            local(&tick, &mut local_answers)?;
-            self.take_local(&mut local_answers, &mut answered);
-            self.collect(step, &mut answered, sent, spec)?;
-            self.stepped(&mut report, step, now_ns, sent, spec)?;
-            report.steps += 1;
+            run.answered.clear();
+            local(&tick, &mut run.local_answers)?;
+            self.take_local(&mut run.local_answers, &mut run.answered);
+            self.collect(step, &mut run.answered, sent, spec)?;
+            self.stepped(&mut run.report, step, now_ns, sent, spec)?;
+            run.report.steps += 1;
             if done(step)? {
                 break;
             }
         }
-        Ok(self.end_steps(report, run_start, spec)?)
+        Ok(self.end_steps(run, spec)?)
     }
 
     /// Ends a lockstep run's steps: the report's wall time, then the stop tick.
-    fn end_steps(
-        &mut self,
-        mut report: ClockReport,
-        run_start: Instant,
-        spec: &RunSpec,
-    ) -> Result<ClockReport, BusError> {
-        report.wall_s = run_start.elapsed().as_secs_f64();
+    fn end_steps(&mut self, run: RunSteps, spec: &RunSpec) -> Result<ClockReport, BusError> {
+        let mut report = run.report;
+        report.wall_s = run.run_start.elapsed().as_secs_f64();
         tracing::debug!(
             steps = report.steps,
             wall_s = report.wall_s,
@@ -967,10 +980,7 @@ impl Clock {
         mut done: impl FnMut(u64) -> Result<bool, BusError>,
         mut local: impl FnMut(&ClockTick, &mut Vec<(u32, [u64; TOPIC_SLOTS])>) -> Result<(), RunError>,
     ) -> Result<ClockReport, RunError> {
-        let mut local_answers = Vec::new();
-        let mut report = ClockReport::for_steps(spec);
-        let run_start = Instant::now();
-        let mut answered: HashSet<u32> = HashSet::with_capacity(self.participants);
+        let mut run = RunSteps::begin(spec, self.participants);
         let mode = ClockMode::LockstepOneHop;
         self.take_retired();
         if spec.steps > 0 {
@@ -983,14 +993,14 @@ impl Clock {
             let started = Instant::now();
             if step > 0 {
                 // `answered` holds the members' answers of the step before.
-                self.collect(step - 1, &mut answered, started, spec)?;
+                self.collect(step - 1, &mut run.answered, started, spec)?;
             }
             let tick = tick_at(step, now_ns, spec.dt_ns, mode, self.watermarks(None));
-            local(&tick, &mut local_answers)?;
-            answered.clear();
-            self.take_local(&mut local_answers, &mut answered);
-            self.stepped(&mut report, step, now_ns, started, spec)?;
-            report.steps += 1;
+            local(&tick, &mut run.local_answers)?;
+            run.answered.clear();
+            self.take_local(&mut run.local_answers, &mut run.answered);
+            self.stepped(&mut run.report, step, now_ns, started, spec)?;
+            run.report.steps += 1;
             last = Some(step);
             if done(step)? || step + 1 == spec.steps {
                 break;
@@ -1007,9 +1017,9 @@ impl Clock {
         }
         if let Some(step) = last {
             // The other process's last step: what it published in it is in before the end.
-            self.collect(step, &mut answered, Instant::now(), spec)?;
+            self.collect(step, &mut run.answered, Instant::now(), spec)?;
         }
-        Ok(self.end_steps(report, run_start, spec)?)
+        Ok(self.end_steps(run, spec)?)
     }
 
     /// Takes the answers of the members the clock's thread stepped.
@@ -1177,13 +1187,19 @@ mod tests {
             .collect()
     }
 
+    /// A clock on `bus` for the participants `names` (as many as there are names), waiting
+    /// `wait` for them.
+    fn named_clock(bus: &Bus, names: &[&str], wait: Duration) -> Clock {
+        Clock::new(bus, names.len(), wait)
+            .expect("clock")
+            .with_names(names.iter().copied())
+    }
+
     #[test]
     fn a_join_timeout_names_the_participants_that_did_not_join() {
         let bus = Bus::in_process();
         let wait = Duration::from_millis(300);
-        let mut clock = Clock::new(&bus, 4, wait)
-            .expect("clock")
-            .with_names(["physics", "devices", "motor", "report"]);
+        let mut clock = named_clock(&bus, &["physics", "devices", "motor", "report"], wait);
         let joined = join(&bus, &["physics", "report"], wait);
         let e = clock.wait_ready().expect_err("two never join").to_string();
         assert!(
@@ -1396,9 +1412,7 @@ mod tests {
     fn a_participant_that_stops_answering_is_named_by_the_step_timeout() {
         let bus = Bus::in_process();
         let wait = Duration::from_secs(10);
-        let mut clock = Clock::new(&bus, 2, wait)
-            .expect("clock")
-            .with_names(["steady", "flaky"]);
+        let mut clock = named_clock(&bus, &["steady", "flaky"], wait);
         // The steady one gives up 2 s after the clock stops ticking.
         let steady = join(&bus, &["steady"], Duration::from_secs(2));
         let mut node = Node::new(&bus, "flaky").expect("node");
@@ -1434,9 +1448,7 @@ mod tests {
     fn a_retired_participant_is_not_waited_for() {
         let bus = Bus::in_process();
         let wait = Duration::from_secs(10);
-        let mut clock = Clock::new(&bus, 2, wait)
-            .expect("clock")
-            .with_names(["steady", "gone"]);
+        let mut clock = named_clock(&bus, &["steady", "gone"], wait);
         let retire = clock.retire_handle();
         let steady = join(&bus, &["steady"], wait);
         let mut node = Node::new(&bus, "gone").expect("node");
@@ -1469,9 +1481,7 @@ mod tests {
     fn every_participant_joined_runs_and_stops() {
         let bus = Bus::in_process();
         let wait = Duration::from_secs(10);
-        let mut clock = Clock::new(&bus, 2, wait)
-            .expect("clock")
-            .with_names(["a", "b"]);
+        let mut clock = named_clock(&bus, &["a", "b"], wait);
         let joined = join(&bus, &["a", "b"], wait);
         let report = clock
             .run_lockstep(&RunSpec::new(1_000_000, 5))
