@@ -239,33 +239,25 @@ pub fn grants(role: &Role, all: &BTreeSet<String>, rig: &str) -> Vec<Grant> {
         add(Flow::Ingress, "declare_subscriber", key(t));
         add(Flow::Egress, "put", key(t));
     }
-    for p in &role.processes {
-        let p = chunk(p);
-        add(
-            Flow::Ingress,
-            "liveliness_token",
-            key(&format!("_link/{p}/*")),
-        );
-        add(
-            Flow::Ingress,
-            "declare_queryable",
-            key(&format!("_ping/{p}/*")),
-        );
-        add(Flow::Ingress, "reply", key(&format!("_ping/{p}/*")));
-        add(Flow::Egress, "query", key(&format!("_ping/{p}/*")));
-    }
-    for p in &role.watches {
-        let p = chunk(p);
-        add(
-            Flow::Ingress,
-            "declare_liveliness_subscriber",
-            key(&format!("_link/{p}/*")),
-        );
-        add(
-            Flow::Egress,
-            "liveliness_token",
-            key(&format!("_link/{p}/*")),
-        );
+    // Each of the role's own processes holds its liveliness token and answers pings; it
+    // subscribes to the liveliness of each process it watches.
+    let own = [
+        (Flow::Ingress, "liveliness_token", "_link"),
+        (Flow::Ingress, "declare_queryable", "_ping"),
+        (Flow::Ingress, "reply", "_ping"),
+        (Flow::Egress, "query", "_ping"),
+    ];
+    let watching = [
+        (Flow::Ingress, "declare_liveliness_subscriber", "_link"),
+        (Flow::Egress, "liveliness_token", "_link"),
+    ];
+    for (processes, rules) in [(&role.processes, &own[..]), (&role.watches, &watching[..])] {
+        for p in processes {
+            let p = chunk(p);
+            for &(flow, message, kind) in rules {
+                add(flow, message, key(&format!("{kind}/{p}/*")));
+            }
+        }
     }
     for o in &role.fetches {
         add(Flow::Ingress, "query", key(&format!("_offer/{}", chunk(o))));
@@ -528,12 +520,7 @@ mod tests {
 
     fn rules(rig: &str) -> AccessRules {
         let rig = Rig::resolve(rig).expect("shipped rig");
-        let acl = rig
-            .spec
-            .zenoh
-            .as_ref()
-            .and_then(|z| z.acl.clone())
-            .expect("a secured rig");
+        let acl = rig.spec.acl().cloned().expect("a secured rig");
         AccessRules::of(&Layout::of(rig), &acl, "pool").expect("rules")
     }
 

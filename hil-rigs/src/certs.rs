@@ -248,7 +248,7 @@ pub fn make(
     force: bool,
 ) -> Result<Vec<String>, MakeError> {
     for (i, n) in names.iter().enumerate() {
-        if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
+        if !sailbench_bus::config::is_plain_name(n, &['-']) {
             return Err(MakeError::Name(format!(
                 "{n:?}: expected letters, digits and '-'"
             )));

@@ -12,9 +12,52 @@ use crate::EmulationSetup;
 pub struct BoatDevices<R, S, M, P, C> {
     feed: Option<EmulatedFeed>,
     dev: DeviceService<R, S, M, P, C>,
+    watch: Watch,
+}
+
+/// What the device process watches beside the device service, whatever its drivers: the
+/// link to the PC, and the foreign commands it has reported.
+#[derive(Default)]
+struct Watch {
     link: Option<(LinkWatch, String)>,
     /// Foreign (topic, source) pairs already reported.
     reported: std::collections::BTreeSet<(&'static str, u32, u64)>,
+}
+
+impl Watch {
+    /// Whether the watched peer has vanished since the last call (its latest event is a
+    /// loss), which is printed.
+    fn link_lost(&mut self) -> bool {
+        let Some((watch, peer)) = &self.link else {
+            return false;
+        };
+        let mut lost = None;
+        while let Some(ev) = watch.try_next() {
+            match ev {
+                LinkEvent::Down { process, zid } if &process == peer => lost = Some(zid),
+                LinkEvent::Up { process, .. } if &process == peer => lost = None,
+                _ => {}
+            }
+        }
+        if let Some(zid) = &lost {
+            println!("devices: link to '{peer}' ({zid}) lost");
+        }
+        lost.is_some()
+    }
+
+    /// Prints each (topic, source) of `foreign` whose commands were ignored: at the first,
+    /// and as the count passes each power of ten.
+    fn report_foreign(&mut self, foreign: &std::collections::BTreeMap<(&'static str, u32), u64>) {
+        for (&(topic, source), &n) in foreign {
+            // The first one, then at 10, 100, ... so the count shows while it goes on.
+            let step = 10u64.pow(n.max(1).ilog10());
+            if self.reported.insert((topic, source, step)) {
+                println!(
+                    "devices: ignored {n} {topic} command(s) from source {source:08x} so far: not the rig's controller"
+                );
+            }
+        }
+    }
 }
 
 /// The sources the boat's devices obey: the rig's rudder, sail and motor controllers (the
@@ -34,53 +77,12 @@ impl<R, S, M, P, C> std::fmt::Debug for BoatDevices<R, S, M, P, C> {
     }
 }
 
-impl<R, S, M, P, C> BoatDevices<R, S, M, P, C>
-where
-    R: RudderServos + Send,
-    S: SailServo + Send,
-    M: Motors + Send,
-    P: PowerMonitor + Send,
-    C: Compass + Send,
-{
+impl<R, S, M, P, C> BoatDevices<R, S, M, P, C> {
     /// Engages the failsafe when the process `peer` (the PC's clock and router) vanishes
     /// from `watch`.
     pub fn watch_link(mut self, watch: LinkWatch, peer: &str) -> Self {
-        self.link = Some((watch, peer.to_string()));
+        self.watch.link = Some((watch, peer.to_string()));
         self
-    }
-
-    fn check_link(&mut self, now_ns: u64) -> Result<(), BusError> {
-        let Some((watch, peer)) = &self.link else {
-            return Ok(());
-        };
-        let mut lost = None;
-        while let Some(ev) = watch.try_next() {
-            match ev {
-                LinkEvent::Down { process, zid } if &process == peer => lost = Some(zid),
-                LinkEvent::Up { process, .. } if &process == peer => lost = None,
-                _ => {}
-            }
-        }
-        if let Some(zid) = lost {
-            println!("devices: link to '{peer}' ({zid}) lost");
-            let trip = self.dev.link_lost(now_ns)?;
-            report(trip);
-        }
-        Ok(())
-    }
-
-    /// Prints each (topic, source) whose commands were ignored: at the first, and as the
-    /// count passes each power of ten.
-    fn report_foreign(&mut self) {
-        for (&(topic, source), &n) in self.dev.foreign_commands() {
-            // The first one, then at 10, 100, ... so the count shows while it goes on.
-            let step = 10u64.pow(n.max(1).ilog10());
-            if self.reported.insert((topic, source, step)) {
-                println!(
-                    "devices: ignored {n} {topic} command(s) from source {source:08x} so far: not the rig's controller"
-                );
-            }
-        }
     }
 }
 
@@ -103,7 +105,9 @@ where
     C: Compass + Send,
 {
     fn step(&mut self, ctx: &StepCtx) -> Result<(), ServiceError> {
-        self.check_link(ctx.now_ns)?;
+        if self.watch.link_lost() {
+            report(self.dev.link_lost(ctx.now_ns)?);
+        }
         if let Some(feed) = &mut self.feed {
             feed.step(ctx)?;
         }
@@ -112,12 +116,14 @@ where
         if self.dev.failsafe().trips() > before {
             report(self.dev.last_trip());
         }
-        self.report_foreign();
+        self.watch.report_foreign(self.dev.foreign_commands());
         Ok(())
     }
 
     fn idle(&mut self, now_ns: u64) -> Result<(), ServiceError> {
-        self.check_link(now_ns)?;
+        if self.watch.link_lost() {
+            report(self.dev.link_lost(now_ns)?);
+        }
         report(self.dev.idle(now_ns)?);
         Ok(())
     }
@@ -158,8 +164,7 @@ pub fn emulated_devices(
             controller_sources(),
         )?
         .with_failsafe_timeout(timeout_ns),
-        link: None,
-        reported: Default::default(),
+        watch: Watch::default(),
     })
 }
 
@@ -200,7 +205,6 @@ pub fn real_devices(
             controller_sources(),
         )?
         .with_failsafe_timeout(timeout_ns),
-        link: None,
-        reported: Default::default(),
+        watch: Watch::default(),
     })
 }

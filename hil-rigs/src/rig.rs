@@ -423,7 +423,7 @@ impl Rig {
                 });
             }
             let z = self.spec.zenoh.as_ref();
-            let acl = z.and_then(|z| z.acl.as_ref());
+            let acl = self.spec.acl();
             let id = |name: &str, cns: Vec<String>| crate::certs::Identity {
                 name: name.to_string(),
                 common_names: cns,
@@ -488,6 +488,11 @@ impl Rig {
 }
 
 impl RigFile {
+    /// The access rules of `[zenoh.acl]`, if the rig has them.
+    pub fn acl(&self) -> Option<&AclSpec> {
+        self.zenoh.as_ref().and_then(|z| z.acl.as_ref())
+    }
+
     /// Places each of `sensors` that the file neither names nor leaves out (`without`) as
     /// the physics is placed: its side, transport, process and restart policy, emulated. A
     /// rig without the physics gets none of them (they read what the physics publishes).
@@ -514,12 +519,8 @@ impl RigFile {
             value: value.to_string(),
             expected: expected.to_string(),
         };
-        let name_ok = |n: &str| {
-            !n.is_empty()
-                && n.len() <= 32
-                && n.chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        };
+        let name_ok =
+            |n: &str| n.len() <= 32 && sailbench_bus::config::is_plain_name(n, &['-', '_']);
         if !name_ok(&self.name) {
             return Err(bad(
                 "name",
