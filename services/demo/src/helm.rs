@@ -15,16 +15,6 @@ pub(crate) struct Helm {
 
 const TACK_EVERY_NS: u64 = 10_000_000_000;
 
-fn wrap180(a: f64) -> f64 {
-    let mut a = a % 360.0;
-    if a > 180.0 {
-        a -= 360.0;
-    } else if a <= -180.0 {
-        a += 360.0;
-    }
-    a
-}
-
 impl Helm {
     pub(crate) fn new(node: &Node) -> Result<Self, BusError> {
         Ok(Self {
@@ -68,7 +58,7 @@ impl Service for Helm {
         let Some(heading) = self.heading else {
             return Ok(());
         };
-        let error = wrap180(self.setpoint - heading);
+        let error = sailbench_geometry::angle::wrap180(self.setpoint - heading);
         let d = (error - self.last_error) / ctx.dt_s();
         self.last_error = error;
         let u = 0.8 * error + 0.05 * d;
