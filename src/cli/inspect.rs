@@ -8,12 +8,12 @@ use sailbench_bus_schema::{dispatch_topic, Message, Topic};
 
 use super::bus_args::BusArgs;
 
-/// `sailbench nodes`.
+/// `sailbench nodes` and `sailbench topics`: a bus and how long to look at it.
 #[derive(Args, Debug)]
-pub struct NodesArgs {
+pub struct WindowArgs {
     #[command(flatten)]
     pub bus: BusArgs,
-    /// How long to listen for heartbeats, s.
+    /// How long to listen (`nodes`: for heartbeats; `topics`: to measure the rates), s.
     #[arg(long, default_value_t = 2.5)]
     pub window_s: f64,
     /// Print JSON.
@@ -21,18 +21,11 @@ pub struct NodesArgs {
     pub json: bool,
 }
 
+/// `sailbench nodes`.
+pub type NodesArgs = WindowArgs;
+
 /// `sailbench topics`.
-#[derive(Args, Debug)]
-pub struct TopicsArgs {
-    #[command(flatten)]
-    pub bus: BusArgs,
-    /// How long to measure, s.
-    #[arg(long, default_value_t = 2.5)]
-    pub window_s: f64,
-    /// Print JSON.
-    #[arg(long)]
-    pub json: bool,
-}
+pub type TopicsArgs = WindowArgs;
 
 /// `sailbench echo`.
 #[derive(Args, Debug)]
