@@ -14,6 +14,11 @@ use std::io::Write;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+/// How long a round trip may take before it counts as lost. Generous: on a loaded machine
+/// (a test suite on two cores) a process can be off the CPU for well over a second, and a
+/// round trip that comes back late is slow, not lost; its time is in the percentiles.
+const LOST_AFTER: Duration = Duration::from_secs(5);
+
 use anyhow::{anyhow, Context};
 use serde_json::json;
 use zenoh::qos::CongestionControl;
@@ -204,7 +209,7 @@ fn measure(link: &str, port: u16, certs: &Path, a: &LinksBench) -> anyhow::Resul
                 .wait()
                 .map_err(|e| anyhow!("{e}"))?;
             loop {
-                match pongs.recv_timeout(Duration::from_secs(1)) {
+                match pongs.recv_timeout(LOST_AFTER.saturating_sub(t0.elapsed())) {
                     Ok(Some(s))
                         if s.payload().to_bytes().len() == 8
                             && word(&s.payload().to_bytes(), 0) == i =>
