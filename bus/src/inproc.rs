@@ -192,7 +192,12 @@ pub struct PubPort<M> {
 
 impl<M> std::fmt::Debug for PubPort<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        crate::port::fmt_port(f, "PubPort", &self.topic, ("subscribers", self.links.len() as u64))
+        crate::port::fmt_port(
+            f,
+            "PubPort",
+            &self.topic,
+            ("subscribers", self.links.len() as u64),
+        )
     }
 }
 
@@ -285,7 +290,12 @@ pub struct SubPort<M: Message> {
 
 impl<M: Message> std::fmt::Debug for SubPort<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        crate::port::fmt_port(f, "SubPort", &self.topic, ("rings", self.rings.len() as u64))
+        crate::port::fmt_port(
+            f,
+            "SubPort",
+            &self.topic,
+            ("rings", self.rings.len() as u64),
+        )
     }
 }
 

@@ -188,7 +188,12 @@ pub struct Subscriber<M: Message> {
 
 impl<M: Message> std::fmt::Debug for Subscriber<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        fmt_port(f, "Subscriber", &self.topic.name(), ("received", self.received))
+        fmt_port(
+            f,
+            "Subscriber",
+            &self.topic.name(),
+            ("received", self.received),
+        )
     }
 }
 

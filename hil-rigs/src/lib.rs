@@ -17,8 +17,8 @@ pub mod zenoh_config;
 
 pub use emulation::{
     build_members, check_wind_agrees, load_physics, report_service, EmulationSetup, Faults, KillAt,
-    Members, RunOutput, RunPlan, SailError, SHIPPED_CONTROLLER_FILE,
-    SHIPPED_FORCE_MAP_FILE, SHIPPED_POOL_FILE,
+    Members, RunOutput, RunPlan, SailError, SHIPPED_CONTROLLER_FILE, SHIPPED_FORCE_MAP_FILE,
+    SHIPPED_POOL_FILE,
 };
 pub use layout::{layout_peers, Layout, Placed, Process, PC_PROCESS, PI_PROCESS, RUN_OFFER};
 pub use registry::{ServiceKind, BOAT, EMULATED_BENCH};

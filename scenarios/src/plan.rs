@@ -1067,7 +1067,10 @@ fn read_ref(file: &str, key: &str, value: &str, path: &Path) -> Result<String, P
             file,
             key,
             format!("{value:?}"),
-            &format!("a readable regular file (cannot read {}: {e})", path.display()),
+            &format!(
+                "a readable regular file (cannot read {}: {e})",
+                path.display()
+            ),
         )
     })
 }
@@ -1122,9 +1125,11 @@ pub fn setup_from_files(
     // The paths are the command line's, relative to the working directory: a "file" in it.
     let here = Path::new(".").join(COMMAND_LINE);
     let campaign = Campaign::expand(&here, String::new(), scenario, layout, "rig")?;
-    let run = campaign.runs.iter().next().ok_or_else(|| {
-        ScenarioError::from(invalid(COMMAND_LINE, "runs", "none", "one run"))
-    })?;
+    let run = campaign
+        .runs
+        .iter()
+        .next()
+        .ok_or_else(|| ScenarioError::from(invalid(COMMAND_LINE, "runs", "none", "one run")))?;
     Ok(run.setup)
 }
 

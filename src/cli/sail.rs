@@ -7,9 +7,9 @@ use clap::Args;
 use sailbench_bus::BackendKind;
 use sailbench_physics::{force_map, Params};
 use sailbench_rigs::{EmulationSetup, Layout, RunPlan, RunRecord};
-use sailbench_scenarios::format::BoatFiles;
 use sailbench_runner::sweep::{self, Sweep};
 use sailbench_runner::ProcessSettings;
+use sailbench_scenarios::format::BoatFiles;
 
 use anyhow::Context as _;
 

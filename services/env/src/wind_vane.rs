@@ -106,7 +106,10 @@ mod tests {
             if let (Some(p), Some(w)) = (self.pose.latest(now)?, self.wind.latest(now)?) {
                 // The same apparent wind reckoned in the pool frame: the air's velocity less
                 // the boat's, the direction it comes from less the heading.
-                let (h, f) = (p.heading_deg.to_radians(), f64::from(w.from_deg).to_radians());
+                let (h, f) = (
+                    p.heading_deg.to_radians(),
+                    f64::from(w.from_deg).to_radians(),
+                );
                 let speed = f64::from(w.speed_m_s);
                 let boat_x = p.surge_m_s * h.sin() + p.sway_m_s * h.cos();
                 let boat_y = p.surge_m_s * h.cos() - p.sway_m_s * h.sin();
@@ -130,7 +133,12 @@ mod tests {
         let vane = WindVaneParams::default();
         let seen = Arc::new(Mutex::new(Seen::default()));
         let node = |n: &str| Node::new(&bus, n).expect("node");
-        let (pn, an, vn, hn) = (node("physics"), node("actuators"), node("wind-vane"), node("helm"));
+        let (pn, an, vn, hn) = (
+            node("physics"),
+            node("actuators"),
+            node("wind-vane"),
+            node("helm"),
+        );
         let helm = Helm {
             rudder: hn.publisher(RUDDER_CMD).expect("pub"),
             sail: hn.publisher(SAIL_CMD).expect("pub"),
@@ -156,18 +164,28 @@ mod tests {
         let seen = seen.lock().expect("seen");
         // At the vane's rate.
         let rate = seen.vane.len() as f64 / seconds as f64;
-        assert!((rate - vane.rate_hz).abs() <= 0.2, "{rate} readings a second");
+        assert!(
+            (rate - vane.rate_hz).abs() <= 0.2,
+            "{rate} readings a second"
+        );
         // The wind came from all round the boat.
-        let (lo, hi) = seen.truth.iter().fold((180.0f64, -180.0f64), |(lo, hi), t| {
-            (lo.min(t.1), hi.max(t.1))
-        });
+        let (lo, hi) = seen
+            .truth
+            .iter()
+            .fold((180.0f64, -180.0f64), |(lo, hi), t| {
+                (lo.min(t.1), hi.max(t.1))
+            });
         assert!(hi - lo > 300.0, "apparent wind from {lo} to {hi} deg only");
         // Each reading against the apparent wind of its step, past the first second. The
         // vane's lag adds to its noise while the wind swings: allow its time constant's
         // worth of the swing on top of three standard deviations.
         let mut errors = Vec::new();
         for &(t, r) in seen.vane.iter().filter(|(t, _)| *t > 1_000_000_000) {
-            let at = seen.truth.iter().position(|x| x.0 + dt_ns == t).expect("truth");
+            let at = seen
+                .truth
+                .iter()
+                .position(|x| x.0 + dt_ns == t)
+                .expect("truth");
             let earlier = seen.truth[at.saturating_sub(15)].1;
             let swing = wrap180(seen.truth[at].1 - earlier).abs();
             let e = wrap180(r - seen.truth[at].1);

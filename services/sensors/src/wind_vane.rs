@@ -51,7 +51,10 @@ pub fn apparent_wind_angle_deg(
     // The air's velocity in the body frame (x to the bow, y to starboard): it moves toward
     // the direction opposite the one it comes from.
     let (s, c) = (wind_from_deg - heading_deg).to_radians().sin_cos();
-    let (ax, ay) = (-wind_speed_m_s * c - surge_m_s, -wind_speed_m_s * s - sway_m_s);
+    let (ax, ay) = (
+        -wind_speed_m_s * c - surge_m_s,
+        -wind_speed_m_s * s - sway_m_s,
+    );
     wrap180((-ay).atan2(-ax).to_degrees())
 }
 
@@ -140,10 +143,15 @@ mod tests {
         }
         assert!(readings.windows(2).all(|w| w[1] > w[0]), "{readings:?}");
         let end = *readings.last().expect("readings");
-        assert!((30.0..52.0).contains(&end), "{end} after about one time constant");
+        assert!(
+            (30.0..52.0).contains(&end),
+            "{end} after about one time constant"
+        );
         // One second at 50 steps a second gives ten readings.
         let mut v = WindVane::new(p, 1);
-        let n = (0..50).filter(|k| v.step(k * STEP_NS, 10.0).is_some()).count();
+        let n = (0..50)
+            .filter(|k| v.step(k * STEP_NS, 10.0).is_some())
+            .count();
         assert_eq!(n, 10);
         // Across the wrap: from 170 to -170 deg the short way, through 180.
         let mut v = WindVane::new(p, 1);
