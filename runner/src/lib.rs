@@ -11,6 +11,7 @@
 
 pub mod demo;
 pub mod node;
+pub mod pace;
 pub mod processes;
 mod recording;
 mod run;

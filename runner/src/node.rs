@@ -105,7 +105,7 @@ pub fn serve(
     })?;
     if let Some((server, speed)) = opts.live {
         let node = Node::new(bus, "live")?;
-        let svc = sailbench_recorder::live::paced_service(server, &node, speed)?;
+        let svc = crate::pace::paced_service(server, &node, speed)?;
         members.push((node, Box::new(svc)));
     }
     run_group(&mut members, opts.timeout)?;

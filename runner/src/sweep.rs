@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+use crate::pace::Pacer;
 use sailbench_bus::{Bus, Node, Service};
-use sailbench_recorder::live::{LiveServer, Pacer};
+use sailbench_recorder::live::LiveServer;
 use sailbench_rigs::{EmulationSetup, Layout, RunPlan, RunRecord, SailError};
 
 use crate::{recording_name, sail_run, ProcessSettings, RunEnv};

@@ -1,4 +1,4 @@
-//! `--live`: the Foxglove view of a run (pacing it is `sailbench_recorder::live::Pacer`).
+//! `--live`: the Foxglove view of a run (pacing it is `sailbench_runner::pace::Pacer`).
 
 use sailbench_recorder::live::{LiveServer, PoolScene};
 use sailbench_rigs::EmulationSetup;

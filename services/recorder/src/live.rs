@@ -30,13 +30,11 @@ use crate::cdr::JSON_MESSAGE_ENCODING;
 use crate::schema::{json_schema, JSON_SCHEMA_ENCODING};
 
 mod front;
-mod pace;
 
 pub use front::{
     HANDSHAKE_TIMEOUT, MAX_BAD_MESSAGES, MAX_CLIENTS, MAX_CLIENT_MESSAGE, MAX_ENTRIES, SDK_V1,
     WEBSOCKET_V1,
 };
-pub use pace::{paced_service, Paced, Pacer};
 
 /// Topics streamed as JSON, on channels named like the bus topics.
 pub const LIVE_TOPICS: &[usize] = &[

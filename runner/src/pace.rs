@@ -1,14 +1,14 @@
-//! Pacing a lockstep run to the wall clock for a person watching it live.
-//
-// The live view is watched in real time: the pacer reads the wall clock to hold the run back,
-// which no service of the run does.
+//! Pacing a lockstep run to the wall clock for a person watching it live. It is the
+//! runner's, beside the drivers' own waits: it reads the wall clock to hold the run back,
+//! which no service of the run does (the live view's service only publishes what the bus
+//! carries).
 #![allow(clippy::disallowed_methods)]
 
 use std::time::{Duration, Instant};
 
 use sailbench_bus::{Node, Service, ServiceError, StepCtx};
 
-use super::{LiveError, LiveServer, LiveService};
+use sailbench_recorder::live::{LiveError, LiveServer, LiveService};
 
 /// Holds a lockstep run to `speed` times the wall clock: the run is let go no faster than
 /// sim time / speed.
