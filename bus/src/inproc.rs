@@ -345,17 +345,24 @@ impl<M: Message> SubPort<M> {
     /// many.
     pub(crate) fn take_with(&mut self, mut f: impl FnMut(M)) -> usize {
         self.take_new_rings();
+        // A hand loop rather than `Vec::retain_mut`: a ring is dropped only once read to its
+        // end after its publisher moved on (rare), and retain's bookkeeping on every call
+        // cost more than the reading itself in the in-thread campaign (callgrind; BENCHMARKS.md
+        // "In-process drain").
         let mut n = 0;
-        self.rings.retain_mut(|(_, ring)| loop {
+        let mut i = 0;
+        while let Some((_, ring)) = self.rings.get_mut(i) {
             match next(ring) {
                 Next::Message(m) => {
                     f(m);
                     n += 1;
                 }
-                Next::Empty => return true,
-                Next::Done => return false,
+                Next::Empty => i += 1,
+                Next::Done => {
+                    self.rings.remove(i);
+                }
             }
-        });
+        }
         n
     }
 

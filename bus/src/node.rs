@@ -47,6 +47,7 @@ impl NodeShared {
         self.published[topic].fetch_add(1, Ordering::Relaxed);
     }
 
+    #[inline]
     pub(crate) fn watermark(&self, topic: usize) -> u64 {
         if self.lockstep.load(Ordering::Relaxed) {
             self.watermarks[topic].load(Ordering::Relaxed)
