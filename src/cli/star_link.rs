@@ -65,7 +65,7 @@ async fn run(a: StarLinkArgs) -> anyhow::Result<()> {
             _ = term.recv() => {}
         }
     };
-    let c = relay(&bus, &socket, a.count, stop).await?;
+    let c = relay(&bus, &socket, a.count, stop, std::time::Instant::now).await?;
     println!(
         "star-link: published {} fixes, dropped {} bad datagrams",
         c.published, c.dropped

@@ -147,20 +147,21 @@ pub enum RelayError {
 /// signal). An I/O loop, so it is written with tokio: the UDP receive, the rig clock's ticks
 /// and the stop are one `select!`.
 ///
-/// Fixes are stamped in the rig's time: the newest clock tick's time plus the wall time
-/// since that tick arrived (0 before the clock starts). The subscribers take messages
+/// Fixes are stamped in the rig's time: the newest clock tick's time plus the time `now`
+/// tells since that tick arrived (0 before the clock starts). The subscribers take messages
 /// stamped before their step, so a fix stamped by a clock of its own (one that started
 /// earlier than the rig's) would wait for the rig to catch up, and the course would steer
 /// on a stale position. A datagram that does not parse is counted, by its sender, and
 /// dropped.
-// An adapter of real I/O, not a service: it reads the wall clock to carry the rig's time
-// from one tick to the next fix.
-#[allow(clippy::disallowed_methods)]
+///
+/// `now` is the monotonic clock the arrivals are timed by: the caller's, not read here
+/// (`sailbench star-link` passes `Instant::now`); the stamping itself is [`rig_stamp`]'s.
 pub async fn relay(
     bus: &sailbench_bus::Bus,
     socket: &tokio::net::UdpSocket,
     count: Option<u64>,
     stop: impl std::future::Future<Output = ()>,
+    now: impl Fn() -> std::time::Instant,
 ) -> Result<RelayCounts, RelayError> {
     use sailbench_bus::{DropReason, Node};
     use sailbench_bus_schema::{CAMERA_FIX, STOP_STEP, TICK};
@@ -182,7 +183,7 @@ pub async fn relay(
             _ = poll.tick() => {
                 while let Some(t) = ticks.try_recv()? {
                     if t.step != STOP_STEP {
-                        rig_time = Some((t.header.time_ns, Instant::now()));
+                        rig_time = Some((t.header.time_ns, now()));
                     }
                 }
                 continue;
@@ -192,9 +193,9 @@ pub async fn relay(
         match parse_star_datagram(&buf[..n]) {
             Ok(d) => {
                 frame = d.frame_id.unwrap_or(frame.wrapping_add(1));
-                let now = rig_time.map_or(0, |(t, at)| t + at.elapsed().as_nanos() as u64);
-                let fix = crate::onboard::camera_fix(now, d.x_m, d.y_m, d.quality, frame, d.camera);
-                publisher.publish(now, fix)?;
+                let at = rig_stamp(rig_time, now());
+                let fix = crate::onboard::camera_fix(at, d.x_m, d.y_m, d.quality, frame, d.camera);
+                publisher.publish(at, fix)?;
                 published += 1;
             }
             Err(e) => bus.stats().record(
@@ -209,9 +210,31 @@ pub async fn relay(
     Ok(RelayCounts { published, dropped })
 }
 
+/// The rig time of a datagram that arrived at `arrived`: the newest tick's rig time plus the
+/// time since that tick arrived; 0 before the first tick.
+pub fn rig_stamp(tick: Option<(u64, std::time::Instant)>, arrived: std::time::Instant) -> u64 {
+    tick.map_or(0, |(t, at)| {
+        let since = arrived.saturating_duration_since(at).as_nanos();
+        t.saturating_add(u64::try_from(since).unwrap_or(u64::MAX))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // An instant to count from can only come from the clock.
+    #[allow(clippy::disallowed_methods)]
+    #[test]
+    fn a_fix_is_stamped_the_newest_tick_plus_the_time_since_it_came() {
+        use std::time::{Duration, Instant};
+        let at = Instant::now();
+        let later = at + Duration::from_millis(37);
+        assert_eq!(rig_stamp(None, later), 0);
+        assert_eq!(rig_stamp(Some((2_000_000_000, at)), later), 2_037_000_000);
+        // A datagram timed before the tick it is read after counts from the tick.
+        assert_eq!(rig_stamp(Some((5, later)), at), 5);
+    }
 
     #[test]
     fn full_and_short_forms_parse() {
@@ -253,6 +276,8 @@ mod tests {
         );
     }
 
+    // The relay is given the wall clock, as `sailbench star-link` gives it.
+    #[allow(clippy::disallowed_methods)]
     #[test]
     fn the_relay_publishes_good_datagrams_counts_bad_ones_and_stops_at_its_count() {
         use sailbench_bus::{Bus, Node};
@@ -274,7 +299,9 @@ mod tests {
             }
             // Stops at its count; the limit is only reached on failure.
             let limit = tokio::time::sleep(std::time::Duration::from_secs(10));
-            relay(&bus, &socket, Some(2), limit).await.unwrap()
+            relay(&bus, &socket, Some(2), limit, std::time::Instant::now)
+                .await
+                .unwrap()
         });
         assert_eq!(
             counts,
