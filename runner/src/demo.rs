@@ -11,7 +11,7 @@ use sailbench_demo::{transcript_digest, DemoOptions, SERVICES};
 use sailbench_rigs::SailError;
 use sailbench_supervisor::ProcSpec;
 
-use crate::processes::{Children, ProcessPlan, Stepping};
+use crate::processes::{Children, Ending, ProcessPlan, Stepping};
 
 /// The flags that make a child process join the same bus as `cfg`.
 pub fn child_flags(cfg: &BusConfig) -> Vec<String> {
@@ -186,7 +186,7 @@ pub fn processes(r: &DemoRun<'_>) -> Result<ClockReport, SailError> {
         prefix,
         |_, _| Ok(false),
     );
-    let stopped = children.stop(result.is_ok(), false, false);
+    let stopped = children.stop(Ending::of(result.is_ok(), false, false));
     let report = result?;
     // Every child must end by itself after the clock's stop tick.
     let mut failed: Vec<String> = stopped.report.crashed.clone();

@@ -74,6 +74,40 @@ pub struct Stopped {
     pub report: StopReport,
 }
 
+/// How a run ended, which sets how long [`Children::stop`] lets the children finish by
+/// themselves before they are told to stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ending {
+    /// The run sailed to its end: 10 s, for the children to write what they record.
+    Finished,
+    /// The run was cut short: the clock gave up (2 s, so that the participant it waited for
+    /// can say what it was waiting for), or a signal stopped a run that was going well, or
+    /// the Pi side's run ended.
+    Cut,
+    /// A child failed, or a failing run was interrupted: none.
+    Failed,
+}
+
+impl Ending {
+    /// The ending of a run whose clock returned `clean`, stopped by a signal or not
+    /// (`interrupted`), with a child's failure seen (`failed`) or not.
+    pub fn of(clean: bool, interrupted: bool, failed: bool) -> Self {
+        match (clean, interrupted, failed) {
+            (_, _, true) | (false, true, _) => Self::Failed,
+            (true, false, false) => Self::Finished,
+            _ => Self::Cut,
+        }
+    }
+
+    fn grace(self) -> Duration {
+        match self {
+            Self::Finished => Duration::from_secs(10),
+            Self::Cut => Duration::from_secs(2),
+            Self::Failed => Duration::ZERO,
+        }
+    }
+}
+
 /// A run's children, started.
 pub struct Children {
     sup: Supervisor,
@@ -192,21 +226,18 @@ impl Children {
         }
     }
 
-    /// Stops the children. After a clean end they stop by themselves (the clock's stop
-    /// tick), and so after a signal that stopped the clock: ending by themselves they drop
-    /// their buses, and iceoryx2 removes their shared memory and files (which a SIGTERM
-    /// would leave behind). After a failure (`failed`, or one this driver saw) they are told
-    /// to at once; when the clock gave up (`clean` false), a short grace lets the
-    /// participant it waited for say what it was waiting for. A child that died while the
-    /// clock waited is named before the clock's own error.
-    pub fn stop(mut self, clean: bool, interrupted: bool, failed: bool) -> Stopped {
+    /// Stops the children, with the grace `ending` gives them (see [`Ending`]). After a clean
+    /// end they stop by themselves (the clock's stop tick), and so after a signal that stopped
+    /// the clock: ending by themselves they drop their buses, and iceoryx2 removes their
+    /// shared memory and files (which a SIGTERM would leave behind). After a failure this
+    /// driver saw they are told to at once, whatever `ending` says. A child that died while
+    /// the clock waited is named before the clock's own error.
+    pub fn stop(mut self, ending: Ending) -> Stopped {
         self.poll();
-        let grace = if failed || self.failure.is_some() || (interrupted && !clean) {
+        let grace = if self.failure.is_some() {
             Duration::ZERO
-        } else if interrupted || !clean {
-            Duration::from_secs(2)
         } else {
-            Duration::from_secs(10)
+            ending.grace()
         };
         let report = self.sup.stop_all(grace);
         let failure = self
@@ -327,7 +358,7 @@ mod tests {
             None,
             |_, _| Ok(false),
         );
-        let stopped = children.stop(r.is_ok(), false, false);
+        let stopped = children.stop(Ending::of(r.is_ok(), false, false));
         let failure = stopped.failure.expect("a failure");
         assert!(failure.contains("'lost'"), "{failure}");
     }
@@ -341,7 +372,7 @@ mod tests {
         })
         .expect("start");
         // A clean end: the grace is long enough for both to end by themselves.
-        let stopped = children.stop(true, false, false);
+        let stopped = children.stop(Ending::Finished);
         assert_eq!(stopped.failure, None);
         assert_eq!(stopped.report.ended_by_themselves, ["a", "b"]);
         assert!(stopped.report.terminated.is_empty() && stopped.report.killed.is_empty());
@@ -355,7 +386,7 @@ mod tests {
             verbose: false,
         })
         .expect("start");
-        let stopped = children.stop(true, false, true);
+        let stopped = children.stop(Ending::Failed);
         assert!(stopped.report.ended_by_themselves.is_empty());
         assert_eq!(stopped.report.terminated, ["slow"]);
     }

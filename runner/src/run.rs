@@ -44,7 +44,7 @@ use sailbench_rigs::{
 };
 use sailbench_supervisor::{ProcSpec, Restart, Supervisor};
 
-use crate::processes::{Children, ProcessPlan, Stepping};
+use crate::processes::{Children, Ending, ProcessPlan, Stepping};
 
 /// A run's setup and plan as a file: what each process of a rig builds its services from.
 /// JSON, every number in its round-trip form (the force map as the bits of its values), so a
@@ -700,7 +700,8 @@ impl<'l> ProcessRun<'l> {
             .then_some(self.bus.own.iceoryx2.prefix.as_str());
         let result = children.step(&mut clock, &spec, stepping, links.as_ref(), prefix, check);
         let interrupted = stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
-        let stopped = children.stop(result.is_ok(), interrupted, failure.is_some());
+        let ending = Ending::of(result.is_ok(), interrupted, failure.is_some());
+        let stopped = children.stop(ending);
         env.on_poll = on_poll;
         if let Some(f) = failure.or(stopped.failure) {
             return Err(SailError::Setup(f));
@@ -1112,7 +1113,7 @@ pub fn serve_side(layout: &Layout, side: Side, env: &mut RunEnv<'_>) -> Result<(
             }
             std::thread::sleep(Duration::from_millis(20));
         }
-        let failure = children.stop(true, true, false).failure;
+        let failure = children.stop(Ending::Cut).failure;
         if let Some(f) = failure {
             return Err(SailError::Setup(f));
         }
