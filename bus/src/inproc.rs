@@ -162,6 +162,11 @@ impl<M: Message> transport::SubPort<M> for SubPort<M> {
         Ok(self.try_recv())
     }
 
+    #[inline]
+    fn may_hold(&self) -> bool {
+        self.may_hold()
+    }
+
     /// Returns at once: an in-process publisher's send is a plain push with nothing to
     /// block on, and the caller polls again.
     fn wait(&mut self, _: std::time::Duration, _: &BusStats) -> Result<Option<M>, BusError> {
@@ -335,6 +340,14 @@ impl<M: Message> SubPort<M> {
         }
     }
 
+    /// Whether a read now could find a message: a new ring, or one with something in it. An
+    /// abandoned ring read to its end is let go by the next read that runs.
+    #[inline]
+    pub(crate) fn may_hold(&self) -> bool {
+        self.mailbox.arrivals.load(Ordering::Acquire) != self.arrivals
+            || self.rings.iter().any(|(_, ring)| !ring.is_empty())
+    }
+
     /// Moves every queued message to the end of `into`.
     #[cfg(test)]
     pub(crate) fn take_all(&mut self, into: &mut std::collections::VecDeque<M>) -> usize {
@@ -458,6 +471,28 @@ mod tests {
         assert_eq!(p.links.len(), 1, "the dropped subscriber's ring is let go");
         assert_eq!(times(&mut b), [3]);
         assert_eq!(hub.topics[WIND.index].lock().len(), 1);
+    }
+
+    #[test]
+    fn a_port_says_it_may_hold_messages_exactly_while_some_wait() {
+        let hub = Arc::new(Hub::new());
+        let mut s = SubPort::<TrueWind>::new(&hub, WIND.index);
+        assert!(!s.may_hold());
+        // A publisher that joins brings a ring: worth one read, which finds nothing.
+        let mut p = PubPort::<TrueWind>::new(&hub, WIND.index);
+        assert!(s.may_hold());
+        assert!(times(&mut s).is_empty());
+        assert!(!s.may_hold());
+        p.send(&wind(1));
+        assert!(s.may_hold());
+        assert_eq!(times(&mut s), [1]);
+        assert!(!s.may_hold());
+        // What a publisher sent before it went is still there to read.
+        p.send(&wind(2));
+        drop(p);
+        assert!(s.may_hold());
+        assert_eq!(times(&mut s), [2]);
+        assert!(!s.may_hold() && s.rings.is_empty());
     }
 
     #[test]

@@ -320,6 +320,12 @@ impl<M: Message> Subscriber<M> {
         // non-participant sends must not pile up in a zenoh queue), and a last drain of
         // everything (`u64::MAX`, a recorder closing).
         let queued = self.inner.queued();
+        // In one process without watermarks most drains find nothing: a port that surely
+        // holds nothing, with nothing kept from before, has no messages of earlier steps.
+        if want == 0 && queued && self.pending.is_empty() && !self.inner.may_hold() {
+            self.out.clear();
+            return Ok(&self.out);
+        }
         let settled = want > 0
             && now_ns != u64::MAX
             && !queued

@@ -190,6 +190,12 @@ pub trait SubPort<M: Message> {
     /// The next message, if one is there. Bad input is dropped and counted in `stats`.
     fn try_recv(&mut self, stats: &BusStats) -> Result<Option<M>, BusError>;
 
+    /// False only when the port surely holds nothing to read now (a queued port can tell
+    /// without reading); a drain then skips its bookkeeping. By default, maybe.
+    fn may_hold(&self) -> bool {
+        true
+    }
+
     /// The next message, waiting at most `timeout` where the transport can wait.
     fn wait(&mut self, timeout: Duration, stats: &BusStats) -> Result<Option<M>, BusError>;
 
@@ -386,6 +392,13 @@ macro_rules! transports {
             pub(crate) fn queued(&self) -> bool {
                 match self {
                     $(Self::$variant(_) => <<$ty as Transport>::Sub<M> as SubPort<M>>::QUEUED,)+
+                }
+            }
+
+            #[inline]
+            pub(crate) fn may_hold(&self) -> bool {
+                match self {
+                    $(Self::$variant(s) => <_ as SubPort<M>>::may_hold(s),)+
                 }
             }
 
