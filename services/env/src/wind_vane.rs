@@ -3,7 +3,7 @@
 
 use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
 use sailbench_bus_schema::{Header, TruePose, TrueWind, WindVaneAngle, POSE, WIND, WIND_VANE};
-use sailbench_sensors::wind_vane::{apparent_wind_angle_deg, WindVane, WindVaneParams};
+use sailbench_sensors::wind_vane::{apparent_wind_dir, WindVane, WindVaneParams};
 
 /// The wind vane on the bus.
 #[derive(Debug)]
@@ -33,14 +33,14 @@ impl Service for WindVaneService {
         let (Some(p), Some(w)) = (self.pose.latest(now)?, self.wind.latest(now)?) else {
             return Ok(());
         };
-        let apparent = apparent_wind_angle_deg(
+        let apparent = apparent_wind_dir(
             f64::from(w.speed_m_s),
             f64::from(w.from_deg),
             p.heading_deg,
             p.surge_m_s,
             p.sway_m_s,
         );
-        if let Some(angle) = self.vane.step(now, apparent) {
+        if let Some(angle) = self.vane.step_toward(now, apparent) {
             self.out.publish(
                 now,
                 WindVaneAngle {

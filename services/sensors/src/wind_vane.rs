@@ -58,6 +58,30 @@ pub fn apparent_wind_angle_deg(
     wrap180((-ay).atan2(-ax).to_degrees())
 }
 
+/// The same direction as [`apparent_wind_angle_deg`], as the unit vector (sin, cos) of that
+/// angle, which is what the vane swings along ([`WindVane::step_toward`]): no angle is taken
+/// and turned back into a vector, and in dead calm it is (0, 1), the bow, as the angle's 0.
+pub fn apparent_wind_dir(
+    wind_speed_m_s: f64,
+    wind_from_deg: f64,
+    heading_deg: f64,
+    surge_m_s: f64,
+    sway_m_s: f64,
+) -> (f64, f64) {
+    let (s, c) = (wind_from_deg - heading_deg).to_radians().sin_cos();
+    // Where the air comes from in the body frame: against its velocity.
+    let (fx, fy) = (
+        wind_speed_m_s * c + surge_m_s,
+        wind_speed_m_s * s + sway_m_s,
+    );
+    let r = fx.hypot(fy);
+    if r > 0.0 && r.is_finite() {
+        (fy / r, fx / r)
+    } else {
+        (0.0, 1.0)
+    }
+}
+
 /// A seeded wind vane.
 #[derive(Debug, Clone)]
 pub struct WindVane {
@@ -66,6 +90,9 @@ pub struct WindVane {
     next_ns: u64,
     /// Where the vane points, as a unit vector's (sin, cos), and when it was last fed.
     vane: Option<(f64, f64, u64)>,
+    /// The lag's gain for the last interval between feeds (ns, gain): the step is fixed, so
+    /// its exponential is taken once (the gain of 0 ns is 0).
+    gain: (u64, f64),
     noise: Noise,
 }
 
@@ -76,6 +103,7 @@ impl WindVane {
             period_ns: (1e9 / p.rate_hz).round().max(1.0) as u64,
             next_ns: 0,
             vane: None,
+            gain: (0, 0.0),
             noise: Noise::new(seed),
             p,
         }
@@ -84,12 +112,22 @@ impl WindVane {
     /// Feeds the apparent wind angle at `now_ns` (degrees, any range); the vane swings
     /// toward it. Returns a reading when one is due at the vane's rate.
     pub fn step(&mut self, now_ns: u64, apparent_deg: f64) -> Option<f64> {
-        let (ts, tc) = apparent_deg.to_radians().sin_cos();
+        self.step_toward(now_ns, apparent_deg.to_radians().sin_cos())
+    }
+
+    /// As [`WindVane::step`], with the apparent wind's direction as the unit vector (sin, cos)
+    /// of its angle ([`apparent_wind_dir`]).
+    pub fn step_toward(&mut self, now_ns: u64, (ts, tc): (f64, f64)) -> Option<f64> {
         let (s, c) = match self.vane {
             None => (ts, tc),
             Some((s, c, t)) => {
-                let dt = now_ns.saturating_sub(t) as f64 * 1e-9;
-                let a = 1.0 - (-dt / self.p.time_constant_s.max(1e-9)).exp();
+                let dt_ns = now_ns.saturating_sub(t);
+                if self.gain.0 != dt_ns {
+                    let dt = dt_ns as f64 * 1e-9;
+                    let a = 1.0 - (-dt / self.p.time_constant_s.max(1e-9)).exp();
+                    self.gain = (dt_ns, a);
+                }
+                let a = self.gain.1;
                 (s + a * (ts - s), c + a * (tc - c))
             }
         };
@@ -123,6 +161,26 @@ mod tests {
         let beam = apparent_wind_angle_deg(1.3, 0.0, 90.0, 0.5, 0.0);
         let want = -(1.3f64).atan2(0.5).to_degrees();
         assert!((beam - want).abs() < 1e-9, "{beam} vs {want}");
+    }
+
+    #[test]
+    fn the_apparent_wind_s_vector_is_its_angle_s() {
+        for (w, from, hdg, u, v) in [
+            (1.3, 0.0, 90.0, 0.0, 0.0),
+            (1.3, 30.0, -20.0, 0.5, -0.1),
+            (1.2, 170.0, 10.0, 0.4, 0.05),
+            (0.0, 0.0, 45.0, 0.0, 0.2),
+            (0.0, 0.0, 45.0, 0.0, 0.0),
+        ] {
+            let (s, c) = apparent_wind_dir(w, from, hdg, u, v);
+            let (es, ec) = apparent_wind_angle_deg(w, from, hdg, u, v)
+                .to_radians()
+                .sin_cos();
+            assert!(
+                (s - es).abs() < 1e-12 && (c - ec).abs() < 1e-12,
+                "{w} {from} {hdg}"
+            );
+        }
     }
 
     #[test]
