@@ -56,6 +56,58 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         .contains("x_m,y_m,heading_deg"));
     assert!(series.lines().count() > 50);
     assert!(read_text(&run_dir.join("tacks.csv")).starts_with("index,energy_j"));
+    // The logbook beside them: a tack's costs and a leg's, a row each.
+    let tacks = read_text(&run_dir.join("tacks.csv"));
+    assert!(
+        tacks.starts_with("index,energy_j,loop_index,kind,to,start_s,entry_speed_m_s,motor_s"),
+        "{tacks}"
+    );
+    let loop_tacks: u64 = loops
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(3).unwrap().parse::<u64>().unwrap())
+        .sum();
+    let kinds: Vec<&str> = tacks
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(3).unwrap())
+        .collect();
+    assert!(kinds.len() as u64 >= loop_tacks, "{tacks}");
+    assert_eq!(
+        kinds.iter().filter(|k| **k == "beam_reach").count(),
+        2,
+        "one beam-reach turn a loop: {tacks}"
+    );
+    let legs = read_text(&run_dir.join("legs.csv"));
+    assert!(
+        legs.starts_with(
+            "loop_index,leg,start_s,time_s,windward_m,leeway_deg,stall_s,stop_s,stop_events"
+        ),
+        "{legs}"
+    );
+    assert!(
+        legs.contains(",CloseHauledLeft,") && legs.contains(",ToLeftBar,"),
+        "{legs}"
+    );
+    for th in ["40", "50"] {
+        let th = &summary["by_theta"][th];
+        let switches = th["theta_switches_per_loop_mode"].as_u64().unwrap();
+        assert_eq!(
+            switches + 1,
+            th["tacks_per_loop_mode"].as_u64().unwrap(),
+            "{th}"
+        );
+        assert_eq!(
+            th["tacks_per_loop_counts"]
+                .as_object()
+                .unwrap()
+                .values()
+                .map(|v| v.as_u64().unwrap())
+                .sum::<u64>(),
+            6,
+            "{th}"
+        );
+    }
     assert!(read_text(&clean.join("results.csv")).lines().count() == 7);
     // Every run leaves its MCAP recording, readable to the end.
     let mcap = run_dir.join("run.mcap").display().to_string();

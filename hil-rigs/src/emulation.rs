@@ -294,13 +294,7 @@ pub fn report_service(
     loops: u32,
     out: Option<PathBuf>,
 ) -> Result<ReportService, BusError> {
-    ReportService::new(
-        node,
-        loops,
-        setup.boat.controller.course.theta_deg,
-        setup.seed,
-        out,
-    )
+    ReportService::new(node, loops, &setup.boat.controller.course, setup.seed, out)
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ pub mod certs;
 pub mod devices;
 mod emulation;
 pub mod layout;
+mod logbook;
 pub mod put;
 pub mod registry;
 mod report;
@@ -21,6 +22,9 @@ pub use emulation::{
     SHIPPED_POOL_FILE,
 };
 pub use layout::{layout_peers, Layout, Placed, Process, PC_PROCESS, PI_PROCESS, RUN_OFFER};
+pub use logbook::{
+    loop_log, LegRecord, LogbookOptions, LoopLog, Side, TackRecord, TurnKind, LEGS_FILE, TACKS_FILE,
+};
 pub use registry::{ServiceKind, BOAT, EMULATED_BENCH};
 pub use report::{
     LoopRecord, ReportOptions, ReportService, RunRecord, SeriesRow, StopReason, RECORD_FILE,

@@ -372,7 +372,7 @@ pub fn build(
         ServiceKind::Report => {
             let out = opts.report_dir.as_ref().map(|d| d.join(crate::RECORD_FILE));
             Box::new(
-                crate::ReportService::new(node, plan.loops, c.course.theta_deg, setup.seed, out)?
+                crate::ReportService::new(node, plan.loops, &c.course, setup.seed, out)?
                     .with_options(plan.report),
             )
         }

@@ -5,7 +5,10 @@ use std::sync::{Arc, Mutex};
 use sailbench_boat::PowerService;
 use sailbench_bus::{BusError, Node, Publisher, Service, ServiceError, StepCtx, Subscriber};
 use sailbench_bus_schema::*;
+use sailbench_control::config::CourseConfig;
 use serde::{Deserialize, Serialize};
+
+use crate::logbook::{self, Logbook, LogbookOptions, Sample};
 
 /// The run record a report writes into its directory.
 pub const RECORD_FILE: &str = "record.json";
@@ -13,7 +16,7 @@ pub const RECORD_FILE: &str = "record.json";
 pub const SERIES_FILE: &str = "series.json";
 
 /// One completed loop.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 pub struct LoopRecord {
     /// Loop index, from 0.
     pub index: u32,
@@ -21,7 +24,8 @@ pub struct LoopRecord {
     pub time_s: f64,
     /// Energy of the loop, J, integrated from the power module's samples.
     pub energy_j: f64,
-    /// Tacks started in the loop.
+    /// Tacks started in the loop: turns through the wind in the tacking region, the
+    /// beam-reach turn at the right bar included ([`crate::logbook`]).
     pub tacks: u32,
     /// Time stalled close-hauled in the loop (see [`ReportOptions::stall_speed_m_s`]), s.
     pub stall_s: f64,
@@ -29,6 +33,18 @@ pub struct LoopRecord {
     pub distance_m: f64,
     /// Time with a motor running in the loop, s.
     pub motor_s: f64,
+    /// `±θ` switches in the loop: its tacks but the beam-reach turn ([`crate::logbook`]).
+    #[serde(default)]
+    pub theta_switches: u32,
+    /// The tack the beat ended on at the upper bar (none: the loop never reached it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beat_end: Option<crate::Side>,
+    /// Time from the upper bar to the loop's end, s.
+    #[serde(default)]
+    pub return_s: f64,
+    /// Stop events on the loop's close-hauled legs ([`crate::logbook`]).
+    #[serde(default)]
+    pub stop_events: u32,
 }
 
 /// Why a run ended.
@@ -77,6 +93,12 @@ pub struct RunRecord {
     /// Faults that changed the run's course, in words ("sail killed at 120 s").
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<String>,
+    /// Every tack's costs, in order (also `tacks.csv` beside the record).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tack_log: Vec<crate::TackRecord>,
+    /// Every leg's, in order (also `legs.csv`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub legs: Vec<crate::LegRecord>,
 }
 
 /// One row of a run's time series (what the paper's figures are drawn from).
@@ -180,6 +202,8 @@ pub struct ReportService {
     out: Option<PathBuf>,
     shared: Arc<Mutex<Option<RunRecord>>>,
     series: Arc<Mutex<Vec<SeriesRow>>>,
+    logbook: Logbook,
+    wind_from_deg: f64,
 }
 
 impl std::fmt::Debug for ReportService {
@@ -189,12 +213,12 @@ impl std::fmt::Debug for ReportService {
 }
 
 impl ReportService {
-    /// A report for a run of `loops` loops at `theta_deg`; the record is written to `out` (if
+    /// A report for a run of `loops` loops of `course`; the record is written to `out` (if
     /// any) and kept in [`ReportService::record_handle`].
     pub fn new(
         node: &Node,
         loops: u32,
-        theta_deg: f64,
+        course: &CourseConfig,
         seed: u64,
         out: Option<PathBuf>,
     ) -> Result<Self, BusError> {
@@ -223,7 +247,7 @@ impl ReportService {
             stop: None,
             walls: 0,
             loops,
-            theta_deg,
+            theta_deg: course.theta_deg,
             seed,
             last_now: 0,
             dt_ns: 0,
@@ -231,12 +255,21 @@ impl ReportService {
             out,
             shared: Arc::new(Mutex::new(None)),
             series: Arc::new(Mutex::new(Vec::new())),
+            logbook: Logbook::new(course.wind_from_deg, LogbookOptions::default()),
+            wind_from_deg: course.wind_from_deg,
         })
     }
 
     /// The same report with these stop rules and series rate.
     pub fn with_options(mut self, opts: ReportOptions) -> Self {
         self.opts = opts;
+        self.logbook = Logbook::new(
+            self.wind_from_deg,
+            LogbookOptions {
+                stall_speed_m_s: opts.stall_speed_m_s,
+                ..LogbookOptions::default()
+            },
+        );
         self
     }
 
@@ -255,17 +288,23 @@ impl ReportService {
         Arc::clone(&self.series)
     }
 
-    fn record(&self) -> RunRecord {
+    fn record(&mut self) -> RunRecord {
+        let (tack_log, legs) = self.logbook.finish();
         let integ = self.power.integrator();
         let mut loops = Vec::new();
         let (mut last_t, mut last_tacks) = (0u64, 0u32);
         for (i, (time, tacks)) in self.loop_done.iter().enumerate() {
             let acc = self.loop_acc.get(i).copied().unwrap_or_default();
+            let log = logbook::loop_log(i as u32, &tack_log, &legs);
             loops.push(LoopRecord {
                 index: i as u32,
                 time_s: (time - last_t) as f64 * 1e-9,
                 energy_j: integ.loops().get(i).map_or(0.0, |s| s.energy_j),
                 tacks: tacks - last_tacks,
+                theta_switches: log.theta_switches,
+                beat_end: log.beat_end,
+                return_s: log.return_s,
+                stop_events: log.stop_events,
                 stall_s: acc.stall_s,
                 distance_m: acc.distance_m,
                 motor_s: acc.motor_s,
@@ -299,6 +338,8 @@ impl ReportService {
                 StopReason::TimeLimit
             }),
             faults: Vec::new(),
+            tack_log,
+            legs,
         }
     }
 
@@ -317,6 +358,25 @@ impl ReportService {
                 )
         });
         let stalled = close_hauled && speed < self.opts.stall_speed_m_s;
+        if let Some((n, leg)) = self
+            .last_nav
+            .and_then(|n| Leg::from_code(n.leg).map(|l| (n, l)))
+        {
+            self.logbook.step(&Sample {
+                t_ns: now,
+                dt_s,
+                x_m: p.x_m,
+                y_m: p.y_m,
+                heading_deg: p.heading_deg,
+                surge_m_s: p.surge_m_s,
+                sway_m_s: p.sway_m_s,
+                leg,
+                setpoint_deg: f64::from(n.heading_setpoint_deg),
+                tack_in_progress: n.tack_in_progress,
+                tack_count: n.tack_count,
+                loop_index: n.loop_index,
+            });
+        }
         let motor_on = self
             .last_motor
             .is_some_and(|m| m.left_duty > 0.0 || m.right_duty > 0.0);

@@ -193,6 +193,7 @@ mod tests {
                         stall_s: 0.0,
                         distance_m: 0.0,
                         motor_s: 0.0,
+                        ..Default::default()
                     },
                 )
                 .collect(),
@@ -207,6 +208,8 @@ mod tests {
             finished,
             stop: sailbench_rigs::StopReason::Done,
             faults: Vec::new(),
+            tack_log: Vec::new(),
+            legs: Vec::new(),
         }
     }
 

@@ -125,6 +125,71 @@ pub fn check(r: &RunResult, spec: &RunSpec) -> Result<(), String> {
         nonneg(format!("loops[{i}].stall_s"), l.stall_s, "s")?;
         nonneg(format!("loops[{i}].distance_m"), l.distance_m, "m")?;
         nonneg(format!("loops[{i}].motor_s"), l.motor_s, "s")?;
+        nonneg(format!("loops[{i}].return_s"), l.return_s, "s")?;
+        if l.theta_switches > l.tacks {
+            return Err(format!(
+                "loops[{i}].theta_switches {}: more than its {} tacks (a θ switch is one of them)",
+                l.theta_switches, l.tacks
+            ));
+        }
+        if l.return_s > l.time_s + SUM_TOLERANCE * (l.time_s + 1.0) {
+            return Err(format!(
+                "loops[{i}].return_s {}: more than the loop's time_s {}",
+                num(l.return_s),
+                num(l.time_s)
+            ));
+        }
+    }
+    // The logbook: every time and speed possible, every leeway finite.
+    for (i, k) in rec.tack_log.iter().enumerate() {
+        let key = |f: &str| format!("tack_log[{i}].{f}");
+        for (f, v) in [
+            ("start_s", k.start_s),
+            ("entry_speed_m_s", k.entry_speed_m_s),
+            ("min_speed_m_s", k.min_speed_m_s),
+            ("irons_s", k.irons_s),
+        ] {
+            nonneg(key(f), v, "")?;
+        }
+        for (f, v) in [
+            ("motor_s", k.motor_s),
+            ("motor_off_speed_m_s", k.motor_off_speed_m_s),
+            ("settle_s", k.settle_s),
+        ] {
+            if let Some(v) = v {
+                nonneg(key(f), v, "")?;
+            }
+        }
+        if !k.windward_m.is_finite() {
+            return Err(format!(
+                "{} {}: expected a finite value, m",
+                key("windward_m"),
+                k.windward_m
+            ));
+        }
+    }
+    for (i, l) in rec.legs.iter().enumerate() {
+        let key = |f: &str| format!("legs[{i}].{f}");
+        for (f, v) in [
+            ("start_s", l.start_s),
+            ("time_s", l.time_s),
+            ("stall_s", l.stall_s),
+            ("stop_s", l.stop_s),
+        ] {
+            nonneg(key(f), v, "s")?;
+        }
+        for (f, v) in [
+            ("windward_m", Some(l.windward_m)),
+            ("leeway_deg", l.leeway_deg),
+        ] {
+            if v.is_some_and(|v| !v.is_finite()) {
+                return Err(format!(
+                    "{} {}: expected a finite value",
+                    key(f),
+                    v.unwrap_or(0.0)
+                ));
+            }
+        }
     }
     // The run ends at the step past the time limit at the latest.
     let dt = spec.setup.physics.env.sim.dt_s;
@@ -241,6 +306,9 @@ mod tests {
                 stall_s: 1.5,
                 distance_m: 30.2,
                 motor_s: 4.0,
+                theta_switches: 1,
+                return_s: 20.0,
+                ..Default::default()
             })
             .collect();
         RunResult {
@@ -263,6 +331,32 @@ mod tests {
                 finished: true,
                 stop: StopReason::Done,
                 faults: Vec::new(),
+                tack_log: vec![sailbench_rigs::TackRecord {
+                    number: 1,
+                    loop_index: 0,
+                    kind: sailbench_rigs::TurnKind::BeamReach,
+                    to: sailbench_rigs::Side::Left,
+                    start_s: 12.0,
+                    entry_speed_m_s: 0.4,
+                    motor_s: Some(2.0),
+                    motor_off_speed_m_s: Some(0.3),
+                    settle_s: None,
+                    min_speed_m_s: 0.2,
+                    windward_m: 0.5,
+                    irons_s: 0.0,
+                    in_irons: false,
+                }],
+                legs: vec![sailbench_rigs::LegRecord {
+                    loop_index: 0,
+                    leg: "BeamReach".into(),
+                    start_s: 0.0,
+                    time_s: 12.0,
+                    windward_m: 0.0,
+                    leeway_deg: Some(-3.0),
+                    stall_s: 0.0,
+                    stop_s: 0.5,
+                    stop_events: 0,
+                }],
             },
         }
     }
@@ -343,6 +437,30 @@ mod tests {
             (
                 "stall_time_s 1: less than the 4.5 of its loops",
                 Box::new(|r| r.record.stall_time_s = 1.0),
+            ),
+            (
+                "loops[0].theta_switches 3: more than its 2 tacks",
+                Box::new(|r| r.record.loops[0].theta_switches = 3),
+            ),
+            (
+                "loops[1].return_s 90: more than the loop's time_s 61",
+                Box::new(|r| r.record.loops[1].return_s = 90.0),
+            ),
+            (
+                "tack_log[0].settle_s -1: expected a finite value >= 0",
+                Box::new(|r| r.record.tack_log[0].settle_s = Some(-1.0)),
+            ),
+            (
+                "tack_log[0].windward_m inf: expected a finite value",
+                Box::new(|r| r.record.tack_log[0].windward_m = f64::INFINITY),
+            ),
+            (
+                "legs[0].leeway_deg NaN: expected a finite value",
+                Box::new(|r| r.record.legs[0].leeway_deg = Some(f64::NAN)),
+            ),
+            (
+                "legs[0].time_s -2: expected a finite value >= 0 s",
+                Box::new(|r| r.record.legs[0].time_s = -2.0),
             ),
             (
                 "stop LeftPool with finished true and left_pool 0",

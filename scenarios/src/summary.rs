@@ -55,6 +55,30 @@ pub struct ThetaSummary {
     pub tacks_per_loop_mode: u32,
     /// Tacks per loop, mean over loops.
     pub tacks_per_loop: Stat,
+    /// How many loops had each number of tacks (turns, the beam-reach turn included).
+    #[serde(default)]
+    pub tacks_per_loop_counts: BTreeMap<u32, usize>,
+    /// The most common number of `±θ` switches in a loop (ties: the smaller).
+    #[serde(default)]
+    pub theta_switches_per_loop_mode: u32,
+    /// How many loops had each number of `±θ` switches.
+    #[serde(default)]
+    pub theta_switches_per_loop_counts: BTreeMap<u32, usize>,
+    /// Stop events per loop (close-hauled, stopped at least the logbook's `stop_min_s`).
+    #[serde(default)]
+    pub stop_events_per_loop: Stat,
+    /// How many loops had each number of stop events.
+    #[serde(default)]
+    pub stop_events_per_loop_counts: BTreeMap<u32, usize>,
+    /// Loops whose beat ended on the right (`+θ`) tack, of the loops that reached the upper bar.
+    #[serde(default)]
+    pub beat_end_right: usize,
+    /// Loops that reached the upper bar.
+    #[serde(default)]
+    pub beat_end_loops: usize,
+    /// Time from the upper bar to the loop's end, s.
+    #[serde(default)]
+    pub return_time_s: Stat,
     /// Loop time over every loop, s.
     pub loop_time_s: Stat,
     /// Stall time per run, s.
@@ -143,6 +167,32 @@ pub fn theta_key(theta: f64) -> String {
     format!("{theta}")
 }
 
+/// How many times each value occurs.
+fn counts_of(values: impl Iterator<Item = u32>) -> BTreeMap<u32, usize> {
+    let mut counts = BTreeMap::new();
+    for v in values {
+        *counts.entry(v).or_default() += 1;
+    }
+    counts
+}
+
+/// The most common value (ties: the smaller; none: 0).
+fn mode_of(counts: &BTreeMap<u32, usize>) -> u32 {
+    counts
+        .iter()
+        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+        .map_or(0, |(k, _)| *k)
+}
+
+/// A distribution as the tables write it: `3×32 4×8` (value × loops).
+pub fn counts_text(counts: &BTreeMap<u32, usize>) -> String {
+    counts
+        .iter()
+        .map(|(v, n)| format!("{v}×{n}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 fn aggregate(records: &[&RunRecord]) -> ThetaSummary {
     let per_loop: Vec<f64> = records
         .iter()
@@ -150,14 +200,10 @@ fn aggregate(records: &[&RunRecord]) -> ThetaSummary {
         .map(|r| r.total_energy_j / r.loops.len() as f64)
         .collect();
     let loops: Vec<_> = records.iter().flat_map(|r| r.loops.iter()).collect();
-    let mut counts: BTreeMap<u32, usize> = BTreeMap::new();
-    for l in &loops {
-        *counts.entry(l.tacks).or_default() += 1;
-    }
-    let mode = counts
-        .iter()
-        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
-        .map_or(0, |(k, _)| *k);
+    let counts = counts_of(loops.iter().map(|l| l.tacks));
+    let switches = counts_of(loops.iter().map(|l| l.theta_switches));
+    let stops = counts_of(loops.iter().map(|l| l.stop_events));
+    let beat_ends: Vec<sailbench_rigs::Side> = loops.iter().filter_map(|l| l.beat_end).collect();
     let finished: Vec<&&RunRecord> = records.iter().filter(|r| r.finished).collect();
     ThetaSummary {
         runs: records.len(),
@@ -176,8 +222,30 @@ fn aggregate(records: &[&RunRecord]) -> ThetaSummary {
                 .map(|r| r.tacking_energy_per_tack_j)
                 .collect::<Vec<_>>(),
         ),
-        tacks_per_loop_mode: mode,
+        tacks_per_loop_mode: mode_of(&counts),
         tacks_per_loop: Stat::of(&loops.iter().map(|l| f64::from(l.tacks)).collect::<Vec<_>>()),
+        tacks_per_loop_counts: counts,
+        theta_switches_per_loop_mode: mode_of(&switches),
+        theta_switches_per_loop_counts: switches,
+        stop_events_per_loop: Stat::of(
+            &loops
+                .iter()
+                .map(|l| f64::from(l.stop_events))
+                .collect::<Vec<_>>(),
+        ),
+        stop_events_per_loop_counts: stops,
+        beat_end_right: beat_ends
+            .iter()
+            .filter(|s| **s == sailbench_rigs::Side::Right)
+            .count(),
+        beat_end_loops: beat_ends.len(),
+        return_time_s: Stat::of(
+            &loops
+                .iter()
+                .filter(|l| l.beat_end.is_some())
+                .map(|l| l.return_s)
+                .collect::<Vec<_>>(),
+        ),
         loop_time_s: Stat::of(&loops.iter().map(|l| l.time_s).collect::<Vec<_>>()),
         stall_time_s: Stat::of(&records.iter().map(|r| r.stall_time_s).collect::<Vec<_>>()),
         distance_per_loop_m: Stat::of(&loops.iter().map(|l| l.distance_m).collect::<Vec<_>>()),

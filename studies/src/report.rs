@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::chart::{color, e2s, labelled_lines, legend, plot_both, Frame};
 use sailbench_rigs::SeriesRow;
 use sailbench_scenarios::campaign::{read_result, run_dir, CampaignFile};
-use sailbench_scenarios::summary::{RunResult, Stat, Summary};
+use sailbench_scenarios::summary::{counts_text, RunResult, Stat, Summary};
 
 /// Why a report could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -126,16 +126,19 @@ fn thetas(summary: &Summary) -> Vec<(f64, &sailbench_scenarios::summary::ThetaSu
 }
 
 /// Table I as Markdown: total energy of the loops, energy per loop, tacking energy (mean ± sd
-/// over seeds) next to the reference, with tacks per loop, loop time and stall time.
+/// over seeds) next to the reference, with the tacks per loop under both counts (the mode,
+/// then every count with the loops that had it: `3×32 4×8`), loop time, return time, stall
+/// time and stop events per loop. The paper's tacks stand beside the turns, the count they
+/// are compared with (`docs/mechanism.md`, "What counts as what").
 pub fn table_markdown(summary: &Summary, reference: Option<&Reference>) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| θ (deg) | runs | total energy (J) | paper | energy per loop (J) | paper | Δ | tacking energy (J) | paper | Δ | tacks/loop | paper | loop time (s) | stall time (s) | left pool |"
+        "| θ (deg) | runs | total energy (J) | paper | energy per loop (J) | paper | Δ | tacking energy (J) | paper | Δ | turns/loop | paper | θ switches/loop | loop time (s) | return (s) | stall time (s) | stops/loop | left pool |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for (t, th) in thetas(summary) {
         let r = reference.and_then(|r| r.index_of(t).map(|i| (r, i)));
@@ -153,7 +156,7 @@ pub fn table_markdown(summary: &Summary, reference: Option<&Reference>) -> Strin
         let tpl = |r: &Reference, i: usize| r.tacks_per_loop.get(i).copied();
         let _ = writeln!(
             s,
-            "| {t} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {} |",
+            "| {t} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} ({}) | {} | {} ({}) | {:.1} | {:.1} | {:.1} | {:.2} ({}) | {} |",
             th.runs,
             pm(&th.total_energy_j),
             paper(&tot),
@@ -164,9 +167,15 @@ pub fn table_markdown(summary: &Summary, reference: Option<&Reference>) -> Strin
             paper(&tack),
             delta(th.tacking_energy_j.mean, &tack),
             th.tacks_per_loop_mode,
+            counts_text(&th.tacks_per_loop_counts),
             paper(&tpl),
+            th.theta_switches_per_loop_mode,
+            counts_text(&th.theta_switches_per_loop_counts),
             th.loop_time_s.mean,
+            th.return_time_s.mean,
             th.stall_time_s.mean,
+            th.stop_events_per_loop.mean,
+            counts_text(&th.stop_events_per_loop_counts),
             th.left_pool,
         );
     }
@@ -509,8 +518,16 @@ pub fn write(
         "tacking_energy_j_sd",
         "paper_tacking_energy_j",
         "tacks_per_loop_mode",
+        "tacks_per_loop_counts",
+        "theta_switches_per_loop_mode",
+        "theta_switches_per_loop_counts",
         "loop_time_s_mean",
+        "return_time_s_mean",
         "stall_time_s_mean",
+        "stop_events_per_loop_mean",
+        "stop_events_per_loop_counts",
+        "beat_end_right",
+        "beat_end_loops",
         "left_pool",
     ]);
     for (t, th) in thetas(&summary) {
@@ -529,8 +546,16 @@ pub fn write(
             th.tacking_energy_j.sd.to_string(),
             pv(r.and_then(|(r, i)| r.tacking_energy_j.get(i).copied())),
             th.tacks_per_loop_mode.to_string(),
+            counts_text(&th.tacks_per_loop_counts),
+            th.theta_switches_per_loop_mode.to_string(),
+            counts_text(&th.theta_switches_per_loop_counts),
             th.loop_time_s.mean.to_string(),
+            th.return_time_s.mean.to_string(),
             th.stall_time_s.mean.to_string(),
+            th.stop_events_per_loop.mean.to_string(),
+            counts_text(&th.stop_events_per_loop_counts),
+            th.beat_end_right.to_string(),
+            th.beat_end_loops.to_string(),
             th.left_pool.to_string(),
         ]);
     }
@@ -810,6 +835,7 @@ mod tests {
             stall_s: 0.0,
             distance_m,
             motor_s: 0.0,
+            ..Default::default()
         }
     }
 
