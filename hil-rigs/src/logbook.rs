@@ -100,8 +100,10 @@ impl Side {
 /// One tack (a row of `tacks.csv`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TackRecord {
-    /// The course controller's tack number, from 1 over the run.
-    pub number: u32,
+    /// The tack's place in the run, from 0 (the course controller's tack number minus one).
+    pub index: u32,
+    /// Its energy, J: the power module's segment for it (none: the run ended first).
+    pub energy_j: Option<f64>,
     /// Loop, from 0.
     pub loop_index: u32,
     /// Which turn it was.
@@ -288,7 +290,8 @@ impl Logbook {
                 };
                 self.tack = Some(OpenTack {
                     rec: TackRecord {
-                        number: s.tack_count,
+                        index: s.tack_count - 1,
+                        energy_j: None,
                         loop_index: s.loop_index,
                         kind,
                         to,
@@ -380,12 +383,20 @@ impl Logbook {
         }
     }
 
-    /// Closes what is open at the last step taken in and gives the tacks and legs.
+    /// Sets the stall speed (the report's own).
+    pub fn set_stall_speed(&mut self, m_s: f64) {
+        self.opts.stall_speed_m_s = m_s;
+    }
+
+    /// Closes what is open at the last step taken in and hands over the tacks and legs.
     pub fn finish(&mut self) -> (Vec<TackRecord>, Vec<LegRecord>) {
         let (t, w) = (self.last_t_ns, self.last_windward);
         self.close_tack(w);
         self.close_leg(t, w);
-        (self.tacks.clone(), self.legs.clone())
+        (
+            std::mem::take(&mut self.tacks),
+            std::mem::take(&mut self.legs),
+        )
     }
 }
 

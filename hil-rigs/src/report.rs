@@ -203,7 +203,6 @@ pub struct ReportService {
     shared: Arc<Mutex<Option<RunRecord>>>,
     series: Arc<Mutex<Vec<SeriesRow>>>,
     logbook: Logbook,
-    wind_from_deg: f64,
 }
 
 impl std::fmt::Debug for ReportService {
@@ -256,20 +255,13 @@ impl ReportService {
             shared: Arc::new(Mutex::new(None)),
             series: Arc::new(Mutex::new(Vec::new())),
             logbook: Logbook::new(course.wind_from_deg, LogbookOptions::default()),
-            wind_from_deg: course.wind_from_deg,
         })
     }
 
     /// The same report with these stop rules and series rate.
     pub fn with_options(mut self, opts: ReportOptions) -> Self {
         self.opts = opts;
-        self.logbook = Logbook::new(
-            self.wind_from_deg,
-            LogbookOptions {
-                stall_speed_m_s: opts.stall_speed_m_s,
-                ..LogbookOptions::default()
-            },
-        );
+        self.logbook.set_stall_speed(opts.stall_speed_m_s);
         self
     }
 
@@ -289,8 +281,11 @@ impl ReportService {
     }
 
     fn record(&mut self) -> RunRecord {
-        let (tack_log, legs) = self.logbook.finish();
+        let (mut tack_log, legs) = self.logbook.finish();
         let integ = self.power.integrator();
+        for k in &mut tack_log {
+            k.energy_j = integ.tacks().get(k.index as usize).map(|s| s.energy_j);
+        }
         let mut loops = Vec::new();
         let (mut last_t, mut last_tacks) = (0u64, 0u32);
         for (i, (time, tacks)) in self.loop_done.iter().enumerate() {

@@ -346,59 +346,6 @@ fn csv_bytes<T: Serialize>(rows: &[T]) -> Result<Vec<u8>, String> {
     w.into_inner().map_err(|e| e.to_string())
 }
 
-/// A row of `tacks.csv`: the tack's energy (the power module's segment, one per tack started,
-/// in order) beside what the report's logbook kept of it ([`sailbench_rigs::TackRecord`]);
-/// empty where the record has no such entry.
-#[derive(Serialize)]
-struct TackRow {
-    index: usize,
-    energy_j: Option<f64>,
-    loop_index: Option<u32>,
-    kind: Option<sailbench_rigs::TurnKind>,
-    to: Option<sailbench_rigs::Side>,
-    start_s: Option<f64>,
-    entry_speed_m_s: Option<f64>,
-    motor_s: Option<f64>,
-    motor_off_speed_m_s: Option<f64>,
-    settle_s: Option<f64>,
-    min_speed_m_s: Option<f64>,
-    windward_m: Option<f64>,
-    irons_s: Option<f64>,
-    in_irons: Option<bool>,
-}
-
-/// The rows of `tacks.csv`: tack `index` (from 0) is the one the course numbered `index + 1`.
-fn tack_rows(r: &sailbench_rigs::RunRecord) -> Vec<TackRow> {
-    let n = r.tack_energies_j.len().max(
-        r.tack_log
-            .iter()
-            .map(|k| k.number as usize)
-            .max()
-            .unwrap_or(0),
-    );
-    (0..n)
-        .map(|index| {
-            let k = r.tack_log.iter().find(|k| k.number as usize == index + 1);
-            TackRow {
-                index,
-                energy_j: r.tack_energies_j.get(index).copied(),
-                loop_index: k.map(|k| k.loop_index),
-                kind: k.map(|k| k.kind),
-                to: k.map(|k| k.to),
-                start_s: k.map(|k| k.start_s),
-                entry_speed_m_s: k.map(|k| k.entry_speed_m_s),
-                motor_s: k.and_then(|k| k.motor_s),
-                motor_off_speed_m_s: k.and_then(|k| k.motor_off_speed_m_s),
-                settle_s: k.and_then(|k| k.settle_s),
-                min_speed_m_s: k.map(|k| k.min_speed_m_s),
-                windward_m: k.map(|k| k.windward_m),
-                irons_s: k.map(|k| k.irons_s),
-                in_irons: k.map(|k| k.in_irons),
-            }
-        })
-        .collect()
-}
-
 fn save_run(
     dir: &Path,
     result: &RunResult,
@@ -413,7 +360,7 @@ fn save_run(
     csv("loops.csv", csv_bytes(&result.record.loops))?;
     csv(
         sailbench_rigs::TACKS_FILE,
-        csv_bytes(&tack_rows(&result.record)),
+        csv_bytes(&result.record.tack_log),
     )?;
     csv(sailbench_rigs::LEGS_FILE, csv_bytes(&result.record.legs))?;
     if !series.is_empty() {

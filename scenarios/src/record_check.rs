@@ -152,6 +152,7 @@ pub fn check(r: &RunResult, spec: &RunSpec) -> Result<(), String> {
             nonneg(key(f), v, "")?;
         }
         for (f, v) in [
+            ("energy_j", k.energy_j),
             ("motor_s", k.motor_s),
             ("motor_off_speed_m_s", k.motor_off_speed_m_s),
             ("settle_s", k.settle_s),
@@ -332,7 +333,8 @@ mod tests {
                 stop: StopReason::Done,
                 faults: Vec::new(),
                 tack_log: vec![sailbench_rigs::TackRecord {
-                    number: 1,
+                    index: 0,
+                    energy_j: Some(10.0),
                     loop_index: 0,
                     kind: sailbench_rigs::TurnKind::BeamReach,
                     to: sailbench_rigs::Side::Left,
