@@ -9,6 +9,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use common::*;
+use sailbench_params::testing::assert_mentions;
 
 const T: Duration = Duration::from_secs(300);
 
@@ -101,20 +102,14 @@ fn three_shards_merge_into_the_one_machine_campaign() {
     // Shard 0 only: the status shows it done and the others missing; a merge is refused.
     let out = ok(&shard_args(&sc, &shard(0), "0/3"));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("shard 0/3") && err.contains("2 runs sailed now"),
-        "{err}"
-    );
+    assert_mentions(&err, &["shard 0/3", "2 runs sailed now"]);
     let status =
         String::from_utf8_lossy(&ok(&s(&["campaign", "status", &p(&shared)])).stdout).into_owned();
     assert!(
         status.contains("6 runs in 3 shards: 2 done, 0 failed, 4 missing"),
         "{status}"
     );
-    assert!(
-        status.contains("1/3") && status.contains("not started"),
-        "{status}"
-    );
+    assert_mentions(&status, &["1/3", "not started"]);
     let err = fails(&s(&[
         "campaign",
         "merge",
@@ -131,17 +126,16 @@ fn three_shards_merge_into_the_one_machine_campaign() {
     }
     let status =
         String::from_utf8_lossy(&ok(&s(&["campaign", "status", &p(&shared)])).stdout).into_owned();
-    assert!(
-        status.contains("6 runs in 3 shards: 5 done, 1 failed, 0 missing")
-            && status.contains("failed: theta40_s2 (shard 1/3)"),
-        "{status}"
+    assert_mentions(
+        &status,
+        &[
+            "6 runs in 3 shards: 5 done, 1 failed, 0 missing",
+            "failed: theta40_s2 (shard 1/3)",
+        ],
     );
     // A shard directory is that shard only.
     let err = fails(&s(&["campaign", &sc, "--out", &p(&shard(1)), "--quiet"]));
-    assert!(
-        err.contains("shard.json") && err.contains("--shard 1/3"),
-        "{err}"
-    );
+    assert_mentions(&err, &["shard.json", "--shard 1/3"]);
     let err = fails(&s(&[
         "campaign",
         &sc,
@@ -163,10 +157,7 @@ fn three_shards_merge_into_the_one_machine_campaign() {
         &p(&shared),
     ]));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("3 shards merged") && err.contains("failed: theta40_s2"),
-        "{err}"
-    );
+    assert_mentions(&err, &["3 shards merged", "failed: theta40_s2"]);
     assert_same_campaign(&shared, &one);
     let summary: serde_json::Value =
         serde_json::from_str(&read_text(&shared.join("summary.json"))).expect("json");
@@ -238,9 +229,9 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
         &doubled.join("runs").join(lost),
     );
     let err = fails(&merge(&[doubled, dir(1), dir(2)]));
-    assert!(
-        err.contains(&format!("run {lost} is doubled")) && err.contains("gives it to shard 1"),
-        "{err}"
+    assert_mentions(
+        &err,
+        &[&format!("run {lost} is doubled"), "gives it to shard 1"],
     );
     // The same shard twice.
     let err = fails(&merge(&[dir(0), dir(1), dir(2), dir(1)]));
@@ -255,10 +246,7 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
     let foreign = tmp.path().join("foreign");
     ok(&shard_args(&other, &foreign, "2/3"));
     let err = fails(&merge(&[dir(0), dir(1), foreign.clone()]));
-    assert!(
-        err.contains(&p(&foreign)) && err.contains("fingerprint") && err.contains("same scenario"),
-        "{err}"
-    );
+    assert_mentions(&err, &[&p(&foreign), "fingerprint", "same scenario"]);
     assert!(!merged.join("summary.json").exists(), "nothing was merged");
 
     // Bad shard values.
@@ -289,10 +277,7 @@ fn merges_that_would_lose_or_double_runs_are_refused() {
         "--tasks",
         "0",
     ]));
-    assert!(
-        err.contains("--tasks \"0\"") && err.contains("1..=6"),
-        "{err}"
-    );
+    assert_mentions(&err, &["--tasks \"0\"", "1..=6"]);
 }
 
 pub(crate) fn copy_dir(from: &Path, to: &Path) {
@@ -551,9 +536,9 @@ fn the_kubernetes_indexed_job_sails_the_shards_and_its_merge_joins_them() {
         "--image",
         "x",
     ]));
-    assert!(err.contains("--tasks") && err.contains("1..=6"), "{err}");
+    assert_mentions(&err, &["--tasks", "1..=6"]);
     let err = fails(&s(&[
         "cluster", "k8s", &sc, "--out", "rel/dir", "--mount", "/v", "--tasks", "2", "--image", "x",
     ]));
-    assert!(err.contains("--out") && err.contains("rel/dir"), "{err}");
+    assert_mentions(&err, &["--out", "rel/dir"]);
 }

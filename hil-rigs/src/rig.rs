@@ -805,6 +805,7 @@ fn validate_zenoh(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sailbench_params::testing::assert_mentions;
 
     const GOOD: &str = r#"
 name = "t"
@@ -840,14 +841,11 @@ restart = "on-failure"
     #[test]
     fn errors_name_file_key_value_and_expectation() {
         let e = err(&GOOD.replace("side = \"pi\"", "side = \"moon\""));
-        assert!(e.contains("rig.toml") && e.contains("moon"), "{e}");
+        assert_mentions(&e, &["rig.toml", "moon"]);
         let e = err(&format!("{GOOD}\nextra = 1\n"));
-        assert!(e.contains("unknown field") && e.contains("extra"), "{e}");
+        assert_mentions(&e, &["unknown field", "extra"]);
         let e = err(&GOOD.replace("[services.physics]", "[services.warp]"));
-        assert!(
-            e.contains("services.warp") && e.contains("expected a service of"),
-            "{e}"
-        );
+        assert_mentions(&e, &["services.warp", "expected a service of"]);
         let e = err(&GOOD.replace("[zenoh.acl]", "[failsafe]\ncommand_timeout_ms = 5"));
         assert!(
             e.contains("`failsafe.command_timeout_ms` = 5: expected 10 to 10000 ms"),
@@ -867,7 +865,7 @@ restart = "on-failure"
             "transport = \"zenoh\"\nrestart",
             "impl = \"real\"\ntransport = \"zenoh\"\nrestart",
         ));
-        assert!(e.contains("`clock`") && e.contains("realtime"), "{e}");
+        assert_mentions(&e, &["`clock`", "realtime"]);
         let e = err(&format!(
             "{GOOD}\n[services.actuators]\nside = \"pc\"\ntransport = \"zenoh\"\n"
         ));
@@ -883,9 +881,9 @@ restart = "on-failure"
     fn lockstep_over_the_tls_link_is_refused_real_time_over_it_is_not() {
         let tls = GOOD.replace("quic/", "tls/");
         let e = err(&tls);
-        assert!(
-            e.contains("`zenoh.endpoint` = \"tls/127.0.0.1:7447\"") && e.contains("lockstep"),
-            "{e}"
+        assert_mentions(
+            &e,
+            &["`zenoh.endpoint` = \"tls/127.0.0.1:7447\"", "lockstep"],
         );
         let realtime = tls.replace("name = \"t\"", "name = \"t\"\nclock = \"realtime\"");
         Rig::parse(&realtime, Path::new("rig.toml")).expect("real time over tls/ is allowed");
@@ -934,10 +932,12 @@ restart = "on-failure"
         // `without` names only such a sensor.
         let e = err(&format!("without = [\"compass\"]\n{text}"));
         assert!(e.contains("u.toml") || e.contains("rig.toml"), "{e}");
-        assert!(
-            e.contains("`without[0]` = \"compass\"")
-                && e.contains("expected an environment sensor"),
-            "{e}"
+        assert_mentions(
+            &e,
+            &[
+                "`without[0]` = \"compass\"",
+                "expected an environment sensor",
+            ],
         );
     }
 }

@@ -402,6 +402,25 @@ fn unique(file: &str, key: &str, names: impl Iterator<Item = String>) -> Result<
     Ok(())
 }
 
+/// Checks a swept list `key` of the runs: not empty, each entry by `each` (given its
+/// indexed key), and no two entries the same once written as a run's name writes them.
+fn sweep_list(
+    file: &str,
+    key: &str,
+    values: &[f64],
+    what: &str,
+    name: impl Fn(f64) -> String,
+    each: impl Fn(&str, f64) -> Result<(), ParamsError>,
+) -> Result<(), ParamsError> {
+    if values.is_empty() {
+        return Err(invalid(file, key, "[]", &format!("at least one {what}")));
+    }
+    for (i, v) in values.iter().enumerate() {
+        each(&format!("{key}[{i}]"), *v)?;
+    }
+    unique(file, key, values.iter().map(|v| name(*v)))
+}
+
 fn invalid(file: &str, key: &str, value: impl std::fmt::Display, expected: &str) -> ParamsError {
     ParamsError::Invalid {
         file: file.to_owned(),
@@ -715,55 +734,29 @@ impl ParamsFile for Scenario {
             (None, Some(n)) => c.int("runs.repetitions", n, 1, 10_000)?,
             _ => {}
         }
+        // Names carry winds and duties to 1/100, bounds as written: two entries equal to that
+        // would be one run.
+        let hundredths = |v: f64| format!("{v:.2}");
+        let written = |v: f64| v.to_string();
+        let speed = |k: &str, v| c.closed(k, v, 0.0, 10.0);
+        // The controller file's own rule for `[motor] assist_duty`.
+        let duty = |k: &str, v| c.open(k, v, 0.0, 1.0);
+        let bound = |k: &str, v: f64| {
+            c.finite(k, v, "a number in (0, 180)")?;
+            if v > 0.0 && v < 180.0 {
+                Ok(())
+            } else {
+                Err(c.out(k, v, "a number in (0, 180)".into()))
+            }
+        };
         if let Some(w) = &r.wind_speed_m_s {
-            if w.is_empty() {
-                return Err(invalid(
-                    file,
-                    "runs.wind_speed_m_s",
-                    "[]",
-                    "at least one speed",
-                ));
-            }
-            for (i, v) in w.iter().enumerate() {
-                c.closed(&format!("runs.wind_speed_m_s[{i}]"), *v, 0.0, 10.0)?;
-            }
-            unique(
-                file,
-                "runs.wind_speed_m_s",
-                w.iter().map(|v| format!("{v:.2}")),
-            )?;
+            sweep_list(file, "runs.wind_speed_m_s", w, "speed", hundredths, speed)?;
         }
         if let Some(d) = &r.motor_duty {
-            if d.is_empty() {
-                return Err(invalid(file, "runs.motor_duty", "[]", "at least one duty"));
-            }
-            for (i, v) in d.iter().enumerate() {
-                // The controller file's own rule for `[motor] assist_duty`.
-                c.open(&format!("runs.motor_duty[{i}]"), *v, 0.0, 1.0)?;
-            }
-            unique(file, "runs.motor_duty", d.iter().map(|v| format!("{v:.2}")))?;
+            sweep_list(file, "runs.motor_duty", d, "duty", hundredths, duty)?;
         }
         if let Some(b) = &r.motor_bound_deg {
-            if b.is_empty() {
-                return Err(invalid(
-                    file,
-                    "runs.motor_bound_deg",
-                    "[]",
-                    "at least one bound",
-                ));
-            }
-            for (i, v) in b.iter().enumerate() {
-                let key = format!("runs.motor_bound_deg[{i}]");
-                c.finite(&key, *v, "a number in (0, 180)")?;
-                if !(*v > 0.0 && *v < 180.0) {
-                    return Err(c.out(&key, *v, "a number in (0, 180)".into()));
-                }
-            }
-            unique(
-                file,
-                "runs.motor_bound_deg",
-                b.iter().map(|v| format!("{v}")),
-            )?;
+            sweep_list(file, "runs.motor_bound_deg", b, "bound", written, bound)?;
         }
         if let Some(v) = self.wind.mean_speed_m_s {
             c.closed("wind.mean_speed_m_s", v, 0.0, 10.0)?;
@@ -1201,6 +1194,15 @@ mod tests {
     use super::{Campaign, Scenario};
     use sailbench_params::ParamsFile;
 
+    /// The campaign of a scenario file of `text`, written to a directory of its own (the
+    /// files it names are found from there, as from any scenario's).
+    fn campaign_of(text: &str) -> Result<Campaign, super::ScenarioError> {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("scenario.toml");
+        std::fs::write(&path, text).expect("write");
+        Campaign::load(&path)
+    }
+
     const RUNS: &str = "name = \"m\"\n[runs]\ntheta_deg = [40, 45]\nloops = 1\nseeds = [1, 2]\n";
 
     /// The shipped controller and force map, by absolute path, and the shipped physics.
@@ -1244,15 +1246,12 @@ mod tests {
         // The same files named by a scenario of one run: the same setup, bit for bit.
         let files = shipped_files();
         let from_files = super::setup_from_files(&files, 45.0, 3).expect("setup");
-        let dir = tempfile::tempdir().expect("tempdir");
-        let path = dir.path().join("one.toml");
         let text = format!(
             "name = \"one\"\n[boat]\ncontroller = {:?}\nforce_map = {:?}\n[runs]\ntheta_deg = [45]\nloops = 1\nseeds = [3]\n",
             files.controller.as_deref().unwrap_or_default(),
             files.force_map.as_deref().unwrap_or_default(),
         );
-        std::fs::write(&path, text).expect("write");
-        let campaign = Campaign::load(&path).expect("scenario");
+        let campaign = campaign_of(&text).expect("scenario");
         let run = campaign.runs.iter().next().expect("one run");
         assert_eq!(format!("{:?}", run.setup), format!("{from_files:?}"));
     }
@@ -1281,11 +1280,8 @@ mod tests {
     fn each_duty_and_bound_is_a_run_of_its_own_with_that_controller() {
         let tmp = tempfile::tempdir().expect("tmp");
         let p = tmp.path().join("m.toml");
-        std::fs::write(
-            &p,
-            format!("{RUNS}motor_duty = [0.4, 0.8]\nmotor_bound_deg = [20, 30]\n"),
-        )
-        .expect("write");
+        let text = format!("{RUNS}motor_duty = [0.4, 0.8]\nmotor_bound_deg = [20, 30]\n");
+        std::fs::write(&p, text).expect("write");
         let c = Campaign::load(&p).expect("load");
         assert_eq!(c.runs.len(), 2 * 2 * 2 * 2);
         assert_eq!(c.runs.id(0).as_deref(), Some("theta40_d0.40_b20_s1"));
@@ -1354,17 +1350,11 @@ mod tests {
             "{e}"
         );
         // At the cap: planned, and nothing per run held.
-        let tmp = tempfile::tempdir().expect("tmp");
-        let p = tmp.path().join("cap.toml");
-        std::fs::write(
-            &p,
-            format!(
-                "name = \"cap\"\n[runs]\ntheta_deg = [{}]\nloops = 1\nrepetitions = 10000\n",
-                thetas(100)
-            ),
-        )
-        .expect("write");
-        let c = Campaign::load(&p).expect("at the cap");
+        let c = campaign_of(&format!(
+            "name = \"cap\"\n[runs]\ntheta_deg = [{}]\nloops = 1\nrepetitions = 10000\n",
+            thetas(100)
+        ))
+        .expect("at the cap");
         assert_eq!(c.runs.len() as u64, super::MAX_RUNS);
         assert_eq!(c.runs.keys().len(), c.runs.len());
         assert_eq!(c.runs.id(999_999).as_deref(), Some("theta0.08_s10000"));
@@ -1375,16 +1365,12 @@ mod tests {
 
     #[test]
     fn the_lazy_keys_are_the_grid_in_campaign_order() {
-        let tmp = tempfile::tempdir().expect("tmp");
-        let p = tmp.path().join("g.toml");
-        std::fs::write(
-            &p,
+        let c = campaign_of(
             "name = \"g\"\n[runs]\ntheta_deg = [45, 40, 50]\nwind_speed_m_s = [1.0, 1.5]\n\
              motor_duty = [0.4, 0.8]\nmotor_bound_deg = [20, 30, 40]\nloops = 1\n\
              seeds = [7, 3]\n",
         )
-        .expect("write");
-        let c = Campaign::load(&p).expect("load");
+        .expect("load");
         let mut want = Vec::new();
         for t in [45.0, 40.0, 50.0] {
             for w in [1.0, 1.5] {

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::common;
+use sailbench_params::testing::assert_mentions;
 use sailbench_params::ParamsFile;
 use sailbench_scenarios::{Campaign, Scenario};
 
@@ -144,13 +145,7 @@ fn bad_scenarios_name_file_key_value_and_expectation() {
     let e = sailbench_scenarios::Campaign::load(&moon)
         .expect_err("unknown rig")
         .to_string();
-    assert!(
-        e.contains("moon.toml")
-            && e.contains("`rig`")
-            && e.contains("moon")
-            && e.contains("local-processes"),
-        "{e}"
-    );
+    assert_mentions(&e, &["moon.toml", "`rig`", "moon", "local-processes"]);
 }
 
 #[test]
@@ -159,12 +154,14 @@ fn a_missing_parameter_file_is_named_relative_to_the_scenario() {
     let scenario = format!("{GOOD}[boat]\nelectrical = \"nope/electrical.toml\"\n");
     let f = common::write(dir.path(), "s.toml", &scenario);
     let e = Campaign::load(&f).expect_err("missing file").to_string();
-    assert!(
-        e.contains("s.toml")
-            && e.contains("boat.electrical")
-            && e.contains("nope/electrical.toml")
-            && e.contains("No such file"),
-        "{e}"
+    assert_mentions(
+        &e,
+        &[
+            "s.toml",
+            "boat.electrical",
+            "nope/electrical.toml",
+            "No such file",
+        ],
     );
     // A FIFO or a device is refused before it is opened (reading it would hang or never
     // end), naming the key.
@@ -179,19 +176,13 @@ fn a_missing_parameter_file_is_named_relative_to_the_scenario() {
         let e = Campaign::load(&f)
             .expect_err("not a regular file")
             .to_string();
-        assert!(
-            e.contains(&format!("boat.{key}")) && e.contains(value) && e.contains(what),
-            "{e}"
-        );
+        assert_mentions(&e, &[&format!("boat.{key}"), value, what]);
     }
     std::fs::write(&f, format!("{GOOD}[course]\nmiddle_bar_x_m = 9.5\n")).unwrap();
     let e = Campaign::load(&f)
         .expect_err("bar outside the pool")
         .to_string();
-    assert!(
-        e.contains("course.middle_bar_x_m") && e.contains("9.5"),
-        "{e}"
-    );
+    assert_mentions(&e, &["course.middle_bar_x_m", "9.5"]);
 }
 
 #[test]

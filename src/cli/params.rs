@@ -30,31 +30,17 @@ pub enum ParamsCmd {
 
 /// The shipped parameter files, as built into the binary, with their paths in the repository.
 pub fn shipped() -> [(&'static str, &'static str); 6] {
+    use sailbench_control::config::CONTROLLER_TOML;
+    use sailbench_physics::params::{BOAT_TOML, POOL_TOML};
+    use sailbench_sensors::electrical_params::ELECTRICAL_TOML;
+    use sailbench_sensors::{sensors_params::SENSORS_TOML, star_params::STAR_TOML};
     [
-        (
-            "services/physics/params/boat.toml",
-            sailbench_physics::params::BOAT_TOML,
-        ),
-        (
-            "services/physics/params/pool.toml",
-            sailbench_physics::params::POOL_TOML,
-        ),
-        (
-            "services/control/params/controller.toml",
-            sailbench_control::config::CONTROLLER_TOML,
-        ),
-        (
-            "services/sensors/params/electrical.toml",
-            sailbench_sensors::electrical_params::ELECTRICAL_TOML,
-        ),
-        (
-            "services/sensors/params/sensors.toml",
-            sailbench_sensors::sensors_params::SENSORS_TOML,
-        ),
-        (
-            "services/sensors/params/star.toml",
-            sailbench_sensors::star_params::STAR_TOML,
-        ),
+        ("services/physics/params/boat.toml", BOAT_TOML),
+        ("services/physics/params/pool.toml", POOL_TOML),
+        ("services/control/params/controller.toml", CONTROLLER_TOML),
+        ("services/sensors/params/electrical.toml", ELECTRICAL_TOML),
+        ("services/sensors/params/sensors.toml", SENSORS_TOML),
+        ("services/sensors/params/star.toml", STAR_TOML),
     ]
 }
 

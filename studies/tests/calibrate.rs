@@ -4,6 +4,7 @@
 use std::io::Write as _;
 
 use crate::common;
+use sailbench_params::testing::assert_mentions;
 use sailbench_params::ShippedFile;
 use sailbench_scenarios::campaign::{parallel_map, sail_one};
 use sailbench_scenarios::summary::{theta_key, Summary};
@@ -89,13 +90,7 @@ fn the_series_fit_recovers_a_power_law_and_rejects_bad_rows() {
     )
     .unwrap();
     let e = fit_series(&p, 1.5).expect_err("bad row").to_string();
-    assert!(
-        e.contains("series.csv")
-            && e.contains("row 3")
-            && e.contains("power_w")
-            && e.contains("abc"),
-        "{e}"
-    );
+    assert_mentions(&e, &["series.csv", "row 3", "power_w", "abc"]);
     std::fs::write(&p, "t,power\n0,1\n").unwrap();
     let e = fit_series(&p, 1.5).expect_err("no columns").to_string();
     assert!(e.contains("motor_left"), "{e}");

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use common::*;
+use sailbench_params::testing::assert_mentions;
 // The shard tests' helpers: a command that must succeed or fail, a directory copied.
 use crate::shards::{copy_dir, fails, ok};
 
@@ -182,11 +183,13 @@ fn an_assignment_forged_alike_in_every_shard_is_checked_against_the_plan() {
     .expect("move");
     let out = tmp.path().join("merged");
     let err = fails(&merge(&shards, &out));
-    assert!(
-        err.contains("shard.json")
-            && err.contains("not the one the scenario's plan derives for 2 shards")
-            && err.contains(&sc),
-        "{err}"
+    assert_mentions(
+        &err,
+        &[
+            "shard.json",
+            "not the one the scenario's plan derives for 2 shards",
+            &sc,
+        ],
     );
     assert!(!out.join("summary.json").exists(), "nothing was merged");
     // Given the scenario by hand, the same.
@@ -210,9 +213,12 @@ fn a_resume_checks_the_records_it_keeps() {
     v["seed"] = serde_json::json!(7);
     write_json(&rec, &v);
     let err = fails(&args);
-    assert!(
-        err.contains(&p(&rec)) && err.contains("seed 7: the plan sails run theta45_s1 with seed 1"),
-        "{err}"
+    assert_mentions(
+        &err,
+        &[
+            &p(&rec),
+            "seed 7: the plan sails run theta45_s1 with seed 1",
+        ],
     );
 }
 
@@ -232,10 +238,7 @@ fn fifos_in_a_campaign_directory_are_refused_not_read_for_ever() {
         merge(&copy, &tmp.path().join("m1")),
     ] {
         let err = fails(&args);
-        assert!(
-            err.contains(&p(&rec)) && err.contains("a FIFO; expected a regular file"),
-            "{err}"
-        );
+        assert_mentions(&err, &[&p(&rec), "a FIFO; expected a regular file"]);
     }
     // A FIFO as shard.json.
     let copy = tmp.path().join("shard-fifo");
@@ -247,7 +250,7 @@ fn fifos_in_a_campaign_directory_are_refused_not_read_for_ever() {
         merge(&copy, &tmp.path().join("m2")),
     ] {
         let err = fails(&args);
-        assert!(err.contains(&p(&sf)) && err.contains("a FIFO"), "{err}");
+        assert_mentions(&err, &[&p(&sf), "a FIFO"]);
     }
     // A FIFO as a resumed campaign's record.
     let rec = shard_dir(0).join("runs").join(&a[0][0]).join("record.json");
@@ -261,7 +264,7 @@ fn fifos_in_a_campaign_directory_are_refused_not_read_for_ever() {
         "0/2",
         "--quiet",
     ]));
-    assert!(err.contains(&p(&rec)) && err.contains("a FIFO"), "{err}");
+    assert_mentions(&err, &[&p(&rec), "a FIFO"]);
     // A FIFO as summary.json, for the report.
     let one = tmp.path().join("one");
     ok(&s(&[
@@ -278,10 +281,7 @@ fn fifos_in_a_campaign_directory_are_refused_not_read_for_ever() {
         "--out",
         &p(&tmp.path().join("rep")),
     ]));
-    assert!(
-        err.contains("summary.json") && err.contains("a FIFO"),
-        "{err}"
-    );
+    assert_mentions(&err, &["summary.json", "a FIFO"]);
 }
 
 #[test]
@@ -347,12 +347,7 @@ fn a_second_campaign_into_one_directory_is_refused_naming_the_holder() {
         "the first campaign ended before the second was tried"
     );
     assert!(!second.status.success(), "{err}");
-    assert!(
-        err.contains(&p(&out))
-            && err.contains("in use by another process")
-            && err.contains(&holder),
-        "{err}"
-    );
+    assert_mentions(&err, &[&p(&out), "in use by another process", &holder]);
     // A killed holder does not block the next campaign: the lock goes with its process.
     drop(first);
     let out2 = ok(&s(&[
@@ -386,10 +381,7 @@ fn the_campaign_errors_say_what_is_really_wrong() {
         &stray,
     );
     let err = fails(&s(&["campaign", "status", &p(&shared)]));
-    assert!(
-        err.contains("theta99_s1") && err.contains("no run of this campaign"),
-        "{err}"
-    );
+    assert_mentions(&err, &["theta99_s1", "no run of this campaign"]);
     assert!(
         !err.contains("doubled") && !err.contains("18446744073709551615"),
         "{err}"
@@ -398,17 +390,11 @@ fn the_campaign_errors_say_what_is_really_wrong() {
     // A file where a shard directory is expected: not "no such directory".
     let file = tmp.path().join("small.toml");
     let err = fails(&s(&["campaign", "status", &p(&file)]));
-    assert!(
-        err.contains(&p(&file)) && err.contains("not a directory"),
-        "{err}"
-    );
+    assert_mentions(&err, &[&p(&file), "not a directory"]);
     assert!(!err.contains("no such directory"), "{err}");
     let gone = tmp.path().join("gone");
     let err = fails(&s(&["campaign", "status", &p(&gone)]));
-    assert!(
-        err.contains(&p(&gone)) && err.contains("No such file"),
-        "{err}"
-    );
+    assert_mentions(&err, &[&p(&gone), "No such file"]);
     // A run that cannot finish its loops in the time limit: no `total J NaN`.
     let mut cmd = sailbench(&s(&[
         "sail",

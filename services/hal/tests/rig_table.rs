@@ -1,6 +1,6 @@
 //! The shipped pin table parses; bad values are rejected with file, key, value, expected.
 
-use sailbench_hal::rig::{PinTable, RigTableError};
+use sailbench_hal::rig::{ParamsError, PinTable};
 
 const SHIPPED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/rigs/hybrid-sailboat-ii.toml");
 
@@ -20,15 +20,15 @@ fn shipped_hybrid_sailboat_ii_table_parses_and_validates() {
 }
 
 /// Replaces `from` (which must occur once) in the shipped text and parses it.
-fn parse_with(from: &str, to: &str) -> RigTableError {
+fn parse_with(from: &str, to: &str) -> ParamsError {
     let text = PinTable::HYBRID_SAILBOAT_II_TOML;
     assert_eq!(text.matches(from).count(), 1, "{from:?} must occur once");
     PinTable::parse(&text.replace(from, to), "bad.toml").expect_err("must be rejected")
 }
 
-fn assert_invalid(err: RigTableError, want_key: &str, want_value: &str) {
+fn assert_invalid(err: ParamsError, want_key: &str, want_value: &str) {
     match &err {
-        RigTableError::Invalid {
+        ParamsError::Invalid {
             file,
             key,
             value,
@@ -127,19 +127,19 @@ fn bno055_address_outside_its_two_is_rejected() {
 fn unknown_key_is_a_parse_error_naming_file_and_key() {
     let err = parse_with("[compass]\n", "[compass]\ncolour = \"red\"\n");
     let msg = err.to_string();
-    assert!(matches!(err, RigTableError::Parse { .. }));
+    assert!(matches!(err, ParamsError::UnknownKey { .. }), "{err}");
     assert!(msg.contains("bad.toml") && msg.contains("colour"), "{msg}");
 }
 
 #[test]
-fn unknown_compass_kind_is_a_parse_error() {
+fn unknown_compass_kind_is_refused_naming_key_and_value() {
     let err = parse_with("kind = \"bno055\"", "kind = \"hmc5883l\"");
-    assert!(matches!(err, RigTableError::Parse { .. }), "{err}");
+    assert_invalid(err, "compass.kind", "\"hmc5883l\"");
 }
 
 #[test]
 fn missing_file_is_a_read_error_naming_it() {
     let err = PinTable::load("/nonexistent/rig.toml").unwrap_err();
-    assert!(matches!(err, RigTableError::Read { .. }));
+    assert!(matches!(err, ParamsError::Read { .. }));
     assert!(err.to_string().contains("/nonexistent/rig.toml"));
 }

@@ -48,6 +48,26 @@ pub trait ShippedFile: ParamsFile {
     }
 }
 
+/// Implements [`ShippedFile`] for a [`ParamsFile`] type from its text and name, and
+/// `Default` as that shipped file:
+/// `sailbench_params::shipped_file!(StarParams, STAR_TOML, "params/star.toml");`.
+#[macro_export]
+macro_rules! shipped_file {
+    ($t:ty, $text:expr, $name:expr) => {
+        impl $crate::ShippedFile for $t {
+            const TEXT: &'static str = $text;
+            const NAME: &'static str = $name;
+        }
+
+        impl Default for $t {
+            /// The shipped file ([`ShippedFile::shipped`](sailbench_params::ShippedFile::shipped)).
+            fn default() -> Self {
+                <$t as $crate::ShippedFile>::shipped()
+            }
+        }
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -66,14 +86,12 @@ mod tests {
         }
     }
 
-    impl ShippedFile for Gain {
-        const TEXT: &'static str = "k = 0.5\n";
-        const NAME: &'static str = "params/gain.toml";
-    }
+    crate::shipped_file!(Gain, "k = 0.5\n", "params/gain.toml");
 
     #[test]
     fn a_file_is_parsed_then_range_checked_naming_file_key_and_value() {
         assert_eq!(Gain::shipped().k, 0.5);
+        assert_eq!(Gain::default().k, 0.5, "the default is the shipped file");
         let e = Gain::from_toml_str("k = 2.0\n", "g.toml")
             .unwrap_err()
             .to_string();

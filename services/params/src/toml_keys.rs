@@ -193,6 +193,16 @@ pub fn deserialize_error(text: &str, file: &str, e: &toml::de::Error) -> ParamsE
             expected,
         };
     }
+    if message.starts_with("unknown variant") {
+        if let Some((key, value)) = located {
+            return ParamsError::Invalid {
+                file,
+                key,
+                value,
+                expected: format!("one of {expected}"),
+            };
+        }
+    }
     ParamsError::Other { file, message }
 }
 
@@ -240,6 +250,33 @@ mod tests {
             }
             other => panic!("{other}"),
         }
+    }
+
+    #[test]
+    fn an_unknown_enum_variant_names_its_key_value_and_the_variants() {
+        #[derive(Debug, serde::Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        enum Kind {
+            Bno055,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        struct Compass {
+            #[allow(dead_code)]
+            kind: Kind,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        struct File {
+            #[allow(dead_code)]
+            compass: Compass,
+        }
+        let text = "[compass]\nkind = \"hmc5883l\"\n";
+        let e = toml::from_str::<File>(text).expect_err("unknown variant");
+        let e = deserialize_error(text, "r.toml", &e);
+        assert!(matches!(e, ParamsError::Invalid { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "r.toml: key `compass.kind` = \"hmc5883l\"; expected one of `bno055`"
+        );
     }
 
     #[test]

@@ -5,7 +5,7 @@ use crate::battery::BatteryParams;
 use crate::error::ParamsError;
 use crate::ina219::Ina219Params;
 use crate::load::LoadParams;
-use sailbench_params::{Check, ParamsFile, ShippedFile};
+use sailbench_params::{Check, ParamsFile};
 use serde::{Deserialize, Serialize};
 
 /// The shipped `electrical.toml`.
@@ -21,13 +21,6 @@ pub struct ElectricalParams {
     pub battery: BatteryParams,
     /// Current-voltage module.
     pub ina219: Ina219Params,
-}
-
-impl Default for ElectricalParams {
-    /// Same as [`ElectricalParams::shipped`](ShippedFile::shipped).
-    fn default() -> Self {
-        Self::shipped()
-    }
 }
 
 impl ParamsFile for ElectricalParams {
@@ -85,8 +78,5 @@ impl ParamsFile for ElectricalParams {
     }
 }
 
-/// The shipped `electrical.toml` (2S battery kept within 7.8-8.4 V).
-impl ShippedFile for ElectricalParams {
-    const TEXT: &'static str = ELECTRICAL_TOML;
-    const NAME: &'static str = "params/electrical.toml";
-}
+// The shipped `electrical.toml` (2S battery kept within 7.8-8.4 V), also the default.
+sailbench_params::shipped_file!(ElectricalParams, ELECTRICAL_TOML, "params/electrical.toml");

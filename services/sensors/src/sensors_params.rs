@@ -3,7 +3,7 @@
 use crate::compass::CompassParams;
 use crate::error::ParamsError;
 use crate::servo::ServoParams;
-use sailbench_params::{Check, ParamsFile, ShippedFile};
+use sailbench_params::{Check, ParamsFile};
 use serde::{Deserialize, Serialize};
 
 /// The shipped `sensors.toml`.
@@ -23,13 +23,6 @@ pub struct SensorsParams {
     pub sail: ServoParams,
 }
 
-impl Default for SensorsParams {
-    /// Same as [`SensorsParams::shipped`](ShippedFile::shipped).
-    fn default() -> Self {
-        Self::shipped()
-    }
-}
-
 impl ParamsFile for SensorsParams {
     /// Range checks.
     fn validate(&self, file: &str) -> Result<(), ParamsError> {
@@ -45,11 +38,8 @@ impl ParamsFile for SensorsParams {
     }
 }
 
-/// The shipped `sensors.toml`.
-impl ShippedFile for SensorsParams {
-    const TEXT: &'static str = SENSORS_TOML;
-    const NAME: &'static str = "params/sensors.toml";
-}
+// The shipped `sensors.toml`, also the default.
+sailbench_params::shipped_file!(SensorsParams, SENSORS_TOML, "params/sensors.toml");
 
 /// A servo's stops must lie within `+-limit` (the mechanism) and bracket
 /// its initial angle.

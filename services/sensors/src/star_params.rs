@@ -2,7 +2,7 @@
 
 use crate::camera::{Camera, CameraMount, Intrinsics};
 use crate::error::ParamsError;
-use sailbench_params::{Check, ParamsFile, ShippedFile};
+use sailbench_params::{Check, ParamsFile};
 use serde::{Deserialize, Serialize};
 
 /// The shipped `star.toml`.
@@ -57,13 +57,6 @@ pub struct StarParams {
     pub intrinsics: Intrinsics,
     /// One entry per ceiling camera (index = camera id in fixes).
     pub cameras: Vec<CameraMount>,
-}
-
-impl Default for StarParams {
-    /// Same as [`StarParams::shipped`](ShippedFile::shipped).
-    fn default() -> Self {
-        Self::shipped()
-    }
 }
 
 impl StarParams {
@@ -166,8 +159,5 @@ impl ParamsFile for StarParams {
     }
 }
 
-/// The shipped `star.toml`: 6 cameras over the paper's 8 m x 12 m pool.
-impl ShippedFile for StarParams {
-    const TEXT: &'static str = STAR_TOML;
-    const NAME: &'static str = "params/star.toml";
-}
+// The shipped `star.toml` (6 cameras over the paper's 8 m x 12 m pool), also the default.
+sailbench_params::shipped_file!(StarParams, STAR_TOML, "params/star.toml");

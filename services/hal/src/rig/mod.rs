@@ -2,13 +2,14 @@
 //! what pulses; where the INA219 and the compass sit on the bus.
 //!
 //! One TOML file per rig under `rigs/`; [`PinTable::load`] parses it with
-//! `deny_unknown_fields` and then validates every value.
+//! `deny_unknown_fields` and then validates every value: a parameter file like every other
+//! ([`sailbench_params::ParamsFile`]), so its errors are [`ParamsError`]s naming the file,
+//! the key, the value and what was expected.
 
-mod error;
 mod table;
 mod validate;
 
-pub use error::RigTableError;
+pub use sailbench_params::ParamsError;
 pub use table::{
     CompassKind, CompassTable, EscChannel, I2cTable, Ina219Table, Pca9685Table, PinTable,
     ServoChannel,

@@ -5,8 +5,8 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::validate::validate;
-use super::RigTableError;
 use crate::pulse::{Direction, EscPulseMap, PwmTiming, ServoPulseMap};
+use sailbench_params::{ParamsError, ParamsFile};
 
 /// A rig's complete pin / address table.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -119,29 +119,18 @@ impl PinTable {
     pub const HYBRID_SAILBOAT_II_TOML: &'static str =
         include_str!("../../rigs/hybrid-sailboat-ii.toml");
 
-    /// Reads, parses and validates a table file.
-    pub fn load(path: impl AsRef<Path>) -> Result<Self, RigTableError> {
-        let path = path.as_ref();
-        let file = path.display().to_string();
-        let text = sailbench_params::read_text(path).map_err(|source| RigTableError::Read {
-            file: file.clone(),
-            source,
-        })?;
-        Self::parse(&text, &file)
+    /// Reads (bounded), parses and validates a table file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ParamsError> {
+        <Self as ParamsFile>::load(path.as_ref())
     }
 
     /// Parses and validates table text; `file` names the source in errors.
-    pub fn parse(text: &str, file: &str) -> Result<Self, RigTableError> {
-        let table: PinTable = toml::from_str(text).map_err(|source| RigTableError::Parse {
-            file: file.to_owned(),
-            source,
-        })?;
-        validate(&table, file)?;
-        Ok(table)
+    pub fn parse(text: &str, file: &str) -> Result<Self, ParamsError> {
+        Self::from_toml_str(text, file)
     }
 
     /// The shipped Hybrid Sailboat-II table, parsed and validated.
-    pub fn hybrid_sailboat_ii() -> Result<Self, RigTableError> {
+    pub fn hybrid_sailboat_ii() -> Result<Self, ParamsError> {
         Self::parse(
             Self::HYBRID_SAILBOAT_II_TOML,
             "rigs/hybrid-sailboat-ii.toml",
@@ -198,5 +187,12 @@ impl Ina219Table {
             ina219::calibration::MicroAmpere(self.current_lsb_ua()),
             self.shunt_uohm(),
         )
+    }
+}
+
+impl ParamsFile for PinTable {
+    /// The checks serde cannot make: channels, addresses, pulses and trims.
+    fn validate(&self, file: &str) -> Result<(), ParamsError> {
+        validate(self, file)
     }
 }

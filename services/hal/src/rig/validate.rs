@@ -1,8 +1,8 @@
 //! Semantic validation of a parsed pin / address table.
 
 use super::table::{CompassKind, EscChannel, PinTable, ServoChannel};
-use super::RigTableError;
 use crate::{RUDDER_LIMIT_DEG, SAIL_LIMIT_DEG};
+use sailbench_params::ParamsError;
 
 /// Shortest and longest pulse any output may be configured to, microseconds.
 const PULSE_RANGE_US: (f64, f64) = (500.0, 2500.0);
@@ -14,8 +14,8 @@ struct Checker<'a> {
 }
 
 impl Checker<'_> {
-    fn invalid(&self, key: &str, value: impl ToString, expected: impl ToString) -> RigTableError {
-        RigTableError::Invalid {
+    fn invalid(&self, key: &str, value: impl ToString, expected: impl ToString) -> ParamsError {
+        ParamsError::Invalid {
             file: self.file.to_owned(),
             key: key.to_owned(),
             value: value.to_string(),
@@ -24,7 +24,7 @@ impl Checker<'_> {
     }
 
     /// A finite float inside `[lo, hi]`.
-    fn range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), RigTableError> {
+    fn range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ParamsError> {
         if v.is_finite() && (lo..=hi).contains(&v) {
             Ok(())
         } else {
@@ -33,7 +33,7 @@ impl Checker<'_> {
     }
 
     /// A finite float `> lo` and `<= hi`.
-    fn positive(&self, key: &str, v: f64, hi: f64) -> Result<(), RigTableError> {
+    fn positive(&self, key: &str, v: f64, hi: f64) -> Result<(), ParamsError> {
         if v.is_finite() && v > 0.0 && v <= hi {
             Ok(())
         } else {
@@ -41,7 +41,7 @@ impl Checker<'_> {
         }
     }
 
-    fn address(&self, key: &str, a: u8, lo: u8, hi: u8) -> Result<(), RigTableError> {
+    fn address(&self, key: &str, a: u8, lo: u8, hi: u8) -> Result<(), ParamsError> {
         if (lo..=hi).contains(&a) {
             Ok(())
         } else {
@@ -53,7 +53,7 @@ impl Checker<'_> {
         }
     }
 
-    fn channel(&self, key: &str, ch: u8) -> Result<(), RigTableError> {
+    fn channel(&self, key: &str, ch: u8) -> Result<(), ParamsError> {
         if ch <= 15 {
             Ok(())
         } else {
@@ -69,7 +69,7 @@ impl Checker<'_> {
         channel: u8,
         [(low_key, low), (high_key, high)]: [(&str, f64); 2],
         period_us: f64,
-    ) -> Result<(), RigTableError> {
+    ) -> Result<(), ParamsError> {
         self.channel(&format!("{key}.channel"), channel)?;
         let (lo, hi) = PULSE_RANGE_US;
         let hi = hi.min(period_us);
@@ -91,7 +91,7 @@ impl Checker<'_> {
         s: &ServoChannel,
         command_limit: f64,
         period_us: f64,
-    ) -> Result<(), RigTableError> {
+    ) -> Result<(), ParamsError> {
         let pulses = [
             ("min_pulse_us", s.min_pulse_us),
             ("max_pulse_us", s.max_pulse_us),
@@ -111,7 +111,7 @@ impl Checker<'_> {
         )
     }
 
-    fn esc(&self, key: &str, e: &EscChannel, period_us: f64) -> Result<(), RigTableError> {
+    fn esc(&self, key: &str, e: &EscChannel, period_us: f64) -> Result<(), ParamsError> {
         let pulses = [
             ("stop_pulse_us", e.stop_pulse_us),
             ("full_pulse_us", e.full_pulse_us),
@@ -121,7 +121,7 @@ impl Checker<'_> {
 }
 
 /// Checks every value of `t`; the first violation is returned, naming `file`.
-pub(super) fn validate(t: &PinTable, file: &str) -> Result<(), RigTableError> {
+pub(super) fn validate(t: &PinTable, file: &str) -> Result<(), ParamsError> {
     let c = Checker { file };
 
     if t.i2c.bus.trim().is_empty() {
