@@ -339,14 +339,10 @@ pub fn markdown(rows: &[PolarRow]) -> String {
         "| theta deg | speed m/s | VMG m/s | leeway deg | rudder deg | stalled |\n|---|---|---|---|---|---|\n",
     );
     for r in rows {
+        let (t, v, g) = (r.theta_deg, r.speed_m_s, r.vmg_m_s);
+        let (l, d, st) = (r.leeway_deg, r.rudder_deg, 100.0 * r.stalled);
         s.push_str(&format!(
-            "| {:.1} | {:.3} | {:.3} | {:+.1} | {:+.1} | {:.0} % |\n",
-            r.theta_deg,
-            r.speed_m_s,
-            r.vmg_m_s,
-            r.leeway_deg,
-            r.rudder_deg,
-            100.0 * r.stalled
+            "| {t:.1} | {v:.3} | {g:.3} | {l:+.1} | {d:+.1} | {st:.0} % |\n"
         ));
     }
     if let Some(b) = best_vmg(rows) {
