@@ -207,6 +207,7 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         "fig10_cumulative_energy",
         "fig11_power_one_loop",
         "fig12_energy_vs_theta",
+        "ground_per_leg",
     ] {
         let svg = read_text(&clean.join(format!("report/{f}.svg")));
         assert!(
@@ -226,6 +227,16 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
     // The long run per loop and per metre, and which one the paper's question is about.
     assert!(
         md.contains("| per loop (J) | per metre (J/m) |") && md.contains("answered per loop"),
+        "{md}"
+    );
+    // Ground per close-hauled leg beside the bare geometry, and the stop events by loop.
+    assert!(
+        md.contains("## Ground to windward per close-hauled leg")
+            && md.contains("× cot θ (m) | ratio |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("## Stop events per loop") && md.contains("| loop 1 |"),
         "{md}"
     );
     let table = read_text(&clean.join("report/table1.csv"));

@@ -153,6 +153,17 @@ pub struct LegRecord {
     pub stop_events: u32,
 }
 
+impl LegRecord {
+    /// The tack of a close-hauled leg (none: another leg).
+    pub fn close_hauled(&self) -> Option<Side> {
+        match self.leg.as_str() {
+            n if n == Leg::CloseHauledRight.name() => Some(Side::Right),
+            n if n == Leg::CloseHauledLeft.name() => Some(Side::Left),
+            _ => None,
+        }
+    }
+}
+
 /// What a loop adds to its record from the logbook.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LoopLog {
@@ -411,11 +422,7 @@ pub fn loop_log(index: u32, tacks: &[TackRecord], legs: &[LegRecord]) -> LoopLog
             .count() as u32,
         beat_end: upper
             .and_then(|i| i.checked_sub(1))
-            .and_then(|i| match legs[i].leg.as_str() {
-                n if n == Leg::CloseHauledRight.name() => Some(Side::Right),
-                n if n == Leg::CloseHauledLeft.name() => Some(Side::Left),
-                _ => None,
-            }),
+            .and_then(|i| legs[i].close_hauled()),
         return_s: upper.map_or(0.0, |i| legs[i..].iter().map(|l| l.time_s).sum()),
         stop_events: legs.iter().map(|l| l.stop_events).sum(),
     }

@@ -1,5 +1,6 @@
-//! `sailbench report`: the paper's Table I and Figs. 8-12 from a campaign directory, and the
-//! energy-time fits that predict a long cruise.
+//! `sailbench report`: the paper's Table I and Figs. 8-12 from a campaign directory, the
+//! ground per close-hauled leg against θ beside the bare geometry (`ground_per_leg`), the stop
+//! events by loop, and the energy-time fits that predict a long cruise.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -178,6 +179,114 @@ pub fn table_markdown(summary: &Summary, reference: Option<&Reference>) -> Strin
             counts_text(&th.stop_events_per_loop_counts),
             th.left_pool,
         );
+    }
+    s
+}
+
+/// The ground made to windward over the close-hauled legs at one θ, beside the bare geometry.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LegGround {
+    /// θ, degrees.
+    pub theta_deg: f64,
+    /// Ground to windward per close-hauled leg over every such leg of every run, m.
+    pub windward_m: Stat,
+    /// The bare geometry: the tacking region's width × cot θ, m (a leg from bar to bar at
+    /// exactly θ off the wind, with no leeway and no overshoot).
+    pub geometry_m: f64,
+}
+
+/// Per θ (ascending), the ground to windward of every close-hauled leg in `results`
+/// (`legs.csv`'s `windward_m`), beside `region_m` × cot θ, where `region_m` is the tacking
+/// region's width (right bar − middle bar).
+pub fn ground_per_leg(results: &[RunResult], region_m: f64) -> Vec<LegGround> {
+    let mut by: BTreeMap<String, (f64, Vec<f64>)> = BTreeMap::new();
+    for r in results {
+        let t = r.record.theta_deg;
+        let e = by
+            .entry(sailbench_scenarios::summary::theta_key(t))
+            .or_insert((t, Vec::new()));
+        e.1.extend(
+            r.record
+                .legs
+                .iter()
+                .filter(|l| l.close_hauled().is_some())
+                .map(|l| l.windward_m),
+        );
+    }
+    let mut v: Vec<LegGround> = by
+        .into_values()
+        .map(|(t, w)| LegGround {
+            theta_deg: t,
+            windward_m: Stat::of(&w),
+            geometry_m: region_m / t.to_radians().tan(),
+        })
+        .collect();
+    v.sort_by(|a, b| a.theta_deg.total_cmp(&b.theta_deg));
+    v
+}
+
+/// The ground per close-hauled leg as Markdown, one row per θ.
+pub fn ground_markdown(rows: &[LegGround], region_m: f64) -> String {
+    let mut s = String::from("\n## Ground to windward per close-hauled leg\n\n");
+    let _ = writeln!(
+        s,
+        "| θ (deg) | legs | ground per leg (m) | bare geometry, {region_m:.2} m × cot θ (m) | ratio |\n|---|---|---|---|---|"
+    );
+    for g in rows {
+        let ratio = g.windward_m.mean / g.geometry_m;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {:.2} | {ratio:.2} |",
+            g.theta_deg,
+            g.windward_m.n,
+            g.windward_m.pm(2),
+            g.geometry_m
+        );
+    }
+    s
+}
+
+/// Stop events per loop at each θ as Markdown: a row per θ, a column per loop (the events
+/// summed over the runs that sailed that loop, and how many did), then all loops.
+pub fn stops_markdown(results: &[RunResult]) -> String {
+    let mut by: BTreeMap<String, (f64, Vec<(u32, u32)>)> = BTreeMap::new();
+    for r in results {
+        let t = r.record.theta_deg;
+        let e = by
+            .entry(sailbench_scenarios::summary::theta_key(t))
+            .or_insert((t, Vec::new()));
+        for (i, l) in r.record.loops.iter().enumerate() {
+            if e.1.len() <= i {
+                e.1.resize(i + 1, (0, 0));
+            }
+            e.1[i].0 += l.stop_events;
+            e.1[i].1 += 1;
+        }
+    }
+    let mut rows: Vec<(f64, Vec<(u32, u32)>)> = by.into_values().collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let loops = rows.iter().map(|r| r.1.len()).max().unwrap_or(0);
+    let mut s = String::from(
+        "\n## Stop events per loop\n\nStop events (`docs/mechanism.md`: under the stop speed for longer than the stop time) in each loop, summed over the runs that sailed it (`events / runs`).\n\n| θ (deg) |",
+    );
+    for k in 1..=loops {
+        let _ = write!(s, " loop {k} |");
+    }
+    s.push_str(" all loops |\n|---|");
+    s.push_str(&"---|".repeat(loops + 1));
+    s.push('\n');
+    for (t, per) in &rows {
+        let _ = write!(s, "| {t} |");
+        for k in 0..loops {
+            match per.get(k) {
+                Some((ev, n)) => {
+                    let _ = write!(s, " {ev} / {n} |");
+                }
+                None => s.push_str(" - |"),
+            }
+        }
+        let (ev, n) = per.iter().fold((0, 0), |(a, b), (ev, n)| (a + ev, b + n));
+        let _ = writeln!(s, " {ev} / {n} |");
     }
     s
 }
@@ -494,6 +603,10 @@ pub fn write(
     let _ = writeln!(md, "# {}: energy per heading angle\n", meta.scenario);
     md.push_str(&table_markdown(&summary, reference));
     md.push_str(&cruise_markdown(&preds, cruise_s));
+    let region_m = meta.course.right_bar_x_m - meta.course.middle_bar_x_m;
+    let ground = ground_per_leg(&results, region_m);
+    md.push_str(&ground_markdown(&ground, region_m));
+    md.push_str(&stops_markdown(&results));
     if !summary.failed.is_empty() {
         let _ = writeln!(md, "\nFailed runs:\n");
         for f in &summary.failed {
@@ -788,6 +901,43 @@ pub fn write(
         Ok::<(), String>(())?;
     });
 
+    // Ground per close-hauled leg against θ (mean ± sd over every leg), beside the bare
+    // geometry region × cot θ drawn over the whole θ axis.
+    let g_hi = ground
+        .iter()
+        .map(|g| g.windward_m.mean + g.windward_m.sd)
+        .chain([region_m / (lo.max(5.0)).to_radians().tan()])
+        .fold(1.0, f64::max);
+    plot_both!(out, "ground_per_leg", (600, 420), written, |root| {
+        let axes = ("θ (deg)", "ground to windward per leg (m)");
+        let frame = Frame::new("Ground per close-hauled leg", 20, 50, axes);
+        let mut ch = frame.on(&root, lo..hi, 0.0..g_hi * 1.1)?;
+        let geometry = (0..=100).map(|i| {
+            let t = (lo + (hi - lo) * f64::from(i) / 100.0).max(5.0);
+            (t, region_m / t.to_radians().tan())
+        });
+        ch.draw_series(LineSeries::new(geometry, &BLACK))
+            .map_err(e2s)?
+            .label(format!("bare geometry, {region_m:.2} m × cot θ"))
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK));
+        ch.draw_series(ground.iter().enumerate().map(|(i, g)| {
+            let w = &g.windward_m;
+            ErrorBar::new_vertical(
+                g.theta_deg,
+                w.mean - w.sd,
+                w.mean,
+                w.mean + w.sd,
+                color(i).filled(),
+                10,
+            )
+        }))
+        .map_err(e2s)?
+        .label("model (mean ± sd)")
+        .legend(|(x, y)| Circle::new((x + 8, y), 3, color(0).filled()));
+        legend(&mut ch, SeriesLabelPosition::UpperRight)?;
+        Ok::<(), String>(())?;
+    });
+
     // With a motor sweep: the energy per loop over theta and duty, and Fig. 12 per duty.
     crate::report_motor::figures(out, &summary, &mut written)?;
     md.push_str(&crate::report_motor::table_markdown(&summary));
@@ -807,6 +957,84 @@ pub fn write(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A run at `theta` whose legs are (leg name, ground to windward) and whose loops have
+    /// these stop events.
+    fn run_with(theta: f64, legs: &[(&str, f64)], stops: &[u32]) -> RunResult {
+        let legs: Vec<serde_json::Value> = legs
+            .iter()
+            .map(|(leg, w)| {
+                serde_json::json!({"loop_index": 0, "leg": leg, "start_s": 0.0, "time_s": 5.0,
+                    "windward_m": w, "leeway_deg": null, "stall_s": 0.0, "stop_s": 0.0,
+                    "stop_events": 0})
+            })
+            .collect();
+        let loops: Vec<serde_json::Value> = stops
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                let mut l = serde_json::to_value(a_loop(60.0, 20.0)).expect("loop");
+                l["index"] = serde_json::json!(i);
+                l["stop_events"] = serde_json::json!(n);
+                l
+            })
+            .collect();
+        let record = serde_json::from_value(serde_json::json!({
+            "theta_deg": theta, "seed": 1, "loops": loops, "total_energy_j": 1.0,
+            "tacking_energy_per_tack_j": 0.0, "tack_energies_j": [], "tacks_completed": 0,
+            "left_pool": 0, "stall_time_s": 0.0, "distance_m": 3.0, "finished": true,
+            "sim_s": 10.0, "stop": "done", "legs": legs,
+        }))
+        .unwrap_or_else(|e| panic!("record: {e}"));
+        RunResult {
+            id: format!("theta{theta}_s1"),
+            wind_m_s: 1.3,
+            motor_duty: None,
+            motor_bound_deg: None,
+            record,
+        }
+    }
+
+    #[test]
+    fn ground_per_leg_counts_close_hauled_legs_only_beside_region_cot_theta() {
+        let runs = [
+            run_with(45.0, &[("CloseHauledRight", 2.0), ("BeamReach", 9.0)], &[]),
+            run_with(45.0, &[("CloseHauledLeft", 3.0)], &[]),
+            run_with(35.0, &[("ToStart", 4.0)], &[]),
+        ];
+        let g = ground_per_leg(&runs, 2.3);
+        assert_eq!(g.len(), 2);
+        assert_eq!((g[0].theta_deg, g[0].windward_m.n), (35.0, 0));
+        assert_eq!(g[1].theta_deg, 45.0);
+        assert_eq!(g[1].windward_m.n, 2, "the beam reach is not close-hauled");
+        assert!((g[1].windward_m.mean - 2.5).abs() < 1e-12);
+        assert!((g[1].geometry_m - 2.3).abs() < 1e-12, "cot 45° = 1");
+        assert!((g[0].geometry_m - 2.3 / 35f64.to_radians().tan()).abs() < 1e-12);
+        let md = ground_markdown(&g, 2.3);
+        assert!(
+            md.contains("| 45 | 2 | 2.50 ± 0.71 | 2.30 | 1.09 |"),
+            "{md}"
+        );
+    }
+
+    #[test]
+    fn the_stop_table_sums_each_loop_over_the_runs_that_sailed_it() {
+        let runs = [
+            run_with(35.0, &[], &[1, 0, 2]),
+            run_with(35.0, &[], &[0, 1]),
+            run_with(40.0, &[], &[0]),
+        ];
+        let md = stops_markdown(&runs);
+        assert!(
+            md.contains("| loop 1 | loop 2 | loop 3 | all loops |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| 35 | 1 / 2 | 1 / 2 | 2 / 1 | 4 / 5 |"),
+            "{md}"
+        );
+        assert!(md.contains("| 40 | 0 / 1 | - | - | 0 / 1 |"), "{md}");
+    }
 
     #[test]
     fn line_fit_recovers_slope_intercept_and_r2() {
