@@ -174,3 +174,66 @@ fn reader_rejects_malformed_maps() {
     let e = read_csv("tack,theta_deg,phi_deg,f_forward_n\nright,0,0,1\n").unwrap_err();
     assert_eq!(e, MapError::EmptyTack { tack: "left" });
 }
+
+/// The map's reference boat speed may be 0 (a boat held in the wind, as a map measured on a
+/// fixed force sensor would be): the apparent wind is then the true wind itself, so a boom
+/// feathered along it feels the profile drag of the full true wind and nothing else.
+#[test]
+fn a_map_referenced_to_a_held_boat_sees_the_true_wind() {
+    let mut p = Params::paper_defaults();
+    p.env.force_map.boat_speed_m_s = 0.0;
+    p.validate().unwrap();
+    let sail = &p.boat.sail;
+    let w = p.env.force_map.wind_speed_m_s;
+    let q = 0.5 * p.env.fluid.air_density_kg_m3 * sail.area_m2 * w * w;
+    // Head to wind (theta 0), boom straight aft (Phi 180): alpha 0.
+    let (fx, fy) = reference_sail_force(&p, 0.0, 180.0);
+    assert!(fx.abs() < 1e-12, "no lift at alpha 0, fx {fx}");
+    assert!(
+        (fy - q * sail.aero.cd0).abs() < 1e-12,
+        "fy {fy} vs {}",
+        q * sail.aero.cd0
+    );
+    // Moving at the shipped 0.5 m/s the same boom meets a faster apparent wind.
+    let (_, fy_moving) = reference_sail_force(&Params::paper_defaults(), 0.0, 180.0);
+    assert!(fy_moving > fy * 1.5, "{fy_moving} vs {fy}");
+}
+
+/// Held, the apparent wind at a close-hauled heading is freer than under way, so the map's
+/// best trim eases the boom further out, and the slower the reference the further.
+#[test]
+fn a_slower_reference_eases_the_close_hauled_trim() {
+    let trim = |u: f64| {
+        let mut p = Params::paper_defaults();
+        p.env.force_map.boat_speed_m_s = u;
+        let best = generate(&p).right.best(Tack::Right, 35.0).unwrap();
+        best.sail_angle_deg
+    };
+    let (held, slow, shipped) = (trim(0.0), trim(0.3), trim(0.5));
+    assert!(
+        held > slow && slow > shipped,
+        "sail angle at theta 35: held {held}, 0.3 m/s {slow}, 0.5 m/s {shipped}"
+    );
+}
+
+#[test]
+fn a_negative_reference_speed_is_refused_by_file_key_and_value() {
+    use sailbench_params::testing::{assert_mentions, rejection, replace_key};
+    use sailbench_physics::params::POOL_TOML;
+    let text = replace_key(
+        POOL_TOML,
+        "[force_map]",
+        "boat_speed_m_s",
+        "boat_speed_m_s = -0.1",
+    );
+    let e = rejection::<sailbench_physics::EnvParams>(&text);
+    assert_mentions(
+        &e.to_string(),
+        &[
+            "params/pool.toml",
+            "force_map.boat_speed_m_s",
+            "-0.1",
+            "[0, 5]",
+        ],
+    );
+}
