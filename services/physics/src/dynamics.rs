@@ -8,7 +8,7 @@
 //! `x' = u sin psi + v cos psi`, `y' = u cos psi - v sin psi`, `psi' = r`.
 
 use crate::foil::Foil;
-use crate::hull::{hull_force, windage_force, HullParams};
+use crate::hull::{hull_force, windage_force, windage_load, HullParams};
 use crate::motor::{motor_force, thrust, MotorParams};
 use crate::params::Params;
 use crate::rudder::rudder_chord;
@@ -54,6 +54,8 @@ pub struct Model {
     hull: HullParams,
     motor: MotorParams,
     windage: f64,
+    /// `[windage_moment]` when enabled: `0.5 rho cd A_side` and the centre's body x.
+    windage_side: Option<(f64, f64)>,
     rudder_x: f64,
     rudder_y: f64,
     m11: f64,
@@ -75,11 +77,19 @@ impl Model {
         let m22 = b.mass.mass_kg + b.mass.added_mass_sway_kg;
         let m33 = b.mass.yaw_inertia_kg_m2 + b.mass.added_yaw_inertia_kg_m2;
         Self {
-            sail: Foil::new(&b.sail.aero, b.sail.area_m2, fl.air_density_kg_m3),
+            sail: Foil::new(&b.sail.aero, b.sail.area_m2, fl.air_density_kg_m3)
+                .with_soft(&b.sail.aero, &b.sail.soft),
             rudder: Foil::new(&b.rudder.aero, b.rudder.area_m2, fl.water_density_kg_m3),
             hull: b.hull,
             motor: b.motor,
             windage: 0.5 * fl.air_density_kg_m3 * b.hull.windage_cd * b.hull.windage_area_m2,
+            windage_side: b.windage_moment.enabled.then(|| {
+                let w = &b.windage_moment;
+                (
+                    0.5 * fl.air_density_kg_m3 * b.hull.windage_cd * w.side_area_m2,
+                    w.centre_x_m,
+                )
+            }),
             rudder_x: b.rudder.x_m,
             rudder_y: b.rudder.y_m,
             m11,
@@ -133,9 +143,22 @@ impl Model {
         let sail = self.sail.force(apparent_ce, inp.sail.boom);
         let mut total = Vector3::new(sail.x, sail.y, ce.x * sail.y - ce.y * sail.x);
 
-        let windage = windage_force(self.windage, wind_body - Vector2::new(u, v));
-        total.x += windage.x;
-        total.y += windage.y;
+        match self.windage_side {
+            None => {
+                let windage = windage_force(self.windage, wind_body - Vector2::new(u, v));
+                total.x += windage.x;
+                total.y += windage.y;
+            }
+            Some((side, centre_x)) => {
+                total += windage_load(
+                    self.windage,
+                    side,
+                    centre_x,
+                    wind_body,
+                    &Vector3::new(u, v, r),
+                );
+            }
+        }
 
         // Two rudders at (rudder_x, +-rudder_y): water flows opposite to the
         // point velocity.

@@ -94,7 +94,8 @@ fn reference_force_body(
 ) -> (SailGeometry, Vector2<f64>) {
     let sail = &params.boat.sail;
     let m = &params.env.force_map;
-    let foil = Foil::new(&sail.aero, sail.area_m2, params.env.fluid.air_density_kg_m3);
+    let foil = Foil::new(&sail.aero, sail.area_m2, params.env.fluid.air_density_kg_m3)
+        .with_soft(&sail.aero, &sail.soft);
     let sail_deg = sail_angle_from_phi(phi_deg, theta_s_deg);
     let geometry = SailGeometry::new(sail, sail_deg.to_radians());
     let (s, c) = theta_s_deg.to_radians().sin_cos();

@@ -8,7 +8,7 @@
 use crate::error::ParamsError;
 use crate::foil::FoilParams;
 use crate::force_map::ForceMapParams;
-use crate::hull::HullParams;
+use crate::hull::{HullParams, WindageMomentParams};
 use crate::motor::MotorParams;
 use crate::pool::PoolParams;
 use crate::rudder::RudderParams;
@@ -56,6 +56,10 @@ pub struct BoatParams {
     pub motor: MotorParams,
     /// Sail force sensor emulation.
     pub force_sensor: ForceSensorParams,
+    /// The windage yaw moment (an option, off in the shipped file; a file without the
+    /// table has it off).
+    #[serde(default)]
+    pub windage_moment: WindageMomentParams,
 }
 
 /// Fixed integration step.
@@ -207,6 +211,21 @@ impl ParamsFile for BoatParams {
         c.closed("sail.ce_along_boom_m", s.ce_along_boom_m, 0.0, 1.0)?;
         c.open("sail.max_angle_deg", s.max_angle_deg, 0.0, 90.0)?;
         check_foil(&c, "sail.aero", &s.aero)?;
+        let soft = &s.soft;
+        c.closed("sail.soft.luff_angle_deg", soft.luff_angle_deg, 0.0, 60.0)?;
+        if soft.luff_angle_deg >= s.aero.stall_angle_deg {
+            return Err(ParamsError::Invalid {
+                file: file.to_owned(),
+                key: "sail.soft.luff_angle_deg".into(),
+                value: soft.luff_angle_deg.to_string(),
+                expected: format!(
+                    "an angle below sail.aero.stall_angle_deg ({}): the sail luffs before it stalls",
+                    s.aero.stall_angle_deg
+                ),
+            });
+        }
+        c.closed("sail.soft.flog_cd", soft.flog_cd, 0.0, 3.0)?;
+        c.closed("sail.soft.plateau_cl", soft.plateau_cl, 0.0, 3.0)?;
         let r = &self.rudder;
         c.open("rudder.area_m2", r.area_m2, 0.0, 0.1)?;
         c.closed("rudder.x_m", r.x_m, -1.0, 1.0)?;
@@ -226,6 +245,9 @@ impl ParamsFile for BoatParams {
         c.closed("force_sensor.noise_std_n", f.noise_std_n, 0.0, 1.0)?;
         c.closed("force_sensor.bias_x_n", f.bias_x_n, -1.0, 1.0)?;
         c.closed("force_sensor.bias_y_n", f.bias_y_n, -1.0, 1.0)?;
+        let w = &self.windage_moment;
+        c.closed("windage_moment.centre_x_m", w.centre_x_m, -1.0, 1.0)?;
+        c.closed("windage_moment.side_area_m2", w.side_area_m2, 0.0, 1.0)?;
         Ok(())
     }
 }

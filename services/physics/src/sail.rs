@@ -8,7 +8,7 @@
 //! direction of the sail force is `Phi + atan2(Fx, Fy)`, which is what makes
 //! the paper's eq. (4) a projection (see `force_map`).
 
-use crate::foil::FoilParams;
+use crate::foil::{FoilParams, SoftSailParams};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +26,10 @@ pub struct SailParams {
     pub max_angle_deg: f64,
     /// Lift/drag coefficients of the sail.
     pub aero: FoilParams,
+    /// The soft-sail regime (an option, off in the shipped file; a file without the table
+    /// has it off).
+    #[serde(default)]
+    pub soft: SoftSailParams,
 }
 
 /// Where the sail is for a given servo angle, in the body frame.
@@ -80,6 +84,7 @@ mod tests {
             ce_along_boom_m: 0.08,
             max_angle_deg: 90.0,
             aero: crate::foil::sail_like_params(),
+            soft: SoftSailParams::default(),
         }
     }
 

@@ -138,3 +138,56 @@ fn syntax_error_names_file_and_line() {
     assert!(matches!(e, ParamsError::Syntax { .. }), "{e:?}");
     assert_mentions(&e.to_string(), &["params/pool.toml", "line"]);
 }
+
+/// The options' keys (issue 32 part 4) are checked like every other: a bad value names the
+/// file, the key, the value and what was expected; a file without an option's table has the
+/// option off.
+#[test]
+fn the_options_keys_are_validated_by_file_key_and_value() {
+    type IsExpected = fn(&ParamsError) -> bool;
+    let cases: [(&str, &str, &str, &[&str], IsExpected); 3] = [
+        (
+            "[windage_moment]",
+            "side_area_m2",
+            "side_area_m2 = -0.01",
+            &["windage_moment.side_area_m2", "-0.01", "[0, 1]"],
+            |e| matches!(e, ParamsError::OutOfRange { .. }),
+        ),
+        (
+            "[sail.soft]",
+            "luff_angle_deg",
+            "luff_angle_deg = 25.0",
+            &["sail.soft.luff_angle_deg", "25", "stall_angle_deg (20)"],
+            |e| matches!(e, ParamsError::Invalid { .. }),
+        ),
+        (
+            "[sail.soft]",
+            "enabled",
+            "enabled = \"yes\"",
+            &["sail.soft.enabled", "\"yes\""],
+            |e| matches!(e, ParamsError::WrongType { .. }),
+        ),
+    ];
+    for (section, key, line, parts, ok) in cases {
+        let (e, msg) = boat_error(&replace_key(BOAT_TOML, section, key, line));
+        assert!(ok(&e), "{line}: {e:?}");
+        assert_mentions(&msg, &["params/boat.toml"]);
+        assert_mentions(&msg, parts);
+    }
+
+    let text = BOAT_TOML.replace("[windage_moment]\n", "[windage_moment]\ncentre_m = 0.1\n");
+    let (e, msg) = boat_error(&text);
+    assert!(matches!(e, ParamsError::UnknownKey { .. }), "{e:?}");
+    assert_mentions(
+        &msg,
+        &["params/boat.toml", "windage_moment.centre_m", "centre_x_m"],
+    );
+
+    // Without the tables (an older boat file) both options are off.
+    use sailbench_physics::ParamsFile;
+    let start = BOAT_TOML.find("\n[windage_moment]").expect("options table");
+    let older = BoatParams::from_toml_str(&BOAT_TOML[..start], "older.toml").expect("older");
+    assert!(!older.windage_moment.enabled && !older.sail.soft.enabled);
+    let shipped = Params::paper_defaults().boat;
+    assert!(!shipped.windage_moment.enabled && !shipped.sail.soft.enabled);
+}
