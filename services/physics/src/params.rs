@@ -296,6 +296,22 @@ impl ParamsFile for EnvParams {
             0.0,
             1000.0,
         )?;
+        let f = &w.fan_field;
+        c.closed(
+            "wind.fan_field.bank_centre_x_m",
+            f.bank_centre_x_m,
+            0.0,
+            self.pool.width_m,
+        )?;
+        // Zero (a file without the table) is allowed while the field is off.
+        let (width, sigma) = ("wind.fan_field.bank_width_m", "wind.fan_field.mixing_sigma");
+        if f.enabled {
+            c.open(width, f.bank_width_m, 0.0, 100.0)?;
+            c.open(sigma, f.mixing_sigma, 0.0, 100.0)?;
+        } else {
+            c.closed(width, f.bank_width_m, 0.0, 100.0)?;
+            c.closed(sigma, f.mixing_sigma, 0.0, 100.0)?;
+        }
         let m = &self.force_map;
         c.open("force_map.wind_speed_m_s", m.wind_speed_m_s, 0.0, 20.0)?;
         c.closed("force_map.boat_speed_m_s", m.boat_speed_m_s, 0.0, 5.0)?;

@@ -31,6 +31,99 @@ pub struct WindParams {
     pub gust_direction_sigma_deg: f64,
     /// Correlation time of the gust direction, s.
     pub gust_direction_tau_s: f64,
+    /// The spatial fan field (an option, off in the shipped file; a file without the table
+    /// has it off).
+    #[serde(default)]
+    pub fan_field: FanFieldParams,
+}
+
+/// The fans' spatial field (`pool.toml` `[wind.fan_field]`, off unless `enabled`): the fan
+/// bank at the upper end (`y = length`) blows a plane jet of the bank's width whose two edges
+/// spread as plane mixing layers into the still air beside it (Görtler's solution,
+/// `U/U0 = (1 + erf(sigma * n / s)) / 2` at a distance `n` inside the edge and `s` from the
+/// fans). Continuity then gives each layer an outward flow `U0 exp(-(sigma n / s)^2) / (2 sigma
+/// sqrt(pi))`, which turns the wind by up to ~2 deg near the edges. Speed and direction vary
+/// over (x, y); the speed is scaled so the pool centre keeps `mean_speed_m_s`, and the field
+/// replaces `cross_variation` (the along-pool `along_variation` still applies).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FanFieldParams {
+    /// Off: the uniform direction and linear speed variation of `[wind]` alone.
+    pub enabled: bool,
+    /// World x of the middle of the fan bank, m.
+    pub bank_centre_x_m: f64,
+    /// Width of the fan bank along the upper end, m.
+    pub bank_width_m: f64,
+    /// Görtler's spreading parameter of a plane mixing layer (larger = thinner layers).
+    pub mixing_sigma: f64,
+}
+
+/// [`FanFieldParams`] in the form [`WindField::velocity_at`] uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FanField {
+    length: f64,
+    left_edge: f64,
+    right_edge: f64,
+    sigma: f64,
+    /// 1 / the speed factor at the pool centre.
+    inv_centre: f64,
+}
+
+/// The fans' distance the field is never evaluated closer than, m (the layers start at the
+/// fans as steps; this keeps them finite there).
+const FAN_FIELD_MIN_DISTANCE_M: f64 = 0.05;
+
+impl FanField {
+    fn new(p: &FanFieldParams, pool: &PoolParams) -> Self {
+        let half = 0.5 * p.bank_width_m;
+        let mut f = Self {
+            length: pool.length_m,
+            left_edge: p.bank_centre_x_m - half,
+            right_edge: p.bank_centre_x_m + half,
+            sigma: p.mixing_sigma,
+            inv_centre: 1.0,
+        };
+        let (along, lateral) = f.shape(0.5 * pool.width_m, 0.5 * pool.length_m);
+        f.inv_centre = 1.0 / along.hypot(lateral).max(1e-9);
+        f
+    }
+
+    /// `(along, lateral)`: the flow's component along the fans' axis (toward -y) and across
+    /// it (toward +x), in units of the core speed, at world `(x, y)`.
+    #[inline]
+    fn shape(&self, x: f64, y: f64) -> (f64, f64) {
+        let s = (self.length - y).max(FAN_FIELD_MIN_DISTANCE_M);
+        let k = self.sigma / s;
+        let zl = k * (x - self.left_edge);
+        let zr = k * (self.right_edge - x);
+        let along = 0.5 * (erf(zl) + erf(zr));
+        let c = 0.5 / (self.sigma * core::f64::consts::PI.sqrt());
+        let lateral = c * ((-zr * zr).exp() - (-zl * zl).exp());
+        (along, lateral)
+    }
+
+    /// `(speed factor, lateral / along)` at `(x, y)`: the speed relative to the pool centre's
+    /// and the tangent of the turn toward +x.
+    #[inline]
+    fn at(&self, x: f64, y: f64) -> (f64, f64) {
+        let (along, lateral) = self.shape(x, y);
+        (
+            along.hypot(lateral) * self.inv_centre,
+            lateral / along.max(1e-9),
+        )
+    }
+}
+
+/// The error function, Abramowitz and Stegun 7.1.26 (absolute error below 1.5e-7).
+#[inline]
+fn erf(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let y = 1.0 - poly * (-x * x).exp();
+    y.copysign(x)
 }
 
 /// A scripted gust: speed and direction offsets that rise and fall as a raised cosine
@@ -93,6 +186,8 @@ pub struct WindField {
     inv_half: Vector2<f64>,
     speed: Ou,
     direction: Ou,
+    /// The spatial fan field, when enabled.
+    fan: Option<FanField>,
     /// `-(sin, cos)` of the current FROM direction: unit vector of the flow.
     flow_dir: Vector2<f64>,
     rng: ChaCha8Rng,
@@ -116,6 +211,10 @@ impl WindField {
                 p.gust_direction_tau_s,
                 dt_s,
             ),
+            fan: p
+                .fan_field
+                .enabled
+                .then(|| FanField::new(&p.fan_field, pool)),
             flow_dir: Self::flow_dir(p.from_deg.to_radians()),
             rng: ChaCha8Rng::seed_from_u64(seed),
             events: Vec::new(),
@@ -173,6 +272,16 @@ impl WindField {
             (x - self.centre.x) * self.inv_half.x,
             (y - self.centre.y) * self.inv_half.y,
         );
+        if let Some(fan) = &self.fan {
+            let (ratio, turn) = fan.at(x, y);
+            let factor = ratio * (1.0 + self.p.along_variation * rel.y);
+            let speed =
+                ((self.p.mean_speed_m_s + self.speed.value + self.event_speed) * factor).max(0.0);
+            // The field's +x is the flow turned 90 deg: (0, -1) -> (1, 0) for the fans' wind.
+            let d = self.flow_dir;
+            let across = Vector2::new(-d.y, d.x);
+            return (d + across * turn).normalize() * speed;
+        }
         let factor = 1.0 + self.p.cross_variation * rel.x + self.p.along_variation * rel.y;
         let speed =
             ((self.p.mean_speed_m_s + self.speed.value + self.event_speed) * factor).max(0.0);
@@ -242,6 +351,7 @@ mod tests {
             gust_speed_tau_s: 4.0,
             gust_direction_sigma_deg: 4.0,
             gust_direction_tau_s: 6.0,
+            fan_field: FanFieldParams::default(),
         }
     }
 
@@ -276,6 +386,84 @@ mod tests {
         let sd = (sum2 / n as f64 - mean * mean).sqrt();
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((sd - 0.05).abs() < 0.01, "sd {sd}");
+    }
+
+    fn fan_world(width: f64) -> WindField {
+        let p = WindParams {
+            along_variation: 0.0,
+            gust_speed_sigma_m_s: 0.0,
+            gust_direction_sigma_deg: 0.0,
+            fan_field: FanFieldParams {
+                enabled: true,
+                bank_centre_x_m: 4.0,
+                bank_width_m: width,
+                mixing_sigma: 13.5,
+            },
+            ..params()
+        };
+        let pool = PoolParams {
+            width_m: 8.0,
+            length_m: 12.0,
+        };
+        WindField::new(&p, &pool, 0.02, 1)
+    }
+
+    /// Turn of the wind toward +x (degrees) and its speed at `(x, y)`.
+    fn turn_and_speed(w: &WindField, x: f64, y: f64) -> (f64, f64) {
+        let v = w.velocity_at(x, y);
+        (v.x.atan2(-v.y).to_degrees(), v.norm())
+    }
+
+    #[test]
+    fn the_error_function_matches_its_table() {
+        for (x, want) in [
+            (0.0, 0.0),
+            (0.5, 0.520_499_88),
+            (1.0, 0.842_700_79),
+            (2.0, 0.995_322_27),
+        ] {
+            assert!((erf(x) - want).abs() < 2e-7, "erf({x}) = {}", erf(x));
+            assert!((erf(-x) + want).abs() < 2e-7);
+        }
+    }
+
+    /// The fan field is symmetric about the bank's axis (same speed, mirrored turn), keeps
+    /// the mean speed at the pool centre, turns the wind outward in the edge layers by about
+    /// 1/(2 sigma sqrt(pi)) / (1/2), and loses speed outside the bank, the more the farther.
+    #[test]
+    fn the_fan_field_is_symmetric_spreads_and_decays_outside_the_bank() {
+        let w = fan_world(6.0);
+        let (turn_c, speed_c) = turn_and_speed(&w, 4.0, 6.0);
+        assert!(
+            turn_c.abs() < 1e-9 && (speed_c - 1.3).abs() < 1e-9,
+            "{turn_c} {speed_c}"
+        );
+        for (dx, y) in [(0.5, 3.0), (2.0, 6.0), (2.9, 1.0), (3.5, 9.0)] {
+            let (tr, sr) = turn_and_speed(&w, 4.0 + dx, y);
+            let (tl, sl) = turn_and_speed(&w, 4.0 - dx, y);
+            assert!((tr + tl).abs() < 1e-9 && (sr - sl).abs() < 1e-9, "{dx} {y}");
+        }
+        // At the bank's edge the speed is half the core's and the wind turns outward by
+        // atan(2 * 1/(2 sigma sqrt(pi))) = 2.4 deg, at any distance from the fans.
+        for y in [2.0, 6.0, 10.0] {
+            let (t, sp) = turn_and_speed(&w, 7.0, y);
+            assert!((sp / 1.3 - 0.5).abs() < 0.01, "{y}: speed {sp}");
+            let want = (1.0 / (13.5 * core::f64::consts::PI.sqrt()))
+                .atan()
+                .to_degrees();
+            assert!((t - want).abs() < 0.05, "{y}: turn {t} vs {want}");
+        }
+        // Outside the bank the speed falls with the distance from its edge, and the layer
+        // widens away from the fans (more speed left 0.5 m outside the edge far from them).
+        let speed = |x: f64, y: f64| turn_and_speed(&w, x, y).1;
+        assert!(speed(7.2, 3.0) > speed(7.5, 3.0) && speed(7.5, 3.0) > speed(7.9, 3.0));
+        assert!(speed(7.5, 2.0) > speed(7.5, 10.0));
+        // Deep in the core nothing turns; a bank across the whole end leaves the course
+        // near the fans uniform (its edge layers, at the walls, are still thin there).
+        assert!(turn_and_speed(&w, 5.0, 10.0).0.abs() < 1e-6);
+        let full = fan_world(8.0);
+        let (t, sp) = turn_and_speed(&full, 6.8, 10.0);
+        assert!(t.abs() < 0.01 && (sp - 1.3).abs() < 1e-3, "{t} {sp}");
     }
 
     #[test]

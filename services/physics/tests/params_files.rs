@@ -191,3 +191,36 @@ fn the_options_keys_are_validated_by_file_key_and_value() {
     let shipped = Params::paper_defaults().boat;
     assert!(!shipped.windage_moment.enabled && !shipped.sail.soft.enabled);
 }
+
+/// The fan field's keys: a bank outside the pool, or an enabled field of no width, is
+/// refused by file, key and value; the shipped pool file has the field off.
+#[test]
+fn the_fan_field_keys_are_validated_by_file_key_and_value() {
+    let section = "[wind.fan_field]";
+    let on = replace_key(POOL_TOML, section, "enabled", "enabled = true");
+    for (text, key, line, value, range) in [
+        (
+            POOL_TOML,
+            "bank_centre_x_m",
+            "bank_centre_x_m = 9.5",
+            "9.5",
+            "[0, 8]",
+        ),
+        (
+            on.as_str(),
+            "bank_width_m",
+            "bank_width_m = -1.0",
+            "-1",
+            "(0, 100]",
+        ),
+    ] {
+        let e = rejection::<EnvParams>(&replace_key(text, section, key, line));
+        assert!(matches!(e, ParamsError::OutOfRange { .. }), "{line}: {e:?}");
+        let full_key = format!("wind.fan_field.{key}");
+        assert_mentions(
+            &e.to_string(),
+            &["params/pool.toml", &full_key, value, range],
+        );
+    }
+    assert!(!Params::paper_defaults().env.wind.fan_field.enabled);
+}
