@@ -8,6 +8,8 @@
 //! - [`calibrate`]: fits the electrical model's two powers (and optionally named physics
 //!   parameters) to a measured table or a recorded run.
 //! - [`polar`]: the boat's steady speed, VMG and leeway at each heading off the wind.
+//! - [`explore`]: draws named values inside their plausible ranges and sails the sweep for
+//!   each draw, resumably (`sailbench explore`).
 //! - [`sensitivity`]: how the energies and the cheapest angle move with the bars and wind.
 //! - [`bench`]: the real-time factors of a campaign in one process, recorded and on the
 //!   process layouts (`sailbench bench campaign`).
@@ -16,6 +18,7 @@
 pub mod bench;
 pub mod calibrate;
 mod chart;
+pub mod explore;
 pub mod fidelity;
 pub mod optimize;
 mod optimize_report;
