@@ -61,6 +61,9 @@ enum Command {
     Params(cli::params::ParamsArgs),
     /// How the energies and the cheapest angle move with the course bars and the wind.
     Sensitivity(cli::sensitivity::SensitivityArgs),
+    /// Draw named values inside their plausible ranges and sail the sweep for each draw,
+    /// resumably; `explore summarize` tabulates the draws.
+    Explore(cli::explore::ExploreArgs),
     /// The boat's steady speed, VMG and leeway at each heading off the wind.
     Polar(cli::polar::PolarArgs),
     /// Check, recover and export MCAP recordings of runs.
@@ -191,6 +194,7 @@ fn run() -> std::process::ExitCode {
         Command::Calibrate(a) => cli::calibrate::calibrate_cmd(a),
         Command::Params(a) => cli::params::params(a),
         Command::Sensitivity(a) => cli::sensitivity::sensitivity_cmd(a),
+        Command::Explore(a) => cli::explore::explore_cmd(a),
         Command::Polar(a) => cli::polar::polar_cmd(a),
         Command::Log(a) => cli::log::log(a),
         Command::Replay(a) => cli::replay::replay(a),

@@ -10,6 +10,7 @@ pub mod campaign;
 pub mod certs;
 pub mod cluster;
 pub mod demo;
+pub mod explore;
 pub mod inspect;
 pub mod link_proxy;
 pub mod live;
