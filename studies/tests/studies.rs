@@ -9,6 +9,7 @@
 mod common;
 
 mod calibrate;
+mod explore;
 mod fidelity;
 mod in_range_damping;
 mod optimize;
