@@ -850,6 +850,12 @@ pub struct Tally {
     pub paper_turns: usize,
     /// As `paper_turns`, counting ±θ switches only.
     pub paper_switches: usize,
+    /// The reference's cheapest angle, if it has energies.
+    pub reference_best: Option<f64>,
+    /// Draws with the reference's tack counts (turns) whose cheapest angle is the reference's.
+    pub paper_turns_and_best: usize,
+    /// As `paper_turns_and_best`, counting ±θ switches only.
+    pub paper_switches_and_best: usize,
     /// Draws with an unfinished run at any angle.
     pub unfinished: usize,
     /// Draws with a wall contact at any angle.
@@ -893,6 +899,8 @@ pub fn tally(dir: &Path, reference: &crate::report::Reference) -> Result<Tally, 
     let diff_col = header.last().filter(|h| h.contains("_minus_")).cloned();
     let mut diffs = Vec::new();
     let (mut no_argmin, mut turns, mut switches, mut unfinished, mut walls) = (0, 0, 0, 0, 0);
+    let (mut turns_best, mut switches_best) = (0, 0);
+    let best = crate::fidelity::table_best(reference);
     let paper: Vec<(f64, f64)> = reference
         .heading_angle_deg
         .iter()
@@ -901,7 +909,8 @@ pub fn tally(dir: &Path, reference: &crate::report::Reference) -> Result<Tally, 
         .filter(|(t, _)| thetas.contains(t))
         .collect();
     for (d, row) in &rows {
-        match num(row, "argmin_deg", *d)? {
+        let cheapest = num(row, "argmin_deg", *d)?;
+        match cheapest {
             Some(a) => match argmin.iter_mut().find(|p| p.0 == a) {
                 Some(p) => p.1 += 1,
                 None => {
@@ -927,8 +936,12 @@ pub fn tally(dir: &Path, reference: &crate::report::Reference) -> Result<Tally, 
             }
             Ok(!paper.is_empty())
         };
-        turns += usize::from(matches("tacks_mode")?);
-        switches += usize::from(matches("switches_mode")?);
+        let (t, w) = (matches("tacks_mode")?, matches("switches_mode")?);
+        let at_best = best.is_some() && cheapest == best;
+        turns += usize::from(t);
+        switches += usize::from(w);
+        turns_best += usize::from(t && at_best);
+        switches_best += usize::from(w && at_best);
         let any = |what: &str| -> Result<bool, StudyError> {
             for t in thetas {
                 if num(row, &format!("t{}_{what}", theta_key(*t)), *d)?.unwrap_or(0.0) > 0.0 {
@@ -949,6 +962,9 @@ pub fn tally(dir: &Path, reference: &crate::report::Reference) -> Result<Tally, 
         difference: diff_col.map(|c| (c, diffs)),
         paper_turns: turns,
         paper_switches: switches,
+        reference_best: best,
+        paper_turns_and_best: turns_best,
+        paper_switches_and_best: switches_best,
         unfinished,
         wall_contacts: walls,
     })
@@ -971,6 +987,7 @@ pub fn markdown(t: &Tally, reference_file: &str) -> String {
     let n = t.draws.max(1) as f64;
     let share = |k: usize| format!("{k}/{} ({:.1} %)", t.draws, 100.0 * k as f64 / n);
     let m = &t.manifest;
+    let best = t.reference_best.map_or("-".into(), |b| format!("{b}"));
     let mut s = format!(
         "{} draws of {} (seed {}) on {}\n\n| θ |",
         t.draws, m.ranges_file, m.seed, m.scenario_file
@@ -1007,10 +1024,14 @@ pub fn markdown(t: &Tally, reference_file: &str) -> String {
         "\n| share of draws | |\n|---|---|\n\
          | modal tacks per loop = {reference_file}'s (turns, beam-reach turn included) | {} |\n\
          | modal ±θ switches per loop = {reference_file}'s | {} |\n\
+         | both: turns as the reference's and argmin = its {best} | {} |\n\
+         | both: ±θ switches as the reference's and argmin = its {best} | {} |\n\
          | with an unfinished run | {} |\n\
          | with a wall contact | {} |\n",
         share(t.paper_turns),
         share(t.paper_switches),
+        share(t.paper_turns_and_best),
+        share(t.paper_switches_and_best),
         share(t.unfinished),
         share(t.wall_contacts),
     ));

@@ -143,3 +143,44 @@ fn a_bad_ranges_file_is_refused_before_anything_is_sailed() {
     );
     assert!(!out.join("results.csv").exists(), "nothing sailed");
 }
+
+#[test]
+fn summarize_counts_the_committed_smoke_set() {
+    let dir = smoke().join("result");
+    let reference = sailbench_studies::report::Reference::load(
+        &root().join("scenarios/reference/paper-table1.toml"),
+    )
+    .expect("the paper's table");
+    let t = explore::tally(&dir, &reference).expect("a tally");
+    // Counted again from the CSV's argmin column.
+    let text = read(&dir.join("results.csv"));
+    let header: Vec<&str> = text.lines().next().expect("header").split(',').collect();
+    let col = header
+        .iter()
+        .position(|h| *h == "argmin_deg")
+        .expect("argmin_deg");
+    let cheapest: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .nth(col)
+                .expect("a cell")
+                .parse()
+                .expect("an angle")
+        })
+        .collect();
+    assert_eq!(t.draws, cheapest.len());
+    for (theta, n) in &t.argmin {
+        assert_eq!(
+            *n,
+            cheapest.iter().filter(|c| *c == theta).count(),
+            "{theta}"
+        );
+    }
+    let md = explore::markdown(&t, "paper-table1.toml");
+    assert!(
+        md.contains("P(argmin = θ)") && md.contains("e35_minus_e40_j"),
+        "{md}"
+    );
+}
