@@ -279,7 +279,7 @@ pub fn check_ranges(
                 &at,
                 &r.key,
                 &format!(
-                    "a key the scenario {} reads from its setup ({why})",
+                    "a key the scenario does not set itself ({} sets it in every run: {why})",
                     campaign.file.display()
                 ),
             ));
@@ -365,7 +365,9 @@ pub struct Manifest {
 impl Manifest {
     /// The first input that differs from `other`'s, in words.
     fn mismatch(&self, other: &Manifest) -> Option<String> {
+        // The build first: the scenario's fingerprint holds it too.
         let pairs = [
+            ("build", &self.build, &other.build),
             (
                 "ranges file contents (SHA-256)",
                 &self.ranges_sha256,
@@ -381,7 +383,6 @@ impl Manifest {
                 &self.scenario_fingerprint,
                 &other.scenario_fingerprint,
             ),
-            ("build", &self.build, &other.build),
         ];
         if let Some((what, a, b)) = pairs.iter().find(|(_, a, b)| a != b) {
             return Some(format!("{what}: {a} there, {b} now"));
