@@ -371,6 +371,26 @@ fn save_run(
     write_atomic(&dir.join("record.json"), &json)
 }
 
+/// The progress bar of a long job on stderr (hidden when `shown` is false): `len` items of
+/// `what` (`runs`, `draws`) to go, saying first how many finished ones a resumed job kept.
+pub fn progress_bar(shown: bool, len: usize, what: &str, kept: usize) -> indicatif::ProgressBar {
+    if !shown {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(len as u64);
+    let template = format!(
+        "{{bar:40}} {{pos}}/{{len}} {what}  {{elapsed_precise}} elapsed  ETA {{eta}}  {{msg}}"
+    );
+    b.set_style(
+        indicatif::ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    if kept > 0 {
+        b.println(format!("resuming: {kept} finished {what} kept"));
+    }
+    b
+}
+
 /// Maps `f` over `items` on `jobs` threads; results in input order.
 pub fn parallel_map<T: Sync, R: Send>(
     items: &[T],
@@ -492,21 +512,7 @@ pub fn run(campaign: &Campaign, out: &Path, opts: Options) -> Result<Outcome, Ca
         todo.truncate(max);
     }
 
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(todo.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} runs  {elapsed_precise} elapsed  ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        if skipped > 0 {
-            b.println(format!("resuming: {skipped} finished runs kept"));
-        }
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar(opts.progress, todo.len(), "runs", skipped);
     let io_error: Mutex<Option<CampaignError>> = Mutex::new(None);
     let layout = &campaign.layout;
     let real_hw = layout.real_devices() || layout.real_star();

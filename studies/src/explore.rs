@@ -706,21 +706,8 @@ pub fn run(req: &Request) -> Result<Outcome, StudyError> {
     write_atomic(&results_path, &text)?;
     let todo: Vec<usize> = (0..req.draws).filter(|d| !kept.contains_key(d)).collect();
 
-    let bar = if req.progress {
-        let b = indicatif::ProgressBar::new(todo.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} draws  {elapsed_precise} elapsed  ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        if !kept.is_empty() {
-            b.println(format!("resuming: {} finished draws kept", kept.len()));
-        }
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar =
+        sailbench_scenarios::campaign::progress_bar(req.progress, todo.len(), "draws", kept.len());
     let file = std::fs::OpenOptions::new()
         .append(true)
         .open(&results_path)
@@ -1042,6 +1029,7 @@ pub fn markdown(t: &Tally, reference_file: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sailbench_params::testing::assert_mentions;
 
     fn repo() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -1092,65 +1080,45 @@ mod tests {
     }
 
     #[test]
-    fn an_unknown_key_is_refused_by_name() {
-        let e = refused("key = \"boat.hull.no_such_key\"\nlo = 1.0\nhi = 2.0\nscale = \"uniform\"");
-        assert!(
-            e.contains("boat.hull.no_such_key") && e.contains("a key of"),
-            "{e}"
-        );
-        let e = refused("key = \"boat.hull.yaw_linear_n_m_s\"\nlo = 0.05\nhi = 0.1\nscale = \"uniform\"\nstep = 1");
-        assert!(e.contains("step"), "an unknown field: {e}");
-        let e =
-            refused("key = \"boat.hull.yaw_linear_n_m_s\"\nlo = 0.05\nhi = 0.1\nscale = \"cubic\"");
-        assert!(e.contains("cubic"), "an unknown scale: {e}");
-    }
-
-    #[test]
-    fn a_key_the_sweep_sets_is_refused() {
-        let e = refused(
-            "key = \"controller.course.theta_deg\"\nlo = 36.0\nhi = 50.0\nscale = \"uniform\"",
-        );
-        assert!(
-            e.contains("controller.course.theta_deg") && e.contains("sweeps it"),
-            "{e}"
-        );
-    }
-
-    #[test]
-    fn an_empty_inverted_or_non_finite_range_is_refused() {
-        for (lo, hi) in [
-            ("0.1", "0.1"),
-            ("0.1", "0.06"),
-            ("nan", "0.1"),
-            ("0.05", "inf"),
-        ] {
-            let e = refused(&format!(
-                "key = \"boat.hull.yaw_linear_n_m_s\"\nlo = {lo}\nhi = {hi}\nscale = \"uniform\""
-            ));
-            assert!(e.contains("boat.hull.yaw_linear_n_m_s"), "{e}");
-            assert!(e.contains("lo < hi") || e.contains("finite"), "{e}");
+    fn a_bad_range_is_refused_naming_its_key_and_why() {
+        let range = |key: &str, lo: &str, hi: &str, scale: &str| {
+            format!("key = \"{key}\"\nlo = {lo}\nhi = {hi}\nscale = \"{scale}\"")
+        };
+        let yaw = "boat.hull.yaw_linear_n_m_s";
+        let lift = "boat.hull.yaw_lift_n_s2";
+        let cases: Vec<(String, Vec<&str>)> = vec![
+            // An unknown key, an unknown field, an unknown scale.
+            (
+                range("boat.hull.no_such_key", "1.0", "2.0", "uniform"),
+                vec!["boat.hull.no_such_key", "a key of"],
+            ),
+            (
+                format!("{}\nstep = 1", range(yaw, "0.05", "0.1", "uniform")),
+                vec!["step"],
+            ),
+            (range(yaw, "0.05", "0.1", "cubic"), vec!["cubic"]),
+            // A key the sweep sets itself.
+            (
+                range("controller.course.theta_deg", "36.0", "50.0", "uniform"),
+                vec!["controller.course.theta_deg", "sweeps it"],
+            ),
+            // Empty, inverted and non-finite ranges.
+            (range(yaw, "0.1", "0.1", "uniform"), vec![yaw, "lo < hi"]),
+            (range(yaw, "0.1", "0.06", "uniform"), vec![yaw, "lo < hi"]),
+            (range(yaw, "nan", "0.1", "uniform"), vec![yaw, "finite"]),
+            (range(yaw, "0.05", "inf", "uniform"), vec![yaw, "finite"]),
+            // A log scale from 0.
+            (range(lift, "0.0", "0.5", "log"), vec![lift, "lo > 0"]),
+            // Outside the plausible range: the shipped 0.02 is tuned below its plausible
+            // [0.05, 0.2], so it cannot be drawn there.
+            (
+                range(yaw, "0.01", "0.1", "uniform"),
+                vec!["[0.01, 0.1]", "plausible [0.05, 0.2]"],
+            ),
+        ];
+        for (body, mentions) in cases {
+            assert_mentions(&refused(&body), &mentions);
         }
-    }
-
-    #[test]
-    fn a_log_range_from_zero_is_refused() {
-        let e = refused("key = \"boat.hull.yaw_lift_n_s2\"\nlo = 0.0\nhi = 0.5\nscale = \"log\"");
-        assert!(
-            e.contains("boat.hull.yaw_lift_n_s2") && e.contains("lo > 0"),
-            "{e}"
-        );
-    }
-
-    #[test]
-    fn a_range_outside_the_plausible_one_is_refused() {
-        // The shipped 0.02 is tuned below its plausible [0.05, 0.2]: it cannot be drawn there.
-        let e = refused(
-            "key = \"boat.hull.yaw_linear_n_m_s\"\nlo = 0.01\nhi = 0.1\nscale = \"uniform\"",
-        );
-        assert!(
-            e.contains("[0.01, 0.1]") && e.contains("plausible [0.05, 0.2]"),
-            "{e}"
-        );
     }
 
     #[test]

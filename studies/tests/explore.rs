@@ -184,3 +184,40 @@ fn summarize_counts_the_committed_smoke_set() {
         "{md}"
     );
 }
+
+#[test]
+fn the_plausible_file_holds_every_parameter_files_plausible_range_and_no_other() {
+    // Frozen from the annotations of the shipped parameter files: a value added to one of them
+    // (or a range changed there) must be added here too, and a range here must be the file's.
+    let text = std::fs::read_to_string(root().join("scenarios/ranges/plausible.toml"))
+        .expect("the plausible file");
+    let file: explore::PlausibleFile = toml::from_str(&text).expect("a plausible file");
+    let mut frozen: std::collections::BTreeMap<String, (f64, f64)> = file
+        .value
+        .iter()
+        .map(|v| (v.key.clone(), (v.lo, v.hi)))
+        .collect();
+    for (prefix, path) in [
+        ("boat", "services/physics/params/boat.toml"),
+        ("pool", "services/physics/params/pool.toml"),
+        ("controller", "services/control/params/controller.toml"),
+        ("electrical", "services/sensors/params/electrical.toml"),
+    ] {
+        let text = std::fs::read_to_string(root().join(path)).expect("a shipped file");
+        let entries = sailbench_params::provenance::entries(&text, path).expect("annotated");
+        for e in entries.iter().filter(|e| e.number.is_some()) {
+            let key = format!("{prefix}.{}", e.key);
+            let a = &e.annotation;
+            assert_eq!(
+                frozen.remove(&key),
+                Some((a.lo, a.hi)),
+                "{key}: the plausible file lacks it or holds another range than {path}'s"
+            );
+        }
+    }
+    assert!(
+        frozen.is_empty(),
+        "keys no parameter file has: {:?}",
+        frozen.keys()
+    );
+}
