@@ -296,11 +296,7 @@ fn scenario_check_and_schema_speak_to_the_operator() {
 fn calibrate_from_a_series_writes_a_valid_electrical_file() {
     let tmp = tempfile::tempdir().expect("tmp");
     let series = tmp.path().join("series.csv");
-    let mut text = String::from("t_s,motor_left,motor_right,power_w\n");
-    for i in 0..100 {
-        let d = if i % 4 == 0 { 0.6 } else { 0.0 };
-        text.push_str(&format!("{},{d},0,{}\n", i, 3.0 + 12.0 * f64::powf(d, 1.5)));
-    }
+    let text = sailbench_studies::calibrate::synthetic_series(100, 0.6, 3.0, 12.0, 1.5);
     std::fs::write(&series, text).unwrap();
     let out_file = tmp.path().join("electrical.toml");
     run_ok(

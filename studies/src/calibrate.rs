@@ -989,6 +989,31 @@ fn series_powers(req: &Request, series: &Path, exponent: f64) -> Result<Powers, 
     })
 }
 
+/// A power log in the form [`fit_series`] reads (`t_s,motor_left,motor_right,power_w`): `rows`
+/// one-second samples, the left motor at `duty` every fourth one and off between, the power
+/// `electronics_w + motor_w * duty^exponent` with no noise, so a fit must give those back.
+/// For tests of the fit and of the command (a known truth to recover).
+#[doc(hidden)]
+pub fn synthetic_series(
+    rows: usize,
+    duty: f64,
+    electronics_w: f64,
+    motor_w: f64,
+    exponent: f64,
+) -> String {
+    use std::fmt::Write as _;
+    let mut text = String::from("t_s,motor_left,motor_right,power_w\n");
+    for i in 0..rows {
+        let d = if i % 4 == 0 { duty } else { 0.0 };
+        let _ = writeln!(
+            text,
+            "{i},{d},0,{}",
+            electronics_w + motor_w * d.powf(exponent)
+        );
+    }
+    text
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1042,12 +1067,7 @@ mod tests {
     fn a_series_calibration_writes_the_fitted_powers_with_their_source() {
         let tmp = tempfile::tempdir().expect("tmp");
         let series = tmp.path().join("series.csv");
-        let mut text = String::from("t_s,motor_left,motor_right,power_w\n");
-        for i in 0..100 {
-            let d = if i % 4 == 0 { 0.6 } else { 0.0 };
-            text.push_str(&format!("{i},{d},0,{}\n", 3.0 + 12.0 * f64::powf(d, 1.5)));
-        }
-        std::fs::write(&series, text).expect("write");
+        std::fs::write(&series, synthetic_series(100, 0.6, 3.0, 12.0, 1.5)).expect("write");
         let out = tmp.path().join("calibrated.toml");
         let req = Request {
             series: Some(series),

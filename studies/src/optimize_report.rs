@@ -107,9 +107,9 @@ pub fn write(dir: &Path, r: &Report, title: &str) -> Result<Vec<PathBuf>, Report
     written.push(p);
     let o = &r.outcome;
     if o.space.duty.is_some() {
-        plot_2d(dir, o, title, &mut written)?;
+        written.extend(plot_2d(dir, o, title)?);
     } else {
-        plot_1d(dir, o, title, &mut written)?;
+        written.extend(plot_1d(dir, o, title)?);
     }
     Ok(written)
 }
@@ -134,12 +134,8 @@ fn padded(dir: &Path, ax: crate::optimize::Axis) -> Result<(f64, f64), ReportErr
 
 /// Energy per loop against theta: every seed's run, the means with their 95 % intervals,
 /// the fitted quadratic over the points it was fitted to, the optimum's theta interval.
-fn plot_1d(
-    dir: &Path,
-    o: &Outcome,
-    title: &str,
-    written: &mut Vec<PathBuf>,
-) -> Result<(), ReportError> {
+fn plot_1d(dir: &Path, o: &Outcome, title: &str) -> Result<Vec<PathBuf>, ReportError> {
+    let mut written = Vec::new();
     let t = o.space.theta;
     let (x0, x1) = padded(dir, t)?;
     let vals: Vec<f64> = o
@@ -239,19 +235,15 @@ fn plot_1d(
         legend(&mut ch, SeriesLabelPosition::UpperRight)?;
         Ok::<(), String>(())?;
     });
-    Ok(())
+    Ok(written)
 }
 
 /// Theta against duty: the fitted surface as a heat map over the box of the points it was
 /// fitted to, every sampled point coloured by its mean, the optimum and its interval.
-fn plot_2d(
-    dir: &Path,
-    o: &Outcome,
-    title: &str,
-    written: &mut Vec<PathBuf>,
-) -> Result<(), ReportError> {
+fn plot_2d(dir: &Path, o: &Outcome, title: &str) -> Result<Vec<PathBuf>, ReportError> {
+    let mut written = Vec::new();
     let (t, Some(d)) = (o.space.theta, o.space.duty) else {
-        return Ok(());
+        return Ok(written);
     };
     let (x0, x1) = padded(dir, t)?;
     let (y0, y1) = padded(dir, d)?;
@@ -334,7 +326,7 @@ fn plot_2d(
         colour_bar(&bar, lo, hi)?;
         Ok::<(), String>(())?;
     });
-    Ok(())
+    Ok(written)
 }
 
 /// Writes `robustness.md` and `robustness.svg`/`.png` into `out`: the optimum (with the

@@ -18,6 +18,16 @@ fn committed() -> Manifest {
     serde_json::from_str(&text).expect("a manifest")
 }
 
+/// The smoke set's first draw sailed into a directory of its own: the committed manifest,
+/// that directory and the smoke ranges file.
+fn one_draw() -> (Manifest, tempfile::TempDir, PathBuf) {
+    let m = committed();
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let ranges = smoke().join("ranges.toml");
+    search(dir.path(), &ranges, m.seed, 1).expect("one draw");
+    (m, dir, ranges)
+}
+
 fn search(out: &Path, ranges: &Path, seed: u64, draws: usize) -> Result<Outcome, String> {
     explore::run(&Request {
         scenario: smoke().join("scenario.toml"),
@@ -68,10 +78,7 @@ fn the_smoke_set_reruns_byte_for_byte_and_resumes_without_resailing() {
 
 #[test]
 fn a_row_cut_short_is_sailed_again_and_a_kept_row_is_not() {
-    let m = committed();
-    let dir = tempfile::tempdir().expect("a temporary directory");
-    let ranges = smoke().join("ranges.toml");
-    search(dir.path(), &ranges, m.seed, 1).expect("one draw");
+    let (m, dir, ranges) = one_draw();
     let results = dir.path().join("results.csv");
     let text = read(&results);
     let row0 = text.lines().nth(1).expect("draw 0's row").to_owned();
@@ -108,10 +115,7 @@ fn a_row_cut_short_is_sailed_again_and_a_kept_row_is_not() {
 
 #[test]
 fn a_directory_of_another_seed_or_ranges_file_is_refused() {
-    let m = committed();
-    let dir = tempfile::tempdir().expect("a temporary directory");
-    let ranges = smoke().join("ranges.toml");
-    search(dir.path(), &ranges, m.seed, 1).expect("one draw");
+    let (m, dir, ranges) = one_draw();
     let before = read(&dir.path().join("results.csv"));
     let e = search(dir.path(), &ranges, m.seed + 1, 1).expect_err("another seed");
     assert!(e.contains("seed") && e.contains("refusing"), "{e}");
