@@ -239,6 +239,7 @@ fn a_campaign_writes_runs_and_a_summary_and_resumes_after_a_kill() {
         md.contains("## Stop events per loop") && md.contains("| loop 1 |"),
         "{md}"
     );
+    assert!(md.contains("| P(argmin = θ) |"), "{md}");
     let table = read_text(&clean.join("report/table1.csv"));
     assert!(
         table.starts_with("theta_deg,runs,total_energy_j_mean"),

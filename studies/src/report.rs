@@ -291,6 +291,69 @@ pub fn stops_markdown(results: &[RunResult]) -> String {
     s
 }
 
+/// How often each θ is the cheapest when the sweep is read seed by seed: for every seed whose
+/// runs at every θ finished, the θ of least energy per loop. Gives (θ ascending, seeds it won)
+/// and the seeds counted; a spread over θ says how firmly the campaign's mean picks its angle.
+pub fn argmin_by_seed(results: &[RunResult]) -> (Vec<(f64, usize)>, usize) {
+    let mut thetas: Vec<f64> = Vec::new();
+    let mut by_seed: BTreeMap<u64, Vec<(f64, Option<f64>)>> = BTreeMap::new();
+    for r in results {
+        let t = r.record.theta_deg;
+        if !thetas.contains(&t) {
+            thetas.push(t);
+        }
+        let n = r.record.loops.len();
+        let per_loop = (r.record.finished && n > 0)
+            .then(|| r.record.loops.iter().map(|l| l.energy_j).sum::<f64>() / n as f64);
+        by_seed
+            .entry(r.record.seed)
+            .or_default()
+            .push((t, per_loop));
+    }
+    thetas.sort_by(f64::total_cmp);
+    let mut wins: Vec<(f64, usize)> = thetas.iter().map(|t| (*t, 0)).collect();
+    let mut counted = 0;
+    for runs in by_seed.values() {
+        let all = thetas
+            .iter()
+            .all(|t| runs.iter().any(|(rt, e)| rt == t && e.is_some()));
+        if !all {
+            continue;
+        }
+        let e: Vec<(f64, f64)> = runs
+            .iter()
+            .filter_map(|(t, e)| e.map(|e| (*t, e)))
+            .collect();
+        if let Some(best) = crate::fidelity::argmin(&e) {
+            counted += 1;
+            if let Some(w) = wins.iter_mut().find(|w| w.0 == best) {
+                w.1 += 1;
+            }
+        }
+    }
+    (wins, counted)
+}
+
+/// [`argmin_by_seed`] as Markdown.
+pub fn argmin_markdown(results: &[RunResult]) -> String {
+    let (wins, n) = argmin_by_seed(results);
+    let mut s = format!(
+        "\n## The cheapest angle seed by seed\n\nP(argmin = θ) over the {n} seeds whose runs finished at every θ: the share of those seeds whose energy per loop is least at θ (over the frozen plausible ranges instead of the seeds: `sailbench explore`, `scenarios/explore/README.md`).\n\n| θ (deg) |"
+    );
+    for (t, _) in &wins {
+        let _ = write!(s, " {t} |");
+    }
+    s.push_str("\n|---|");
+    s.push_str(&"---|".repeat(wins.len()));
+    s.push_str("\n| P(argmin = θ) |");
+    for (_, w) in &wins {
+        let p = if n > 0 { *w as f64 / n as f64 } else { 0.0 };
+        let _ = write!(s, " {p:.2} ({w}/{n}) |");
+    }
+    s.push('\n');
+    s
+}
+
 /// One run's energy-time line fit `E = a t + b`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LineFit {
@@ -607,6 +670,7 @@ pub fn write(
     let ground = ground_per_leg(&results, region_m);
     md.push_str(&ground_markdown(&ground, region_m));
     md.push_str(&stops_markdown(&results));
+    md.push_str(&argmin_markdown(&results));
     if !summary.failed.is_empty() {
         let _ = writeln!(md, "\nFailed runs:\n");
         for f in &summary.failed {
@@ -1034,6 +1098,38 @@ mod tests {
             "{md}"
         );
         assert!(md.contains("| 40 | 0 / 1 | - | - | 0 / 1 |"), "{md}");
+    }
+
+    #[test]
+    fn the_cheapest_angle_is_counted_seed_by_seed_over_seeds_that_finished_everywhere() {
+        // Per-loop energy: the loops' energies over their count (a_loop's energy is 0, so set it).
+        let run = |theta: f64, seed: u64, e: f64, finished: bool| {
+            let mut r = run_with(theta, &[], &[0, 0]);
+            r.record.seed = seed;
+            r.record.finished = finished;
+            for l in &mut r.record.loops {
+                l.energy_j = e;
+            }
+            r
+        };
+        let runs = [
+            run(35.0, 1, 250.0, true),
+            run(40.0, 1, 240.0, true),
+            run(35.0, 2, 230.0, true),
+            run(40.0, 2, 240.0, true),
+            run(35.0, 3, 200.0, true),
+            run(40.0, 3, 100.0, false),
+            run(35.0, 4, 260.0, true),
+            run(40.0, 4, 250.0, true),
+        ];
+        let (wins, n) = argmin_by_seed(&runs);
+        assert_eq!(n, 3, "seed 3 did not finish at 40");
+        assert_eq!(wins, vec![(35.0, 1), (40.0, 2)]);
+        let md = argmin_markdown(&runs);
+        assert!(
+            md.contains("| P(argmin = θ) | 0.33 (1/3) | 0.67 (2/3) |"),
+            "{md}"
+        );
     }
 
     #[test]
