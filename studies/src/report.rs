@@ -633,7 +633,12 @@ pub fn write(
     for &t in &angles {
         let mut fits = Vec::new();
         let mut long = Vec::new();
-        for r in results.iter().filter(|r| r.record.theta_deg == t) {
+        // A run that did not sail its loops (a time limit, a stall) predicts no cruise: its
+        // line is that of a boat that is not going round the course.
+        for r in results
+            .iter()
+            .filter(|r| r.record.theta_deg == t && r.record.finished)
+        {
             if let Some(s) = series.get(&r.id) {
                 let x: Vec<f64> = s.iter().map(|row| row.t_s).collect();
                 let y: Vec<f64> = s.iter().map(|row| row.energy_j).collect();
