@@ -831,6 +831,11 @@ pub struct Tally {
     pub argmin: Vec<(f64, usize)>,
     /// Draws with no cheapest angle (no angle finished a loop).
     pub no_argmin: usize,
+    /// As `argmin`, over the draws whose runs all finished (none cut by the time limit or a
+    /// stall): the cheapest angle of boats that sailed the whole course at every angle.
+    pub argmin_finished: Vec<(f64, usize)>,
+    /// Those draws.
+    pub finished: usize,
     /// The column of the energy difference and its values, ascending.
     pub difference: Option<(String, Vec<f64>)>,
     /// Draws whose modal tacks per loop (turns, the beam-reach turn included) at every angle
@@ -884,6 +889,8 @@ pub fn tally(dir: &Path, reference: &crate::report::Reference) -> Result<Tally, 
     };
     let thetas = &manifest.theta_deg;
     let mut argmin: Vec<(f64, usize)> = thetas.iter().map(|t| (*t, 0)).collect();
+    let mut argmin_finished = argmin.clone();
+    let mut finished = 0;
     let diff_col = header.last().filter(|h| h.contains("_minus_")).cloned();
     let mut diffs = Vec::new();
     let (mut no_argmin, mut turns, mut switches, mut unfinished, mut walls) = (0, 0, 0, 0, 0);
@@ -938,7 +945,14 @@ pub fn tally(dir: &Path, reference: &crate::report::Reference) -> Result<Tally, 
             }
             Ok(false)
         };
-        unfinished += usize::from(any("unfinished")?);
+        let cut = any("unfinished")?;
+        unfinished += usize::from(cut);
+        if !cut {
+            finished += 1;
+            if let Some(p) = argmin_finished.iter_mut().find(|p| Some(p.0) == cheapest) {
+                p.1 += 1;
+            }
+        }
         walls += usize::from(any("wall_contacts")?);
     }
     diffs.sort_by(f64::total_cmp);
@@ -947,6 +961,8 @@ pub fn tally(dir: &Path, reference: &crate::report::Reference) -> Result<Tally, 
         manifest,
         argmin,
         no_argmin,
+        argmin_finished,
+        finished,
         difference: diff_col.map(|c| (c, diffs)),
         paper_turns: turns,
         paper_switches: switches,
@@ -990,6 +1006,14 @@ pub fn markdown(t: &Tally, reference_file: &str) -> String {
     s.push_str("\n| P(argmin = θ) |");
     for (_, k) in &t.argmin {
         s.push_str(&format!(" {:.3} |", *k as f64 / n));
+    }
+    s.push_str(&format!(
+        "\n| P(argmin = θ), the {} draws whose runs all finished |",
+        t.finished
+    ));
+    for (_, k) in &t.argmin_finished {
+        let p = *k as f64 / t.finished.max(1) as f64;
+        s.push_str(&format!(" {p:.3} |"));
     }
     s.push('\n');
     if t.no_argmin > 0 {

@@ -182,11 +182,20 @@ fn summarize_counts_the_committed_smoke_set() {
             "{theta}"
         );
     }
+    // The finished draws' argmin is the same count over those draws only.
+    assert_eq!(t.finished + t.unfinished, t.draws);
+    let finished_wins: usize = t.argmin_finished.iter().map(|p| p.1).sum();
+    assert!(finished_wins <= t.finished, "{:?}", t.argmin_finished);
+    for ((a, all), (b, done)) in t.argmin.iter().zip(&t.argmin_finished) {
+        assert!(a == b && done <= all, "{a}: {done} of {all}");
+    }
     let md = explore::markdown(&t, "paper-table1.toml");
     assert!(
         md.contains("P(argmin = θ)") && md.contains("e35_minus_e40_j"),
         "{md}"
     );
+    let row = format!("the {} draws whose runs all finished |", t.finished);
+    assert!(md.contains(&row), "{md}");
 }
 
 #[test]
